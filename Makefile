@@ -1,0 +1,46 @@
+# One command runs the main job, one runs the tests; each builds the venv first when needed.
+#   make run    the whole ROS 2 graph on the default world (sim, critic, controller)
+#   make test   the test suite
+VENV    ?= .venv
+PYTHON  ?= python3
+PY      := $(VENV)/bin/python
+PIP     := $(PY) -m pip --disable-pip-version-check
+DEPS    := $(VENV)/.deps-installed
+PKG     := $(VENV)/.pkg-installed
+SOURCES := $(shell find uhlm_ros sim_node scripts msg_docs resource -type f \
+             \( -name '*.py' -o -name '*.yaml' -o -name '*.md' -o -path 'scripts/*' -o -path 'resource/*' \) \
+             -not -path '*/__pycache__/*' 2>/dev/null) setup.py setup.cfg package.xml
+RUN_ARGS ?=
+TEST_ARGS ?=
+
+.PHONY: run test install demo bench clean
+
+run: $(PKG)
+	$(VENV)/bin/uhlm-graph $(RUN_ARGS)
+
+test: $(PKG)
+	$(PY) -m pytest $(TEST_ARGS)
+
+demo: $(PKG)
+	$(VENV)/bin/uhlm-demo
+
+bench: $(PKG)
+	$(PY) benchmarks/bench_mlp_art_rl.py
+	$(PY) benchmarks/bench_sim.py
+
+install: $(PKG)
+
+$(DEPS): requirements.txt
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PIP) install -q -r requirements.txt
+	touch $@
+
+# A regular (non-editable) install: pip puts data_files (ament index marker, `ros2 run`
+# wrappers in lib/uhlm_ros) only there. Re-done whenever a source file changes.
+$(PKG): $(DEPS) $(SOURCES)
+	$(PIP) install -q --no-deps --no-build-isolation --force-reinstall .
+	rm -rf build *.egg-info
+	touch $@
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,50 @@
+"""Test harness: DDS isolation per test process and an isolated rclpy Context per test.
+
+Every pytest process gets its own ROS_DOMAIN_ID (set before rclpy is imported anywhere), stays on
+localhost and uses UDP only, so no stale /dev/shm segments survive a killed run.
+"""
+import os
+import time
+
+import pytest
+
+# Set at import, before any test imports rclpy. UHLM_TEST_DOMAIN_ID pins it (for parallel agents).
+os.environ['ROS_DOMAIN_ID'] = os.environ.get(
+    'UHLM_TEST_DOMAIN_ID', str(1 + os.getpid() % 100))
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
+os.environ.setdefault('MPLBACKEND', 'Agg')
+
+
+@pytest.fixture
+def ros_context():
+    """An isolated, initialised rclpy Context and a SingleThreadedExecutor bound to it."""
+    rclpy = pytest.importorskip('rclpy')
+    from rclpy.executors import SingleThreadedExecutor
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ['ROS_DOMAIN_ID']))
+    executor = SingleThreadedExecutor(context=ctx)
+    try:
+        yield ctx, executor
+    finally:
+        executor.shutdown()
+        for node in list(executor.get_nodes()):
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def spin_until(executor, condition, timeout=5.0, step=0.02):
+    """Spin `executor` until `condition()` is true or `timeout` seconds pass; return the result."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        executor.spin_once(timeout_sec=step)
+    return bool(condition())
+
+
+@pytest.fixture
+def spin():
+    """The spin_until helper as a fixture."""
+    return spin_until
