@@ -1,0 +1,114 @@
+"""The paper's 15-vector (section IV) from a laser scan, the robot pose and the target.
+
+Layout of the feature vector (every entry in [0, 1]):
+
+====== ===================================================================================
+index  meaning
+====== ===================================================================================
+0..11  the 12 distance sensors around the body: the scan reduced to 12 sectors (nearest
+       valid reading per sector) divided by ``range_max``; sector j is centred on body angle
+       ``-pi + j * pi / 6`` (sector 6 straight ahead), like the sim's 12 beams
+12     distance to the target divided by ``target_distance_scale``, clipped to 1
+13     direction to the target: bearing of the target relative to the robot's heading
+       (egocentric, default) or in the odom frame (``absolute``), mapped from [-pi, pi) to [0, 1)
+14     direction of the robot: its yaw in the odom frame, mapped from [-pi, pi) to [0, 1)
+====== ===================================================================================
+
+REP 117 readings: ``+inf`` (no return within range) counts as ``range_max``; ``-inf`` (too close
+to measure) counts as ``range_min``; NaN (measurement error) and finite readings outside
+``[range_min, range_max]`` are discarded, never trusted. A sector left with no valid reading is
+reported as ``range_max`` and is not counted in ``n_valid``; callers treat a scan with no valid
+reading at all as bad input (the controller then stops the robot).
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+N_SECTORS = 12
+N_FEATURES = N_SECTORS + 3
+TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle(angle):
+    """Wrap an angle (radians, scalar or array) to [-pi, pi)."""
+    return (np.asarray(angle, dtype=float) + math.pi) % TWO_PI - math.pi
+
+
+@dataclass(frozen=True)
+class ScanSectors:
+    """Nearest valid distance per sector (metres) and how many sectors had a valid reading."""
+
+    distances: np.ndarray
+    n_valid: int
+
+
+def reduce_scan(ranges, angle_min, angle_increment, range_min, range_max, n_sectors=N_SECTORS):
+    """Reduce a scan of any beam count to ``n_sectors`` (nearest valid reading per sector).
+
+    Each beam goes to the sector whose centre (``-pi + j * 2 pi / n_sectors``) is nearest to its
+    body angle. Raises ValueError for metadata that cannot describe a scan.
+    """
+    if not (math.isfinite(range_max) and range_max > 0.0):
+        raise ValueError('range_max must be finite and > 0, got %r' % (range_max,))
+    if not (math.isfinite(range_min) and 0.0 <= range_min < range_max):
+        raise ValueError('range_min must be finite and in [0, range_max), got %r' % (range_min,))
+    if not (math.isfinite(angle_min) and math.isfinite(angle_increment)):
+        raise ValueError('angle_min and angle_increment must be finite')
+    r = np.asarray(ranges, dtype=float).ravel()
+    out = np.full(n_sectors, float(range_max))
+    if r.size == 0:
+        return ScanSectors(out, 0)
+    angles = angle_min + angle_increment * np.arange(r.size)
+    width = TWO_PI / n_sectors
+    sector = np.rint((wrap_angle(angles) + math.pi) / width).astype(int) % n_sectors
+    value = np.where(r == np.inf, range_max, np.where(r == -np.inf, range_min, r))
+    valid = np.isfinite(value) & (value >= range_min) & (value <= range_max)
+    if not valid.any():
+        return ScanSectors(out, 0)
+    np.minimum.at(out, sector[valid], value[valid])
+    n_valid = int(np.unique(sector[valid]).size)
+    return ScanSectors(out, n_valid)
+
+
+@dataclass(frozen=True)
+class FeatureConfig:
+    """How the 15-vector is normalised (see the module docstring)."""
+
+    target_distance_scale: float = 10.0
+    target_direction: str = 'relative'
+
+    def __post_init__(self):
+        if not (math.isfinite(self.target_distance_scale) and self.target_distance_scale > 0):
+            raise ValueError('target_distance_scale must be > 0')
+        if self.target_direction not in ('relative', 'absolute'):
+            raise ValueError("target_direction must be 'relative' or 'absolute'")
+
+
+def target_geometry(pose, goal):
+    """Distance (m) and bearing relative to the heading (rad, [-pi, pi)) from pose to goal."""
+    x, y, yaw = pose
+    dx, dy = goal[0] - x, goal[1] - y
+    return math.hypot(dx, dy), float(wrap_angle(math.atan2(dy, dx) - yaw))
+
+
+def _unit_angle(angle):
+    return float((wrap_angle(angle) + math.pi) / TWO_PI)
+
+
+def make_features(sectors, range_max, pose, goal, config=FeatureConfig()):
+    """Build the 15-vector from sector distances (m), the pose (x, y, yaw) and the goal (x, y)."""
+    d = np.asarray(sectors, dtype=float)
+    if d.shape != (N_SECTORS,):
+        raise ValueError('need %d sector distances, got shape %s' % (N_SECTORS, d.shape))
+    if not all(math.isfinite(v) for v in (*pose, *goal[:2])):
+        raise ValueError('pose and goal must be finite')
+    dist, bearing = target_geometry(pose, goal)
+    if config.target_direction == 'absolute':
+        bearing = bearing + pose[2]
+    x = np.empty(N_FEATURES)
+    x[:N_SECTORS] = np.clip(d / range_max, 0.0, 1.0)
+    x[12] = min(dist / config.target_distance_scale, 1.0)
+    x[13] = _unit_angle(bearing)
+    x[14] = _unit_angle(pose[2])
+    return x
