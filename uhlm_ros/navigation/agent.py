@@ -113,12 +113,12 @@ class Agent:
 
     def apply_award(self, key, award):
         """Learn from the award of step ``key``; None when that step has nothing to learn."""
+        if award not in (-1, 0, 1):
+            raise ValueError('award must be -1, 0 or 1, got %r' % (award,))
         record = self._pending.pop(key, None)
         if record is None:
             return None
         award = int(award)
-        if award not in (-1, 0, 1):
-            raise ValueError('award must be -1, 0 or 1, got %r' % (award,))
         x, y, pose = record
         info = self.learner.learn(x, award, y)
         return Learned(key, pose, award, info)
