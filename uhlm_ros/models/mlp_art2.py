@@ -1,0 +1,111 @@
+"""MLP-ART2 (paper III.A, steps 1-6): an unsupervised teacher (ART-2) trains the MLP by EBP.
+
+Per pattern x (partial_fit): y = MLP(x) (step 2); the teacher either creates a cluster from y
+(steps 3-4, no EBP: the pattern is not "captured") or captures y, moves the winner's centre
+(step 5) and returns the new centre, which is the EBP target for a few iterations. fit() is the
+step-6 loop over a data set. Any Teacher (teacher.py) can replace ART-2.
+"""
+import copy
+
+import numpy as np
+
+from uhlm_ros.models.art2 import ART2
+from uhlm_ros.models.common import check_batch, check_positive_int, check_vector
+from uhlm_ros.models.mlp import MLP
+from uhlm_ros.models.teacher import Teacher
+
+
+class MLPART2:
+    """MLP whose outputs are clustered by a teacher that also provides its EBP targets."""
+
+    _kind = 'MLPART2'
+
+    def __init__(self, n_inputs, n_outputs, hidden=(8,), vigilance=0.1, rate=0.5, iterations=1,
+                 init='jitter', jitter=0.5, presynaptic='output', bias=True, max_clusters=None,
+                 teacher=None, seed=None):
+        if teacher is not None and not isinstance(teacher, Teacher):
+            raise ValueError('teacher must implement uhlm_ros.models.teacher.Teacher')
+        self.n_inputs = n_inputs
+        self.n_outputs = n_outputs
+        self.hidden = hidden
+        self.vigilance = vigilance
+        self.rate = rate
+        self.iterations = iterations
+        self.init = init
+        self.jitter = jitter
+        self.presynaptic = presynaptic
+        self.bias = bias
+        self.max_clusters = max_clusters
+        self.teacher = teacher
+        self.seed = seed
+        # III.A step 1: MLP weights 1/n (+ jitter by default), no ART-2 output neuron yet
+        self.mlp_ = MLP(n_inputs, n_outputs, hidden=hidden, rate=rate, iterations=iterations,
+                        init=init, jitter=jitter, presynaptic=presynaptic, bias=bias, seed=seed)
+        if teacher is None:
+            self.teacher_ = ART2(self.mlp_.n_outputs, vigilance=vigilance,
+                                 max_clusters=max_clusters)
+        else:
+            if teacher.n_features != self.mlp_.n_outputs:
+                raise ValueError('teacher has %d features, the MLP %d outputs'
+                                 % (teacher.n_features, self.mlp_.n_outputs))
+            self.teacher_ = copy.deepcopy(teacher)
+
+    @property
+    def n_clusters_(self):
+        return self.teacher_.n_clusters_
+
+    @property
+    def cluster_centers_(self):
+        return self.teacher_.cluster_centers_
+
+    def partial_fit(self, x):
+        """Steps 2-5 for one pattern; returns the teacher's TeacherOutcome."""
+        x = check_vector('x', x, self.mlp_.n_inputs)
+        y = self.mlp_._forward(x)[-1]                      # step 2: outputs of the MLP
+        outcome = self.teacher_.present(y)                 # steps 3-5 in the teacher
+        if outcome.target is not None:
+            # step 5: EBP toward the winner's new centre, only when captured
+            self.mlp_._ebp(x, np.asarray(outcome.target, dtype=np.float64),
+                           self.mlp_.iterations)
+        return outcome
+
+    def fit(self, patterns, epochs=1):
+        """Step 6: present every pattern in order, `epochs` times; returns self."""
+        arr, _ = check_batch('patterns', patterns, self.mlp_.n_inputs)
+        for _ in range(check_positive_int('epochs', epochs)):
+            for x in arr:
+                self.partial_fit(x)
+        return self
+
+    def transform(self, patterns):
+        """MLP outputs (the secondary features); no state change."""
+        return self.mlp_.forward(patterns)
+
+    def predict(self, patterns):
+        """Nearest-cluster index for a pattern or a batch (-1 if none); no state change."""
+        out = self.mlp_.forward(patterns)
+        if out.ndim == 1:
+            return self.teacher_.assign(out)
+        return np.array([self.teacher_.assign(y) for y in out], dtype=np.int64)
+
+    def get_params(self):
+        """Constructor arguments (the teacher is stored separately in model files)."""
+        params = self.mlp_.get_params()
+        params = {key: params[key] for key in (
+            'n_inputs', 'n_outputs', 'hidden', 'rate', 'iterations', 'init', 'jitter',
+            'presynaptic', 'bias', 'seed')}
+        params.update(vigilance=float(self.vigilance), max_clusters=self.max_clusters,
+                      teacher=True)
+        return params
+
+    def _get_state(self):
+        return {'mlp.' + key: value for key, value in self.mlp_._get_state().items()}
+
+    def _set_state(self, state):
+        self.mlp_._set_state({key[4:]: value for key, value in state.items()
+                              if key.startswith('mlp.')})
+
+    def save(self, path):
+        """Write the model and its teacher atomically to one versioned .npz file."""
+        from uhlm_ros.models.state import save_model
+        save_model(self, path)

@@ -1,0 +1,166 @@
+"""Save and load models as one versioned .npz file (no pickle).
+
+File layout (np.savez, every entry a plain array):
+  __format__   'uhlm_ros.models'           identifies our files
+  __version__  FORMAT_VERSION (int)
+  __kind__     class name, e.g. 'MLPARTRL'
+  __params__   1-element string array: the constructor arguments as JSON
+  __rng__      1-element string array: JSON of the bit-generator state ('' if none)
+  <name>       learned arrays (weights 'mlp.W0', ART-2 'art.centers', 'awards', 'r', ...)
+Nested teachers (MLPART2) add 'teacher.__kind__' / 'teacher.__params__' and 'teacher.<name>'.
+
+save_model writes a temporary file in the target's directory and os.replace()s it, so a failed
+save leaves any previous file intact. load_model opens read-only with allow_pickle=False and
+raises ModelFileError (a ValueError naming the file) for a missing, truncated, foreign or
+wrong-version file.
+"""
+import json
+import os
+import tempfile
+import zipfile
+
+import numpy as np
+
+FORMAT = 'uhlm_ros.models'
+FORMAT_VERSION = 1
+
+
+class ModelFileError(ValueError):
+    """A model file is missing, unreadable, foreign, of another version or inconsistent."""
+
+    def __init__(self, path, reason):
+        self.path = os.fspath(path)
+        self.reason = reason
+        super().__init__('%s: %s' % (self.path, reason))
+
+
+def _registry():
+    from uhlm_ros.models.art2 import ART2
+    from uhlm_ros.models.mlp import MLP, PlainMLPLearner
+    from uhlm_ros.models.mlp_art2 import MLPART2
+    from uhlm_ros.models.mlp_art_rl import MLPARTRL
+    from uhlm_ros.models.mlp_rl import MLPRL
+    from uhlm_ros.models.teacher import SOMTeacher
+    return {cls._kind: cls for cls in (MLP, PlainMLPLearner, ART2, SOMTeacher, MLPART2, MLPRL,
+                                       MLPARTRL)}
+
+
+def _rng_of(model):
+    rng = getattr(model, 'rng_', None)
+    if rng is None and hasattr(model, 'mlp_'):
+        rng = model.mlp_.rng_
+    return rng
+
+
+def _to_arrays(model, prefix=''):
+    arrays = {prefix + '__kind__': np.array(model._kind),
+              prefix + '__params__': np.array([json.dumps(model.get_params())])}
+    for key, value in model._get_state().items():
+        arrays[prefix + key] = np.asarray(value)
+    return arrays
+
+
+def save_model(model, path):
+    """Write `model` to `path` atomically (temp file in the same directory + os.replace)."""
+    path = os.fspath(path)
+    arrays = _to_arrays(model)
+    rng = _rng_of(model)
+    arrays['__rng__'] = np.array([json.dumps(rng.bit_generator.state) if rng else ''])
+    arrays['__format__'] = np.array(FORMAT)
+    arrays['__version__'] = np.array(FORMAT_VERSION)
+    teacher = getattr(model, 'teacher_', None)
+    if teacher is not None:
+        arrays.update(_to_arrays(teacher, 'teacher.'))
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
+                               dir=directory)
+    try:
+        with os.fdopen(fd, 'wb') as handle:
+            np.savez(handle, **arrays)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def _string(arrays, key, path):
+    if key not in arrays:
+        raise ModelFileError(path, 'not a uhlm_ros model file (no %s entry)' % key)
+    value = arrays[key]
+    if value.dtype.kind != 'U':
+        raise ModelFileError(path, 'entry %s is not a string' % key)
+    return str(value.reshape(-1)[0]) if value.size else ''
+
+
+def _build(arrays, prefix, path, registry):
+    kind = _string(arrays, prefix + '__kind__', path)
+    if kind not in registry:
+        raise ModelFileError(path, 'unknown model kind %r' % kind)
+    try:
+        params = json.loads(_string(arrays, prefix + '__params__', path))
+        if 'hidden' in params:
+            params['hidden'] = tuple(params['hidden'])
+        if prefix == '' and 'teacher' in params:
+            params['teacher'] = (_build(arrays, 'teacher.', path, registry)
+                                 if params['teacher'] else None)
+        model = registry[kind](**params)
+        state = {key[len(prefix):]: arrays[key] for key in arrays
+                 if key.startswith(prefix) and not key.startswith(prefix + '__')
+                 and not (prefix == '' and key.startswith('teacher.'))}
+        model._set_state(state)
+    except ModelFileError:
+        raise
+    except (ValueError, TypeError, KeyError) as exc:
+        raise ModelFileError(path, 'inconsistent %s model: %s' % (kind, exc)) from None
+    return model
+
+
+def load_model(path):
+    """Read a model written by save_model; returns an instance of the saved class."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise ModelFileError(path, 'no such model file')
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if not isinstance(npz, np.lib.npyio.NpzFile):
+                raise ModelFileError(path, 'not an .npz archive')
+            arrays = {key: npz[key] for key in npz.files}
+    except ModelFileError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise ModelFileError(path, 'unreadable or truncated model file (%s)' % exc) from None
+    if _string(arrays, '__format__', path) != FORMAT:
+        raise ModelFileError(path, 'not a uhlm_ros model file')
+    version = arrays.get('__version__')
+    if version is None or version.shape != () or version.dtype.kind not in 'iu':
+        raise ModelFileError(path, 'missing format version')
+    if int(version) != FORMAT_VERSION:
+        raise ModelFileError(path, 'format version %d, this code reads version %d'
+                             % (int(version), FORMAT_VERSION))
+    registry = _registry()
+    model = _build(arrays, '', path, registry)
+    rng_json = _string(arrays, '__rng__', path)
+    rng = _rng_of(model)
+    if rng_json and rng is not None:
+        try:
+            state = json.loads(rng_json)
+            if state.get('bit_generator') != type(rng.bit_generator).__name__:
+                bit_generator = getattr(np.random, state['bit_generator'])()
+                rng = np.random.Generator(bit_generator)
+                _set_rng(model, rng)
+            rng.bit_generator.state = state
+        except (ValueError, TypeError, KeyError, AttributeError) as exc:
+            raise ModelFileError(path, 'bad random generator state (%s)' % exc) from None
+    return model
+
+
+def _set_rng(model, rng):
+    if hasattr(model, 'mlp_'):
+        model.mlp_.rng_ = rng
+    else:
+        model.rng_ = rng
