@@ -14,6 +14,7 @@ random         no learning: a seeded uniformly random action in the model zone (
 Every learner has ``predict(x)`` (4 outputs or None), ``learn(x, award, y)``, ``learns``,
 ``n_clusters``, ``vigilance`` and ``save(path)``; ``load_learner(path)`` restores one.
 """
+import inspect
 import math
 
 import numpy as np
@@ -82,8 +83,11 @@ class RandomLearner(RulesLearner):
         return self.rng.random(N_ACTIONS)
 
 
-def make_learner(name, seed=None, **hyper):
-    """Build the learner ``name`` with model hyper-parameters ``hyper`` (see uhlm_ros.models)."""
+def make_learner(name, seed=None, ignore_unknown=False, **hyper):
+    """Build the learner ``name`` with model hyper-parameters ``hyper`` (see uhlm_ros.models).
+
+    With ``ignore_unknown`` the hyper-parameters another learner would take are dropped.
+    """
     if name not in LEARNERS:
         raise ValueError('learner must be one of %s, got %r' % (LEARNERS, name))
     if name == 'rules':
@@ -93,7 +97,23 @@ def make_learner(name, seed=None, **hyper):
     from uhlm_ros import models
     cls = {'mlp_art_rl': models.MLPARTRL, 'mlp_rl': models.MLPRL,
            'mlp': models.PlainMLPLearner}[name]
+    if not ignore_unknown:
+        unknown = set(hyper) - set(model_parameters(name))
+        if unknown:
+            raise ValueError('%s takes no parameter %s' % (name, ', '.join(sorted(unknown))))
+    hyper = {k: v for k, v in hyper.items() if k in model_parameters(name)}
     return ModelLearner(name, cls(n_inputs=N_FEATURES, n_outputs=N_ACTIONS, seed=seed, **hyper))
+
+
+def model_parameters(name):
+    """Names of the hyper-parameters the model behind learner ``name`` takes."""
+    if name not in MODEL_LEARNERS:
+        return ()
+    from uhlm_ros import models
+    cls = {'mlp_art_rl': models.MLPARTRL, 'mlp_rl': models.MLPRL,
+           'mlp': models.PlainMLPLearner}[name]
+    skip = {'self', 'n_inputs', 'n_outputs', 'seed'}
+    return tuple(p for p in inspect.signature(cls).parameters if p not in skip)
 
 
 def load_learner(path):

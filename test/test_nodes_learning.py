@@ -1,0 +1,236 @@
+"""In-process tests of controller_node and critic_node on one Context and one executor.
+
+A test node plays the simulator: it publishes scans, odometry and the goal with chosen stamps.
+"""
+import math
+import os
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, Twist, Vector3Stamped
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import LaserScan
+from std_srvs.srv import Trigger
+
+from uhlm_ros.navigation.wire import stamp_key, yaw_to_quaternion
+from uhlm_ros.nodes.common import CMD_VEL, LATCHED_1, RELIABLE_10, RELIABLE_50
+from uhlm_ros.nodes.controller_node import ControllerNode
+from uhlm_ros.nodes.critic_node import CriticNode
+
+pytestmark = pytest.mark.ros
+DT_NS = 500_000_000
+
+
+class FakeSim(Node):
+    """Publishes what the sim would and records what the learning nodes send back."""
+
+    def __init__(self, context):
+        super().__init__('fake_sim', context=context)
+        self.scan_pub = self.create_publisher(LaserScan, '/scan', 10)
+        self.odom_pub = self.create_publisher(Odometry, '/odom', RELIABLE_10)
+        self.goal_pub = self.create_publisher(PoseStamped, '/goal_pose', LATCHED_1)
+        self.award_pub = self.create_publisher(Vector3Stamped, '/award', RELIABLE_50)
+        self.cmds, self.awards, self.steps = [], [], []
+        self.create_subscription(Twist, '/cmd_vel', self.cmds.append, CMD_VEL)
+        self.create_subscription(Vector3Stamped, '/award', self.awards.append, RELIABLE_50)
+        self.create_subscription(DiagnosticArray, '/uhlm/steps', self.steps.append, RELIABLE_50)
+
+    def goal(self, x, y):
+        msg = PoseStamped()
+        msg.header.frame_id = 'odom'
+        msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+        msg.pose.orientation.w = 1.0
+        self.goal_pub.publish(msg)
+
+    def observe(self, k, pose, ranges=None, n=12, odom_first=False):
+        stamp = divmod(k * DT_NS, 1_000_000_000)
+        scan = LaserScan()
+        scan.header.frame_id = 'base_link'
+        scan.header.stamp.sec, scan.header.stamp.nanosec = stamp
+        scan.angle_min = -math.pi
+        scan.angle_increment = 2 * math.pi / n
+        scan.angle_max = scan.angle_min + (n - 1) * scan.angle_increment
+        scan.range_min, scan.range_max = 0.05, 6.0
+        scan.ranges = [float(r) for r in (np.full(n, np.inf) if ranges is None else ranges)]
+        odom = Odometry()
+        odom.header.frame_id, odom.child_frame_id = 'odom', 'base_link'
+        odom.header.stamp.sec, odom.header.stamp.nanosec = stamp
+        odom.pose.pose.position.x, odom.pose.pose.position.y = pose[0], pose[1]
+        q = yaw_to_quaternion(pose[2])
+        o = odom.pose.pose.orientation
+        o.x, o.y, o.z, o.w = q
+        first, second = (odom, scan) if odom_first else (scan, odom)
+        (self.odom_pub if first is odom else self.scan_pub).publish(first)
+        (self.odom_pub if second is odom else self.scan_pub).publish(second)
+
+    def award(self, k, value):
+        msg = Vector3Stamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * DT_NS, 1_000_000_000)
+        msg.vector.x = float(value)
+        self.award_pub.publish(msg)
+
+    def records(self, name):
+        out = []
+        for msg in self.steps:
+            for st in msg.status:
+                if st.name == name:
+                    out.append({kv.key: kv.value for kv in st.values})
+        return out
+
+
+def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/goal_pose')):
+    assert spin(executor, lambda: all(sim.count_subscribers(t) >= 1 for t in topics) and
+                node.count_subscribers('/cmd_vel') >= 0, timeout=5.0)
+
+
+def make(ros_context, cls, **params):
+    ctx, executor = ros_context
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    node = cls(context=ctx, parameter_overrides=overrides)
+    sim = FakeSim(ctx)
+    executor.add_node(node)
+    executor.add_node(sim)
+    return executor, sim, node
+
+
+def test_controller_answers_a_scan_with_a_twist(ros_context, spin):
+    executor, sim, ctrl = make(ros_context, ControllerNode)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 1)
+    cmd = sim.cmds[0]
+    assert math.isfinite(cmd.linear.x) and math.isfinite(cmd.angular.z)
+    assert cmd.linear.x > 0.0 or cmd.angular.z != 0.0
+    assert spin(executor, lambda: len(sim.records('uhlm/decision')) == 1)
+    assert sim.records('uhlm/decision')[0]['mode'] == 'model'
+
+
+@pytest.mark.parametrize('ranges', [[], [math.nan] * 12, [1.0] * 5, [-math.inf] * 3 + [2.0] * 9,
+                                    [math.nan] * 360])
+def test_bad_scans_never_crash_nor_publish_nan(ros_context, spin, ranges):
+    executor, sim, ctrl = make(ros_context, ControllerNode)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0), ranges=ranges, n=max(len(ranges), 1))
+    sim.observe(2, (math.nan, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 2)
+    for cmd in sim.cmds:
+        assert math.isfinite(cmd.linear.x) and math.isfinite(cmd.angular.z)
+    assert sim.cmds[1].linear.x == 0.0 and sim.cmds[1].angular.z == 0.0
+    # and it still works afterwards
+    sim.observe(3, (5.0, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 3)
+
+
+def test_awards_pair_with_their_step_when_reordered(ros_context, spin):
+    executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.0)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0), odom_first=True)
+    assert spin(executor, lambda: len(sim.cmds) == 1)
+    sim.observe(2, (5.1, 5.2, 0.3))
+    assert spin(executor, lambda: len(sim.cmds) == 2)
+    sim.award(2, -1)
+    sim.award(1, 1)
+    sim.award(1, 1)            # a duplicate teaches nothing
+    sim.award(7, 1)            # an unknown step teaches nothing
+    assert spin(executor, lambda: len(sim.records('uhlm/learned')) >= 2)
+    spin(executor, lambda: False, timeout=0.3)
+    learned = sim.records('uhlm/learned')
+    assert len(learned) == 2
+    by_key = {int(r['key']): r for r in learned}
+    k1, k2 = 1 * DT_NS, 2 * DT_NS
+    assert by_key[k1]['award'] == '1' and float(by_key[k1]['x']) == 5.0
+    assert by_key[k2]['award'] == '-1' and float(by_key[k2]['x']) == pytest.approx(5.1)
+    assert ctrl.learned_steps == 2
+
+
+def test_controller_waits_for_the_previous_award_before_deciding(ros_context, spin):
+    executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=5.0)
+    connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/goal_pose', '/award'))
+    assert spin(executor, lambda: ctrl.count_publishers('/award') >= 1)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 1)
+    sim.observe(2, (5.2, 5.0, 0.0))
+    spin(executor, lambda: False, timeout=0.3)
+    assert len(sim.cmds) == 1             # held: the award of step 1 is expected
+    sim.award(1, 1)
+    assert spin(executor, lambda: len(sim.cmds) == 2)
+    assert ctrl.learned_steps == 1
+
+
+def test_stale_input_stops_the_robot(ros_context, spin):
+    executor, sim, ctrl = make(ros_context, ControllerNode, input_timeout=0.2)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 1)
+    assert spin(executor, lambda: len(sim.cmds) == 2, timeout=3.0)
+    assert sim.cmds[1].linear.x == 0.0 and sim.cmds[1].angular.z == 0.0
+    assert ctrl.stale
+
+
+def test_invalid_parameter_is_refused_and_node_keeps_running(ros_context, spin):
+    executor, sim, ctrl = make(ros_context, ControllerNode)
+    result = ctrl.set_parameters([Parameter('obstacle_near', value=-1.0)])[0]
+    assert not result.successful and 'obstacle_near' in result.reason
+    result = ctrl.set_parameters([Parameter('obstacle_near', value=5.0)])[0]
+    assert not result.successful                  # above obstacle_far
+    result = ctrl.set_parameters([Parameter('obstacle_near', value=0.5)])[0]
+    assert result.successful and ctrl.agent.config.policy.obstacle_near == 0.5
+
+
+def test_critic_award_signs(ros_context, spin):
+    executor, sim, critic = make(ros_context, CriticNode)
+    connected(executor, sim, critic, spin)
+    sim.goal(10.0, 0.0)
+    assert spin(executor, lambda: critic.goal is not None)
+    blocked = np.full(12, 1.0)                 # the target is never visible
+    sim.observe(1, (0.0, 0.0, 0.0), blocked)
+    sim.observe(2, (0.25, 0.0, 0.0), blocked)  # closer: +1 for step 1
+    sim.observe(3, (0.0, 0.0, 0.0), blocked)   # farther: -1 for step 2
+    sim.observe(4, (0.0, 0.0, math.pi))        # no move, target visible: +1 for step 3
+    assert spin(executor, lambda: len(sim.awards) == 3)
+    got = [(stamp_key(a.header.stamp), a.vector.x) for a in sim.awards]
+    assert got == [(1 * DT_NS, 1.0), (2 * DT_NS, -1.0), (3 * DT_NS, 1.0)]
+    assert sim.awards[2].vector.z == 1.0 and sim.awards[1].vector.z == 0.0
+    assert sim.awards[0].vector.y == pytest.approx(0.25)
+
+
+def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
+    path = str(tmp_path / 'model.npz')
+    executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, award_timeout=0.0)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    for k in range(1, 6):
+        sim.observe(k, (5.0 + 0.1 * k, 5.0, 0.2 * k))
+        assert spin(executor, lambda: len(sim.cmds) == k)
+        sim.award(k, 1 if k % 2 else -1)
+        assert spin(executor, lambda: ctrl.learned_steps == k)
+    clusters = ctrl.learner.n_clusters
+    centers = np.array(ctrl.learner.model.cluster_centers_)
+    assert clusters >= 1
+    client = sim.create_client(Trigger, '/controller_node/save_model')
+    assert client.wait_for_service(timeout_sec=5.0)
+    future = client.call_async(Trigger.Request())
+    assert spin(executor, future.done)
+    assert future.result().success and os.path.exists(path)
+    executor.remove_node(ctrl)
+    ctrl.destroy_node()
+    ctx, _ = ros_context
+    again = ControllerNode(context=ctx, parameter_overrides=[Parameter('model_file', value=path)])
+    executor.add_node(again)
+    assert again.learner.n_clusters == clusters
+    np.testing.assert_array_equal(np.array(again.learner.model.cluster_centers_), centers)

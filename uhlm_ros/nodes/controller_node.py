@@ -1,0 +1,417 @@
+"""controller_node: the hybrid MLP-ART-RL controller as a ROS 2 node.
+
+A thin adapter over :class:`uhlm_ros.navigation.agent.Agent`: it pairs /scan and /odom by stamp,
+waits (at most ``award_timeout``) for the critic's award of the previous step so learning and
+deciding happen in the same order as in the headless runner, publishes one /cmd_vel per
+observation, and learns from each /award matched by stamp to the step it judges.
+Topics, services and parameters: msg_docs/controller_node.md.
+"""
+import inspect
+import math
+import os
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, Twist, Vector3Stamped
+from nav_msgs.msg import Odometry
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import LaserScan
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+from uhlm_ros import models
+from uhlm_ros.navigation.actions import TwistLimits
+from uhlm_ros.navigation.agent import Agent, AgentConfig, STOP
+from uhlm_ros.navigation.features import FeatureConfig
+from uhlm_ros.navigation.learners import LEARNERS, load_learner, make_learner
+from uhlm_ros.navigation.policy import PolicyConfig
+from uhlm_ros.navigation.wire import stamp_key
+from uhlm_ros.nodes.common import (CMD_VEL, episode_event, goal_from_pose_stamped, LATCHED_1,
+                                   LATCHED_50, ObservationPairer, pose_from_odometry,
+                                   RELIABLE_10, RELIABLE_50)
+from uhlm_ros.nodes.params import declare_all, make_validator, Param
+
+END_EVENTS = ('goal', 'timeout', 'collision', 'aborted')
+TERMINAL = 'terminal'
+WAITING = 'waiting'
+
+RUNTIME_PARAMS = (
+    Param('learner', 'mlp_art_rl', 'What acts in the model zone.', choices=LEARNERS,
+          read_only=True),
+    Param('seed', 0, 'Seed of the model initialisation and of exploration.', min=0,
+          read_only=True),
+    Param('model_file', '', 'Learned state (.npz): loaded at start if it exists, saved on a '
+          'period, on ~/save_model and on shutdown. Empty: nothing is saved.', read_only=True),
+    Param('save_period', 30.0, 'Wall seconds between automatic saves (0: only on request and '
+          'at shutdown).', min=0.0, max=86400.0),
+    Param('award_timeout', 1.0, 'Wall seconds to wait for the award of the previous step '
+          'before deciding without it (0: never wait).', min=0.0, max=60.0),
+    Param('input_timeout', 2.0, 'Wall seconds after which scan or odometry count as stale and '
+          'the robot is stopped.', min=0.01, max=600.0),
+    Param('epsilon', 0.0, 'Probability of a seeded random action in the model zone.',
+          min=0.0, max=1.0),
+    Param('target_distance_scale', 10.0, 'Target distance (m) that maps to feature 1.0.',
+          min=1e-3, max=1e4),
+    Param('target_direction', 'relative', 'Direction-to-target feature: relative to the '
+          'heading or in the odom frame.', choices=('relative', 'absolute')),
+    Param('obstacle_near', 0.7, 'Rules act when an obstacle in the front half is nearer (m).',
+          min=0.0, max=100.0),
+    Param('obstacle_far', 1.8, 'Goal seeking needs the front half clear to this distance (m).',
+          min=0.0, max=100.0),
+    Param('target_far', 2.0, 'Goal seeking needs the target farther than this (m).',
+          min=0.0, max=1000.0),
+    Param('heading_tolerance', math.radians(15.0), 'Goal seeking keeps its direction within '
+          'this bearing (rad).', min=0.0, max=math.pi),
+    Param('back_bearing', math.radians(120.0), 'Goal seeking turns 180 degrees beyond this '
+          'bearing (rad).', min=0.0, max=math.pi),
+    Param('linear_speed', 0.5, 'Forward speed while keeping or turning 30 degrees (m/s).',
+          min=1e-3, max=10.0),
+    Param('max_angular', 2.0 * math.pi, 'Angular speed limit (rad/s); slower turns span several '
+          'control periods.', min=1e-3, max=100.0),
+    Param('control_period', 0.5, 'Duration of one command (s); must match the sim.',
+          min=1e-3, max=10.0),
+)
+
+MODEL_DESCRIPTIONS = {
+    'hidden': 'Hidden layer sizes of the MLP.',
+    'rate': 'EBP learning rate r.',
+    'iterations': 'EBP/EBPP iterations per learning call.',
+    'vigilance': 'Initial ART-2 vigilance r (adapted online, section III.B).',
+    'ebpp': 'EBPP variant for punishment (see README).',
+    'k': 'EBPP timidity k.',
+    'sigma': 'EBPP sensitivity sigma (Gaussian variants).',
+    'clip': 'Clip of |d - y| in the clipped reciprocal EBPP variant.',
+    'init': 'Initial weights: jitter (1/n plus seeded jitter) or literal (exactly 1/n).',
+    'jitter': 'Size of the seeded jitter added to 1/n.',
+    'presynaptic': 'x_i in delta_w = a r phi_j x_i: output (standard) or literal (derivative).',
+    'bias': 'Neurons have a bias input.',
+    'max_clusters': 'Cap on ART-2 clusters (0: no cap).',
+    'memory_steps': 'MLP-RL: steps the last awarded output stays the target.',
+}
+
+
+def model_params():
+    """ROS parameters for every model hyper-parameter, defaults taken from the model classes."""
+    defaults = {}
+    for cls in (models.MLPARTRL, models.MLPRL, models.PlainMLPLearner):
+        for name, p in inspect.signature(cls).parameters.items():
+            if name in MODEL_DESCRIPTIONS and name not in defaults:
+                defaults[name] = p.default
+    table = []
+    for name, default in defaults.items():
+        if name == 'hidden':
+            default = [int(v) for v in default]
+        elif name == 'max_clusters':
+            default = 0 if default is None else int(default)
+        choices = None
+        if name == 'ebpp':
+            choices = tuple(models.EBPP_VARIANTS)
+        elif name == 'init':
+            choices = ('jitter', 'literal')
+        elif name == 'presynaptic':
+            choices = ('output', 'literal')
+        table.append(Param(name, default, MODEL_DESCRIPTIONS[name], choices=choices,
+                           min=0 if isinstance(default, (int, float)) and
+                           not isinstance(default, bool) else None, read_only=True))
+    return tuple(table)
+
+
+def agent_config(v):
+    """AgentConfig from parameter values (raises ValueError when inconsistent)."""
+    return AgentConfig(
+        features=FeatureConfig(v['target_distance_scale'], v['target_direction']),
+        policy=PolicyConfig(v['obstacle_near'], v['obstacle_far'], v['target_far'],
+                            v['heading_tolerance'], v['back_bearing']),
+        limits=TwistLimits(v['linear_speed'], v['max_angular'], v['control_period']),
+        epsilon=v['epsilon'])
+
+
+def hyper_parameters(v, table):
+    """Model constructor arguments from parameter values."""
+    hyper = {p.name: v[p.name] for p in table}
+    hyper['hidden'] = tuple(int(h) for h in hyper['hidden'])
+    hyper['max_clusters'] = hyper['max_clusters'] or None
+    return hyper
+
+
+def _kv(**values):
+    return [KeyValue(key=k, value=str(val)) for k, val in values.items()]
+
+
+class ControllerNode(Node):
+    """Thin rclpy adapter around the shared Agent."""
+
+    def __init__(self, **kwargs):
+        super().__init__('controller_node', **kwargs)
+        self.model_table = model_params()
+        self.table = RUNTIME_PARAMS + self.model_table
+        self.values = declare_all(self, self.table)
+        v = self.values
+        self.learner = self._make_or_load_learner(v)
+        self.agent = Agent(self.learner, agent_config(v), seed=v['seed'])
+        self.add_on_set_parameters_callback(make_validator(self.table, self._rebuild))
+
+        self.goal = None
+        self.pairer = ObservationPairer()
+        self.terminal_keys = set()
+        self.prev_key = None
+        self.waiting = None             # (key, scan, odom, wall time) held for an award
+        self.last_scan_wall = self.last_odom_wall = None
+        self.stale = False
+        self.last_mode = ''
+        self.last_award = 0
+        self.steps = self.learned_steps = 0
+        self.markers = MarkerArray()
+
+        self.cmd_pub = self.create_publisher(Twist, '/cmd_vel', CMD_VEL)
+        self.step_pub = self.create_publisher(DiagnosticArray, '/uhlm/steps', RELIABLE_50)
+        self.marker_pub = self.create_publisher(MarkerArray, '/uhlm/cluster_markers', LATCHED_1)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_10)
+        self.create_subscription(LaserScan, '/scan', self._on_scan, qos_profile_sensor_data)
+        self.create_subscription(Odometry, '/odom', self._on_odom, RELIABLE_10)
+        self.create_subscription(PoseStamped, '/goal_pose', self._on_goal, LATCHED_1)
+        self.create_subscription(Vector3Stamped, '/award', self._on_award, RELIABLE_50)
+        self.create_subscription(DiagnosticArray, '/episode', self._on_episode, LATCHED_50)
+        self.create_service(Trigger, '~/save_model', self._on_save)
+
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.01, self._poll, clock=wall)
+        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
+        if v['save_period'] > 0:
+            self.create_timer(v['save_period'], self.save_model, clock=wall)
+
+    # -- set-up ------------------------------------------------------------------------------
+    def _make_or_load_learner(self, v):
+        path = v['model_file']
+        if path and os.path.exists(path):
+            learner = load_learner(path)      # a bad file raises and names itself
+            if learner.name != v['learner']:
+                self.get_logger().warn('%s holds a %s learner; using it instead of %s'
+                                       % (path, learner.name, v['learner']))
+            self.get_logger().info('resumed %s from %s (%d clusters)'
+                                   % (learner.name, path, learner.n_clusters))
+            return learner
+        return make_learner(v['learner'], seed=v['seed'], ignore_unknown=True,
+                            **hyper_parameters(v, self.model_table))
+
+    def _rebuild(self, changes):
+        values = dict(self.values, **changes)
+        config = agent_config(values)            # ValueError refuses the change
+        self.agent.config = config
+        self.agent.turn.limits = config.limits
+        self.values = values
+
+    # -- inputs ------------------------------------------------------------------------------
+    def _on_goal(self, msg):
+        goal = goal_from_pose_stamped(msg)
+        if goal is None:
+            self.get_logger().warn('ignoring a goal that is not finite', throttle_duration_sec=5.0)
+            return
+        self.goal = goal
+
+    def _on_episode(self, msg):
+        event = episode_event(msg)
+        if event is None:
+            return
+        if event[0] in END_EVENTS:
+            self.terminal_keys.add(stamp_key(msg.header.stamp))
+        elif event[0] == 'start':
+            self.agent.end_episode()
+            self.prev_key = None
+
+    def _on_scan(self, msg):
+        self.last_scan_wall = time.monotonic()
+        self._observe(self.pairer.add_scan(msg))
+
+    def _on_odom(self, msg):
+        self.last_odom_wall = time.monotonic()
+        self._observe(self.pairer.add_odom(msg))
+
+    def _observe(self, ready):
+        if ready is None:
+            return
+        if self.waiting is not None:           # a newer observation overtakes a held one
+            self._decide(*self.waiting[:3])
+        self.stale = False
+        self.waiting = (*ready, time.monotonic())
+        self._try_decide()
+
+    def _on_award(self, msg):
+        value = msg.vector.x
+        if not math.isfinite(value) or value not in (-1.0, 0.0, 1.0):
+            self.get_logger().warn('ignoring award %r: must be -1, 0 or 1' % (value,),
+                                   throttle_duration_sec=5.0)
+            return
+        key = stamp_key(msg.header.stamp)
+        learned = self.agent.apply_award(key, int(value))
+        if learned is not None:
+            self.last_award = learned.award
+            self.learned_steps += 1
+            self._publish_learned(learned)
+        self._try_decide()
+
+    def _poll(self):
+        self._try_decide()
+        self._check_stale()
+
+    # -- deciding ----------------------------------------------------------------------------
+    def _try_decide(self):
+        if self.waiting is None:
+            return
+        key, scan, odom, since = self.waiting
+        if (self.prev_key is not None and self.agent.expects_award(self.prev_key)
+                and self.count_publishers('/award') > 0
+                and time.monotonic() - since < self.values['award_timeout']):
+            return                              # the award of the previous step is on its way
+        self._decide(key, scan, odom)
+
+    def _decide(self, key, scan, odom):
+        self.waiting = None
+        pose = pose_from_odometry(odom)
+        if key in self.terminal_keys:
+            # The episode ended at this observation: the sim discards this command.
+            self.terminal_keys.discard(key)
+            self.agent.end_episode()
+            self._publish_command(0.0, 0.0)
+            self._publish_decision(key, TERMINAL, -1, 0.0, 0.0, pose)
+            self.prev_key = None
+            return
+        if self.goal is None:
+            self.get_logger().warn('no goal on /goal_pose yet: standing still',
+                                   throttle_duration_sec=5.0)
+            self._publish_command(0.0, 0.0)
+            return
+        d = self.agent.decide(key, scan.ranges, scan.angle_min, scan.angle_increment,
+                              scan.range_min, scan.range_max, pose, self.goal)
+        if d.mode == STOP:
+            self.get_logger().warn('stopping: %s' % d.reason, throttle_duration_sec=5.0)
+        self._publish_command(d.linear, d.angular)
+        self._publish_decision(key, d.mode, d.action, d.linear, d.angular, pose, d.outputs)
+        self.prev_key = key
+        self.steps += 1
+
+    def _check_stale(self):
+        now = time.monotonic()
+        timeout = self.values['input_timeout']
+        ages = [now - t for t in (self.last_scan_wall, self.last_odom_wall) if t is not None]
+        if self.stale or not ages or max(ages) <= timeout:
+            return
+        self.stale = True
+        self.agent.turn.cancel()
+        self._publish_command(0.0, 0.0)
+        self.get_logger().warn('scan or odometry stale for %.1f s (input_timeout %.1f s): '
+                               'robot stopped' % (max(ages), timeout))
+
+    # -- outputs -----------------------------------------------------------------------------
+    def _publish_command(self, linear, angular):
+        msg = Twist()
+        msg.linear.x = float(linear) if math.isfinite(linear) else 0.0
+        msg.angular.z = float(angular) if math.isfinite(angular) else 0.0
+        self.cmd_pub.publish(msg)
+
+    def _stamped(self, key, name, values):
+        msg = DiagnosticArray()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(key, 1_000_000_000)
+        msg.header.frame_id = 'odom'
+        msg.status = [DiagnosticStatus(level=DiagnosticStatus.OK, name=name,
+                                       hardware_id='uhlm_ros', values=values)]
+        return msg
+
+    def _publish_decision(self, key, mode, action, linear, angular, pose, outputs=None):
+        self.last_mode = mode
+        values = _kv(key=key, mode=mode, action=action, linear=repr(linear),
+                     angular=repr(angular), x=repr(pose[0]), y=repr(pose[1]), yaw=repr(pose[2]),
+                     clusters=self.learner.n_clusters, vigilance=repr(self.learner.vigilance),
+                     outputs=' '.join(repr(o) for o in outputs) if outputs else '')
+        self.step_pub.publish(self._stamped(key, 'uhlm/decision', values))
+
+    def _publish_learned(self, learned):
+        info = learned.info
+        values = _kv(key=learned.key, award=learned.award, x=repr(learned.pose[0]),
+                     y=repr(learned.pose[1]), branch=getattr(info, 'branch', ''),
+                     created=bool(getattr(info, 'created', False)),
+                     cluster=getattr(info, 'cluster', -1),
+                     cluster_award=getattr(info, 'cluster_award', 0),
+                     trained=getattr(info, 'trained', None),
+                     vigilance=repr(getattr(info, 'vigilance', math.nan)),
+                     clusters=self.learner.n_clusters)
+        self.step_pub.publish(self._stamped(learned.key, 'uhlm/learned', values))
+        if getattr(info, 'created', False):
+            self._add_marker(learned, info)
+
+    def _add_marker(self, learned, info):
+        m = Marker()
+        m.header.frame_id = 'odom'
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(learned.key, 1_000_000_000)
+        m.ns = 'uhlm_clusters'
+        m.id = int(info.cluster)
+        m.type = Marker.SPHERE
+        m.action = Marker.ADD
+        m.pose.position.x, m.pose.position.y = learned.pose[0], learned.pose[1]
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = 0.3
+        # The paper's yellow points; punished clusters in red.
+        m.color.r, m.color.g, m.color.b, m.color.a = ((1.0, 0.9, 0.0, 1.0)
+                                                      if info.cluster_award >= 0
+                                                      else (1.0, 0.2, 0.2, 1.0))
+        self.markers.markers.append(m)
+        self.marker_pub.publish(self.markers)
+
+    def _publish_diagnostics(self):
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if self.stale else DiagnosticStatus.OK,
+            name='controller_node: %s' % self.learner.name, hardware_id='uhlm_ros',
+            message='inputs stale: robot stopped' if self.stale else 'running',
+            values=_kv(learner=self.learner.name, clusters=self.learner.n_clusters,
+                       vigilance='%.6g' % self.learner.vigilance, mode=self.last_mode,
+                       last_award=self.last_award, steps=self.steps,
+                       learned_steps=self.learned_steps))
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [status]
+        self.diag_pub.publish(msg)
+
+    # -- state ---------------------------------------------------------------------------------
+    def save_model(self):
+        """Save the learned state atomically to model_file; return (ok, message)."""
+        path = self.values['model_file']
+        if not path:
+            return False, 'model_file is empty: nothing saved'
+        if not self.learner.learns:
+            return False, 'learner %s learns nothing: nothing saved' % self.learner.name
+        try:
+            self.learner.save(path)
+        except (OSError, ValueError) as exc:
+            self.get_logger().error('saving %s failed: %s' % (path, exc))
+            return False, str(exc)
+        return True, 'saved %d clusters to %s' % (self.learner.n_clusters, path)
+
+    def _on_save(self, request, response):
+        response.success, response.message = self.save_model()
+        return response
+
+
+def main(args=None):
+    """Entry point of `ros2 run uhlm_ros controller_node`."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = ControllerNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            ok, message = node.save_model()
+            if ok:
+                print('[controller_node] ' + message, flush=True)
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

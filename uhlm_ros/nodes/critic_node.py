@@ -1,0 +1,133 @@
+"""critic_node: judges every control step and publishes the award on /award.
+
+Subscribes /scan, /odom (paired by stamp), /goal_pose and /episode; for the observation of step
+k+1 it publishes the award of step k as geometry_msgs/Vector3Stamped: header.stamp = the stamp of
+step k's observation (the step whose command is judged), vector.x = award (+1, -1, 0),
+vector.y = progress toward the target (m, > 0 closer), vector.z = 1 if the target was visible.
+A plain std_msgs/Float32 carries no stamp, so it could not be matched to its step.
+"""
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
+from nav_msgs.msg import Odometry
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import LaserScan
+
+from uhlm_ros.navigation.award import AwardConfig, Critic, target_visible
+from uhlm_ros.navigation.wire import stamp_key
+from uhlm_ros.nodes.common import (episode_event, goal_from_pose_stamped, LATCHED_1, LATCHED_50,
+                                   ObservationPairer, pose_from_odometry, RELIABLE_10,
+                                   RELIABLE_50)
+from uhlm_ros.nodes.params import declare_all, make_validator, Param
+
+PARAMS = (
+    Param('visibility', 'tiebreak', 'How target visibility enters the award (see msg_docs).',
+          choices=('tiebreak', 'or', 'off')),
+    Param('progress_epsilon', 1e-3, 'Distance change (m) below which a step counts as no move.',
+          min=0.0, max=1.0),
+    Param('visible_margin', 0.5, 'A beam reaching within this of the target sees it (m).',
+          min=0.0, max=10.0),
+    Param('max_step_distance', 2.0, 'A jump longer than this (m) is a reset, not judged.',
+          min=0.0, max=100.0),
+)
+
+
+def _config(values):
+    return AwardConfig(visibility=values['visibility'],
+                       progress_epsilon=values['progress_epsilon'],
+                       visible_margin=values['visible_margin'],
+                       max_step_distance=values['max_step_distance'])
+
+
+class CriticNode(Node):
+    """Thin adapter over :class:`uhlm_ros.navigation.award.Critic`."""
+
+    def __init__(self, **kwargs):
+        super().__init__('critic_node', **kwargs)
+        self._values = declare_all(self, PARAMS)
+        self.critic = Critic(_config(self._values))
+        self.add_on_set_parameters_callback(make_validator(PARAMS, self._rebuild))
+        self.goal = None
+        self.start_keys = set()
+        self.pairer = ObservationPairer()
+        self.pub = self.create_publisher(Vector3Stamped, '/award', RELIABLE_50)
+        self.create_subscription(LaserScan, '/scan', self._on_scan, qos_profile_sensor_data)
+        self.create_subscription(Odometry, '/odom', self._on_odom, RELIABLE_10)
+        self.create_subscription(PoseStamped, '/goal_pose', self._on_goal, LATCHED_1)
+        self.create_subscription(DiagnosticArray, '/episode', self._on_episode, LATCHED_50)
+        self.awards_published = 0
+
+    def _rebuild(self, changes):
+        values = dict(self._values, **changes)
+        self.critic.config = _config(values)
+        self._values = values
+
+    def _on_goal(self, msg):
+        goal = goal_from_pose_stamped(msg)
+        if goal is None:
+            self.get_logger().warn('ignoring a goal that is not finite', throttle_duration_sec=5.0)
+            return
+        if goal != self.goal:
+            self.critic.reset()        # progress toward another target is not comparable
+        self.goal = goal
+
+    def _on_episode(self, msg):
+        event = episode_event(msg)
+        if event is not None and event[0] == 'start':
+            self.start_keys.add(stamp_key(msg.header.stamp))
+
+    def _on_scan(self, msg):
+        self._judge(self.pairer.add_scan(msg))
+
+    def _on_odom(self, msg):
+        self._judge(self.pairer.add_odom(msg))
+
+    def _judge(self, ready):
+        if ready is None:
+            return
+        key, scan, odom = ready
+        pose = pose_from_odometry(odom)
+        if self.goal is None or not all(math.isfinite(v) for v in pose):
+            self.get_logger().warn('no goal yet or pose not finite: no award',
+                                   throttle_duration_sec=5.0)
+            self.critic.reset()
+            return
+        if key in self.start_keys:
+            self.start_keys.discard(key)
+            self.critic.reset()        # first observation of an episode: nothing to judge
+        visible = target_visible(scan.ranges, scan.angle_min, scan.angle_increment, pose,
+                                 self.goal, self.critic.config.visible_margin)
+        award = self.critic.observe(key, pose, self.goal, visible)
+        if award is None:
+            return
+        msg = Vector3Stamped()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(award.key, 1_000_000_000)
+        msg.header.frame_id = 'odom'
+        msg.vector.x = float(award.value)
+        msg.vector.y = award.progress
+        msg.vector.z = 1.0 if award.visible else 0.0
+        self.pub.publish(msg)
+        self.awards_published += 1
+
+
+def main(args=None):
+    """Entry point of `ros2 run uhlm_ros critic_node`."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = CriticNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
