@@ -6,7 +6,6 @@ deciding happen in the same order as in the headless runner, publishes one /cmd_
 observation, and learns from each /award matched by stamp to the step it judges.
 Topics, services and parameters: msg_docs/controller_node.md.
 """
-import inspect
 import math
 import os
 import time
@@ -23,120 +22,18 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from uhlm_ros import models
-from uhlm_ros.navigation.actions import TwistLimits
-from uhlm_ros.navigation.agent import Agent, AgentConfig, STOP
-from uhlm_ros.navigation.features import FeatureConfig
-from uhlm_ros.navigation.learners import LEARNERS, load_learner, make_learner
-from uhlm_ros.navigation.policy import PolicyConfig
+from uhlm_ros.navigation.agent import Agent, STOP
+from uhlm_ros.navigation.learners import load_learner, make_learner
 from uhlm_ros.navigation.wire import stamp_key
 from uhlm_ros.nodes.common import (CMD_VEL, episode_event, goal_from_pose_stamped, LATCHED_1,
                                    LATCHED_50, ObservationPairer, pose_from_odometry,
                                    RELIABLE_10, RELIABLE_50)
-from uhlm_ros.nodes.params import declare_all, make_validator, Param
+from uhlm_ros.nodes.params import declare_all, make_validator
+from uhlm_ros.params import agent_config, hyper_parameters, model_params, RUNTIME_PARAMS
 
 END_EVENTS = ('goal', 'timeout', 'collision', 'aborted')
 TERMINAL = 'terminal'
 WAITING = 'waiting'
-
-RUNTIME_PARAMS = (
-    Param('learner', 'mlp_art_rl', 'What acts in the model zone.', choices=LEARNERS,
-          read_only=True),
-    Param('seed', 0, 'Seed of the model initialisation and of exploration.', min=0,
-          read_only=True),
-    Param('model_file', '', 'Learned state (.npz): loaded at start if it exists, saved on a '
-          'period, on ~/save_model and on shutdown. Empty: nothing is saved.', read_only=True),
-    Param('save_period', 30.0, 'Wall seconds between automatic saves (0: only on request and '
-          'at shutdown).', min=0.0, max=86400.0),
-    Param('award_timeout', 1.0, 'Wall seconds to wait for the award of the previous step '
-          'before deciding without it (0: never wait).', min=0.0, max=60.0),
-    Param('input_timeout', 2.0, 'Wall seconds after which scan or odometry count as stale and '
-          'the robot is stopped.', min=0.01, max=600.0),
-    Param('epsilon', 0.0, 'Probability of a seeded random action in the model zone.',
-          min=0.0, max=1.0),
-    Param('target_distance_scale', 10.0, 'Target distance (m) that maps to feature 1.0.',
-          min=1e-3, max=1e4),
-    Param('target_direction', 'relative', 'Direction-to-target feature: relative to the '
-          'heading or in the odom frame.', choices=('relative', 'absolute')),
-    Param('obstacle_near', 0.7, 'Rules act when an obstacle in the front half is nearer (m).',
-          min=0.0, max=100.0),
-    Param('obstacle_far', 1.8, 'Goal seeking needs the front half clear to this distance (m).',
-          min=0.0, max=100.0),
-    Param('target_far', 2.0, 'Goal seeking needs the target farther than this (m).',
-          min=0.0, max=1000.0),
-    Param('heading_tolerance', math.radians(15.0), 'Goal seeking keeps its direction within '
-          'this bearing (rad).', min=0.0, max=math.pi),
-    Param('back_bearing', math.radians(120.0), 'Goal seeking turns 180 degrees beyond this '
-          'bearing (rad).', min=0.0, max=math.pi),
-    Param('linear_speed', 0.5, 'Forward speed while keeping or turning 30 degrees (m/s).',
-          min=1e-3, max=10.0),
-    Param('max_angular', 2.0 * math.pi, 'Angular speed limit (rad/s); slower turns span several '
-          'control periods.', min=1e-3, max=100.0),
-    Param('control_period', 0.5, 'Duration of one command (s); must match the sim.',
-          min=1e-3, max=10.0),
-)
-
-MODEL_DESCRIPTIONS = {
-    'hidden': 'Hidden layer sizes of the MLP.',
-    'rate': 'EBP learning rate r.',
-    'iterations': 'EBP/EBPP iterations per learning call.',
-    'vigilance': 'Initial ART-2 vigilance r (adapted online, section III.B).',
-    'ebpp': 'EBPP variant for punishment (see README).',
-    'k': 'EBPP timidity k.',
-    'sigma': 'EBPP sensitivity sigma (Gaussian variants).',
-    'clip': 'Clip of |d - y| in the clipped reciprocal EBPP variant.',
-    'init': 'Initial weights: jitter (1/n plus seeded jitter) or literal (exactly 1/n).',
-    'jitter': 'Size of the seeded jitter added to 1/n.',
-    'presynaptic': 'x_i in delta_w = a r phi_j x_i: output (standard) or literal (derivative).',
-    'bias': 'Neurons have a bias input.',
-    'max_clusters': 'Cap on ART-2 clusters (0: no cap).',
-    'memory_steps': 'MLP-RL: steps the last awarded output stays the target.',
-}
-
-
-def model_params():
-    """ROS parameters for every model hyper-parameter, defaults taken from the model classes."""
-    defaults = {}
-    for cls in (models.MLPARTRL, models.MLPRL, models.PlainMLPLearner):
-        for name, p in inspect.signature(cls).parameters.items():
-            if name in MODEL_DESCRIPTIONS and name not in defaults:
-                defaults[name] = p.default
-    table = []
-    for name, default in defaults.items():
-        if name == 'hidden':
-            default = [int(v) for v in default]
-        elif name == 'max_clusters':
-            default = 0 if default is None else int(default)
-        choices = None
-        if name == 'ebpp':
-            choices = tuple(models.EBPP_VARIANTS)
-        elif name == 'init':
-            choices = ('jitter', 'literal')
-        elif name == 'presynaptic':
-            choices = ('output', 'literal')
-        table.append(Param(name, default, MODEL_DESCRIPTIONS[name], choices=choices,
-                           min=0 if isinstance(default, (int, float)) and
-                           not isinstance(default, bool) else None, read_only=True))
-    return tuple(table)
-
-
-def agent_config(v):
-    """AgentConfig from parameter values (raises ValueError when inconsistent)."""
-    return AgentConfig(
-        features=FeatureConfig(v['target_distance_scale'], v['target_direction']),
-        policy=PolicyConfig(v['obstacle_near'], v['obstacle_far'], v['target_far'],
-                            v['heading_tolerance'], v['back_bearing']),
-        limits=TwistLimits(v['linear_speed'], v['max_angular'], v['control_period']),
-        epsilon=v['epsilon'])
-
-
-def hyper_parameters(v, table):
-    """Model constructor arguments from parameter values."""
-    hyper = {p.name: v[p.name] for p in table}
-    hyper['hidden'] = tuple(int(h) for h in hyper['hidden'])
-    hyper['max_clusters'] = hyper['max_clusters'] or None
-    return hyper
-
 
 def _kv(**values):
     return [KeyValue(key=k, value=str(val)) for k, val in values.items()]

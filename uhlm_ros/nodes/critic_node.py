@@ -17,40 +17,22 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
-from uhlm_ros.navigation.award import AwardConfig, Critic, target_visible
+from uhlm_ros.navigation.award import Critic, target_visible
 from uhlm_ros.navigation.wire import stamp_key
 from uhlm_ros.nodes.common import (episode_event, goal_from_pose_stamped, LATCHED_1, LATCHED_50,
                                    ObservationPairer, pose_from_odometry, RELIABLE_10,
                                    RELIABLE_50)
-from uhlm_ros.nodes.params import declare_all, make_validator, Param
-
-PARAMS = (
-    Param('visibility', 'tiebreak', 'How target visibility enters the award (see msg_docs).',
-          choices=('tiebreak', 'or', 'off')),
-    Param('progress_epsilon', 1e-3, 'Distance change (m) below which a step counts as no move.',
-          min=0.0, max=1.0),
-    Param('visible_margin', 0.5, 'A beam reaching within this of the target sees it (m).',
-          min=0.0, max=10.0),
-    Param('max_step_distance', 2.0, 'A jump longer than this (m) is a reset, not judged.',
-          min=0.0, max=100.0),
-)
-
-
-def _config(values):
-    return AwardConfig(visibility=values['visibility'],
-                       progress_epsilon=values['progress_epsilon'],
-                       visible_margin=values['visible_margin'],
-                       max_step_distance=values['max_step_distance'])
-
+from uhlm_ros.nodes.params import declare_all, make_validator
+from uhlm_ros.params import award_config, CRITIC_PARAMS
 
 class CriticNode(Node):
     """Thin adapter over :class:`uhlm_ros.navigation.award.Critic`."""
 
     def __init__(self, **kwargs):
         super().__init__('critic_node', **kwargs)
-        self._values = declare_all(self, PARAMS)
-        self.critic = Critic(_config(self._values))
-        self.add_on_set_parameters_callback(make_validator(PARAMS, self._rebuild))
+        self._values = declare_all(self, CRITIC_PARAMS)
+        self.critic = Critic(award_config(self._values))
+        self.add_on_set_parameters_callback(make_validator(CRITIC_PARAMS, self._rebuild))
         self.goal = None
         self.start_keys = set()
         self.pairer = ObservationPairer()
@@ -63,7 +45,7 @@ class CriticNode(Node):
 
     def _rebuild(self, changes):
         values = dict(self._values, **changes)
-        self.critic.config = _config(values)
+        self.critic.config = award_config(values)
         self._values = values
 
     def _on_goal(self, msg):

@@ -1,0 +1,210 @@
+"""Every tunable of the learning side in one table per node, free of rclpy.
+
+The nodes declare these as ROS parameters (types from the defaults, descriptions, ranges,
+validation); the headless runner builds the very same objects from the same names, so a
+parameter means the same in both.
+"""
+from dataclasses import dataclass
+import inspect
+import math
+
+from uhlm_ros import models
+from uhlm_ros.navigation.actions import TwistLimits
+from uhlm_ros.navigation.agent import AgentConfig
+from uhlm_ros.navigation.award import AwardConfig
+from uhlm_ros.navigation.features import FeatureConfig
+from uhlm_ros.navigation.learners import LEARNERS
+from uhlm_ros.navigation.policy import PolicyConfig
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter: its type is the type of ``default``."""
+
+    name: str
+    default: object
+    description: str
+    min: float = None
+    max: float = None
+    choices: tuple = None
+    read_only: bool = False
+
+    def descriptor(self):
+        """The rcl_interfaces ParameterDescriptor (imported here: this module is pure)."""
+        from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+        d = ParameterDescriptor(description=self.description, read_only=self.read_only)
+        if isinstance(self.default, bool):
+            pass
+        elif isinstance(self.default, int) and (self.min is not None or self.max is not None):
+            d.integer_range = [IntegerRange(
+                from_value=int(self.min if self.min is not None else -2**62),
+                to_value=int(self.max if self.max is not None else 2**62), step=0)]
+        elif isinstance(self.default, float) and (self.min is not None or self.max is not None):
+            d.floating_point_range = [FloatingPointRange(
+                from_value=float(self.min if self.min is not None else -1e300),
+                to_value=float(self.max if self.max is not None else 1e300), step=0.0)]
+        if self.choices:
+            d.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        return d
+
+    def check(self, value):
+        """A reason why ``value`` is refused, or '' when it is fine."""
+        if isinstance(value, float) and not math.isfinite(value):
+            return '%s must be finite' % self.name
+        if self.min is not None and isinstance(value, (int, float)) and value < self.min:
+            return '%s must be >= %s, got %s' % (self.name, self.min, value)
+        if self.max is not None and isinstance(value, (int, float)) and value > self.max:
+            return '%s must be <= %s, got %s' % (self.name, self.max, value)
+        if self.choices and value not in self.choices:
+            return '%s must be one of %s, got %r' % (self.name, ', '.join(self.choices), value)
+        return ''
+
+
+RUNTIME_PARAMS = (
+    Param('learner', 'mlp_art_rl', 'What acts in the model zone.', choices=LEARNERS,
+          read_only=True),
+    Param('seed', 0, 'Seed of the model initialisation and of exploration.', min=0,
+          read_only=True),
+    Param('model_file', '', 'Learned state (.npz): loaded at start if it exists, saved on a '
+          'period, on ~/save_model and on shutdown. Empty: nothing is saved.', read_only=True),
+    Param('save_period', 30.0, 'Wall seconds between automatic saves (0: only on request and '
+          'at shutdown).', min=0.0, max=86400.0),
+    Param('award_timeout', 1.0, 'Wall seconds to wait for the award of the previous step '
+          'before deciding without it (0: never wait).', min=0.0, max=60.0),
+    Param('input_timeout', 2.0, 'Wall seconds after which scan or odometry count as stale and '
+          'the robot is stopped.', min=0.01, max=600.0),
+    Param('epsilon', 0.0, 'Probability of a seeded random action in the model zone.',
+          min=0.0, max=1.0),
+    Param('target_distance_scale', 10.0, 'Target distance (m) that maps to feature 1.0.',
+          min=1e-3, max=1e4),
+    Param('target_direction', 'relative', 'Direction-to-target feature: relative to the '
+          'heading or in the odom frame.', choices=('relative', 'absolute')),
+    Param('obstacle_near', 0.7, 'Rules act when an obstacle in the front half is nearer (m).',
+          min=0.0, max=100.0),
+    Param('obstacle_far', 1.8, 'Goal seeking needs the front half clear to this distance (m).',
+          min=0.0, max=100.0),
+    Param('target_far', 2.0, 'Goal seeking needs the target farther than this (m).',
+          min=0.0, max=1000.0),
+    Param('heading_tolerance', math.radians(15.0), 'Goal seeking keeps its direction within '
+          'this bearing (rad).', min=0.0, max=math.pi),
+    Param('back_bearing', math.radians(120.0), 'Goal seeking turns 180 degrees beyond this '
+          'bearing (rad).', min=0.0, max=math.pi),
+    Param('linear_speed', 0.5, 'Forward speed while keeping or turning 30 degrees (m/s).',
+          min=1e-3, max=10.0),
+    Param('max_angular', 2.0 * math.pi, 'Angular speed limit (rad/s); slower turns span several '
+          'control periods.', min=1e-3, max=100.0),
+    Param('control_period', 0.5, 'Duration of one command (s); must match the sim.',
+          min=1e-3, max=10.0),
+)
+
+MODEL_DESCRIPTIONS = {
+    'hidden': 'Hidden layer sizes of the MLP.',
+    'rate': 'EBP learning rate r.',
+    'iterations': 'EBP/EBPP iterations per learning call.',
+    'vigilance': 'Initial ART-2 vigilance r (adapted online, section III.B).',
+    'ebpp': 'EBPP variant for punishment (see README).',
+    'k': 'EBPP timidity k.',
+    'sigma': 'EBPP sensitivity sigma (Gaussian variants).',
+    'clip': 'Clip of |d - y| in the clipped reciprocal EBPP variant.',
+    'init': 'Initial weights: jitter (1/n plus seeded jitter) or literal (exactly 1/n).',
+    'jitter': 'Size of the seeded jitter added to 1/n.',
+    'presynaptic': 'x_i in delta_w = a r phi_j x_i: output (standard) or literal (derivative).',
+    'bias': 'Neurons have a bias input.',
+    'max_clusters': 'Cap on ART-2 clusters (0: no cap).',
+    'memory_steps': 'MLP-RL: steps the last awarded output stays the target.',
+}
+
+
+def model_params():
+    """ROS parameters for every model hyper-parameter, defaults taken from the model classes."""
+    defaults = {}
+    for cls in (models.MLPARTRL, models.MLPRL, models.PlainMLPLearner):
+        for name, p in inspect.signature(cls).parameters.items():
+            if name in MODEL_DESCRIPTIONS and name not in defaults:
+                defaults[name] = p.default
+    table = []
+    for name, default in defaults.items():
+        if name == 'hidden':
+            default = [int(v) for v in default]
+        elif name == 'max_clusters':
+            default = 0 if default is None else int(default)
+        choices = None
+        if name == 'ebpp':
+            choices = tuple(models.EBPP_VARIANTS)
+        elif name == 'init':
+            choices = ('jitter', 'literal')
+        elif name == 'presynaptic':
+            choices = ('output', 'literal')
+        table.append(Param(name, default, MODEL_DESCRIPTIONS[name], choices=choices,
+                           min=0 if isinstance(default, (int, float)) and
+                           not isinstance(default, bool) else None, read_only=True))
+    return tuple(table)
+
+
+def agent_config(v):
+    """AgentConfig from parameter values (raises ValueError when inconsistent)."""
+    return AgentConfig(
+        features=FeatureConfig(v['target_distance_scale'], v['target_direction']),
+        policy=PolicyConfig(v['obstacle_near'], v['obstacle_far'], v['target_far'],
+                            v['heading_tolerance'], v['back_bearing']),
+        limits=TwistLimits(v['linear_speed'], v['max_angular'], v['control_period']),
+        epsilon=v['epsilon'])
+
+
+def hyper_parameters(v, table=None):
+    """Model constructor arguments from parameter values."""
+    table = model_params() if table is None else table
+    hyper = {p.name: v[p.name] for p in table}
+    hyper['hidden'] = tuple(int(h) for h in hyper['hidden'])
+    hyper['max_clusters'] = hyper['max_clusters'] or None
+    return hyper
+
+
+CRITIC_PARAMS = (
+    Param('visibility', 'tiebreak', 'How target visibility enters the award (see msg_docs).',
+          choices=('tiebreak', 'or', 'off')),
+    Param('progress_epsilon', 1e-3, 'Distance change (m) below which a step counts as no move.',
+          min=0.0, max=1.0),
+    Param('visible_margin', 0.5, 'A beam reaching within this of the target sees it (m).',
+          min=0.0, max=10.0),
+    Param('max_step_distance', 2.0, 'A jump longer than this (m) is a reset, not judged.',
+          min=0.0, max=100.0),
+)
+
+
+def award_config(values):
+    """AwardConfig from critic parameter values."""
+    return AwardConfig(visibility=values['visibility'],
+                       progress_epsilon=values['progress_epsilon'],
+                       visible_margin=values['visible_margin'],
+                       max_step_distance=values['max_step_distance'])
+
+
+
+
+def controller_params():
+    """The whole controller table: run-time parameters and model hyper-parameters."""
+    return RUNTIME_PARAMS + model_params()
+
+
+def defaults(table):
+    """{name: default} of a parameter table."""
+    return {p.name: p.default for p in table}
+
+
+def check_values(table, values):
+    """Values of ``table`` overridden by ``values``; ValueError names an unknown or bad one."""
+    by_name = {p.name: p for p in table}
+    merged = defaults(table)
+    for name, value in values.items():
+        if name not in by_name:
+            raise ValueError('unknown parameter %r' % (name,))
+        spec = by_name[name]
+        if isinstance(spec.default, float) and isinstance(value, int) and \
+                not isinstance(value, bool):
+            value = float(value)
+        reason = spec.check(value)
+        if reason:
+            raise ValueError(reason)
+        merged[name] = value
+    return merged
