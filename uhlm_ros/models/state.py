@@ -45,6 +45,20 @@ def _registry():
                                        MLPARTRL)}
 
 
+def _encode(value):
+    if isinstance(value, np.ndarray):
+        return {'__ndarray__': value.tolist(), 'dtype': str(value.dtype)}
+    if isinstance(value, np.integer):
+        return int(value)
+    raise TypeError('cannot store %r' % type(value))
+
+
+def _decode(obj):
+    if '__ndarray__' in obj:
+        return np.array(obj['__ndarray__'], dtype=obj['dtype'])
+    return obj
+
+
 def _rng_of(model):
     rng = getattr(model, 'rng_', None)
     if rng is None and hasattr(model, 'mlp_'):
@@ -65,7 +79,7 @@ def save_model(model, path):
     path = os.fspath(path)
     arrays = _to_arrays(model)
     rng = _rng_of(model)
-    arrays['__rng__'] = np.array([json.dumps(rng.bit_generator.state) if rng else ''])
+    arrays['__rng__'] = np.array([json.dumps(rng.bit_generator.state, default=_encode) if rng else ''])
     arrays['__format__'] = np.array(FORMAT)
     arrays['__version__'] = np.array(FORMAT_VERSION)
     teacher = getattr(model, 'teacher_', None)
@@ -126,9 +140,10 @@ def load_model(path):
     if not os.path.isfile(path):
         raise ModelFileError(path, 'no such model file')
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            if not isinstance(npz, np.lib.npyio.NpzFile):
-                raise ModelFileError(path, 'not an .npz archive')
+        npz = np.load(path, allow_pickle=False)
+        if not isinstance(npz, np.lib.npyio.NpzFile):
+            raise ModelFileError(path, 'not an .npz archive')
+        with npz:
             arrays = {key: npz[key] for key in npz.files}
     except ModelFileError:
         raise
@@ -148,7 +163,7 @@ def load_model(path):
     rng = _rng_of(model)
     if rng_json and rng is not None:
         try:
-            state = json.loads(rng_json)
+            state = json.loads(rng_json, object_hook=_decode)
             if state.get('bit_generator') != type(rng.bit_generator).__name__:
                 bit_generator = getattr(np.random, state['bit_generator'])()
                 rng = np.random.Generator(bit_generator)
