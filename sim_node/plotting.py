@@ -1,0 +1,96 @@
+"""Drawing worlds and trajectories to PNG for run reports (matplotlib, Agg; no pyplot state)."""
+import math
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib import patches
+
+from sim_node.worldfile import Circle, load_world, WorldSpec
+
+OBSTACLE_STYLE = dict(facecolor='0.45', edgecolor='0.15', linewidth=1.0, zorder=2)
+AWARD_COLOURS = {1: 'gold', -1: 'orangered'}  # paper: cluster-creation points in yellow
+
+
+def draw_world(ax, spec):
+    """Draw the walls, obstacles, start region and goal of `spec` on a matplotlib Axes."""
+    if not isinstance(spec, WorldSpec):
+        spec = load_world(spec)
+    w, h = spec.size
+    ax.add_patch(patches.Rectangle((0, 0), w, h, fill=False, edgecolor='black', linewidth=2.0,
+                                   zorder=3))
+    for obs in spec.obstacles:
+        if isinstance(obs, Circle):
+            ax.add_patch(patches.Circle(obs.center, obs.radius, **OBSTACLE_STYLE))
+        else:
+            ax.add_patch(patches.Polygon(obs.vertices(), closed=True, **OBSTACLE_STYLE))
+    sx, sy, syaw = spec.start
+    jx, jy, _ = spec.start_jitter
+    if jx > 0 or jy > 0:
+        ax.add_patch(patches.Rectangle((sx - jx, sy - jy), 2 * jx, 2 * jy, fill=False,
+                                       edgecolor='tab:blue', linestyle=':', linewidth=1.0,
+                                       zorder=1))
+    ax.add_patch(patches.Circle((sx, sy), spec.robot_radius, facecolor='none',
+                                edgecolor='tab:blue', linewidth=1.5, zorder=4))
+    ax.plot([sx, sx + 2.5 * spec.robot_radius * math.cos(syaw)],
+            [sy, sy + 2.5 * spec.robot_radius * math.sin(syaw)], color='tab:blue', zorder=4)
+    gx, gy = spec.goal
+    ax.add_patch(patches.Circle((gx, gy), spec.goal_radius, facecolor='tab:green', alpha=0.35,
+                                edgecolor='tab:green', zorder=1))
+    ax.plot([gx], [gy], marker='*', color='tab:green', markersize=12, zorder=4)
+    ax.set_xlim(-0.02 * w, 1.02 * w)
+    ax.set_ylim(-0.02 * h, 1.02 * h)
+    ax.set_aspect('equal')
+    ax.set_xlabel('x (m)')
+    ax.set_ylabel('y (m)')
+
+
+def plot_trajectories(spec, trajectories, path, markers=None, title=None, dpi=100):
+    """Write a PNG of the world with one line per trajectory (N x 2 or N x 3 arrays of x, y[,
+    yaw]) and optional cluster-creation markers [(x, y, award)], award +1 or -1. Returns path."""
+    if not isinstance(spec, WorldSpec):
+        spec = load_world(spec)
+    fig = Figure(figsize=(7, 7))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    draw_world(ax, spec)
+    handles = [Line2D([], [], color='tab:blue', marker='o', fillstyle='none', linestyle='',
+                      label='start'),
+               Line2D([], [], color='tab:green', marker='*', linestyle='', markersize=10,
+                      label='goal')]
+    trajectories = list(trajectories or [])
+    colours = _colours(len(trajectories))
+    for i, traj in enumerate(trajectories):
+        xy = np.asarray(traj, dtype=float)
+        if xy.ndim != 2 or xy.shape[0] == 0 or xy.shape[1] not in (2, 3):
+            raise ValueError('trajectory %d must be an N x 2 or N x 3 array, got shape %s'
+                             % (i, xy.shape))
+        ax.plot(xy[:, 0], xy[:, 1], color=colours[i], linewidth=1.2, zorder=5)
+        ax.plot(xy[0, 0], xy[0, 1], marker='o', color=colours[i], markersize=4, zorder=6)
+        ax.plot(xy[-1, 0], xy[-1, 1], marker='x', color=colours[i], markersize=6, zorder=6)
+    if trajectories:
+        handles.append(Line2D([], [], color=colours[0], label='trajectory (%d)'
+                              % len(trajectories)))
+    if markers:
+        m = np.asarray(markers, dtype=float).reshape(-1, 3)
+        for award, label in ((1, 'new cluster, award +1'), (-1, 'new cluster, award -1')):
+            sel = np.sign(m[:, 2]) == award
+            if sel.any():
+                ax.scatter(m[sel, 0], m[sel, 1], s=70, color=AWARD_COLOURS[award],
+                           edgecolors='black', linewidths=0.8, zorder=7)
+                handles.append(Line2D([], [], marker='o', linestyle='', markersize=8,
+                                      markerfacecolor=AWARD_COLOURS[award],
+                                      markeredgecolor='black', label=label))
+    ax.legend(handles=handles, loc='upper left', fontsize=8, framealpha=0.85)
+    ax.set_title(title if title is not None else spec.name)
+    fig.savefig(path, dpi=dpi, bbox_inches='tight')
+    return path
+
+
+def _colours(n):
+    if n <= 0:
+        return []
+    from matplotlib import colormaps
+    cmap = colormaps['viridis']
+    return [cmap(0.1 + 0.75 * i / max(1, n - 1)) for i in range(n)]

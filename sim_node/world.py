@@ -1,0 +1,485 @@
+"""The simulated robot world: a pymunk space with walls, static obstacles and a disc robot.
+
+Pure core (pymunk + numpy, no rclpy): the ROS node, the critic and the headless experiment runner
+all drive this class directly.
+
+Conventions (REP 103): metres, radians, seconds of *sim* time; yaw counter-clockwise from +x,
+wrapped to [-pi, pi]. The robot is a disc of the world's `robot_radius` driven as a unicycle by
+(linear, angular) velocity.
+
+Motion and collisions. The robot body is a pymunk KINEMATIC circle; pymunk's solver is not used
+for it. Each control period is split into `substeps` sub-periods; in each the robot follows the
+exact unicycle arc, and the chord of that arc is swept with a pymunk capsule query
+(`Space.segment_query_first` with the robot radius). A hit stops the translation at the contact
+(minus a 0.1 mm skin) for that sub-period, rotation is never blocked (a disc turning in place
+cannot collide). Because the whole displacement is swept, the robot never passes through an
+obstacle or a wall at any speed, whatever `substeps` is; `substeps` only sets how closely the
+swept path follows the arc when turning while driving. A command with angular == 0 is swept as
+one straight segment (identical result, faster). Every accepted position is also checked with a
+point query, so the disc never overlaps anything.
+
+Episodes. `World(...)` is built once; `reset()` starts the next episode (the first call starts
+episode 0): the start pose is `start +- start_jitter` (uniform, from the world's seeded
+Generator; a draw that touches an obstacle or lies in the goal is redrawn). An episode ends with
+outcome 'goal' (robot centre within `goal_radius` of the goal, checked continuously along the
+path), 'timeout' (`episode_timeout` sim seconds of steps) or, if `stop_on_collision`,
+'collision'. Sim time (`time`) never goes backwards: it advances by `control_period` per step and
+by one control period per `reset()` after the first, so every observation has a distinct time.
+
+Invalid commands. A NaN or infinite linear or angular velocity makes the whole command (0, 0)
+for that step and sets `StepResult.invalid_command`; out-of-limit values are clamped (and set
+`StepResult.clamped`). Nothing non-finite ever reaches the pose.
+
+Range sensor. `scan()` casts `n_beams` rays from the robot centre at body angles
+`angle_min + i * angle_increment`, angle_min = -pi, angle_increment = 2*pi/n (beam n/2 points
+straight ahead for even n). The robot's own shape is excluded by a ShapeFilter. REP 117: +inf for
+no return within range_max, -inf for a true range below range_min (never with the default
+range_min = 0), never NaN. Optional Gaussian noise (seeded, its own stream) is added to finite
+returns and clipped to [range_min, range_max].
+
+Determinism: the same spec, seed, parameters and sequence of calls give bit-identical results.
+"""
+import math
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+import numpy as np
+import pymunk
+
+from sim_node.worldfile import (  # noqa: F401  (re-exported: the public API lives here)
+    Box, Circle, list_worlds, load_world, parse_world, Polygon, WorldError, WorldSpec)
+
+__all__ = ['World', 'StepResult', 'WorldSpec', 'WorldError', 'Circle', 'Box', 'Polygon',
+           'load_world', 'parse_world', 'list_worlds', 'OUTCOMES']
+
+OUTCOMES = ('goal', 'timeout', 'collision')
+
+_CAT_ROBOT = 0b01
+_CAT_STATIC = 0b10
+_QUERY_FILTER = pymunk.ShapeFilter(mask=pymunk.ShapeFilter.ALL_MASKS() ^ _CAT_ROBOT)
+_SKIN = 1e-4         # m: back-off from a contact, so the next sweep starts clear
+_QUERY_EPS = 1e-6    # m: sweeps use radius + this; accepted positions keep this much clearance
+_START_TRIES = 1000  # jittered-start redraws before falling back to the nominal start
+_MAX_SPEED = 1e3     # m/s or rad/s: limits above this are absurd
+_INF = math.inf
+
+
+@dataclass(frozen=True, slots=True)
+class StepResult:
+    """Outcome of one control period.
+
+    pose: (x, y, yaw) after the step; time: sim time (s) of that pose; collided: the robot hit
+    an obstacle or wall during this step; done: the episode ended at this step; outcome: None,
+    'goal', 'timeout' or 'collision'; steps: steps taken in this episode (this one included);
+    episode: episode number; contact: (x, y) of the first contact point this step, or None;
+    invalid_command: the command had NaN/inf and was replaced by (0, 0); clamped: the command
+    exceeded a velocity limit and was clamped.
+    """
+
+    pose: Tuple[float, float, float]
+    time: float
+    collided: bool
+    done: bool
+    outcome: Optional[str]
+    steps: int
+    episode: int = 0
+    contact: Optional[Tuple[float, float]] = None
+    invalid_command: bool = False
+    clamped: bool = False
+
+
+def _check_number(name, value, low=None, high=None, low_open=True):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError('%s must be a number, got %r' % (name, value))
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError('%s must be finite, got %r' % (name, value))
+    if low is not None and (value <= low if low_open else value < low):
+        raise ValueError('%s must be %s %g, got %g' % (name, '>' if low_open else '>=', low,
+                                                         value))
+    if high is not None and value > high:
+        raise ValueError('%s must be <= %g, got %g' % (name, high, value))
+    return value
+
+
+def _check_int(name, value, low, high):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError('%s must be an integer, got %r' % (name, value))
+    value = int(value)
+    if not low <= value <= high:
+        raise ValueError('%s must be in [%d, %d], got %d' % (name, low, high, value))
+    return value
+
+
+def _wrap(angle):
+    """Angle wrapped to [-pi, pi]."""
+    return math.remainder(angle, 2.0 * math.pi)
+
+
+class World:
+    """A deterministic 2D world for one disc robot; see the module docstring for semantics."""
+
+    def __init__(self, spec, seed=0, n_beams=12, range_max=6.0, range_min=0.0, noise_std=0.0,
+                 control_period=0.5, substeps=10, max_linear=1.0, max_angular=2.0 * math.pi,
+                 episode_timeout=120.0, stop_on_collision=False):
+        if isinstance(spec, str):
+            spec = load_world(spec)
+        if not isinstance(spec, WorldSpec):
+            raise ValueError('spec must be a WorldSpec or a world name/path, got %r' % (spec,))
+        self.spec = spec
+        self.seed = _check_int('seed', seed, 0, 2 ** 63 - 1)
+        self.n_beams = _check_int('n_beams', n_beams, 1, 4096)
+        self.range_max = _check_number('range_max', range_max, 0.0, 1e4)
+        self.range_min = _check_number('range_min', range_min, 0.0, None, low_open=False)
+        if self.range_min >= self.range_max:
+            raise ValueError('range_min (%g) must be < range_max (%g)'
+                             % (self.range_min, self.range_max))
+        self.noise_std = _check_number('noise_std', noise_std, 0.0, 1e3, low_open=False)
+        self.control_period = _check_number('control_period', control_period, 0.0, 60.0)
+        self.substeps = _check_int('substeps', substeps, 1, 10000)
+        self.max_linear = _check_number('max_linear', max_linear, 0.0, _MAX_SPEED)
+        self.max_angular = _check_number('max_angular', max_angular, 0.0, _MAX_SPEED)
+        self.episode_timeout = _check_number('episode_timeout', episode_timeout, 0.0, 1e9)
+        if self.episode_timeout < self.control_period:
+            raise ValueError('episode_timeout (%g) must be >= control_period (%g)'
+                             % (self.episode_timeout, self.control_period))
+        if not isinstance(stop_on_collision, (bool, np.bool_)):
+            raise ValueError('stop_on_collision must be a bool, got %r' % (stop_on_collision,))
+        self.stop_on_collision = bool(stop_on_collision)
+        # Episode length in steps: the first step whose end time reaches episode_timeout.
+        self.max_steps = max(1, int(math.ceil(self.episode_timeout / self.control_period - 1e-9)))
+
+        self.angle_min = -math.pi
+        self.angle_increment = 2.0 * math.pi / self.n_beams
+        self.angle_max = self.angle_min + (self.n_beams - 1) * self.angle_increment
+        offsets = [self.angle_min + i * self.angle_increment for i in range(self.n_beams)]
+        self._beam_dirs = tuple((math.cos(a), math.sin(a)) for a in offsets)
+
+        self._build_space()
+        self._goal = (float(spec.goal[0]), float(spec.goal[1]))
+        self._goal_radius = float(spec.goal_radius)
+        self._tick = 0
+        self._init_episode_state(seed_rngs=True)
+        x, y, yaw = spec.start
+        self._set_pose(float(x), float(y), _wrap(float(yaw)))
+
+    # ---------------------------------------------------------------- construction
+    def _build_space(self):
+        spec = self.spec
+        self.space = pymunk.Space()
+        static = self.space.static_body
+        w, h = spec.size
+        corners = ((0.0, 0.0), (w, 0.0), (w, h), (0.0, h))
+        shapes = [pymunk.Segment(static, corners[i], corners[(i + 1) % 4], 0.0) for i in range(4)]
+        for obs in spec.obstacles:
+            if isinstance(obs, Circle):
+                shapes.append(pymunk.Circle(static, obs.radius, tuple(obs.center)))
+            else:
+                shapes.append(pymunk.Poly(static, list(obs.vertices()), radius=0.0))
+        for shape in shapes:
+            shape.filter = pymunk.ShapeFilter(categories=_CAT_STATIC)
+        self.space.add(*shapes)
+        self._robot_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self._robot_shape = pymunk.Circle(self._robot_body, spec.robot_radius)
+        self._robot_shape.filter = pymunk.ShapeFilter(categories=_CAT_ROBOT)
+        self.space.add(self._robot_body, self._robot_shape)
+        self._sweep_radius = spec.robot_radius + _QUERY_EPS
+
+    def _init_episode_state(self, seed_rngs):
+        if seed_rngs:
+            start_seq, noise_seq = np.random.SeedSequence(self.seed).spawn(2)
+            self._start_rng = np.random.Generator(np.random.PCG64(start_seq))
+            self._noise_rng = np.random.Generator(np.random.PCG64(noise_seq))
+            self._episode = -1
+        self._steps = 0
+        self._collisions = 0
+        self._path_length = 0.0
+        self._done = self._episode < 0
+        self._outcome = None
+        self._velocity = (0.0, 0.0)
+        self._command = (0.0, 0.0)
+        self._last_contact = None
+
+    def _set_pose(self, x, y, yaw):
+        self._x, self._y, self._yaw = x, y, yaw
+        self._robot_body.position = (x, y)
+        self._robot_body.angle = yaw
+        self.space.reindex_shapes_for_body(self._robot_body)
+
+    # ---------------------------------------------------------------- properties
+    @property
+    def pose(self):
+        """(x, y, yaw) of the robot centre."""
+        return (self._x, self._y, self._yaw)
+
+    @property
+    def velocity(self):
+        """(linear, angular) actually achieved in the last step (linear = signed path / period;
+        0 when blocked by an obstacle)."""
+        return self._velocity
+
+    @property
+    def command(self):
+        """(linear, angular) applied in the last step after sanitising and clamping."""
+        return self._command
+
+    @property
+    def time(self):
+        """Sim time (s) since the World was built; never decreases."""
+        return self._tick * self.control_period
+
+    @property
+    def episode_time(self):
+        """Sim time (s) since the current episode started."""
+        return self._steps * self.control_period
+
+    @property
+    def episode(self):
+        """Current episode number (0 for the first; -1 before the first reset())."""
+        return self._episode
+
+    @property
+    def steps(self):
+        """Steps taken in the current episode."""
+        return self._steps
+
+    @property
+    def collisions(self):
+        """Steps with a collision in the current episode."""
+        return self._collisions
+
+    @property
+    def path_length(self):
+        """Distance (m) travelled by the robot centre in the current episode."""
+        return self._path_length
+
+    @property
+    def done(self):
+        """True when the current episode has ended (or none has started): call reset()."""
+        return self._done
+
+    @property
+    def outcome(self):
+        """None while running, else 'goal', 'timeout' or 'collision' for the ended episode."""
+        return self._outcome
+
+    @property
+    def last_contact(self):
+        """(x, y) of the first contact point of the last step, or None."""
+        return self._last_contact
+
+    @property
+    def goal(self):
+        return self._goal
+
+    @property
+    def goal_radius(self):
+        return self._goal_radius
+
+    # ---------------------------------------------------------------- episodes
+    def reset(self):
+        """Start the next episode (episode 0 on the first call); return its start pose."""
+        if self._episode >= 0:
+            self._tick += 1  # the reset takes one control period: observations stay distinct
+        self._episode += 1
+        self._init_episode_state(seed_rngs=False)
+        self._done = False
+        x, y, yaw = self._draw_start()
+        self._set_pose(x, y, yaw)
+        return self.pose
+
+    def restart(self):
+        """Back to the state of a fresh World (episode -1, re-seeded) except that sim time keeps
+        running; call reset() to start episode 0 again."""
+        if self._tick > 0 or self._episode >= 0:
+            self._tick += 1
+        self._init_episode_state(seed_rngs=True)
+        x, y, yaw = self.spec.start
+        self._set_pose(float(x), float(y), _wrap(float(yaw)))
+
+    def _draw_start(self):
+        sx, sy, syaw = self.spec.start
+        jx, jy, jyaw = self.spec.start_jitter
+        for _ in range(_START_TRIES):
+            u = self._start_rng.uniform(-1.0, 1.0, size=3)
+            x, y = sx + jx * float(u[0]), sy + jy * float(u[1])
+            yaw = _wrap(syaw + jyaw * float(u[2]))
+            if self._is_free(x, y, self._sweep_radius + _SKIN) and \
+                    math.hypot(x - self._goal[0], y - self._goal[1]) > self._goal_radius:
+                return x, y, yaw
+        return float(sx), float(sy), _wrap(float(syaw))
+
+    def _is_free(self, x, y, clearance):
+        return self.space.point_query_nearest((x, y), clearance, _QUERY_FILTER) is None
+
+    def set_goal(self, x, y, radius=None):
+        """Move the goal (e.g. a new /goal_pose); it must lie inside the walls and be free."""
+        x = _check_number('goal x', x)
+        y = _check_number('goal y', y)
+        w, h = self.spec.size
+        if not (0.0 < x < w and 0.0 < y < h):
+            raise ValueError('goal (%g, %g) is outside the walls [0, %g] x [0, %g]'
+                             % (x, y, w, h))
+        if not self._is_free(x, y, 0.0):
+            raise ValueError('goal (%g, %g) is inside an obstacle' % (x, y))
+        if radius is not None:
+            self._goal_radius = _check_number('goal radius', radius, 0.0, max(w, h))
+        self._goal = (x, y)
+
+    # ---------------------------------------------------------------- stepping
+    def step(self, linear, angular):
+        """Apply (linear m/s, angular rad/s) for one control period; return a StepResult."""
+        if self._done:
+            raise RuntimeError('no episode running (episode %d, outcome %r): call reset()'
+                               % (self._episode, self._outcome))
+        v, w, invalid, clamped = self._sanitise(linear, angular)
+        self._command = (v, w)
+        period = self.control_period
+        x, y, yaw = self._x, self._y, self._yaw
+        collided = False
+        contact = None
+        outcome = None
+        travelled = 0.0
+        if v == 0.0:
+            yaw += w * period
+            if self._in_goal(x, y):
+                outcome = 'goal'
+        else:
+            n = 1 if w == 0.0 else self.substeps
+            h = period / n
+            # Exact unicycle arc over h: the chord has length v*h*sinc(w*h/2) and points along
+            # the mean heading yaw + w*h/2 (reduces to the straight line when w == 0).
+            half = 0.5 * w * h
+            chord = v * h * (math.sin(half) / half if half != 0.0 else 1.0)
+            for _ in range(n):
+                heading = yaw + half
+                dx, dy = chord * math.cos(heading), chord * math.sin(heading)
+                frac, hit_point = self._sweep(x, y, dx, dy)
+                if hit_point is not None:
+                    collided = True
+                    if contact is None:
+                        contact = hit_point
+                t_goal = self._goal_entry(x, y, dx * frac, dy * frac)
+                if t_goal is not None:
+                    frac *= t_goal
+                    outcome = 'goal'
+                x, y = x + dx * frac, y + dy * frac
+                travelled += abs(chord) * frac
+                yaw += 2.0 * half
+                if outcome is not None:
+                    break
+                if collided and self.stop_on_collision:
+                    outcome = 'collision'
+                    break
+        yaw = _wrap(yaw)
+        self._set_pose(x, y, yaw)
+        self._tick += 1
+        self._steps += 1
+        self._path_length += travelled
+        self._velocity = (math.copysign(travelled / period, v) if travelled else 0.0, w)
+        self._last_contact = contact
+        if collided:
+            self._collisions += 1
+        if outcome is None and self._steps >= self.max_steps:
+            outcome = 'timeout'
+        if outcome is not None:
+            self._done = True
+            self._outcome = outcome
+        return StepResult(pose=(x, y, yaw), time=self._tick * period, collided=collided,
+                          done=outcome is not None, outcome=outcome, steps=self._steps,
+                          episode=self._episode, contact=contact, invalid_command=invalid,
+                          clamped=clamped)
+
+    def _sanitise(self, linear, angular):
+        try:
+            v, w = float(linear), float(angular)
+        except (TypeError, ValueError):
+            return 0.0, 0.0, True, False
+        if not (math.isfinite(v) and math.isfinite(w)):
+            return 0.0, 0.0, True, False
+        vmax, wmax = self.max_linear, self.max_angular
+        clamped = False
+        if v > vmax or v < -vmax:
+            v, clamped = math.copysign(vmax, v), True
+        if w > wmax or w < -wmax:
+            w, clamped = math.copysign(wmax, w), True
+        return v + 0.0, w + 0.0, False, clamped  # + 0.0 turns -0.0 into 0.0
+
+    def _sweep(self, x, y, dx, dy):
+        """Fraction of (dx, dy) the disc at (x, y) can move, and the contact point if it hits."""
+        hit = self.space.segment_query_first((x, y), (x + dx, y + dy), self._sweep_radius,
+                                             _QUERY_FILTER)
+        if hit is None:
+            frac, point = 1.0, None
+        else:
+            length = math.hypot(dx, dy)
+            frac = max(0.0, hit.alpha - _SKIN / length)
+            point = (float(hit.point.x), float(hit.point.y))
+        if frac > 0.0 and not self._is_free(x + dx * frac, y + dy * frac, self._sweep_radius):
+            # Numerically grazing: refuse the move rather than risk an overlap.
+            frac = 0.0
+            if point is None:
+                near = self.space.point_query_nearest((x + dx, y + dy), self._sweep_radius,
+                                                      _QUERY_FILTER)
+                point = (float(near.point.x), float(near.point.y)) if near else (x, y)
+        return frac, point
+
+    def _in_goal(self, x, y):
+        return math.hypot(x - self._goal[0], y - self._goal[1]) <= self._goal_radius
+
+    def _goal_entry(self, x, y, dx, dy):
+        """Smallest t in [0, 1] with (x, y) + t (dx, dy) within the goal radius, or None."""
+        fx, fy = x - self._goal[0], y - self._goal[1]
+        c = fx * fx + fy * fy - self._goal_radius * self._goal_radius
+        if c <= 0.0:
+            return 0.0
+        a = dx * dx + dy * dy
+        b = fx * dx + fy * dy
+        if a == 0.0 or b >= 0.0:
+            return None
+        disc = b * b - a * c
+        if disc < 0.0:
+            return None
+        t = (-b - math.sqrt(disc)) / a
+        return t if t <= 1.0 else None
+
+    # ---------------------------------------------------------------- sensing
+    def scan(self):
+        """Ranges (m) of the n_beams rays from the robot centre; see the module docstring."""
+        x, y, yaw = self._x, self._y, self._yaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        rmax = self.range_max
+        query = self.space.segment_query_first
+        out = np.empty(self.n_beams)
+        for i, (ux, uy) in enumerate(self._beam_dirs):
+            ex, ey = c * ux - s * uy, s * ux + c * uy
+            hit = query((x, y), (x + rmax * ex, y + rmax * ey), 0.0, _QUERY_FILTER)
+            out[i] = hit.alpha * rmax if hit is not None else _INF
+        if self.range_min > 0.0:
+            out[out < self.range_min] = -_INF
+        if self.noise_std > 0.0:
+            finite = np.isfinite(out)
+            noisy = out[finite] + self._noise_rng.normal(0.0, self.noise_std, size=finite.sum())
+            out[finite] = np.clip(noisy, self.range_min, rmax)
+        return out
+
+    def line_of_sight(self, p, q):
+        """True when the segment p-q crosses no obstacle or wall (and neither end is inside one)."""
+        px, py = float(p[0]), float(p[1])
+        qx, qy = float(q[0]), float(q[1])
+        if not all(math.isfinite(v) for v in (px, py, qx, qy)):
+            raise ValueError('line_of_sight needs finite points, got %r, %r' % (p, q))
+        w, h = self.spec.size
+        for vx, vy in ((px, py), (qx, qy)):
+            if not (0.0 <= vx <= w and 0.0 <= vy <= h) or not self._is_free(vx, vy, 0.0):
+                return False
+        return self.space.segment_query_first((px, py), (qx, qy), 0.0, _QUERY_FILTER) is None
+
+    def clearance(self, p, max_distance=None):
+        """Distance (m) from point p to the nearest obstacle or wall surface (negative inside);
+        +inf if nothing is within max_distance (default: the arena diagonal)."""
+        if max_distance is None:
+            max_distance = math.hypot(*self.spec.size)
+        hit = self.space.point_query_nearest((float(p[0]), float(p[1])), float(max_distance),
+                                             _QUERY_FILTER)
+        return _INF if hit is None else float(hit.distance)
