@@ -1,0 +1,170 @@
+"""Episodes in-process, with no DDS: the same world, features, rules, award rule and learners as
+the ROS graph, called in the same order as the lockstep graph calls them.
+
+Per observation k (the sim node publishes scan and odom of step k; the critic judges step k-1;
+the controller learns from that award, then decides step k):
+
+1. ranges and pose pass through :mod:`uhlm_ros.navigation.wire` (float32 ranges, yaw through a
+   quaternion), exactly what the nodes receive over DDS;
+2. the :class:`~uhlm_ros.navigation.award.Critic` judges step k-1 from observation k;
+3. the :class:`~uhlm_ros.navigation.agent.Agent` learns from that award, then decides step k;
+4. the world steps with the command. At the terminal observation the episode's last award is
+   still learned, no command is applied and the next episode starts.
+"""
+from dataclasses import dataclass, field
+import math
+import time
+
+from sim_node.world import load_world, World
+from uhlm_ros.experiments.runlog import RunRecorder
+from uhlm_ros.navigation.agent import Agent
+from uhlm_ros.navigation.award import Critic, target_visible
+from uhlm_ros.navigation.learners import make_learner
+from uhlm_ros.navigation.wire import as_float32, through_odometry
+from uhlm_ros.params import (agent_config, award_config, check_values, controller_params,
+                             CRITIC_PARAMS, hyper_parameters)
+
+# World keyword arguments, named like the sim node's parameters.
+SIM_KEYS = ('n_beams', 'range_max', 'range_min', 'noise_std', 'control_period', 'substeps',
+            'max_linear', 'max_angular', 'episode_timeout', 'stop_on_collision')
+
+
+@dataclass
+class RunConfig:
+    """One run: a world, a learner, a seed and parameter overrides per node (by ROS name)."""
+
+    world: str = 'one_obstacle'
+    episodes: int = 5
+    seed: int = 0
+    learner: str = 'mlp_art_rl'
+    sim: dict = field(default_factory=dict)
+    controller: dict = field(default_factory=dict)
+    critic: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.episodes < 1:
+            raise ValueError('episodes must be >= 1')
+        unknown = set(self.sim) - set(SIM_KEYS)
+        if unknown:
+            raise ValueError('unknown sim parameter(s): %s' % ', '.join(sorted(unknown)))
+
+    def controller_values(self):
+        """Every controller parameter, defaults overridden by this run's choices."""
+        values = dict(self.controller, learner=self.learner, seed=self.seed)
+        # The controller's turn timing must match the sim's control period and limits.
+        if 'control_period' in self.sim:
+            values.setdefault('control_period', float(self.sim['control_period']))
+        if 'max_angular' in self.sim:
+            values.setdefault('max_angular', float(self.sim['max_angular']))
+        return check_values(controller_params(), values)
+
+    def critic_values(self):
+        return check_values(CRITIC_PARAMS, self.critic)
+
+
+class FrozenLearner:
+    """A learner that acts like ``learner`` but learns nothing (the paper's 'learned robot')."""
+
+    learns = False
+
+    def __init__(self, learner):
+        self.inner = learner
+        self.name = learner.name
+
+    def predict(self, x):
+        return self.inner.predict(x)
+
+    def learn(self, x, award, y=None):
+        return None
+
+    @property
+    def n_clusters(self):
+        return self.inner.n_clusters
+
+    @property
+    def vigilance(self):
+        return self.inner.vigilance
+
+
+def build_learner(config):
+    """The learner a controller node with this run's parameters would build."""
+    values = config.controller_values()
+    return make_learner(values['learner'], seed=values['seed'], ignore_unknown=True,
+                        **hyper_parameters(values))
+
+
+def key_of(sim_time):
+    """Stamp key (ns) of an observation at ``sim_time`` seconds."""
+    return int(round(sim_time * 1e9))
+
+
+def run_headless(config, learner=None, recorder=None, progress=None, freeze=False):
+    """Run ``config.episodes`` episodes; return (recorder, learner).
+
+    ``learner`` carries learning over from an earlier run (default: a fresh one);
+    ``freeze`` keeps it from learning; ``progress(episode_row)`` is called per episode.
+    """
+    spec = load_world(config.world)
+    world = World(spec, seed=config.seed, **config.sim)
+    values = config.controller_values()
+    learner = learner if learner is not None else build_learner(config)
+    acting = FrozenLearner(learner) if freeze else learner
+    agent = Agent(acting, agent_config(values), seed=config.seed)
+    critic_cfg = award_config(config.critic_values())
+    critic = Critic(critic_cfg)
+    recorder = recorder if recorder is not None else RunRecorder()
+    # LaserScan metadata travels as float32 too.
+    angle_min, angle_inc, range_min, range_max = (float(v) for v in as_float32(
+        [world.angle_min, world.angle_increment, world.range_min, world.range_max]))
+    for _ in range(config.episodes):
+        wall0 = time.perf_counter()
+        world.reset()
+        agent.end_episode()
+        critic.reset()
+        while True:
+            key = key_of(world.time)
+            pose = through_odometry(world.pose)
+            ranges = as_float32(world.scan())
+            goal = world.goal
+            visible = target_visible(ranges, angle_min, angle_inc, pose, goal,
+                                     critic_cfg.visible_margin)
+            award = critic.observe(key, pose, goal, visible)
+            if award is not None:
+                recorder.award(award.key, award.value)
+                learned = agent.apply_award(award.key, award.value)
+                if learned is not None:
+                    info = learned.info
+                    recorder.learned(learned.key, learned.pose[0], learned.pose[1],
+                                     getattr(info, 'created', False),
+                                     getattr(info, 'cluster_award', 0),
+                                     getattr(info, 'branch', ''))
+            if world.done:
+                recorder.decision(key, world.episode, world.steps, world.time, pose,
+                                  'terminal', -1, 0.0, 0.0, learner.n_clusters,
+                                  learner.vigilance)
+                agent.end_episode()
+                break
+            d = agent.decide(key, ranges, angle_min, angle_inc, range_min, range_max, pose,
+                             goal)
+            recorder.decision(key, world.episode, world.steps, world.time, pose, d.mode,
+                              d.action, d.linear, d.angular, learner.n_clusters,
+                              learner.vigilance)
+            world.step(d.linear, d.angular)
+        recorder.episode_end(world.episode, world.outcome, world.steps, world.episode_time,
+                             world.path_length, world.collisions, goal,
+                             wall_time=time.perf_counter() - wall0,
+                             clusters_total=learner.n_clusters)
+        if progress is not None:
+            progress(recorder.episodes[-1])
+    return recorder, learner
+
+
+def main_summary(recorder):
+    """A one-line text per episode (for printing)."""
+    lines = []
+    for e in recorder.episodes:
+        lines.append('episode %3d  %-9s %4d steps  path %6.2f m (x%.2f)  %d collisions  '
+                     '%d new clusters' % (e.episode, e.outcome, e.steps, e.path_length,
+                                          e.path_ratio if math.isfinite(e.path_ratio) else 0,
+                                          e.collisions, e.clusters_created))
+    return '\n'.join(lines)
