@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from uhlm_ros.models.mlp import EBPP_VARIANTS, ebp_phi, ebpp_phi, MLP
+from uhlm_ros.models.mlp import ebp_phi, ebpp_phi, EBPP_VARIANTS, MLP
 
 
 def sig(z):
@@ -182,7 +182,8 @@ def test_seed_reproducible_and_generator_accepted():
 @pytest.mark.parametrize('kwargs', [
     {'rate': -0.1}, {'sigma': 0.0}, {'sigma': -1}, {'k': 0.0}, {'k': float('nan')},
     {'hidden': (0,)}, {'iterations': 0}, {'init': 'zeros'},
-    {'presynaptic': 'x'}, {'ebpp_variant': 'cubic'}, {'jitter': -1}, {'clip': 0}, {'seed': 'abc'}, {'n_inputs': 0},
+    {'presynaptic': 'x'}, {'ebpp_variant': 'cubic'}, {'jitter': -1}, {'clip': 0},
+    {'seed': 'abc'}, {'n_inputs': 0},
     {'rate': float('inf')},
 ])
 def test_bad_hyper_parameters(kwargs):

@@ -5,7 +5,7 @@ state change) and learn(x, award, y=None) -> StepInfo.
 """
 from uhlm_ros.models.art2 import ART2
 from uhlm_ros.models.common import StepInfo
-from uhlm_ros.models.mlp import EBPP_VARIANTS, MLP, PlainMLPLearner, ebp_phi, ebpp_phi
+from uhlm_ros.models.mlp import ebp_phi, ebpp_phi, EBPP_VARIANTS, MLP, PlainMLPLearner
 from uhlm_ros.models.mlp_art2 import MLPART2
 from uhlm_ros.models.mlp_art_rl import BRANCHES, MLPARTRL
 from uhlm_ros.models.mlp_rl import MLPRL

@@ -41,6 +41,7 @@ class ART2(Teacher):
         self._counts = np.zeros(capacity, dtype=np.int64)
         self._diff = np.empty((capacity, self.n_features))
         self._d2 = np.empty(capacity)
+        self._ones = np.ones(self.n_features)
 
     def _grow(self):
         old_c, old_n = self._centers, self._counts
@@ -78,7 +79,7 @@ class ART2(Teacher):
         # III.A step 4: d_j = sqrt(sum_i (y_i - w_ij)^2), winner = argmin_j d_j
         np.subtract(self._centers[:n], y, out=diff)
         np.multiply(diff, diff, out=diff)
-        np.sum(diff, axis=1, out=d2)
+        np.dot(diff, self._ones, out=d2)
         i = int(d2.argmin())
         return i, math.sqrt(d2[i])
 

@@ -79,7 +79,8 @@ def check_vector(name, value, width):
     arr = np.asarray(value, dtype=np.float64)
     if arr.shape != (width,):
         raise ValueError('%s must have shape (%d,), got %s' % (name, width, arr.shape))
-    if not np.isfinite(arr).all():
+    # fast path: a finite dot product proves all entries finite; else check exactly
+    if not math.isfinite(np.dot(arr, arr)) and not np.isfinite(arr).all():
         raise ValueError('%s contains NaN or inf' % name)
     return arr
 

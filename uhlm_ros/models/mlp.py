@@ -51,12 +51,12 @@ def ebpp_phi(y, d, variant='gaussian-signed', k=1.0, sigma=0.2, clip=0.05):
     diff = np.asarray(d, dtype=np.float64) - y
     deriv = y * (1.0 - y)
     if variant in ('gaussian', 'gaussian-signed'):
-        # III.B EBPP, Gaussian variant: phi_j = k y(1-y) exp(-(d-y)^2 / (2 sigma^2))
-        phi = k * deriv * np.exp(-(diff * diff) / (2.0 * sigma * sigma))
-        if variant == 'gaussian-signed':
-            # not in the paper: times sign(d - y), sign(0) := +1, so that a = -1 repels
-            phi = np.where(diff >= 0.0, phi, -phi)
-        return phi
+        # III.B EBPP, Gaussian variant: phi_j = k y(1-y) exp(-(d-y)^2 / (2 sigma^2));
+        # 'gaussian-signed' (not in the paper) times sign(d - y), sign(0) := +1, so a=-1 repels
+        d = np.broadcast_to(np.asarray(d, dtype=np.float64), np.shape(y))
+        phi = _gaussian_phi(np.atleast_1d(y), np.atleast_1d(d), k, sigma,
+                            variant == 'gaussian-signed')
+        return phi.reshape(np.shape(y))
     if variant == 'reciprocal':
         # III.B EBPP, reciprocal variant: phi_j = k y(1-y) / (d-y); phi_j = k where d_j == y_j
         nonzero = diff != 0.0
@@ -67,18 +67,31 @@ def ebpp_phi(y, d, variant='gaussian-signed', k=1.0, sigma=0.2, clip=0.05):
         # reciprocal variant with |d - y| floored at clip (sign kept, sign(0) := +1)
         sign = np.where(diff >= 0.0, 1.0, -1.0)
         return sign * k * deriv / np.maximum(np.abs(diff), clip)
-    raise ValueError('EBPP variant must be one of %s, got %r' % (', '.join(EBPP_VARIANTS),
-                                                                   variant))
+    raise ValueError('EBPP variant must be one of %s, got %r'
+                     % (', '.join(EBPP_VARIANTS), variant))
 
 
 def _sigmoid_(z):
-    """In-place logistic function on a fresh array (clipped so exp never overflows)."""
-    np.clip(z, -500.0, 500.0, out=z)
-    np.negative(z, out=z)
-    np.exp(z, out=z)
-    z += 1.0
-    np.reciprocal(z, out=z)
+    """In-place logistic function 1 / (1 + exp(-z)) = 0.5 + 0.5 tanh(z / 2) (never overflows)."""
+    z *= 0.5
+    np.tanh(z, out=z)
+    z *= 0.5
+    z += 0.5
     return z
+
+
+def _gaussian_phi(y, d, k, sigma, signed):
+    """Gaussian EBPP phi with few temporaries (same values as ebpp_phi)."""
+    diff = d - y
+    diff += 0.0                                   # -0.0 -> +0.0, so sign(0) is +1
+    phi = diff * diff
+    phi *= -0.5 / (sigma * sigma)
+    np.exp(phi, out=phi)
+    phi *= y
+    phi *= k - k * y
+    if signed:
+        np.copysign(phi, diff, out=phi)
+    return phi
 
 
 class MLP:
@@ -122,7 +135,7 @@ class MLP:
         """Activations of every layer for one checked input vector (acts[0] is x)."""
         acts = [x]
         for w, b in zip(self.weights_, self.biases_):
-            z = x @ w
+            z = np.dot(x, w)
             z += b
             x = _sigmoid_(z)
             acts.append(x)
@@ -130,9 +143,9 @@ class MLP:
 
     def forward(self, x):
         """Outputs for one input vector (n_inputs,) or a batch (m, n_inputs); no state change."""
-        arr, was_1d = check_batch('x', x, self.n_inputs)
-        if was_1d:
-            return self._forward(arr[0])[-1]
+        if np.ndim(x) == 1:
+            return self._forward(check_vector('x', x, self.n_inputs))[-1]
+        arr, _ = check_batch('x', x, self.n_inputs)
         out = arr
         for w, b in zip(self.weights_, self.biases_):
             out = _sigmoid_(out @ w + b)
@@ -149,15 +162,16 @@ class MLP:
             w = self.weights_[layer]
             pre = acts[layer]
             if layer > 0:
-                h = pre
                 # EBP hidden layer: phi_h = h (1 - h) sum_j w_hj phi_j (weights before update)
-                phi_prev = w @ phi
-                phi_prev *= h * (1.0 - h)
+                deriv = 1.0 - pre
+                deriv *= pre
+                phi_prev = np.dot(w, phi)
+                phi_prev *= deriv
                 if literal:
-                    pre = h * (1.0 - h)
+                    pre = deriv
             elif literal:
                 pre = np.ones_like(pre)
-            sphi = scale * phi
+            sphi = phi * scale
             w += np.multiply.outer(pre, sphi)
             if self.bias:
                 self.biases_[layer] += sphi
@@ -191,9 +205,14 @@ class MLP:
         self._ebpp(x, d, self._check_iterations(iterations))
 
     def _ebpp(self, x, d, iterations):
+        variant = self.ebpp_variant
+        gaussian = variant in ('gaussian', 'gaussian-signed')
         for _ in range(iterations):
             acts = self._forward(x)
-            phi = ebpp_phi(acts[-1], d, self.ebpp_variant, self.k, self.sigma, self.clip)
+            if gaussian:
+                phi = _gaussian_phi(acts[-1], d, self.k, self.sigma, variant == 'gaussian-signed')
+            else:
+                phi = ebpp_phi(acts[-1], d, variant, self.k, self.sigma, self.clip)
             # III.B: delta_w = a r phi x with a = -1
             self._backward(acts, phi, -self.rate)
 
@@ -214,7 +233,8 @@ class MLP:
         return {
             'n_inputs': self.n_inputs, 'n_outputs': self.n_outputs, 'hidden': list(self.hidden),
             'rate': self.rate, 'iterations': self.iterations, 'init': self.init,
-            'jitter': self.jitter, 'ebpp_variant': self.ebpp_variant, 'k': self.k, 'sigma': self.sigma,
+            'jitter': self.jitter, 'ebpp_variant': self.ebpp_variant, 'k': self.k,
+            'sigma': self.sigma,
             'clip': self.clip, 'presynaptic': self.presynaptic, 'bias': self.bias,
             'seed': self.seed if isinstance(self.seed, int) else None}
 

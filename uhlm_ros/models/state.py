@@ -79,7 +79,8 @@ def save_model(model, path):
     path = os.fspath(path)
     arrays = _to_arrays(model)
     rng = _rng_of(model)
-    arrays['__rng__'] = np.array([json.dumps(rng.bit_generator.state, default=_encode) if rng else ''])
+    rng_json = json.dumps(rng.bit_generator.state, default=_encode) if rng is not None else ''
+    arrays['__rng__'] = np.array([rng_json])
     arrays['__format__'] = np.array(FORMAT)
     arrays['__version__'] = np.array(FORMAT_VERSION)
     teacher = getattr(model, 'teacher_', None)
@@ -164,7 +165,7 @@ def load_model(path):
     if rng_json and rng is not None:
         try:
             state = json.loads(rng_json, object_hook=_decode)
-            if state.get('bit_generator') != type(rng.bit_generator).__name__:
+            if state.get('bit_generator') != rng.bit_generator.__class__.__name__:
                 bit_generator = getattr(np.random, state['bit_generator'])()
                 rng = np.random.Generator(bit_generator)
                 _set_rng(model, rng)
