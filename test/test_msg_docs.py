@@ -21,6 +21,9 @@ def test_every_parameter_documented_with_its_default(page, table):
     for p in table:
         row = re.search(r'^\| `%s` \|[^\n]*' % re.escape(p.name), text, re.M)
         assert row, '%s: parameter %s is not documented' % (page, p.name)
+        default = '%.6g' % p.default if isinstance(p.default, float) else str(p.default)
+        assert '`%s`' % default in row.group(0), '%s: default of %s is not %s' % (
+            page, p.name, default)
 
 
 @pytest.mark.parametrize('page,topics', [
