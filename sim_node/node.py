@@ -1,0 +1,467 @@
+"""sim_node: the pymunk world (sim_node.world) as a ROS 2 node. Thin adapter; topics, services
+and parameters are documented in msg_docs/sim_node.md.
+
+Lockstep mode (default): after publishing the observation (scan + odom + clock) of step k the
+node waits for the first /cmd_vel received after that publication, applies it for one control
+period, publishes step k + 1, and so on; without a command within lockstep_timeout wall seconds
+it holds the robot still for one period and warns. Realtime mode: a steady wall timer steps every
+control_period / real_time_factor seconds with the latest command, or zero once that command is
+older than cmd_timeout sim seconds.
+"""
+import math
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, PoseStamped, Twist
+from nav_msgs.msg import Odometry
+import numpy as np
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import LaserScan
+from std_srvs.srv import SetBool, Trigger
+
+from sim_node.world import load_world, World, WorldError
+
+RELIABLE_10 = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE)
+CMD_VEL_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_1 = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED_50 = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+ODOM_FRAME = 'odom'
+BASE_FRAME = 'base_link'
+EVENTS = ('start', 'goal', 'timeout', 'collision', 'aborted', 'finished')
+MODES = ('lockstep', 'realtime')
+POLL_PERIOD = 0.002  # wall s: lockstep timeout / startup / resume checks
+WARN_THROTTLE = 5.0  # wall s between repeated warnings of one kind
+INT_MAX = 2 ** 31 - 1
+
+
+def _float(lo, hi):
+    return {'floating_point_range': [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]}
+
+
+def _int(lo, hi):
+    return {'integer_range': [IntegerRange(from_value=lo, to_value=hi, step=1)]}
+
+
+# name -> (default, description, range or constraints). Types follow the defaults.
+PARAMETERS = {
+    'world': ('one_obstacle', 'shipped world name (sim_node/worlds) or path to a world YAML',
+              {'additional_constraints': 'a shipped name or a readable .yaml path'}),
+    'seed': (0, 'seed of start jitter and sensor noise', _int(0, INT_MAX)),
+    'n_beams': (12, 'range beams evenly around the body, beam i at -pi + i*2pi/n',
+                _int(1, 4096)),
+    'range_max': (6.0, 'maximum range (m); no return within it reads +inf', _float(1e-3, 1e4)),
+    'range_min': (0.0, 'minimum range (m); a true range below it reads -inf', _float(0.0, 1e4)),
+    'noise_std': (0.0, 'std dev (m) of seeded Gaussian range noise', _float(0.0, 10.0)),
+    'control_period': (0.5, 'sim seconds per control step', _float(1e-3, 60.0)),
+    'substeps': (10, 'collision-checked sub-steps per control period', _int(1, 1000)),
+    'mode': ('lockstep', 'lockstep (wait for each command) or realtime (steady timer)',
+             {'additional_constraints': 'lockstep | realtime'}),
+    'real_time_factor': (1.0, 'realtime mode: sim seconds per wall second',
+                         _float(1e-2, 1000.0)),
+    'max_linear': (1.0, 'linear velocity limit (m/s); commands are clamped',
+                   _float(1e-3, 1000.0)),
+    'max_angular': (2.0 * math.pi, 'angular velocity limit (rad/s); commands are clamped',
+                    _float(1e-3, 1000.0)),
+    'cmd_timeout': (1.0, 'realtime mode: a command older than this (sim s) stops the robot',
+                    _float(0.0, 1e6)),
+    'lockstep_timeout': (2.0, 'lockstep mode: wall s to wait for a command before holding still',
+                         _float(1e-3, 3600.0)),
+    'episode_timeout': (120.0, 'sim seconds before an episode ends with timeout',
+                        _float(1e-3, 1e9)),
+    'stop_on_collision': (False, 'end the episode (outcome collision) at the first contact', {}),
+    'paused': (False, 'stop stepping (services and parameters still work)', {}),
+    'max_episodes': (0, 'after this many episodes end, publish finished and pause (0: no limit)',
+                     _int(0, INT_MAX)),
+}
+WORLD_PARAMS = ('world', 'seed', 'n_beams', 'range_max', 'range_min', 'noise_std',
+                'control_period', 'substeps', 'max_linear', 'max_angular', 'episode_timeout',
+                'stop_on_collision')
+
+
+def yaw_to_quaternion(yaw):
+    """(x, y, z, w) of a rotation by yaw about +z (REP 103)."""
+    return 0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+
+
+def stamp_from_ns(ns):
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def build_world(values):
+    """A World from a dict of node parameter values (raises WorldError / ValueError)."""
+    if values['mode'] not in MODES:
+        raise ValueError('mode must be lockstep or realtime, got %r' % values['mode'])
+    spec = load_world(values['world'])
+    return World(spec, seed=values['seed'], n_beams=values['n_beams'],
+                 range_max=values['range_max'], range_min=values['range_min'],
+                 noise_std=values['noise_std'], control_period=values['control_period'],
+                 substeps=values['substeps'], max_linear=values['max_linear'],
+                 max_angular=values['max_angular'], episode_timeout=values['episode_timeout'],
+                 stop_on_collision=values['stop_on_collision'])
+
+
+class SimNode(Node):
+    """Publishes /scan /odom /clock /goal_pose /episode /collision; takes /cmd_vel."""
+
+    def __init__(self, **kwargs):
+        super().__init__('sim_node', **kwargs)
+        for name, (default, description, extra) in PARAMETERS.items():
+            self.declare_parameter(name, default,
+                                   ParameterDescriptor(description=description, **extra))
+        values = self._values()
+        self._world = build_world(values)  # an invalid start-up value raises here
+
+        self._scan_pub = self.create_publisher(LaserScan, '/scan', RELIABLE_10)
+        self._odom_pub = self.create_publisher(Odometry, '/odom', RELIABLE_10)
+        self._clock_pub = self.create_publisher(ClockMsg, '/clock', RELIABLE_10)
+        self._goal_pub = self.create_publisher(PoseStamped, '/goal_pose', LATCHED_1)
+        self._episode_pub = self.create_publisher(DiagnosticArray, '/episode', LATCHED_50)
+        self._collision_pub = self.create_publisher(PointStamped, '/collision', RELIABLE_10)
+        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, CMD_VEL_QOS)
+        self.create_service(Trigger, '~/reset', self._on_reset)
+        self.create_service(Trigger, '~/next_episode', self._on_next_episode)
+        self.create_service(SetBool, '~/set_paused', self._on_set_paused)
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._time_offset_ns = 0
+        self._last_obs_ns = None
+        self._cmd = None            # lockstep: first command since the last publication
+        self._cmd_ns = None         # realtime: sim time the latest command arrived
+        self._awaiting = False      # lockstep: an observation waits for its command
+        self._published_wall = 0.0
+        self._terminal = False      # the last observation ended an episode
+        self._running = False       # an episode is in progress (started, not ended)
+        self._episodes_ended = 0
+        self._finished_at = None
+        self._resume_pending = False
+        self._startup = True
+        self._startup_wall = self._wall()
+        self._stale_warned = False
+        self._poll_timer = self.create_timer(POLL_PERIOD, self._on_poll, clock=self._steady)
+        self._rt_timer = None
+        self._configure_timers()
+
+    # ------------------------------------------------------------------ helpers
+    def _values(self):
+        return {name: self.get_parameter(name).value for name in PARAMETERS}
+
+    def _p(self, name):
+        return self.get_parameter(name).value
+
+    def _wall(self):
+        return self._steady.now().nanoseconds * 1e-9
+
+    def _now_ns(self):
+        return self._time_offset_ns + int(round(self._world.time * 1e9))
+
+    @property
+    def world(self):
+        """The World being simulated (read-only use, e.g. by tests)."""
+        return self._world
+
+    def _configure_timers(self):
+        if self._rt_timer is not None:
+            self.destroy_timer(self._rt_timer)
+            self._rt_timer = None
+        if self._p('mode') == 'realtime':
+            period = self._p('control_period') / self._p('real_time_factor')
+            self._rt_timer = self.create_timer(period, self._on_realtime_tick, clock=self._steady)
+
+    # ------------------------------------------------------------------ publishing
+    def _publish_obs(self):
+        """Scan, odom and clock of the current state, all with the same sim-time stamp."""
+        world = self._world
+        ns = self._now_ns()
+        stamp = stamp_from_ns(ns)
+        x, y, yaw = world.pose
+        ranges = world.scan()
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)) \
+                or np.isnan(ranges).any():
+            self.get_logger().error('non-finite state %r; observation not published'
+                                    % ((x, y, yaw),))
+            return
+        self._clock_pub.publish(ClockMsg(clock=stamp))
+        scan = LaserScan()
+        scan.header.stamp = stamp
+        scan.header.frame_id = BASE_FRAME
+        scan.angle_min = world.angle_min
+        scan.angle_max = world.angle_max
+        scan.angle_increment = world.angle_increment
+        scan.time_increment = 0.0
+        scan.scan_time = world.control_period
+        scan.range_min = world.range_min
+        scan.range_max = world.range_max
+        scan.ranges = ranges.astype(np.float32).tolist()
+        self._scan_pub.publish(scan)
+        odom = Odometry()
+        odom.header.stamp = stamp
+        odom.header.frame_id = ODOM_FRAME
+        odom.child_frame_id = BASE_FRAME
+        odom.pose.pose.position.x = x
+        odom.pose.pose.position.y = y
+        q = odom.pose.pose.orientation
+        q.x, q.y, q.z, q.w = yaw_to_quaternion(yaw)
+        v, w = world.velocity
+        odom.twist.twist.linear.x = v
+        odom.twist.twist.angular.z = w
+        self._odom_pub.publish(odom)
+        self._last_obs_ns = ns
+        self._cmd = None
+        self._awaiting = self._p('mode') == 'lockstep'
+        self._published_wall = self._wall()
+
+    def _publish_goal(self):
+        msg = PoseStamped()
+        msg.header.stamp = stamp_from_ns(self._now_ns())
+        msg.header.frame_id = ODOM_FRAME
+        msg.pose.position.x, msg.pose.position.y = self._world.goal
+        msg.pose.orientation.w = 1.0
+        self._goal_pub.publish(msg)
+
+    def _publish_event(self, event, ns):
+        world = self._world
+        x, y, yaw = world.pose
+        status = DiagnosticStatus()
+        status.name = 'episode'
+        status.hardware_id = 'sim_node'
+        status.message = event
+        status.level = (DiagnosticStatus.OK if event in ('start', 'goal', 'finished')
+                        else DiagnosticStatus.WARN)
+        values = {
+            'episode': str(world.episode), 'event': event, 'steps': str(world.steps),
+            'sim_time': '%.9f' % (ns * 1e-9), 'collisions': str(world.collisions),
+            'path_length': repr(float(world.path_length)), 'x': repr(x), 'y': repr(y),
+            'yaw': repr(yaw), 'world': world.spec.name,
+            'episodes_ended': str(self._episodes_ended),
+        }
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray()
+        msg.header.stamp = stamp_from_ns(ns)
+        msg.status = [status]
+        self._episode_pub.publish(msg)
+
+    # ------------------------------------------------------------------ episode flow
+    def _start_episode(self):
+        """Reset the world to the next episode; publish goal, 'start' and the first obs."""
+        self._world.reset()
+        self._terminal = False
+        self._running = True
+        self._publish_goal()
+        self._publish_event('start', self._now_ns())
+        self._publish_obs()
+
+    def _end_running(self, event):
+        """End the running episode early (aborted); no-op if none is running."""
+        if self._running:
+            self._running = False
+            self._episodes_ended += 1
+            self._publish_event(event, self._last_obs_ns if self._last_obs_ns is not None
+                                else self._now_ns())
+
+    def _next_or_finish(self):
+        limit = self._p('max_episodes')
+        if limit > 0 and self._episodes_ended >= limit \
+                and self._finished_at != self._episodes_ended:
+            self._finished_at = self._episodes_ended
+            self._publish_event('finished', self._last_obs_ns)
+            self._resume_pending = True
+            self._awaiting = False
+            self.set_parameters([Parameter('paused', Parameter.Type.BOOL, True)])
+            self.get_logger().info('%d episodes done: finished, paused' % self._episodes_ended)
+            return
+        self._start_episode()
+
+    def _step(self, linear, angular):
+        """Apply one command for one control period and publish what happened."""
+        if self._terminal:          # the command answered a terminal observation: discard it
+            self._terminal = False
+            self._next_or_finish()
+            return
+        result = self._world.step(linear, angular)
+        if result.clamped:
+            self.get_logger().warn('cmd_vel (%g, %g) beyond limits (%g m/s, %g rad/s): clamped'
+                                   % (linear, angular, self._world.max_linear,
+                                      self._world.max_angular),
+                                   throttle_duration_sec=WARN_THROTTLE)
+        ns = self._now_ns()
+        if result.collided and result.contact is not None:
+            msg = PointStamped()
+            msg.header.stamp = stamp_from_ns(ns)
+            msg.header.frame_id = ODOM_FRAME
+            msg.point.x, msg.point.y = result.contact
+            self._collision_pub.publish(msg)
+        if result.done:
+            self._running = False
+            self._terminal = True
+            self._episodes_ended += 1
+            self._publish_event(result.outcome, ns)
+        self._publish_obs()
+
+    def _begin(self):
+        self._startup = False
+        self._start_episode()
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_cmd_vel(self, msg):
+        v, w = float(msg.linear.x), float(msg.angular.z)
+        if not (math.isfinite(v) and math.isfinite(w)):
+            self.get_logger().warn('cmd_vel with NaN/inf (%r, %r): treated as zero' % (v, w),
+                                   throttle_duration_sec=WARN_THROTTLE)
+            v = w = 0.0
+        if self._p('mode') == 'lockstep':
+            if self._awaiting and self._cmd is None:
+                self._cmd = (v, w)
+                if not self._p('paused'):
+                    self._awaiting = False
+                    self._step(v, w)
+        else:
+            self._cmd = (v, w)
+            self._cmd_ns = self._now_ns()
+            self._stale_warned = False
+
+    def _on_poll(self):
+        if self._p('paused'):
+            return
+        if self._startup:
+            lockstep = self._p('mode') == 'lockstep'
+            ready = (self.count_subscribers('/scan') > 0
+                     and self.count_publishers('/cmd_vel') > 0)
+            if not lockstep or ready or \
+                    self._wall() - self._startup_wall > self._p('lockstep_timeout'):
+                self._begin()
+            return
+        if self._resume_pending:
+            self._resume_pending = False
+            self._start_episode()
+            return
+        if self._p('mode') != 'lockstep' or not self._awaiting:
+            return
+        if self._cmd is not None:   # arrived while paused
+            self._awaiting = False
+            self._step(*self._cmd)
+        elif self._wall() - self._published_wall > self._p('lockstep_timeout'):
+            self.get_logger().warn('no cmd_vel within lockstep_timeout %.3g s: holding still'
+                                   % self._p('lockstep_timeout'),
+                                   throttle_duration_sec=WARN_THROTTLE)
+            self._awaiting = False
+            self._step(0.0, 0.0)
+
+    def _on_realtime_tick(self):
+        if self._p('paused') or self._startup or self._resume_pending:
+            return
+        v, w = 0.0, 0.0
+        if self._cmd is not None:
+            age = (self._now_ns() - self._cmd_ns) * 1e-9
+            if age <= self._p('cmd_timeout'):
+                v, w = self._cmd
+            elif not self._stale_warned:
+                self._stale_warned = True
+                self.get_logger().info('cmd_vel older than cmd_timeout: stopping the robot')
+        self._step(v, w)
+
+    def _on_reset(self, request, response):
+        self._restart(self._world)
+        response.success = True
+        response.message = 'restarted at episode 0 (seed %d)' % self._world.seed
+        return response
+
+    def _restart(self, world):
+        """End the running episode as aborted and start episode 0 of `world` afresh."""
+        self._end_running('aborted')
+        if world is self._world:
+            world.restart()
+        else:
+            last = self._last_obs_ns if self._last_obs_ns is not None else -1
+            self._time_offset_ns = max(0, last + int(round(world.control_period * 1e9)))
+            self._world = world
+        self._episodes_ended = 0
+        self._finished_at = None
+        self._resume_pending = False
+        self._terminal = False
+        self._cmd = None
+        if self._startup:
+            self._startup = False
+        self._start_episode()
+
+    def _on_next_episode(self, request, response):
+        if self._startup:
+            self._begin()
+        else:
+            self._end_running('aborted')
+            self._terminal = False
+            self._resume_pending = False
+            self._next_or_finish()
+        response.success = True
+        response.message = 'episode %d' % self._world.episode
+        return response
+
+    def _on_set_paused(self, request, response):
+        result = self.set_parameters([Parameter('paused', Parameter.Type.BOOL,
+                                                bool(request.data))])[0]
+        response.success = result.successful
+        response.message = 'paused' if request.data else 'running'
+        return response
+
+    def _validate_parameters(self, params):
+        changes = {p.name: p.value for p in params}
+        if 'mode' in changes and changes['mode'] not in MODES:
+            return SetParametersResult(successful=False,
+                                       reason='mode must be lockstep or realtime, got %r'
+                                       % (changes['mode'],))
+        if any(name in WORLD_PARAMS for name in changes):
+            values = self._values()
+            values.update(changes)
+            try:
+                build_world(values)
+            except (WorldError, ValueError, TypeError) as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params):
+        names = {p.name for p in params}
+        if names & set(WORLD_PARAMS):
+            world = build_world(self._values())
+            self.get_logger().info('world parameters changed: restarting %s at episode 0'
+                                   % world.spec.name)
+            self._restart(world)
+        if names & {'mode', 'control_period', 'real_time_factor'}:
+            self._configure_timers()
+            if 'mode' in names:
+                self._awaiting = self._p('mode') == 'lockstep' and not self._terminal \
+                    and self._last_obs_ns is not None
+                self._cmd = None
+        if 'paused' in names and not self._p('paused'):
+            self._published_wall = self._wall()   # the lockstep timeout restarts
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = SimNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,258 @@
+"""SimNode in-process on an isolated Context: topics, lockstep, NaN commands, services, params."""
+import math
+
+import pytest
+
+pytest.importorskip('rclpy')
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import PointStamped, PoseStamped, Twist  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import qos_profile_sensor_data  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import LaserScan  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from sim_node.node import LATCHED_1, LATCHED_50, SimNode  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+
+def ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def yaw_of(odom):
+    q = odom.pose.pose.orientation
+    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+
+
+class Probe(Node):
+    """Test helper: records everything the sim publishes and sends commands."""
+
+    def __init__(self, context):
+        super().__init__('sim_probe', context=context)
+        self.scans, self.odoms, self.clocks, self.events, self.collisions, self.goals = \
+            [], [], [], [], [], []
+        self.create_subscription(LaserScan, '/scan', self.scans.append, qos_profile_sensor_data)
+        self.create_subscription(Odometry, '/odom', self.odoms.append, 10)
+        self.create_subscription(Clock, '/clock', self.clocks.append, 10)
+        self.create_subscription(DiagnosticArray, '/episode', self.events.append, LATCHED_50)
+        self.create_subscription(PointStamped, '/collision', self.collisions.append, 10)
+        self.create_subscription(PoseStamped, '/goal_pose', self.goals.append, LATCHED_1)
+        self.cmd = self.create_publisher(Twist, '/cmd_vel', 1)
+
+    def send(self, linear, angular=0.0):
+        msg = Twist()
+        msg.linear.x, msg.angular.z = float(linear), float(angular)
+        self.cmd.publish(msg)
+
+    def event_names(self):
+        return [e.status[0].message for e in self.events]
+
+    def event_values(self, i):
+        return {kv.key: kv.value for kv in self.events[i].status[0].values}
+
+
+@pytest.fixture
+def make_graph(ros_context, spin):
+    ctx, executor = ros_context
+
+    def make(**params):
+        overrides = [Parameter(k, value=v) for k, v in params.items()]
+        sim = SimNode(context=ctx, parameter_overrides=overrides)
+        probe = Probe(ctx)
+        executor.add_node(sim)
+        executor.add_node(probe)
+        assert spin(executor, lambda: len(probe.scans) >= 1 and len(probe.odoms) >= 1, 10.0)
+        return sim, probe
+
+    def run(cond, timeout=5.0):
+        return spin(executor, cond, timeout)
+
+    return make, run
+
+
+def call(run, node, srv_type, name, request):
+    client = node.create_client(srv_type, name)
+    assert run(client.service_is_ready, 5.0)
+    future = client.call_async(request)
+    assert run(future.done, 5.0)
+    return future.result()
+
+
+def test_scan_metadata_and_matching_stamps(make_graph):
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=30.0)
+    scan, odom = probe.scans[0], probe.odoms[0]
+    assert scan.header.frame_id == 'base_link'
+    assert len(scan.ranges) == 12
+    assert scan.angle_min == pytest.approx(-math.pi)
+    assert scan.angle_increment == pytest.approx(2 * math.pi / 12)
+    assert scan.angle_max == pytest.approx(-math.pi + 11 * 2 * math.pi / 12)
+    assert scan.range_min == 0.0 and scan.range_max == pytest.approx(6.0)
+    assert scan.scan_time == pytest.approx(0.5)
+    assert all(not math.isnan(r) for r in scan.ranges)
+    assert all(math.isinf(r) or scan.range_min <= r <= scan.range_max for r in scan.ranges)
+    assert odom.header.frame_id == 'odom' and odom.child_frame_id == 'base_link'
+    assert ns(scan.header.stamp) == ns(odom.header.stamp)
+    assert run(lambda: probe.clocks and probe.goals and probe.events)
+    assert ns(probe.clocks[-1].clock) == ns(scan.header.stamp)
+    assert probe.goals[-1].header.frame_id == 'odom'
+    assert (probe.goals[-1].pose.position.x, probe.goals[-1].pose.position.y) == (18.0, 18.0)
+    assert probe.event_names() == ['start']
+    values = probe.event_values(0)
+    assert values['episode'] == '0' and values['event'] == 'start'
+    assert set(values) >= {'episode', 'event', 'steps', 'sim_time', 'collisions',
+                           'path_length', 'x', 'y', 'yaw'}
+    assert ns(probe.events[0].header.stamp) == ns(scan.header.stamp)
+    x, y = odom.pose.pose.position.x, odom.pose.pose.position.y
+    assert (x, y) == pytest.approx(sim.world.pose[:2])
+
+
+def test_lockstep_one_step_per_command_and_twist_moves_robot(make_graph):
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=30.0, world='one_obstacle')
+    assert not run(lambda: len(probe.scans) > 1, 0.3)        # waits for a command
+    odom0 = probe.odoms[-1]
+    x0, y0, yaw0 = odom0.pose.pose.position.x, odom0.pose.pose.position.y, yaw_of(odom0)
+    for k in range(1, 4):
+        probe.send(1.0, 0.0)
+        assert run(lambda: len(probe.scans) == k + 1 and len(probe.odoms) == k + 1)
+        assert not run(lambda: len(probe.scans) > k + 1, 0.1)  # exactly one step
+    odom = probe.odoms[-1]
+    moved = math.hypot(odom.pose.pose.position.x - x0, odom.pose.pose.position.y - y0)
+    assert moved == pytest.approx(1.5, abs=1e-6)              # 3 x 1.0 m/s x 0.5 s
+    assert yaw_of(odom) == pytest.approx(yaw0, abs=1e-6)
+    assert odom.twist.twist.linear.x == pytest.approx(1.0)
+    stamps = [ns(s.header.stamp) for s in probe.scans]
+    assert stamps == [stamps[0] + k * 500_000_000 for k in range(4)]
+    assert [ns(o.header.stamp) for o in probe.odoms] == stamps
+    assert run(lambda: len(probe.clocks) == 4)
+    assert [ns(c.clock) for c in probe.clocks] == stamps      # /clock advances with the steps
+    probe.send(0.0, math.pi)                                  # in-place quarter turn
+    assert run(lambda: len(probe.odoms) == 5)
+    assert yaw_of(probe.odoms[-1]) == pytest.approx(math.remainder(yaw0 + math.pi / 2,
+                                                                   2 * math.pi), abs=1e-6)
+
+
+def test_nan_and_absurd_commands(make_graph):
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=30.0)
+    before = sim.world.pose
+    probe.send(math.nan, 1.0)
+    assert run(lambda: len(probe.odoms) == 2)
+    after = probe.odoms[-1].pose.pose
+    assert (after.position.x, after.position.y) == pytest.approx(before[:2])
+    assert sim.world.pose == before
+    probe.send(math.inf, -math.inf)
+    assert run(lambda: len(probe.odoms) == 3)
+    assert sim.world.pose == before
+    probe.send(1e9, 1e9)                                       # clamped to the limits
+    assert run(lambda: len(probe.odoms) == 4)
+    assert sim.world.command == (1.0, 2 * math.pi)
+    for msg in probe.odoms + probe.scans:
+        vals = ([msg.pose.pose.position.x, msg.pose.pose.position.y, yaw_of(msg)]
+                if isinstance(msg, Odometry) else list(msg.ranges))
+        assert not any(math.isnan(v) for v in vals)
+
+
+def test_lockstep_timeout_holds_still(make_graph):
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=0.1)
+    assert run(lambda: len(probe.scans) >= 4, 5.0)             # keeps going without commands
+    xs = [(o.pose.pose.position.x, o.pose.pose.position.y) for o in probe.odoms]
+    assert all(p == xs[0] for p in xs)
+    assert len({ns(s.header.stamp) for s in probe.scans}) == len(probe.scans)
+
+
+def test_episode_end_discards_answer_then_starts_next(make_graph):
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=30.0, episode_timeout=1.0, max_episodes=2)
+    probe.send(0.5)
+    assert run(lambda: len(probe.odoms) == 2)
+    probe.send(0.5)                                            # step 2 of 2: timeout
+    assert run(lambda: len(probe.odoms) == 3 and 'timeout' in probe.event_names())
+    terminal = probe.odoms[-1]
+    timeout_event = probe.events[probe.event_names().index('timeout')]
+    assert ns(timeout_event.header.stamp) == ns(terminal.header.stamp)
+    assert timeout_event.status[0].level == timeout_event.status[0].WARN
+    probe.send(1.0)                                            # answers the terminal obs
+    assert run(lambda: len(probe.odoms) == 4 and probe.event_names().count('start') == 2)
+    first = probe.odoms[-1]
+    assert ns(first.header.stamp) > ns(terminal.header.stamp)
+    start = probe.events[-1]
+    assert start.status[0].message == 'start'
+    assert {kv.key: kv.value for kv in start.status[0].values}['episode'] == '1'
+    assert ns(start.header.stamp) == ns(first.header.stamp)
+    assert sim.world.steps == 0                                # the answer was discarded
+    probe.send(0.0)
+    probe_count = len(probe.odoms)
+    assert run(lambda: len(probe.odoms) == probe_count + 1)
+    probe.send(0.0)
+    assert run(lambda: probe.event_names().count('timeout') == 2)
+    probe.send(0.0)                                            # answers the 2nd terminal obs
+    assert run(lambda: 'finished' in probe.event_names())
+    assert sim.get_parameter('paused').value is True
+    n = len(probe.odoms)
+    probe.send(1.0)
+    assert not run(lambda: len(probe.odoms) > n, 0.3)          # paused after max_episodes
+
+
+def test_services_next_episode_reset_pause(make_graph):
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=30.0, seed=3)
+    start0 = sim.world.pose
+    probe.send(1.0)
+    assert run(lambda: len(probe.odoms) == 2)
+    res = call(run, probe, Trigger, '/sim_node/next_episode', Trigger.Request())
+    assert res.success
+    assert run(lambda: probe.event_names() == ['start', 'aborted', 'start'])
+    assert probe.event_values(1)['episode'] == '0' and probe.event_values(2)['episode'] == '1'
+    assert sim.world.episode == 1 and sim.world.pose != start0
+    res = call(run, probe, Trigger, '/sim_node/reset', Trigger.Request())
+    assert res.success and sim.world.episode == 0 and sim.world.pose == start0
+    assert run(lambda: probe.event_names()[-2:] == ['aborted', 'start'])
+    res = call(run, probe, SetBool, '/sim_node/set_paused', SetBool.Request(data=True))
+    assert res.success and sim.get_parameter('paused').value is True
+    n = len(probe.odoms)
+    probe.send(1.0)
+    assert not run(lambda: len(probe.odoms) > n, 0.2)
+    call(run, probe, SetBool, '/sim_node/set_paused', SetBool.Request(data=False))
+    assert run(lambda: len(probe.odoms) == n + 1)             # the stored command is applied
+    stamps = [ns(o.header.stamp) for o in probe.odoms]
+    assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)
+
+
+def test_invalid_parameters_refused_node_keeps_running(make_graph):
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=30.0)
+    for name, value in [('world', 'no_such_world'), ('n_beams', 0), ('range_max', -1.0),
+                        ('mode', 'fast'), ('range_min', 10.0), ('episode_timeout', 0.01)]:
+        result = sim.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful, name
+        assert result.reason, name
+    assert sim.get_parameter('world').value == 'one_obstacle'
+    probe.send(1.0)
+    assert run(lambda: len(probe.odoms) == 2)
+    result = sim.set_parameters([Parameter('world', value='corridor')])[0]
+    assert result.successful
+    assert run(lambda: probe.event_names()[-1] == 'start' and len(probe.odoms) >= 3)
+    assert sim.world.spec.name == 'corridor'
+    stamps = [ns(o.header.stamp) for o in probe.odoms]
+    assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)  # time never rewinds
+
+
+def test_realtime_mode_steps_on_timer_and_stops_stale_commands(make_graph):
+    make, run = make_graph
+    sim, probe = make(mode='realtime', real_time_factor=50.0, cmd_timeout=0.5)
+    probe.send(1.0)
+    assert run(lambda: len(probe.odoms) >= 15, 5.0)
+    xs = [o.pose.pose.position.x for o in probe.odoms]
+    assert xs[-1] > xs[0]                                       # moved, then went stale
+    assert probe.odoms[-1].twist.twist.linear.x == 0.0
+    assert run(lambda: len(probe.clocks) >= 15)
+    clocks = [ns(c.clock) for c in probe.clocks]
+    assert clocks == sorted(clocks) and clocks[-1] > clocks[0]
