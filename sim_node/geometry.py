@@ -95,8 +95,8 @@ def _distance_field(X, Y, obs):
 
 
 def grid_path_length(spec, resolution=0.05, start=None, goal=None):
-    """Length (m) of the shortest 4-connected (Manhattan) grid path for the robot disc from start to within
-    the goal radius of the goal, over free space inflated by the robot radius; None if none."""
+    """Length (m) of the shortest 4-connected (Manhattan) grid path of the robot disc from the
+    start to within the goal radius, over free space inflated by the robot radius; None if none."""
     occ = occupancy_grid(spec, resolution)
     ny, nx = occ.shape
     sx, sy = (spec.start[:2] if start is None else start[:2])

@@ -9,6 +9,7 @@ control_period / real_time_factor seconds with the latest command, or zero once 
 older than cmd_timeout sim seconds.
 """
 import math
+import sys
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -453,7 +454,12 @@ class SimNode(Node):
 
 def main(args=None):
     rclpy.init(args=args)
-    node = SimNode()
+    try:
+        node = SimNode()
+    except (WorldError, ValueError) as exc:   # an invalid start-up parameter
+        print('sim_node: %s' % exc, file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(2)
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

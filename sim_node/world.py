@@ -464,7 +464,7 @@ class World:
         return out
 
     def line_of_sight(self, p, q):
-        """True when the segment p-q crosses no obstacle or wall (and neither end is inside one)."""
+        """True when the segment p-q crosses no obstacle or wall and neither end is inside one."""
         px, py = float(p[0]), float(p[1])
         qx, qy = float(q[0]), float(q[1])
         if not all(math.isfinite(v) for v in (px, py, qx, qy)):

@@ -52,6 +52,11 @@ class Probe(Node):
     def event_names(self):
         return [e.status[0].message for e in self.events]
 
+    def __repr__(self):
+        return 'Probe(events=%r, odom stamps=%r)' % (
+            [(e.status[0].message, ns(e.header.stamp)) for e in self.events],
+            [ns(o.header.stamp) for o in self.odoms])
+
     def event_values(self, i):
         return {kv.key: kv.value for kv in self.events[i].status[0].values}
 
@@ -59,11 +64,13 @@ class Probe(Node):
 @pytest.fixture
 def make_graph(ros_context, spin):
     ctx, executor = ros_context
+    nodes = []
 
     def make(**params):
         overrides = [Parameter(k, value=v) for k, v in params.items()]
         sim = SimNode(context=ctx, parameter_overrides=overrides)
         probe = Probe(ctx)
+        nodes.extend([sim, probe])
         executor.add_node(sim)
         executor.add_node(probe)
         assert spin(executor, lambda: len(probe.scans) >= 1 and len(probe.odoms) >= 1, 10.0)
@@ -72,7 +79,12 @@ def make_graph(ros_context, spin):
     def run(cond, timeout=5.0):
         return spin(executor, cond, timeout)
 
-    return make, run
+    yield make, run
+    # Destroy the nodes here: Executor.shutdown() forgets its nodes, so the conftest teardown
+    # would leave them (and their transient-local /episode history) alive for the next test.
+    for node in nodes:
+        executor.remove_node(node)
+        node.destroy_node()
 
 
 def call(run, node, srv_type, name, request):
@@ -180,11 +192,11 @@ def test_episode_end_discards_answer_then_starts_next(make_graph):
     assert ns(timeout_event.header.stamp) == ns(terminal.header.stamp)
     assert timeout_event.status[0].level == timeout_event.status[0].WARN
     probe.send(1.0)                                            # answers the terminal obs
-    assert run(lambda: len(probe.odoms) == 4 and probe.event_names().count('start') == 2)
+    assert run(lambda: len(probe.odoms) == 4 and probe.event_names().count('start') == 2), probe
     first = probe.odoms[-1]
     assert ns(first.header.stamp) > ns(terminal.header.stamp)
     start = probe.events[-1]
-    assert start.status[0].message == 'start'
+    assert start.status[0].message == 'start', probe
     assert {kv.key: kv.value for kv in start.status[0].values}['episode'] == '1'
     assert ns(start.header.stamp) == ns(first.header.stamp)
     assert sim.world.steps == 0                                # the answer was discarded
@@ -209,7 +221,7 @@ def test_services_next_episode_reset_pause(make_graph):
     assert run(lambda: len(probe.odoms) == 2)
     res = call(run, probe, Trigger, '/sim_node/next_episode', Trigger.Request())
     assert res.success
-    assert run(lambda: probe.event_names() == ['start', 'aborted', 'start'])
+    assert run(lambda: probe.event_names() == ['start', 'aborted', 'start']), probe
     assert probe.event_values(1)['episode'] == '0' and probe.event_values(2)['episode'] == '1'
     assert sim.world.episode == 1 and sim.world.pose != start0
     res = call(run, probe, Trigger, '/sim_node/reset', Trigger.Request())
