@@ -1,0 +1,123 @@
+"""Baselines behave as specified: Q-learning learns, rules never learns, random is a seeded
+floor, the literal plain MLP learns nothing, the improved variants differ where documented."""
+import numpy as np
+import pytest
+
+from uhlm_ros.experiments.headless import RunConfig, run_headless
+from uhlm_ros.navigation.actions import select_action
+from uhlm_ros.navigation.learners import make_learner, QLearner
+
+
+def _x(bearing=0.5, obstacle=1.0, distance=0.5):
+    x = np.full(15, obstacle)
+    x[12], x[13], x[14] = distance, bearing, 0.5
+    return x
+
+
+def _bandit(learner, steps, seed):
+    """A synthetic task: the awarded action depends on the bearing (1 if left, else 2)."""
+    rng = np.random.default_rng(seed)
+    correct = []
+    for _ in range(steps):
+        bearing = float(rng.uniform(0.05, 0.95))
+        x = _x(bearing)
+        y = learner.predict(x)
+        a = int(select_action(y))
+        good = 1 if bearing > 0.5 else 2
+        correct.append(a == good)
+        if learner.learns:
+            learner.learn(x, 1 if a == good else -1, y)
+    if hasattr(learner, 'end_episode'):
+        learner.end_episode()
+    return float(np.mean(correct[-300:]))
+
+
+def test_qlearning_beats_random_on_a_synthetic_task():
+    q = _bandit(make_learner('qlearning', seed=1), 1500, seed=2)
+    r = _bandit(make_learner('random', seed=1), 1500, seed=2)
+    assert r < 0.4
+    assert q > 0.8
+    assert q > r + 0.4
+
+
+def test_qlearning_update_by_hand():
+    q = QLearner(seed=0, alpha=0.5, gamma=0.9, epsilon=0.0)
+    x1, x2 = _x(0.75), _x(0.25)
+    s1, s2 = q.state(x1), q.state(x2)
+    assert s1 != s2
+    y = q.predict(x1)
+    a = int(np.argmax(y))
+    q.learn(x1, 1, y)
+    assert q.q_[s1][a] == 0.0                  # completed only when the next state arrives
+    q.q_[s2][3] = 2.0
+    q.predict(x2)
+    # 0 + 0.5 * (1 + 0.9 * 2 - 0) = 1.4
+    assert q.q_[s1][a] == pytest.approx(1.4)
+    y2 = q.predict(x1)
+    assert int(np.argmax(y2)) == a             # greedy now prefers the rewarded action
+    q.learn(x1, -1, y2)
+    q.end_episode()                            # terminal: 1.4 + 0.5 * (-1 - 1.4) = 0.2
+    assert q.q_[s1][a] == pytest.approx(0.2)
+    assert q.updates_ == 2
+
+
+def test_qlearning_is_seeded():
+    a = [int(np.argmax(make_learner('qlearning', seed=3, epsilon=0.5).predict(_x())))
+         for _ in range(1)]
+    ys = []
+    for _ in range(2):
+        q = make_learner('qlearning', seed=3, epsilon=0.5)
+        ys.append([int(np.argmax(q.predict(_x(b)))) for b in np.linspace(0, 0.99, 30)])
+    assert ys[0] == ys[1] and a
+    with pytest.raises(ValueError):
+        make_learner('qlearning', rate=0.5)
+
+
+def test_rules_never_learns_and_random_is_seeded_floor():
+    rules = make_learner('rules')
+    assert not rules.learns and rules.predict(_x()) is None and rules.learn(_x(), 1) is None
+    rec, _ = run_headless(RunConfig(world='one_obstacle', episodes=2, seed=0, learner='rules'))
+    assert all(row['branch'] == '' for row in rec.steps.values())
+    again, _ = run_headless(RunConfig(world='one_obstacle', episodes=2, seed=0,
+                                      learner='rules'))
+    assert rec.trajectories() == again.trajectories()
+    a, b = make_learner('random', seed=5), make_learner('random', seed=5)
+    acts = [int(np.argmax(a.predict(_x()))) for _ in range(400)]
+    assert acts == [int(np.argmax(b.predict(_x()))) for _ in range(400)]
+    counts = np.bincount(acts, minlength=4)
+    assert counts.min() > 60                   # every action, roughly uniformly
+    assert not a.learns
+
+
+def test_literal_plain_mlp_learns_nothing_target_action_does():
+    x = _x(0.3)
+    plain = make_learner('mlp', seed=0, iterations=50)
+    before = plain.predict(x).copy()
+    plain.learn(x, 1, before)                  # EBP toward its own output: phi = 0
+    assert np.allclose(plain.predict(x), before, atol=1e-12)
+    ta = make_learner('mlp_target_action', seed=0, iterations=50)
+    y = ta.predict(x).copy()
+    a = int(np.argmax(y))
+    ta.learn(x, 1, y)
+    after = ta.predict(x)
+    assert after[a] > y[a] and np.all(np.delete(after, a) < np.delete(y, a))
+    same = ta.predict(x).copy()
+    ta.learn(x, -1, same)                      # no punishment in a plain MLP
+    assert np.array_equal(ta.predict(x), same)
+
+
+def test_current_award_variant_trains_by_the_current_award():
+    x = _x(0.3)
+    literal = make_learner('mlp_art_rl', seed=0)
+    variant = make_learner('mlp_art_rl_current_award', seed=0)
+    for learner in (literal, variant):
+        y = learner.predict(x)
+        assert learner.learn(x, 1, y).created
+    li = literal.learn(x, -1, literal.predict(x))
+    vi = variant.learn(x, -1, variant.predict(x))
+    assert li.trained == 'ebp' and li.cluster_award == 1            # the stored award wins
+    assert vi.trained == 'ebpp' and vi.cluster_award == -1          # the current award wins
+    assert list(variant.model.cluster_awards_) == [-1]
+    assert list(literal.model.cluster_awards_) == [1]
+    # award 0: the stored award decides, as in the literal model
+    assert variant.learn(x, 0, variant.predict(x)).trained == 'ebpp'

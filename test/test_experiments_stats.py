@@ -1,0 +1,84 @@
+"""Aggregation against hand-computed values: t and Wilson intervals, sample efficiency."""
+import math
+
+import pytest
+
+from uhlm_ros.experiments.aggregate import learning_curves, run_means, summarise
+from uhlm_ros.experiments.stats import (censored_median, episodes_to_criterion, fmt_ci,
+                                        mean_ci, t_critical, wilson_ci)
+
+
+def test_t_critical_table_and_expansion():
+    assert t_critical(1) == pytest.approx(12.7062)
+    assert t_critical(9) == pytest.approx(2.2622)
+    assert t_critical(40) == pytest.approx(2.0211, abs=2e-4)
+    assert t_critical(100) == pytest.approx(1.9840, abs=2e-4)
+    with pytest.raises(ValueError):
+        t_critical(0)
+
+
+def test_mean_ci_by_hand():
+    # mean 2.5, sd sqrt(5/3) = 1.29099, half = 3.1824 * 1.29099 / 2 = 2.05418
+    m, lo, hi, n = mean_ci([1, 2, 3, 4])
+    assert (m, n) == (2.5, 4)
+    assert lo == pytest.approx(0.44582, abs=1e-4)
+    assert hi == pytest.approx(4.55418, abs=1e-4)
+    m, lo, hi, n = mean_ci([3.0, float('nan')])
+    assert m == 3.0 and n == 1 and math.isnan(lo)
+    assert math.isnan(mean_ci([])[0])
+    assert mean_ci([2, 2, 2])[1:3] == (2.0, 2.0)
+
+
+def test_wilson_by_hand():
+    p, lo, hi = wilson_ci(5, 10)
+    assert p == 0.5
+    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
+    p, lo, hi = wilson_ci(0, 10)
+    assert (p, lo) == (0.0, 0.0) and hi == pytest.approx(0.2775, abs=1e-4)
+
+
+def test_episodes_to_criterion():
+    seq = [0, 0, 0] + [1] * 10
+    # windows ending at 10, 11, 12 hold 7, 8, 9 successes: 90% first at episode 12
+    assert episodes_to_criterion(seq) == 12
+    assert episodes_to_criterion([1] * 10) == 10
+    assert episodes_to_criterion([1] * 9) is None            # shorter than the window
+    assert episodes_to_criterion([1, 0] * 10) is None        # never above 50%
+    assert episodes_to_criterion([1, 1, 0, 1, 1], window=4, rate=0.75) == 4
+
+
+def test_censored_median():
+    assert censored_median([5, None, 7], 20) == (7, 2, 3)
+    assert censored_median([None, None, 3], 20) == (None, 1, 3)
+    assert censored_median([4, 6], 20) == (5, 2, 2)
+    assert censored_median([4, None], 20) == (None, 1, 2)
+    assert censored_median([], 20) == (None, 0, 0)
+
+
+def test_fmt_ci():
+    assert fmt_ci(0.5, 0.25, 0.75) == '0.50 [0.25, 0.75]'
+    assert fmt_ci(float('nan'), 0, 1) == '-'
+    assert fmt_ci(3.0, float('nan'), float('nan'), 0) == '3'
+
+
+def _row(c, w, seed, ep, success, steps):
+    return dict(condition=c, world=w, seed=seed, phase='learn', episode=ep, success=success,
+                steps=steps, path_ratio=1.5 if success else 9.0, collisions=0,
+                turns_per_m=1.0, clusters_created=0, wall_time=0.01)
+
+
+def test_run_means_average_episodes_first_and_path_ratio_on_successes():
+    rows = [_row('a', 'w', 0, 0, True, 100), _row('a', 'w', 0, 1, False, 240),
+            _row('a', 'w', 1, 0, False, 240), _row('a', 'w', 1, 1, False, 240)]
+    means = run_means(rows)
+    assert means[('a', 'w', 0)]['success'] == 0.5
+    assert means[('a', 'w', 0)]['steps'] == 170
+    assert means[('a', 'w', 0)]['path_ratio'] == 1.5         # the failure's 9.0 is ignored
+    assert math.isnan(means[('a', 'w', 1)]['path_ratio'])
+    s = summarise(means, ['a'], {'g': ('w',)})[('a', 'g')]
+    # runs 0.5 and 0.0: mean 0.25, sd 0.35355, half = 12.7062 * 0.35355 / sqrt 2 = 3.1766,
+    # clipped to [0, 1]
+    assert s['success'][0] == 0.25 and s['success'][1:] == (0.0, 1.0, 2)
+    assert s['path_ratio'][3] == 1
+    curve = learning_curves(rows, ['a'], ['w'])[('a', 'w')]
+    assert [c[0] for c in curve] == [1, 2] and curve[0][1] == 0.5 and curve[1][1] == 0.0

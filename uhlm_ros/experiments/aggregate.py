@@ -1,0 +1,148 @@
+"""From cell records to tables: per-episode rows, per-run means, intervals, curves, efficiency.
+
+The unit of every interval is one run (a seed of a world): its episodes are averaged first.
+``path_ratio`` is averaged over successful episodes only (a timed-out path has no meaning as a
+detour); runs without a success drop out of that metric (its n shows how many remain).
+"""
+import math
+
+from uhlm_ros.experiments.stats import (censored_median, episodes_to_criterion, mean_ci,
+                                        wilson_ci)
+
+METRICS = ('success', 'steps', 'path_ratio', 'collisions', 'turns_per_m', 'clusters_created',
+           'wall_time')
+METRIC_LABELS = {
+    'success': 'success rate', 'steps': 'steps per episode',
+    'path_ratio': 'path / straight line (successes)', 'collisions': 'collision steps',
+    'turns_per_m': 'turns per metre', 'clusters_created': 'clusters created per episode',
+    'wall_time': 'wall time per episode (s)'}
+EPISODE_COLUMNS = ('condition', 'world', 'seed', 'phase', 'episode', 'outcome', 'success',
+                   'steps', 'path_length', 'straight_line', 'path_ratio', 'collisions', 'turns',
+                   'turns_per_m', 'clusters_created', 'clusters_total', 'awards_pos',
+                   'awards_neg', 'wall_time')
+
+
+def _num(v):
+    if v is None:
+        return math.nan
+    if isinstance(v, bool):
+        return 1.0 if v else 0.0
+    return float(v)
+
+
+def episode_rows(records):
+    """One flat dict per episode of every phase of every cell."""
+    out = []
+    for r in records:
+        for phase, data in r['phases'].items():
+            for e in data['episodes']:
+                row = dict(condition=r['condition'], world=r['world'], seed=r['seed'],
+                           phase=phase)
+                row.update({k: e.get(k) for k in EPISODE_COLUMNS if k in e})
+                out.append(row)
+    return out
+
+
+def run_means(rows, phase='learn'):
+    """{(condition, world, seed): {metric: mean over the run's episodes}} for one phase."""
+    groups = {}
+    for row in rows:
+        if row['phase'] == phase:
+            groups.setdefault((row['condition'], row['world'], row['seed']), []).append(row)
+    out = {}
+    for key, eps in groups.items():
+        means = {}
+        for m in METRICS:
+            pool = [e for e in eps if e['success']] if m == 'path_ratio' else eps
+            vals = [_num(e[m]) for e in pool if not math.isnan(_num(e[m]))]
+            means[m] = sum(vals) / len(vals) if vals else math.nan
+        means['episodes'] = len(eps)
+        out[key] = means
+    return out
+
+
+def _clip(stat, metric):
+    """Clip an interval to the metric's range: rates to [0, 1], everything else to >= 0."""
+    mean, low, high, n = stat
+    top = 1.0 if metric == 'success' else math.inf
+    if not math.isnan(low):
+        low, high = max(0.0, low), min(top, high)
+    return mean, low, high, n
+
+
+def summarise(means, conditions, groups):
+    """{(condition, group): {metric: (mean, low, high, n)}}; ``groups`` maps name -> worlds."""
+    out = {}
+    for c in conditions:
+        for g, worlds in groups.items():
+            runs = [v for (cc, w, _), v in means.items() if cc == c and w in worlds]
+            out[(c, g)] = {m: _clip(mean_ci([r[m] for r in runs]), m) for m in METRICS}
+    return out
+
+
+def learning_curves(rows, conditions, worlds):
+    """{(condition, world): [(episode, p, low, high, n), ...]}: success vs learning episode,
+    with a Wilson interval over the seeds."""
+    out = {}
+    for c in conditions:
+        for w in worlds:
+            by_ep = {}
+            for row in rows:
+                if row['phase'] == 'learn' and row['condition'] == c and row['world'] == w:
+                    by_ep.setdefault(int(row['episode']), []).append(bool(row['success']))
+            out[(c, w)] = [(ep + 1,) + wilson_ci(sum(v), len(v)) + (len(v),)
+                           for ep, v in sorted(by_ep.items())]
+    return out
+
+
+def sample_efficiency(rows, conditions, worlds, window=10, rate=0.9):
+    """{(condition, world): dict(per_seed, median, reached, n, horizon)}."""
+    out = {}
+    for c in conditions:
+        for w in worlds:
+            seqs = {}
+            for row in rows:
+                if row['phase'] == 'learn' and row['condition'] == c and row['world'] == w:
+                    seqs.setdefault(row['seed'], []).append((int(row['episode']),
+                                                             bool(row['success'])))
+            per_seed = {}
+            horizon = 0
+            for seed, seq in sorted(seqs.items()):
+                seq.sort()
+                horizon = max(horizon, len(seq))
+                per_seed[seed] = episodes_to_criterion([s for _, s in seq], window, rate)
+            med, reached, n = censored_median(list(per_seed.values()), horizon)
+            out[(c, w)] = dict(per_seed=per_seed, median=med, reached=reached, n=n,
+                               horizon=horizon)
+    return out
+
+
+def repeat_summary(records, conditions, worlds):
+    """{(condition, world): figures of the 'repeat from new start positions' protocol}."""
+    out = {}
+    for c in conditions:
+        for w in worlds:
+            rs = [r for r in records if r['condition'] == c and r['world'] == w
+                  and 'frozen' in r['phases']]
+            if not rs:
+                continue
+
+            def phase_mean(r, phase, metric):
+                eps = r['phases'][phase]['episodes']
+                return sum(_num(e[metric]) for e in eps) / len(eps) if eps else math.nan
+
+            out[(c, w)] = dict(
+                learn_success=mean_ci([phase_mean(r, 'learn', 'success') for r in rs]),
+                frozen_success=mean_ci([phase_mean(r, 'frozen', 'success') for r in rs]),
+                unfrozen_success=mean_ci([phase_mean(r, 'unfrozen', 'success') for r in rs]),
+                clusters_learn=mean_ci([sum(e['clusters_created'] for e in
+                                            r['phases']['learn']['episodes']) for r in rs]),
+                clusters_needed_frozen=mean_ci([r['phases']['frozen'].get('clusters_needed', 0)
+                                                for r in rs]),
+                clusters_new_unfrozen=mean_ci([sum(e['clusters_created'] for e in
+                                                   r['phases']['unfrozen']['episodes'])
+                                               for r in rs]),
+                no_new_cluster=sum(1 for r in rs if sum(
+                    e['clusters_created'] for e in r['phases']['unfrozen']['episodes']) == 0),
+                n=len(rs))
+    return out

@@ -1,0 +1,260 @@
+"""Conditions x worlds x seeds, in parallel processes, resumable: one JSON file per cell.
+
+A cell is one seed of one condition in one world:
+
+1. ``learn``: ``episodes`` episodes with learning carried across them (world seed = seed);
+2. ``frozen``: ``repeat`` episodes from new start positions (world seed = seed +
+   ``REPEAT_SEED_OFFSET``, a different draw of the world's start jitter) with the learned model
+   frozen (greedy, no learning); for MLP-ART-RL each judged step whose output no cluster
+   recognises (distance > r) with a non-zero award is counted as a cluster the frozen model
+   *would* have needed (``clusters_needed``);
+3. ``unfrozen``: the same new start positions again, learning on, counting new clusters.
+"""
+from dataclasses import asdict, dataclass, field
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+
+from sim_node.world import list_worlds
+from uhlm_ros.experiments.headless import build_learner, RunConfig, run_headless
+
+SCHEMA = 1
+REPEAT_SEED_OFFSET = 10000
+HELD_OUT_WORLDS = ('u_trap', 'cluttered')
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A named learner with controller overrides (ROS parameter names) and learner arguments."""
+
+    name: str
+    learner: str
+    controller: dict = field(default_factory=dict)
+    label: str = ''
+
+
+CONDITIONS = {c.name: c for c in (
+    Condition('mlp_art_rl_1', 'mlp_art_rl', {'iterations': 1},
+              'MLP-ART-RL, 1 EBP iteration (paper)'),
+    Condition('mlp_art_rl_5', 'mlp_art_rl', {'iterations': 5},
+              'MLP-ART-RL, 5 EBP iterations (paper)'),
+    Condition('mlp_1', 'mlp', {'iterations': 1}, 'plain MLP, 1 iteration (paper comparison)'),
+    Condition('mlp_5', 'mlp', {'iterations': 5}, 'plain MLP, 5 iterations'),
+    Condition('mlp_50', 'mlp', {'iterations': 50}, 'plain MLP, 50 iterations'),
+    Condition('mlp_rl', 'mlp_rl', {'iterations': 1}, 'MLP-RL (EBP/EBPP + memory, no ART)'),
+    Condition('rules', 'rules', {}, 'rules only (goal seeking in the model zone)'),
+    Condition('qlearning', 'qlearning', {}, 'tabular Q-learning (discretised state)'),
+    Condition('random', 'random', {}, 'random action in the model zone (floor)'),
+    Condition('mlp_art_rl_current_award_1', 'mlp_art_rl_current_award', {'iterations': 1},
+              'improved: MLP-ART-RL, current award decides EBP/EBPP, 1 iteration'),
+    Condition('mlp_art_rl_current_award_5', 'mlp_art_rl_current_award', {'iterations': 5},
+              'improved: MLP-ART-RL, current award decides EBP/EBPP, 5 iterations'),
+    Condition('mlp_target_action_5', 'mlp_target_action', {'iterations': 5},
+              'improved plain MLP: EBP toward the taken action (one-hot) on +1, 5 iterations'),
+)}
+DEFAULT_CONDITIONS = tuple(CONDITIONS)
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """What a sweep runs; ``signature`` must match for a stored cell to be reused."""
+
+    conditions: tuple = DEFAULT_CONDITIONS
+    worlds: tuple = ()
+    seeds: int = 10
+    episodes: int = 20
+    repeat: int = 5
+
+    def __post_init__(self):
+        unknown = [c for c in self.conditions if c not in CONDITIONS]
+        if unknown:
+            raise ValueError('unknown condition(s) %s; known: %s'
+                             % (', '.join(unknown), ', '.join(CONDITIONS)))
+        if not self.worlds:
+            object.__setattr__(self, 'worlds', tuple(sorted(list_worlds())))
+        missing = [w for w in self.worlds if w not in list_worlds()]
+        if missing:
+            raise ValueError('unknown world(s) %s; shipped: %s'
+                             % (', '.join(missing), ', '.join(sorted(list_worlds()))))
+        if self.seeds < 1 or self.episodes < 1 or self.repeat < 0:
+            raise ValueError('need seeds >= 1, episodes >= 1, repeat >= 0')
+
+    def cells(self):
+        return [(c, w, s) for c in self.conditions for w in self.worlds
+                for s in range(self.seeds)]
+
+    def signature(self, condition):
+        cond = CONDITIONS[condition]
+        return dict(schema=SCHEMA, episodes=self.episodes, repeat=self.repeat,
+                    learner=cond.learner, controller=cond.controller)
+
+
+def cell_path(out_dir, condition, world, seed):
+    return os.path.join(out_dir, 'cells', '%s__%s__%03d.json' % (condition, world, seed))
+
+
+class _ProbeFrozen:
+    """Frozen learner that counts judged steps no ART-2 cluster would recognise."""
+
+    learns = True      # the agent keeps records, so every judged step reaches learn()
+
+    def __init__(self, learner):
+        self.inner = learner
+        self.name = learner.name
+        self.needed = 0
+
+    def predict(self, x):
+        return self.inner.predict(x)
+
+    def learn(self, x, award, y=None):
+        model = getattr(self.inner, 'model', None)
+        art = getattr(model, 'art_', None)
+        if art is not None and award != 0 and y is not None:
+            _, dist = art._nearest(y)
+            if dist > model.vigilance_:
+                self.needed += 1
+        return None
+
+    @property
+    def n_clusters(self):
+        return self.inner.n_clusters
+
+    @property
+    def vigilance(self):
+        return self.inner.vigilance
+
+
+def _rows(recorder, phase, trajectories):
+    rows = []
+    for e in recorder.episodes:
+        row = asdict(e)
+        row['phase'] = phase
+        rows.append(row)
+    out = dict(episodes=rows)
+    if trajectories:
+        out['trajectories'] = [[[round(float(x), 2), round(float(y), 2)] for x, y in t]
+                               for t in recorder.trajectories()]
+        out['markers'] = [[round(x, 2), round(y, 2), a] for x, y, a in recorder.markers]
+    return out
+
+
+def run_cell(config, condition, world, seed, trajectories=None):
+    """Run one cell; return its JSON-ready record (episode rows of every phase)."""
+    cond = CONDITIONS[condition]
+    keep = (seed == 0) if trajectories is None else trajectories
+    t0 = time.perf_counter()
+    run = RunConfig(world=world, episodes=config.episodes, seed=seed, learner=cond.learner,
+                    controller=dict(cond.controller))
+    learner = build_learner(run)
+    end = getattr(learner, 'end_episode', None)
+
+    def progress(_row):
+        if end is not None:       # Q-learning: the last update of an episode is terminal
+            end()
+
+    learn_rec, learner = run_headless(run, learner=learner, progress=progress)
+    record = dict(condition=condition, world=world, seed=seed,
+                  signature=config.signature(condition), phases={})
+    record['phases']['learn'] = _rows(learn_rec, 'learn', keep)
+    if config.repeat:
+        new = RunConfig(world=world, episodes=config.repeat, seed=seed + REPEAT_SEED_OFFSET,
+                        learner=cond.learner, controller=dict(cond.controller))
+        probe = _ProbeFrozen(learner)
+        explore = getattr(learner, 'explore', None)
+        if explore is not None:
+            learner.explore = False       # the frozen Q-learner acts greedily
+        frozen_rec, _ = run_headless(new, learner=probe)
+        if explore is not None:
+            learner.explore = explore
+        frozen = _rows(frozen_rec, 'frozen', keep)
+        frozen['clusters_needed'] = probe.needed
+        record['phases']['frozen'] = frozen
+        unfrozen_rec, _ = run_headless(new, learner=learner, progress=progress)
+        record['phases']['unfrozen'] = _rows(unfrozen_rec, 'unfrozen', keep)
+    record['clusters_after_learning'] = int(learner.n_clusters)
+    record['wall_time'] = time.perf_counter() - t0
+    return record
+
+
+def _work(args):
+    config, condition, world, seed, out_dir = args
+    record = run_cell(config, condition, world, seed)
+    path = cell_path(out_dir, condition, world, seed)
+    tmp = '%s.%d.tmp' % (path, os.getpid())
+    with open(tmp, 'w') as f:
+        json.dump(_finite(record), f)
+    os.replace(tmp, path)        # atomic: a cell file is either complete or absent
+    return condition, world, seed, record['wall_time']
+
+
+def load_cell(out_dir, config, condition, world, seed):
+    """The stored record of a cell, or None when absent, unreadable or from another config."""
+    path = cell_path(out_dir, condition, world, seed)
+    try:
+        with open(path) as f:
+            record = json.load(f)
+    except (OSError, ValueError):
+        return None
+    if record.get('signature') != _finite(config.signature(condition)):
+        return None
+    return record
+
+
+def progress_bar(done, total, start, stream=sys.stderr, width=30):
+    """Draw a one-line text progress bar with an ETA."""
+    frac = done / total if total else 1.0
+    elapsed = time.time() - start
+    eta = elapsed / done * (total - done) if done else math.nan
+    bar = '#' * int(round(width * frac)) + '-' * (width - int(round(width * frac)))
+    stream.write('\r[%s] %d/%d cells  %5.1f%%  %4.0fs elapsed  ETA %s ' % (
+        bar, done, total, 100 * frac, elapsed, '%.0fs' % eta if math.isfinite(eta) else '?'))
+    if done == total:
+        stream.write('\n')
+    stream.flush()
+
+
+def run_sweep(config, out_dir, workers=2, progress=True):
+    """Run every cell not yet stored in ``out_dir/cells``; return (records, n_computed)."""
+    os.makedirs(os.path.join(out_dir, 'cells'), exist_ok=True)
+    cells = config.cells()
+    todo = [(config, c, w, s, out_dir) for c, w, s in cells
+            if load_cell(out_dir, config, c, w, s) is None]
+    start = time.time()
+    done = len(cells) - len(todo)
+    if progress:
+        if done:
+            sys.stderr.write('%d of %d cells already stored, not recomputed\n'
+                             % (done, len(cells)))
+        progress_bar(done, len(cells), start)
+    if todo:
+        if workers > 1 and len(todo) > 1:
+            ctx = multiprocessing.get_context('spawn')
+            with ctx.Pool(workers) as pool:
+                for _ in pool.imap_unordered(_work, todo):
+                    done += 1
+                    if progress:
+                        progress_bar(done, len(cells), start)
+        else:
+            for args in todo:
+                _work(args)
+                done += 1
+                if progress:
+                    progress_bar(done, len(cells), start)
+    records = [load_cell(out_dir, config, c, w, s) for c, w, s in cells]
+    if any(r is None for r in records):
+        raise RuntimeError('some cells were not written to %s' % out_dir)
+    return records, len(todo)
+
+
+def _finite(value):
+    """JSON-safe copy: non-finite floats become None, tuples lists."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    return value
