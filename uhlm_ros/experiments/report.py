@@ -239,7 +239,9 @@ def _claims(summary, rep, conditions, groups):
          [('mlp_art_rl_1', 'qlearning', 'success', True)])
     line('Improved variant versus the literal model',
          [('mlp_art_rl_current_award_1', 'mlp_art_rl_1', 'success', True),
-          ('mlp_art_rl_current_award_5', 'mlp_art_rl_5', 'success', True)])
+          ('mlp_art_rl_current_award_5', 'mlp_art_rl_5', 'success', True),
+          ('mlp_art_rl_current_award_eps_1', 'mlp_art_rl_eps_1', 'success', True),
+          ('mlp_art_rl_current_award_eps_1', 'random', 'success', True)])
     for c in ('mlp_art_rl_1', 'mlp_art_rl_5', 'mlp_art_rl_current_award_1'):
         ds = [d for (cc, _), d in rep.items() if cc == c]
         if not ds:

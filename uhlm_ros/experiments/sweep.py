@@ -52,6 +52,11 @@ CONDITIONS = {c.name: c for c in (
               'improved: MLP-ART-RL, current award decides EBP/EBPP, 1 iteration'),
     Condition('mlp_art_rl_current_award_5', 'mlp_art_rl_current_award', {'iterations': 5},
               'improved: MLP-ART-RL, current award decides EBP/EBPP, 5 iterations'),
+    Condition('mlp_art_rl_eps_1', 'mlp_art_rl', {'iterations': 1, 'epsilon': 0.1},
+              'ablation: literal MLP-ART-RL with 10% random exploration, 1 iteration'),
+    Condition('mlp_art_rl_current_award_eps_1', 'mlp_art_rl_current_award',
+              {'iterations': 1, 'epsilon': 0.1},
+              'improved: current award decides EBP/EBPP, 10% random exploration, 1 iteration'),
     Condition('mlp_target_action_5', 'mlp_target_action', {'iterations': 5},
               'improved plain MLP: EBP toward the taken action (one-hot) on +1, 5 iterations'),
 )}

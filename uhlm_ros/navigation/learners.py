@@ -248,6 +248,7 @@ def _model_class(name):
         return _current_award_class()
     if name == 'mlp_target_action':
         return _target_action_class()
+
     return {'mlp_art_rl': models.MLPARTRL, 'mlp_rl': models.MLPRL,
             'mlp': models.PlainMLPLearner}[name]
 
