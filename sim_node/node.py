@@ -158,6 +158,7 @@ class SimNode(Node):
         self._poll_timer = self.create_timer(POLL_PERIOD, self._on_poll, clock=self._steady)
         self._rt_timer = None
         self._configure_timers()
+        self._publish_goal()        # latched: the goal is known before the first episode
 
     # ------------------------------------------------------------------ helpers
     def _values(self):
@@ -262,6 +263,15 @@ class SimNode(Node):
     def _start_episode(self):
         """Reset the world to the next episode; publish goal, 'start' and the first obs."""
         self._world.reset()
+        if self._last_obs_ns is not None:
+            # Leave a gap of (at least) one extra control period between the last observation
+            # of an episode and the first of the next: two observations more than one period
+            # apart are not one step, so the critic and the controller can tell an episode
+            # boundary from the stamps alone (an /episode event may arrive after them).
+            period_ns = int(round(self._world.control_period * 1e9))
+            behind = self._last_obs_ns + 2 * period_ns - self._now_ns()
+            if behind > 0:
+                self._time_offset_ns += behind
         self._terminal = False
         self._running = True
         self._publish_goal()

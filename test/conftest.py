@@ -28,8 +28,9 @@ def ros_context():
     try:
         yield ctx, executor
     finally:
+        nodes = list(executor.get_nodes())     # shutdown() forgets them
         executor.shutdown()
-        for node in list(executor.get_nodes()):
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=ctx)
 

@@ -61,3 +61,11 @@ def test_critic_judges_previous_step():
 def test_config_validates():
     with pytest.raises(ValueError):
         AwardConfig(visibility='maybe')
+
+
+def test_critic_does_not_judge_across_a_gap_in_the_stamps():
+    c = Critic()
+    c.observe(0, (0.0, 0.0, 0.0), GOAL, False)
+    assert c.observe(5, (0.1, 0.0, 0.0), GOAL, False, max_gap=7).key == 0
+    assert c.observe(15, (0.2, 0.0, 0.0), GOAL, False, max_gap=7) is None   # 10 > 7
+    assert c.observe(20, (0.3, 0.0, 0.0), GOAL, False, max_gap=7).key == 15

@@ -55,6 +55,7 @@ class FakeSim(Node):
         scan.angle_increment = 2 * math.pi / n
         scan.angle_max = scan.angle_min + (n - 1) * scan.angle_increment
         scan.range_min, scan.range_max = 0.05, 6.0
+        scan.scan_time = DT_NS * 1e-9
         scan.ranges = [float(r) for r in (np.full(n, np.inf) if ranges is None else ranges)]
         odom = Odometry()
         odom.header.frame_id, odom.child_frame_id = 'odom', 'base_link'
@@ -234,3 +235,30 @@ def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
     executor.add_node(again)
     assert again.learner.n_clusters == clusters
     np.testing.assert_array_equal(np.array(again.learner.model.cluster_centers_), centers)
+
+
+def test_episode_gap_in_stamps_drops_records_and_critic_skips_it(ros_context, spin):
+    """The sim leaves an extra period between episodes: no award pairs across it."""
+    ctx, executor = ros_context
+    ctrl = ControllerNode(context=ctx, parameter_overrides=[
+        Parameter('award_timeout', value=5.0)])
+    critic = CriticNode(context=ctx)
+    sim = FakeSim(ctx)
+    for n in (ctrl, critic, sim):
+        executor.add_node(n)
+    assert spin(executor, lambda: sim.count_subscribers('/scan') >= 2 and
+                ctrl.count_publishers('/award') >= 1)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None and critic.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))                  # model zone: a record waits for step 1
+    assert spin(executor, lambda: len(sim.cmds) == 1)
+    assert ctrl.agent.expects_award(1 * DT_NS)
+    sim.observe(3, (2.0, 2.0, 0.0))                  # two periods later: a new episode
+    # answered at once (nothing to wait for), and the critic judged nothing across the gap
+    assert spin(executor, lambda: len(sim.cmds) == 2, timeout=2.0)
+    spin(executor, lambda: False, timeout=0.3)
+    assert sim.awards == [] and ctrl.learned_steps == 0
+    assert not ctrl.agent.expects_award(1 * DT_NS)
+    sim.observe(4, (2.2, 2.0, 0.0))                  # one period: judged again
+    assert spin(executor, lambda: len(sim.awards) == 1)
+    assert stamp_key(sim.awards[0].header.stamp) == 3 * DT_NS

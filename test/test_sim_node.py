@@ -194,7 +194,8 @@ def test_episode_end_discards_answer_then_starts_next(make_graph):
     probe.send(1.0)                                            # answers the terminal obs
     assert run(lambda: len(probe.odoms) == 4 and probe.event_names().count('start') == 2), probe
     first = probe.odoms[-1]
-    assert ns(first.header.stamp) > ns(terminal.header.stamp)
+    # a gap of one extra control period marks the episode boundary in the stamps themselves
+    assert ns(first.header.stamp) - ns(terminal.header.stamp) == 2 * 500_000_000
     start = probe.events[-1]
     assert start.status[0].message == 'start', probe
     assert {kv.key: kv.value for kv in start.status[0].values}['episode'] == '1'

@@ -27,7 +27,7 @@ END_EVENTS = ('goal', 'timeout', 'collision', 'aborted')
 # topic -> (publishers, subscribers) that must be seen before the first episode starts
 READY = {
     '/scan': (1, 2), '/odom': (1, 2), '/goal_pose': (1, 2), '/cmd_vel': (1, 1),
-    '/award': (1, 2), '/episode': (1, 3), '/uhlm/steps': (1, 1), '/clock': (1, 2),
+    '/award': (1, 2), '/episode': (1, 1), '/uhlm/steps': (1, 1), '/clock': (1, 2),
 }
 
 
@@ -53,6 +53,8 @@ def parse_args(argv=None):
     p.add_argument('--rtf', type=float, default=10.0, help='real-time factor (realtime mode)')
     p.add_argument('--out', metavar='DIR',
                    help='run folder (default runs/<world>-<learner>-<date-time>)')
+    p.add_argument('--overwrite', action='store_true',
+                   help='reuse a run folder that is not empty (its old files are removed)')
     p.add_argument('--set', dest='overrides', action='append', default=[],
                    metavar='NODE.PARAM=VALUE',
                    help='parameter override, e.g. controller_node.epsilon=0.1 or '
@@ -208,7 +210,13 @@ class Monitor:
         from geometry_msgs.msg import PoseStamped, Vector3Stamped
         from std_srvs.srv import SetBool, Trigger
 
-        from uhlm_ros.nodes.common import LATCHED_1, LATCHED_50, RELIABLE_50
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        from uhlm_ros.nodes.common import LATCHED_1
+        # Deep queues: the monitor must not lose a record while it prints or waits on a service.
+        deep = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+        deep_latched = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
@@ -218,9 +226,9 @@ class Monitor:
         self.events, self.decisions, self.learned, self.awards = [], [], [], []
         self.goal = None
         n = self.node
-        n.create_subscription(DiagnosticArray, '/episode', self._on_episode, LATCHED_50)
-        n.create_subscription(DiagnosticArray, '/uhlm/steps', self._on_steps, RELIABLE_50)
-        n.create_subscription(Vector3Stamped, '/award', self._on_award, RELIABLE_50)
+        n.create_subscription(DiagnosticArray, '/episode', self._on_episode, deep_latched)
+        n.create_subscription(DiagnosticArray, '/uhlm/steps', self._on_steps, deep)
+        n.create_subscription(Vector3Stamped, '/award', self._on_award, deep)
         n.create_subscription(PoseStamped, '/goal_pose', self._on_goal, LATCHED_1)
         self.pause_client = n.create_client(SetBool, '/sim_node/set_paused')
         self.save_client = n.create_client(Trigger, '/controller_node/save_model')
@@ -252,7 +260,13 @@ class Monitor:
         self.goal = (msg.pose.position.x, msg.pose.position.y)
 
     def spin(self, seconds):
+        """Wait up to ``seconds`` for work, then take everything that is ready."""
         self.executor.spin_once(timeout_sec=seconds)
+        for _ in range(1000):
+            before = len(self.decisions) + len(self.learned) + len(self.awards)
+            self.executor.spin_once(timeout_sec=0.0)
+            if len(self.decisions) + len(self.learned) + len(self.awards) == before:
+                break
 
     def missing(self):
         """What the loop still lacks: a list of 'topic: have/need' strings."""
@@ -303,6 +317,8 @@ def record_run(monitor):
         i = bisect.bisect_right(start_keys, key) - 1
         return starts[i][1] if i >= 0 else None
 
+    # The sim discards the command answering an episode's last observation.
+    terminal = {key for key, ev, _, _ in monitor.events if ev in END_EVENTS}
     counters = {}
     for key, v in sorted(monitor.decisions, key=lambda kv: kv[0]):
         episode = episode_of(key)
@@ -310,10 +326,14 @@ def record_run(monitor):
             continue
         step = counters.get(episode, 0)
         counters[episode] = step + 1
-        rec.decision(key, episode, step, key * 1e-9,
-                     (float(v['x']), float(v['y']), float(v['yaw'])), v['mode'],
-                     int(v['action']), float(v['linear']), float(v['angular']),
-                     int(v['clusters']), float(v['vigilance']))
+        pose = (float(v['x']), float(v['y']), float(v['yaw']))
+        if key in terminal:
+            rec.decision(key, episode, step, key * 1e-9, pose, 'terminal', -1, 0.0, 0.0,
+                         int(v['clusters']), float(v['vigilance']))
+        else:
+            rec.decision(key, episode, step, key * 1e-9, pose, v['mode'], int(v['action']),
+                         float(v['linear']), float(v['angular']), int(v['clusters']),
+                         float(v['vigilance']))
     for key, value in monitor.awards:
         if key in rec.steps:
             rec.award(key, value)
@@ -346,8 +366,9 @@ def progress_line(done, total, last):
 
 
 def shm_entries():
+    """Fast DDS shared-memory files in /dev/shm (none are expected: the nodes use UDPv4)."""
     try:
-        return set(os.listdir('/dev/shm'))
+        return {n for n in os.listdir('/dev/shm') if 'fastrtps' in n or 'fastdds' in n}
     except OSError:
         return set()
 
@@ -358,6 +379,12 @@ def run(args):
     world_name = os.path.splitext(os.path.basename(args.world))[0]
     out_dir = os.path.abspath(args.out or os.path.join(
         'runs', '%s-%s-%s' % (world_name, args.learner, stamp)))
+    if os.path.isdir(out_dir) and os.listdir(out_dir):
+        if not args.overwrite:
+            print('uhlm-graph: run folder %s is not empty (a model.npz there would be resumed '
+                  'silently); pick another --out or pass --overwrite' % out_dir, file=sys.stderr)
+            return 2
+        shutil.rmtree(out_dir)
     os.makedirs(out_dir, exist_ok=True)
     model_file = os.path.join(out_dir, 'model.npz')
     if args.load_model:
@@ -380,6 +407,8 @@ def run(args):
 
     domain_id = choose_domain_id(args)
     env = node_environment(domain_id)
+    for name in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTDDS_BUILTIN_TRANSPORTS'):
+        os.environ[name] = env[name]        # the monitor node in this process too
     shm_before = shm_entries()
     procs = NodeProcesses(out_dir, params_file, env, args.remap)
     print('uhlm-graph: %s, %d episodes, learner %s, %s, ROS_DOMAIN_ID=%d\n  run folder: %s'

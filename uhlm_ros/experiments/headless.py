@@ -116,13 +116,19 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
     # LaserScan metadata travels as float32 too.
     angle_min, angle_inc, range_min, range_max = (float(v) for v in as_float32(
         [world.angle_min, world.angle_increment, world.range_min, world.range_max]))
+    offset = 0                 # the sim node's gap of one extra period between episodes
+    last_key = None
+    period_ns = key_of(world.control_period)
     for _ in range(config.episodes):
         wall0 = time.perf_counter()
         world.reset()
+        if last_key is not None:
+            offset += max(0, last_key + 2 * period_ns - (key_of(world.time) + offset))
+        # What the gap in the stamps makes the nodes do: forget the last episode's records.
         agent.end_episode()
         critic.reset()
         while True:
-            key = key_of(world.time)
+            key = key_of(world.time) + offset
             pose = through_odometry(world.pose)
             ranges = as_float32(world.scan())
             goal = world.goal
@@ -138,17 +144,18 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
                                      getattr(info, 'created', False),
                                      getattr(info, 'cluster_award', 0),
                                      getattr(info, 'branch', ''))
-            if world.done:
-                recorder.decision(key, world.episode, world.steps, world.time, pose,
-                                  'terminal', -1, 0.0, 0.0, learner.n_clusters,
-                                  learner.vigilance)
-                agent.end_episode()
-                break
+            # The controller answers every observation, the terminal one too (it cannot know
+            # in-band that it is terminal); the sim discards that answer.
+            clusters, vigilance = learner.n_clusters, learner.vigilance
             d = agent.decide(key, ranges, angle_min, angle_inc, range_min, range_max, pose,
                              goal)
-            recorder.decision(key, world.episode, world.steps, world.time, pose, d.mode,
-                              d.action, d.linear, d.angular, learner.n_clusters,
-                              learner.vigilance)
+            if world.done:
+                recorder.decision(key, world.episode, world.steps, key * 1e-9, pose,
+                                  'terminal', -1, 0.0, 0.0, clusters, vigilance)
+                last_key = key
+                break
+            recorder.decision(key, world.episode, world.steps, key * 1e-9, pose, d.mode,
+                              d.action, d.linear, d.angular, clusters, vigilance)
             world.step(d.linear, d.angular)
         recorder.episode_end(world.episode, world.outcome, world.steps, world.episode_time,
                              world.path_length, world.collisions, goal,

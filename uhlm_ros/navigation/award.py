@@ -93,7 +93,8 @@ class Critic:
     the headless runner.
 
     ``observe`` takes the observation of step k+1 and returns the award of step k (or None for
-    the first observation of an episode, or across a jump no command could make).
+    the first observation of an episode, across a gap in the stamps, or across a jump no
+    command could make).
     """
 
     def __init__(self, config=AwardConfig()):
@@ -104,12 +105,18 @@ class Critic:
         """Forget the previous observation (a new episode starts)."""
         self._prev = None
 
-    def observe(self, key, pose, goal, visible):
-        """Observation ``key`` at ``pose`` with ``goal`` (x, y); return the previous step's Award."""
+    def observe(self, key, pose, goal, visible, max_gap=None):
+        """Observation ``key`` at ``pose`` with ``goal`` (x, y); return the previous step's Award.
+
+        With ``max_gap``, two observations whose keys differ by more than it are not one step
+        apart (an episode boundary, a lost message): the earlier one is not judged.
+        """
         prev, self._prev = self._prev, (key, tuple(pose))
         if prev is None:
             return None
         prev_key, prev_pose = prev
+        if max_gap is not None and key - prev_key > max_gap:
+            return None
         step = math.hypot(pose[0] - prev_pose[0], pose[1] - prev_pose[1])
         if step > self.config.max_step_distance:
             return None   # a teleport (reset, new episode): no command of ours did this

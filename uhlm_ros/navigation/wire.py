@@ -39,3 +39,15 @@ def through_odometry(pose):
     """A pose (x, y, yaw) after the trip through nav_msgs/Odometry."""
     x, y, yaw = pose
     return float(x), float(y), quaternion_to_yaw(*yaw_to_quaternion(yaw))
+
+
+def max_step_gap(scan_time):
+    """Largest stamp difference (ns) of two consecutive observations of one episode.
+
+    The sim publishes one observation per control period (``LaserScan.scan_time``) and leaves
+    an extra period between episodes, so anything beyond 1.5 periods is not one step. None when
+    ``scan_time`` is unknown (0 or not finite).
+    """
+    if not (math.isfinite(scan_time) and scan_time > 0.0):
+        return None
+    return int(1.5 * scan_time * 1e9)

@@ -24,16 +24,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from uhlm_ros.navigation.agent import Agent, STOP
 from uhlm_ros.navigation.learners import load_learner, make_learner
-from uhlm_ros.navigation.wire import stamp_key
-from uhlm_ros.nodes.common import (CMD_VEL, episode_event, goal_from_pose_stamped, LATCHED_1,
-                                   LATCHED_50, ObservationPairer, pose_from_odometry,
-                                   RELIABLE_10, RELIABLE_50)
+from uhlm_ros.navigation.wire import max_step_gap, stamp_key
+from uhlm_ros.nodes.common import (CMD_VEL, goal_from_pose_stamped, LATCHED_1, ObservationPairer,
+                                   pose_from_odometry, RECORDS, RELIABLE_10, RELIABLE_50)
 from uhlm_ros.nodes.params import declare_all, make_validator
 from uhlm_ros.params import agent_config, hyper_parameters, model_params, RUNTIME_PARAMS
 
-END_EVENTS = ('goal', 'timeout', 'collision', 'aborted')
-TERMINAL = 'terminal'
-WAITING = 'waiting'
 
 def _kv(**values):
     return [KeyValue(key=k, value=str(val)) for k, val in values.items()]
@@ -54,9 +50,9 @@ class ControllerNode(Node):
 
         self.goal = None
         self.pairer = ObservationPairer()
-        self.terminal_keys = set()
         self.prev_key = None
         self.waiting = None             # (key, scan, odom, wall time) held for an award
+        self.last_obs_key = None
         self.last_scan_wall = self.last_odom_wall = None
         self.stale = False
         self.last_mode = ''
@@ -65,14 +61,13 @@ class ControllerNode(Node):
         self.markers = MarkerArray()
 
         self.cmd_pub = self.create_publisher(Twist, '/cmd_vel', CMD_VEL)
-        self.step_pub = self.create_publisher(DiagnosticArray, '/uhlm/steps', RELIABLE_50)
+        self.step_pub = self.create_publisher(DiagnosticArray, '/uhlm/steps', RECORDS)
         self.marker_pub = self.create_publisher(MarkerArray, '/uhlm/cluster_markers', LATCHED_1)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_10)
         self.create_subscription(LaserScan, '/scan', self._on_scan, qos_profile_sensor_data)
         self.create_subscription(Odometry, '/odom', self._on_odom, RELIABLE_10)
         self.create_subscription(PoseStamped, '/goal_pose', self._on_goal, LATCHED_1)
         self.create_subscription(Vector3Stamped, '/award', self._on_award, RELIABLE_50)
-        self.create_subscription(DiagnosticArray, '/episode', self._on_episode, LATCHED_50)
         self.create_service(Trigger, '~/save_model', self._on_save)
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
@@ -110,16 +105,6 @@ class ControllerNode(Node):
             return
         self.goal = goal
 
-    def _on_episode(self, msg):
-        event = episode_event(msg)
-        if event is None:
-            return
-        if event[0] in END_EVENTS:
-            self.terminal_keys.add(stamp_key(msg.header.stamp))
-        elif event[0] == 'start':
-            self.agent.end_episode()
-            self.prev_key = None
-
     def _on_scan(self, msg):
         self.last_scan_wall = time.monotonic()
         self._observe(self.pairer.add_scan(msg))
@@ -133,6 +118,14 @@ class ControllerNode(Node):
             return
         if self.waiting is not None:           # a newer observation overtakes a held one
             self._decide(*self.waiting[:3])
+        key, scan = ready[0], ready[1]
+        gap = max_step_gap(scan.scan_time)
+        if self.last_obs_key is not None and gap is not None and key - self.last_obs_key > gap:
+            # Not one step after the last observation: a new episode (the sim leaves a gap) or
+            # lost messages. No award can reach the records kept so far.
+            self.agent.end_episode()
+            self.prev_key = None
+        self.last_obs_key = key
         self.stale = False
         self.waiting = (*ready, time.monotonic())
         self._try_decide()
@@ -169,14 +162,6 @@ class ControllerNode(Node):
     def _decide(self, key, scan, odom):
         self.waiting = None
         pose = pose_from_odometry(odom)
-        if key in self.terminal_keys:
-            # The episode ended at this observation: the sim discards this command.
-            self.terminal_keys.discard(key)
-            self.agent.end_episode()
-            self._publish_command(0.0, 0.0)
-            self._publish_decision(key, TERMINAL, -1, 0.0, 0.0, pose)
-            self.prev_key = None
-            return
         if self.goal is None:
             self.get_logger().warn('no goal on /goal_pose yet: standing still',
                                    throttle_duration_sec=5.0)

@@ -1,6 +1,6 @@
 """critic_node: judges every control step and publishes the award on /award.
 
-Subscribes /scan, /odom (paired by stamp), /goal_pose and /episode; for the observation of step
+Subscribes /scan, /odom (paired by stamp) and /goal_pose; for the observation of step
 k+1 it publishes the award of step k as geometry_msgs/Vector3Stamped: header.stamp = the stamp of
 step k's observation (the step whose command is judged), vector.x = award (+1, -1, 0),
 vector.y = progress toward the target (m, > 0 closer), vector.z = 1 if the target was visible.
@@ -8,20 +8,17 @@ A plain std_msgs/Float32 carries no stamp, so it could not be matched to its ste
 """
 import math
 
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
 from uhlm_ros.navigation.award import Critic, target_visible
-from uhlm_ros.navigation.wire import stamp_key
-from uhlm_ros.nodes.common import (episode_event, goal_from_pose_stamped, LATCHED_1, LATCHED_50,
-                                   ObservationPairer, pose_from_odometry, RELIABLE_10,
-                                   RELIABLE_50)
+from uhlm_ros.navigation.wire import max_step_gap
+from uhlm_ros.nodes.common import (goal_from_pose_stamped, LATCHED_1, ObservationPairer,
+                                   pose_from_odometry, RECORDS, RELIABLE_200, SENSOR_DEEP)
 from uhlm_ros.nodes.params import declare_all, make_validator
 from uhlm_ros.params import award_config, CRITIC_PARAMS
 
@@ -34,13 +31,11 @@ class CriticNode(Node):
         self.critic = Critic(award_config(self._values))
         self.add_on_set_parameters_callback(make_validator(CRITIC_PARAMS, self._rebuild))
         self.goal = None
-        self.start_keys = set()
-        self.pairer = ObservationPairer()
-        self.pub = self.create_publisher(Vector3Stamped, '/award', RELIABLE_50)
-        self.create_subscription(LaserScan, '/scan', self._on_scan, qos_profile_sensor_data)
-        self.create_subscription(Odometry, '/odom', self._on_odom, RELIABLE_10)
+        self.pairer = ObservationPairer(max_buffered=200)
+        self.pub = self.create_publisher(Vector3Stamped, '/award', RECORDS)
+        self.create_subscription(LaserScan, '/scan', self._on_scan, SENSOR_DEEP)
+        self.create_subscription(Odometry, '/odom', self._on_odom, RELIABLE_200)
         self.create_subscription(PoseStamped, '/goal_pose', self._on_goal, LATCHED_1)
-        self.create_subscription(DiagnosticArray, '/episode', self._on_episode, LATCHED_50)
         self.awards_published = 0
 
     def _rebuild(self, changes):
@@ -56,11 +51,6 @@ class CriticNode(Node):
         if goal != self.goal:
             self.critic.reset()        # progress toward another target is not comparable
         self.goal = goal
-
-    def _on_episode(self, msg):
-        event = episode_event(msg)
-        if event is not None and event[0] == 'start':
-            self.start_keys.add(stamp_key(msg.header.stamp))
 
     def _on_scan(self, msg):
         self._judge(self.pairer.add_scan(msg))
@@ -78,12 +68,9 @@ class CriticNode(Node):
                                    throttle_duration_sec=5.0)
             self.critic.reset()
             return
-        if key in self.start_keys:
-            self.start_keys.discard(key)
-            self.critic.reset()        # first observation of an episode: nothing to judge
         visible = target_visible(scan.ranges, scan.angle_min, scan.angle_increment, pose,
                                  self.goal, self.critic.config.visible_margin)
-        award = self.critic.observe(key, pose, self.goal, visible)
+        award = self.critic.observe(key, pose, self.goal, visible, max_step_gap(scan.scan_time))
         if award is None:
             return
         msg = Vector3Stamped()
