@@ -214,7 +214,6 @@ class Monitor:
 
         from uhlm_ros.nodes.common import LATCHED_1
         # Deep queues: the monitor must not lose a record while it prints or waits on a service.
-        deep = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
         deep_latched = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE,
                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.rclpy = rclpy
@@ -227,8 +226,8 @@ class Monitor:
         self.goal = None
         n = self.node
         n.create_subscription(DiagnosticArray, '/episode', self._on_episode, deep_latched)
-        n.create_subscription(DiagnosticArray, '/uhlm/steps', self._on_steps, deep)
-        n.create_subscription(Vector3Stamped, '/award', self._on_award, deep)
+        n.create_subscription(DiagnosticArray, '/uhlm/steps', self._on_steps, deep_latched)
+        n.create_subscription(Vector3Stamped, '/award', self._on_award, deep_latched)
         n.create_subscription(PoseStamped, '/goal_pose', self._on_goal, LATCHED_1)
         self.pause_client = n.create_client(SetBool, '/sim_node/set_paused')
         self.save_client = n.create_client(Trigger, '/controller_node/save_model')
@@ -267,6 +266,16 @@ class Monitor:
             self.executor.spin_once(timeout_sec=0.0)
             if len(self.decisions) + len(self.learned) + len(self.awards) == before:
                 break
+
+    def settle(self, keys, timeout=5.0):
+        """Wait until the decision record of every observation in ``keys`` has arrived."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            have = {k for k, _ in self.decisions}
+            if all(k in have for k in keys):
+                break
+            self.spin(0.05)
+        self.spin(0.1)
 
     def missing(self):
         """What the loop still lacks: a list of 'topic: have/need' strings."""
@@ -490,6 +499,7 @@ def _drive(args, monitor, procs):
         if seen >= args.episodes:
             if tty:
                 print()
+            monitor.settle([e[0] for e in ends])
             return 0, ''
         dead = procs.dead()
         if dead:

@@ -10,10 +10,12 @@ RELIABLE_10 = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE)
 RELIABLE_50 = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE)
-# Records others log (awards, step records): a deep writer history, so a slow reader such as
-# the graph's monitor loses nothing while it catches up.
+# Records others log (awards, step records): a deep, transient-local writer history, so a slow
+# reader such as the graph's monitor loses nothing while it catches up, and a reader whose
+# match completes a moment after the first records still gets them.
 RECORDS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
-                     reliability=ReliabilityPolicy.RELIABLE)
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # The critic is not in the lockstep loop and may fall behind it for a moment: sensor-data QoS
 # (best effort, compatible with any publisher) with a queue deep enough to catch up.
 SENSOR_DEEP = QoSProfile(depth=200, history=HistoryPolicy.KEEP_LAST,
