@@ -37,7 +37,7 @@ def parse_args(argv=None):
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument('--world', default='one_obstacle',
                    help='shipped world name (sim_node/worlds) or path to a world YAML file')
-    p.add_argument('--episodes', type=int, default=5, help='episodes to run')
+    p.add_argument('--episodes', type=int, default=10, help='episodes to run')
     p.add_argument('--seed', type=int, default=0,
                    help='seed of the world (start jitter, noise) and of the controller')
     p.add_argument('--learner', default='mlp_art_rl', choices=LEARNERS,
