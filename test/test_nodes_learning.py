@@ -262,3 +262,27 @@ def test_episode_gap_in_stamps_drops_records_and_critic_skips_it(ros_context, sp
     sim.observe(4, (2.2, 2.0, 0.0))                  # one period: judged again
     assert spin(executor, lambda: len(sim.awards) == 1)
     assert stamp_key(sim.awards[0].header.stamp) == 3 * DT_NS
+
+
+def test_a_corrupt_model_file_is_refused_and_left_untouched(ros_context, tmp_path):
+    ctx, _ = ros_context
+    path = tmp_path / 'model.npz'
+    path.write_bytes(b'PK\x03\x04 not really a zip')
+    before = path.read_bytes()
+    with pytest.raises(ValueError, match='model.npz'):
+        ControllerNode(context=ctx, parameter_overrides=[Parameter('model_file',
+                                                                   value=str(path))])
+    assert path.read_bytes() == before
+
+
+def test_controller_main_exits_with_a_reason_on_a_bad_model_file(tmp_path):
+    import subprocess
+    import sys
+    path = tmp_path / 'model.npz'
+    path.write_text('hello')
+    proc = subprocess.run([sys.executable, '-m', 'uhlm_ros.nodes.controller_node', '--ros-args',
+                           '-p', 'model_file:=%s' % path], capture_output=True, text=True,
+                          timeout=60, env=dict(os.environ))
+    assert proc.returncode == 2
+    assert 'cannot start' in proc.stderr and 'model.npz' in proc.stderr
+    assert path.read_text() == 'hello'

@@ -7,6 +7,7 @@ observation, and learns from each /award matched by stamp to the step it judges.
 Topics, services and parameters: msg_docs/controller_node.md.
 """
 import math
+import sys
 import os
 import time
 
@@ -281,11 +282,16 @@ def main(args=None):
     """Entry point of `ros2 run uhlm_ros controller_node`."""
     rclpy.init(args=args)
     node = None
+    code = 0
     try:
         node = ControllerNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as exc:
+        # A refused start-up parameter or an unreadable model file: say why, change nothing.
+        print('[controller_node] cannot start: %s' % exc, file=sys.stderr, flush=True)
+        code = 2
     finally:
         if node is not None:
             ok, message = node.save_model()
@@ -293,6 +299,8 @@ def main(args=None):
                 print('[controller_node] ' + message, flush=True)
             node.destroy_node()
         rclpy.try_shutdown()
+    if code:
+        sys.exit(code)
 
 
 if __name__ == '__main__':

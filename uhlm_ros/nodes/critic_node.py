@@ -7,6 +7,7 @@ vector.y = progress toward the target (m, > 0 closer), vector.z = 1 if the targe
 A plain std_msgs/Float32 carries no stamp, so it could not be matched to its step.
 """
 import math
+import sys
 
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
@@ -87,15 +88,22 @@ def main(args=None):
     """Entry point of `ros2 run uhlm_ros critic_node`."""
     rclpy.init(args=args)
     node = None
+    code = 0
     try:
         node = CriticNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as exc:
+        # A refused start-up parameter or an unreadable model file: say why, change nothing.
+        print('[critic_node] cannot start: %s' % exc, file=sys.stderr, flush=True)
+        code = 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    if code:
+        sys.exit(code)
 
 
 if __name__ == '__main__':
