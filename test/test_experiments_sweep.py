@@ -72,3 +72,12 @@ def test_cli_rejects_bad_arguments(capsys):
     with pytest.raises(SystemExit):
         cli.main(['--help'])
     assert '--quick' in capsys.readouterr().out
+
+
+def test_tuning_refuses_held_out_worlds():
+    from uhlm_ros.experiments.sweep import HELD_OUT_WORLDS
+    from uhlm_ros.experiments.tune import score, TUNING_SEEDS, tuning_worlds
+    assert not set(tuning_worlds()) & set(HELD_OUT_WORLDS)
+    assert len(HELD_OUT_WORLDS) >= 2 and min(TUNING_SEEDS) >= 10    # sweep seeds are 0..9
+    with pytest.raises(ValueError, match='held-out'):
+        score('rules', {}, ('one_obstacle', 'u_trap'), seeds=(100,), episodes=1)

@@ -132,16 +132,23 @@ def repeat_summary(records, conditions, worlds):
                 return sum(_num(e[metric]) for e in eps) / len(eps) if eps else math.nan
 
             out[(c, w)] = dict(
-                learn_success=mean_ci([phase_mean(r, 'learn', 'success') for r in rs]),
-                frozen_success=mean_ci([phase_mean(r, 'frozen', 'success') for r in rs]),
-                unfrozen_success=mean_ci([phase_mean(r, 'unfrozen', 'success') for r in rs]),
-                clusters_learn=mean_ci([sum(e['clusters_created'] for e in
+                learn_success=_clip(mean_ci([phase_mean(r, 'learn', 'success') for r in rs]),
+                                    'success'),
+                frozen_success=_clip(mean_ci([phase_mean(r, 'frozen', 'success') for r in rs]),
+                                     'success'),
+                unfrozen_success=_clip(mean_ci([phase_mean(r, 'unfrozen', 'success')
+                                                for r in rs]), 'success'),
+                clusters_learn=_clip(mean_ci([sum(e['clusters_created'] for e in
                                             r['phases']['learn']['episodes']) for r in rs]),
-                clusters_needed_frozen=mean_ci([r['phases']['frozen'].get('clusters_needed', 0)
-                                                for r in rs]),
-                clusters_new_unfrozen=mean_ci([sum(e['clusters_created'] for e in
-                                                   r['phases']['unfrozen']['episodes'])
-                                               for r in rs]),
+                                     'count'),
+                clusters_learn_first=_clip(mean_ci([sum(e['clusters_created'] for e in (
+                    r['phases']['learn']['episodes'][:len(r['phases']['unfrozen']['episodes'])]))
+                    for r in rs]), 'count'),
+                clusters_needed_frozen=_clip(mean_ci([
+                    r['phases']['frozen'].get('clusters_needed', 0) for r in rs]), 'count'),
+                clusters_new_unfrozen=_clip(mean_ci([sum(e['clusters_created'] for e in
+                                                         r['phases']['unfrozen']['episodes'])
+                                                     for r in rs]), 'count'),
                 no_new_cluster=sum(1 for r in rs if sum(
                     e['clusters_created'] for e in r['phases']['unfrozen']['episodes']) == 0),
                 n=len(rs))

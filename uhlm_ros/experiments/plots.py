@@ -150,7 +150,9 @@ def write_plots(out_dir, records, rows_summary, curves, conditions, worlds, grou
         rows_summary, conditions, groups, os.path.join(out_dir, 'metric_bars.png')))
     files['trajectories_grid'] = os.path.basename(plot_trajectory_grid(
         records, grid_conditions, worlds, os.path.join(out_dir, 'trajectories_grid.png')))
-    for c in grid_conditions[:1]:
+    paper = list(grid_conditions[:1]) + [c for c in ('mlp_art_rl_tuned',)
+                                         if c in conditions and c not in grid_conditions[:1]]
+    for c in paper:
         for w in worlds:
             for r in records:
                 if r['condition'] == c and r['world'] == w and r['seed'] == 0:

@@ -24,6 +24,7 @@ from uhlm_ros.experiments.headless import build_learner, RunConfig, run_headless
 SCHEMA = 1
 REPEAT_SEED_OFFSET = 10000
 HELD_OUT_WORLDS = ('u_trap', 'cluttered')
+SMALL_ZONE = {'target_far': 1.0, 'obstacle_far': 1.2}
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,19 @@ CONDITIONS = {c.name: c for c in (
     Condition('mlp_art_rl_current_award_eps_1', 'mlp_art_rl_current_award',
               {'iterations': 1, 'epsilon': 0.1},
               'improved: current award decides EBP/EBPP, 10% random exploration, 1 iteration'),
+    # Chosen by uhlm_ros.experiments.tune on the tuning worlds and tuning seeds 100..104 only:
+    # the best of its grid (current award, 10% exploration, a smaller model zone).
+    Condition('mlp_art_rl_tuned', 'mlp_art_rl_current_award',
+              dict(SMALL_ZONE, iterations=1, epsilon=0.1),
+              'improved + tuned: current award, 10% exploration, smaller model zone '
+              '(target_far 1.0, obstacle_far 1.2)'),
+    # Controls for the smaller model zone: does the zone, or the learning, make the gain?
+    Condition('mlp_art_rl_1_small_zone', 'mlp_art_rl', dict(SMALL_ZONE, iterations=1),
+              'control: literal MLP-ART-RL in the smaller model zone'),
+    Condition('mlp_1_small_zone', 'mlp', dict(SMALL_ZONE, iterations=1),
+              'control: plain MLP (1 iteration) in the smaller model zone'),
+    Condition('random_small_zone', 'random', dict(SMALL_ZONE),
+              'control: random floor in the smaller model zone'),
     Condition('mlp_target_action_5', 'mlp_target_action', {'iterations': 5},
               'improved plain MLP: EBP toward the taken action (one-hot) on +1, 5 iterations'),
 )}
