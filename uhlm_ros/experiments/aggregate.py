@@ -144,6 +144,11 @@ def repeat_summary(records, conditions, worlds):
                 clusters_learn_first=_clip(mean_ci([sum(e['clusters_created'] for e in (
                     r['phases']['learn']['episodes'][:len(r['phases']['unfrozen']['episodes'])]))
                     for r in rs]), 'count'),
+                clusters_learn_last=_clip(mean_ci([sum(e['clusters_created'] for e in (
+                    r['phases']['learn']['episodes'][
+                        len(r['phases']['learn']['episodes'])
+                        - len(r['phases']['unfrozen']['episodes']):]))
+                    for r in rs]), 'count'),
                 clusters_needed_frozen=_clip(mean_ci([
                     r['phases']['frozen'].get('clusters_needed', 0) for r in rs]), 'count'),
                 clusters_new_unfrozen=_clip(mean_ci([sum(e['clusters_created'] for e in

@@ -90,7 +90,8 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
                 for (c, w), d in sorted(eff.items()) for s, v in d['per_seed'].items()])
     rep = repeat_summary(records, conditions, worlds)
     rep_keys = ('learn_success', 'frozen_success', 'unfrozen_success', 'clusters_learn',
-                'clusters_learn_first', 'clusters_needed_frozen', 'clusters_new_unfrozen')
+                'clusters_learn_first', 'clusters_learn_last', 'clusters_needed_frozen',
+                'clusters_new_unfrozen')
     _write_csv(os.path.join(out_dir, 'repeat.csv'),
                ('condition', 'world') + tuple(k + s for k in rep_keys
                                               for s in ('', '_low', '_high'))
@@ -179,20 +180,21 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
                  'Cluster counts are per run (summed over its episodes).')
         L.append('')
         L.append('| condition | world | success learn | success frozen | success unfrozen | '
-                 'clusters learned (all / first %d episodes) | needed (frozen) | '
-                 'new (unfrozen) | runs with no new |' % config.repeat)
+                 'clusters learned (all / first %d / last %d episodes) | needed (frozen) | '
+                 'new (unfrozen) | runs with no new |' % (config.repeat, config.repeat))
         L.append('|---|---|---|---|---|---|---|---|---|')
         for c in conditions:
             for w in worlds:
                 d = rep.get((c, w))
                 if d is None or (CONDITIONS[c].learner in ('rules', 'random')):
                     continue
-                L.append('| %s | %s | %s | %s | %s | %s / %s | %s | %s | %d/%d |' % (
+                L.append('| %s | %s | %s | %s | %s | %s / %s / %s | %s | %s | %d/%d |' % (
                     c, w, _cell(d['learn_success'], 'success'),
                     _cell(d['frozen_success'], 'success'),
                     _cell(d['unfrozen_success'], 'success'),
                     _cell(d['clusters_learn'], 'clusters_created'),
                     _cell(d['clusters_learn_first'], 'clusters_created'),
+                    _cell(d['clusters_learn_last'], 'clusters_created'),
                     _cell(d['clusters_needed_frozen'], 'clusters_created'),
                     _cell(d['clusters_new_unfrozen'], 'clusters_created'),
                     d['no_new_cluster'], d['n']))
@@ -248,20 +250,23 @@ def _claims(summary, rep, conditions, groups):
           ('mlp_art_rl_tuned', 'random_small_zone', 'success', True),
           ('mlp_art_rl_tuned', 'rules', 'success', True),
           ('mlp_art_rl_1_small_zone', 'mlp_1_small_zone', 'success', True)])
-    for c in ('mlp_art_rl_1', 'mlp_art_rl_5', 'mlp_art_rl_current_award_1'):
+    for c in ('mlp_art_rl_1', 'mlp_art_rl_5', 'mlp_art_rl_current_award_1',
+              'mlp_art_rl_tuned'):
         ds = [d for (cc, _), d in rep.items() if cc == c]
         if not ds:
             continue
         none = sum(d['no_new_cluster'] for d in ds)
         n = sum(d['n'] for d in ds)
         first = sum(d['clusters_learn_first'][0] * d['n'] for d in ds)
+        last = sum(d['clusters_learn_last'][0] * d['n'] for d in ds)
         new = sum(d['clusters_new_unfrozen'][0] * d['n'] for d in ds)
         out.append('- **After one learning run the clusters already created are usually '
                    'enough from new start positions** (%s): %d of %d runs created no new '
                    'cluster in the unfrozen repeat (%s); clusters created in the repeat: '
-                   '%d in total, against %d in the same number of first learning episodes' % (
+                   '%d in total, against %d in the first and %d in the last learning '
+                   'episodes of the same number (from the old start positions)' % (
                        c, none, n, 'holds' if n and none > n / 2 else 'does not hold',
-                       round(new), round(first)))
+                       round(new), round(first), round(last)))
     out.append('')
     out.append('"holds"/"does not hold" require the two 95% intervals to be disjoint; '
                'otherwise "inconclusive". These verdicts are computed from the runs above, '
