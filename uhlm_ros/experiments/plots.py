@@ -41,7 +41,8 @@ def plot_learning_curves(curves, conditions, worlds, path):
             if not pts:
                 continue
             x = [p[0] for p in pts]
-            ax.plot(x, [p[1] for p in pts], '-', color=colours[c], linewidth=1.4, label=c)
+            ax.plot(x, [p[1] for p in pts], ('-', '--', '-.', ':')[conditions.index(c) % 4],
+                    color=colours[c], linewidth=1.3, label=c)
         ax.set_ylim(-0.03, 1.03)
         ax.set_title(w)
         ax.set_xlabel('learning episode')
@@ -49,8 +50,43 @@ def plot_learning_curves(curves, conditions, worlds, path):
         ax.grid(alpha=0.3)
     ax = fig.add_subplot(rows, cols, len(worlds) + 1)
     ax.axis('off')
-    ax.legend(handles=[Line2D([], [], color=colours[c], label=c) for c in conditions],
-              loc='center', fontsize=9)
+    ax.legend(handles=[Line2D([], [], color=colours[c], label=c,
+                              linestyle=('-', '--', '-.', ':')[i % 4])
+                       for i, c in enumerate(conditions)], loc='center', fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    return path
+
+
+def plot_key_curves(curves, conditions, groups, path):
+    """Success vs learning episode pooled over each world group, Wilson 95% bands."""
+    from uhlm_ros.experiments.stats import wilson_ci
+    names = [g for g in groups if g != 'all'] or list(groups)
+    fig = _figure(6.0 * len(names), 4.2)
+    colours = _colours(conditions)
+    styles = ('-', '--', '-.', ':')
+    for k, g in enumerate(names):
+        ax = fig.add_subplot(1, len(names), k + 1)
+        for i, c in enumerate(conditions):
+            by_ep = {}
+            for w in groups[g]:
+                for ep, p, _, _, n in curves.get((c, w), []):
+                    ok, tot = by_ep.get(ep, (0, 0))
+                    by_ep[ep] = (ok + round(p * n), tot + n)
+            if not by_ep:
+                continue
+            eps = sorted(by_ep)
+            stats = [wilson_ci(*by_ep[e]) for e in eps]
+            ax.plot(eps, [s[0] for s in stats], styles[i % 4], color=colours[c], label=c,
+                    linewidth=1.6)
+            ax.fill_between(eps, [s[1] for s in stats], [s[2] for s in stats],
+                            color=colours[c], alpha=0.12)
+        ax.set_ylim(-0.03, 1.03)
+        ax.set_title('%s worlds: %s' % (g, ', '.join(groups[g])), fontsize=9)
+        ax.set_xlabel('learning episode')
+        ax.set_ylabel('success rate (Wilson 95%)')
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc='upper right')
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     return path
@@ -146,6 +182,9 @@ def write_plots(out_dir, records, rows_summary, curves, conditions, worlds, grou
     files = {}
     files['learning_curves'] = os.path.basename(plot_learning_curves(
         curves, conditions, worlds, os.path.join(out_dir, 'learning_curves.png')))
+    key = [c for c in grid_conditions if c in conditions]
+    files['learning_curves_key'] = os.path.basename(plot_key_curves(
+        curves, key, groups, os.path.join(out_dir, 'learning_curves_key.png')))
     files['metric_bars'] = os.path.basename(plot_metric_bars(
         rows_summary, conditions, groups, os.path.join(out_dir, 'metric_bars.png')))
     files['trajectories_grid'] = os.path.basename(plot_trajectory_grid(
