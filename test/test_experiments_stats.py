@@ -82,3 +82,13 @@ def test_run_means_average_episodes_first_and_path_ratio_on_successes():
     assert s['path_ratio'][3] == 1
     curve = learning_curves(rows, ['a'], ['w'])[('a', 'w')]
     assert [c[0] for c in curve] == [1, 2] and curve[0][1] == 0.5 and curve[1][1] == 0.0
+
+
+def test_identical_episodes():
+    from uhlm_ros.experiments.aggregate import identical_episodes
+    a = [dict(_row('a', 'w', 0, e, e == 0, 100 + e), outcome='goal', path_length=1.0)
+         for e in range(3)]
+    b = [dict(r, condition='b') for r in a]
+    b[2] = dict(b[2], steps=7)
+    assert identical_episodes(a + b, 'b', 'a') == (2, 3)
+    assert identical_episodes(a + b, 'b', 'nothing') == (0, 0)

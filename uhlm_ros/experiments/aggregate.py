@@ -158,3 +158,22 @@ def repeat_summary(records, conditions, worlds):
                     e['clusters_created'] for e in r['phases']['unfrozen']['episodes']) == 0),
                 n=len(rs))
     return out
+
+
+def identical_episodes(rows, condition, reference):
+    """(n identical, n compared): learning episodes of ``condition`` whose outcome, steps and
+    path length equal those of ``reference`` for the same world, seed and episode."""
+    def key(r):
+        return (r['world'], r['seed'], r['episode'])
+
+    def value(r):
+        return (r['outcome'], r['steps'], round(float(r['path_length']), 6))
+
+    ref = {key(r): value(r) for r in rows
+           if r['phase'] == 'learn' and r['condition'] == reference}
+    same = n = 0
+    for r in rows:
+        if r['phase'] == 'learn' and r['condition'] == condition and key(r) in ref:
+            n += 1
+            same += value(r) == ref[key(r)]
+    return same, n

@@ -4,7 +4,8 @@ import datetime
 import math
 import os
 
-from uhlm_ros.experiments.aggregate import (EPISODE_COLUMNS, episode_rows, learning_curves,
+from uhlm_ros.experiments.aggregate import (EPISODE_COLUMNS, episode_rows, identical_episodes,
+                                            learning_curves,
                                             METRIC_LABELS, METRICS, repeat_summary, run_means,
                                             sample_efficiency, summarise)
 from uhlm_ros.experiments.plots import write_plots
@@ -141,6 +142,25 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
     L.append('## Claims of the paper, checked on these runs')
     L.append('')
     L.extend(_claims(per_group, rep, conditions, groups))
+    pairs = [(c, 'mlp_1_small_zone' if c.endswith('_small_zone') else 'mlp_1')
+             for c in conditions if CONDITIONS[c].learner not in ('rules', 'random', 'qlearning')
+             and c not in ('mlp_1', 'mlp_1_small_zone')]
+    pairs = [(c, ref) for c, ref in pairs if ref in conditions
+             and CONDITIONS[c].controller.get('epsilon', 0.0) == 0.0]
+    if pairs:
+        L.append('')
+        L.append('## Does learning change what the robot does?')
+        L.append('')
+        L.append('Learning episodes identical (outcome, steps, path length) to those of the '
+                 'same seed\'s MLP with the same initial weights that learns nothing '
+                 '(`mlp_1`: EBP toward its own output is a no-op). Conditions with '
+                 'exploration are left out (their random draws differ anyway).')
+        L.append('')
+        L.append('| condition | reference | identical episodes |')
+        L.append('|---|---|---|')
+        for c, ref in pairs:
+            same, n = identical_episodes(rows, c, ref)
+            L.append('| %s | %s | %d / %d |' % (c, ref, same, n))
     L.append('')
     L.append('## Per world (learning episodes)')
     for m in ('success', 'path_ratio', 'turns_per_m', 'steps', 'wall_time'):
