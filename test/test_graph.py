@@ -114,3 +114,32 @@ def test_a_node_that_dies_makes_the_graph_fail_with_its_log(tmp_path):
     assert 'sim_node exited' in proc.stderr
     assert 'n_beams' in proc.stderr                     # its last log lines are printed
     assert _processes_mentioning(str(out / 'params.yaml')) == []
+
+
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_controller_process_exits_cleanly_and_saves_on_signal(tmp_path, sig):
+    import signal
+    import time
+    path = tmp_path / 'model.npz'
+    exe = os.path.join(sys.prefix, 'lib', 'uhlm_ros', 'controller_node')
+    proc = subprocess.Popen([exe, '--ros-args', '-p', 'model_file:=%s' % path],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            start_new_session=True, env=dict(os.environ))
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and not _processes_mentioning(str(path)):
+        time.sleep(0.1)
+    time.sleep(1.5)                                     # let rclpy install its handlers
+    proc.send_signal(getattr(signal, sig))
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0, out
+    assert path.is_file() and 'saved' in out
+
+
+def test_a_restarted_graph_resumes_the_learned_clusters(graph_run, tmp_path):
+    _, out, world = graph_run
+    first = json.loads((out / 'summary.json').read_text())
+    assert first['clusters_total'] >= 1
+    proc, out2, _ = _run_graph(tmp_path, '--load-model', str(out / 'model.npz'))
+    assert proc.returncode == 0, proc.stderr
+    rows = list(csv.DictReader(open(out2 / 'steps.csv')))
+    assert int(rows[0]['clusters']) == first['clusters_total']

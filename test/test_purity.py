@@ -1,0 +1,22 @@
+"""The pure model, navigation, experiment and simulation code never imports rclpy."""
+import subprocess
+import sys
+
+import pytest
+
+PURE = ('uhlm_ros.models', 'uhlm_ros.navigation.features', 'uhlm_ros.navigation.actions',
+        'uhlm_ros.navigation.policy', 'uhlm_ros.navigation.award', 'uhlm_ros.navigation.agent',
+        'uhlm_ros.navigation.learners', 'uhlm_ros.navigation.wire', 'uhlm_ros.params',
+        'uhlm_ros.experiments.headless', 'uhlm_ros.experiments.runlog', 'sim_node.world',
+        'sim_node.plotting')
+
+
+@pytest.mark.parametrize('module', PURE)
+def test_module_imports_without_rclpy(module):
+    code = ('import sys, importlib; importlib.import_module(%r); '
+            'bad = [m for m in sys.modules if m.split(".")[0] in '
+            '("rclpy", "rcl_interfaces", "sensor_msgs", "geometry_msgs")]; '
+            'print(bad); sys.exit(1 if bad else 0)' % module)
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
