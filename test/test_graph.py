@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from uhlm_ros.experiments.headless import RunConfig, run_headless
+from uhlm_ros.experiments.headless import run_headless, RunConfig
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
 

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from uhlm_ros.navigation.award import AwardConfig, award_value, Critic, target_visible
+from uhlm_ros.navigation.award import award_value, AwardConfig, Critic, target_visible
 
 GOAL = (10.0, 0.0)
 SCAN = dict(angle_min=-math.pi, angle_increment=math.pi / 6)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uhlm_ros.navigation.actions import Action
-from uhlm_ros.navigation.policy import (choose_mode, goal_seek_action, GOAL_SEEK, MODEL,
+from uhlm_ros.navigation.policy import (choose_mode, GOAL_SEEK, goal_seek_action, MODEL,
                                         PolicyConfig, RULE, rule_action)
 
 CFG = PolicyConfig(obstacle_near=0.7, obstacle_far=1.8, target_far=2.0)

@@ -24,7 +24,7 @@ def test_ament_index_has_package(prefix):
 
 @pytest.mark.parametrize('name', NODES)
 def test_ros2_run_executables(prefix, name):
-    """`ros2 run uhlm_ros NAME` runs <prefix>/lib/uhlm_ros/NAME: it must exist and be executable."""
+    """`ros2 run uhlm_ros NAME` runs <prefix>/lib/uhlm_ros/NAME: it must be an executable."""
     from ament_index_python import get_package_prefix
     path = os.path.join(get_package_prefix('uhlm_ros'), 'lib', 'uhlm_ros', name)
     assert os.path.isfile(path), path

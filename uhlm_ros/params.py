@@ -180,8 +180,6 @@ def award_config(values):
                        max_step_distance=values['max_step_distance'])
 
 
-
-
 def controller_params():
     """The whole controller table: run-time parameters and model hyper-parameters."""
     return RUNTIME_PARAMS + model_params()

@@ -18,7 +18,7 @@ import numpy as np
 from uhlm_ros.navigation.actions import select_action, TurnExecutor, TwistLimits
 from uhlm_ros.navigation.features import FeatureConfig, make_features, reduce_scan
 from uhlm_ros.navigation.features import target_geometry
-from uhlm_ros.navigation.policy import (choose_mode, goal_seek_action, GOAL_SEEK, MANEUVER,
+from uhlm_ros.navigation.policy import (choose_mode, GOAL_SEEK, goal_seek_action, MANEUVER,
                                         MODEL, PolicyConfig, RULE, rule_action)
 
 STOP = 'stop'

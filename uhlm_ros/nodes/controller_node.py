@@ -7,8 +7,8 @@ observation, and learns from each /award matched by stamp to the step it judges.
 Topics, services and parameters: msg_docs/controller_node.md.
 """
 import math
-import sys
 import os
+import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue

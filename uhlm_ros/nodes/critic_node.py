@@ -23,6 +23,7 @@ from uhlm_ros.nodes.common import (goal_from_pose_stamped, LATCHED_1, Observatio
 from uhlm_ros.nodes.params import declare_all, make_validator
 from uhlm_ros.params import award_config, CRITIC_PARAMS
 
+
 class CriticNode(Node):
     """Thin adapter over :class:`uhlm_ros.navigation.award.Critic`."""
 

@@ -2,7 +2,6 @@
 from rcl_interfaces.msg import SetParametersResult
 
 
-
 def declare_all(node, table):
     """Declare every parameter of ``table`` on ``node``; return {name: value}.
 
