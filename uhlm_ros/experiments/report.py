@@ -112,6 +112,7 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
         L.append('%d of %d cells computed in this invocation (the rest were stored).'
                  % (computed, len(records)))
     L.append('')
+    L.append('- code fingerprint (sweep.CODE_MODULES): `%s`' % config.code)
     L.append('- conditions: %s' % ', '.join(conditions))
     L.append('- worlds: %s; held out of all tuning: %s' % (
         ', '.join(worlds), ', '.join(groups.get('held-out', ())) or 'none in this sweep'))

@@ -22,6 +22,14 @@ from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, RunConfig, run_headless
 
 SCHEMA = 1
+# Modules whose code decides what a cell computes; their hash is part of a cell's signature, so
+# a stored cell is recomputed after any change to them.
+CODE_MODULES = ('sim_node.world', 'sim_node.worldfile', 'sim_node.geometry',
+                'uhlm_ros.experiments.headless', 'uhlm_ros.experiments.sweep',
+                'uhlm_ros.navigation.agent', 'uhlm_ros.navigation.actions',
+                'uhlm_ros.navigation.award', 'uhlm_ros.navigation.features',
+                'uhlm_ros.navigation.learners', 'uhlm_ros.navigation.policy',
+                'uhlm_ros.navigation.wire', 'uhlm_ros.params', 'uhlm_ros.models')
 REPEAT_SEED_OFFSET = 10000
 HELD_OUT_WORLDS = ('u_trap', 'cluttered')
 SMALL_ZONE = {'target_far': 1.0, 'obstacle_far': 1.2}
@@ -86,8 +94,11 @@ class SweepConfig:
     seeds: int = 10
     episodes: int = 20
     repeat: int = 5
+    code: str = ''             # fingerprint of the code (filled in by the main process)
 
     def __post_init__(self):
+        if not self.code:
+            object.__setattr__(self, 'code', code_fingerprint())
         unknown = [c for c in self.conditions if c not in CONDITIONS]
         if unknown:
             raise ValueError('unknown condition(s) %s; known: %s'
@@ -108,7 +119,30 @@ class SweepConfig:
     def signature(self, condition):
         cond = CONDITIONS[condition]
         return dict(schema=SCHEMA, episodes=self.episodes, repeat=self.repeat,
-                    learner=cond.learner, controller=cond.controller)
+                    learner=cond.learner, controller=cond.controller, code=self.code)
+
+
+_FINGERPRINT = []
+
+
+def code_fingerprint():
+    """Short SHA-1 over the source of :data:`CODE_MODULES` (packages: every .py file)."""
+    if not _FINGERPRINT:
+        import hashlib
+        import importlib
+        h = hashlib.sha1()
+        for name in CODE_MODULES:
+            mod = importlib.import_module(name)
+            paths = [mod.__file__]
+            if os.path.basename(mod.__file__) == '__init__.py':
+                folder = os.path.dirname(mod.__file__)
+                paths = sorted(os.path.join(folder, f) for f in os.listdir(folder)
+                               if f.endswith('.py'))
+            for path in paths:
+                with open(path, 'rb') as f:
+                    h.update(f.read())
+        _FINGERPRINT.append(h.hexdigest()[:12])
+    return _FINGERPRINT[0]
 
 
 def cell_path(out_dir, condition, world, seed):
