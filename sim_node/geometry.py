@@ -3,8 +3,8 @@
 Used to validate world files (is the start free?), and as ground truth for planning-style checks
 (is the goal reachable on a grid of free space inflated by the robot radius?).
 """
-import math
 from collections import deque
+import math
 
 import numpy as np
 

@@ -1,11 +1,11 @@
 """Drawing worlds and trajectories to PNG for run reports (matplotlib, Agg; no pyplot state)."""
 import math
 
-import numpy as np
+from matplotlib import patches
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib import patches
+import numpy as np
 
 from sim_node.worldfile import Circle, load_world, WorldSpec
 

@@ -39,8 +39,8 @@ returns and clipped to [range_min, range_max].
 
 Determinism: the same spec, seed, parameters and sequence of calls give bit-identical results.
 """
-import math
 from dataclasses import dataclass
+import math
 from typing import Optional, Tuple
 
 import numpy as np
@@ -95,8 +95,8 @@ def _check_number(name, value, low=None, high=None, low_open=True):
     if not math.isfinite(value):
         raise ValueError('%s must be finite, got %r' % (name, value))
     if low is not None and (value <= low if low_open else value < low):
-        raise ValueError('%s must be %s %g, got %g' % (name, '>' if low_open else '>=', low,
-                                                         value))
+        raise ValueError('%s must be %s %g, got %g'
+                         % (name, '>' if low_open else '>=', low, value))
     if high is not None and value > high:
         raise ValueError('%s must be <= %g, got %g' % (name, high, value))
     return value

@@ -17,9 +17,9 @@ Schema (metres, radians; walls around [0, w] x [0, h])::
       - {type: box, center: [5.0, 14.0], size: [1.0, 3.0], angle: 0.3}   # angle optional
       - {type: polygon, points: [[12, 3], [15, 3], [13.5, 6]]}           # convex
 """
+from dataclasses import dataclass
 import math
 import os
-from dataclasses import dataclass
 from typing import Optional, Tuple, Union
 
 import yaml
