@@ -60,6 +60,11 @@ def test_resumable_and_signature_checked(sweep_dir):
              for e in before['phases']['learn']['episodes']]
     assert strip == [{k: v for k, v in e.items() if k != 'wall_time'}
                      for e in after['phases']['learn']['episodes']]
+    assert config.code and len(config.code) == 12
+    changed = SweepConfig(conditions=('rules',), worlds=('one_obstacle',), seeds=1, episodes=3,
+                          repeat=1, code='0' * 12)
+    _, computed = run_sweep(changed, sweep_dir, workers=1, progress=False)
+    assert computed == 1                      # cells of other code are not reused
     other = SweepConfig(conditions=('rules',), worlds=('u_trap',), seeds=1, episodes=2,
                         repeat=0)
     _, computed = run_sweep(other, sweep_dir, workers=1, progress=False)
