@@ -124,9 +124,13 @@ class Agent:
         return Learned(key, pose, award, info)
 
     def end_episode(self):
-        """Drop records no award can reach any more and any unfinished turn."""
+        """Drop records no award can reach any more and any unfinished turn; tell the learner
+        (a learner with episode state, such as Q-learning, completes it)."""
         self._pending.clear()
         self.turn.cancel()
+        end = getattr(self.learner, 'end_episode', None)
+        if end is not None:
+            end()
 
     def _remember(self, key, record):
         self._pending[key] = record

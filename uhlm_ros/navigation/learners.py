@@ -24,8 +24,12 @@ mlp_target_action
 Every learner has ``predict(x)`` (4 outputs or None), ``learn(x, award, y)``, ``learns``,
 ``n_clusters``, ``vigilance`` and ``save(path)``; ``load_learner(path)`` restores one.
 """
+import functools
 import inspect
+import json
 import math
+import os
+import tempfile
 
 import numpy as np
 
@@ -186,10 +190,45 @@ class QLearner:
             self._complete(None)
 
     def save(self, path):
-        """Write the Q table to an .npz file."""
-        np.savez(path, q=self.q_)
+        """Write the Q table and the parameters to ``path`` (.npz) atomically."""
+        params = dict(alpha=self.alpha, gamma=self.gamma, epsilon=self.epsilon,
+                      obstacle_bins=list(self.obstacle_bins), bearing_bins=self.bearing_bins,
+                      distance_bins=list(self.distance_bins))
+        folder = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(prefix='.qlearner-', suffix='.npz', dir=folder)
+        try:
+            with os.fdopen(fd, 'wb') as f:
+                np.savez(f, __kind__=np.array(Q_KIND), __params__=np.array(json.dumps(params)),
+                         q=self.q_, updates=np.array(self.updates_))
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    @classmethod
+    def load(cls, path):
+        """A QLearner from a file written by ``save`` (ValueError naming the file if not)."""
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if str(data['__kind__']) != Q_KIND:
+                    raise ValueError('not a Q table')
+                learner = cls(**json.loads(str(data['__params__'])))
+                q = np.array(data['q'], dtype=float)
+                if q.shape != learner.q_.shape:
+                    raise ValueError('Q table of shape %s, expected %s'
+                                     % (q.shape, learner.q_.shape))
+                learner.q_ = q
+                learner.updates_ = int(data['updates'])
+        except (OSError, KeyError, ValueError, TypeError) as exc:
+            raise ValueError('%s: cannot load a Q-learner: %s' % (path, exc)) from None
+        return learner
 
 
+Q_KIND = 'uhlm_ros.QLearner'
+
+
+@functools.lru_cache(maxsize=None)
 def _current_award_class():
     from uhlm_ros.models import MLPARTRL
 
@@ -220,6 +259,7 @@ def _current_award_class():
     return MLPARTRLCurrentAward
 
 
+@functools.lru_cache(maxsize=None)
 def _target_action_class():
     from uhlm_ros.models import PlainMLPLearner
     from uhlm_ros.models.common import StepInfo
@@ -292,12 +332,35 @@ def model_parameters(name):
     return tuple(p for p in inspect.signature(cls).parameters if p not in skip)
 
 
-def load_learner(path):
-    """Restore a learner saved with ``save``; raises the model library's file error."""
-    from uhlm_ros.models.state import load_model
-    model = load_model(path)
-    for name, cls_name in (('mlp_art_rl', 'MLPARTRL'), ('mlp_rl', 'MLPRL'),
-                           ('mlp', 'PlainMLPLearner')):
-        if type(model).__name__ == cls_name:
-            return ModelLearner(name, model)
-    raise ValueError('%s: holds a %s, not a navigation learner' % (path, type(model).__name__))
+# A variant learner saves the state of the model it extends (it adds a rule, not state).
+_BASE = {'mlp_art_rl': 'MLPARTRL', 'mlp_art_rl_current_award': 'MLPARTRL', 'mlp_rl': 'MLPRL',
+         'mlp': 'PlainMLPLearner', 'mlp_target_action': 'PlainMLPLearner'}
+
+
+def load_learner(path, name=None):
+    """Restore a learner saved with ``save``; ValueError (naming the file) when it cannot.
+
+    ``name`` picks among the learners that share the saved model's state (an improved variant
+    saves its base model's state); without it, or when the file holds another model, the
+    paper's learner for that model is returned.
+    """
+    if name == 'qlearning':
+        return QLearner.load(path)
+    from uhlm_ros.models.state import load_model, ModelFileError
+    try:
+        model = load_model(path)
+    except ModelFileError:
+        try:
+            return QLearner.load(path)
+        except ValueError:
+            pass
+        raise
+    kind = type(model).__name__
+    if name in _BASE and _BASE[name] == kind:
+        if name in ('mlp_art_rl_current_award', 'mlp_target_action'):
+            model.__class__ = _model_class(name)   # same state, the variant's learning rule
+        return ModelLearner(name, model)
+    for paper_name in ('mlp_art_rl', 'mlp_rl', 'mlp'):
+        if _BASE[paper_name] == kind:
+            return ModelLearner(paper_name, model)
+    raise ValueError('%s: holds a %s, not a navigation learner' % (path, kind))

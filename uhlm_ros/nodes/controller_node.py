@@ -81,7 +81,7 @@ class ControllerNode(Node):
     def _make_or_load_learner(self, v):
         path = v['model_file']
         if path and os.path.exists(path):
-            learner = load_learner(path)      # a bad file raises and names itself
+            learner = load_learner(path, v['learner'])   # a bad file raises, naming itself
             if learner.name != v['learner']:
                 self.get_logger().warn('%s holds a %s learner; using it instead of %s'
                                        % (path, learner.name, v['learner']))
