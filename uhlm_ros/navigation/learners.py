@@ -30,6 +30,7 @@ import json
 import math
 import os
 import tempfile
+import zipfile
 
 import numpy as np
 
@@ -220,7 +221,7 @@ class QLearner:
                                      % (q.shape, learner.q_.shape))
                 learner.q_ = q
                 learner.updates_ = int(data['updates'])
-        except (OSError, KeyError, ValueError, TypeError) as exc:
+        except (OSError, KeyError, ValueError, TypeError, EOFError, zipfile.BadZipFile) as exc:
             raise ValueError('%s: cannot load a Q-learner: %s' % (path, exc)) from None
         return learner
 
