@@ -12,8 +12,9 @@ SOURCES := $(shell find uhlm_ros sim_node scripts msg_docs resource -type f \
              -not -path '*/__pycache__/*' 2>/dev/null) setup.py setup.cfg package.xml
 RUN_ARGS ?=
 TEST_ARGS ?=
+EXP_ARGS ?=
 
-.PHONY: run test install demo bench clean
+.PHONY: run test install demo bench experiments clean
 
 run: $(PKG)
 	$(VENV)/bin/uhlm-graph $(RUN_ARGS)
@@ -23,6 +24,9 @@ test: $(PKG)
 
 demo: $(PKG)
 	$(VENV)/bin/uhlm-demo
+
+experiments: $(PKG)
+	$(VENV)/bin/uhlm-experiments $(EXP_ARGS)
 
 bench: $(PKG)
 	$(PY) benchmarks/bench_mlp_art_rl.py
