@@ -3,7 +3,7 @@ floor, the literal plain MLP learns nothing, the improved variants differ where 
 import numpy as np
 import pytest
 
-from uhlm_ros.experiments.headless import RunConfig, run_headless
+from uhlm_ros.experiments.headless import run_headless, RunConfig
 from uhlm_ros.navigation.actions import select_action
 from uhlm_ros.navigation.learners import make_learner, QLearner
 

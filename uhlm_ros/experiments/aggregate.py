@@ -138,9 +138,9 @@ def repeat_summary(records, conditions, worlds):
                                      'success'),
                 unfrozen_success=_clip(mean_ci([phase_mean(r, 'unfrozen', 'success')
                                                 for r in rs]), 'success'),
-                clusters_learn=_clip(mean_ci([sum(e['clusters_created'] for e in
-                                            r['phases']['learn']['episodes']) for r in rs]),
-                                     'count'),
+                clusters_learn=_clip(
+                    mean_ci([sum(e['clusters_created'] for e in r['phases']['learn']['episodes'])
+                             for r in rs]), 'count'),
                 clusters_learn_first=_clip(mean_ci([sum(e['clusters_created'] for e in (
                     r['phases']['learn']['episodes'][:len(r['phases']['unfrozen']['episodes'])]))
                     for r in rs]), 'count'),

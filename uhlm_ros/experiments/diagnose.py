@@ -11,7 +11,7 @@ import argparse
 import collections
 import sys
 
-from uhlm_ros.experiments.headless import RunConfig, run_headless
+from uhlm_ros.experiments.headless import run_headless, RunConfig
 from uhlm_ros.experiments.tune import tuning_worlds
 
 TRAINED = ('recognized', 'r-prev-created', 'r-no-award', 'r-cap')

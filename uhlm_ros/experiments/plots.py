@@ -2,10 +2,10 @@
 import math
 import os
 
-import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+import numpy as np
 
 from sim_node.plotting import AWARD_COLOURS, draw_world, plot_trajectories
 from sim_node.worldfile import load_world

@@ -171,8 +171,8 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
         L.append('| condition | ' + ' | '.join(worlds) + ' |')
         L.append('|---|' + '---|' * len(worlds))
         for c in conditions:
-            L.append('| %s | %s |' % (c, ' | '.join(_cell(per_world[(c, w)][m], m)
-                                                   for w in worlds)))
+            cells = ' | '.join(_cell(per_world[(c, w)][m], m) for w in worlds)
+            L.append('| %s | %s |' % (c, cells))
     L.append('')
     L.append('## Sample efficiency')
     L.append('')

@@ -19,7 +19,7 @@ import sys
 import time
 
 from sim_node.world import list_worlds
-from uhlm_ros.experiments.headless import build_learner, RunConfig, run_headless
+from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
 
 SCHEMA = 1
 # Modules whose code decides what a cell computes; their hash is part of a cell's signature, so

@@ -13,7 +13,7 @@ import os
 import sys
 
 from sim_node.world import list_worlds
-from uhlm_ros.experiments.headless import build_learner, RunConfig, run_headless
+from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
 from uhlm_ros.experiments.sweep import HELD_OUT_WORLDS
 
 TUNING_SEEDS = tuple(range(100, 105))
@@ -60,8 +60,8 @@ def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20):
 
 def _job(args):
     learner, controller, worlds = args
-    return dict(learner=learner, controller=controller, success=score(learner, controller,
-                                                                       worlds))
+    return dict(learner=learner, controller=controller,
+                success=score(learner, controller, worlds))
 
 
 def main(argv=None):
@@ -74,7 +74,7 @@ def main(argv=None):
     worlds = tuning_worlds()
     with multiprocessing.get_context('spawn').Pool(args.workers) as pool:
         results = []
-        for i, r in enumerate(pool.imap(_job, [(l, c, worlds) for l, c in GRID])):
+        for i, r in enumerate(pool.imap(_job, [(lr, c, worlds) for lr, c in GRID])):
             results.append(r)
             sys.stderr.write('\r%d/%d' % (i + 1, len(GRID)))
     sys.stderr.write('\n')
