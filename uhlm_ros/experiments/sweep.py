@@ -19,7 +19,7 @@ import sys
 import time
 
 from sim_node.world import list_worlds
-from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
+from uhlm_ros.experiments.headless import build_learner, FrozenLearner, run_headless, RunConfig
 
 SCHEMA = 1
 # Modules whose code decides what a cell computes; their hash is part of a cell's signature, so
@@ -149,18 +149,14 @@ def cell_path(out_dir, condition, world, seed):
     return os.path.join(out_dir, 'cells', '%s__%s__%03d.json' % (condition, world, seed))
 
 
-class _ProbeFrozen:
+class _ProbeFrozen(FrozenLearner):
     """Frozen learner that counts judged steps no ART-2 cluster would recognise."""
 
     learns = True      # the agent keeps records, so every judged step reaches learn()
 
     def __init__(self, learner):
-        self.inner = learner
-        self.name = learner.name
+        super().__init__(learner)
         self.needed = 0
-
-    def predict(self, x):
-        return self.inner.predict(x)
 
     def learn(self, x, award, y=None):
         model = getattr(self.inner, 'model', None)
@@ -170,14 +166,6 @@ class _ProbeFrozen:
             if dist > model.vigilance_:
                 self.needed += 1
         return None
-
-    @property
-    def n_clusters(self):
-        return self.inner.n_clusters
-
-    @property
-    def vigilance(self):
-        return self.inner.vigilance
 
 
 def _rows(recorder, phase, trajectories):

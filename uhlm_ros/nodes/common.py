@@ -1,7 +1,10 @@
 """Pieces both learning-side nodes use: QoS profiles, scan/odom pairing, message conversion."""
 from collections import OrderedDict
 import math
+import sys
 
+import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 
 from uhlm_ros.navigation.wire import quaternion_to_yaw, stamp_key
@@ -92,3 +95,31 @@ class ObservationPairer:
                 del buf[old]
         self.last_key = key
         return (key, msg, partner) if is_scan else (key, partner, msg)
+
+
+def run_node(make_node, name, args=None, before_destroy=None):
+    """main() of a node (demo_nodes_py style): spin until Ctrl-C or SIGTERM, then clean up.
+
+    A ValueError while building the node (a refused start-up parameter, an unreadable model
+    file) is printed with the reason and exits with code 2; nothing is saved then.
+    ``before_destroy(node)`` runs at shutdown (the controller saves its model there).
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:
+        print('[%s] cannot start: %s' % (name, exc), file=sys.stderr, flush=True)
+        code = 2
+    finally:
+        if node is not None:
+            if before_destroy is not None:
+                before_destroy(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        sys.exit(code)

@@ -8,15 +8,12 @@ Topics, services and parameters: msg_docs/controller_node.md.
 """
 import math
 import os
-import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
@@ -27,7 +24,8 @@ from uhlm_ros.navigation.agent import Agent, STOP
 from uhlm_ros.navigation.learners import load_learner, make_learner
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (CMD_VEL, goal_from_pose_stamped, LATCHED_1, ObservationPairer,
-                                   pose_from_odometry, RECORDS, RELIABLE_10, RELIABLE_50)
+                                   pose_from_odometry, RECORDS, RELIABLE_10, RELIABLE_50,
+                                   run_node)
 from uhlm_ros.nodes.params import declare_all, make_validator
 from uhlm_ros.params import agent_config, hyper_parameters, model_params, RUNTIME_PARAMS
 
@@ -278,29 +276,15 @@ class ControllerNode(Node):
         return response
 
 
+def _save_at_shutdown(node):
+    ok, message = node.save_model()
+    if ok:
+        print('[controller_node] ' + message, flush=True)
+
+
 def main(args=None):
     """Entry point of `ros2 run uhlm_ros controller_node`."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = ControllerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        # A refused start-up parameter or an unreadable model file: say why, change nothing.
-        print('[controller_node] cannot start: %s' % exc, file=sys.stderr, flush=True)
-        code = 2
-    finally:
-        if node is not None:
-            ok, message = node.save_model()
-            if ok:
-                print('[controller_node] ' + message, flush=True)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node(ControllerNode, 'controller_node', args, before_destroy=_save_at_shutdown)
 
 
 if __name__ == '__main__':

@@ -7,19 +7,17 @@ vector.y = progress toward the target (m, > 0 closer), vector.z = 1 if the targe
 A plain std_msgs/Float32 carries no stamp, so it could not be matched to its step.
 """
 import math
-import sys
 
 from geometry_msgs.msg import PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 
 from uhlm_ros.navigation.award import Critic, target_visible
 from uhlm_ros.navigation.wire import max_step_gap
 from uhlm_ros.nodes.common import (goal_from_pose_stamped, LATCHED_1, ObservationPairer,
-                                   pose_from_odometry, RECORDS, RELIABLE_200, SENSOR_DEEP)
+                                   pose_from_odometry, RECORDS, RELIABLE_200, run_node,
+                                   SENSOR_DEEP)
 from uhlm_ros.nodes.params import declare_all, make_validator
 from uhlm_ros.params import award_config, CRITIC_PARAMS
 
@@ -87,24 +85,7 @@ class CriticNode(Node):
 
 def main(args=None):
     """Entry point of `ros2 run uhlm_ros critic_node`."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = CriticNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        # A refused start-up parameter or an unreadable model file: say why, change nothing.
-        print('[critic_node] cannot start: %s' % exc, file=sys.stderr, flush=True)
-        code = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)
+    run_node(CriticNode, 'critic_node', args)
 
 
 if __name__ == '__main__':
