@@ -134,6 +134,7 @@ class SimNode(Node):
         self._episode_pub = self.create_publisher(DiagnosticArray, '/episode', LATCHED_50)
         self._collision_pub = self.create_publisher(PointStamped, '/collision', RELIABLE_10)
         self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, CMD_VEL_QOS)
+        self.create_subscription(PoseStamped, '/goal_pose', self._on_goal_pose, LATCHED_1)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Trigger, '~/next_episode', self._on_next_episode)
         self.create_service(SetBool, '~/set_paused', self._on_set_paused)
@@ -330,6 +331,22 @@ class SimNode(Node):
         self._start_episode()
 
     # ------------------------------------------------------------------ callbacks
+    def _on_goal_pose(self, msg):
+        """A new goal from a user mid-run: episodes end there from now on (our own echo of the
+        current goal is ignored). It is republished, so the latched sample is the new goal."""
+        x, y = float(msg.pose.position.x), float(msg.pose.position.y)
+        gx, gy = self._world.goal
+        if abs(x - gx) < 1e-9 and abs(y - gy) < 1e-9:
+            return
+        try:
+            self._world.set_goal(x, y)
+        except ValueError as exc:
+            self.get_logger().warn('ignoring /goal_pose: %s' % exc, throttle_duration_sec=5.0)
+            self._publish_goal()      # keep the latched sample on the goal in force
+            return
+        self.get_logger().info('new goal (%.3f, %.3f)' % (x, y))
+        self._publish_goal()
+
     def _on_cmd_vel(self, msg):
         v, w = float(msg.linear.x), float(msg.angular.z)
         if not (math.isfinite(v) and math.isfinite(w)):

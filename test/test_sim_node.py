@@ -266,3 +266,23 @@ def test_realtime_mode_steps_on_timer_and_stops_stale_commands(make_graph):
     assert run(lambda: len(probe.clocks) >= 15)
     clocks = [ns(c.clock) for c in probe.clocks]
     assert clocks == sorted(clocks) and clocks[-1] > clocks[0]
+
+
+def test_a_new_goal_mid_run_is_honoured(make_graph):
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=30.0)
+    assert run(lambda: len(probe.goals) >= 1)
+    pub = probe.create_publisher(PoseStamped, '/goal_pose', LATCHED_1)
+    msg = PoseStamped()
+    msg.header.frame_id = 'odom'
+    msg.pose.position.x, msg.pose.position.y = 5.0, 15.0
+    pub.publish(msg)
+    assert run(lambda: sim.world.goal == (5.0, 15.0))
+    # the sim republishes it, so its own latched sample names the goal in force
+    assert run(lambda: (probe.goals[-1].pose.position.x, probe.goals[-1].pose.position.y)
+               == (5.0, 15.0))
+    bad = PoseStamped()
+    bad.pose.position.x, bad.pose.position.y = 10.0, 10.0     # inside one_obstacle's disc
+    pub.publish(bad)
+    run(lambda: False, 0.3)
+    assert sim.world.goal == (5.0, 15.0)
