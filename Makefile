@@ -31,6 +31,7 @@ experiments: $(PKG)
 bench: $(PKG)
 	$(PY) benchmarks/bench_mlp_art_rl.py
 	$(PY) benchmarks/bench_sim.py
+	$(PY) benchmarks/bench_graph.py
 
 install: $(PKG)
 
