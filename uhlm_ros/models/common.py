@@ -114,3 +114,14 @@ def check_award(award):
     if value == 0.0:
         return 0
     raise ValueError('award must be -1, 0 or +1, got %r' % (award,))
+
+
+def nest(prefix, state):
+    """The arrays of a part's state under ``prefix.`` (for one flat .npz)."""
+    return {prefix + '.' + key: value for key, value in state.items()}
+
+
+def unnest(prefix, state):
+    """The arrays stored under ``prefix.``, with the prefix removed."""
+    head = prefix + '.'
+    return {key[len(head):]: value for key, value in state.items() if key.startswith(head)}

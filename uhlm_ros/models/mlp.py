@@ -31,7 +31,7 @@ import numpy as np
 
 from uhlm_ros.models.common import (
     check_award, check_batch, check_choice, check_positive_int, check_real, check_vector,
-    make_rng, StepInfo)
+    make_rng, nest, StepInfo, unnest)
 
 EBPP_VARIANTS = ('gaussian-signed', 'gaussian', 'reciprocal', 'reciprocal-clipped')
 INITS = ('jitter', 'literal')
@@ -306,11 +306,10 @@ class PlainMLPLearner:
             'presynaptic', 'bias', 'seed')}
 
     def _get_state(self):
-        return {'mlp.' + key: value for key, value in self.mlp_._get_state().items()}
+        return nest('mlp', self.mlp_._get_state())
 
     def _set_state(self, state):
-        self.mlp_._set_state({key[4:]: value for key, value in state.items()
-                              if key.startswith('mlp.')})
+        self.mlp_._set_state(unnest('mlp', state))
 
     def save(self, path):
         """Write the model atomically to one versioned .npz file."""

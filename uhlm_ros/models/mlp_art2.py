@@ -10,7 +10,7 @@ import copy
 import numpy as np
 
 from uhlm_ros.models.art2 import ART2
-from uhlm_ros.models.common import check_batch, check_positive_int, check_vector
+from uhlm_ros.models.common import check_batch, check_positive_int, check_vector, nest, unnest
 from uhlm_ros.models.mlp import MLP
 from uhlm_ros.models.teacher import Teacher
 
@@ -99,11 +99,10 @@ class MLPART2:
         return params
 
     def _get_state(self):
-        return {'mlp.' + key: value for key, value in self.mlp_._get_state().items()}
+        return nest('mlp', self.mlp_._get_state())
 
     def _set_state(self, state):
-        self.mlp_._set_state({key[4:]: value for key, value in state.items()
-                              if key.startswith('mlp.')})
+        self.mlp_._set_state(unnest('mlp', state))
 
     def save(self, path):
         """Write the model and its teacher atomically to one versioned .npz file."""

@@ -40,7 +40,7 @@ import numpy as np
 
 from uhlm_ros.models.art2 import ART2
 from uhlm_ros.models.common import (
-    check_award, check_positive_int, check_real, check_vector, StepInfo)
+    check_award, check_positive_int, check_real, check_vector, nest, StepInfo, unnest)
 from uhlm_ros.models.mlp import MLP
 
 BRANCHES = ('idle-empty', 'created', 'r-prev-created', 'r-no-award', 'r-cap', 'recognized')
@@ -168,18 +168,16 @@ class MLPARTRL:
         return params
 
     def _get_state(self):
-        state = {'mlp.' + key: value for key, value in self.mlp_._get_state().items()}
-        state.update({'art.' + key: value for key, value in self.art_._get_state().items()})
+        state = nest('mlp', self.mlp_._get_state())
+        state.update(nest('art', self.art_._get_state()))
         state['awards'] = self.cluster_awards_
         state['r'] = np.array(self._r)
         state['last_created_award'] = np.array(self.last_created_award_)
         return state
 
     def _set_state(self, state):
-        self.mlp_._set_state({key[4:]: value for key, value in state.items()
-                              if key.startswith('mlp.')})
-        self.art_._set_state({key[4:]: value for key, value in state.items()
-                              if key.startswith('art.')})
+        self.mlp_._set_state(unnest('mlp', state))
+        self.art_._set_state(unnest('art', state))
         awards = [int(a) for a in state['awards']]
         if len(awards) != self.art_.n_clusters_ or any(a not in (-1, 1) for a in awards):
             raise ValueError('cluster awards do not match the clusters')

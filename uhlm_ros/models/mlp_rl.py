@@ -12,7 +12,8 @@ output (for instance the output of the previous step, or one changed by explorat
 """
 import numpy as np
 
-from uhlm_ros.models.common import check_award, check_positive_int, check_vector, StepInfo
+from uhlm_ros.models.common import (check_award, check_positive_int, check_vector, nest,
+                                    StepInfo, unnest)
 from uhlm_ros.models.mlp import MLP
 
 
@@ -84,7 +85,7 @@ class MLPRL:
         return params
 
     def _get_state(self):
-        state = {'mlp.' + key: value for key, value in self.mlp_._get_state().items()}
+        state = nest('mlp', self.mlp_._get_state())
         has = self.memory_target_ is not None
         state['memory_target'] = (self.memory_target_ if has else np.zeros(0))
         state['memory_award'] = np.array(self.memory_award_)
@@ -92,8 +93,7 @@ class MLPRL:
         return state
 
     def _set_state(self, state):
-        self.mlp_._set_state({key[4:]: value for key, value in state.items()
-                              if key.startswith('mlp.')})
+        self.mlp_._set_state(unnest('mlp', state))
         target = np.array(state['memory_target'], dtype=np.float64)
         if target.size not in (0, self.mlp_.n_outputs):
             raise ValueError('memory target has %d values' % target.size)
