@@ -12,7 +12,6 @@ the controller learns from that award, then decides step k):
    still learned, no command is applied and the next episode starts.
 """
 from dataclasses import dataclass, field
-import math
 import time
 
 from sim_node.world import load_world, World
@@ -164,14 +163,3 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
         if progress is not None:
             progress(recorder.episodes[-1])
     return recorder, learner
-
-
-def main_summary(recorder):
-    """A one-line text per episode (for printing)."""
-    lines = []
-    for e in recorder.episodes:
-        lines.append('episode %3d  %-9s %4d steps  path %6.2f m (x%.2f)  %d collisions  '
-                     '%d new clusters' % (e.episode, e.outcome, e.steps, e.path_length,
-                                          e.path_ratio if math.isfinite(e.path_ratio) else 0,
-                                          e.collisions, e.clusters_created))
-    return '\n'.join(lines)

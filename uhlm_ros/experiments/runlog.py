@@ -129,7 +129,7 @@ class RunRecorder:
                    [asdict(e) for e in self.episodes])
         summary = summary if summary is not None else self.summary()
         with open(os.path.join(out_dir, 'summary.json'), 'w') as f:
-            json.dump(_jsonable(summary), f, indent=2, sort_keys=True)
+            json.dump(jsonable(summary), f, indent=2, sort_keys=True)
         if plots and spec is not None:
             plot_run(self, spec, out_dir)
         return summary
@@ -175,11 +175,12 @@ def _write_csv(path, names, rows):
             writer.writerow(row)
 
 
-def _jsonable(value):
+def jsonable(value):
+    """JSON-safe copy: non-finite floats become None, tuples lists."""
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
+        return {k: jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     return value

@@ -20,6 +20,7 @@ import time
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, FrozenLearner, run_headless, RunConfig
+from uhlm_ros.experiments.runlog import jsonable
 
 SCHEMA = 1
 # Modules whose code decides what a cell computes; their hash is part of a cell's signature, so
@@ -226,7 +227,7 @@ def _work(args):
     path = cell_path(out_dir, condition, world, seed)
     tmp = '%s.%d.tmp' % (path, os.getpid())
     with open(tmp, 'w') as f:
-        json.dump(_finite(record), f)
+        json.dump(jsonable(record), f)
     os.replace(tmp, path)        # atomic: a cell file is either complete or absent
     return condition, world, seed, record['wall_time']
 
@@ -239,7 +240,7 @@ def load_cell(out_dir, config, condition, world, seed):
             record = json.load(f)
     except (OSError, ValueError):
         return None
-    if record.get('signature') != _finite(config.signature(condition)):
+    if record.get('signature') != jsonable(config.signature(condition)):
         return None
     return record
 
@@ -288,14 +289,3 @@ def run_sweep(config, out_dir, workers=2, progress=True):
     if any(r is None for r in records):
         raise RuntimeError('some cells were not written to %s' % out_dir)
     return records, len(todo)
-
-
-def _finite(value):
-    """JSON-safe copy: non-finite floats become None, tuples lists."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_finite(v) for v in value]
-    return value

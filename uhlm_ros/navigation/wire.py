@@ -25,11 +25,6 @@ def stamp_key(stamp):
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def key_to_seconds(key):
-    """Seconds of a stamp key."""
-    return key * 1e-9
-
-
 def as_float32(values):
     """Values as a float32 message field would carry them, back as float64."""
     return np.asarray(values, dtype=np.float32).astype(np.float64)

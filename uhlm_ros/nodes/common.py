@@ -30,9 +30,6 @@ CMD_VEL = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 LATCHED_1 = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
-LATCHED_50 = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def pose_from_odometry(msg):
@@ -45,19 +42,6 @@ def goal_from_pose_stamped(msg):
     """(x, y) of a geometry_msgs/PoseStamped, or None if not finite."""
     x, y = float(msg.pose.position.x), float(msg.pose.position.y)
     return (x, y) if math.isfinite(x) and math.isfinite(y) else None
-
-
-def episode_event(msg):
-    """(event, episode) from a /episode DiagnosticArray, or None if it holds none."""
-    for status in msg.status:
-        if status.name == 'episode':
-            values = {kv.key: kv.value for kv in status.values}
-            try:
-                episode = int(values.get('episode', '-1'))
-            except ValueError:
-                episode = -1
-            return status.message, episode
-    return None
 
 
 class ObservationPairer:

@@ -36,7 +36,6 @@ class CriticNode(Node):
         self.create_subscription(LaserScan, '/scan', self._on_scan, SENSOR_DEEP)
         self.create_subscription(Odometry, '/odom', self._on_odom, RELIABLE_200)
         self.create_subscription(PoseStamped, '/goal_pose', self._on_goal, LATCHED_1)
-        self.awards_published = 0
 
     def _rebuild(self, changes):
         values = dict(self._values, **changes)
@@ -80,7 +79,6 @@ class CriticNode(Node):
         msg.vector.y = award.progress
         msg.vector.z = 1.0 if award.visible else 0.0
         self.pub.publish(msg)
-        self.awards_published += 1
 
 
 def main(args=None):
