@@ -16,6 +16,12 @@ EXECUTABLES = {
     'uhlm-experiments': 'uhlm_ros.experiments.cli',
 }
 
+# Pinned as in requirements.txt; `pip install .[dask]` / `.[gym]`.
+EXTRAS = {
+    'dask': ['dask[distributed]==2026.11.0', 'distributed==2026.11.0'],
+    'gym': ['gymnasium==1.4.0'],
+}
+
 setup(
     name=PACKAGE,
     version='0.1.0',
@@ -31,6 +37,8 @@ setup(
         ('lib/' + PACKAGE, sorted(glob.glob(os.path.join('scripts', 'lib', '*')))),
     ],
     install_requires=['setuptools'],
+    # Optional extras, pinned like requirements.txt (which `make` installs, extras included).
+    extras_require=EXTRAS,
     zip_safe=True,
     maintainer='uhlm_ros developers',
     maintainer_email='dev@uhlm-ros.invalid',
