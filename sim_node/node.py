@@ -9,7 +9,6 @@ control_period / real_time_factor seconds with the latest command, or zero once 
 older than cmd_timeout sim seconds.
 """
 import math
-import sys
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -18,34 +17,22 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import SetBool, Trigger
 
-from sim_node.world import load_world, World, WorldError
-
-RELIABLE_10 = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE)
-CMD_VEL_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE)
-LATCHED_1 = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-LATCHED_50 = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+from sim_node.qos import CMD_VEL, EPISODE_EVENTS, GOAL_INPUT, LATCHED_1, RELIABLE_10
+from sim_node.records import EpisodeEvent, STATUS_NAME
+from sim_node.run import declare, run_node
+from sim_node.world import CONTROL_PERIOD, load_world, World, WorldError
 
 ODOM_FRAME = 'odom'
 BASE_FRAME = 'base_link'
-EVENTS = ('start', 'goal', 'timeout', 'collision', 'aborted', 'finished')
 MODES = ('lockstep', 'realtime')
-POLL_PERIOD = 0.002  # wall s: lockstep timeout / startup / resume checks
 WARN_THROTTLE = 5.0  # wall s between repeated warnings of one kind
 INT_MAX = 2 ** 31 - 1
 
@@ -68,7 +55,7 @@ PARAMETERS = {
     'range_max': (6.0, 'maximum range (m); no return within it reads +inf', _float(1e-3, 1e4)),
     'range_min': (0.0, 'minimum range (m); a true range below it reads -inf', _float(0.0, 1e4)),
     'noise_std': (0.0, 'std dev (m) of seeded Gaussian range noise', _float(0.0, 10.0)),
-    'control_period': (0.5, 'sim seconds per control step', _float(1e-3, 60.0)),
+    'control_period': (CONTROL_PERIOD, 'sim seconds per control step', _float(1e-3, 60.0)),
     'substeps': (10, 'collision-checked sub-steps per control period', _int(1, 1000)),
     'mode': ('lockstep', 'lockstep (wait for each command) or realtime (steady timer)',
              {'additional_constraints': 'lockstep | realtime'}),
@@ -117,24 +104,34 @@ def build_world(values):
 
 
 class SimNode(Node):
-    """Publishes /scan /odom /clock /goal_pose /episode /collision; takes /cmd_vel."""
+    """Publishes scan odom /clock current_goal episode collision; takes cmd_vel, goal_pose.
+
+    Event-driven: no timer polls. The lockstep loop advances on each cmd_vel; one steady-clock
+    timer, re-armed at each publication, holds the robot still after lockstep_timeout; the
+    start-up waits for matched-endpoint events (a scan reader and a cmd_vel writer) or the
+    timeout; un-pausing and parameter changes wake a guard condition.
+    """
 
     def __init__(self, **kwargs):
         super().__init__('sim_node', **kwargs)
         for name, (default, description, extra) in PARAMETERS.items():
-            self.declare_parameter(name, default,
-                                   ParameterDescriptor(description=description, **extra))
+            declare(self, name, default, ParameterDescriptor(description=description, **extra))
         values = self._values()
         self._world = build_world(values)  # an invalid start-up value raises here
 
-        self._scan_pub = self.create_publisher(LaserScan, '/scan', RELIABLE_10)
-        self._odom_pub = self.create_publisher(Odometry, '/odom', RELIABLE_10)
+        kick = PublisherEventCallbacks(matched=lambda info: self._kick.trigger())
+        self._scan_pub = self.create_publisher(LaserScan, 'scan', RELIABLE_10,
+                                               event_callbacks=kick)
+        self._odom_pub = self.create_publisher(Odometry, 'odom', RELIABLE_10)
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', RELIABLE_10)
-        self._goal_pub = self.create_publisher(PoseStamped, '/goal_pose', LATCHED_1)
-        self._episode_pub = self.create_publisher(DiagnosticArray, '/episode', LATCHED_50)
-        self._collision_pub = self.create_publisher(PointStamped, '/collision', RELIABLE_10)
-        self.create_subscription(Twist, '/cmd_vel', self._on_cmd_vel, CMD_VEL_QOS)
-        self.create_subscription(PoseStamped, '/goal_pose', self._on_goal_pose, LATCHED_1)
+        self._goal_pub = self.create_publisher(PoseStamped, 'current_goal', LATCHED_1)
+        self._episode_pub = self.create_publisher(DiagnosticArray, 'episode', EPISODE_EVENTS)
+        self._collision_pub = self.create_publisher(PointStamped, 'collision', RELIABLE_10)
+        self._cmd_sub = self.create_subscription(
+            Twist, 'cmd_vel', self._on_cmd_vel, CMD_VEL,
+            event_callbacks=SubscriptionEventCallbacks(
+                matched=lambda info: self._kick.trigger()))
+        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal_pose, GOAL_INPUT)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Trigger, '~/next_episode', self._on_next_episode)
         self.create_service(SetBool, '~/set_paused', self._on_set_paused)
@@ -147,19 +144,22 @@ class SimNode(Node):
         self._cmd = None            # lockstep: first command since the last publication
         self._cmd_ns = None         # realtime: sim time the latest command arrived
         self._awaiting = False      # lockstep: an observation waits for its command
-        self._published_wall = 0.0
         self._terminal = False      # the last observation ended an episode
         self._running = False       # an episode is in progress (started, not ended)
         self._episodes_ended = 0
         self._finished_at = None
         self._resume_pending = False
+        self._world_dirty = False   # world parameters changed: rebuild once, on the next wake
         self._startup = True
         self._startup_wall = self._wall()
         self._stale_warned = False
-        self._poll_timer = self.create_timer(POLL_PERIOD, self._on_poll, clock=self._steady)
+        # Everything that is not a command arriving wakes this (matches, un-pause, parameters).
+        self._kick = self.create_guard_condition(self._on_kick)
+        self._hold_timer = None     # lockstep_timeout: armed at each publication
         self._rt_timer = None
         self._configure_timers()
         self._publish_goal()        # latched: the goal is known before the first episode
+        self._kick.trigger()        # realtime mode, or the loop already connected: begin
 
     # ------------------------------------------------------------------ helpers
     def _values(self):
@@ -180,9 +180,14 @@ class SimNode(Node):
         return self._world
 
     def _configure_timers(self):
-        if self._rt_timer is not None:
-            self.destroy_timer(self._rt_timer)
-            self._rt_timer = None
+        for timer in (self._rt_timer, self._hold_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._rt_timer = None
+        self._hold_timer = self.create_timer(self._p('lockstep_timeout'), self._on_hold_timeout,
+                                             clock=self._steady, autostart=False)
+        if self._startup:
+            self._hold_timer.reset()    # the start-up gives up waiting after lockstep_timeout
         if self._p('mode') == 'realtime':
             period = self._p('control_period') / self._p('real_time_factor')
             self._rt_timer = self.create_timer(period, self._on_realtime_tick, clock=self._steady)
@@ -228,7 +233,8 @@ class SimNode(Node):
         self._last_obs_ns = ns
         self._cmd = None
         self._awaiting = self._p('mode') == 'lockstep'
-        self._published_wall = self._wall()
+        if self._awaiting and not self._p('paused'):
+            self._hold_timer.reset()
 
     def _publish_goal(self):
         msg = PoseStamped()
@@ -241,20 +247,17 @@ class SimNode(Node):
     def _publish_event(self, event, ns):
         world = self._world
         x, y, yaw = world.pose
+        record = EpisodeEvent(
+            key=ns, event=event, episode=world.episode, steps=world.steps, sim_time=ns * 1e-9,
+            collisions=world.collisions, path_length=float(world.path_length), x=x, y=y,
+            yaw=yaw, world=world.spec.name, episodes_ended=self._episodes_ended)
         status = DiagnosticStatus()
-        status.name = 'episode'
+        status.name = STATUS_NAME
         status.hardware_id = 'sim_node'
         status.message = event
         status.level = (DiagnosticStatus.OK if event in ('start', 'goal', 'finished')
                         else DiagnosticStatus.WARN)
-        values = {
-            'episode': str(world.episode), 'event': event, 'steps': str(world.steps),
-            'sim_time': '%.9f' % (ns * 1e-9), 'collisions': str(world.collisions),
-            'path_length': repr(float(world.path_length)), 'x': repr(x), 'y': repr(y),
-            'yaw': repr(yaw), 'world': world.spec.name,
-            'episodes_ended': str(self._episodes_ended),
-        }
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        status.values = [KeyValue(key=k, value=v) for k, v in record.values()]
         msg = DiagnosticArray()
         msg.header.stamp = stamp_from_ns(ns)
         msg.status = [status]
@@ -358,38 +361,67 @@ class SimNode(Node):
                 self._cmd = (v, w)
                 if not self._p('paused'):
                     self._awaiting = False
+                    self._hold_timer.cancel()
                     self._step(v, w)
         else:
             self._cmd = (v, w)
             self._cmd_ns = self._now_ns()
             self._stale_warned = False
 
-    def _on_poll(self):
+    def _connected(self):
+        return (self._scan_pub.get_subscription_count() > 0
+                and self._cmd_sub.get_publisher_count() > 0)
+
+    def _on_kick(self):
+        """Woken by a matched endpoint, an un-pause or a parameter change."""
+        if self._world_dirty:
+            self._world_dirty = False
+            try:
+                world = build_world(self._values())
+            except (WorldError, ValueError) as exc:     # validated before: not expected
+                self.get_logger().error('world not rebuilt: %s' % exc)
+                return
+            self.get_logger().info('world parameters changed: restarting %s at episode 0'
+                                   % world.spec.name)
+            self._restart(world)
+            return
         if self._p('paused'):
             return
         if self._startup:
-            lockstep = self._p('mode') == 'lockstep'
-            ready = (self.count_subscribers('/scan') > 0
-                     and self.count_publishers('/cmd_vel') > 0)
-            if not lockstep or ready or \
-                    self._wall() - self._startup_wall > self._p('lockstep_timeout'):
+            if self._p('mode') != 'lockstep' or self._connected() or \
+                    self._wall() - self._startup_wall >= self._p('lockstep_timeout'):
+                self._hold_timer.cancel()
                 self._begin()
+            elif self._hold_timer.is_canceled():
+                self._hold_timer.reset()   # keep a deadline on the wait
             return
         if self._resume_pending:
             self._resume_pending = False
             self._start_episode()
             return
+        if self._p('mode') == 'lockstep' and self._awaiting:
+            if self._cmd is not None:   # arrived while paused
+                self._awaiting = False
+                self._hold_timer.cancel()
+                self._step(*self._cmd)
+            else:
+                self._hold_timer.reset()   # the lockstep timeout restarts at the un-pause
+
+    def _on_hold_timeout(self):
+        """No command within lockstep_timeout (or the start-up waited that long)."""
+        self._hold_timer.cancel()
+        if self._p('paused'):
+            return
+        if self._startup:
+            self._begin()
+            return
         if self._p('mode') != 'lockstep' or not self._awaiting:
             return
-        if self._cmd is not None:   # arrived while paused
-            self._awaiting = False
-            self._step(*self._cmd)
-        elif self._wall() - self._published_wall > self._p('lockstep_timeout'):
-            self.get_logger().warn('no cmd_vel within lockstep_timeout %.3g s: holding still'
-                                   % self._p('lockstep_timeout'),
-                                   throttle_duration_sec=WARN_THROTTLE)
-            self._awaiting = False
-            self._step(0.0, 0.0)
+        self.get_logger().warn('no cmd_vel within lockstep_timeout %.3g s: holding still'
+                               % self._p('lockstep_timeout'),
+                               throttle_duration_sec=WARN_THROTTLE)
+        self._awaiting = False
+        self._step(0.0, 0.0)
 
     def _on_realtime_tick(self):
         if self._p('paused') or self._startup or self._resume_pending:
@@ -463,37 +495,31 @@ class SimNode(Node):
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params):
+        """Applied after a set: world parameters only mark the world for a rebuild, done once
+        on the next wake, so `ros2 param load` (one set per parameter) restarts it once."""
         names = {p.name for p in params}
         if names & set(WORLD_PARAMS):
-            world = build_world(self._values())
-            self.get_logger().info('world parameters changed: restarting %s at episode 0'
-                                   % world.spec.name)
-            self._restart(world)
-        if names & {'mode', 'control_period', 'real_time_factor'}:
+            self._world_dirty = True
+        if names & {'mode', 'control_period', 'real_time_factor', 'lockstep_timeout'}:
             self._configure_timers()
             if 'mode' in names:
                 self._awaiting = self._p('mode') == 'lockstep' and not self._terminal \
                     and self._last_obs_ns is not None
                 self._cmd = None
-        if 'paused' in names and not self._p('paused'):
-            self._published_wall = self._wall()   # the lockstep timeout restarts
+        if 'paused' in names and self._p('paused'):
+            self._hold_timer.cancel()
+        self._kick.trigger()
+
+
+def parameter_rows():
+    """(name, default, description) of every parameter, for --help."""
+    return [(name, default, description)
+            for name, (default, description, _) in PARAMETERS.items()]
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    try:
-        node = SimNode()
-    except (WorldError, ValueError) as exc:   # an invalid start-up parameter
-        print('sim_node: %s' % exc, file=sys.stderr)
-        rclpy.try_shutdown()
-        sys.exit(2)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    """Entry point of `ros2 run uhlm_ros sim_node`."""
+    run_node(SimNode, 'sim_node', args, parameters=parameter_rows(), doc=__doc__)
 
 
 if __name__ == '__main__':

@@ -52,6 +52,9 @@ from sim_node.worldfile import (  # noqa: F401  (re-exported: the public API liv
 __all__ = ['World', 'StepResult', 'WorldSpec', 'WorldError', 'Circle', 'Box', 'Polygon',
            'load_world', 'parse_world', 'list_worlds', 'OUTCOMES']
 
+# Sim seconds per control step: the one default of the sim node, the controller and the
+# headless runner (uhlm_ros.params reads it from here).
+CONTROL_PERIOD = 0.5
 OUTCOMES = ('goal', 'timeout', 'collision')
 
 _CAT_ROBOT = 0b01
@@ -120,7 +123,7 @@ class World:
     """A deterministic 2D world for one disc robot; see the module docstring for semantics."""
 
     def __init__(self, spec, seed=0, n_beams=12, range_max=6.0, range_min=0.0, noise_std=0.0,
-                 control_period=0.5, substeps=10, max_linear=1.0, max_angular=2.0 * math.pi,
+                 control_period=None, substeps=10, max_linear=1.0, max_angular=2.0 * math.pi,
                  episode_timeout=120.0, stop_on_collision=False):
         if isinstance(spec, str):
             spec = load_world(spec)
@@ -135,6 +138,8 @@ class World:
             raise ValueError('range_min (%g) must be < range_max (%g)'
                              % (self.range_min, self.range_max))
         self.noise_std = _check_number('noise_std', noise_std, 0.0, 1e3, low_open=False)
+        if control_period is None:
+            control_period = CONTROL_PERIOD
         self.control_period = _check_number('control_period', control_period, 0.0, 60.0)
         self.substeps = _check_int('substeps', substeps, 1, 10000)
         self.max_linear = _check_number('max_linear', max_linear, 0.0, _MAX_SPEED)

@@ -12,7 +12,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import SetBool, Trigger
 
-from sim_node.node import LATCHED_1, LATCHED_50, SimNode
+from sim_node.node import SimNode
+from sim_node.qos import GOAL_INPUT, LATCHED_1, MONITOR_EVENTS
 
 pytestmark = pytest.mark.ros
 
@@ -36,9 +37,10 @@ class Probe(Node):
         self.create_subscription(LaserScan, '/scan', self.scans.append, qos_profile_sensor_data)
         self.create_subscription(Odometry, '/odom', self.odoms.append, 10)
         self.create_subscription(Clock, '/clock', self.clocks.append, 10)
-        self.create_subscription(DiagnosticArray, '/episode', self.events.append, LATCHED_50)
+        self.create_subscription(DiagnosticArray, '/episode', self.events.append,
+                                 MONITOR_EVENTS)
         self.create_subscription(PointStamped, '/collision', self.collisions.append, 10)
-        self.create_subscription(PoseStamped, '/goal_pose', self.goals.append, LATCHED_1)
+        self.create_subscription(PoseStamped, '/current_goal', self.goals.append, LATCHED_1)
         self.cmd = self.create_publisher(Twist, '/cmd_vel', 1)
 
     def send(self, linear, angular=0.0):
@@ -272,13 +274,13 @@ def test_a_new_goal_mid_run_is_honoured(make_graph):
     make, run = make_graph
     sim, probe = make(lockstep_timeout=30.0)
     assert run(lambda: len(probe.goals) >= 1)
-    pub = probe.create_publisher(PoseStamped, '/goal_pose', LATCHED_1)
+    pub = probe.create_publisher(PoseStamped, '/goal_pose', GOAL_INPUT)   # as RViz's tool
     msg = PoseStamped()
     msg.header.frame_id = 'odom'
     msg.pose.position.x, msg.pose.position.y = 5.0, 15.0
     pub.publish(msg)
     assert run(lambda: sim.world.goal == (5.0, 15.0))
-    # the sim republishes it, so its own latched sample names the goal in force
+    # the sim republishes it latched on current_goal: the goal in force
     assert run(lambda: (probe.goals[-1].pose.position.x, probe.goals[-1].pose.position.y)
                == (5.0, 15.0))
     bad = PoseStamped()

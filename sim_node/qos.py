@@ -1,0 +1,44 @@
+"""The one QoS module of the graph: every node (sim, critic, controller) and uhlm-graph's monitor
+take their profiles from here. Free of uhlm_ros, so the sim can import it (msg_docs/graph.md
+explains each choice).
+"""
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+# Observations (scan, odom, clock) from the sim: reliable, a short queue.
+RELIABLE_10 = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE_50 = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE_200 = QoSProfile(depth=200, history=HistoryPolicy.KEEP_LAST,
+                          reliability=ReliabilityPolicy.RELIABLE)
+# The critic is not in the lockstep loop and may fall behind it for a moment: sensor-data QoS
+# (best effort, compatible with any publisher) with a queue deep enough to catch up.
+SENSOR_DEEP = QoSProfile(depth=200, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.BEST_EFFORT)
+# cmd_vel: only the latest command matters.
+CMD_VEL = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                     reliability=ReliabilityPolicy.RELIABLE)
+# State whose last value a late joiner needs (the goal in force, the cluster markers).
+LATCHED_1 = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# goal_pose input: reliable and volatile, so RViz's 2D Goal Pose tool and `ros2 topic pub`
+# with default QoS match (a transient-local reader would refuse their volatile writers).
+GOAL_INPUT = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                        reliability=ReliabilityPolicy.RELIABLE)
+# Records (award, uhlm/steps): volatile, so `ros2 topic echo --once` shows the next, i.e. a
+# recent, sample; reliable with a deep writer queue so a slow reader loses nothing once matched.
+# uhlm-graph's monitor matches them before the sim is un-paused, so it hears every record.
+RECORDS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
+                     reliability=ReliabilityPolicy.RELIABLE)
+# Episode events: the last two (an episode's end and the next start) stay latched, so a late
+# joiner learns where the run stands and `echo --once` shows a recent event.
+EPISODE_EVENTS = QoSProfile(depth=2, history=HistoryPolicy.KEEP_LAST,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The monitor's readers: deep, so nothing is dropped while the script is busy.
+MONITOR_RECORDS = QoSProfile(depth=20000, history=HistoryPolicy.KEEP_LAST,
+                             reliability=ReliabilityPolicy.RELIABLE)
+MONITOR_EVENTS = QoSProfile(depth=2000, history=HistoryPolicy.KEEP_LAST,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)

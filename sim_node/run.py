@@ -1,0 +1,135 @@
+"""One main() idiom for every node of the graph (the sim included; free of uhlm_ros).
+
+:func:`run_node` is demo_nodes_py's ``main()`` made deterministic at shutdown:
+
+* ``--help`` / ``-h`` before ``--ros-args`` prints the node's parameters and exits 0;
+* a refused start-up parameter (wrong type, out of range, a ValueError from the node) prints one
+  line naming it and exits 2, with no traceback;
+* SIGINT and SIGTERM only set a flag and wake the executor through a guard condition (rclpy's
+  own handlers are not installed, so no KeyboardInterrupt can land in the middle of a callback or
+  of the clean-up); the node then runs ``before_destroy`` (the controller saves its model), is
+  destroyed, and the process exits 0.
+
+The executor spins in a worker thread while the main thread waits for it: Python runs signal
+handlers in the main thread only, and a main thread blocked in rcl_wait would not run them until
+the next message. No timer polls.
+"""
+import signal
+import sys
+import threading
+import traceback
+
+import rclpy
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterException)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+
+_TYPE_NAMES = {
+    Parameter.Type.BOOL: 'a bool', Parameter.Type.INTEGER: 'an integer',
+    Parameter.Type.DOUBLE: 'a double (write 8.0, not 8)', Parameter.Type.STRING: 'a string',
+    Parameter.Type.BYTE_ARRAY: 'a byte array', Parameter.Type.BOOL_ARRAY: 'a list of bools',
+    Parameter.Type.INTEGER_ARRAY: 'a non-empty list of integers',
+    Parameter.Type.DOUBLE_ARRAY: 'a list of doubles', Parameter.Type.STRING_ARRAY:
+    'a list of strings',
+}
+
+
+def declare(node, name, default, descriptor):
+    """``node.declare_parameter`` with a one-line ValueError for a refused start-up value."""
+    try:
+        return node.declare_parameter(name, default, descriptor).value
+    except InvalidParameterTypeException:
+        expected = Parameter.Type.from_parameter_value(default)
+        raise ValueError('parameter %s must be %s' % (name, _TYPE_NAMES.get(expected, expected)))
+    except InvalidParameterValueException as exc:
+        raise ValueError('parameter %s: %s' % (name, str(exc).split('Reason: ', 1)[-1]))
+
+
+def help_text(name, parameters, doc=''):
+    """The --help page: usage, the node's one-line summary and its parameter table."""
+    lines = ['usage: ros2 run uhlm_ros %s [--help] [--ros-args -p NAME:=VALUE ...]' % name, '']
+    if doc:
+        lines += [doc.strip().split('\n')[0], '']
+    lines.append('parameters (NAME  TYPE  DEFAULT  description):')
+    for pname, default, description in parameters:
+        kind = Parameter.Type.from_parameter_value(default).name.lower()
+        lines.append('  %-22s %-13s %-14s %s' % (pname, kind, repr(default), description))
+    lines += ['', 'Topics, services and QoS: msg_docs/%s.md.' % name]
+    return '\n'.join(lines)
+
+
+def _user_args(args):
+    argv = list(sys.argv[1:] if args is None else args)
+    return argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+
+
+def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc=''):
+    """Build the node with ``make_node()``, spin it until SIGINT/SIGTERM, clean up, exit.
+
+    ``parameters``: (name, default, description) rows for ``--help``.
+    """
+    if any(a in ('-h', '--help') for a in _user_args(args)):
+        print(help_text(name, parameters, doc))
+        sys.exit(0)
+    stop = threading.Event()
+    node = executor = wake = None
+
+    def on_signal(signum, frame):
+        stop.set()
+        if wake is not None:
+            wake.trigger()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:       # bad --ros-args: rcl's reason in one line
+        print('[%s] cannot start: %s' % (name, str(exc).strip().splitlines()[0]),
+              file=sys.stderr, flush=True)
+        sys.exit(2)
+    code = 0
+    try:
+        try:
+            node = make_node()
+        except (ValueError, ParameterException) as exc:
+            print('[%s] cannot start: %s' % (name, exc), file=sys.stderr, flush=True)
+            code = 2
+            return
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        wake = node.create_guard_condition(lambda: None)
+        failure = []
+        worker = threading.Thread(target=_spin, args=(executor, stop, failure),
+                                  name='%s-executor' % name, daemon=True)
+        worker.start()
+        if stop.is_set():          # a signal came while the node was being built
+            wake.trigger()
+        while worker.is_alive():
+            worker.join()          # interruptible: the handlers above run here
+        if failure:
+            print('[%s] stopped by an unexpected error:\n%s' % (name, failure[0]),
+                  file=sys.stderr, flush=True)
+            code = 1
+    finally:
+        if node is not None:
+            if before_destroy is not None and code != 2:
+                before_destroy(node)
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            node.destroy_node()
+        rclpy.try_shutdown()
+        if code:
+            sys.exit(code)
+
+
+def _spin(executor, stop, failure):
+    try:
+        while not stop.is_set():
+            executor.spin_once()
+    except ExternalShutdownException:
+        pass
+    except Exception:               # a callback raised: report it from the main thread
+        failure.append(traceback.format_exc())
+        stop.set()
