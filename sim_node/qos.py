@@ -34,8 +34,8 @@ RECORDS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
 # Episode events: the last two (an episode's end and the next start) stay latched, so a late
 # joiner learns where the run stands and `echo --once` shows a recent event.
 EPISODE_EVENTS = QoSProfile(depth=2, history=HistoryPolicy.KEEP_LAST,
-                    reliability=ReliabilityPolicy.RELIABLE,
-                    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # The monitor's readers: deep, so nothing is dropped while the script is busy.
 MONITOR_RECORDS = QoSProfile(depth=20000, history=HistoryPolicy.KEEP_LAST,
                              reliability=ReliabilityPolicy.RELIABLE)

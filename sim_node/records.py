@@ -51,7 +51,8 @@ class EpisodeEvent:
             except (KeyError, TypeError, ValueError):
                 return default
         return cls(key=int(key), event=values.get('event', message),
-                   episode=num('episode', int, -1), steps=num('steps', int, 0), sim_time=num('sim_time', float, math.nan),
+                   episode=num('episode', int, -1), steps=num('steps', int, 0),
+                   sim_time=num('sim_time', float, math.nan),
                    collisions=num('collisions', int, 0),
                    path_length=num('path_length', float, math.nan), x=num('x', float, math.nan),
                    y=num('y', float, math.nan), yaw=num('yaw', float, math.nan),

@@ -31,7 +31,7 @@ class FakeSim(Node):
         super().__init__('fake_sim', context=context)
         self.scan_pub = self.create_publisher(LaserScan, '/scan', 10)
         self.odom_pub = self.create_publisher(Odometry, '/odom', RELIABLE_10)
-        self.goal_pub = self.create_publisher(PoseStamped, '/goal_pose', LATCHED_1)
+        self.goal_pub = self.create_publisher(PoseStamped, '/current_goal', LATCHED_1)
         self.award_pub = self.create_publisher(Vector3Stamped, '/award', RELIABLE_50)
         self.cmds, self.awards, self.steps = [], [], []
         self.create_subscription(Twist, '/cmd_vel', self.cmds.append, CMD_VEL)
@@ -82,7 +82,7 @@ class FakeSim(Node):
         return out
 
 
-def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/goal_pose')):
+def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/current_goal')):
     assert spin(executor, lambda: all(sim.count_subscribers(t) >= 1 for t in topics) and
                 node.count_subscribers('/cmd_vel') >= 0, timeout=5.0)
 
@@ -155,7 +155,7 @@ def test_awards_pair_with_their_step_when_reordered(ros_context, spin):
 
 def test_controller_waits_for_the_previous_award_before_deciding(ros_context, spin):
     executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=5.0)
-    connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/goal_pose', '/award'))
+    connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/current_goal', '/award'))
     assert spin(executor, lambda: ctrl.count_publishers('/award') >= 1)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)

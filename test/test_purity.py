@@ -7,8 +7,8 @@ import pytest
 PURE = ('uhlm_ros.models', 'uhlm_ros.navigation.features', 'uhlm_ros.navigation.actions',
         'uhlm_ros.navigation.policy', 'uhlm_ros.navigation.award', 'uhlm_ros.navigation.agent',
         'uhlm_ros.navigation.learners', 'uhlm_ros.navigation.wire', 'uhlm_ros.params',
-        'uhlm_ros.experiments.headless', 'uhlm_ros.experiments.runlog', 'sim_node.world',
-        'sim_node.plotting')
+        'uhlm_ros.experiments.headless', 'uhlm_ros.runlog', 'uhlm_ros.records',
+        'sim_node.records', 'sim_node.world', 'sim_node.plotting')
 
 
 @pytest.mark.parametrize('module', PURE)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import inspect
 import math
 
+from sim_node.world import CONTROL_PERIOD
 from uhlm_ros import models
 from uhlm_ros.navigation.actions import TwistLimits
 from uhlm_ros.navigation.agent import AgentConfig
@@ -28,6 +29,7 @@ class Param:
     max: float = None
     choices: tuple = None
     read_only: bool = False
+    max_items: int = None       # lists: at most this many items
 
     def descriptor(self):
         """The rcl_interfaces ParameterDescriptor (imported here: this module is pure)."""
@@ -48,7 +50,18 @@ class Param:
         return d
 
     def check(self, value):
-        """A reason why ``value`` is refused, or '' when it is fine."""
+        """A reason why ``value`` is refused, or '' when it is fine (lists: every item)."""
+        if isinstance(value, (list, tuple)) and isinstance(self.default, (list, tuple)):
+            if not value:
+                return '%s must not be empty' % self.name
+            if self.max_items is not None and len(value) > self.max_items:
+                return '%s takes at most %d items, got %d' % (self.name, self.max_items,
+                                                              len(value))
+            for item in value:
+                reason = self.check(item)
+                if reason:
+                    return '%s (item %r of %r)' % (reason, item, list(value))
+            return ''
         if isinstance(value, float) and not math.isfinite(value):
             return '%s must be finite' % self.name
         if self.min is not None and isinstance(value, (int, float)) and value < self.min:
@@ -93,9 +106,12 @@ RUNTIME_PARAMS = (
           min=1e-3, max=10.0),
     Param('max_angular', 2.0 * math.pi, 'Angular speed limit (rad/s); slower turns span several '
           'control periods.', min=1e-3, max=100.0),
-    Param('control_period', 0.5, 'Duration of one command (s); must match the sim.',
+    Param('control_period', CONTROL_PERIOD, 'Duration of one command (s); must match the sim.',
           min=1e-3, max=10.0),
 )
+
+MAX_LAYER = 1024     # neurons per hidden layer (the paper uses tens)
+MAX_LAYERS = 8       # hidden layers
 
 MODEL_DESCRIPTIONS = {
     'hidden': 'Hidden layer sizes of the MLP.',
@@ -135,9 +151,12 @@ def model_params():
             choices = ('jitter', 'literal')
         elif name == 'presynaptic':
             choices = ('output', 'literal')
+        low = 0 if isinstance(default, (int, float)) and not isinstance(default, bool) else None
+        high = items = None
+        if name == 'hidden':        # layer sizes: capped, so a typo cannot allocate gigabytes
+            low, high, items = 1, MAX_LAYER, MAX_LAYERS
         table.append(Param(name, default, MODEL_DESCRIPTIONS[name], choices=choices,
-                           min=0 if isinstance(default, (int, float)) and
-                           not isinstance(default, bool) else None, read_only=True))
+                           min=low, max=high, read_only=True, max_items=items))
     return tuple(table)
 
 

@@ -15,13 +15,14 @@ from dataclasses import dataclass, field
 import time
 
 from sim_node.world import load_world, World
-from uhlm_ros.experiments.runlog import RunRecorder
 from uhlm_ros.navigation.agent import Agent
 from uhlm_ros.navigation.award import Critic, target_visible
 from uhlm_ros.navigation.learners import make_learner
 from uhlm_ros.navigation.wire import as_float32, through_odometry
 from uhlm_ros.params import (agent_config, award_config, check_values, controller_params,
                              CRITIC_PARAMS, hyper_parameters)
+from uhlm_ros.records import Decision, Learned
+from uhlm_ros.runlog import RunRecorder
 
 # World keyword arguments, named like the sim node's parameters.
 SIM_KEYS = ('n_beams', 'range_max', 'range_min', 'noise_std', 'control_period', 'substeps',
@@ -135,26 +136,22 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
                                      critic_cfg.visible_margin)
             award = critic.observe(key, pose, goal, visible)
             if award is not None:
-                recorder.award(award.key, award.value)
+                recorder.add_award(award)
                 learned = agent.apply_award(award.key, award.value)
                 if learned is not None:
-                    info = learned.info
-                    recorder.learned(learned.key, learned.pose[0], learned.pose[1],
-                                     getattr(info, 'created', False),
-                                     getattr(info, 'cluster_award', 0),
-                                     getattr(info, 'branch', ''))
+                    recorder.add_learned(Learned.from_step(learned, learner.n_clusters))
             # The controller answers every observation, the terminal one too (it cannot know
             # in-band that it is terminal); the sim discards that answer.
             clusters, vigilance = learner.n_clusters, learner.vigilance
             d = agent.decide(key, ranges, angle_min, angle_inc, range_min, range_max, pose,
                              goal)
+            record = Decision(key, d.mode, d.action, d.linear, d.angular, *pose, clusters,
+                              vigilance)
             if world.done:
-                recorder.decision(key, world.episode, world.steps, key * 1e-9, pose,
-                                  'terminal', -1, 0.0, 0.0, clusters, vigilance)
+                recorder.add_decision(record.as_terminal(), world.episode, world.steps)
                 last_key = key
                 break
-            recorder.decision(key, world.episode, world.steps, key * 1e-9, pose, d.mode,
-                              d.action, d.linear, d.angular, clusters, vigilance)
+            recorder.add_decision(record, world.episode, world.steps)
             world.step(d.linear, d.angular)
         recorder.episode_end(world.episode, world.outcome, world.steps, world.episode_time,
                              world.path_length, world.collisions, goal,

@@ -1,35 +1,13 @@
-"""Pieces both learning-side nodes use: QoS profiles, scan/odom pairing, message conversion."""
+"""Pieces both learning-side nodes use: scan/odom pairing, message conversion; the QoS profiles
+and the main() idiom are the graph's one set in :mod:`sim_node.qos` and :mod:`sim_node.run`
+(re-exported here, so the sim need not import uhlm_ros)."""
 from collections import OrderedDict
 import math
-import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
-
+from sim_node.qos import (CMD_VEL, GOAL_INPUT, LATCHED_1, RECORDS, RELIABLE_10,  # noqa: F401
+                          RELIABLE_200, RELIABLE_50, SENSOR_DEEP)
+from sim_node.run import declare, run_node  # noqa: F401
 from uhlm_ros.navigation.wire import quaternion_to_yaw, stamp_key
-
-RELIABLE_10 = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE)
-RELIABLE_50 = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.RELIABLE)
-# Records others log (awards, step records): a deep, transient-local writer history, so a slow
-# reader such as the graph's monitor loses nothing while it catches up, and a reader whose
-# match completes a moment after the first records still gets them.
-RECORDS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# The critic is not in the lockstep loop and may fall behind it for a moment: sensor-data QoS
-# (best effort, compatible with any publisher) with a queue deep enough to catch up.
-SENSOR_DEEP = QoSProfile(depth=200, history=HistoryPolicy.KEEP_LAST,
-                         reliability=ReliabilityPolicy.BEST_EFFORT)
-RELIABLE_200 = QoSProfile(depth=200, history=HistoryPolicy.KEEP_LAST,
-                          reliability=ReliabilityPolicy.RELIABLE)
-CMD_VEL = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                     reliability=ReliabilityPolicy.RELIABLE)
-LATCHED_1 = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def pose_from_odometry(msg):
@@ -79,31 +57,3 @@ class ObservationPairer:
                 del buf[old]
         self.last_key = key
         return (key, msg, partner) if is_scan else (key, partner, msg)
-
-
-def run_node(make_node, name, args=None, before_destroy=None):
-    """main() of a node (demo_nodes_py style): spin until Ctrl-C or SIGTERM, then clean up.
-
-    A ValueError while building the node (a refused start-up parameter, an unreadable model
-    file) is printed with the reason and exits with code 2; nothing is saved then.
-    ``before_destroy(node)`` runs at shutdown (the controller saves its model there).
-    """
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = make_node()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as exc:
-        print('[%s] cannot start: %s' % (name, exc), file=sys.stderr, flush=True)
-        code = 2
-    finally:
-        if node is not None:
-            if before_destroy is not None:
-                before_destroy(node)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    if code:
-        sys.exit(code)

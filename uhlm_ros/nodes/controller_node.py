@@ -1,9 +1,11 @@
 """controller_node: the hybrid MLP-ART-RL controller as a ROS 2 node.
 
-A thin adapter over :class:`uhlm_ros.navigation.agent.Agent`: it pairs /scan and /odom by stamp,
-waits (at most ``award_timeout``) for the critic's award of the previous step so learning and
-deciding happen in the same order as in the headless runner, publishes one /cmd_vel per
-observation, and learns from each /award matched by stamp to the step it judges.
+A thin adapter over :class:`uhlm_ros.navigation.agent.Agent`: it pairs ``scan`` and ``odom`` by
+stamp, waits (at most ``award_timeout``) for the critic's award of the previous step so learning
+and deciding happen in the same order as in the headless runner, publishes one ``cmd_vel`` per
+observation, and learns from each ``award`` matched by stamp to the step it judges.
+Event-driven: a one-shot timer ends the wait for an award, a watchdog re-armed by every
+observation stops the robot when inputs go stale; nothing polls.
 Topics, services and parameters: msg_docs/controller_node.md.
 """
 import math
@@ -26,12 +28,17 @@ from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (CMD_VEL, goal_from_pose_stamped, LATCHED_1, ObservationPairer,
                                    pose_from_odometry, RECORDS, RELIABLE_10, RELIABLE_50,
                                    run_node)
-from uhlm_ros.nodes.params import declare_all, make_validator
+from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import agent_config, hyper_parameters, model_params, RUNTIME_PARAMS
+from uhlm_ros.records import Award, Decision, Learned
 
 
 def _kv(**values):
     return [KeyValue(key=k, value=str(val)) for k, val in values.items()]
+
+
+def _pairs(pairs):
+    return [KeyValue(key=k, value=v) for k, v in pairs]
 
 
 class ControllerNode(Node):
@@ -52,25 +59,27 @@ class ControllerNode(Node):
         self.prev_key = None
         self.waiting = None             # (key, scan, odom, wall time) held for an award
         self.last_obs_key = None
-        self.last_scan_wall = self.last_odom_wall = None
         self.stale = False
         self.last_mode = ''
         self.last_award = 0
         self.steps = self.learned_steps = 0
         self.markers = MarkerArray()
 
-        self.cmd_pub = self.create_publisher(Twist, '/cmd_vel', CMD_VEL)
-        self.step_pub = self.create_publisher(DiagnosticArray, '/uhlm/steps', RECORDS)
-        self.marker_pub = self.create_publisher(MarkerArray, '/uhlm/cluster_markers', LATCHED_1)
+        self.cmd_pub = self.create_publisher(Twist, 'cmd_vel', CMD_VEL)
+        self.step_pub = self.create_publisher(DiagnosticArray, 'uhlm/steps', RECORDS)
+        self.marker_pub = self.create_publisher(MarkerArray, 'uhlm/cluster_markers', LATCHED_1)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_10)
-        self.create_subscription(LaserScan, '/scan', self._on_scan, qos_profile_sensor_data)
-        self.create_subscription(Odometry, '/odom', self._on_odom, RELIABLE_10)
-        self.create_subscription(PoseStamped, '/goal_pose', self._on_goal, LATCHED_1)
-        self.create_subscription(Vector3Stamped, '/award', self._on_award, RELIABLE_50)
+        self.create_subscription(LaserScan, 'scan', self._on_scan, qos_profile_sensor_data)
+        self.create_subscription(Odometry, 'odom', self._on_odom, RELIABLE_10)
+        self.create_subscription(PoseStamped, 'current_goal', self._on_goal, LATCHED_1)
+        self.award_sub = self.create_subscription(Vector3Stamped, 'award', self._on_award,
+                                                  RELIABLE_50)
         self.create_service(Trigger, '~/save_model', self._on_save)
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.01, self._poll, clock=wall)
+        self._wall_clock = wall
+        self._award_timer = self._stale_timer = None
+        self._make_timers()
         self.create_timer(1.0, self._publish_diagnostics, clock=wall)
         if v['save_period'] > 0:
             self.create_timer(v['save_period'], self.save_model, clock=wall)
@@ -95,6 +104,19 @@ class ControllerNode(Node):
         self.agent.config = config
         self.agent.turn.limits = config.limits
         self.values = values
+        if {'award_timeout', 'input_timeout'} & set(changes):
+            self._make_timers()
+
+    def _make_timers(self):
+        """One-shot award wait and the stale-input watchdog (both idle until armed)."""
+        for timer in (self._award_timer, self._stale_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._award_timer = self.create_timer(max(self.values['award_timeout'], 1e-3),
+                                              self._on_award_timeout, clock=self._wall_clock,
+                                              autostart=False)
+        self._stale_timer = self.create_timer(self.values['input_timeout'], self._on_stale,
+                                              clock=self._wall_clock, autostart=False)
 
     # -- inputs ------------------------------------------------------------------------------
     def _on_goal(self, msg):
@@ -105,16 +127,15 @@ class ControllerNode(Node):
         self.goal = goal
 
     def _on_scan(self, msg):
-        self.last_scan_wall = time.monotonic()
         self._observe(self.pairer.add_scan(msg))
 
     def _on_odom(self, msg):
-        self.last_odom_wall = time.monotonic()
         self._observe(self.pairer.add_odom(msg))
 
     def _observe(self, ready):
         if ready is None:
             return
+        self._stale_timer.reset()               # a complete observation: inputs are fresh
         if self.waiting is not None:           # a newer observation overtakes a held one
             self._decide(*self.waiting[:3])
         key, scan = ready[0], ready[1]
@@ -130,22 +151,24 @@ class ControllerNode(Node):
         self._try_decide()
 
     def _on_award(self, msg):
-        value = msg.vector.x
-        if not math.isfinite(value) or value not in (-1.0, 0.0, 1.0):
-            self.get_logger().warn('ignoring award %r: must be -1, 0 or 1' % (value,),
-                                   throttle_duration_sec=5.0)
+        v = msg.vector
+        try:
+            award = Award.from_vector(stamp_key(msg.header.stamp), v.x, v.y, v.z)
+        except ValueError as exc:
+            self.get_logger().warn('ignoring %s' % exc, throttle_duration_sec=5.0)
             return
-        key = stamp_key(msg.header.stamp)
-        learned = self.agent.apply_award(key, int(value))
+        learned = self.agent.apply_award(award.key, award.value)
         if learned is not None:
             self.last_award = learned.award
             self.learned_steps += 1
             self._publish_learned(learned)
         self._try_decide()
 
-    def _poll(self):
-        self._try_decide()
-        self._check_stale()
+    def _on_award_timeout(self):
+        """award_timeout passed while an observation waited: decide without the award."""
+        self._award_timer.cancel()
+        if self.waiting is not None:
+            self._decide(*self.waiting[:3])
 
     # -- deciding ----------------------------------------------------------------------------
     def _try_decide(self):
@@ -153,13 +176,16 @@ class ControllerNode(Node):
             return
         key, scan, odom, since = self.waiting
         if (self.prev_key is not None and self.agent.expects_award(self.prev_key)
-                and self.count_publishers('/award') > 0
+                and self.award_sub.get_publisher_count() > 0
                 and time.monotonic() - since < self.values['award_timeout']):
-            return                              # the award of the previous step is on its way
+            if self._award_timer.is_canceled():
+                self._award_timer.reset()       # the award of the previous step is on its way
+            return
         self._decide(key, scan, odom)
 
     def _decide(self, key, scan, odom):
         self.waiting = None
+        self._award_timer.cancel()
         pose = pose_from_odometry(odom)
         if self.goal is None:
             self.get_logger().warn('no goal on /goal_pose yet: standing still',
@@ -175,17 +201,16 @@ class ControllerNode(Node):
         self.prev_key = key
         self.steps += 1
 
-    def _check_stale(self):
-        now = time.monotonic()
-        timeout = self.values['input_timeout']
-        ages = [now - t for t in (self.last_scan_wall, self.last_odom_wall) if t is not None]
-        if self.stale or not ages or max(ages) <= timeout:
+    def _on_stale(self):
+        """No complete observation (scan and odom of one stamp) for input_timeout."""
+        self._stale_timer.cancel()              # re-armed by the next observation
+        if self.stale:
             return
         self.stale = True
         self.agent.turn.cancel()
         self._publish_command(0.0, 0.0)
-        self.get_logger().warn('scan or odometry stale for %.1f s (input_timeout %.1f s): '
-                               'robot stopped' % (max(ages), timeout))
+        self.get_logger().warn('no complete scan + odometry for input_timeout %.1f s: '
+                               'robot stopped' % self.values['input_timeout'])
 
     # -- outputs -----------------------------------------------------------------------------
     def _publish_command(self, linear, angular):
@@ -204,25 +229,16 @@ class ControllerNode(Node):
 
     def _publish_decision(self, key, mode, action, linear, angular, pose, outputs=None):
         self.last_mode = mode
-        values = _kv(key=key, mode=mode, action=action, linear=repr(linear),
-                     angular=repr(angular), x=repr(pose[0]), y=repr(pose[1]), yaw=repr(pose[2]),
-                     clusters=self.learner.n_clusters, vigilance=repr(self.learner.vigilance),
-                     outputs=' '.join(repr(o) for o in outputs) if outputs else '')
-        self.step_pub.publish(self._stamped(key, 'uhlm/decision', values))
+        record = Decision(key, mode, action, linear, angular, *pose, self.learner.n_clusters,
+                          self.learner.vigilance, tuple(outputs) if outputs is not None else ())
+        self.step_pub.publish(self._stamped(key, Decision.STATUS, _pairs(record.values())))
 
     def _publish_learned(self, learned):
-        info = learned.info
-        values = _kv(key=learned.key, award=learned.award, x=repr(learned.pose[0]),
-                     y=repr(learned.pose[1]), branch=getattr(info, 'branch', ''),
-                     created=bool(getattr(info, 'created', False)),
-                     cluster=getattr(info, 'cluster', -1),
-                     cluster_award=getattr(info, 'cluster_award', 0),
-                     trained=getattr(info, 'trained', None),
-                     vigilance=repr(getattr(info, 'vigilance', math.nan)),
-                     clusters=self.learner.n_clusters)
-        self.step_pub.publish(self._stamped(learned.key, 'uhlm/learned', values))
-        if getattr(info, 'created', False):
-            self._add_marker(learned, info)
+        record = Learned.from_step(learned, self.learner.n_clusters)
+        self.step_pub.publish(self._stamped(learned.key, Learned.STATUS,
+                                            _pairs(record.values())))
+        if record.created:
+            self._add_marker(learned, learned.info)
 
     def _add_marker(self, learned, info):
         m = Marker()
@@ -284,7 +300,8 @@ def _save_at_shutdown(node):
 
 def main(args=None):
     """Entry point of `ros2 run uhlm_ros controller_node`."""
-    run_node(ControllerNode, 'controller_node', args, before_destroy=_save_at_shutdown)
+    run_node(ControllerNode, 'controller_node', args, before_destroy=_save_at_shutdown,
+             parameters=help_rows(RUNTIME_PARAMS + model_params()), doc=__doc__)
 
 
 if __name__ == '__main__':

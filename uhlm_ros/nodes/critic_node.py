@@ -1,6 +1,7 @@
-"""critic_node: judges every control step and publishes the award on /award.
+"""critic_node: judges every control step and publishes the award on ``award``.
 
-Subscribes /scan, /odom (paired by stamp) and /goal_pose; for the observation of step
+Subscribes ``scan``, ``odom`` (paired by stamp) and ``current_goal`` (the sim's latched goal in
+force); for the observation of step
 k+1 it publishes the award of step k as geometry_msgs/Vector3Stamped: header.stamp = the stamp of
 step k's observation (the step whose command is judged), vector.x = award (+1, -1, 0),
 vector.y = progress toward the target (m, > 0 closer), vector.z = 1 if the target was visible.
@@ -18,8 +19,9 @@ from uhlm_ros.navigation.wire import max_step_gap
 from uhlm_ros.nodes.common import (goal_from_pose_stamped, LATCHED_1, ObservationPairer,
                                    pose_from_odometry, RECORDS, RELIABLE_200, run_node,
                                    SENSOR_DEEP)
-from uhlm_ros.nodes.params import declare_all, make_validator
+from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import award_config, CRITIC_PARAMS
+from uhlm_ros.records import Award
 
 
 class CriticNode(Node):
@@ -32,10 +34,10 @@ class CriticNode(Node):
         self.add_on_set_parameters_callback(make_validator(CRITIC_PARAMS, self._rebuild))
         self.goal = None
         self.pairer = ObservationPairer(max_buffered=200)
-        self.pub = self.create_publisher(Vector3Stamped, '/award', RECORDS)
-        self.create_subscription(LaserScan, '/scan', self._on_scan, SENSOR_DEEP)
-        self.create_subscription(Odometry, '/odom', self._on_odom, RELIABLE_200)
-        self.create_subscription(PoseStamped, '/goal_pose', self._on_goal, LATCHED_1)
+        self.pub = self.create_publisher(Vector3Stamped, 'award', RECORDS)
+        self.create_subscription(LaserScan, 'scan', self._on_scan, SENSOR_DEEP)
+        self.create_subscription(Odometry, 'odom', self._on_odom, RELIABLE_200)
+        self.create_subscription(PoseStamped, 'current_goal', self._on_goal, LATCHED_1)
 
     def _rebuild(self, changes):
         values = dict(self._values, **changes)
@@ -75,15 +77,14 @@ class CriticNode(Node):
         msg = Vector3Stamped()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(award.key, 1_000_000_000)
         msg.header.frame_id = 'odom'
-        msg.vector.x = float(award.value)
-        msg.vector.y = award.progress
-        msg.vector.z = 1.0 if award.visible else 0.0
+        record = Award(award.key, award.value, award.progress, award.visible)
+        msg.vector.x, msg.vector.y, msg.vector.z = record.vector()
         self.pub.publish(msg)
 
 
 def main(args=None):
     """Entry point of `ros2 run uhlm_ros critic_node`."""
-    run_node(CriticNode, 'critic_node', args)
+    run_node(CriticNode, 'critic_node', args, parameters=help_rows(CRITIC_PARAMS), doc=__doc__)
 
 
 if __name__ == '__main__':

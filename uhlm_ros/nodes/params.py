@@ -1,6 +1,8 @@
 """Declaring and validating the tables of :mod:`uhlm_ros.params` on a node."""
 from rcl_interfaces.msg import SetParametersResult
 
+from sim_node.run import declare
+
 
 def declare_all(node, table):
     """Declare every parameter of ``table`` on ``node``; return {name: value}.
@@ -10,8 +12,7 @@ def declare_all(node, table):
     """
     values = {}
     for p in table:
-        node.declare_parameter(p.name, p.default, p.descriptor())
-        value = node.get_parameter(p.name).value
+        value = declare(node, p.name, p.default, p.descriptor())  # wrong type: one line
         reason = p.check(value)
         if reason:
             raise ValueError(reason)
@@ -45,3 +46,8 @@ def make_validator(table, rebuild=None):
         return SetParametersResult(successful=True)
 
     return callback
+
+
+def help_rows(table):
+    """(name, default, description) rows of ``table`` for a node's --help."""
+    return [(p.name, p.default, p.description) for p in table]
