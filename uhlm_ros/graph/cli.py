@@ -1,0 +1,293 @@
+"""uhlm-graph: start the whole ROS 2 graph (sim, critic, controller), run episodes, write a run.
+
+The nodes run in their own processes (:mod:`.supervision`); this process adds a monitor node
+(:mod:`.monitor`) that waits until every endpoint of the loop is matched, un-pauses the sim,
+follows the episodes and at the end writes the run folder (:mod:`uhlm_ros.runlog`). SIGINT or
+SIGTERM stops the run cleanly: the model is saved, every process is stopped, the episodes so
+far are written, and the exit code is 0.
+"""
+import argparse
+import datetime
+import math
+import os
+import shutil
+import signal
+import sys
+import time
+
+import yaml
+
+from uhlm_ros.graph.supervision import (choose_domain_id, GraphLayout, node_environment,
+                                        NodeProcesses, NODES, shm_entries)
+from uhlm_ros.navigation.learners import LEARNERS
+from uhlm_ros.progress import progress
+from uhlm_ros.runlog import RunRecorder
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(
+        prog='uhlm-graph', description=__doc__.split('\n\n')[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument('--world', default='one_obstacle',
+                   help='shipped world name (sim_node/worlds) or path to a world YAML file')
+    p.add_argument('--episodes', type=int, default=10, help='episodes to run')
+    p.add_argument('--seed', type=int, default=0,
+                   help='seed of the world (start jitter, noise) and of the controller')
+    p.add_argument('--learner', default='mlp_art_rl', choices=LEARNERS,
+                   help='what acts in the model zone')
+    p.add_argument('--load-model', metavar='NPZ',
+                   help='start from this learned state (copied into the run; never modified)')
+    p.add_argument('--save-model', metavar='NPZ',
+                   help='also copy the learned state here at the end (the run folder always '
+                        'holds model.npz)')
+    p.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'),
+                   help='lockstep: reproducible, as fast as the graph allows; realtime: steady '
+                        'timer at --rtf times real time')
+    p.add_argument('--rtf', type=float, default=10.0, help='real-time factor (realtime mode)')
+    p.add_argument('--out', metavar='DIR',
+                   help='run folder (default runs/<world>-<learner>-<date-time>)')
+    p.add_argument('--overwrite', action='store_true',
+                   help='reuse a run folder that is not empty (its old files are removed)')
+    p.add_argument('--set', dest='overrides', action='append', default=[],
+                   metavar='NODE.PARAM=VALUE',
+                   help='parameter override, e.g. controller_node.epsilon=0.1 or '
+                        'sim_node.noise_std=0.01 (value read as YAML); repeatable')
+    p.add_argument('--namespace', default='', metavar='NS',
+                   help='put the whole graph under this namespace, e.g. /robot1 (its /clock '
+                        'becomes NS/clock, so two graphs can share a domain)')
+    p.add_argument('--remap', action='append', default=[], metavar='[NODE:]FROM:=TO',
+                   help='topic remapping for one node (sim_node:scan:=scan_raw) or, without '
+                        'NODE:, for every node; repeatable')
+    p.add_argument('--domain-id', type=int,
+                   help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID if set, else an isolated one)')
+    p.add_argument('--timeout', type=float, default=900.0,
+                   help='wall seconds for the whole run before giving up')
+    p.add_argument('--startup-timeout', type=float, default=60.0,
+                   help='wall seconds for the nodes to start and connect')
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        p.error('--episodes must be >= 1')
+    if args.rtf <= 0 or not math.isfinite(args.rtf):
+        p.error('--rtf must be > 0')
+    if args.load_model and not os.path.isfile(args.load_model):
+        p.error('--load-model %s: no such file' % args.load_model)
+    try:
+        args.layout = GraphLayout(args.namespace, args.remap)
+    except ValueError as exc:
+        p.error(str(exc))
+    return args
+
+
+def parse_override(text):
+    """'node.param=value' -> (node, param, value); ValueError with the reason."""
+    if '=' not in text or '.' not in text.split('=', 1)[0]:
+        raise ValueError('override %r is not NODE.PARAM=VALUE' % text)
+    lhs, raw = text.split('=', 1)
+    node, param = lhs.split('.', 1)
+    if node not in NODES:
+        raise ValueError('override %r: node must be one of %s' % (text, ', '.join(NODES)))
+    return node, param, yaml.safe_load(raw)
+
+
+def build_params(args, model_file, layout=None):
+    """The params file content (ROS params-file format) for this run."""
+    layout = layout if layout is not None else GraphLayout()
+    params = {
+        'sim_node': {'world': args.world, 'seed': args.seed, 'mode': args.mode,
+                     'real_time_factor': float(args.rtf), 'paused': True,
+                     'max_episodes': args.episodes},
+        'critic_node': {'use_sim_time': True},
+        'controller_node': {'use_sim_time': True, 'learner': args.learner, 'seed': args.seed,
+                            'model_file': model_file},
+    }
+    for text in args.overrides:
+        node, param, value = parse_override(text)
+        params[node][param] = value
+    # The controller's turn timing follows the sim's control period and angular limit.
+    for shared in ('control_period', 'max_angular'):
+        if shared in params['sim_node']:
+            params['controller_node'].setdefault(shared, float(params['sim_node'][shared]))
+    return {layout.params_key(node): {'ros__parameters': values}
+            for node, values in params.items()}
+
+
+class _Stop:
+    """SIGINT/SIGTERM: ask the monitor to stop waiting (no exception mid-call)."""
+
+    def __init__(self):
+        self.requested = False
+        self.monitor = None
+
+    def __call__(self, signum, frame):
+        self.requested = True
+        if self.monitor is not None:
+            self.monitor.cancel()
+
+
+def run(args, stop=None):
+    """Run the graph; return the process exit code."""
+    from uhlm_ros.graph.monitor import GraphMonitor
+    stop = stop if stop is not None else _Stop()
+    layout = getattr(args, 'layout', None) or GraphLayout(args.namespace, args.remap)
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    world_name = os.path.splitext(os.path.basename(args.world))[0]
+    out_dir = os.path.abspath(args.out or os.path.join(
+        'runs', '%s-%s-%s' % (world_name, args.learner, stamp)))
+    if os.path.isdir(out_dir) and os.listdir(out_dir):
+        if not args.overwrite:
+            print('uhlm-graph: run folder %s is not empty (a model.npz there would be resumed '
+                  'silently); pick another --out or pass --overwrite' % out_dir, file=sys.stderr)
+            return 2
+        shutil.rmtree(out_dir)
+    os.makedirs(out_dir, exist_ok=True)
+    model_file = os.path.join(out_dir, 'model.npz')
+    if args.load_model:
+        shutil.copyfile(args.load_model, model_file)
+    try:
+        params = build_params(args, model_file, layout)
+    except ValueError as exc:
+        print('uhlm-graph: %s' % exc, file=sys.stderr)
+        return 2
+    params_file = os.path.join(out_dir, 'params.yaml')
+    with open(params_file, 'w') as f:
+        yaml.safe_dump(params, f, sort_keys=True)
+
+    from sim_node.world import load_world, WorldError
+    try:
+        spec = load_world(args.world)
+    except WorldError as exc:
+        print('uhlm-graph: %s' % exc, file=sys.stderr)
+        return 2
+
+    domain_id = choose_domain_id(args.domain_id)
+    env = node_environment(domain_id)
+    for name in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTDDS_BUILTIN_TRANSPORTS'):
+        os.environ[name] = env[name]        # the monitor node in this process too
+    shm_before = shm_entries()
+    procs = NodeProcesses(out_dir, params_file, env, layout)
+    print('uhlm-graph: %s, %d episodes, learner %s, %s, ROS_DOMAIN_ID=%d%s\n  run folder: %s'
+          % (spec.name, args.episodes, args.learner, args.mode, domain_id,
+             ', namespace ' + layout.namespace if layout.namespace else '', out_dir),
+          flush=True)
+    wall0 = time.monotonic()
+    monitor = None
+    code, failure = 0, ''
+    saved = None
+    try:
+        procs.start()
+        if not stop.requested:
+            monitor = GraphMonitor(domain_id=domain_id, layout=layout)
+            stop.monitor = monitor
+            if stop.requested:
+                monitor.cancel()
+            code, failure = _drive(args, monitor, procs, stop)
+    finally:
+        if monitor is not None and procs.dead() is None:
+            monitor.cancelled = False       # the clean-up calls below must be able to wait
+            monitor.set_paused(True)
+            saved = monitor.save_model()
+        codes = procs.stop()
+        if monitor is not None:
+            rec = monitor.record()
+            monitor.close()
+        else:
+            rec = RunRecorder()
+    if stop.requested and not failure:
+        failure = ''
+        print('\nuhlm-graph: interrupted: %d/%d episodes recorded, model saved: %s'
+              % (len(rec.episodes), args.episodes, bool(saved and saved[0])), flush=True)
+    if failure:
+        print('\nuhlm-graph: %s' % failure, file=sys.stderr)
+    leftover = sorted(shm_entries() - shm_before)
+    orphans = [n for n, c in codes.items() if c is None]
+    if args.save_model and os.path.exists(model_file):
+        tmp = args.save_model + '.tmp'
+        shutil.copyfile(model_file, tmp)
+        os.replace(tmp, args.save_model)
+    summary = rec.summary(
+        world=spec.name, learner=args.learner, seed=args.seed, mode=args.mode,
+        requested_episodes=args.episodes, ros_domain_id=domain_id,
+        namespace=layout.namespace or '/', remaps=list(args.remap),
+        wall_time=time.monotonic() - wall0, exit_codes=codes, orphans=orphans,
+        dev_shm_left=leftover, model_file=model_file if os.path.exists(model_file) else None,
+        model_saved=bool(saved and saved[0]), interrupted=stop.requested,
+        failure=failure or None, command=' '.join(sys.argv))
+    rec.write(out_dir, spec=spec, summary=summary, plots=bool(rec.episodes))
+    print_summary(rec, summary, out_dir)
+    if orphans:
+        print('uhlm-graph: processes did not stop: %s' % ', '.join(orphans), file=sys.stderr)
+        code = code or 1
+    return code
+
+
+def _drive(args, monitor, procs, stop):
+    """Wait for the loop to connect, un-pause the sim and follow the episodes."""
+    def died():
+        dead = procs.dead()
+        return '' if dead is None else '%s exited with code %s; its last lines:\n%s' % (
+            dead[0], dead[1], procs.tail(dead[0]))
+
+    missing = monitor.wait_until_ready(args.startup_timeout, check=died)
+    if stop.requested:
+        return 0, ''
+    if missing:
+        reason = missing[0]
+        if ' exited with code ' in reason:
+            return 1, reason.replace('; its last lines', ' during start-up; its last lines')
+        return 1, 'the graph did not connect within %.0f s: %s' % (
+            args.startup_timeout, '; '.join(missing))
+    if monitor.set_paused(False) is None:
+        return 1, 'the sim did not answer %s' % monitor.layout.resolve(
+            'sim_node', '~/set_paused')
+    with progress(args.episodes, desc='episodes', unit='ep', stream=sys.stdout) as bar:
+        def on_end(e):
+            bar.update(1)
+            bar.set_postfix_str('episode %d: %s in %d steps' % (e.episode, e.event, e.steps))
+        deadline = time.monotonic() + args.timeout
+        ends = monitor.wait_for_episodes(args.episodes, args.timeout, on_end=on_end,
+                                         check=died)
+    if stop.requested:
+        monitor.cancelled = False
+        monitor.settle()
+        return 0, ''
+    if len(ends) >= args.episodes:
+        monitor.settle()
+        return 0, ''
+    reason = died()
+    if reason:
+        return 1, reason
+    if time.monotonic() >= deadline:
+        return 1, 'timed out after %.0f s with %d/%d episodes' % (
+            args.timeout, len(ends), args.episodes)
+    return 1, 'stopped with %d/%d episodes' % (len(ends), args.episodes)
+
+
+def print_summary(rec, summary, out_dir):
+    print('\n%-8s %-9s %6s %9s %7s %10s %9s' % ('episode', 'outcome', 'steps', 'path (m)',
+                                                'ratio', 'collisions', 'clusters'))
+    for e in rec.episodes:
+        print('%-8d %-9s %6d %9.2f %7.2f %10d %9d' % (
+            e.episode, e.outcome, e.steps, e.path_length,
+            e.path_ratio if math.isfinite(e.path_ratio) else float('nan'), e.collisions,
+            e.clusters_total))
+    rate = summary['success_rate']
+    print('\nsuccess %d/%d (%s), %d clusters created, wall %.1f s' % (
+        summary['successes'], summary['episodes'],
+        '%.0f%%' % (100 * rate) if rate == rate else 'n/a', summary['clusters_created'],
+        summary['wall_time']))
+    print('run folder: %s' % out_dir)
+    for name in ('trajectories.png', 'learning_curve.png', 'steps.csv', 'episodes.csv',
+                 'summary.json', 'model.npz'):
+        path = os.path.join(out_dir, name)
+        if os.path.exists(path):
+            print('  %s' % path)
+
+
+def main(argv=None):
+    """Console script `uhlm-graph`."""
+    args = parse_args(argv)
+    # Ctrl-C reaches this process only (children run in their own sessions); we stop them.
+    stop = _Stop()
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+    sys.exit(run(args, stop))

@@ -1,0 +1,288 @@
+"""A plain Python API over a running graph, in the manner of nav2_simple_commander's
+``BasicNavigator``: usable from uhlm-graph, a script or a notebook.
+
+Start the nodes (``uhlm-graph``, or ``ros2 run`` in three terminals with ``paused:=true`` on the
+sim), then::
+
+    from uhlm_ros.graph import GraphMonitor
+
+    with GraphMonitor(namespace='/robot1', domain_id=140) as graph:
+        missing = graph.wait_until_ready(timeout=30.0)   # [] once the loop is connected
+        assert not missing, missing
+        graph.set_paused(False)                         # the sim starts stepping
+        graph.set_goal(5.0, 15.0)                       # like RViz's 2D Goal Pose
+        ends = graph.wait_for_episodes(3, timeout=300.0)
+        print([(e.episode, e.event, e.steps) for e in ends])
+        graph.set_paused(True)
+        print(graph.save_model())                       # (True, 'saved 12 clusters to ...')
+        graph.record().write('runs/by-hand')            # steps.csv, episodes.csv, summary.json
+
+Every record is decoded with :mod:`uhlm_ros.records`. The monitor subscribes ``episode`` and
+``uhlm/steps`` and ``award`` with deep reliable readers; it must be matched before the sim is
+un-paused to hear every record (they are volatile), which :meth:`wait_until_ready` ensures.
+All rclpy use is inside this class; nothing here parses command lines.
+"""
+import bisect
+import math
+import time
+
+from uhlm_ros.graph.supervision import GraphLayout
+from uhlm_ros.records import Award, Decision, decode_status, EpisodeEvent, Learned
+from uhlm_ros.runlog import RunRecorder
+
+
+class GraphMonitor:
+    """Readiness, control and the run record of one graph (sim, critic, controller)."""
+
+    def __init__(self, namespace='', domain_id=None, remaps=(), layout=None,
+                 node_name='uhlm_graph'):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseStamped, Vector3Stamped
+        from std_srvs.srv import SetBool, Trigger
+
+        from sim_node.qos import GOAL_INPUT, LATCHED_1, MONITOR_EVENTS, MONITOR_RECORDS
+
+        self.layout = layout if layout is not None else GraphLayout(namespace, remaps)
+        lay = self.layout
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        # No command-line arguments (they are uhlm-graph's) and no signal handlers (the caller
+        # decides what Ctrl-C means; rclpy's would shut this context down under our feet).
+        rclpy.init(args=[], context=self.context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(node_name, namespace=lay.namespace or None,
+                                      context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.events = []           # (EpisodeEvent, wall time it arrived)
+        self.decisions, self.learned, self.awards = [], [], []
+        self.goal = None
+        self.cancelled = False
+        n = self.node
+        self._subs = {
+            lay.resolve('sim_node', 'episode'): n.create_subscription(
+                DiagnosticArray, lay.resolve('sim_node', 'episode'), self._on_status,
+                MONITOR_EVENTS),
+            lay.resolve('controller_node', 'uhlm/steps'): n.create_subscription(
+                DiagnosticArray, lay.resolve('controller_node', 'uhlm/steps'), self._on_status,
+                MONITOR_RECORDS),
+            lay.resolve('critic_node', 'award'): n.create_subscription(
+                Vector3Stamped, lay.resolve('critic_node', 'award'), self._on_award,
+                MONITOR_RECORDS),
+            lay.resolve('sim_node', 'current_goal'): n.create_subscription(
+                PoseStamped, lay.resolve('sim_node', 'current_goal'), self._on_goal, LATCHED_1),
+        }
+        self._goal_pub = n.create_publisher(PoseStamped, lay.resolve('sim_node', 'goal_pose'),
+                                            GOAL_INPUT)
+        self._pause = n.create_client(SetBool, lay.resolve('sim_node', '~/set_paused'))
+        self._next = n.create_client(Trigger, lay.resolve('sim_node', '~/next_episode'))
+        self._save = n.create_client(Trigger, lay.resolve('controller_node', '~/save_model'))
+        self._SetBool, self._Trigger, self._PoseStamped = SetBool, Trigger, PoseStamped
+
+    # -- callbacks ---------------------------------------------------------------------------
+    def _on_status(self, msg):
+        from uhlm_ros.navigation.wire import stamp_key
+        key = stamp_key(msg.header.stamp)
+        for status in msg.status:
+            record = decode_status(status.name, status.message, key,
+                                   {kv.key: kv.value for kv in status.values})
+            if isinstance(record, EpisodeEvent):
+                self.events.append((record, time.monotonic()))
+            elif isinstance(record, Decision):
+                self.decisions.append(record)
+            elif isinstance(record, Learned):
+                self.learned.append(record)
+
+    def _on_award(self, msg):
+        from uhlm_ros.navigation.wire import stamp_key
+        try:
+            v = msg.vector
+            self.awards.append(Award.from_vector(stamp_key(msg.header.stamp), v.x, v.y, v.z))
+        except ValueError:
+            pass                    # the controller refuses it too; nothing to record
+
+    def _on_goal(self, msg):
+        self.goal = (msg.pose.position.x, msg.pose.position.y)
+
+    # -- waiting -----------------------------------------------------------------------------
+    def cancel(self):
+        """Make every wait return at once (safe from a signal handler)."""
+        self.cancelled = True
+
+    def spin(self, seconds):
+        """Wait up to ``seconds`` for work, then take everything that is ready."""
+        self.executor.spin_once(timeout_sec=seconds)
+        for _ in range(1000):
+            before = len(self.decisions) + len(self.learned) + len(self.awards)
+            self.executor.spin_once(timeout_sec=0.0)
+            if len(self.decisions) + len(self.learned) + len(self.awards) == before:
+                break
+
+    def missing(self):
+        """What the loop still lacks: a list of 'topic: have/need' strings ([] when ready)."""
+        out = []
+        need = self.layout.expected()
+        for topic in self._subs:                 # our own readers count too
+            need.setdefault(topic, [0, 0])[1] += 1
+        for topic, (pubs, subs) in sorted(need.items()):
+            have_p = self.node.count_publishers(topic)
+            have_s = self.node.count_subscribers(topic)
+            if have_p < pubs or have_s < subs:
+                out.append('%s: %d/%d publishers, %d/%d subscribers'
+                           % (topic, have_p, pubs, have_s, subs))
+        for topic, sub in self._subs.items():    # matched, not only discovered
+            if sub.get_publisher_count() < 1:
+                out.append('%s: not matched yet' % topic)
+        if not self._pause.service_is_ready():
+            out.append('%s: service not ready' % self._pause.srv_name)
+        if self.goal is None:
+            out.append('%s: no goal received yet' % self.layout.resolve('sim_node',
+                                                                        'current_goal'))
+        return out
+
+    def wait_until_ready(self, timeout=60.0, check=None):
+        """Spin until :meth:`missing` is empty; return what is still missing ([] = ready).
+
+        ``check()`` may return a reason to give up early (e.g. a node process died).
+        """
+        deadline = time.monotonic() + timeout
+        while not self.cancelled:
+            missing = self.missing()
+            if not missing:
+                self.spin(0.5)       # let the endpoints finish matching each other
+                return []
+            reason = check() if check is not None else ''
+            if reason or time.monotonic() > deadline:
+                return [reason] if reason else missing
+            self.spin(0.1)
+        return ['cancelled']
+
+    def ended(self):
+        """Episode events that end an episode, in arrival order."""
+        return [e for e, _ in self.events if e.ends_episode]
+
+    def wait_for_episodes(self, n, timeout=900.0, on_end=None, check=None):
+        """Spin until ``n`` episodes have ended (or timeout, ``check()`` or :meth:`cancel`).
+
+        ``on_end(event)`` is called once per episode end as it arrives. Returns the end events.
+        """
+        deadline = time.monotonic() + timeout
+        seen = 0
+        while not self.cancelled:
+            ends = self.ended()
+            while seen < len(ends):
+                if on_end is not None:
+                    on_end(ends[seen])
+                seen += 1
+            if seen >= n or time.monotonic() > deadline or (check is not None and check()):
+                break
+            self.spin(0.1)
+        return self.ended()
+
+    def settle(self, timeout=5.0):
+        """Wait until the decision record of every episode end has arrived."""
+        keys = [e.key for e in self.ended()]
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            have = {d.key for d in self.decisions}
+            if all(k in have for k in keys):
+                break
+            self.spin(0.05)
+        self.spin(0.1)
+
+    # -- control -----------------------------------------------------------------------------
+    def _call(self, client, request, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while not client.service_is_ready():
+            if time.monotonic() > deadline:
+                return None
+            self.spin(0.05)
+        future = client.call_async(request)
+        while not future.done() and time.monotonic() < deadline:
+            self.spin(0.05)
+        return future.result() if future.done() else None
+
+    def set_paused(self, paused):
+        """Pause or run the sim; True on success, None when the sim did not answer."""
+        res = self._call(self._pause, self._SetBool.Request(data=bool(paused)))
+        return None if res is None else bool(res.success)
+
+    def next_episode(self):
+        """End the running episode (aborted) and start the next one."""
+        res = self._call(self._next, self._Trigger.Request())
+        return None if res is None else bool(res.success)
+
+    def save_model(self, timeout=20.0):
+        """Ask the controller to save; (ok, message), or None when it did not answer."""
+        res = self._call(self._save, self._Trigger.Request(), timeout)
+        return None if res is None else (bool(res.success), res.message)
+
+    def set_goal(self, x, y):
+        """Publish a new goal on goal_pose (volatile, like RViz's 2D Goal Pose tool)."""
+        msg = self._PoseStamped()
+        msg.header.frame_id = 'odom'
+        msg.pose.position.x, msg.pose.position.y = float(x), float(y)
+        msg.pose.orientation.w = 1.0
+        self._goal_pub.publish(msg)
+
+    # -- the record --------------------------------------------------------------------------
+    def record(self):
+        """A RunRecorder filled from what the monitor heard (episodes assigned by start stamps)."""
+        return record_run(self.events, self.decisions, self.learned, self.awards, self.goal)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def record_run(events, decisions, learned, awards, goal):
+    """Assemble a :class:`RunRecorder` from decoded records; ``events``: (EpisodeEvent, wall)."""
+    rec = RunRecorder()
+    starts = sorted((e.key, e.episode) for e, _ in events if e.event == 'start')
+    start_keys = [k for k, _ in starts]
+    start_wall = {e.episode: t for e, t in events if e.event == 'start'}
+
+    def episode_of(key):
+        i = bisect.bisect_right(start_keys, key) - 1
+        return starts[i][1] if i >= 0 else None
+
+    # The sim discards the command answering an episode's last observation.
+    terminal = {e.key for e, _ in events if e.ends_episode}
+    counters = {}
+    for d in sorted(decisions, key=lambda d: d.key):
+        episode = episode_of(d.key)
+        if episode is None:
+            continue
+        step = counters.get(episode, 0)
+        counters[episode] = step + 1
+        rec.add_decision(d.as_terminal() if d.key in terminal else d, episode, step)
+    for a in awards:
+        if a.key in rec.steps:
+            rec.add_award(a)
+    for item in learned:
+        if item.key in rec.steps:
+            rec.add_learned(item)
+    clusters = 0
+    for e, wall in sorted(events, key=lambda ew: ew[0].key):
+        if not e.ends_episode:
+            continue
+        rows = rec.episode_rows(e.episode)
+        if rows:
+            clusters = max([clusters] + [int(r['clusters']) for r in rows if r['clusters'] != ''])
+        learned_here = [item.clusters for item in learned if episode_of(item.key) == e.episode]
+        if learned_here:
+            clusters = max(clusters, max(learned_here))
+        rec.episode_end(e.episode, e.event, e.steps, e.sim_time, e.path_length, e.collisions,
+                        goal or (math.nan, math.nan),
+                        wall_time=wall - start_wall.get(e.episode, wall), clusters_total=clusters)
+    return rec

@@ -1,0 +1,204 @@
+"""Process supervision for uhlm-graph: the layout of the graph (namespace, remappings, the names
+every endpoint resolves to), the children's environment, and the node processes themselves.
+
+Each node runs in its own process, started exactly as ``ros2 run uhlm_ros <node>`` starts it
+(``<prefix>/lib/uhlm_ros/<node> --ros-args --params-file <run>/params.yaml [-r ...]``).
+"""
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+NODES = ('sim_node', 'critic_node', 'controller_node')
+# (node, topic as the node names it, role): the endpoints the loop needs before it starts.
+LOOP = (
+    ('sim_node', 'scan', 'pub'), ('critic_node', 'scan', 'sub'),
+    ('controller_node', 'scan', 'sub'),
+    ('sim_node', 'odom', 'pub'), ('critic_node', 'odom', 'sub'),
+    ('controller_node', 'odom', 'sub'),
+    ('sim_node', 'current_goal', 'pub'), ('critic_node', 'current_goal', 'sub'),
+    ('controller_node', 'current_goal', 'sub'),
+    ('controller_node', 'cmd_vel', 'pub'), ('sim_node', 'cmd_vel', 'sub'),
+    ('critic_node', 'award', 'pub'), ('controller_node', 'award', 'sub'),
+    ('sim_node', '/clock', 'pub'), ('critic_node', '/clock', 'sub'),
+    ('controller_node', '/clock', 'sub'),
+    ('sim_node', 'episode', 'pub'), ('controller_node', 'uhlm/steps', 'pub'),
+)
+_NAMESPACE = re.compile(r'^(/[A-Za-z_][A-Za-z0-9_]*)+$')
+
+
+def _expand(name, namespace, node):
+    """A topic or service name as ROS expands it for ``node`` in ``namespace``."""
+    base = namespace.rstrip('/')
+    if name.startswith('/'):
+        return name
+    if name.startswith('~'):
+        return '%s/%s%s' % (base, node, name[1:])
+    return '%s/%s' % (base, name)
+
+
+class GraphLayout:
+    """Where the graph lives: a namespace and per-node remapping rules, and what they make of
+    every name. ``remaps``: 'NODE:FROM:=TO' (one node) or 'FROM:=TO' (every node)."""
+
+    def __init__(self, namespace='', remaps=()):
+        namespace = namespace.strip()
+        if namespace and not namespace.startswith('/'):
+            namespace = '/' + namespace
+        namespace = namespace.rstrip('/')
+        if namespace and not _NAMESPACE.match(namespace):
+            raise ValueError('--namespace %r is not a valid ROS namespace (e.g. /robot1)'
+                             % namespace)
+        self.namespace = namespace
+        self.rules = {name: [] for name in NODES}
+        if namespace:
+            # One domain has one /clock; two namespaced sims each keep their own time.
+            for name in NODES:
+                self.rules[name].append(('/clock', namespace + '/clock'))
+        for text in remaps:
+            head, _, rest = text.partition(':')
+            nodes, rule = ((head,), rest) if head in NODES else (NODES, text)
+            if ':=' not in rule or rule.startswith(':=') or rule.endswith(':='):
+                raise ValueError('--remap %r is not [NODE:]FROM:=TO' % text)
+            src, dst = rule.split(':=', 1)
+            for name in nodes:
+                # Command-line rules come first in ROS; ours (the clock) after them.
+                self.rules[name].insert(0, (src, dst))
+
+    def resolve(self, node, name):
+        """The fully qualified name ``node`` ends up using for ``name``."""
+        full = _expand(name, self.namespace, node)
+        for src, dst in self.rules[node]:
+            if _expand(src, self.namespace, node) == full:
+                return _expand(dst, self.namespace, node)
+        return full
+
+    def node_name(self, node):
+        """Fully qualified node name, e.g. /robot1/sim_node."""
+        return '%s/%s' % (self.namespace, node)
+
+    def params_key(self, node):
+        """The node's key in the params file (fully qualified under a namespace)."""
+        return self.node_name(node) if self.namespace else node
+
+    def ros_args(self, node):
+        """The --ros-args rules that put ``node`` where this layout says."""
+        args = []
+        if self.namespace:
+            args += ['-r', '__ns:=' + self.namespace]
+        for src, dst in self.rules[node]:
+            args += ['-r', '%s:=%s' % (src, dst)]
+        return args
+
+    def expected(self):
+        """{resolved topic: [publishers, subscribers]} the loop needs."""
+        need = {}
+        for node, topic, role in LOOP:
+            counts = need.setdefault(self.resolve(node, topic), [0, 0])
+            counts[0 if role == 'pub' else 1] += 1
+        return need
+
+
+def choose_domain_id(domain_id=None):
+    """The given id, else $ROS_DOMAIN_ID, else one derived from the pid and the time."""
+    if domain_id is not None:
+        return domain_id
+    if os.environ.get('ROS_DOMAIN_ID', '').strip():
+        return int(os.environ['ROS_DOMAIN_ID'])
+    return 1 + (os.getpid() * 7919 + int(time.time())) % 100
+
+
+def node_environment(domain_id):
+    """The children's environment: ours (with the wheels' LD_LIBRARY_PATH) plus isolation."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+    env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
+    env['PYTHONUNBUFFERED'] = '1'
+    prefixes = [p for p in env.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    if sys.prefix not in prefixes:
+        env['AMENT_PREFIX_PATH'] = os.pathsep.join([sys.prefix] + prefixes)
+    return env
+
+
+def executable(name, env):
+    """<prefix>/lib/uhlm_ros/<name>, found through the ament index like `ros2 run` does."""
+    os.environ.setdefault('AMENT_PREFIX_PATH', env['AMENT_PREFIX_PATH'])
+    from ament_index_python.packages import get_package_prefix
+    path = os.path.join(get_package_prefix('uhlm_ros'), 'lib', 'uhlm_ros', name)
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError('%s is missing: is uhlm_ros installed (make install)?' % path)
+    return path
+
+
+def shm_entries():
+    """Fast DDS shared-memory files in /dev/shm (none are expected: the nodes use UDPv4)."""
+    try:
+        return {n for n in os.listdir('/dev/shm') if 'fastrtps' in n or 'fastdds' in n}
+    except OSError:
+        return set()
+
+
+class NodeProcesses:
+    """The node processes of one run: start, watch, stop (no orphans)."""
+
+    def __init__(self, out_dir, params_file, env, layout=None):
+        self.out_dir = out_dir
+        self.logs = {}
+        self.procs = {}
+        self.params_file = params_file
+        self.env = env
+        self.layout = layout if layout is not None else GraphLayout()
+
+    def command(self, name):
+        return ([executable(name, self.env), '--ros-args', '--params-file', self.params_file]
+                + self.layout.ros_args(name))
+
+    def start(self):
+        os.makedirs(os.path.join(self.out_dir, 'logs'), exist_ok=True)
+        for name in NODES:
+            cmd = self.command(name)
+            log_path = os.path.join(self.out_dir, 'logs', name + '.log')
+            log = open(log_path, 'w')
+            self.logs[name] = (log, log_path)
+            # Own session: a Ctrl-C in the terminal reaches uhlm-graph only; it stops these.
+            self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                                stdin=subprocess.DEVNULL, env=self.env,
+                                                start_new_session=True)
+
+    def dead(self):
+        """(name, return code) of a node that exited, or None."""
+        for name, proc in self.procs.items():
+            if proc.poll() is not None:
+                return name, proc.returncode
+        return None
+
+    def tail(self, name, lines=25):
+        log, path = self.logs[name]
+        log.flush()
+        with open(path, errors='replace') as f:
+            return ''.join(f.readlines()[-lines:])
+
+    def stop(self, grace=10.0):
+        """SIGINT every node (the controller saves its model), then TERM, then KILL."""
+        for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            alive = [p for p in self.procs.values() if p.poll() is None]
+            if not alive:
+                break
+            for proc in alive:
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait
+            for proc in alive:
+                try:
+                    proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        for log, _ in self.logs.values():
+            log.close()
+        return {name: proc.returncode for name, proc in self.procs.items()}
