@@ -119,7 +119,7 @@ class SimNode(Node):
         values = self._values()
         self._world = build_world(values)  # an invalid start-up value raises here
 
-        kick = PublisherEventCallbacks(matched=lambda info: self._kick.trigger())
+        kick = PublisherEventCallbacks(matched=lambda info: self._wake())
         self._scan_pub = self.create_publisher(LaserScan, 'scan', RELIABLE_10,
                                                event_callbacks=kick)
         self._odom_pub = self.create_publisher(Odometry, 'odom', RELIABLE_10)
@@ -130,7 +130,7 @@ class SimNode(Node):
         self._cmd_sub = self.create_subscription(
             Twist, 'cmd_vel', self._on_cmd_vel, CMD_VEL,
             event_callbacks=SubscriptionEventCallbacks(
-                matched=lambda info: self._kick.trigger()))
+                matched=lambda info: self._wake()))
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal_pose, GOAL_INPUT)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Trigger, '~/next_episode', self._on_next_episode)
@@ -153,13 +153,15 @@ class SimNode(Node):
         self._startup = True
         self._startup_wall = self._wall()
         self._stale_warned = False
-        # Everything that is not a command arriving wakes this (matches, un-pause, parameters).
-        self._kick = self.create_guard_condition(self._on_kick)
+        # Everything that is not a command arriving wakes this (matches, un-pause, parameters):
+        # a one-shot timer, re-armed by _wake() (any executor supports timers).
+        self._kick = self.create_timer(1e-3, self._on_kick_timer, clock=Clock(
+            clock_type=ClockType.STEADY_TIME), autostart=False)
         self._hold_timer = None     # lockstep_timeout: armed at each publication
         self._rt_timer = None
         self._configure_timers()
         self._publish_goal()        # latched: the goal is known before the first episode
-        self._kick.trigger()        # realtime mode, or the loop already connected: begin
+        self._wake()        # realtime mode, or the loop already connected: begin
 
     # ------------------------------------------------------------------ helpers
     def _values(self):
@@ -205,7 +207,6 @@ class SimNode(Node):
             self.get_logger().error('non-finite state %r; observation not published'
                                     % ((x, y, yaw),))
             return
-        self._clock_pub.publish(ClockMsg(clock=stamp))
         scan = LaserScan()
         scan.header.stamp = stamp
         scan.header.frame_id = BASE_FRAME
@@ -230,6 +231,8 @@ class SimNode(Node):
         odom.twist.twist.linear.x = v
         odom.twist.twist.angular.z = w
         self._odom_pub.publish(odom)
+        # /clock last: the controller and the critic act on scan + odom, the clock can wait.
+        self._clock_pub.publish(ClockMsg(clock=stamp))
         self._last_obs_ns = ns
         self._cmd = None
         self._awaiting = self._p('mode') == 'lockstep'
@@ -372,6 +375,13 @@ class SimNode(Node):
         return (self._scan_pub.get_subscription_count() > 0
                 and self._cmd_sub.get_publisher_count() > 0)
 
+    def _wake(self):
+        self._kick.reset()
+
+    def _on_kick_timer(self):
+        self._kick.cancel()
+        self._on_kick()
+
     def _on_kick(self):
         """Woken by a matched endpoint, an un-pause or a parameter change."""
         if self._world_dirty:
@@ -508,7 +518,7 @@ class SimNode(Node):
                 self._cmd = None
         if 'paused' in names and self._p('paused'):
             self._hold_timer.cancel()
-        self._kick.trigger()
+        self._wake()
 
 
 def parameter_rows():

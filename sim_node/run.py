@@ -14,6 +14,7 @@ The executor spins in a worker thread while the main thread waits for it: Python
 handlers in the main thread only, and a main thread blocked in rcl_wait would not run them until
 the next message. No timer polls.
 """
+import faulthandler
 import signal
 import sys
 import threading
@@ -38,20 +39,29 @@ _TYPE_NAMES = {
 
 def declare(node, name, default, descriptor):
     """``node.declare_parameter`` with a one-line ValueError for a refused start-up value."""
+    expected = Parameter.Type.from_parameter_value(default)
+    wrong_type = ValueError('parameter %s must be %s'
+                            % (name, _TYPE_NAMES.get(expected, expected)))
     try:
-        return node.declare_parameter(name, default, descriptor).value
+        value = node.declare_parameter(name, default, descriptor).value
     except InvalidParameterTypeException:
-        expected = Parameter.Type.from_parameter_value(default)
-        raise ValueError('parameter %s must be %s' % (name, _TYPE_NAMES.get(expected, expected)))
-    except InvalidParameterValueException as exc:
-        raise ValueError('parameter %s: %s' % (name, str(exc).split('Reason: ', 1)[-1]))
+        raise wrong_type from None
+    except InvalidParameterValueException:
+        ranges = list(descriptor.integer_range) + list(descriptor.floating_point_range)
+        given = getattr(node, '_parameter_overrides', {}).get(name)   # what -p gave
+        where = ' [%g, %g]' % (ranges[0].from_value, ranges[0].to_value) if ranges else ''
+        raise ValueError('parameter %s out of range%s%s' % (
+            name, where, ', got %r' % given.value if given is not None else '')) from None
+    if value is None and default is not None:     # e.g. -p hidden:=[] (an untyped empty list)
+        raise wrong_type
+    return value
 
 
 def help_text(name, parameters, doc=''):
     """The --help page: usage, the node's one-line summary and its parameter table."""
     lines = ['usage: ros2 run uhlm_ros %s [--help] [--ros-args -p NAME:=VALUE ...]' % name, '']
     if doc:
-        lines += [doc.strip().split('\n')[0], '']
+        lines += [doc.strip().split('\n\n')[0], '']
     lines.append('parameters (NAME  TYPE  DEFAULT  description):')
     for pname, default, description in parameters:
         kind = Parameter.Type.from_parameter_value(default).name.lower()
@@ -71,7 +81,10 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
     ``parameters``: (name, default, description) rows for ``--help``.
     """
     if any(a in ('-h', '--help') for a in _user_args(args)):
-        print(help_text(name, parameters, doc))
+        try:
+            print(help_text(name, parameters, doc), flush=True)
+        except BrokenPipeError:     # `... --help | head`
+            pass
         sys.exit(0)
     stop = threading.Event()
     node = executor = wake = None
@@ -79,7 +92,7 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
     def on_signal(signum, frame):
         stop.set()
         if wake is not None:
-            wake.trigger()
+            wake()
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
@@ -99,13 +112,14 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
             return
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        wake = node.create_guard_condition(lambda: None)
+        wake = node.create_guard_condition(lambda: None).trigger
         failure = []
         worker = threading.Thread(target=_spin, args=(executor, stop, failure),
                                   name='%s-executor' % name, daemon=True)
         worker.start()
         if stop.is_set():          # a signal came while the node was being built
-            wake.trigger()
+            wake()
+        node.get_logger().info('running (SIGINT or SIGTERM stops it cleanly)')
         while worker.is_alive():
             worker.join()          # interruptible: the handlers above run here
         if failure:
@@ -113,6 +127,7 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
                   file=sys.stderr, flush=True)
             code = 1
     finally:
+        faulthandler.dump_traceback_later(8.0)     # DIAGNOSTIC: where a clean-up hangs
         if node is not None:
             if before_destroy is not None and code != 2:
                 before_destroy(node)

@@ -5,6 +5,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -143,3 +144,159 @@ def test_a_restarted_graph_resumes_the_learned_clusters(graph_run, tmp_path):
     assert proc.returncode == 0, proc.stderr
     rows = list(csv.DictReader(open(out2 / 'steps.csv')))
     assert int(rows[0]['clusters']) == first['clusters_total']
+
+
+def _headless_steps(tmp, world, seed, episodes=2):
+    rec, _ = run_headless(RunConfig(world=str(world), episodes=episodes, seed=seed,
+                                    sim={'episode_timeout': 30.0}))
+    out = tmp / ('headless-%d' % seed)
+    rec.write(str(out), plots=False)
+    return list(csv.DictReader(open(out / 'steps.csv')))
+
+
+def _same_steps(ros, headless):
+    assert len(ros) == len(headless) > 20
+    for r, h in zip(ros, headless):
+        for k in ('episode', 'step', 'mode', 'action', 'award', 'clusters', 'created'):
+            assert r[k] == h[k], (k, r, h)
+        for k in ('time', 'x', 'y', 'yaw', 'linear', 'angular'):
+            assert float(r[k]) == pytest.approx(float(h[k]), abs=1e-9, nan_ok=True), (k, r, h)
+
+
+def test_two_namespaced_graphs_share_a_domain_without_cross_talk(tmp_path):
+    """/robot1 and /robot2 in one domain: each run is step for step its own headless run, so
+    neither controller ever heard the other sim (a single foreign scan would break pairing)."""
+    world = tmp_path / 'tiny.yaml'
+    world.write_text(TINY)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(int(os.environ['ROS_DOMAIN_ID']) + 1))
+    procs = {}
+    for ns, seed in (('/robot1', 3), ('/robot2', 4)):
+        out = tmp_path / ns.strip('/')
+        procs[ns] = (subprocess.Popen(
+            [GRAPH, '--world', str(world), '--episodes', '2', '--seed', str(seed), '--out',
+             str(out), '--namespace', ns, '--set', 'sim_node.episode_timeout=30.0'],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env), out, seed)
+    for ns, (proc, out, seed) in procs.items():
+        stdout, stderr = proc.communicate(timeout=240)
+        assert proc.returncode == 0, stdout + stderr
+        summary = json.loads((out / 'summary.json').read_text())
+        assert summary['namespace'] == ns and summary['episodes'] == 2
+        assert yaml_key(out, ns)
+        _same_steps(list(csv.DictReader(open(out / 'steps.csv'))),
+                    _headless_steps(tmp_path, world, seed))
+        assert 'goal' in summary['outcomes'], summary['outcomes']      # reaches its goal
+
+
+def yaml_key(out, ns):
+    import yaml
+    params = yaml.safe_load((out / 'params.yaml').read_text())
+    names = ('sim_node', 'critic_node', 'controller_node')
+    return set(params) == {'%s/%s' % (ns, n) for n in names}
+
+
+def test_every_topic_of_every_node_can_be_remapped(tmp_path):
+    remaps = []
+    for topic in ('scan', 'odom', 'current_goal', 'award', 'episode', 'collision',
+                  'goal_pose', 'uhlm/steps', 'uhlm/cluster_markers'):
+        remaps += ['--remap', '%s:=moved/%s' % (topic, topic)]
+    # one topic per node, the NODE: form (both ends of cmd_vel must agree)
+    remaps += ['--remap', 'sim_node:cmd_vel:=moved/cmd', '--remap',
+               'controller_node:cmd_vel:=moved/cmd']
+    proc, out, world = _run_graph(tmp_path, *remaps)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    _same_steps(list(csv.DictReader(open(out / 'steps.csv'))),
+                _headless_steps(tmp_path, world, 3))
+    log = (out / 'logs' / 'sim_node.log').read_text()
+    assert 'Traceback' not in log
+
+
+def test_a_volatile_goal_mid_run_is_honoured(tmp_path):
+    """A goal published like `ros2 topic pub /g/goal_pose` (reliable, volatile) while episodes
+    run: the sim's latched current_goal follows it and the robot ends an episode there."""
+    from geometry_msgs.msg import PoseStamped
+
+    from uhlm_ros.graph.monitor import GraphMonitor
+    from uhlm_ros.graph.supervision import GraphLayout, node_environment, NodeProcesses
+
+    world = tmp_path / 'tiny.yaml'
+    world.write_text(TINY)
+    import yaml
+    layout = GraphLayout('/g')
+    domain = int(os.environ['ROS_DOMAIN_ID']) + 2
+    params = tmp_path / 'params.yaml'
+    params.write_text(yaml.safe_dump({
+        '/g/sim_node': {'ros__parameters': {'world': str(world), 'seed': 3, 'paused': True,
+                                            'episode_timeout': 30.0}},
+        '/g/critic_node': {'ros__parameters': {'use_sim_time': True}},
+        '/g/controller_node': {'ros__parameters': {'use_sim_time': True}}}))
+    procs = NodeProcesses(str(tmp_path), str(params), node_environment(domain), layout)
+    procs.start()
+    monitor = GraphMonitor(domain_id=domain, layout=layout, node_name='goal_test')
+    try:
+        assert monitor.wait_until_ready(60.0) == []
+        assert monitor.goal == (5.0, 5.0)
+        pub = monitor.node.create_publisher(PoseStamped, '/g/goal_pose', 10)  # default QoS
+        assert monitor.set_paused(True) is not None
+        monitor.set_paused(False)
+        deadline = time.monotonic() + 30
+        while len(monitor.decisions) < 5 and time.monotonic() < deadline:
+            monitor.spin(0.05)
+        msg = PoseStamped()
+        msg.header.frame_id = 'odom'
+        msg.pose.position.x, msg.pose.position.y = 1.0, 4.6
+        deadline = time.monotonic() + 10
+        while monitor.goal != (1.0, 4.6) and time.monotonic() < deadline:
+            pub.publish(msg)
+            monitor.spin(0.2)
+        assert monitor.goal == (1.0, 4.6)             # latched goal in force followed it
+        ends = [e for e in monitor.wait_for_episodes(3, timeout=120.0) if e.event == 'goal']
+        assert ends, [(e.event, e.x, e.y) for e in monitor.ended()]
+        assert all(abs(e.x - 1.0) < 0.8 and abs(e.y - 4.6) < 0.8 for e in ends)
+    finally:
+        monitor.close()
+        codes = procs.stop()
+    assert set(codes.values()) == {0}
+
+
+def _interrupt_graph(tmp_path, sig, i, domain):
+    import signal as signals
+    import time as clock
+    world = tmp_path / 'tiny.yaml'
+    out = tmp_path / ('run-%s-%d' % (sig, i))
+    proc = subprocess.Popen(
+        [GRAPH, '--world', str(world), '--episodes', '1000', '--seed', str(i), '--out',
+         str(out), '--domain-id', str(domain)], stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True)
+    lines = []
+    for line in proc.stdout:          # the progress bar shows once the episodes run
+        lines.append(line)
+        if 'episodes:' in line:
+            break
+    clock.sleep(0.1 * (i % 7))
+    proc.send_signal(getattr(signals, sig))
+    rest, _ = proc.communicate(timeout=90)
+    text = ''.join(lines) + rest
+    for name in ('sim_node', 'critic_node', 'controller_node'):
+        path = out / 'logs' / (name + '.log')
+        text += path.read_text() if path.exists() else ''
+    summary = json.loads((out / 'summary.json').read_text()) if (
+        out / 'summary.json').exists() else {}
+    return proc.returncode, text, summary
+
+
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_repeated_signals_stop_the_graph_cleanly(tmp_path, sig):
+    """uhlm-graph, signalled 20 times while episodes run: exit 0, no traceback anywhere, the
+    model saved, every node exited 0."""
+    from concurrent.futures import ThreadPoolExecutor
+    (tmp_path / 'tiny.yaml').write_text(TINY)
+    tries = int(os.environ.get('UHLM_SHUTDOWN_TRIES', '20'))
+    base = int(os.environ['ROS_DOMAIN_ID']) + 3
+    with ThreadPoolExecutor(2) as pool:
+        results = list(pool.map(lambda i: _interrupt_graph(tmp_path, sig, i, base + i % 2),
+                                range(tries)))
+    bad = [r for r in results if r[0] != 0 or 'Traceback' in r[1]
+           or not r[2].get('model_saved') or set(r[2].get('exit_codes', {}).values()) != {0}
+           or not r[2].get('interrupted')]
+    assert not bad, '%d/%d tries failed; first: %r\n%s' % (
+        len(bad), tries, bad[0][0], bad[0][1][-3000:])

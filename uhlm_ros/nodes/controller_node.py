@@ -158,11 +158,11 @@ class ControllerNode(Node):
             self.get_logger().warn('ignoring %s' % exc, throttle_duration_sec=5.0)
             return
         learned = self.agent.apply_award(award.key, award.value)
+        self._try_decide()          # the command first: the learned record is off the loop
         if learned is not None:
             self.last_award = learned.award
             self.learned_steps += 1
             self._publish_learned(learned)
-        self._try_decide()
 
     def _on_award_timeout(self):
         """award_timeout passed while an observation waited: decide without the award."""

@@ -1,0 +1,97 @@
+"""Node executables as a user starts them: --help, one-line refusals of bad start-up parameters,
+and clean shutdown on SIGINT / SIGTERM, repeated (issue 10: 20 of 20 tries each, exit 0, no
+traceback, the model saved).
+
+UHLM_SHUTDOWN_TRIES (default 20) sets the repetitions; the tries run a few at a time.
+"""
+from concurrent.futures import ThreadPoolExecutor
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+pytestmark = [pytest.mark.multiprocess]
+
+LIB = os.path.join(sys.prefix, 'lib', 'uhlm_ros')
+NODES = ('sim_node', 'critic_node', 'controller_node')
+TRIES = int(os.environ.get('UHLM_SHUTDOWN_TRIES', '20'))
+PARALLEL = 4
+
+
+def _exe(name):
+    return os.path.join(LIB, name)
+
+
+@pytest.mark.parametrize('name', NODES)
+def test_help_lists_the_parameters_and_exits_0(name):
+    proc = subprocess.run([_exe(name), '--help'], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert 'usage: ros2 run uhlm_ros %s' % name in proc.stdout
+    expected = {'sim_node': ('range_max', 'n_beams', 'lockstep_timeout'),
+                'critic_node': ('visibility', 'max_step_distance'),
+                'controller_node': ('epsilon', 'hidden', 'award_timeout')}[name]
+    for param in expected:
+        assert '\n  %s ' % param in proc.stdout, param
+    assert 'running' not in proc.stdout + proc.stderr          # it did not start
+
+
+@pytest.mark.parametrize('name,param,expect', [
+    ('sim_node', 'range_max:=8', 'range_max must be a double'),
+    ('sim_node', 'n_beams:=0', 'n_beams out of range [1, 4096], got 0'),
+    ('sim_node', 'world:=no_such_world', 'no_such_world'),
+    ('controller_node', 'epsilon:=1.5', 'epsilon out of range [0, 1], got 1.5'),
+    ('controller_node', 'hidden:=[]', 'hidden must be a non-empty list of integers'),
+    ('controller_node', 'hidden:=[100000000]', 'hidden must be <= 1024'),
+    ('controller_node', 'seed:=abc', 'seed must be an integer'),
+    ('critic_node', 'visibility:=sometimes', 'visibility must be one of'),
+])
+def test_a_bad_start_up_parameter_is_one_line_and_exit_2(name, param, expect):
+    proc = subprocess.run([_exe(name), '--ros-args', '-p', param], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and 'Traceback' not in proc.stderr + proc.stdout, proc.stderr
+    assert lines[0].startswith('[%s] cannot start: ' % name) and expect in lines[0], lines
+
+
+def _one_try(name, sig, tmp, i):
+    """Start ``name``, signal it once it runs (at a random moment), return what happened."""
+    model = os.path.join(str(tmp), '%s-%s-%d.npz' % (name, sig, i))
+    args = {'sim_node': ['-p', 'mode:=realtime', '-p', 'real_time_factor:=200.0'],
+            'critic_node': [],
+            'controller_node': ['-p', 'model_file:=%s' % model]}[name]
+    proc = subprocess.Popen([_exe(name), '--ros-args'] + args, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                            env=dict(os.environ))
+    out = []
+    deadline = time.monotonic() + 60
+    for line in proc.stdout:                      # wait for the node to say it runs
+        out.append(line)
+        if 'running (SIGINT or SIGTERM' in line or time.monotonic() > deadline:
+            break
+    time.sleep(random.Random(i).uniform(0.0, 0.4))
+    proc.send_signal(getattr(signal, sig))
+    try:
+        rest, _ = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        rest, _ = proc.communicate()
+    text = ''.join(out) + rest
+    return proc.returncode, text, os.path.isfile(model)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('name', NODES)
+def test_repeated_signals_always_stop_a_node_cleanly(name, sig, tmp_path):
+    with ThreadPoolExecutor(PARALLEL) as pool:
+        results = list(pool.map(lambda i: _one_try(name, sig, tmp_path, i), range(TRIES)))
+    bad = [(code, text) for code, text, _ in results if code != 0 or 'Traceback' in text]
+    assert not bad, '%d/%d tries failed; first:\n%s' % (len(bad), TRIES, bad[0])
+    if name == 'controller_node':                 # the model is saved every time
+        assert all(saved for _, _, saved in results)
+        assert all('saved' in text for _, text, _ in results)
