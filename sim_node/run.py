@@ -127,7 +127,9 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
                   file=sys.stderr, flush=True)
             code = 1
     finally:
-        faulthandler.dump_traceback_later(8.0)     # DIAGNOSTIC: where a clean-up hangs
+        # A clean-up that hangs (seen once in 40 graph shutdowns) dumps every thread's stack
+        # and exits 1 after 8 s, instead of waiting for uhlm-graph's SIGKILL.
+        faulthandler.dump_traceback_later(8.0, exit=True)
         if node is not None:
             if before_destroy is not None and code != 2:
                 before_destroy(node)

@@ -288,3 +288,25 @@ def test_a_new_goal_mid_run_is_honoured(make_graph):
     pub.publish(bad)
     run(lambda: False, 0.3)
     assert sim.world.goal == (5.0, 15.0)
+
+
+def test_param_load_of_many_world_parameters_rebuilds_the_world_once(make_graph):
+    """`ros2 param load` sends one set_parameters request with every parameter; rclpy applies
+    them one by one, and the sim must still restart its world only once."""
+    from rcl_interfaces.srv import SetParameters
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=30.0)
+    values = {'n_beams': 16, 'range_max': 7.0, 'range_min': 0.01, 'noise_std': 0.0,
+              'control_period': 0.25, 'substeps': 5, 'max_linear': 0.8, 'max_angular': 3.0,
+              'episode_timeout': 60.0, 'stop_on_collision': True, 'seed': 4,
+              'world': 'corridor'}
+    request = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
+                                                for k, v in values.items()])
+    res = call(run, probe, SetParameters, '/sim_node/set_parameters', request)
+    assert all(r.successful for r in res.results), [r.reason for r in res.results]
+    assert run(lambda: probe.event_names()[-1:] == ['start'] and len(probe.events) >= 3, 5.0)
+    run(lambda: False, 0.5)                                   # nothing more may follow
+    assert probe.event_names() == ['start', 'aborted', 'start'], probe    # one restart
+    assert sim.world.spec.name == 'corridor' and sim.world.n_beams == 16
+    assert sim.world.control_period == 0.25
+    assert len(probe.scans[-1].ranges) == 16
