@@ -27,10 +27,10 @@ def test_every_parameter_documented_with_its_default(page, table):
 
 
 @pytest.mark.parametrize('page,topics', [
-    ('controller_node.md', ('/scan', '/odom', '/goal_pose', '/award', '/cmd_vel',
-                            '/uhlm/steps', '/uhlm/cluster_markers', '/diagnostics',
+    ('controller_node.md', ('scan', 'odom', 'current_goal', 'award', 'cmd_vel',
+                            'uhlm/steps', 'uhlm/cluster_markers', '/diagnostics', '/clock',
                             '~/save_model')),
-    ('critic_node.md', ('/scan', '/odom', '/goal_pose', '/award'))])
+    ('critic_node.md', ('scan', 'odom', 'current_goal', 'award'))])
 def test_every_topic_documented(page, topics):
     text = _doc(page)
     for topic in topics:

@@ -27,6 +27,7 @@ def test_parameter_documented_with_default(name):
 
 def test_topics_and_services_documented():
     text = _text()
-    for name in ('/scan', '/odom', '/clock', '/goal_pose', '/episode', '/collision', '/cmd_vel',
+    for name in ('scan', 'odom', '/clock', 'goal_pose', 'current_goal', 'episode', 'collision',
+                 'cmd_vel',
                  '~/reset', '~/next_episode', '~/set_paused'):
         assert '`%s`' % name in text, name
