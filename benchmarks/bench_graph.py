@@ -83,6 +83,25 @@ def ping_pong_rate(env, seconds=5.0):
         proc.wait(timeout=20)
 
 
+def graph_rate(args, env, *extra):
+    """(steps, wall s of the episodes, start-to-stop s) of one uhlm-graph run."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, 'run')
+        exe = os.path.join(sys.prefix, 'bin', 'uhlm-graph')
+        t0 = time.perf_counter()
+        subprocess.run([exe, '--world', args.world, '--episodes', str(args.episodes),
+                        '--seed', str(args.seed), '--out', out, '--domain-id',
+                        str(args.domain_id), *extra], check=True, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL, env=env)
+        total = time.perf_counter() - t0
+        with open(os.path.join(out, 'steps.csv')) as f:
+            steps = sum(1 for _ in csv.DictReader(f))
+        with open(os.path.join(out, 'episodes.csv')) as f:
+            # wall time from each episode's start event to its end (start-up excluded)
+            wall = sum(float(e['wall_time']) for e in csv.DictReader(f))
+    return steps, wall, total
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--world', default='one_obstacle')
@@ -101,32 +120,25 @@ def main():
     headless_s = time.perf_counter() - t0
     headless_steps = len(rec.steps)
     ping = ping_pong_rate(env)
-    with tempfile.TemporaryDirectory() as tmp:
-        out = os.path.join(tmp, 'run')
-        graph = os.path.join(sys.prefix, 'bin', 'uhlm-graph')
-        t0 = time.perf_counter()
-        subprocess.run([graph, '--world', args.world, '--episodes', str(args.episodes),
-                        '--seed', str(args.seed), '--out', out, '--domain-id',
-                        str(args.domain_id)], check=True, stdout=subprocess.DEVNULL,
-                       stderr=subprocess.DEVNULL, env=env)
-        graph_total_s = time.perf_counter() - t0
-        with open(os.path.join(out, 'steps.csv')) as f:
-            graph_steps = sum(1 for _ in csv.DictReader(f))
-        with open(os.path.join(out, 'episodes.csv')) as f:
-            # wall time from each episode's start event to its end (start-up excluded)
-            episodes_wall = sum(float(e['wall_time']) for e in csv.DictReader(f))
+    graph = graph_rate(args, env)
+    late = graph_rate(args, env, '--set', 'controller_node.award_timeout=0.0')
     h_rate = headless_steps / headless_s
-    g_rate = graph_steps / episodes_wall
+    g_rate = graph[0] / graph[1]
+    l_rate = late[0] / late[1]
     floor = ping * 2.0 / 3.0
     print('%s, %d episodes, seed %d' % (args.world, args.episodes, args.seed))
     print('  headless         %6d steps in %6.2f s  %8.0f steps/s'
           % (headless_steps, headless_s, h_rate))
     print('  lockstep graph   %6d steps in %6.2f s  %8.0f steps/s  (start to stop %.1f s)'
-          % (graph_steps, episodes_wall, g_rate, graph_total_s))
+          % (graph[0], graph[1], g_rate, graph[2]))
+    print('  same, award_timeout 0 (award off the critical path, learns one step late; not '
+          'the headless order)\n                   %6d steps in %6.2f s  %8.0f steps/s'
+          % (late[0], late[1], l_rate))
     print('  DDS ping-pong                                %8.0f round trips/s  (x 2/3 = %.0f)'
           % (ping, floor))
-    print('  ratio headless / graph: %.1f;  graph / (ping-pong x 2/3): %.0f%% (goal >= 60%%)'
-          % (h_rate / g_rate, 100.0 * g_rate / floor))
+    print('  ratio headless / graph: %.1f;  graph / (ping-pong x 2/3): %.0f%% (goal >= 60%%); '
+          'award_timeout 0: %.0f%%' % (h_rate / g_rate, 100.0 * g_rate / floor,
+                                       100.0 * l_rate / floor))
 
 
 if __name__ == '__main__':

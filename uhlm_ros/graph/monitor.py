@@ -27,7 +27,7 @@ import math
 import time
 
 from uhlm_ros.graph.supervision import GraphLayout
-from uhlm_ros.records import Award, Decision, decode_status, EpisodeEvent, Learned
+from uhlm_ros.records import Award, Decision, decode_status, EPISODE_STATUS, Learned
 from uhlm_ros.runlog import RunRecorder
 
 
@@ -58,7 +58,8 @@ class GraphMonitor:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.events = []           # (EpisodeEvent, wall time it arrived)
-        self.decisions, self.learned, self.awards = [], [], []
+        self._decisions, self._learned, self._awards = [], [], []
+        self._raw_steps, self._raw_awards = [], []
         self.goal = None
         self.cancelled = False
         n = self.node
@@ -84,25 +85,52 @@ class GraphMonitor:
 
     # -- callbacks ---------------------------------------------------------------------------
     def _on_status(self, msg):
-        from uhlm_ros.navigation.wire import stamp_key
-        key = stamp_key(msg.header.stamp)
-        for status in msg.status:
-            record = decode_status(status.name, status.message, key,
-                                   {kv.key: kv.value for kv in status.values})
-            if isinstance(record, EpisodeEvent):
-                self.events.append((record, time.monotonic()))
-            elif isinstance(record, Decision):
-                self.decisions.append(record)
-            elif isinstance(record, Learned):
-                self.learned.append(record)
+        # Keep the message; decode when asked (off the loop's critical path: the monitor shares
+        # the CPU with the nodes). Episode events are few and decoded at once.
+        if msg.status and msg.status[0].name == EPISODE_STATUS:
+            self.events.extend((record, time.monotonic()) for record in _decode(msg))
+        else:
+            self._raw_steps.append(msg)
 
     def _on_award(self, msg):
+        self._raw_awards.append(msg)
+
+    def _take(self):
+        """Decode the records received since the last call."""
         from uhlm_ros.navigation.wire import stamp_key
-        try:
+        raw, self._raw_steps = self._raw_steps, []
+        for msg in raw:
+            for record in _decode(msg):
+                if isinstance(record, Decision):
+                    self._decisions.append(record)
+                elif isinstance(record, Learned):
+                    self._learned.append(record)
+        raw, self._raw_awards = self._raw_awards, []
+        for msg in raw:
             v = msg.vector
-            self.awards.append(Award.from_vector(stamp_key(msg.header.stamp), v.x, v.y, v.z))
-        except ValueError:
-            pass                    # the controller refuses it too; nothing to record
+            try:
+                self._awards.append(Award.from_vector(stamp_key(msg.header.stamp), v.x, v.y,
+                                                      v.z))
+            except ValueError:
+                pass                # the controller refuses it too; nothing to record
+
+    @property
+    def decisions(self):
+        """Every :class:`~uhlm_ros.records.Decision` heard so far."""
+        self._take()
+        return self._decisions
+
+    @property
+    def learned(self):
+        """Every :class:`~uhlm_ros.records.Learned` heard so far."""
+        self._take()
+        return self._learned
+
+    @property
+    def awards(self):
+        """Every :class:`~uhlm_ros.records.Award` heard so far."""
+        self._take()
+        return self._awards
 
     def _on_goal(self, msg):
         self.goal = (msg.pose.position.x, msg.pose.position.y)
@@ -116,9 +144,9 @@ class GraphMonitor:
         """Wait up to ``seconds`` for work, then take everything that is ready."""
         self.executor.spin_once(timeout_sec=seconds)
         for _ in range(1000):
-            before = len(self.decisions) + len(self.learned) + len(self.awards)
+            before = len(self._raw_steps) + len(self._raw_awards) + len(self.events)
             self.executor.spin_once(timeout_sec=0.0)
-            if len(self.decisions) + len(self.learned) + len(self.awards) == before:
+            if len(self._raw_steps) + len(self._raw_awards) + len(self.events) == before:
                 break
 
     def missing(self):
@@ -243,6 +271,19 @@ class GraphMonitor:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _decode(msg):
+    """The records of one DiagnosticArray (unknown statuses are skipped)."""
+    from uhlm_ros.navigation.wire import stamp_key
+    key = stamp_key(msg.header.stamp)
+    out = []
+    for status in msg.status:
+        record = decode_status(status.name, status.message, key,
+                               {kv.key: kv.value for kv in status.values})
+        if record is not None:
+            out.append(record)
+    return out
 
 
 def record_run(events, decisions, learned, awards, goal):
