@@ -18,7 +18,7 @@ import time
 import yaml
 
 from uhlm_ros.graph.supervision import (choose_domain_id, GraphLayout, node_environment,
-                                        NodeProcesses, NODES, shm_entries)
+                                        NodeProcesses, NODES, shm_entries, shm_open_by)
 from uhlm_ros.navigation.learners import LEARNERS
 from uhlm_ros.progress import progress
 from uhlm_ros.runlog import RunRecorder
@@ -182,6 +182,9 @@ def run(args, stop=None):
                 monitor.cancel()
             code, failure = _drive(args, monitor, procs, stop)
     finally:
+        # What our processes hold in /dev/shm: after a clean stop none of it may remain
+        # (other users' files on a shared machine do not count).
+        ours = shm_open_by(procs.pids() + [os.getpid()])
         if monitor is not None and procs.dead() is None:
             monitor.cancelled = False       # the clean-up calls below must be able to wait
             monitor.set_paused(True)
@@ -198,7 +201,7 @@ def run(args, stop=None):
               % (len(rec.episodes), args.episodes, bool(saved and saved[0])), flush=True)
     if failure:
         print('\nuhlm-graph: %s' % failure, file=sys.stderr)
-    leftover = sorted(shm_entries() - shm_before)
+    leftover = sorted((shm_entries() & ours) - shm_before)
     orphans = [n for n, c in codes.items() if c is None]
     if args.save_model and os.path.exists(model_file):
         tmp = args.save_model + '.tmp'

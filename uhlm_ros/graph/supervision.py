@@ -142,6 +142,24 @@ def shm_entries():
         return set()
 
 
+def shm_open_by(pids):
+    """The /dev/shm files the processes ``pids`` hold open (Fast DDS's segments and locks)."""
+    found = set()
+    for pid in pids:
+        try:
+            fds = os.listdir('/proc/%d/fd' % pid)
+        except OSError:
+            continue
+        for fd in fds:
+            try:
+                target = os.readlink('/proc/%d/fd/%s' % (pid, fd))
+            except OSError:
+                continue
+            if target.startswith('/dev/shm/'):
+                found.add(target[len('/dev/shm/'):])
+    return found
+
+
 class NodeProcesses:
     """The node processes of one run: start, watch, stop (no orphans)."""
 
@@ -168,6 +186,9 @@ class NodeProcesses:
             self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                                 stdin=subprocess.DEVNULL, env=self.env,
                                                 start_new_session=True)
+
+    def pids(self):
+        return [proc.pid for proc in self.procs.values() if proc.poll() is None]
 
     def dead(self):
         """(name, return code) of a node that exited, or None."""
