@@ -14,7 +14,8 @@ The executor spins in a worker thread while the main thread waits for it: Python
 handlers in the main thread only, and a main thread blocked in rcl_wait would not run them until
 the next message. No timer polls.
 """
-import faulthandler
+import gc
+import os
 import signal
 import sys
 import threading
@@ -127,18 +128,32 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
                   file=sys.stderr, flush=True)
             code = 1
     finally:
-        # A clean-up that hangs (seen once in 40 graph shutdowns) dumps every thread's stack
-        # and exits 1 after 8 s, instead of waiting for uhlm-graph's SIGKILL.
-        faulthandler.dump_traceback_later(8.0, exit=True)
         if node is not None:
             if before_destroy is not None and code != 2:
                 before_destroy(node)
+            # rclpy's destroy_node very rarely blocks for good (seen in 2 of 80 graph
+            # shutdowns, inside Node.destroy_node -> destroy_when_not_in_use). The state is
+            # saved by now, so a watchdog ends such a process after TEARDOWN_S with one line.
+            watchdog = threading.Timer(TEARDOWN_S, _teardown_hung, args=(name, code))
+            watchdog.daemon = True
+            watchdog.start()
             if executor is not None:
                 executor.shutdown(timeout_sec=1.0)
+            gc.collect()            # drop a suspended wait generator that may hold handles
             node.destroy_node()
         rclpy.try_shutdown()
         if code:
             sys.exit(code)
+
+
+TEARDOWN_S = 5.0
+
+
+def _teardown_hung(name, code):
+    print('[%s] DDS teardown did not finish within %.0f s; exiting without it (state saved)'
+          % (name, TEARDOWN_S), file=sys.stderr, flush=True)
+    sys.stdout.flush()
+    os._exit(code)
 
 
 def _spin(executor, stop, failure):
