@@ -285,3 +285,29 @@ def test_controller_main_exits_with_a_reason_on_a_bad_model_file(tmp_path):
     assert proc.returncode == 2
     assert 'cannot start' in proc.stderr and 'model.npz' in proc.stderr
     assert path.read_text() == 'hello'
+
+
+def test_a_late_reader_of_the_records_gets_a_recent_one_not_the_oldest(ros_context, spin):
+    """What `ros2 topic echo uhlm/steps --once` sees: records are volatile, so a reader that
+    joins after steps 1-3 first gets step 4's record, not step 1's from a latched history."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.0)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    for k in (1, 2, 3):
+        sim.observe(k, (5.0 + 0.1 * k, 5.0, 0.0))
+        assert spin(executor, lambda: len(sim.cmds) == k)
+    late = []
+    # like `ros2 topic echo`: the reader asks for all the durability the writer offers
+    reader = sim.create_subscription(
+        DiagnosticArray, '/uhlm/steps', late.append,
+        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL
+                   if ctrl.step_pub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                   else DurabilityPolicy.VOLATILE))
+    assert spin(executor, lambda: reader.get_publisher_count() >= 1)
+    spin(executor, lambda: False, timeout=0.3)
+    sim.observe(4, (5.4, 5.0, 0.0))
+    assert spin(executor, lambda: late)
+    assert stamp_key(late[0].header.stamp) == 4 * DT_NS
