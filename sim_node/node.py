@@ -18,14 +18,14 @@ import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import SetBool, Trigger
 
-from sim_node.qos import CMD_VEL, EPISODE_EVENTS, GOAL_INPUT, LATCHED_1, RELIABLE_10
+from sim_node.qos import CMD_VEL, EPISODE_EVENTS, GOAL_INPUT, LATCHED_1, quiet, RELIABLE_10
 from sim_node.records import EpisodeEvent, STATUS_NAME
 from sim_node.run import declare, run_node
 from sim_node.world import CONTROL_PERIOD, load_world, World, WorldError
@@ -119,14 +119,16 @@ class SimNode(Node):
         values = self._values()
         self._world = build_world(values)  # an invalid start-up value raises here
 
-        kick = PublisherEventCallbacks(matched=lambda info: self._wake())
-        self._scan_pub = self.create_publisher(LaserScan, 'scan', RELIABLE_10,
-                                               event_callbacks=kick)
-        self._odom_pub = self.create_publisher(Odometry, 'odom', RELIABLE_10)
-        self._clock_pub = self.create_publisher(ClockMsg, '/clock', RELIABLE_10)
-        self._goal_pub = self.create_publisher(PoseStamped, 'current_goal', LATCHED_1)
-        self._episode_pub = self.create_publisher(DiagnosticArray, 'episode', EPISODE_EVENTS)
-        self._collision_pub = self.create_publisher(PointStamped, 'collision', RELIABLE_10)
+        pub = self.create_publisher
+        self._scan_pub = pub(LaserScan, 'scan', RELIABLE_10,
+                             event_callbacks=quiet(matched=lambda info: self._wake()))
+        self._odom_pub = pub(Odometry, 'odom', RELIABLE_10, event_callbacks=quiet())
+        self._clock_pub = pub(ClockMsg, '/clock', RELIABLE_10, event_callbacks=quiet())
+        self._goal_pub = pub(PoseStamped, 'current_goal', LATCHED_1, event_callbacks=quiet())
+        self._episode_pub = pub(DiagnosticArray, 'episode', EPISODE_EVENTS,
+                                event_callbacks=quiet())
+        self._collision_pub = pub(PointStamped, 'collision', RELIABLE_10,
+                                  event_callbacks=quiet())
         self._cmd_sub = self.create_subscription(
             Twist, 'cmd_vel', self._on_cmd_vel, CMD_VEL,
             event_callbacks=SubscriptionEventCallbacks(

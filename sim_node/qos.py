@@ -2,6 +2,7 @@
 take their profiles from here. Free of uhlm_ros, so the sim can import it (msg_docs/graph.md
 explains each choice).
 """
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 # Observations (scan, odom, clock) from the sim: reliable, a short queue.
@@ -42,3 +43,18 @@ MONITOR_RECORDS = QoSProfile(depth=20000, history=HistoryPolicy.KEEP_LAST,
 MONITOR_EVENTS = QoSProfile(depth=2000, history=HistoryPolicy.KEEP_LAST,
                             reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def quiet(matched=None):
+    """Event callbacks for a writer without rclpy's default QoS-event handlers.
+
+    Each default handler is one more waitable that rclpy's Python executor rebuilds into the
+    wait set at every wake-up, which was most of the sim's CPU per lockstep step. The readers
+    keep their defaults, so an incompatible QoS is still reported (by the reader's node).
+    """
+    return PublisherEventCallbacks(matched=matched, use_default_callbacks=False)
+
+
+def quiet_reader(matched=None):
+    """The same for a reader whose QoS warnings nobody needs (uhlm-graph's monitor)."""
+    return SubscriptionEventCallbacks(matched=matched, use_default_callbacks=False)

@@ -43,7 +43,8 @@ class GraphMonitor:
         from geometry_msgs.msg import PoseStamped, Vector3Stamped
         from std_srvs.srv import SetBool, Trigger
 
-        from sim_node.qos import GOAL_INPUT, LATCHED_1, MONITOR_EVENTS, MONITOR_RECORDS
+        from sim_node.qos import (GOAL_INPUT, LATCHED_1, MONITOR_EVENTS, MONITOR_RECORDS,
+                                  quiet_reader)
 
         self.layout = layout if layout is not None else GraphLayout(namespace, remaps)
         lay = self.layout
@@ -66,13 +67,13 @@ class GraphMonitor:
         self._subs = {
             lay.resolve('sim_node', 'episode'): n.create_subscription(
                 DiagnosticArray, lay.resolve('sim_node', 'episode'), self._on_status,
-                MONITOR_EVENTS),
+                MONITOR_EVENTS, event_callbacks=quiet_reader()),
             lay.resolve('controller_node', 'uhlm/steps'): n.create_subscription(
                 DiagnosticArray, lay.resolve('controller_node', 'uhlm/steps'), self._on_status,
-                MONITOR_RECORDS),
+                MONITOR_RECORDS, event_callbacks=quiet_reader()),
             lay.resolve('critic_node', 'award'): n.create_subscription(
                 Vector3Stamped, lay.resolve('critic_node', 'award'), self._on_award,
-                MONITOR_RECORDS),
+                MONITOR_RECORDS, event_callbacks=quiet_reader()),
             lay.resolve('sim_node', 'current_goal'): n.create_subscription(
                 PoseStamped, lay.resolve('sim_node', 'current_goal'), self._on_goal, LATCHED_1),
         }

@@ -4,8 +4,8 @@ and the main() idiom are the graph's one set in :mod:`sim_node.qos` and :mod:`si
 from collections import OrderedDict
 import math
 
-from sim_node.qos import (CMD_VEL, GOAL_INPUT, LATCHED_1, RECORDS, RELIABLE_10,  # noqa: F401
-                          RELIABLE_200, RELIABLE_50, SENSOR_DEEP)
+from sim_node.qos import (CMD_VEL, GOAL_INPUT, LATCHED_1, quiet, RECORDS,  # noqa: F401
+                          RELIABLE_10, RELIABLE_200, RELIABLE_50, SENSOR_DEEP)
 from sim_node.run import declare, run_node  # noqa: F401
 from uhlm_ros.navigation.wire import quaternion_to_yaw, stamp_key
 

@@ -26,7 +26,7 @@ from uhlm_ros.navigation.agent import Agent, STOP
 from uhlm_ros.navigation.learners import load_learner, make_learner
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (CMD_VEL, goal_from_pose_stamped, LATCHED_1, ObservationPairer,
-                                   pose_from_odometry, RECORDS, RELIABLE_10, RELIABLE_50,
+                                   pose_from_odometry, quiet, RECORDS, RELIABLE_10, RELIABLE_50,
                                    run_node)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import agent_config, hyper_parameters, model_params, RUNTIME_PARAMS
@@ -65,10 +65,13 @@ class ControllerNode(Node):
         self.steps = self.learned_steps = 0
         self.markers = MarkerArray()
 
-        self.cmd_pub = self.create_publisher(Twist, 'cmd_vel', CMD_VEL)
-        self.step_pub = self.create_publisher(DiagnosticArray, 'uhlm/steps', RECORDS)
-        self.marker_pub = self.create_publisher(MarkerArray, 'uhlm/cluster_markers', LATCHED_1)
-        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_10)
+        pub = self.create_publisher         # quiet(): see sim_node.qos
+        self.cmd_pub = pub(Twist, 'cmd_vel', CMD_VEL, event_callbacks=quiet())
+        self.step_pub = pub(DiagnosticArray, 'uhlm/steps', RECORDS, event_callbacks=quiet())
+        self.marker_pub = pub(MarkerArray, 'uhlm/cluster_markers', LATCHED_1,
+                              event_callbacks=quiet())
+        self.diag_pub = pub(DiagnosticArray, '/diagnostics', RELIABLE_10,
+                            event_callbacks=quiet())
         self.create_subscription(LaserScan, 'scan', self._on_scan, qos_profile_sensor_data)
         self.create_subscription(Odometry, 'odom', self._on_odom, RELIABLE_10)
         self.create_subscription(PoseStamped, 'current_goal', self._on_goal, LATCHED_1)

@@ -17,8 +17,8 @@ from sensor_msgs.msg import LaserScan
 from uhlm_ros.navigation.award import Critic, target_visible
 from uhlm_ros.navigation.wire import max_step_gap
 from uhlm_ros.nodes.common import (goal_from_pose_stamped, LATCHED_1, ObservationPairer,
-                                   pose_from_odometry, RECORDS, RELIABLE_200, run_node,
-                                   SENSOR_DEEP)
+                                   pose_from_odometry, quiet, RECORDS, RELIABLE_200,
+                                   run_node, SENSOR_DEEP)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import award_config, CRITIC_PARAMS
 from uhlm_ros.records import Award
@@ -34,7 +34,8 @@ class CriticNode(Node):
         self.add_on_set_parameters_callback(make_validator(CRITIC_PARAMS, self._rebuild))
         self.goal = None
         self.pairer = ObservationPairer(max_buffered=200)
-        self.pub = self.create_publisher(Vector3Stamped, 'award', RECORDS)
+        self.pub = self.create_publisher(Vector3Stamped, 'award', RECORDS,
+                                         event_callbacks=quiet())   # see sim_node.qos
         self.create_subscription(LaserScan, 'scan', self._on_scan, SENSOR_DEEP)
         self.create_subscription(Odometry, 'odom', self._on_odom, RELIABLE_200)
         self.create_subscription(PoseStamped, 'current_goal', self._on_goal, LATCHED_1)
