@@ -11,8 +11,6 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
@@ -25,9 +23,18 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- pymunk has no rosdep key; install it with pip (see requirements.txt). -->
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- pymunk has no rosdep key; install it with pip (see requirements.txt). The optional
+       extras [dask] and [gym] (setup.py) are pip-only too. -->
 
+  <!-- What the tests import or run (pytest.ini's timeout needs pytest-timeout, test/test_lint.py
+       runs flake8 with the import-order plugin). test/test_packaging.py checks both lists
+       against the imports. -->
+  <test_depend>ament_index_python</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-flake8</test_depend>
+  <test_depend>python3-flake8-import-order</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -4,6 +4,7 @@ Every pytest process gets its own ROS_DOMAIN_ID (set before rclpy is imported an
 localhost and uses UDP only, so no stale /dev/shm segments survive a killed run.
 """
 import os
+import sys
 import time
 
 import pytest
@@ -14,6 +15,27 @@ os.environ['ROS_DOMAIN_ID'] = os.environ.get(
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
 os.environ.setdefault('MPLBACKEND', 'Agg')
+
+
+def package_prefix():
+    """The install prefix of uhlm_ros that `ros2 run` would use, in either layout.
+
+    The first prefix of AMENT_PREFIX_PATH that indexes uhlm_ros (a colcon workspace's
+    install/uhlm_ros, as `colcon test` or a sourced setup.sh sets it), else sys.prefix (the venv
+    of a pip install: `make test`). The same order as uhlm-graph's node lookup.
+    """
+    prefixes = os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) + [sys.prefix]
+    for prefix in prefixes:
+        if prefix and os.path.isfile(os.path.join(
+                prefix, 'share', 'ament_index', 'resource_index', 'packages', 'uhlm_ros')):
+            return prefix
+    pytest.fail('uhlm_ros is installed in no prefix of AMENT_PREFIX_PATH nor in %s '
+                '(make install)' % sys.prefix)
+
+
+def executable(name):
+    """<prefix>/lib/uhlm_ros/NAME, what `ros2 run uhlm_ros NAME` runs (see package_prefix)."""
+    return os.path.join(package_prefix(), 'lib', 'uhlm_ros', name)
 
 
 @pytest.fixture

@@ -4,10 +4,10 @@ import csv
 import json
 import os
 import subprocess
-import sys
 
 import pytest
 
+from conftest import executable
 from uhlm_ros.experiments.headless import run_headless, RunConfig
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
@@ -21,7 +21,7 @@ obstacles:
   - {type: circle, center: [3.0, 3.2], radius: 0.7}
   - {type: box, center: [4.5, 2.0], size: [0.4, 1.5], angle: 0.2}
 """
-GRAPH = os.path.join(sys.prefix, 'bin', 'uhlm-graph')
+GRAPH = executable('uhlm_graph')     # `ros2 run uhlm_ros uhlm_graph`, either layout
 
 
 def _processes_mentioning(text):
@@ -121,7 +121,7 @@ def test_controller_process_exits_cleanly_and_saves_on_signal(tmp_path, sig):
     import signal
     import time
     path = tmp_path / 'model.npz'
-    exe = os.path.join(sys.prefix, 'lib', 'uhlm_ros', 'controller_node')
+    exe = executable('controller_node')
     proc = subprocess.Popen([exe, '--ros-args', '-p', 'model_file:=%s' % path],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True, env=dict(os.environ))

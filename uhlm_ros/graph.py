@@ -124,20 +124,32 @@ def node_environment(domain_id):
     env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     env['PYTHONUNBUFFERED'] = '1'
+    # A sourced workspace (colcon) comes first, as for `ros2 run`; our own prefix (pip) last.
     prefixes = [p for p in env.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
     if sys.prefix not in prefixes:
-        env['AMENT_PREFIX_PATH'] = os.pathsep.join([sys.prefix] + prefixes)
+        env['AMENT_PREFIX_PATH'] = os.pathsep.join(prefixes + [sys.prefix])
     return env
 
 
 def executable(name, env):
-    """<prefix>/lib/uhlm_ros/<name>, found through the ament index like `ros2 run` does."""
-    os.environ.setdefault('AMENT_PREFIX_PATH', env['AMENT_PREFIX_PATH'])
-    from ament_index_python.packages import get_package_prefix
-    path = os.path.join(get_package_prefix('uhlm_ros'), 'lib', 'uhlm_ros', name)
-    if not os.access(path, os.X_OK):
-        raise FileNotFoundError('%s is missing: is uhlm_ros installed (make install)?' % path)
-    return path
+    """<prefix>/lib/uhlm_ros/<name>, found through the ament index like `ros2 run` does.
+
+    The lookup the graph starts its nodes with: the first prefix of env's AMENT_PREFIX_PATH
+    (node_environment: the sourced one, then sys.prefix) that indexes uhlm_ros. That is
+    <ws>/install/uhlm_ros after colcon build, <venv> after a pip install.
+    """
+    # ament_index_python's get_package_prefix, on env's path instead of os.environ's.
+    for prefix in env['AMENT_PREFIX_PATH'].split(os.pathsep):
+        marker = os.path.join(prefix, 'share', 'ament_index', 'resource_index', 'packages',
+                              'uhlm_ros')
+        if prefix and os.path.isfile(marker):
+            path = os.path.join(prefix, 'lib', 'uhlm_ros', name)
+            if not os.access(path, os.X_OK):
+                raise FileNotFoundError('%s is missing: is uhlm_ros installed (make install)?'
+                                        % path)
+            return path
+    raise FileNotFoundError('uhlm_ros is in no prefix of AMENT_PREFIX_PATH=%s (make install)'
+                            % env['AMENT_PREFIX_PATH'])
 
 
 class NodeProcesses:
