@@ -35,6 +35,12 @@ bench: $(PKG)
 
 install: $(PKG)
 
+# colcon build (plain and --symlink-install), `ros2 run` checks and colcon test in scratch
+# workspaces (.ci/colcon). Uninstalls the pip copy first; the next make target reinstalls it.
+.PHONY: colcon
+colcon: $(DEPS)
+	bash .ci/colcon
+
 $(DEPS): requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PIP) install -q -r requirements.txt
