@@ -22,6 +22,7 @@ import sys
 from setuptools import find_packages, setup
 from setuptools.command.bdist_wheel import bdist_wheel
 from setuptools.command.develop import develop
+from setuptools.command.editable_wheel import editable_wheel
 from setuptools.command.install_scripts import install_scripts
 
 PACKAGE = 'uhlm_ros'
@@ -74,13 +75,27 @@ def write_launchers(directory, python):
     return paths
 
 
+def add_launcher_data_files(distribution):
+    """A wheel (pip): the launchers travel as data files into <prefix>/lib/uhlm_ros/."""
+    entry = ('lib/' + PACKAGE, write_launchers(os.path.join('build', 'uhlm_ros_launchers'),
+                                               'python3'))
+    if entry not in distribution.data_files:
+        distribution.data_files.append(entry)
+
+
 class BdistWheel(bdist_wheel):
-    """pip: the launchers travel as data files into <prefix>/lib/uhlm_ros/."""
+    """pip install ."""
 
     def run(self):
-        build = os.path.join(self.bdist_dir or 'build', '..', 'uhlm_ros_launchers')
-        paths = write_launchers(os.path.normpath(build), 'python3')
-        self.distribution.data_files.append(('lib/' + PACKAGE, paths))
+        add_launcher_data_files(self.distribution)
+        super().run()
+
+
+class EditableWheel(editable_wheel):
+    """pip install -e ."""
+
+    def run(self):
+        add_launcher_data_files(self.distribution)
         super().run()
 
 
@@ -120,7 +135,8 @@ setup(
     maintainer_email='dev@uhlm-ros.invalid',
     description='ROS 2 node suite for the Unsupervised Hybrid Learning Model (MLP-ART-RL).',
     license='Apache-2.0',
-    cmdclass={'bdist_wheel': BdistWheel, 'install_scripts': InstallScripts, 'develop': Develop},
+    cmdclass={'bdist_wheel': BdistWheel, 'editable_wheel': EditableWheel,
+              'install_scripts': InstallScripts, 'develop': Develop},
     entry_points={
         'console_scripts': ['%s = %s:main' % (alias, EXECUTABLES[name])
                             for alias, name in ALIASES.items()],
