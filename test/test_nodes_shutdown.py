@@ -9,21 +9,21 @@ import os
 import random
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
 
+from conftest import executable
+
 pytestmark = [pytest.mark.multiprocess]
 
-LIB = os.path.join(sys.prefix, 'lib', 'uhlm_ros')
 NODES = ('sim_node', 'critic_node', 'controller_node')
 TRIES = int(os.environ.get('UHLM_SHUTDOWN_TRIES', '20'))
 PARALLEL = 4
 
 
 def _exe(name):
-    return os.path.join(LIB, name)
+    return executable(name)           # `ros2 run uhlm_ros NAME`, either layout
 
 
 @pytest.mark.parametrize('name', NODES)
