@@ -191,7 +191,7 @@ class ControllerNode(Node):
         self._award_timer.cancel()
         pose = pose_from_odometry(odom)
         if self.goal is None:
-            self.get_logger().warn('no goal on /goal_pose yet: standing still',
+            self.get_logger().warn('no goal on current_goal yet: standing still',
                                    throttle_duration_sec=5.0)
             self._publish_command(0.0, 0.0)
             return
