@@ -31,7 +31,7 @@ class FakeSim(Node):
         super().__init__('fake_sim', context=context)
         self.scan_pub = self.create_publisher(LaserScan, '/scan', 10)
         self.odom_pub = self.create_publisher(Odometry, '/odom', RELIABLE_10)
-        self.goal_pub = self.create_publisher(PoseStamped, '/goal_pose', LATCHED_1)
+        self.goal_pub = self.create_publisher(PoseStamped, '/current_goal', LATCHED_1)
         self.award_pub = self.create_publisher(Vector3Stamped, '/award', RELIABLE_50)
         self.cmds, self.awards, self.steps = [], [], []
         self.create_subscription(Twist, '/cmd_vel', self.cmds.append, CMD_VEL)
@@ -82,7 +82,7 @@ class FakeSim(Node):
         return out
 
 
-def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/goal_pose')):
+def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/current_goal')):
     assert spin(executor, lambda: all(sim.count_subscribers(t) >= 1 for t in topics) and
                 node.count_subscribers('/cmd_vel') >= 0, timeout=5.0)
 
@@ -155,7 +155,7 @@ def test_awards_pair_with_their_step_when_reordered(ros_context, spin):
 
 def test_controller_waits_for_the_previous_award_before_deciding(ros_context, spin):
     executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=5.0)
-    connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/goal_pose', '/award'))
+    connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/current_goal', '/award'))
     assert spin(executor, lambda: ctrl.count_publishers('/award') >= 1)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)
@@ -285,3 +285,29 @@ def test_controller_main_exits_with_a_reason_on_a_bad_model_file(tmp_path):
     assert proc.returncode == 2
     assert 'cannot start' in proc.stderr and 'model.npz' in proc.stderr
     assert path.read_text() == 'hello'
+
+
+def test_a_late_reader_of_the_records_gets_a_recent_one_not_the_oldest(ros_context, spin):
+    """What `ros2 topic echo uhlm/steps --once` sees: records are volatile, so a reader that
+    joins after steps 1-3 first gets step 4's record, not step 1's from a latched history."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.0)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    for k in (1, 2, 3):
+        sim.observe(k, (5.0 + 0.1 * k, 5.0, 0.0))
+        assert spin(executor, lambda: len(sim.cmds) == k)
+    late = []
+    # like `ros2 topic echo`: the reader asks for all the durability the writer offers
+    reader = sim.create_subscription(
+        DiagnosticArray, '/uhlm/steps', late.append,
+        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL
+                   if ctrl.step_pub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                   else DurabilityPolicy.VOLATILE))
+    assert spin(executor, lambda: reader.get_publisher_count() >= 1)
+    spin(executor, lambda: False, timeout=0.3)
+    sim.observe(4, (5.4, 5.0, 0.0))
+    assert spin(executor, lambda: late)
+    assert stamp_key(late[0].header.stamp) == 4 * DT_NS
