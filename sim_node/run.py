@@ -15,10 +15,12 @@ handlers in the main thread only, and a main thread blocked in rcl_wait would no
 the next message. No timer polls.
 """
 import gc
+import math
 import os
 import signal
 import sys
 import threading
+import time
 import traceback
 
 import rclpy
@@ -56,6 +58,40 @@ def declare(node, name, default, descriptor):
     if value is None and default is not None:     # e.g. -p hidden:=[] (an untyped empty list)
         raise wrong_type
     return value
+
+
+def one_line(exc, limit=200):
+    """``Type: first line of the message`` of an exception, at most ``limit`` characters."""
+    text = str(exc).strip().splitlines()
+    text = '%s: %s' % (type(exc).__name__, text[0] if text else '')
+    return text if len(text) <= limit else text[:limit - 3] + '...'
+
+
+def guarded(node, callback, what, safe=None, default=None):
+    """``callback`` wrapped so that no exception leaves it (the node boundary).
+
+    An exception is logged (one line, throttled to one per 5 s per callback), ``safe()`` is run
+    (the safe action: the controller stops the robot) and ``default`` (or ``default(*args)`` if
+    callable: a service's response) is returned, so the executor and the node go on.
+    """
+    logger = node.get_logger()
+
+    def wrapper(*args):
+        try:
+            return callback(*args)
+        except Exception as exc:        # noqa: B902 - the boundary: nothing may escape
+            logger.error('%s failed (%s); %s' % (
+                what, one_line(exc), 'safe action taken' if safe else 'input ignored'),
+                throttle_duration_sec=5.0)
+            if safe is not None:
+                try:
+                    safe()
+                except Exception:       # noqa: B902 - the safe action must not kill either
+                    pass
+            return default(*args) if callable(default) else default
+
+    wrapper.__name__ = getattr(callback, '__name__', 'callback')
+    return wrapper
 
 
 def help_text(name, parameters, doc=''):
@@ -115,7 +151,7 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
         executor.add_node(node)
         wake = node.create_guard_condition(lambda: None).trigger
         failure = []
-        worker = threading.Thread(target=_spin, args=(executor, stop, failure),
+        worker = threading.Thread(target=_spin, args=(executor, stop, failure, node.get_logger()),
                                   name='%s-executor' % name, daemon=True)
         worker.start()
         if stop.is_set():          # a signal came while the node was being built
@@ -156,12 +192,62 @@ def _teardown_hung(name, code):
     os._exit(code)
 
 
-def _spin(executor, stop, failure):
-    try:
-        while not stop.is_set():
+def _harden_time_source():
+    """Make rclpy's /clock callback drop a clock it cannot represent instead of raising.
+
+    rclpy's TimeSource.clock_callback raises ValueError inside spin on ``sec < 0`` (Time refuses
+    negative times), which killed the learning nodes under ``use_sim_time``. The patched
+    callback drops such a message (the clock keeps its last value) and logs once per 5 s. It is
+    installed on the class at import, before any node subscribes to /clock.
+    """
+    from rclpy.time_source import TimeSource
+    original = TimeSource.clock_callback
+    if getattr(original, 'uhlm_hardened', False):
+        return
+    last_log = [-math.inf]
+
+    def clock_callback(self, msg):
+        try:
+            return original(self, msg)
+        except (ValueError, OverflowError) as exc:
+            now = time.monotonic()
+            if now - last_log[0] >= 5.0:
+                last_log[0] = now
+                print('[uhlm_ros] dropped a /clock message rclpy cannot represent (%s)'
+                      % one_line(exc), file=sys.stderr, flush=True)
+
+    clock_callback.uhlm_hardened = True
+    TimeSource.clock_callback = clock_callback
+
+
+_harden_time_source()
+
+MAX_SPIN_ERRORS = 1000     # consecutive failing wake-ups before the process gives up
+
+
+def _spin(executor, stop, failure, logger=None):
+    """Spin until ``stop``; an exception out of one wake-up is logged and the loop goes on.
+
+    Our callbacks are wrapped by :func:`guarded`; what still arrives here comes from rclpy's own
+    callbacks, e.g. the time source raising ValueError on a /clock with ``sec = -1``: that
+    message is dropped (the clock keeps its last value) and the node runs on. Only
+    MAX_SPIN_ERRORS failures in a row (a broken executor) stop the process, with exit 1.
+    """
+    errors = 0
+    last_log = -math.inf
+    while not stop.is_set():
+        try:
             executor.spin_once()
-    except ExternalShutdownException:
-        pass
-    except Exception:               # a callback raised: report it from the main thread
-        failure.append(traceback.format_exc())
-        stop.set()
+            errors = 0
+        except ExternalShutdownException:
+            return
+        except Exception as exc:    # noqa: B902 - the boundary of rclpy's own callbacks
+            errors += 1
+            if errors >= MAX_SPIN_ERRORS:
+                failure.append(traceback.format_exc())
+                stop.set()
+                return
+            now = time.monotonic()
+            if logger is not None and now - last_log >= 5.0:
+                last_log = now
+                logger.error('a message was dropped: %s (rclpy callback)' % one_line(exc))

@@ -48,6 +48,8 @@ def test_help_lists_the_parameters_and_exits_0(name):
     ('controller_node', 'hidden:=[100000000]', 'hidden must be <= 1024'),
     ('controller_node', 'seed:=abc', 'seed must be an integer'),
     ('critic_node', 'visibility:=sometimes', 'visibility must be one of'),
+    ('controller_node', 'model_file:=/nonexistent/dir/model.npz',
+     'model_file: folder /nonexistent/dir does not exist'),
 ])
 def test_a_bad_start_up_parameter_is_one_line_and_exit_2(name, param, expect):
     proc = subprocess.run([_exe(name), '--ros-args', '-p', param], capture_output=True,

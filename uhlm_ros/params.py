@@ -80,12 +80,12 @@ RUNTIME_PARAMS = (
           read_only=True),
     Param('model_file', '', 'Learned state (.npz): loaded at start if it exists, saved on a '
           'period, on ~/save_model and on shutdown. Empty: nothing is saved.', read_only=True),
-    Param('save_period', 30.0, 'Wall seconds between automatic saves (0: only on request and '
+    Param('save_period', 5.0, 'Wall seconds between automatic saves (0: only on request and '
           'at shutdown).', min=0.0, max=86400.0),
     Param('award_timeout', 1.0, 'Wall seconds to wait for the award of the previous step '
           'before deciding without it (0: never wait).', min=0.0, max=60.0),
-    Param('input_timeout', 2.0, 'Wall seconds after which scan or odometry count as stale and '
-          'the robot is stopped.', min=0.01, max=600.0),
+    Param('input_timeout', 0.5, 'Wall seconds after the next observation was due (at once '
+          'in lockstep) after which inputs count as stale and the robot is stopped.', min=0.01, max=600.0),
     Param('epsilon', 0.0, 'Probability of a seeded random action in the model zone.',
           min=0.0, max=1.0),
     Param('target_distance_scale', 10.0, 'Target distance (m) that maps to feature 1.0.',

@@ -16,6 +16,7 @@ wrong-version file.
 """
 import json
 import os
+import re
 import tempfile
 import zipfile
 
@@ -74,6 +75,63 @@ def _to_arrays(model, prefix=''):
     return arrays
 
 
+def temporary_pattern(path):
+    """A regex matching exactly the names of the temporary files a save of ``path`` writes.
+
+    ``'.' + basename + '.' + mkstemp's 8 random characters + '.tmp'`` in the target's folder:
+    a file matching it is provably a leftover of an interrupted save of this very file.
+    """
+    return re.compile(r'\.%s\.[a-z0-9_]{8}\.tmp\Z' % re.escape(os.path.basename(path)))
+
+
+def clean_temporaries(path):
+    """Remove leftovers of interrupted saves of ``path`` (a SIGKILL during a save); return them.
+
+    Called at start by the controller, before anything saves: a save in progress of another
+    process writing the same file would be lost, but two writers of one model file are a
+    misconfiguration anyway.
+    """
+    folder = os.path.dirname(os.path.abspath(path))
+    pattern = temporary_pattern(path)
+    removed = []
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return removed
+    for name in names:
+        if pattern.match(name):
+            try:
+                os.unlink(os.path.join(folder, name))
+                removed.append(name)
+            except OSError:
+                pass
+    return removed
+
+
+def atomic_write(path, write):
+    """Call ``write(handle)`` on a temporary file beside ``path``, fsync, os.replace it there.
+
+    A failure or a kill at any moment leaves the previous ``path`` intact; a kill leaves at most
+    one temporary file (see :func:`temporary_pattern`), which :func:`clean_temporaries` removes.
+    """
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
+                               dir=directory)
+    try:
+        with os.fdopen(fd, 'wb') as handle:
+            write(handle)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
 def save_model(model, path):
     """Write `model` to `path` atomically (temp file in the same directory + os.replace)."""
     path = os.fspath(path)
@@ -86,21 +144,7 @@ def save_model(model, path):
     teacher = getattr(model, 'teacher_', None)
     if teacher is not None:
         arrays.update(_to_arrays(teacher, 'teacher.'))
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
-                               dir=directory)
-    try:
-        with os.fdopen(fd, 'wb') as handle:
-            np.savez(handle, **arrays)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
 
 def _string(arrays, key, path):

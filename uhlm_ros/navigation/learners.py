@@ -28,12 +28,11 @@ import functools
 import inspect
 import json
 import math
-import os
-import tempfile
 import zipfile
 
 import numpy as np
 
+from uhlm_ros.models.state import atomic_write
 from uhlm_ros.navigation.actions import N_ACTIONS
 from uhlm_ros.navigation.features import N_FEATURES
 
@@ -195,17 +194,9 @@ class QLearner:
         params = dict(alpha=self.alpha, gamma=self.gamma, epsilon=self.epsilon,
                       obstacle_bins=list(self.obstacle_bins), bearing_bins=self.bearing_bins,
                       distance_bins=list(self.distance_bins))
-        folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(prefix='.qlearner-', suffix='.npz', dir=folder)
-        try:
-            with os.fdopen(fd, 'wb') as f:
-                np.savez(f, __kind__=np.array(Q_KIND), __params__=np.array(json.dumps(params)),
-                         q=self.q_, updates=np.array(self.updates_))
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write(path, lambda f: np.savez(
+            f, __kind__=np.array(Q_KIND), __params__=np.array(json.dumps(params)),
+            q=self.q_, updates=np.array(self.updates_)))
 
     @classmethod
     def load(cls, path):

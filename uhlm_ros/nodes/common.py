@@ -6,7 +6,7 @@ import math
 
 from sim_node.qos import (CMD_VEL, GOAL_INPUT, LATCHED_1, quiet, RECORDS,  # noqa: F401
                           RELIABLE_10, RELIABLE_200, RELIABLE_50, SENSOR_DEEP)
-from sim_node.run import declare, run_node  # noqa: F401
+from sim_node.run import declare, guarded, one_line, run_node  # noqa: F401
 from uhlm_ros.navigation.wire import quaternion_to_yaw, stamp_key
 
 
@@ -22,17 +22,35 @@ def goal_from_pose_stamped(msg):
     return (x, y) if math.isfinite(x) and math.isfinite(y) else None
 
 
+# A stamp this far before the last observation paired is not a late message but a clock that
+# went back (the sim restarted, sim time starts again at 0); this far after it, a clock that
+# jumped ahead. Either resets the pairing state (like tf2's and Nav2's "jump back in time").
+JUMP_BACK_NS = 1_000_000_000            # 2 control periods
+JUMP_AHEAD_NS = 3600 * 1_000_000_000    # an hour of sim time between two steps
+
+
 class ObservationPairer:
     """Pairs /scan and /odom of the same control step by their header stamp.
 
     Returns each complete (key, scan, odom) once, in stamp order; an observation older than the
-    last one returned is dropped (it can no longer be acted on). Buffers are bounded.
+    last one returned is dropped (it can no longer be acted on), unless it is more than
+    JUMP_BACK_NS older or JUMP_AHEAD_NS newer: then the time base jumped, the buffers are
+    cleared, ``on_jump(last_key, key)`` is called and pairing starts again from that message.
+    Buffers are bounded.
     """
 
-    def __init__(self, max_buffered=20):
+    def __init__(self, max_buffered=20, on_jump=None):
         self.max_buffered = max_buffered
+        self.on_jump = on_jump
         self._scans = OrderedDict()
         self._odoms = OrderedDict()
+        self.last_key = None
+        self.jumps = 0
+
+    def reset(self):
+        """Forget everything buffered and the last key (a new time base)."""
+        self._scans.clear()
+        self._odoms.clear()
         self.last_key = None
 
     def add_scan(self, msg):
@@ -43,7 +61,14 @@ class ObservationPairer:
 
     def _add(self, mine, other, msg, is_scan):
         key = stamp_key(msg.header.stamp)
-        if self.last_key is not None and key <= self.last_key:
+        if self.last_key is not None and (key < self.last_key - JUMP_BACK_NS
+                                          or key > self.last_key + JUMP_AHEAD_NS):
+            last = self.last_key
+            self.reset()
+            self.jumps += 1
+            if self.on_jump is not None:
+                self.on_jump(last, key)
+        elif self.last_key is not None and key <= self.last_key:
             return None
         mine[key] = msg
         while len(mine) > self.max_buffered:

@@ -8,6 +8,7 @@ Event-driven: a one-shot timer ends the wait for an award, a watchdog re-armed b
 observation stops the robot when inputs go stale; nothing polls.
 Topics, services and parameters: msg_docs/controller_node.md.
 """
+import collections
 import math
 import os
 import time
@@ -22,15 +23,21 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uhlm_ros.models.state import clean_temporaries
 from uhlm_ros.navigation.agent import Agent, STOP
 from uhlm_ros.navigation.learners import load_learner, make_learner
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
-from uhlm_ros.nodes.common import (CMD_VEL, goal_from_pose_stamped, LATCHED_1, ObservationPairer,
-                                   pose_from_odometry, quiet, RECORDS, RELIABLE_10, RELIABLE_50,
-                                   run_node)
+from uhlm_ros.nodes.common import (CMD_VEL, goal_from_pose_stamped, guarded, LATCHED_1,
+                                   ObservationPairer, pose_from_odometry, quiet, RECORDS,
+                                   RELIABLE_10, RELIABLE_50, run_node)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import agent_config, hyper_parameters, model_params, RUNTIME_PARAMS
 from uhlm_ros.records import Award, Decision, Learned
+
+
+STALE_GAPS = 3              # observation intervals the stale watchdog looks back on
+MAX_EXPECTED_GAP_S = 5.0    # an interval longer than this is a pause, not the step rate
+MAX_SCAN_RANGES = 4096      # the sim's n_beams limit; a longer scan is dropped (bounded memory)
 
 
 def _kv(**values):
@@ -55,7 +62,7 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(make_validator(self.table, self._rebuild))
 
         self.goal = None
-        self.pairer = ObservationPairer()
+        self.pairer = ObservationPairer(on_jump=self._on_time_jump)
         self.prev_key = None
         self.waiting = None             # (key, scan, odom, wall time) held for an award
         self.last_obs_key = None
@@ -72,24 +79,51 @@ class ControllerNode(Node):
                               event_callbacks=quiet())
         self.diag_pub = pub(DiagnosticArray, '/diagnostics', RELIABLE_10,
                             event_callbacks=quiet())
-        self.create_subscription(LaserScan, 'scan', self._on_scan, qos_profile_sensor_data)
-        self.create_subscription(Odometry, 'odom', self._on_odom, RELIABLE_10)
-        self.create_subscription(PoseStamped, 'current_goal', self._on_goal, LATCHED_1)
-        self.award_sub = self.create_subscription(Vector3Stamped, 'award', self._on_award,
-                                                  RELIABLE_50)
-        self.create_service(Trigger, '~/save_model', self._on_save)
+        # Every callback is guarded (sim_node.run.guarded): an exception is logged, throttled,
+        # and answered by stopping the robot; the node goes on.
+        stop = self._safe_stop
+        self.create_subscription(LaserScan, 'scan', guarded(self, self._on_scan, 'scan', stop),
+                                 qos_profile_sensor_data)
+        self.create_subscription(Odometry, 'odom', guarded(self, self._on_odom, 'odom', stop),
+                                 RELIABLE_10)
+        self.create_subscription(PoseStamped, 'current_goal',
+                                 guarded(self, self._on_goal, 'current_goal', stop), LATCHED_1)
+        self.award_sub = self.create_subscription(
+            Vector3Stamped, 'award', guarded(self, self._on_award, 'award', stop), RELIABLE_50)
+        self.create_service(Trigger, '~/save_model', guarded(
+            self, self._on_save, 'save_model', default=_failed_response))
 
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._wall_clock = wall
         self._award_timer = self._stale_timer = None
         self._make_timers()
-        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
+        self.create_timer(1.0, guarded(self, self._publish_diagnostics, 'diagnostics'),
+                          clock=wall)
         if v['save_period'] > 0:
-            self.create_timer(v['save_period'], self.save_model, clock=wall)
+            self.create_timer(v['save_period'], guarded(self, self.save_model, 'periodic save'),
+                              clock=wall)
 
     # -- set-up ------------------------------------------------------------------------------
+    def _check_model_file(self, path):
+        """Refuse at start a model_file whose folder cannot be written; clean its leftovers."""
+        folder = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(folder):
+            raise ValueError('parameter model_file: folder %s does not exist, got %r'
+                             % (folder, path))
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise ValueError('parameter model_file: folder %s is not writable, got %r'
+                             % (folder, path))
+        if os.path.isdir(path):
+            raise ValueError('parameter model_file: %r is a folder, not a file' % path)
+        removed = clean_temporaries(path)
+        if removed:
+            self.get_logger().warn('removed %d temporary file(s) of interrupted saves of %s'
+                                   % (len(removed), path))
+
     def _make_or_load_learner(self, v):
         path = v['model_file']
+        if path:
+            self._check_model_file(path)
         if path and os.path.exists(path):
             learner = load_learner(path, v['learner'])   # a bad file raises, naming itself
             if learner.name != v['learner']:
@@ -115,11 +149,17 @@ class ControllerNode(Node):
         for timer in (self._award_timer, self._stale_timer):
             if timer is not None:
                 self.destroy_timer(timer)
-        self._award_timer = self.create_timer(max(self.values['award_timeout'], 1e-3),
-                                              self._on_award_timeout, clock=self._wall_clock,
-                                              autostart=False)
-        self._stale_timer = self.create_timer(self.values['input_timeout'], self._on_stale,
-                                              clock=self._wall_clock, autostart=False)
+        self._award_timer = self.create_timer(
+            max(self.values['award_timeout'], 1e-3),
+            guarded(self, self._on_award_timeout, 'award wait', self._safe_stop),
+            clock=self._wall_clock, autostart=False)
+        self._stale_timer = self.create_timer(
+            self.values['input_timeout'], guarded(self, self._on_stale, 'stale watchdog',
+                                                  self._safe_stop),
+            clock=self._wall_clock, autostart=False)
+        self._stale_period_ns = int(self.values['input_timeout'] * 1e9)
+        self._gaps = collections.deque(maxlen=STALE_GAPS)
+        self._last_obs_wall = None
 
     # -- inputs ------------------------------------------------------------------------------
     def _on_goal(self, msg):
@@ -129,16 +169,59 @@ class ControllerNode(Node):
             return
         self.goal = goal
 
+    def _on_time_jump(self, last_key, key):
+        """The stamps jumped (sim restarted, clock reset): start over from this observation."""
+        self.get_logger().warn(
+            'stamps jumped %s from %.3f s to %.3f s: pairing and episode state reset'
+            % ('back' if key < last_key else 'ahead', last_key * 1e-9, key * 1e-9),
+            throttle_duration_sec=5.0)
+        self.waiting = None
+        self._award_timer.cancel()
+        self.agent.end_episode()         # no award can reach the records of the old time base
+        self.agent.turn.cancel()
+        self.prev_key = self.last_obs_key = None
+
+    def _safe_stop(self):
+        """The safe action after an unexpected error: drop what was held and stop the robot."""
+        self.waiting = None
+        self._award_timer.cancel()
+        self.agent.turn.cancel()
+        self._publish_command(0.0, 0.0)
+
     def _on_scan(self, msg):
+        if len(msg.ranges) > MAX_SCAN_RANGES:
+            self.get_logger().warn('dropping a scan of %d ranges (at most %d)'
+                                   % (len(msg.ranges), MAX_SCAN_RANGES),
+                                   throttle_duration_sec=5.0)
+            return
         self._observe(self.pairer.add_scan(msg))
 
     def _on_odom(self, msg):
         self._observe(self.pairer.add_odom(msg))
 
+    def _arm_stale_watchdog(self):
+        """Re-arm the stale-input watchdog: input_timeout after the next observation was due.
+
+        The next observation is due one observation interval after this one: the smallest of
+        the last STALE_GAPS wall gaps (a few ms in lockstep, one control period in realtime
+        mode at real_time_factor 1), so the stop comes input_timeout after the last input in
+        lockstep and one pause does not stretch it.
+        """
+        now = time.monotonic()
+        if self._last_obs_wall is not None:
+            self._gaps.append(min(now - self._last_obs_wall, MAX_EXPECTED_GAP_S))
+        self._last_obs_wall = now
+        period = self.values['input_timeout'] + (min(self._gaps) if self._gaps else 0.0)
+        period_ns = int(period * 1e9)
+        if abs(period_ns - self._stale_period_ns) > 0.05 * self._stale_period_ns:
+            self._stale_timer.timer_period_ns = period_ns
+            self._stale_period_ns = period_ns
+        self._stale_timer.reset()               # a complete observation: inputs are fresh
+
     def _observe(self, ready):
         if ready is None:
             return
-        self._stale_timer.reset()               # a complete observation: inputs are fresh
+        self._arm_stale_watchdog()
         if self.waiting is not None:           # a newer observation overtakes a held one
             self._decide(*self.waiting[:3])
         key, scan = ready[0], ready[1]
@@ -148,10 +231,15 @@ class ControllerNode(Node):
             # lost messages. No award can reach the records kept so far.
             self.agent.end_episode()
             self.prev_key = None
+            episode_ended = True
+        else:
+            episode_ended = False
         self.last_obs_key = key
         self.stale = False
         self.waiting = (*ready, time.monotonic())
         self._try_decide()
+        if episode_ended and self.values['model_file']:
+            self.save_model()         # at every episode end (after the first decision of the next)
 
     def _on_award(self, msg):
         v = msg.vector
@@ -293,6 +381,11 @@ class ControllerNode(Node):
     def _on_save(self, request, response):
         response.success, response.message = self.save_model()
         return response
+
+
+def _failed_response(request, response):
+    response.success, response.message = False, 'internal error (logged)'
+    return response
 
 
 def _save_at_shutdown(node):

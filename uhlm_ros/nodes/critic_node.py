@@ -16,12 +16,16 @@ from sensor_msgs.msg import LaserScan
 
 from uhlm_ros.navigation.award import Critic, target_visible
 from uhlm_ros.navigation.wire import max_step_gap
-from uhlm_ros.nodes.common import (goal_from_pose_stamped, LATCHED_1, ObservationPairer,
+from uhlm_ros.nodes.common import (goal_from_pose_stamped, guarded, LATCHED_1, ObservationPairer,
                                    pose_from_odometry, quiet, RECORDS, RELIABLE_200,
                                    run_node, SENSOR_DEEP)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import award_config, CRITIC_PARAMS
 from uhlm_ros.records import Award
+
+
+MAX_SCAN_RANGES = 4096  # the sim's n_beams limit; a longer scan is dropped (bounded memory)
+PAIR_BUFFER = 200       # observations held while their partner is on its way
 
 
 class CriticNode(Node):
@@ -33,12 +37,18 @@ class CriticNode(Node):
         self.critic = Critic(award_config(self._values))
         self.add_on_set_parameters_callback(make_validator(CRITIC_PARAMS, self._rebuild))
         self.goal = None
-        self.pairer = ObservationPairer(max_buffered=200)
+        self.pairer = ObservationPairer(max_buffered=PAIR_BUFFER, on_jump=self._on_time_jump)
         self.pub = self.create_publisher(Vector3Stamped, 'award', RECORDS,
                                          event_callbacks=quiet())   # see sim_node.qos
-        self.create_subscription(LaserScan, 'scan', self._on_scan, SENSOR_DEEP)
-        self.create_subscription(Odometry, 'odom', self._on_odom, RELIABLE_200)
-        self.create_subscription(PoseStamped, 'current_goal', self._on_goal, LATCHED_1)
+        # Guarded callbacks (sim_node.run.guarded): an exception is logged, throttled, and
+        # answered by forgetting the step being judged (no award is better than a wrong one).
+        reset = self.critic.reset
+        self.create_subscription(LaserScan, 'scan', guarded(self, self._on_scan, 'scan', reset),
+                                 SENSOR_DEEP)
+        self.create_subscription(Odometry, 'odom', guarded(self, self._on_odom, 'odom', reset),
+                                 RELIABLE_200)
+        self.create_subscription(PoseStamped, 'current_goal',
+                                 guarded(self, self._on_goal, 'current_goal', reset), LATCHED_1)
 
     def _rebuild(self, changes):
         values = dict(self._values, **changes)
@@ -54,7 +64,19 @@ class CriticNode(Node):
             self.critic.reset()        # progress toward another target is not comparable
         self.goal = goal
 
+    def _on_time_jump(self, last_key, key):
+        self.get_logger().warn(
+            'stamps jumped %s from %.3f s to %.3f s: pairing and critic state reset'
+            % ('back' if key < last_key else 'ahead', last_key * 1e-9, key * 1e-9),
+            throttle_duration_sec=5.0)
+        self.critic.reset()
+
     def _on_scan(self, msg):
+        if len(msg.ranges) > MAX_SCAN_RANGES:
+            self.get_logger().warn('dropping a scan of %d ranges (at most %d)'
+                                   % (len(msg.ranges), MAX_SCAN_RANGES),
+                                   throttle_duration_sec=5.0)
+            return
         self._judge(self.pairer.add_scan(msg))
 
     def _on_odom(self, msg):

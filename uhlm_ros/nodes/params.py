@@ -1,7 +1,7 @@
 """Declaring and validating the tables of :mod:`uhlm_ros.params` on a node."""
 from rcl_interfaces.msg import SetParametersResult
 
-from sim_node.run import declare
+from sim_node.run import declare, one_line
 
 
 def declare_all(node, table):
@@ -43,6 +43,9 @@ def make_validator(table, rebuild=None):
                 rebuild(changes)
             except ValueError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
+            except Exception as exc:    # noqa: B902 - never let a set_parameters kill the node
+                return SetParametersResult(successful=False,
+                                           reason='refused: %s' % one_line(exc))
         return SetParametersResult(successful=True)
 
     return callback
