@@ -138,8 +138,7 @@ def test_an_oversized_scan_is_dropped_and_the_next_one_answered(ros_context, spi
     assert node.pairer.last_key == 3 * DT_NS
 
 
-def test_temporaries_of_interrupted_saves_of_this_file_are_removed_at_start(ros_context,
-                                                                           tmp_path):
+def test_temporaries_of_interrupted_saves_are_removed_at_start(ros_context, tmp_path):
     ctx, executor = ros_context
     ours = tmp_path / '.model.npz.ab3_x9zq.tmp'
     others = [tmp_path / '.other.npz.ab3_x9zq.tmp', tmp_path / '.model.npz.keep.tmp',
