@@ -56,7 +56,7 @@ def test_model_zone_uses_learner_and_pairs_awards_by_key():
 
 def test_rule_and_goal_seek_steps_do_not_learn():
     learner = FakeLearner()
-    agent = Agent(learner)
+    agent = Agent(learner, AgentConfig(rules='simple'))
     far = decide(agent, 'a', np.full(12, 6.0), goal=(15.0, 5.0))
     assert far.mode == GOAL_SEEK and far.action == 0
     blocked = np.full(12, 6.0)
@@ -87,7 +87,7 @@ def test_end_episode_forgets_pending_records():
 
 
 def test_pending_is_bounded():
-    agent = Agent(FakeLearner(), AgentConfig(max_pending=3))
+    agent = Agent(FakeLearner(), AgentConfig(max_pending=3, rules='simple'))
     for k in range(5):
         decide(agent, k, np.full(12, 6.0))
     assert not agent.expects_award(0) and not agent.expects_award(1)
@@ -97,5 +97,8 @@ def test_pending_is_bounded():
 def test_invalid_award_value_raises():
     agent = Agent(FakeLearner())
     decide(agent, 'x', np.full(12, 6.0))
-    with pytest.raises(ValueError):
-        agent.apply_award('x', 7)
+    for bad in (math.nan, math.inf, -math.inf, 'x', None):
+        with pytest.raises(ValueError):
+            agent.apply_award('x', bad)
+    assert agent.expects_award('x')          # a refused award loses nothing
+    assert agent.apply_award('x', 0.25).award == 0.25   # any finite award is accepted

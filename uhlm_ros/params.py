@@ -10,8 +10,9 @@ import math
 
 from uhlm_ros import models
 from uhlm_ros.navigation.actions import TwistLimits
-from uhlm_ros.navigation.agent import AgentConfig
+from uhlm_ros.navigation.agent import AgentConfig, RULE_BASES
 from uhlm_ros.navigation.award import AwardConfig
+from uhlm_ros.navigation.boundary import BoundaryConfig
 from uhlm_ros.navigation.features import FeatureConfig
 from uhlm_ros.navigation.learners import LEARNERS
 from uhlm_ros.navigation.policy import PolicyConfig
@@ -89,6 +90,27 @@ RUNTIME_PARAMS = (
           'this bearing (rad).', min=0.0, max=math.pi),
     Param('back_bearing', math.radians(120.0), 'Goal seeking turns 180 degrees beyond this '
           'bearing (rad).', min=0.0, max=math.pi),
+    Param('rules', 'boundary', 'Rule base: simple (the paper-literal rules: turn away from a '
+          'blocked front) or boundary (boundary following with a leave rule).',
+          choices=RULE_BASES),
+    Param('diagonal_block', 0.5, 'Boundary rules: a front diagonal (+-30 deg) nearer than this '
+          'blocks the front (m).', min=0.0, max=100.0),
+    Param('follow_distance', 0.6, 'Boundary rules: side distance kept while following (m).',
+          min=0.01, max=100.0),
+    Param('follow_band', 0.2, 'Boundary rules: tolerance around follow_distance (m).',
+          min=0.0, max=100.0),
+    Param('leave_margin', 0.3, 'Boundary rules: leave only nearer the goal than at the hit '
+          'point by this (m).', min=0.0, max=100.0),
+    Param('leave_clear', 1.5, 'Boundary rules: the goal direction is free when its sector '
+          'reads at least min(goal distance, this) (m).', min=0.0, max=100.0),
+    Param('loop_radius', 0.5, 'Boundary rules: back within this of the hit point is a loop '
+          '(m).', min=0.0, max=100.0),
+    Param('loop_departure', 1.5, 'Boundary rules: a loop needs this far from the hit point '
+          'first (m).', min=0.0, max=1000.0),
+    Param('stuck_distance', 0.02, 'Boundary rules: a forward step moving less than this is '
+          'blocked (m).', min=0.0, max=10.0),
+    Param('model_max_bearing', math.radians(75.0), 'Boundary rules: a model step in the band '
+          'must keep the goal within this bearing (rad).', min=1e-3, max=math.pi / 2),
     Param('linear_speed', 0.5, 'Forward speed while keeping or turning 30 degrees (m/s).',
           min=1e-3, max=10.0),
     Param('max_angular', 2.0 * math.pi, 'Angular speed limit (rad/s); slower turns span several '
@@ -148,7 +170,13 @@ def agent_config(v):
         policy=PolicyConfig(v['obstacle_near'], v['obstacle_far'], v['target_far'],
                             v['heading_tolerance'], v['back_bearing']),
         limits=TwistLimits(v['linear_speed'], v['max_angular'], v['control_period']),
-        epsilon=v['epsilon'])
+        epsilon=v['epsilon'], rules=v['rules'],
+        boundary=BoundaryConfig(*(v[name] for name in BOUNDARY_PARAMS)),
+        model_max_bearing=v['model_max_bearing'])
+
+
+BOUNDARY_PARAMS = ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',
+                   'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance')
 
 
 def hyper_parameters(v, table=None):

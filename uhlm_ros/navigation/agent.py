@@ -6,6 +6,32 @@ the critic's award for a key and runs the learner's step for exactly that record
 a key with no record (a rule step, a step of an earlier episode, a duplicate) teaches nothing.
 This is the paper's delay note: "outputs of MLP must be obtained in previous step".
 
+Rule bases (``AgentConfig.rules``):
+
+* ``simple``: today's rules exactly (:mod:`uhlm_ros.navigation.policy`): the rule zone turns
+  away from a blocked front, goal seeking far from everything, the model zone in between.
+* ``boundary`` (default): the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
+  *model zone* is where the learner keeps real decisions whose value the critic can measure,
+  while the rule base stays complete whatever the learner picks:
+
+  a. in go mode, the band where the front half is between ``obstacle_near`` and
+     ``obstacle_far`` (or the target is nearer than ``target_far``): the learner may steer early
+     (keep, left or right), provided the chosen heading stays within ``model_max_bearing`` of the
+     goal and does not lead into a sector nearer than ``obstacle_near``; a 180-degree turn or a
+     refused choice falls back to the rule's goal seeking. Every carried-out model step moves
+     the robot toward the goal, so hit distances still decrease (completeness of the leave
+     rule);
+  b. at a hit point, the side to follow: LEFT = turn left, go round with the obstacle on the
+     right; RIGHT = the mirror; KEEP or BACK = the rule base's own choice.
+
+  The agent calls ``learner.predict(x)`` with the 15-vector at these steps exactly as in the
+  simple rule base, and remembers the record for the award only when the action carried out is
+  the learner's choice (mode ``model``); otherwise the step is a rule step. A learner without a
+  model (``rules``) leaves every decision to the rule base: the "rules" condition.
+
+A learner with ``controls_all`` (``bug2``) is not a model-zone learner: it chooses every action
+itself from the sectors, pose and goal (``learner.act``); nothing is learned.
+
 Order inside one step, identical in the ROS graph (lockstep) and the headless runner:
 observation k arrives -> the critic judges step k-1 -> ``apply_award(k-1)`` -> ``decide(k)``.
 """
@@ -15,13 +41,19 @@ import math
 
 import numpy as np
 
-from uhlm_ros.navigation.actions import select_action, TurnExecutor, TwistLimits
+from uhlm_ros.navigation.actions import (Action, select_action, TURN_ANGLE, TurnExecutor,
+                                         TwistLimits)
+from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, LEFT_SIDE,
+                                          RIGHT_SIDE)
 from uhlm_ros.navigation.features import FeatureConfig, make_features, reduce_scan
-from uhlm_ros.navigation.features import target_geometry
+from uhlm_ros.navigation.features import target_geometry, wrap_angle
 from uhlm_ros.navigation.policy import (choose_mode, GOAL_SEEK, goal_seek_action, MANEUVER,
                                         MODEL, PolicyConfig, RULE, rule_action)
 
 STOP = 'stop'
+RULE_BASES = ('simple', 'boundary')
+# The side a learner's action picks at a hit point (KEEP and BACK: the rule base's choice).
+_SIDE_OF_ACTION = {Action.LEFT: RIGHT_SIDE, Action.RIGHT: LEFT_SIDE}
 
 
 @dataclass(frozen=True)
@@ -33,8 +65,16 @@ class AgentConfig:
     limits: TwistLimits = field(default_factory=TwistLimits)
     epsilon: float = 0.0
     max_pending: int = 256
+    rules: str = 'boundary'
+    boundary: BoundaryConfig = field(default_factory=BoundaryConfig)
+    model_max_bearing: float = math.radians(75.0)
 
     def __post_init__(self):
+        if self.rules not in RULE_BASES:
+            raise ValueError('rules must be one of %s, got %r' % (RULE_BASES, self.rules))
+        if not (math.isfinite(self.model_max_bearing) and
+                0.0 < self.model_max_bearing <= math.pi / 2):
+            raise ValueError('model_max_bearing must be in (0, pi/2]')
         if not 0.0 <= self.epsilon <= 1.0:
             raise ValueError('epsilon must be in [0, 1], got %r' % (self.epsilon,))
         if self.max_pending < 1:
@@ -60,7 +100,7 @@ class Learned:
 
     key: object
     pose: tuple
-    award: int
+    award: float
     info: object
 
 
@@ -73,6 +113,10 @@ class Agent:
         self.rng = np.random.default_rng(seed)
         self.turn = TurnExecutor(self.config.limits)
         self._pending = OrderedDict()
+        self.follower = BoundaryFollower(self.config.policy, self.config.boundary)
+        configure = getattr(learner, 'configure', None)
+        if configure is not None:       # bug2 uses the agent's thresholds
+            configure(self.config.policy, self.config.boundary)
 
     def decide(self, key, ranges, angle_min, angle_increment, range_min, range_max, pose, goal):
         """Command for the observation ``key``. Never raises for bad sensor data: it stops."""
@@ -88,6 +132,13 @@ class Agent:
             linear, angular = self.turn.next()
             return Decision(key, MANEUVER, -1, linear, angular)
         distance, bearing = target_geometry(pose, goal)
+        if getattr(self.learner, 'controls_all', False):
+            action = self.learner.act(sectors.distances, pose, goal)
+            linear, angular = self.turn.start(action)
+            return Decision(key, RULE, int(action), linear, angular)
+        if self.config.rules == 'boundary':
+            return self._decide_boundary(key, sectors.distances, range_max, pose, goal,
+                                         distance, bearing)
         mode = choose_mode(sectors.distances, distance, self.config.policy)
         outputs = None
         if mode == RULE:
@@ -107,18 +158,72 @@ class Agent:
         linear, angular = self.turn.start(action)
         return Decision(key, mode, int(action), linear, angular, outputs)
 
+    def _decide_boundary(self, key, d, range_max, pose, goal, distance, bearing):
+        follower = self.follower
+        kind, action, reason = follower.plan(d, pose, goal)
+        mode, outputs = RULE, None
+        if kind == 'hit':
+            x, y, chosen = self._consult(d, range_max, pose, goal)
+            side = None if y is None else _SIDE_OF_ACTION.get(chosen)
+            action = follower.act_hit(d, pose, goal, side)
+            if y is not None:
+                outputs = tuple(float(v) for v in y)
+                if side is not None and action == chosen:
+                    mode = MODEL
+                    self._keep(key, x, y, pose)
+        elif kind == 'go':
+            zone = choose_mode(d, distance, self.config.policy)
+            if zone == GOAL_SEEK:
+                mode = GOAL_SEEK
+            elif zone == MODEL and not reason:
+                x, y, chosen = self._consult(d, range_max, pose, goal)
+                if y is not None:
+                    outputs = tuple(float(v) for v in y)
+                    if self._band_allowed(chosen, d, bearing):
+                        action, mode = chosen, MODEL
+                        self._keep(key, x, y, pose)
+        follower.note_command(pose, action)
+        linear, angular = self.turn.start(action)
+        return Decision(key, mode, int(action), linear, angular, outputs, reason)
+
+    def _consult(self, d, range_max, pose, goal):
+        """Ask the learner: (features, outputs or None, chosen action or None)."""
+        x = make_features(d, range_max, pose, goal, self.config.features)
+        y = self.learner.predict(x)
+        if y is None:
+            return x, None, None
+        return x, y, select_action(y, self.config.epsilon, self.rng)
+
+    def _band_allowed(self, action, d, bearing):
+        """A band choice the rule base accepts: forward, toward the goal, into a free sector."""
+        if action == Action.BACK:
+            return False
+        after = float(wrap_angle(bearing - TURN_ANGLE[action]))
+        sector = {Action.KEEP: 6, Action.LEFT: 7, Action.RIGHT: 5}[action]
+        return abs(after) < self.config.model_max_bearing and \
+            d[sector] >= self.config.policy.obstacle_near
+
+    def _keep(self, key, x, y, pose):
+        if self.learner.learns:
+            self._remember(key, (x, np.asarray(y, dtype=float), tuple(pose)))
+
     def expects_award(self, key):
         """True when a record waits for the award of ``key``."""
         return key in self._pending
 
     def apply_award(self, key, award):
         """Learn from the award of step ``key``; None when that step has nothing to learn."""
-        if award not in (-1, 0, 1):
-            raise ValueError('award must be -1, 0 or 1, got %r' % (award,))
+        try:
+            award = float(award)
+        except (TypeError, ValueError):
+            raise ValueError('award must be a finite number, got %r' % (award,)) from None
+        if not math.isfinite(award):
+            raise ValueError('award must be finite, got %r' % (award,))
         record = self._pending.pop(key, None)
         if record is None:
             return None
-        award = int(award)
+        if award == int(award):
+            award = int(award)     # the paper's -1/0/+1 stay integers
         x, y, pose = record
         info = self.learner.learn(x, award, y)
         return Learned(key, pose, award, info)
@@ -128,6 +233,7 @@ class Agent:
         (a learner with episode state, such as Q-learning, completes it)."""
         self._pending.clear()
         self.turn.cancel()
+        self.follower.reset()
         end = getattr(self.learner, 'end_episode', None)
         if end is not None:
             end()

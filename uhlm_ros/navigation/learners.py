@@ -38,7 +38,7 @@ from uhlm_ros.navigation.actions import N_ACTIONS
 from uhlm_ros.navigation.features import N_FEATURES
 
 LEARNERS = ('mlp_art_rl', 'mlp_rl', 'mlp', 'rules', 'random', 'qlearning',
-            'mlp_art_rl_current_award', 'mlp_target_action')
+            'mlp_art_rl_current_award', 'mlp_target_action', 'bug2')
 MODEL_LEARNERS = ('mlp_art_rl', 'mlp_rl', 'mlp', 'mlp_art_rl_current_award',
                   'mlp_target_action')
 
@@ -308,6 +308,9 @@ def make_learner(name, seed=None, ignore_unknown=False, **hyper):
         return RulesLearner()
     if name == 'random':
         return RandomLearner(seed)
+    if name == 'bug2':
+        from uhlm_ros.navigation.bug2 import Bug2Learner
+        return Bug2Learner()
     if name == 'qlearning':
         unknown = set(hyper) - set(Q_PARAMETERS)
         if unknown and not ignore_unknown:

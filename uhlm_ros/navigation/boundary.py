@@ -1,0 +1,264 @@
+"""The boundary-following rule base (``rules:=boundary``): pure, stateful, four actions only.
+
+The paper says "simple rules were used near the obstacles" and gives none. A rule zone that can
+only turn away from a blocked front cannot leave a concave obstacle (a U open away from the
+start), so this rule base follows boundaries, as the Bug family does. It uses only what the
+agent already has: the 12 sector distances (sector j centred on body angle ``-pi + j pi / 6``;
+6 ahead, 9 left, 3 right), the pose and the goal, and only the paper's four actions (keep, left
+30 degrees, right 30 degrees, 180 degrees).
+
+Modes
+-----
+``go`` (go to the goal)
+    The goal-seeking rule (:func:`~uhlm_ros.navigation.policy.goal_seek_action`), never turning
+    into a sector nearer than ``obstacle_near``. A *hit* happens when the front is blocked: the
+    sector ahead nearer than ``obstacle_near``, a front diagonal (+-30 degrees) nearer than
+    ``diagonal_block``, or a forward command that did not move the robot (``stuck_distance``:
+    a thin obstacle between two beams). At a hit the follower remembers the hit point and the
+    distance to the goal there (``d_hit``) and picks the side to follow.
+``follow`` (follow the boundary with the obstacle on one ``side``)
+    Per step, in this order: a blocked front (as above) or a side reading below
+    ``follow_distance - follow_band`` turns away from the obstacle (180 degrees when the away
+    side is blocked too: the escape when boxed in); a side reading above ``follow_distance +
+    follow_band`` turns toward it (round an outside corner), unless that turn leads into a
+    blocked sector; otherwise keep.
+
+    *Leave rule* (a distance-based Bug2 equivalent, as in DistBug): leave when the goal is
+    nearer than ``d_hit - leave_margin`` and the sector nearest the goal's bearing reads at
+    least ``min(distance to goal, leave_clear)``. Successive hit distances then decrease by at
+    least ``leave_margin`` (go mode never moves away from the goal by more than a turn's
+    chord), so the robot cannot cycle between hits.
+
+    *Loop detection*: once the robot has been farther than ``loop_departure`` from the hit point
+    and comes back within ``loop_radius`` of it, it has gone round the whole obstacle without a
+    leave point. The first time it switches side (a 180-degree turn, new hit point); the second
+    time it leaves anyway (go mode, the hit distance forgotten), so a missed leave point can not
+    trap it forever.
+
+Side at a hit point
+-------------------
+:meth:`BoundaryFollower.hit_side` is the rule base's own choice: the side that turns the robot
+toward the goal's bearing (goal on the left: turn left, obstacle on the right), ties to the
+freer side. The agent may replace it by the learner's decision (see
+:mod:`uhlm_ros.navigation.agent`).
+
+Every threshold is a controller parameter (``uhlm_ros/params.py``, ``msg_docs``).
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from uhlm_ros.navigation.actions import Action
+from uhlm_ros.navigation.features import target_geometry
+from uhlm_ros.navigation.policy import goal_seek_action, PolicyConfig
+
+GO = 'go'
+FOLLOW = 'follow'
+# Sides: the obstacle is on the robot's LEFT_SIDE (+1) or RIGHT_SIDE (-1).
+LEFT_SIDE = 1
+RIGHT_SIDE = -1
+AHEAD = 6
+_HEADING_SECTOR = {Action.KEEP: 6, Action.LEFT: 7, Action.RIGHT: 5, Action.BACK: 0}
+
+
+@dataclass(frozen=True)
+class BoundaryConfig:
+    """Thresholds of the boundary follower (metres from the robot centre, steps)."""
+
+    diagonal_block: float = 0.5
+    follow_distance: float = 0.6
+    follow_band: float = 0.2
+    leave_margin: float = 0.3
+    leave_clear: float = 1.5
+    loop_radius: float = 0.5
+    loop_departure: float = 1.5
+    stuck_distance: float = 0.02
+
+    def __post_init__(self):
+        for name in ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',
+                     'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance'):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
+                raise ValueError('%s must be finite and >= 0, got %r' % (name, v))
+        if self.follow_band >= self.follow_distance:
+            raise ValueError('follow_band must be < follow_distance')
+        if self.loop_departure <= self.loop_radius:
+            raise ValueError('loop_departure must be > loop_radius')
+
+
+def side_sectors(side):
+    """(toward 30, 60, 90 degrees) sector indices on ``side`` and the (toward, away) turns."""
+    if side == LEFT_SIDE:
+        return (7, 8, 9), (5, 4, 3), Action.LEFT, Action.RIGHT
+    return (5, 4, 3), (7, 8, 9), Action.RIGHT, Action.LEFT
+
+
+def front_blocked(d, policy, config, stuck=False):
+    """True when the robot cannot keep going: ahead, a front diagonal, or it did not move."""
+    return bool(stuck or d[AHEAD] < policy.obstacle_near or
+                min(d[5], d[7]) < config.diagonal_block)
+
+
+def follow_action(d, side, policy=PolicyConfig(), config=BoundaryConfig(), stuck=False):
+    """One step of boundary following with the obstacle on ``side`` (pure, no state)."""
+    wall, away_s, toward, away = side_sectors(side)
+    near = policy.obstacle_near
+    side_min = min(d[wall[1]], d[wall[2]])
+    low = config.follow_distance - config.follow_band
+    high = config.follow_distance + config.follow_band
+    if front_blocked(d, policy, config, stuck) or side_min < low or d[wall[0]] < low:
+        if min(d[away_s[0]], d[away_s[1]]) < config.diagonal_block or \
+                (d[AHEAD] < config.diagonal_block and d[away_s[0]] < near):
+            return Action.BACK        # boxed in: the escape
+        return away
+    if side_min > high and d[wall[0]] >= near:
+        return toward                 # round an outside corner / back to the wall
+    return Action.KEEP
+
+
+def safe_goal_action(d, bearing, policy=PolicyConfig()):
+    """Goal seeking that never turns into a sector nearer than ``obstacle_near``."""
+    wanted = goal_seek_action(bearing, policy)
+    if d[_HEADING_SECTOR[wanted]] >= policy.obstacle_near:
+        return wanted
+    return Action.KEEP
+
+
+def goal_sector(bearing):
+    """Index of the sector nearest to ``bearing`` (rad, body frame)."""
+    return int(round((bearing + math.pi) / (math.pi / 6.0))) % 12
+
+
+class BoundaryFollower:
+    """The state of the boundary-following rule base for one episode."""
+
+    def __init__(self, policy=PolicyConfig(), config=BoundaryConfig()):
+        self.policy = policy
+        self.config = config
+        self.reset()
+
+    def reset(self):
+        """A new episode: go mode, no hit point, no loop."""
+        self.mode = GO
+        self.side = 0
+        self.hit_point = None
+        self.d_hit = math.inf
+        self.loops = 0
+        self._departed = False
+        self._last = None         # (pose, commanded forward motion)
+        self.backed = False       # the last action was a 180-degree turn
+        self.hits = 0
+
+    # ------------------------------------------------------------------ sensing helpers
+    def stuck(self, pose):
+        """True when the last command drove forward and the robot did not move."""
+        if self._last is None:
+            return False
+        prev, forward = self._last
+        moved = math.hypot(pose[0] - prev[0], pose[1] - prev[1])
+        return forward and moved < self.config.stuck_distance
+
+    def note_command(self, pose, action):
+        """Remember the pose and whether ``action`` drives forward (for :meth:`stuck`)."""
+        self._last = (tuple(pose), Action(action) is not Action.BACK)
+        self.backed = Action(action) is Action.BACK
+
+    def escape(self, d):
+        """After a 180-degree turn, never a second one: the freest forward heading."""
+        options = ((d[6], Action.KEEP), (d[7], Action.LEFT), (d[5], Action.RIGHT))
+        return max(options, key=lambda o: o[0])[1]
+
+    def hit_side(self, d, bearing):
+        """The rule base's own side at a hit: turn to the clearly freer side (front diagonals
+        differing by more than ``follow_band``), else toward the goal's bearing."""
+        left, right = min(d[7], d[8]), min(d[5], d[4])
+        if abs(left - right) > self.config.follow_band:
+            return RIGHT_SIDE if left > right else LEFT_SIDE
+        if abs(bearing) > 1e-6 and abs(bearing) < math.pi - 1e-6:
+            return RIGHT_SIDE if bearing > 0.0 else LEFT_SIDE
+        return RIGHT_SIDE if left >= right else LEFT_SIDE
+
+    def should_leave(self, d, pose, goal):
+        """Leave rule: nearer than at the hit point by ``leave_margin``, goal direction free."""
+        distance, bearing = target_geometry(pose, goal)
+        if distance >= self.d_hit - self.config.leave_margin:
+            return False
+        return bool(d[goal_sector(bearing)] >= min(distance, self.config.leave_clear))
+
+    # ------------------------------------------------------------------ transitions
+    def start_follow(self, side, pose, goal):
+        """Enter follow mode at a hit point with the obstacle on ``side``."""
+        self.mode = FOLLOW
+        self.side = side
+        self.hit_point = (float(pose[0]), float(pose[1]))
+        self.d_hit = min(self.d_hit, target_geometry(pose, goal)[0])
+        self._departed = False
+        self.hits += 1
+
+    def leave(self):
+        self.mode = GO
+        self.side = 0
+        self.hit_point = None
+        self._departed = False
+
+    def check_loop(self, pose):
+        """Loop detection; returns 'switch', 'leave' or '' (see the module docstring)."""
+        if self.hit_point is None:
+            return ''
+        r = math.hypot(pose[0] - self.hit_point[0], pose[1] - self.hit_point[1])
+        if r > self.config.loop_departure:
+            self._departed = True
+            return ''
+        if not (self._departed and r < self.config.loop_radius):
+            return ''
+        self.loops += 1
+        if self.loops == 1:
+            self.side = -self.side
+            self.hit_point = (float(pose[0]), float(pose[1]))
+            self._departed = False
+            return 'switch'
+        self.leave()
+        self.d_hit = math.inf
+        self.loops = 0
+        return 'leave'
+
+    # ------------------------------------------------------------------ one step
+    def plan(self, d, pose, goal):
+        """What the rule base does now, before any learner: (kind, action, reason).
+
+        ``kind`` is ``'hit'`` (front blocked in go mode: the side is to be chosen, then
+        :meth:`act_hit`), ``'go'`` (a go-mode step; ``action`` is the rule's goal seeking) or
+        ``'follow'`` (a follow-mode step, action final).
+        """
+        d = np.asarray(d, dtype=float)
+        stuck = self.stuck(pose)
+        distance, bearing = target_geometry(pose, goal)
+        if self.mode == FOLLOW:
+            loop = self.check_loop(pose)
+            if loop == 'switch':
+                return 'follow', Action.BACK, 'loop: switch side'
+            if loop == 'leave':
+                return 'go', safe_goal_action(d, bearing, self.policy), 'loop: leave'
+            if self.should_leave(d, pose, goal):
+                self.leave()
+                return 'go', safe_goal_action(d, bearing, self.policy), 'leave'
+            action = follow_action(d, self.side, self.policy, self.config, stuck)
+            if action == Action.BACK and self.backed:
+                return 'follow', self.escape(d), 'escape'
+            return 'follow', action, ''
+        if front_blocked(d, self.policy, self.config, stuck):
+            return 'hit', None, 'hit'
+        return 'go', safe_goal_action(d, bearing, self.policy), ''
+
+    def act_hit(self, d, pose, goal, side=None):
+        """Start following at a hit point on ``side`` (None: :meth:`hit_side`); the action."""
+        d = np.asarray(d, dtype=float)
+        if side is None:
+            side = self.hit_side(d, target_geometry(pose, goal)[1])
+        stuck = self.stuck(pose)
+        self.start_follow(side, pose, goal)
+        action = follow_action(d, side, self.policy, self.config, stuck)
+        if action == Action.BACK and self.backed:
+            return self.escape(d)
+        return action
