@@ -182,14 +182,15 @@ def test_error_start_in_goal(tmp_path):
 
 
 # ------------------------------------------------------------------ shipped worlds
-REQUIRED = ('one_obstacle', 'multi_obstacle', 'u_trap', 'corridor', 'cluttered')
+REQUIRED = ('one_obstacle', 'multi_obstacle', 'u_trap', 'corridor', 'cluttered', 'double_u',
+            'maze')
 
 
 def test_shipped_worlds_listed():
     assert set(REQUIRED) <= set(list_worlds())
 
 
-@pytest.mark.parametrize('name', REQUIRED)
+@pytest.mark.parametrize('name', sorted(list_worlds()))
 def test_shipped_world_loads_and_goal_is_reachable(name):
     spec = load_world(name)
     assert spec.name == name

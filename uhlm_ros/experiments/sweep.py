@@ -32,7 +32,7 @@ CODE_MODULES = ('sim_node.world', 'sim_node.worldfile', 'sim_node.geometry',
                 'uhlm_ros.navigation.learners', 'uhlm_ros.navigation.policy',
                 'uhlm_ros.navigation.wire', 'uhlm_ros.params', 'uhlm_ros.models')
 REPEAT_SEED_OFFSET = 10000
-HELD_OUT_WORLDS = ('u_trap', 'cluttered')
+HELD_OUT_WORLDS = ('u_trap', 'cluttered', 'double_u', 'maze')
 SMALL_ZONE = {'target_far': 1.0, 'obstacle_far': 1.2}
 
 

@@ -27,7 +27,15 @@ Modes
     nearer than ``d_hit - leave_margin`` and the sector nearest the goal's bearing reads at
     least ``min(distance to goal, leave_clear)``. Successive hit distances then decrease by at
     least ``leave_margin`` (go mode never moves away from the goal by more than a turn's
-    chord), so the robot cannot cycle between hits.
+    chord), so the robot cannot cycle between hits. It also leaves by DistBug's range rule
+    (Kamon and Rivlin): when ``distance - free_run`` (how near the goal the free run along the
+    goal's sector ends; ``free_run`` is that sector's distance less ``obstacle_near``, the
+    distance at which a hit happens) is below ``d_min -
+    leave_margin``, ``d_min`` being the least goal distance seen since the hit, once the robot
+    is farther than ``loop_radius`` from the hit point (a post between two beams reads free:
+    leaving at once would hit it again and again). This is what
+    passes a wall with an off-axis gap, where no point of the boundary is nearer than the hit
+    point (found on the tuning scenes).
 
     *Loop detection*: once the robot has been farther than ``loop_departure`` from the hit point
     and comes back within ``loop_radius`` of it, it has gone round the whole obstacle without a
@@ -144,6 +152,7 @@ class BoundaryFollower:
         self.side = 0
         self.hit_point = None
         self.d_hit = math.inf
+        self.d_min = math.inf
         self.loops = 0
         self._departed = False
         self._last = None         # (pose, commanded forward motion)
@@ -182,9 +191,15 @@ class BoundaryFollower:
     def should_leave(self, d, pose, goal):
         """Leave rule: nearer than at the hit point by ``leave_margin``, goal direction free."""
         distance, bearing = target_geometry(pose, goal)
+        reading = d[goal_sector(bearing)]
+        free_run = max(0.0, reading - self.policy.obstacle_near)
+        away = self.hit_point is not None and math.hypot(
+            pose[0] - self.hit_point[0], pose[1] - self.hit_point[1]) > self.config.loop_radius
+        if away and distance - free_run < self.d_min - self.config.leave_margin:
+            return True           # DistBug: the free run toward the goal ends nearer than ever
         if distance >= self.d_hit - self.config.leave_margin:
             return False
-        return bool(d[goal_sector(bearing)] >= min(distance, self.config.leave_clear))
+        return bool(reading >= min(distance, self.config.leave_clear))
 
     # ------------------------------------------------------------------ transitions
     def start_follow(self, side, pose, goal):
@@ -193,6 +208,7 @@ class BoundaryFollower:
         self.side = side
         self.hit_point = (float(pose[0]), float(pose[1]))
         self.d_hit = min(self.d_hit, target_geometry(pose, goal)[0])
+        self.d_min = self.d_hit
         self._departed = False
         self.hits += 1
 
@@ -235,12 +251,13 @@ class BoundaryFollower:
         stuck = self.stuck(pose)
         distance, bearing = target_geometry(pose, goal)
         if self.mode == FOLLOW:
+            self.d_min = min(self.d_min, distance)
             loop = self.check_loop(pose)
             if loop == 'switch':
                 return 'follow', Action.BACK, 'loop: switch side'
             if loop == 'leave':
                 return 'go', safe_goal_action(d, bearing, self.policy), 'loop: leave'
-            if self.should_leave(d, pose, goal):
+            if not stuck and self.should_leave(d, pose, goal):
                 self.leave()
                 return 'go', safe_goal_action(d, bearing, self.policy), 'leave'
             action = follow_action(d, self.side, self.policy, self.config, stuck)
