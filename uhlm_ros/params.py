@@ -197,6 +197,14 @@ CRITIC_PARAMS = (
           min=0.0, max=10.0),
     Param('max_step_distance', 2.0, 'A jump longer than this (m) is a reset, not judged.',
           min=0.0, max=100.0),
+    Param('no_progress_award', 0.0, 'Added to the award of a step with no measurable move '
+          '(e.g. a turn in place); 0: the paper.', min=-100.0, max=100.0),
+    Param('step_cost', 0.0, 'Subtracted from the award of every judged step; 0: the paper.',
+          min=-100.0, max=100.0),
+    Param('goal_award', 0.0, 'Added to the award of the step that reached the goal (/episode '
+          'goal event); 0: the paper.', min=-1000.0, max=1000.0),
+    Param('collision_award', 0.0, 'Added to the award of a step with a contact (/collision '
+          'event); 0: the paper.', min=-1000.0, max=1000.0),
 )
 
 
@@ -205,7 +213,10 @@ def award_config(values):
     return AwardConfig(visibility=values['visibility'],
                        progress_epsilon=values['progress_epsilon'],
                        visible_margin=values['visible_margin'],
-                       max_step_distance=values['max_step_distance'])
+                       max_step_distance=values['max_step_distance'],
+                       no_progress_award=values['no_progress_award'],
+                       step_cost=values['step_cost'], goal_award=values['goal_award'],
+                       collision_award=values['collision_award'])
 
 
 def controller_params():

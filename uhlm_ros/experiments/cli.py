@@ -44,7 +44,8 @@ def build_parser():
     p.add_argument('--conditions', type=_csv, default=DEFAULT_CONDITIONS,
                    help='comma-separated conditions (default: all)')
     p.add_argument('--worlds', type=_csv, default=(),
-                   help='comma-separated worlds (default: all shipped)')
+                   help='comma-separated worlds: shipped names or paths to world files '
+                        '(default: all shipped)')
     p.add_argument('--seeds', type=int, default=None, help='seeds per condition and world '
                    '(default %d, quick %d)' % (DEFAULT['seeds'], QUICK['seeds']))
     p.add_argument('--episodes', type=int, default=None, help='learning episodes per seed '

@@ -7,6 +7,8 @@ the controller learns from that award, then decides step k):
 1. ranges and pose pass through :mod:`uhlm_ros.navigation.wire` (float32 ranges, yaw through a
    quaternion), exactly what the nodes receive over DDS;
 2. the :class:`~uhlm_ros.navigation.award.Critic` judges step k-1 from observation k;
+   (:class:`~uhlm_ros.navigation.award.EventPairer` adds the goal and collision components
+   of the events stamped k, fed before the observation as the sim publishes them);
 3. the :class:`~uhlm_ros.navigation.agent.Agent` learns from that award, then decides step k;
 4. the world steps with the command. At the terminal observation the episode's last award is
    still learned, no command is applied and the next episode starts.
@@ -17,7 +19,7 @@ import time
 from sim_node.world import load_world, World
 from uhlm_ros.experiments.runlog import RunRecorder
 from uhlm_ros.navigation.agent import Agent
-from uhlm_ros.navigation.award import Critic, target_visible
+from uhlm_ros.navigation.award import Critic, EventPairer, target_visible
 from uhlm_ros.navigation.learners import make_learner
 from uhlm_ros.navigation.wire import as_float32, through_odometry
 from uhlm_ros.params import (agent_config, award_config, check_values, controller_params,
@@ -111,6 +113,7 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
     agent = Agent(acting, agent_config(values), seed=config.seed)
     critic_cfg = award_config(config.critic_values())
     critic = Critic(critic_cfg)
+    pairer = EventPairer(critic_cfg)
     recorder = recorder if recorder is not None else RunRecorder()
     # LaserScan metadata travels as float32 too.
     angle_min, angle_inc, range_min, range_max = (float(v) for v in as_float32(
@@ -126,6 +129,7 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
         # What the gap in the stamps makes the nodes do: forget the last episode's records.
         agent.end_episode()
         critic.reset()
+        collided = False
         while True:
             key = key_of(world.time) + offset
             pose = through_odometry(world.pose)
@@ -133,9 +137,15 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
             goal = world.goal
             visible = target_visible(ranges, angle_min, angle_inc, pose, goal,
                                      critic_cfg.visible_margin)
+            # The sim's order: /collision and the /episode end event, then the observation.
+            if collided:
+                pairer.event(key, 'collision')
+            if world.done and world.outcome == 'goal':
+                pairer.event(key, 'goal')
             award = critic.observe(key, pose, goal, visible)
             if award is not None:
-                recorder.award(award.key, award.value)
+                award = pairer.judged(key, award)
+                recorder.award(award.key, award.value, award.components)
                 learned = agent.apply_award(award.key, award.value)
                 if learned is not None:
                     info = learned.info
@@ -155,7 +165,7 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
                 break
             recorder.decision(key, world.episode, world.steps, key * 1e-9, pose, d.mode,
                               d.action, d.linear, d.angular, clusters, vigilance)
-            world.step(d.linear, d.angular)
+            collided = world.step(d.linear, d.angular).collided
         recorder.episode_end(world.episode, world.outcome, world.steps, world.episode_time,
                              world.path_length, world.collisions, goal,
                              wall_time=time.perf_counter() - wall0,

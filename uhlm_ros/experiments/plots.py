@@ -124,6 +124,14 @@ def plot_metric_bars(summary, conditions, groups, path, metrics=BAR_METRICS):
     return path
 
 
+# World label -> world file, for worlds given as paths (set by the report writer).
+WORLD_FILES = {}
+
+
+def _spec(world):
+    return load_world(WORLD_FILES.get(world, world))
+
+
 def _draw_paths(ax, trajectories, markers):
     from matplotlib import colormaps
     cmap = colormaps['viridis']
@@ -147,7 +155,7 @@ def plot_trajectory_grid(records, conditions, worlds, path, seed=0, phase='learn
     for i, c in enumerate(conditions):
         for j, w in enumerate(worlds):
             ax = fig.add_subplot(len(conditions), len(worlds), i * len(worlds) + j + 1)
-            draw_world(ax, load_world(w))
+            draw_world(ax, _spec(w))
             r = by.get((c, w))
             if r is not None:
                 data = r['phases'].get(phase, {})
@@ -172,7 +180,7 @@ def plot_paper_figure(record, path, phase='learn'):
         record['condition'], record['world'], record['seed'], phase, ok, len(eps),
         len(data.get('markers', [])))
     trajectories = [t for t in data.get('trajectories', []) if t]
-    return plot_trajectories(load_world(record['world']), trajectories, path,
+    return plot_trajectories(_spec(record['world']), trajectories, path,
                              markers=[tuple(m) for m in data.get('markers', [])], title=title)
 
 

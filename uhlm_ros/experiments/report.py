@@ -8,9 +8,9 @@ from uhlm_ros.experiments.aggregate import (EPISODE_COLUMNS, episode_rows, ident
                                             learning_curves,
                                             METRIC_LABELS, METRICS, repeat_summary, run_means,
                                             sample_efficiency, summarise)
-from uhlm_ros.experiments.plots import write_plots
+from uhlm_ros.experiments.plots import WORLD_FILES, write_plots
 from uhlm_ros.experiments.stats import fmt_ci
-from uhlm_ros.experiments.sweep import CONDITIONS, HELD_OUT_WORLDS
+from uhlm_ros.experiments.sweep import CONDITIONS, HELD_OUT_WORLDS, world_label
 
 GRID_CONDITIONS = ('mlp_art_rl_1', 'mlp_art_rl_current_award_1', 'mlp_art_rl_tuned', 'mlp_1',
                    'qlearning', 'random', 'rules')
@@ -60,7 +60,8 @@ def compare(summary, a, b, metric, group, higher_is_better=True):
 
 def write_report(out_dir, config, records, command='', elapsed=None, computed=None):
     """Write tables, plots and report.md into ``out_dir``; return the report path."""
-    conditions, worlds = list(config.conditions), list(config.worlds)
+    conditions, worlds = list(config.conditions), [world_label(w) for w in config.worlds]
+    WORLD_FILES.update({world_label(w): w for w in config.worlds})
     groups = world_groups(worlds)
     rows = episode_rows(records)
     _write_csv(os.path.join(out_dir, 'episodes.csv'), EPISODE_COLUMNS,

@@ -57,6 +57,7 @@ class RunRecorder:
         self.episodes = []         # EpisodeRow
         self.markers = []          # (x, y, award) where clusters were created
         self._starts = {}          # episode -> (x, y)
+        self.award_components = {}  # component -> sum over the run's awards
 
     def decision(self, key, episode, step, time, pose, mode, action, linear, angular,
                  clusters, vigilance):
@@ -67,9 +68,13 @@ class RunRecorder:
                    vigilance=vigilance)
         self._starts.setdefault(episode, (pose[0], pose[1]))
 
-    def award(self, key, value):
-        """The critic's award of step ``key``."""
-        self.steps.setdefault(key, dict.fromkeys(STEP_FIELDS, ''))['award'] = int(value)
+    def award(self, key, value, components=None):
+        """The critic's award of step ``key`` (the total) and, if given, its components."""
+        value = float(value)
+        self.steps.setdefault(key, dict.fromkeys(STEP_FIELDS, ''))['award'] = \
+            int(value) if value.is_integer() else value
+        for name, v in (components or {}).items():
+            self.award_components[name] = self.award_components.get(name, 0.0) + float(v)
 
     def learned(self, key, x, y, created, cluster_award, branch):
         """The learning step run for step ``key``."""
@@ -93,8 +98,8 @@ class RunRecorder:
             collisions=int(collisions), turns=turns,
             turns_per_m=turns / path_length if path_length > 0 else math.nan,
             clusters_created=sum(1 for r in rows if r['created'] is True),
-            clusters_total=int(clusters_total), awards_pos=awards.count(1),
-            awards_neg=awards.count(-1), wall_time=float(wall_time)))
+            clusters_total=int(clusters_total), awards_pos=sum(1 for a in awards if a > 0),
+            awards_neg=sum(1 for a in awards if a < 0), wall_time=float(wall_time)))
 
     def episode_rows(self, episode):
         """Step rows of one episode in time order."""
@@ -117,7 +122,8 @@ class RunRecorder:
             collisions=sum(e.collisions for e in eps),
             clusters_created=sum(e.clusters_created for e in eps),
             clusters_total=eps[-1].clusters_total if eps else 0,
-            outcomes=[e.outcome for e in eps], **extra)
+            outcomes=[e.outcome for e in eps],
+            award_components=dict(self.award_components), **extra)
 
     def write(self, out_dir, spec=None, summary=None, plots=True):
         """Write the CSVs, summary.json and (with ``spec``) the plots into ``out_dir``."""

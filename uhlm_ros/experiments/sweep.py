@@ -18,7 +18,7 @@ import os
 import sys
 import time
 
-from sim_node.world import list_worlds
+from sim_node.world import list_worlds, load_world
 from uhlm_ros.experiments.headless import build_learner, FrozenLearner, run_headless, RunConfig
 from uhlm_ros.experiments.runlog import jsonable
 
@@ -82,6 +82,20 @@ CONDITIONS = {c.name: c for c in (
               'control: random floor in the smaller model zone'),
     Condition('mlp_target_action_5', 'mlp_target_action', {'iterations': 5},
               'improved plain MLP: EBP toward the taken action (one-hot) on +1, 5 iterations'),
+    Condition('bug2', 'bug2', {}, 'Bug2 (m-line), classical complete algorithm, no learning'),
+    # The paper-literal reproduction: today's simple rules (rules:=simple), bit for bit.
+    Condition('rules_simple', 'rules', {'rules': 'simple'},
+              'literal: simple rules only (goal seeking in the model zone)'),
+    Condition('random_simple', 'random', {'rules': 'simple'},
+              'literal: simple rules, random action in the model zone'),
+    Condition('qlearning_simple', 'qlearning', {'rules': 'simple'},
+              'literal: simple rules, tabular Q-learning in the model zone'),
+    Condition('mlp_art_rl_1_simple', 'mlp_art_rl', {'rules': 'simple', 'iterations': 1},
+              'literal: simple rules, MLP-ART-RL, 1 EBP iteration (paper)'),
+    Condition('mlp_art_rl_5_simple', 'mlp_art_rl', {'rules': 'simple', 'iterations': 5},
+              'literal: simple rules, MLP-ART-RL, 5 EBP iterations (paper)'),
+    Condition('mlp_1_simple', 'mlp', {'rules': 'simple', 'iterations': 1},
+              'literal: simple rules, plain MLP, 1 iteration (paper comparison)'),
 )}
 DEFAULT_CONDITIONS = tuple(CONDITIONS)
 
@@ -106,10 +120,18 @@ class SweepConfig:
                              % (', '.join(unknown), ', '.join(CONDITIONS)))
         if not self.worlds:
             object.__setattr__(self, 'worlds', tuple(sorted(list_worlds())))
-        missing = [w for w in self.worlds if w not in list_worlds()]
-        if missing:
-            raise ValueError('unknown world(s) %s; shipped: %s'
-                             % (', '.join(missing), ', '.join(sorted(list_worlds()))))
+        shipped = list_worlds()
+        for w in self.worlds:
+            if w in shipped:
+                continue
+            if not (w.endswith('.yaml') or os.sep in w) or not os.path.isfile(w):
+                raise ValueError('unknown world %s: neither a shipped world (%s) nor a world '
+                                 'file' % (w, ', '.join(shipped)))
+            load_world(w)        # WorldError (a ValueError) names the file and the field
+        labels = [world_label(w) for w in self.worlds]
+        if len(set(labels)) != len(labels):
+            raise ValueError('two worlds share the name %s' % ', '.join(
+                sorted({x for x in labels if labels.count(x) > 1})))
         if self.seeds < 1 or self.episodes < 1 or self.repeat < 0:
             raise ValueError('need seeds >= 1, episodes >= 1, repeat >= 0')
 
@@ -117,10 +139,26 @@ class SweepConfig:
         return [(c, w, s) for c in self.conditions for w in self.worlds
                 for s in range(self.seeds)]
 
-    def signature(self, condition):
+    def signature(self, condition, world=None):
         cond = CONDITIONS[condition]
-        return dict(schema=SCHEMA, episodes=self.episodes, repeat=self.repeat,
-                    learner=cond.learner, controller=cond.controller, code=self.code)
+        sig = dict(schema=SCHEMA, episodes=self.episodes, repeat=self.repeat,
+                   learner=cond.learner, controller=cond.controller, code=self.code)
+        if world is not None and world not in list_worlds():
+            sig['world_file'] = _file_hash(world)   # a world file: its content, not its name
+        return sig
+
+
+def world_label(world):
+    """The name a world goes by in cell files and tables: shipped name or file stem."""
+    if world in list_worlds():
+        return world
+    return os.path.splitext(os.path.basename(world))[0]
+
+
+def _file_hash(path):
+    import hashlib
+    with open(path, 'rb') as f:
+        return hashlib.sha1(f.read()).hexdigest()[:12]
 
 
 _FINGERPRINT = []
@@ -147,7 +185,8 @@ def code_fingerprint():
 
 
 def cell_path(out_dir, condition, world, seed):
-    return os.path.join(out_dir, 'cells', '%s__%s__%03d.json' % (condition, world, seed))
+    return os.path.join(out_dir, 'cells', '%s__%s__%03d.json' % (condition, world_label(world),
+                                                                 seed))
 
 
 class _ProbeFrozen(FrozenLearner):
@@ -180,6 +219,7 @@ def _rows(recorder, phase, trajectories):
         out['trajectories'] = [[[round(float(x), 2), round(float(y), 2)] for x, y in t]
                                for t in recorder.trajectories()]
         out['markers'] = [[round(x, 2), round(y, 2), a] for x, y, a in recorder.markers]
+    out['award_components'] = dict(recorder.award_components)
     return out
 
 
@@ -198,8 +238,9 @@ def run_cell(config, condition, world, seed, trajectories=None):
             end()
 
     learn_rec, learner = run_headless(run, learner=learner, progress=progress)
-    record = dict(condition=condition, world=world, seed=seed,
-                  signature=config.signature(condition), phases={})
+    record = dict(condition=condition, world=world_label(world), seed=seed,
+                  signature=config.signature(condition, world), phases={},
+                  critic=run.critic_values())
     record['phases']['learn'] = _rows(learn_rec, 'learn', keep)
     if config.repeat:
         new = RunConfig(world=world, episodes=config.repeat, seed=seed + REPEAT_SEED_OFFSET,
@@ -240,7 +281,7 @@ def load_cell(out_dir, config, condition, world, seed):
             record = json.load(f)
     except (OSError, ValueError):
         return None
-    if record.get('signature') != jsonable(config.signature(condition)):
+    if record.get('signature') != jsonable(config.signature(condition, world)):
         return None
     return record
 

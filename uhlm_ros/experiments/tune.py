@@ -19,6 +19,17 @@ from uhlm_ros.experiments.sweep import HELD_OUT_WORLDS
 TUNING_SEEDS = tuple(range(100, 105))
 
 
+def _held_out_file(world):
+    """True for a world file that is a held-out world under another path or name."""
+    if world in list_worlds():
+        return False
+    try:
+        from sim_node.world import load_world
+        return load_world(world).name in HELD_OUT_WORLDS
+    except ValueError:
+        return False
+
+
 def tuning_worlds():
     return tuple(w for w in list_worlds() if w not in HELD_OUT_WORLDS)
 
@@ -41,7 +52,7 @@ GRID = _grid()
 
 def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20):
     """Mean success over worlds x seeds x episodes (learning carried within a seed)."""
-    bad = [w for w in worlds if w in HELD_OUT_WORLDS]
+    bad = [w for w in worlds if w in HELD_OUT_WORLDS or _held_out_file(w)]
     if bad:
         raise ValueError('refusing to tune on held-out world(s): %s' % ', '.join(bad))
     ok = n = 0

@@ -17,6 +17,27 @@ With ``progress = |goal - pose_k| - |goal - pose_k+1|`` (metres, > 0 when closer
   it is not the default.
 * ``visibility='off'``: progress only.
 
+Award components (each a critic parameter, each 0 by default, so the default total is exactly
+the paper's +1/-1/0 above): the published award ``x`` is the sum of
+
+* ``progress``: the paper's award above (with its visibility variant);
+* ``no_progress``: ``no_progress_award`` added to a step with no measurable move
+  (``|progress| <= progress_epsilon``, e.g. a 180-degree turn in place, which the tiebreak rule
+  awards +1 when the target is visible: with -1 such a turn earns at most 0);
+* ``step_cost``: ``-step_cost`` on every judged step;
+* ``goal``: ``goal_award`` on the step that reached the goal, from the sim's ``/episode``
+  ``goal`` event;
+* ``collision``: ``collision_award`` on a step with a contact, from the sim's ``/collision``
+  event (every contact; it ends the episode only with the sim's ``stop_on_collision``).
+
+Both events carry the stamp of the observation *after* the step they judge, the same
+observation from which the critic judges that step, so :class:`EventPairer` pairs them by that
+stamp whatever the order of arrival (the sim publishes the event before the observation, but
+two topics give no order guarantee): an event that arrives first is merged into the award; one
+that arrives after the award was published yields a supplement award with the same stamp
+(the controller learns from the first award of a stamp only, so the headless runner, which
+sees the lockstep order, always merges; see msg_docs/critic_node.md).
+
 "Visible" uses the scan, which both the ROS critic and the headless runner have: the beam
 nearest to the target's bearing must reach at least ``distance - margin`` (``+inf``, no return,
 counts as reaching). With 12 beams the nearest beam can be 15 degrees off the exact bearing; this
@@ -40,10 +61,18 @@ class AwardConfig:
     progress_epsilon: float = 1e-3
     visible_margin: float = 0.5
     max_step_distance: float = 2.0
+    no_progress_award: float = 0.0
+    step_cost: float = 0.0
+    goal_award: float = 0.0
+    collision_award: float = 0.0
 
     def __post_init__(self):
         if self.visibility not in VISIBILITY_RULES:
             raise ValueError('visibility must be one of %s' % (VISIBILITY_RULES,))
+        for name in ('no_progress_award', 'step_cost', 'goal_award', 'collision_award'):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise ValueError('%s must be finite, got %r' % (name, v))
         for name in ('progress_epsilon', 'visible_margin', 'max_step_distance'):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
@@ -78,14 +107,91 @@ def award_value(progress, visible, config=AwardConfig()):
     return 1 if (visible and config.visibility == 'tiebreak') else 0
 
 
+COMPONENTS = ('progress', 'no_progress', 'step_cost', 'goal', 'collision')
+EVENT_COMPONENTS = {'goal': 'goal_award', 'collision': 'collision_award'}
+
+
+def total(components):
+    """The award from its components: their sum, an int when every component is one."""
+    value = sum(components.values())
+    return int(value) if float(value).is_integer() and \
+        all(float(v).is_integer() for v in components.values()) else float(value)
+
+
 @dataclass(frozen=True)
 class Award:
-    """The award for the step observed under ``key`` (the earlier of the two observations)."""
+    """The award for the step observed under ``key`` (the earlier of the two observations).
+
+    ``value`` is the total (the sum of ``components``, a dict over :data:`COMPONENTS`).
+    """
 
     key: object
-    value: int
+    value: float
     progress: float
     visible: bool
+    components: dict = None
+
+
+def step_components(progress, visible, config=AwardConfig()):
+    """Components of a judged step before any event (progress, no_progress, step_cost)."""
+    moved = abs(progress) > config.progress_epsilon
+    return dict(progress=award_value(progress, visible, config),
+                no_progress=0.0 if moved else config.no_progress_award,
+                step_cost=-config.step_cost, goal=0.0, collision=0.0)
+
+
+class EventPairer:
+    """Pairs the sim's goal and collision events with the award of the step they judge.
+
+    ``judged(obs_key, award)``: the critic judged step ``award.key`` from the observation
+    ``obs_key``; returns the award to publish, with the components of the events of
+    ``obs_key`` seen so far. ``event(obs_key, kind)``: an event stamped ``obs_key``
+    (``'goal'`` or ``'collision'``); returns a supplement Award (same key as the judged step,
+    only the event's component) when that step's award is already out, else None (it is
+    merged when the award comes). Events whose award parameter is 0 change nothing.
+    """
+
+    def __init__(self, config=AwardConfig(), max_keys=64):
+        self.config = config
+        self.max_keys = int(max_keys)
+        self._events = {}        # obs_key -> set of kinds waiting for the judged award
+        self._published = {}     # obs_key -> (judged key, set of kinds already included)
+
+    def _value(self, kind):
+        return float(getattr(self.config, EVENT_COMPONENTS[kind]))
+
+    def judged(self, obs_key, award):
+        kinds = self._events.pop(obs_key, set())
+        comps = dict(award.components or step_components(award.progress, award.visible,
+                                                         self.config))
+        for kind in kinds:
+            comps[kind] = comps.get(kind, 0.0) + self._value(kind)
+        self._published[obs_key] = (award.key, set(kinds))
+        self._trim(self._published)
+        return Award(award.key, total(comps), award.progress, award.visible, comps)
+
+    def event(self, obs_key, kind):
+        if kind not in EVENT_COMPONENTS:
+            raise ValueError('event must be one of %s, got %r'
+                             % (tuple(EVENT_COMPONENTS), kind))
+        if self._value(kind) == 0.0:
+            return None
+        done = self._published.get(obs_key)
+        if done is None:
+            self._events.setdefault(obs_key, set()).add(kind)
+            self._trim(self._events)
+            return None
+        key, kinds = done
+        if kind in kinds:
+            return None              # a duplicate event
+        kinds.add(kind)
+        comps = dict.fromkeys(COMPONENTS, 0.0)
+        comps[kind] = self._value(kind)
+        return Award(key, total(comps), 0.0, False, comps)
+
+    def _trim(self, table):
+        while len(table) > self.max_keys:
+            table.pop(next(iter(table)))
 
 
 class Critic:
@@ -121,5 +227,5 @@ class Critic:
         if step > self.config.max_step_distance:
             return None   # a teleport (reset, new episode): no command of ours did this
         progress = target_geometry(prev_pose, goal)[0] - target_geometry(pose, goal)[0]
-        value = award_value(progress, visible, self.config)
-        return Award(prev_key, value, float(progress), bool(visible))
+        comps = step_components(progress, visible, self.config)
+        return Award(prev_key, total(comps), float(progress), bool(visible), comps)

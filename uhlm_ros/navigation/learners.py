@@ -56,7 +56,9 @@ class ModelLearner:
         return self.model.predict(x)
 
     def learn(self, x, award, y=None):
-        return self.model.learn(x, award, y=y)
+        # The paper's models take a in {-1, 0, +1}: a real-valued total award (critic
+        # components) reaches them as its sign.
+        return self.model.learn(x, int(np.sign(award)), y=y)
 
     @property
     def n_clusters(self):
@@ -106,7 +108,8 @@ class QLearner:
     State: the nearest obstacle to the left (sectors 8, 9), ahead (5, 6, 7) and to the right
     (3, 4), each in ``obstacle_bins`` bins of feature value (fraction of range_max); the bearing
     to the target in ``bearing_bins`` sectors; the target distance in ``distance_bins`` bins.
-    Reward: the critic's award (+1, 0, -1). ``learn(x, award, y)`` is called for the judged
+    Reward: the critic's award (+1, 0, -1, or any finite total of the award components).
+    ``learn(x, award, y)`` is called for the judged
     step (its features and outputs); the next state's features arrive with the next
     ``predict`` call, which completes
     ``Q(s, a) += alpha (award + gamma max_a' Q(s', a') - Q(s, a))``; ``end_episode`` completes
@@ -176,8 +179,8 @@ class QLearner:
         return out
 
     def learn(self, x, award, y=None):
-        if award not in (-1, 0, 1):
-            raise ValueError('award must be -1, 0 or 1, got %r' % (award,))
+        if not math.isfinite(award):
+            raise ValueError('award must be finite, got %r' % (award,))
         if y is None:
             raise ValueError('qlearning needs the outputs y of the judged step')
         if self._pending is not None:       # two judged steps with no predict between

@@ -8,16 +8,17 @@ A plain std_msgs/Float32 carries no stamp, so it could not be matched to its ste
 """
 import math
 
-from geometry_msgs.msg import PoseStamped, Vector3Stamped
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 
-from uhlm_ros.navigation.award import Critic, target_visible
-from uhlm_ros.navigation.wire import max_step_gap
+from uhlm_ros.navigation.award import Critic, EventPairer, target_visible
+from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (goal_from_pose_stamped, LATCHED_1, ObservationPairer,
-                                   pose_from_odometry, RECORDS, RELIABLE_200, run_node,
-                                   SENSOR_DEEP)
+                                   pose_from_odometry, RECORDS, RELIABLE_10, RELIABLE_200,
+                                   run_node, SENSOR_DEEP)
 from uhlm_ros.nodes.params import declare_all, make_validator
 from uhlm_ros.params import award_config, CRITIC_PARAMS
 
@@ -36,11 +37,24 @@ class CriticNode(Node):
         self.create_subscription(LaserScan, '/scan', self._on_scan, SENSOR_DEEP)
         self.create_subscription(Odometry, '/odom', self._on_odom, RELIABLE_200)
         self.create_subscription(PoseStamped, '/goal_pose', self._on_goal, LATCHED_1)
+        # Terminal / contact award components (issue 8): the rule is in EventPairer.
+        self.events = EventPairer(self.critic.config)
+        self.create_subscription(DiagnosticArray, '/episode', self._on_episode, RELIABLE_200)
+        self.create_subscription(PointStamped, '/collision', self._on_collision, RELIABLE_10)
 
     def _rebuild(self, changes):
         values = dict(self._values, **changes)
         self.critic.config = award_config(values)
+        self.events.config = self.critic.config
         self._values = values
+
+    def _on_episode(self, msg):
+        for status in msg.status:
+            if status.name == 'episode' and status.message == 'goal':
+                self._publish(self.events.event(stamp_key(msg.header.stamp), 'goal'))
+
+    def _on_collision(self, msg):
+        self._publish(self.events.event(stamp_key(msg.header.stamp), 'collision'))
 
     def _on_goal(self, msg):
         goal = goal_from_pose_stamped(msg)
@@ -70,6 +84,10 @@ class CriticNode(Node):
         visible = target_visible(scan.ranges, scan.angle_min, scan.angle_increment, pose,
                                  self.goal, self.critic.config.visible_margin)
         award = self.critic.observe(key, pose, self.goal, visible, max_step_gap(scan.scan_time))
+        if award is not None:
+            self._publish(self.events.judged(key, award))
+
+    def _publish(self, award):
         if award is None:
             return
         msg = Vector3Stamped()
