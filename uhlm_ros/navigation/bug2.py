@@ -12,7 +12,8 @@ sensors (12 sectors, pose, goal) and the same four actions as the hybrid:
   (:func:`~uhlm_ros.navigation.boundary.follow_action`);
 * leave when back on the m-line (within ``m_line_tolerance``, which must exceed half a step,
   0.125 m, or a crossing is missed) at a point nearer the goal than the hit point by
-  ``leave_margin``, with the goal direction free;
+  ``leave_margin``, when the robot can move toward the goal (the goal's sector reads at least
+  ``obstacle_near``: not a hit at once);
 * back at the hit point after going round (loop detection as in the rule base): the goal is
   unreachable for Bug2, which keeps following (the textbook stops; stopping here would only
   wait for the timeout).
@@ -94,7 +95,7 @@ class Bug2Learner:
         if self.mode == FOLLOW:
             on_line = self.m_line_distance(pose, goal) <= self.m_line_tolerance
             if on_line and distance < self.d_hit - self.config.leave_margin \
-                    and d[goal_sector(bearing)] >= min(distance, self.config.leave_clear):
+                    and d[goal_sector(bearing)] >= min(distance, self.policy.obstacle_near):
                 self.mode = GO
                 action = safe_goal_action(d, bearing, self.policy)
             else:
