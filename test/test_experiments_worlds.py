@@ -6,7 +6,7 @@ import pytest
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments import cli
-from uhlm_ros.experiments.headless import RunConfig, run_headless
+from uhlm_ros.experiments.headless import run_headless, RunConfig
 from uhlm_ros.experiments.sweep import (cell_path, CONDITIONS, HELD_OUT_WORLDS, SweepConfig,
                                         world_label)
 from uhlm_ros.experiments.tune import score

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from uhlm_ros.experiments.headless import RunConfig, run_headless
+from uhlm_ros.experiments.headless import run_headless, RunConfig
 from uhlm_ros.navigation.award import (Award, AwardConfig, COMPONENTS, Critic, EventPairer,
                                        step_components)
 from uhlm_ros.navigation.learners import make_learner

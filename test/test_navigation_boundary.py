@@ -8,8 +8,8 @@ import pytest
 from sim_node.world import parse_world, World
 from uhlm_ros.navigation.actions import Action
 from uhlm_ros.navigation.agent import Agent, AgentConfig
-from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, follow_action, FOLLOW,
-                                          GO, LEFT_SIDE, RIGHT_SIDE)
+from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, FOLLOW,
+                                          follow_action, GO, LEFT_SIDE, RIGHT_SIDE)
 from uhlm_ros.navigation.bug2 import Bug2Learner
 from uhlm_ros.navigation.learners import make_learner, RulesLearner
 from uhlm_ros.navigation.policy import MODEL, PolicyConfig, RULE
