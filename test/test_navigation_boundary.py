@@ -251,3 +251,14 @@ def test_boundary_config_refuses_bad_values():
         BoundaryConfig(leave_margin=math.nan)
     with pytest.raises(ValueError):
         AgentConfig(rules='clever')
+
+
+def test_a_new_config_reaches_the_follower_and_bug2():
+    agent = Agent(RulesLearner())
+    agent.config = AgentConfig(policy=PolicyConfig(obstacle_near=0.9),
+                               boundary=BoundaryConfig(follow_distance=0.8))
+    assert agent.follower.policy.obstacle_near == 0.9
+    assert agent.follower.config.follow_distance == 0.8
+    bug = make_learner('bug2')
+    agent = Agent(bug, AgentConfig(policy=PolicyConfig(obstacle_near=0.8)))
+    assert bug.policy.obstacle_near == 0.8

@@ -210,7 +210,10 @@ def test_critic_award_signs(ros_context, spin):
 
 def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
     path = str(tmp_path / 'model.npz')
-    executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, award_timeout=0.0)
+    # the simple rules: every step of this static scene is a model step (the boundary rules
+    # refuse a 180-degree turn in the band, and this test is about saving, not rules)
+    executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, award_timeout=0.0,
+                               rules='simple')
     connected(executor, sim, ctrl, spin)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)

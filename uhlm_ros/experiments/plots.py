@@ -197,7 +197,9 @@ def write_plots(out_dir, records, rows_summary, curves, conditions, worlds, grou
         rows_summary, conditions, groups, os.path.join(out_dir, 'metric_bars.png')))
     files['trajectories_grid'] = os.path.basename(plot_trajectory_grid(
         records, grid_conditions, worlds, os.path.join(out_dir, 'trajectories_grid.png')))
-    paper = list(grid_conditions[:1]) + [c for c in ('mlp_art_rl_tuned',)
+    # Fig. 3/4-style paths: the first grid condition, the tuned variant, and the rule base and
+    # Bug2 (issue 8) when swept.
+    paper = list(grid_conditions[:1]) + [c for c in ('mlp_art_rl_tuned', 'rules', 'bug2')
                                          if c in conditions and c not in grid_conditions[:1]]
     for c in paper:
         for w in worlds:
@@ -207,5 +209,5 @@ def write_plots(out_dir, records, rows_summary, curves, conditions, worlds, grou
                         if phase in r['phases'] and 'trajectories' in r['phases'][phase]:
                             name = 'paths_%s_%s_%s.png' % (c, w, phase)
                             plot_paper_figure(r, os.path.join(out_dir, name), phase)
-                            files['paths_%s_%s' % (w, phase)] = name
+                            files['paths_%s_%s_%s' % (c, w, phase)] = name
     return files

@@ -114,9 +114,22 @@ class Agent:
         self.turn = TurnExecutor(self.config.limits)
         self._pending = OrderedDict()
         self.follower = BoundaryFollower(self.config.policy, self.config.boundary)
-        configure = getattr(learner, 'configure', None)
+        self.config = self.config         # hand the thresholds to the follower and bug2
+
+    @property
+    def config(self):
+        """The AgentConfig; setting it (a parameter change) reaches the follower and bug2."""
+        return self._config
+
+    @config.setter
+    def config(self, config):
+        self._config = config
+        follower = getattr(self, 'follower', None)
+        if follower is not None:
+            follower.policy, follower.config = config.policy, config.boundary
+        configure = getattr(self.learner, 'configure', None)
         if configure is not None:       # bug2 uses the agent's thresholds
-            configure(self.config.policy, self.config.boundary)
+            configure(config.policy, config.boundary)
 
     def decide(self, key, ranges, angle_min, angle_increment, range_min, range_max, pose, goal):
         """Command for the observation ``key``. Never raises for bad sensor data: it stops."""

@@ -131,12 +131,12 @@ class ControllerNode(Node):
 
     def _on_award(self, msg):
         value = msg.vector.x
-        if not math.isfinite(value) or value not in (-1.0, 0.0, 1.0):
-            self.get_logger().warn('ignoring award %r: must be -1, 0 or 1' % (value,),
+        if not math.isfinite(value):     # any finite total of the critic's components is fine
+            self.get_logger().warn('ignoring award %r: must be finite' % (value,),
                                    throttle_duration_sec=5.0)
             return
         key = stamp_key(msg.header.stamp)
-        learned = self.agent.apply_award(key, int(value))
+        learned = self.agent.apply_award(key, value)
         if learned is not None:
             self.last_award = learned.award
             self.learned_steps += 1

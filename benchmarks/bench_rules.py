@@ -1,0 +1,86 @@
+"""Headless steps/s with the boundary rule base (``rules:=boundary``) beside today's simple
+rules (``rules:=simple``), printed side by side as ratios.
+
+    .venv/bin/python benchmarks/bench_rules.py [--worlds one_obstacle,u_trap] [--episodes 10]
+                                                [--repeats 3]
+
+Each row runs the same learner, world, seeds and episodes under both rule bases, interleaved
+``--repeats`` times (the best rate of each is kept, so a busy shared machine penalises both
+alike). Steps/s counts observations handled by the whole headless loop (sim step, scan, critic,
+agent). Target of issue 8: boundary within 10% of simple (ratio >= 0.90).
+"""
+import argparse
+import math
+import time
+
+import numpy as np
+
+from sim_node.world import World
+from uhlm_ros.experiments.headless import run_headless, RunConfig
+from uhlm_ros.navigation.agent import Agent, AgentConfig
+from uhlm_ros.navigation.learners import make_learner
+
+
+def rate(world, learner, rules, episodes, seed=0):
+    cfg = RunConfig(world=world, episodes=episodes, seed=seed, learner=learner,
+                    controller={'rules': rules})
+    t0 = time.perf_counter()
+    rec, _ = run_headless(cfg)
+    return sum(e.steps for e in rec.episodes) / (time.perf_counter() - t0)
+
+
+def decide_rate(world, rules, n=3000, seed=0):
+    """Agent.decide calls per second on the same recorded observations (random poses)."""
+    w = World(world, seed=seed)
+    w.reset()
+    rng = np.random.default_rng(seed)
+    size = w.spec.size
+    obs = []
+    while len(obs) < 200:
+        x, y = rng.uniform(0.5, size[0] - 0.5), rng.uniform(0.5, size[1] - 0.5)
+        if w.clearance((x, y)) > 0.3:
+            w._set_pose(x, y, rng.uniform(-math.pi, math.pi))
+            obs.append((w.scan(), w.pose))
+    agent = Agent(make_learner('rules'), AgentConfig(rules=rules))
+    meta = (w.angle_min, w.angle_increment, w.range_min, w.range_max)
+    t0 = time.perf_counter()
+    for i in range(n):
+        scan, pose = obs[i % len(obs)]
+        agent.decide(i, scan, *meta, pose, w.goal)
+    return n / (time.perf_counter() - t0)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument('--worlds', default='one_obstacle,u_trap,cluttered')
+    p.add_argument('--learners', default='rules,random')
+    p.add_argument('--episodes', type=int, default=10)
+    p.add_argument('--repeats', type=int, default=3)
+    args = p.parse_args(argv)
+    print('headless steps/s, best of %d, %d episodes per run' % (args.repeats, args.episodes))
+    print('  %-14s %-8s %12s %12s %8s' % ('world', 'learner', 'simple', 'boundary', 'ratio'))
+    worst = None
+    for world in args.worlds.split(','):
+        for learner in args.learners.split(','):
+            best = {'simple': 0.0, 'boundary': 0.0}
+            for _ in range(args.repeats):
+                for rules in best:
+                    best[rules] = max(best[rules], rate(world, learner, rules, args.episodes))
+            ratio = best['boundary'] / best['simple']
+            worst = ratio if worst is None else min(worst, ratio)
+            print('  %-14s %-8s %12.0f %12.0f %8.2f' % (world, learner, best['simple'],
+                                                        best['boundary'], ratio))
+    print('worst ratio boundary/simple: %.2f (target >= 0.90)' % worst)
+    print('Agent.decide alone (same observations), best of %d:' % args.repeats)
+    for world in args.worlds.split(','):
+        best = {'simple': 0.0, 'boundary': 0.0}
+        for _ in range(args.repeats):
+            for rules in best:
+                best[rules] = max(best[rules], decide_rate(world, rules))
+        print('  %-14s %-8s %12.0f %12.0f %8.2f' % (world, 'rules', best['simple'],
+                                                    best['boundary'],
+                                                    best['boundary'] / best['simple']))
+
+
+if __name__ == '__main__':
+    main()
