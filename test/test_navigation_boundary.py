@@ -262,3 +262,13 @@ def test_a_new_config_reaches_the_follower_and_bug2():
     bug = make_learner('bug2')
     agent = Agent(bug, AgentConfig(policy=PolicyConfig(obstacle_near=0.8)))
     assert bug.policy.obstacle_near == 0.8
+
+
+def test_parameters_reach_the_boundary_config():
+    from uhlm_ros.params import agent_config, check_values, controller_params
+    values = check_values(controller_params(), {'follow_distance': 0.9, 'side_open_margin': 2.5,
+                                                'loop_departure': 3.0, 'rules': 'simple'})
+    cfg = agent_config(values)
+    assert cfg.rules == 'simple' and cfg.boundary.follow_distance == 0.9
+    assert cfg.boundary.side_open_margin == 2.5 and cfg.boundary.loop_departure == 3.0
+    assert agent_config(check_values(controller_params(), {})).rules == 'boundary'

@@ -30,12 +30,13 @@ Modes
     chord), so the robot cannot cycle between hits. It also leaves by DistBug's range rule
     (Kamon and Rivlin): when ``distance - free_run`` (how near the goal the free run along the
     goal's sector ends; ``free_run`` is that sector's distance less ``obstacle_near``, the
-    distance at which a hit happens) is below ``d_min -
-    leave_margin``, ``d_min`` being the least goal distance seen since the hit, once the robot
-    is farther than ``loop_radius`` from the hit point (a post between two beams reads free:
-    leaving at once would hit it again and again). This is what
-    passes a wall with an off-axis gap, where no point of the boundary is nearer than the hit
-    point (found on the tuning scenes).
+    distance at which a hit happens) is below ``d_min - leave_margin``, ``d_min`` being the
+    least goal distance seen since the hit, when that sector reads at least ``leave_clear`` (a
+    real free run, not a wall a metre away) and once the robot is farther than ``loop_radius``
+    from the hit point (a post between two beams reads free: leaving at once would hit it
+    again and again). This is what passes a wall with an off-axis gap, where no point of the
+    boundary is nearer than the hit point (found on the tuning scenes). No leave is taken on
+    a step whose forward command did not move the robot.
 
     *Loop detection*: once the robot has been farther than ``loop_departure`` from the hit point
     and comes back within ``loop_radius`` of it, it has gone round the whole obstacle without a
@@ -45,10 +46,17 @@ Modes
 
 Side at a hit point
 -------------------
-:meth:`BoundaryFollower.hit_side` is the rule base's own choice: the side that turns the robot
-toward the goal's bearing (goal on the left: turn left, obstacle on the right), ties to the
-freer side. The agent may replace it by the learner's decision (see
-:mod:`uhlm_ros.navigation.agent`).
+:meth:`BoundaryFollower.hit_side` is the rule base's own choice: the clearly freer side (front
+diagonals, then the open space abeam), else the side that turns the robot toward the goal's
+bearing (goal on the left: turn left, obstacle on the right). A hit within
+``loop_departure`` of the last leave point keeps the side followed before it (a leave that
+ends at once on the same boundary must not reverse the robot). The agent may replace it by
+the learner's decision (see :mod:`uhlm_ros.navigation.agent`).
+
+Tuning: the thresholds and the rules above were settled on the tuning worlds
+(``one_obstacle``, ``multi_obstacle``, ``corridor``) and on scenes that exist only in the tests
+(``test/worlds``: a bay, a wall with an off-axis gap, a forest of posts, a serpentine), never on
+the held-out worlds.
 
 Every threshold is a controller parameter (``uhlm_ros/params.py``, ``msg_docs``).
 """
@@ -82,10 +90,12 @@ class BoundaryConfig:
     loop_radius: float = 0.5
     loop_departure: float = 1.5
     stuck_distance: float = 0.02
+    side_open_margin: float = 1.0
 
     def __post_init__(self):
         for name in ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',
-                     'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance'):
+                     'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance',
+                     'side_open_margin'):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError('%s must be finite and >= 0, got %r' % (name, v))
@@ -157,6 +167,8 @@ class BoundaryFollower:
         self._departed = False
         self._last = None         # (pose, commanded forward motion)
         self.backed = False       # the last action was a 180-degree turn
+        self.last_leave = None    # where the last leave happened, and on which side
+        self.last_side = 0
         self.hits = 0
 
     # ------------------------------------------------------------------ sensing helpers
@@ -179,10 +191,15 @@ class BoundaryFollower:
         return max(options, key=lambda o: o[0])[1]
 
     def hit_side(self, d, bearing):
-        """The rule base's own side at a hit: turn to the clearly freer side (front diagonals
-        differing by more than ``follow_band``), else toward the goal's bearing."""
+        """The rule base's own side at a hit: turn to the clearly freer side, else toward the
+        goal's bearing. Freer: the front diagonals (+-30, +-60 degrees) differ by more than
+        ``follow_band``, or else the open space abeam (+-60, +-90, +-120 degrees, summed)
+        differs by more than ``side_open_margin``."""
         left, right = min(d[7], d[8]), min(d[5], d[4])
         if abs(left - right) > self.config.follow_band:
+            return RIGHT_SIDE if left > right else LEFT_SIDE
+        left, right = d[8] + d[9] + d[10], d[4] + d[3] + d[2]
+        if abs(left - right) > self.config.side_open_margin:
             return RIGHT_SIDE if left > right else LEFT_SIDE
         if abs(bearing) > 1e-6 and abs(bearing) < math.pi - 1e-6:
             return RIGHT_SIDE if bearing > 0.0 else LEFT_SIDE
@@ -195,7 +212,8 @@ class BoundaryFollower:
         free_run = max(0.0, reading - self.policy.obstacle_near)
         away = self.hit_point is not None and math.hypot(
             pose[0] - self.hit_point[0], pose[1] - self.hit_point[1]) > self.config.loop_radius
-        if away and distance - free_run < self.d_min - self.config.leave_margin:
+        if away and reading >= self.config.leave_clear and \
+                distance - free_run < self.d_min - self.config.leave_margin:
             return True           # DistBug: the free run toward the goal ends nearer than ever
         if distance >= self.d_hit - self.config.leave_margin:
             return False
@@ -212,7 +230,9 @@ class BoundaryFollower:
         self._departed = False
         self.hits += 1
 
-    def leave(self):
+    def leave(self, pose=None):
+        if pose is not None:
+            self.last_leave, self.last_side = (float(pose[0]), float(pose[1])), self.side
         self.mode = GO
         self.side = 0
         self.hit_point = None
@@ -258,7 +278,7 @@ class BoundaryFollower:
             if loop == 'leave':
                 return 'go', safe_goal_action(d, bearing, self.policy), 'loop: leave'
             if not stuck and self.should_leave(d, pose, goal):
-                self.leave()
+                self.leave(pose)
                 return 'go', safe_goal_action(d, bearing, self.policy), 'leave'
             action = follow_action(d, self.side, self.policy, self.config, stuck)
             if action == Action.BACK and self.backed:
@@ -273,6 +293,10 @@ class BoundaryFollower:
         d = np.asarray(d, dtype=float)
         if side is None:
             side = self.hit_side(d, target_geometry(pose, goal)[1])
+            if self.last_leave is not None and math.hypot(
+                    pose[0] - self.last_leave[0], pose[1] - self.last_leave[1]) < \
+                    self.config.loop_departure:
+                side = self.last_side      # hit again just after leaving: carry on as before
         stuck = self.stuck(pose)
         self.start_follow(side, pose, goal)
         action = follow_action(d, side, self.policy, self.config, stuck)
