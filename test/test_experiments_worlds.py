@@ -100,3 +100,20 @@ def test_literal_conditions_use_the_simple_rules():
         if name.endswith('_simple'):
             assert cond.controller.get('rules') == 'simple', name
     assert CONDITIONS['bug2'].learner == 'bug2'
+
+
+def test_forced_simple_rules_equal_the_simple_conditions():
+    from uhlm_ros.experiments.sweep import run_cell
+    forced = SweepConfig(conditions=('rules',), worlds=('u_trap',), seeds=1, episodes=2,
+                         repeat=0, rules='simple')
+    plain = SweepConfig(conditions=('rules_simple', 'rules'), worlds=('u_trap',), seeds=1,
+                        episodes=2, repeat=0)
+    a = run_cell(forced, 'rules', 'u_trap', 0)['phases']['learn']['episodes']
+    b = run_cell(plain, 'rules_simple', 'u_trap', 0)['phases']['learn']['episodes']
+    c = run_cell(plain, 'rules', 'u_trap', 0)['phases']['learn']['episodes']
+    strip = [(e['outcome'], e['steps'], e['path_length']) for e in a]
+    assert strip == [(e['outcome'], e['steps'], e['path_length']) for e in b]
+    assert strip != [(e['outcome'], e['steps'], e['path_length']) for e in c]
+    assert forced.signature('rules')['controller'] == {'rules': 'simple'}
+    with pytest.raises(ValueError):
+        SweepConfig(conditions=('rules',), worlds=('u_trap',), rules='clever')

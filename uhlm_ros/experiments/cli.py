@@ -53,6 +53,10 @@ def build_parser():
     p.add_argument('--repeat', type=int, default=None, help='episodes from new start '
                    'positions, frozen and then unfrozen (default %d, quick %d; 0: skip)'
                    % (DEFAULT['repeat'], QUICK['repeat']))
+    p.add_argument('--rules', choices=('simple', 'boundary'), default='',
+                   help='force this rule base on every condition (default: each condition\'s '
+                        'own, i.e. boundary unless it names simple); --rules simple reruns the '
+                        'study of the paper-literal model as it was before issue 8')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     return p
 
@@ -68,7 +72,8 @@ def main(argv=None):
             conditions=tuple(args.conditions), worlds=tuple(args.worlds),
             seeds=base['seeds'] if args.seeds is None else args.seeds,
             episodes=base['episodes'] if args.episodes is None else args.episodes,
-            repeat=base['repeat'] if args.repeat is None else args.repeat)
+            repeat=base['repeat'] if args.repeat is None else args.repeat,
+            rules=args.rules)
     except ValueError as exc:
         print('uhlm-experiments: %s' % exc, file=sys.stderr)
         return 2

@@ -110,6 +110,7 @@ class SweepConfig:
     episodes: int = 20
     repeat: int = 5
     code: str = ''             # fingerprint of the code (filled in by the main process)
+    rules: str = ''            # '' (each condition's own) or a rule base forced on every one
 
     def __post_init__(self):
         if not self.code:
@@ -132,8 +133,17 @@ class SweepConfig:
         if len(set(labels)) != len(labels):
             raise ValueError('two worlds share the name %s' % ', '.join(
                 sorted({x for x in labels if labels.count(x) > 1})))
+        if self.rules not in ('', 'simple', 'boundary'):
+            raise ValueError("rules must be simple or boundary, got %r" % (self.rules,))
         if self.seeds < 1 or self.episodes < 1 or self.repeat < 0:
             raise ValueError('need seeds >= 1, episodes >= 1, repeat >= 0')
+
+    def controller(self, condition):
+        """The controller overrides of ``condition`` in this sweep (``rules`` forced if set)."""
+        values = dict(CONDITIONS[condition].controller)
+        if self.rules:
+            values['rules'] = self.rules
+        return values
 
     def cells(self):
         return [(c, w, s) for c in self.conditions for w in self.worlds
@@ -142,7 +152,7 @@ class SweepConfig:
     def signature(self, condition, world=None):
         cond = CONDITIONS[condition]
         sig = dict(schema=SCHEMA, episodes=self.episodes, repeat=self.repeat,
-                   learner=cond.learner, controller=cond.controller, code=self.code)
+                   learner=cond.learner, controller=self.controller(condition), code=self.code)
         if world is not None and world not in list_worlds():
             sig['world_file'] = _file_hash(world)   # a world file: its content, not its name
         return sig
@@ -229,7 +239,7 @@ def run_cell(config, condition, world, seed, trajectories=None):
     keep = (seed == 0) if trajectories is None else trajectories
     t0 = time.perf_counter()
     run = RunConfig(world=world, episodes=config.episodes, seed=seed, learner=cond.learner,
-                    controller=dict(cond.controller))
+                    controller=config.controller(condition))
     learner = build_learner(run)
     end = getattr(learner, 'end_episode', None)
 
@@ -244,7 +254,7 @@ def run_cell(config, condition, world, seed, trajectories=None):
     record['phases']['learn'] = _rows(learn_rec, 'learn', keep)
     if config.repeat:
         new = RunConfig(world=world, episodes=config.repeat, seed=seed + REPEAT_SEED_OFFSET,
-                        learner=cond.learner, controller=dict(cond.controller))
+                        learner=cond.learner, controller=config.controller(condition))
         probe = _ProbeFrozen(learner)
         explore = getattr(learner, 'explore', None)
         if explore is not None:
