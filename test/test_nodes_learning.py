@@ -5,8 +5,8 @@ A test node plays the simulator: it publishes scans, odometry and the goal with 
 import math
 import os
 
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, Twist, Vector3Stamped
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped, PoseStamped, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
@@ -288,3 +288,37 @@ def test_controller_main_exits_with_a_reason_on_a_bad_model_file(tmp_path):
     assert proc.returncode == 2
     assert 'cannot start' in proc.stderr and 'model.npz' in proc.stderr
     assert path.read_text() == 'hello'
+
+
+def _episode_event(k, event):
+    msg = DiagnosticArray()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * DT_NS, 1_000_000_000)
+    msg.status = [DiagnosticStatus(name='episode', message=event)]
+    return msg
+
+
+def test_critic_pairs_goal_and_collision_events_by_stamp(ros_context, spin):
+    """An event before its observation is merged; one after it is a supplement (same stamp)."""
+    executor, sim, critic = make(ros_context, CriticNode, goal_award=10.0,
+                                 collision_award=-2.0)
+    episode_pub = sim.create_publisher(DiagnosticArray, '/episode', RELIABLE_50)
+    collision_pub = sim.create_publisher(PointStamped, '/collision', RELIABLE_10)
+    connected(executor, sim, critic, spin)
+    assert spin(executor, lambda: sim.count_subscribers('/episode') >= 1 and
+                sim.count_subscribers('/collision') >= 1)
+    sim.goal(10.0, 0.0)
+    assert spin(executor, lambda: critic.goal is not None)
+    blocked = np.full(12, 1.0)
+    sim.observe(1, (0.0, 0.0, 0.0), blocked)
+    contact = PointStamped()
+    contact.header.stamp.sec, contact.header.stamp.nanosec = divmod(2 * DT_NS, 1_000_000_000)
+    collision_pub.publish(contact)                 # a contact in step 1, stamped 2
+    assert spin(executor, lambda: 2 * DT_NS in critic.events._events)
+    sim.observe(2, (0.25, 0.0, 0.0), blocked)      # judged with the contact merged
+    assert spin(executor, lambda: len(sim.awards) == 1)
+    sim.observe(3, (0.5, 0.0, 0.0), blocked)       # the terminal observation (stamp 3)...
+    assert spin(executor, lambda: len(sim.awards) == 2)
+    episode_pub.publish(_episode_event(3, 'goal'))  # ...whose /episode goal comes after it
+    assert spin(executor, lambda: len(sim.awards) == 3)
+    got = [(stamp_key(a.header.stamp), a.vector.x) for a in sim.awards]
+    assert got == [(1 * DT_NS, -1.0), (2 * DT_NS, 1.0), (2 * DT_NS, 10.0)]
