@@ -7,7 +7,9 @@ rules (``rules:=simple``), printed side by side as ratios.
 Each row runs the same learner, world, seeds and episodes under both rule bases, interleaved
 ``--repeats`` times (the best rate of each is kept, so a busy shared machine penalises both
 alike). Steps/s counts observations handled by the whole headless loop (sim step, scan, critic,
-agent). Target of issue 8: boundary within 10% of simple (ratio >= 0.90).
+agent) per second of this process's CPU time (``time.process_time``: on a machine shared with
+other jobs, wall time mostly measures the wait for a core). The second table times
+``Agent.decide`` alone on the same 200 recorded observations, which isolates the rule base. Target of issue 8: boundary within 10% of simple (ratio >= 0.90).
 """
 import argparse
 import math
@@ -24,9 +26,9 @@ from uhlm_ros.navigation.learners import make_learner
 def rate(world, learner, rules, episodes, seed=0):
     cfg = RunConfig(world=world, episodes=episodes, seed=seed, learner=learner,
                     controller={'rules': rules})
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     rec, _ = run_headless(cfg)
-    return sum(e.steps for e in rec.episodes) / (time.perf_counter() - t0)
+    return sum(e.steps for e in rec.episodes) / (time.process_time() - t0)
 
 
 def decide_rate(world, rules, n=3000, seed=0):
@@ -43,11 +45,11 @@ def decide_rate(world, rules, n=3000, seed=0):
             obs.append((w.scan(), w.pose))
     agent = Agent(make_learner('rules'), AgentConfig(rules=rules))
     meta = (w.angle_min, w.angle_increment, w.range_min, w.range_max)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for i in range(n):
         scan, pose = obs[i % len(obs)]
         agent.decide(i, scan, *meta, pose, w.goal)
-    return n / (time.perf_counter() - t0)
+    return n / (time.process_time() - t0)
 
 
 def main(argv=None):
