@@ -9,7 +9,8 @@ Each row runs the same learner, world, seeds and episodes under both rule bases,
 alike). Steps/s counts observations handled by the whole headless loop (sim step, scan, critic,
 agent) per second of this process's CPU time (``time.process_time``: on a machine shared with
 other jobs, wall time mostly measures the wait for a core). The second table times
-``Agent.decide`` alone on the same 200 recorded observations, which isolates the rule base. Target of issue 8: boundary within 10% of simple (ratio >= 0.90).
+``Agent.decide`` alone on the same 200 recorded observations, which isolates the rule base.
+Target of issue 8: boundary within 10% of simple (ratio >= 0.90).
 """
 import argparse
 import math
