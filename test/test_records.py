@@ -36,8 +36,12 @@ def test_episode_event_round_trip_and_defaults():
 def test_award_vector_and_refusal():
     a = Award(11, -1, -0.25, True)
     assert Award.from_vector(11, *a.vector()) == a
-    for bad in (0.5, math.nan, 2.0):
-        with pytest.raises(ValueError, match='must be -1, 0 or 1'):
+    # A finite total of the critic's components is an award (issue 8); integral ones stay ints.
+    shaped = Award.from_vector(3, -1.05, 0.1, 0.0)
+    assert shaped.value == -1.05 and not shaped.visible
+    assert type(Award.from_vector(3, 1.0, 0.0, 1.0).value) is int
+    for bad in (math.nan, math.inf, -math.inf):
+        with pytest.raises(ValueError, match='must be finite'):
             Award.from_vector(1, bad, 0.0, 0.0)
 
 

@@ -124,6 +124,14 @@ def plot_metric_bars(summary, conditions, groups, path, metrics=BAR_METRICS):
     return path
 
 
+# World label -> world file, for worlds given as paths (set by the report writer).
+WORLD_FILES = {}
+
+
+def _spec(world):
+    return load_world(WORLD_FILES.get(world, world))
+
+
 def _draw_paths(ax, trajectories, markers):
     from matplotlib import colormaps
     cmap = colormaps['viridis']
@@ -147,7 +155,7 @@ def plot_trajectory_grid(records, conditions, worlds, path, seed=0, phase='learn
     for i, c in enumerate(conditions):
         for j, w in enumerate(worlds):
             ax = fig.add_subplot(len(conditions), len(worlds), i * len(worlds) + j + 1)
-            draw_world(ax, load_world(w))
+            draw_world(ax, _spec(w))
             r = by.get((c, w))
             if r is not None:
                 data = r['phases'].get(phase, {})
@@ -172,7 +180,7 @@ def plot_paper_figure(record, path, phase='learn'):
         record['condition'], record['world'], record['seed'], phase, ok, len(eps),
         len(data.get('markers', [])))
     trajectories = [t for t in data.get('trajectories', []) if t]
-    return plot_trajectories(load_world(record['world']), trajectories, path,
+    return plot_trajectories(_spec(record['world']), trajectories, path,
                              markers=[tuple(m) for m in data.get('markers', [])], title=title)
 
 
@@ -189,7 +197,9 @@ def write_plots(out_dir, records, rows_summary, curves, conditions, worlds, grou
         rows_summary, conditions, groups, os.path.join(out_dir, 'metric_bars.png')))
     files['trajectories_grid'] = os.path.basename(plot_trajectory_grid(
         records, grid_conditions, worlds, os.path.join(out_dir, 'trajectories_grid.png')))
-    paper = list(grid_conditions[:1]) + [c for c in ('mlp_art_rl_tuned',)
+    # Fig. 3/4-style paths: the first grid condition, the tuned variant, and the rule base and
+    # Bug2 (issue 8) when swept.
+    paper = list(grid_conditions[:1]) + [c for c in ('mlp_art_rl_tuned', 'rules', 'bug2')
                                          if c in conditions and c not in grid_conditions[:1]]
     for c in paper:
         for w in worlds:
@@ -199,5 +209,5 @@ def write_plots(out_dir, records, rows_summary, curves, conditions, worlds, grou
                         if phase in r['phases'] and 'trajectories' in r['phases'][phase]:
                             name = 'paths_%s_%s_%s.png' % (c, w, phase)
                             plot_paper_figure(r, os.path.join(out_dir, name), phase)
-                            files['paths_%s_%s' % (w, phase)] = name
+                            files['paths_%s_%s_%s' % (c, w, phase)] = name
     return files
