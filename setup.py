@@ -121,7 +121,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
-    package_data={'sim_node': ['worlds/*.yaml']},
+    package_data={'sim_node': ['worlds/*.yaml', 'fastdds_udp_localhost.xml']},
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE]),
         ('share/' + PACKAGE, ['package.xml', 'LICENSE']),

@@ -30,6 +30,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
+from sim_node.dds_env import udp_localhost
+
 _TYPE_NAMES = {
     Parameter.Type.BOOL: 'a bool', Parameter.Type.INTEGER: 'an integer',
     Parameter.Type.DOUBLE: 'a double (write 8.0, not 8)', Parameter.Type.STRING: 'a string',
@@ -133,6 +135,7 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    udp_localhost(os.environ)        # no /dev/shm segments, even under LOCALHOST (dds_env)
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:       # bad --ros-args: rcl's reason in one line

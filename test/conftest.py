@@ -1,7 +1,8 @@
 """Test harness: DDS isolation per test process and an isolated rclpy Context per test.
 
 Every pytest process gets its own ROS_DOMAIN_ID (set before rclpy is imported anywhere), stays on
-localhost and uses UDP only, so no stale /dev/shm segments survive a killed run.
+localhost and uses UDP only (sim_node.dds_env: LOCALHOST alone would map /dev/shm), so no stale
+/dev/shm segments survive a killed run.
 """
 import os
 import sys
@@ -9,11 +10,15 @@ import time
 
 import pytest
 
+from sim_node.dds_env import udp_localhost
+
 # Set at import, before any test imports rclpy. UHLM_TEST_DOMAIN_ID pins it (for parallel agents).
 os.environ['ROS_DOMAIN_ID'] = os.environ.get(
     'UHLM_TEST_DOMAIN_ID', str(1 + os.getpid() % 100))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
+os.environ.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
+udp_localhost(os.environ)     # LOCALHOST would map /dev/shm anyway: see sim_node.dds_env
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
 

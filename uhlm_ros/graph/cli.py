@@ -161,8 +161,10 @@ def run(args, stop=None):
 
     domain_id = choose_domain_id(args.domain_id)
     env = node_environment(domain_id)
-    for name in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTDDS_BUILTIN_TRANSPORTS'):
-        os.environ[name] = env[name]        # the monitor node in this process too
+    for name in ('ROS_AUTOMATIC_DISCOVERY_RANGE', 'FASTDDS_BUILTIN_TRANSPORTS',
+                 'FASTRTPS_DEFAULT_PROFILES_FILE'):
+        if name in env:
+            os.environ[name] = env[name]    # the monitor node in this process too
     shm_before = shm_entries()
     procs = NodeProcesses(out_dir, params_file, env, layout)
     print('uhlm-graph: %s, %d episodes, learner %s, %s, ROS_DOMAIN_ID=%d%s\n  run folder: %s'

@@ -11,6 +11,8 @@ import subprocess
 import sys
 import time
 
+from sim_node.dds_env import udp_localhost
+
 NODES = ('sim_node', 'critic_node', 'controller_node')
 # (node, topic as the node names it, role): the endpoints the loop needs before it starts.
 LOOP = (
@@ -116,6 +118,7 @@ def node_environment(domain_id):
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('FASTDDS_BUILTIN_TRANSPORTS', 'UDPv4')
+    udp_localhost(env)      # LOCALHOST alone would map /dev/shm: see sim_node.dds_env
     env.setdefault('RCUTILS_COLORIZED_OUTPUT', '0')
     env['PYTHONUNBUFFERED'] = '1'
     # A sourced workspace (colcon) comes first, as for `ros2 run`; our own prefix (pip) last.
@@ -147,7 +150,7 @@ def executable(name, env):
 
 
 def shm_entries():
-    """Fast DDS shared-memory files in /dev/shm (none are expected: the nodes use UDPv4)."""
+    """Fast DDS shared-memory files in /dev/shm (none are expected: UDPv4 only, dds_env)."""
     try:
         return {n for n in os.listdir('/dev/shm') if 'fastrtps' in n or 'fastdds' in n}
     except OSError:
