@@ -85,7 +85,7 @@ RUNTIME_PARAMS = (
           'at shutdown).', min=0.0, max=86400.0),
     Param('award_timeout', 1.0, 'Wall seconds to wait for the award of the previous step '
           'before deciding without it (0: never wait).', min=0.0, max=60.0),
-    Param('input_timeout', 0.5, 'Wall seconds after the next observation was due (at once '
+    Param('input_timeout', 0.4, 'Wall seconds after the next observation was due (at once '
           'in lockstep) after which inputs count as stale and the robot is stopped.',
           min=0.01, max=600.0),
     Param('epsilon', 0.0, 'Probability of a seeded random action in the model zone.',
