@@ -21,7 +21,9 @@ import numpy as np
 SAVE_PERIOD = 5.0            # s, the default save_period
 STALE_TARGET = 0.5           # s, issue 12 item 7
 SOAK_RANGES = 100_000        # ranges per oversized scan
-RSS_GROWTH_TARGET = 10.0     # MB the critic may grow over the soak (after its warm-up)
+# The critic's scan reader keeps at most SENSOR_DEEP.depth (50) samples, at the largest size
+# seen: growth beyond that bound (50 x 0.4 MB) would be a leak.
+RSS_GROWTH_TARGET = 50 * SOAK_RANGES * 4 / 1e6
 
 
 def learner_with(n_clusters, seed=0):
@@ -213,7 +215,7 @@ def bench_soak(args):
     print('critic_node RSS over %d scans of %d ranges (+ odometry), %.0f msg/s sent'
           % (args.soak, SOAK_RANGES, args.soak / elapsed))
     print('  ' + '  '.join('%s: %.1f MB' % kv for kv in marks.items()))
-    print('  %-22s %10s %10s %12s %12s' % ('', 'RSS MB', 'growth MB', 'target MB', 'ratio'))
+    print('  %-22s %10s %10s %12s %12s' % ('', 'RSS MB', 'growth MB', 'bound MB', 'ratio'))
     print('  %-22s %10.1f' % ('after %d (warm-up)' % warm, before))
     print('  %-22s %10.1f %10.1f %12.1f %12.2f' % ('after the soak', after, after - before,
                                                    RSS_GROWTH_TARGET,

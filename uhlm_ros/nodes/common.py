@@ -10,6 +10,39 @@ from sim_node.run import declare, guarded, one_line, run_node  # noqa: F401
 from uhlm_ros.navigation.wire import quaternion_to_yaw, stamp_key
 
 
+MAX_SCAN_RANGES = 4096      # the sim's n_beams limit
+# A LaserScan of MAX_SCAN_RANGES ranges and as many intensities, with a header and frame id to
+# spare, in CDR: anything longer is refused before it is deserialised.
+MAX_SCAN_BYTES = 8 * MAX_SCAN_RANGES + 4096
+
+
+def bounded_scan_callback(node, callback):
+    """A raw (serialized) LaserScan subscription callback that refuses oversized scans.
+
+    rclpy would turn a 100,000-range scan into Python objects before any check of ours; taking
+    the CDR bytes and checking their length first keeps the memory and the time per oversized
+    message flat (issue 12 item 9). Scans within the limit are deserialised and handed on.
+    """
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import LaserScan
+
+    def on_raw(raw):
+        if len(raw) > MAX_SCAN_BYTES:
+            node.get_logger().warn('dropping a scan of %d bytes (at most %d: %d ranges)'
+                                   % (len(raw), MAX_SCAN_BYTES, MAX_SCAN_RANGES),
+                                   throttle_duration_sec=5.0)
+            return None
+        msg = deserialize_message(raw, LaserScan)
+        if len(msg.ranges) > MAX_SCAN_RANGES:
+            node.get_logger().warn('dropping a scan of %d ranges (at most %d)'
+                                   % (len(msg.ranges), MAX_SCAN_RANGES),
+                                   throttle_duration_sec=5.0)
+            return None
+        return callback(msg)
+
+    return on_raw
+
+
 def pose_from_odometry(msg):
     """(x, y, yaw) of a nav_msgs/Odometry; may contain NaN if the message does."""
     p, q = msg.pose.pose.position, msg.pose.pose.orientation

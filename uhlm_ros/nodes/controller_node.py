@@ -27,9 +27,9 @@ from uhlm_ros.models.state import clean_temporaries
 from uhlm_ros.navigation.agent import Agent, STOP
 from uhlm_ros.navigation.learners import load_learner, make_learner
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
-from uhlm_ros.nodes.common import (CMD_VEL, goal_from_pose_stamped, guarded, LATCHED_1,
-                                   ObservationPairer, pose_from_odometry, quiet, RECORDS,
-                                   RELIABLE_10, RELIABLE_50, run_node)
+from uhlm_ros.nodes.common import (bounded_scan_callback, CMD_VEL, goal_from_pose_stamped,
+                                   guarded, LATCHED_1, ObservationPairer, pose_from_odometry,
+                                   quiet, RECORDS, RELIABLE_10, RELIABLE_50, run_node)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import agent_config, hyper_parameters, model_params, RUNTIME_PARAMS
 from uhlm_ros.records import Award, Decision, Learned
@@ -37,7 +37,6 @@ from uhlm_ros.records import Award, Decision, Learned
 
 STALE_GAPS = 3              # observation intervals the stale watchdog looks back on
 MAX_EXPECTED_GAP_S = 5.0    # an interval longer than this is a pause, not the step rate
-MAX_SCAN_RANGES = 4096      # the sim's n_beams limit; a longer scan is dropped (bounded memory)
 
 
 def _kv(**values):
@@ -82,8 +81,9 @@ class ControllerNode(Node):
         # Every callback is guarded (sim_node.run.guarded): an exception is logged, throttled,
         # and answered by stopping the robot; the node goes on.
         stop = self._safe_stop
-        self.create_subscription(LaserScan, 'scan', guarded(self, self._on_scan, 'scan', stop),
-                                 qos_profile_sensor_data)
+        self.create_subscription(LaserScan, 'scan', guarded(     # raw: sized before decoding
+            self, bounded_scan_callback(self, self._on_scan), 'scan', stop),
+            qos_profile_sensor_data, raw=True)
         self.create_subscription(Odometry, 'odom', guarded(self, self._on_odom, 'odom', stop),
                                  RELIABLE_10)
         self.create_subscription(PoseStamped, 'current_goal',
@@ -189,11 +189,6 @@ class ControllerNode(Node):
         self._publish_command(0.0, 0.0)
 
     def _on_scan(self, msg):
-        if len(msg.ranges) > MAX_SCAN_RANGES:
-            self.get_logger().warn('dropping a scan of %d ranges (at most %d)'
-                                   % (len(msg.ranges), MAX_SCAN_RANGES),
-                                   throttle_duration_sec=5.0)
-            return
         self._observe(self.pairer.add_scan(msg))
 
     def _on_odom(self, msg):

@@ -17,15 +17,14 @@ from sensor_msgs.msg import LaserScan
 
 from uhlm_ros.navigation.award import Critic, EventPairer, target_visible
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
-from uhlm_ros.nodes.common import (goal_from_pose_stamped, guarded, LATCHED_1,
-                                   ObservationPairer, pose_from_odometry, quiet, RECORDS,
-                                   RELIABLE_10, RELIABLE_200, run_node, SENSOR_DEEP)
+from uhlm_ros.nodes.common import (bounded_scan_callback, goal_from_pose_stamped, guarded,
+                                   LATCHED_1, ObservationPairer, pose_from_odometry, quiet,
+                                   RECORDS, RELIABLE_10, RELIABLE_200, run_node, SENSOR_DEEP)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import award_config, CRITIC_PARAMS
 from uhlm_ros.records import Award
 
 
-MAX_SCAN_RANGES = 4096  # the sim's n_beams limit; a longer scan is dropped (bounded memory)
 PAIR_BUFFER = 200       # observations held while their partner is on its way
 
 
@@ -44,8 +43,9 @@ class CriticNode(Node):
         # Guarded callbacks (sim_node.run.guarded): an exception is logged, throttled, and
         # answered by forgetting the step being judged (no award is better than a wrong one).
         reset = self.critic.reset
-        self.create_subscription(LaserScan, 'scan', guarded(self, self._on_scan, 'scan', reset),
-                                 SENSOR_DEEP)
+        self.create_subscription(LaserScan, 'scan', guarded(     # raw: sized before decoding
+            self, bounded_scan_callback(self, self._on_scan), 'scan', reset),
+            SENSOR_DEEP, raw=True)
         self.create_subscription(Odometry, 'odom', guarded(self, self._on_odom, 'odom', reset),
                                  RELIABLE_200)
         self.create_subscription(PoseStamped, 'current_goal',
@@ -90,11 +90,6 @@ class CriticNode(Node):
         self.events = EventPairer(self.critic.config)   # its keys belong to the old time base
 
     def _on_scan(self, msg):
-        if len(msg.ranges) > MAX_SCAN_RANGES:
-            self.get_logger().warn('dropping a scan of %d ranges (at most %d)'
-                                   % (len(msg.ranges), MAX_SCAN_RANGES),
-                                   throttle_duration_sec=5.0)
-            return
         self._judge(self.pairer.add_scan(msg))
 
     def _on_odom(self, msg):
