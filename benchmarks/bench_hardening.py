@@ -32,12 +32,13 @@ def learner_with(n_clusters, seed=0):
     from uhlm_ros.navigation.learners import make_learner
     learner = make_learner('mlp_art_rl', seed=seed, ignore_unknown=True, vigilance=1e-6)
     rng = np.random.default_rng(seed)
-    i = 0
-    while learner.n_clusters < n_clusters:
+    for i in range(20 * n_clusters):          # bounded: an award rule change cannot hang it
+        if learner.n_clusters >= n_clusters:
+            break
         x = rng.random(N_FEATURES)
         learner.predict(x)
         learner.learn(x, 1 if i % 2 else -1)
-        i += 1
+    assert learner.n_clusters == n_clusters, learner.n_clusters
     return learner
 
 
