@@ -82,6 +82,7 @@ def guarded(node, callback, what, safe=None, default=None):
         try:
             return callback(*args)
         except Exception as exc:        # noqa: B902 - the boundary: nothing may escape
+            node.callback_errors = getattr(node, 'callback_errors', 0) + 1   # for the fuzz suite
             logger.error('%s failed (%s); %s' % (
                 what, one_line(exc), 'safe action taken' if safe else 'input ignored'),
                 throttle_duration_sec=5.0)
