@@ -269,3 +269,54 @@ def test_fuzz_node_messages_and_parameters(ros_context, spin, cls):
              getattr(node, 'callback_errors', 0), params_tried, params_refused,
              harness.received, answers))
     assert harness.bad == [], harness.bad[:5]
+
+
+P_QUICK, P_LONG = 6, 60
+P_TRIES = int(os.environ.get('UHLM_FUZZ_P_TRIES') or (P_LONG if PROFILE == 'long' else P_QUICK))
+P_VALUES = ('nan', '.nan', 'inf', '-.inf', '1.7e308', '-1.7e308', '-1', '0', '1e400', '[]',
+            '[0]', '[100000000]', '[1.5, .nan]', 'abc', "''", 'true', '[true]',
+            '99999999999999999999',
+            '"' + 'x' * 5000 + '"', '/dev/zero', '/nonexistent/x.npz', '{a: 1}')
+
+
+def _p_cases():
+    from uhlm_ros.params import CRITIC_PARAMS, model_params, RUNTIME_PARAMS
+    rng = np.random.default_rng(SEED)
+    tables = {'controller_node': [p.name for p in RUNTIME_PARAMS + model_params()],
+              'critic_node': [p.name for p in CRITIC_PARAMS]}
+    for i in range(P_TRIES):
+        node = ('controller_node', 'critic_node')[i % 2]
+        name = tables[node][rng.integers(len(tables[node]))]
+        yield node, '%s:=%s' % (name, P_VALUES[rng.integers(len(P_VALUES))])
+
+
+@pytest.mark.multiprocess
+@pytest.mark.parametrize('node,param', list(_p_cases()))
+def test_fuzz_start_up_parameter(node, param, tmp_path):
+    """A hostile -p: one line and exit 2, or the node runs and stops cleanly; no traceback."""
+    import signal
+    import subprocess
+    import time
+
+    from conftest import executable
+    proc = subprocess.Popen([executable(node), '--ros-args', '-p', param],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=str(tmp_path))
+    deadline = time.monotonic() + 60
+    out = []
+    for line in proc.stdout:
+        out.append(line)
+        if 'running (SIGINT' in line or time.monotonic() > deadline:
+            proc.send_signal(signal.SIGINT)
+            break
+    rest, err = proc.communicate(timeout=60)
+    text = ''.join(out) + rest + err
+    assert 'Traceback' not in text, text[-2000:]
+    if proc.returncode == 2:
+        lines = [ln for ln in err.splitlines() if ln.strip()]
+        assert len(lines) == 1 and lines[0].startswith('[%s] cannot start: ' % node), lines
+        assert len(lines[0]) < 1000
+        print('\nP-FUZZ %s %s -> %s' % (node, param[:60], lines[0][:160]))
+    else:
+        assert proc.returncode == 0, text[-2000:]
+        print('\nP-FUZZ %s %s -> accepted, ran, stopped cleanly' % (node, param[:60]))
