@@ -30,5 +30,5 @@ def udp_localhost(env):
         return env
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SYSTEM_DEFAULT'
     env['FASTRTPS_DEFAULT_PROFILES_FILE'] = UDP_PROFILE
-    env['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
+    env.pop('FASTDDS_BUILTIN_TRANSPORTS', None)   # the profile's transports, not the builtins
     return env

@@ -165,6 +165,8 @@ def run(args, stop=None):
                  'FASTRTPS_DEFAULT_PROFILES_FILE'):
         if name in env:
             os.environ[name] = env[name]    # the monitor node in this process too
+        else:
+            os.environ.pop(name, None)
     shm_before = shm_entries()
     procs = NodeProcesses(out_dir, params_file, env, layout)
     print('uhlm-graph: %s, %d episodes, learner %s, %s, ROS_DOMAIN_ID=%d%s\n  run folder: %s'

@@ -290,6 +290,11 @@ class ControllerNode(Node):
     def _on_stale(self):
         """No complete observation (scan and odom of one stamp) for input_timeout."""
         self._stale_timer.cancel()              # re-armed by the next observation
+        if self.waiting is not None:
+            # An observation is held for the critic's award (at most award_timeout): the
+            # inputs are not stale, and a zero Twist now would be taken for this step's command.
+            self._stale_timer.reset()
+            return
         if self.stale:
             return
         self.stale = True
