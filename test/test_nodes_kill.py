@@ -55,7 +55,7 @@ def test_kills_of_the_save_loop_lose_at_most_the_work_since_the_last_save(tmp_pa
         while not any(ln[0] == 'saved' for ln in lines) and time.monotonic() < deadline:
             time.sleep(0.01)
         time.sleep(rnd.uniform(0.0, 0.3))
-        proc.send_signal(signal.SIGKILL)
+        proc.send_signal(signal.SIGKILL)         # (before any assertion: never left running)
         proc.wait(timeout=30)
         reader.join(timeout=10)
         assert lines and lines[0][0] == 'start', lines[:3]
@@ -105,19 +105,21 @@ def test_a_killed_controller_leaves_a_loadable_model_and_cleans_up_at_the_next_s
         proc = subprocess.Popen([executable('controller_node')] + args, stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True)
         out = []
-        deadline = time.monotonic() + 60
-        for line in proc.stdout:
-            out.append(line)
-            if 'running (SIGINT' in line or time.monotonic() > deadline:
-                break
+        try:
+            deadline = time.monotonic() + 60
+            for line in proc.stdout:
+                out.append(line)
+                if 'running (SIGINT' in line or time.monotonic() > deadline:
+                    break
+            time.sleep(0.2 + 0.1 * i)            # saving every 10 ms meanwhile
+        finally:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(timeout=30)
+            proc.stdout.close()
         text = ''.join(out)
         assert 'resumed mlp_art_rl from %s (1000 clusters)' % path in text, text
         assert 'removed %d temporary file' % left in text, text
         assert not planted.exists()
         cut_short += left - 1                    # left by the kill before (during a save)
-        time.sleep(0.2 + 0.1 * i)                # saving every 10 ms meanwhile
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=30)
-        proc.stdout.close()
         assert load_learner(path).n_clusters == 1000
     print('controller kills 4, saves cut short by a kill %d' % cut_short)
