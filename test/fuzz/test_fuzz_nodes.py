@@ -247,6 +247,11 @@ def test_fuzz_node_messages_and_parameters(ros_context, spin, cls):
         for _ in range(len(topics) + 2):
             executor.spin_once(timeout_sec=0.0)   # raises if anything escaped a callback
     spin(executor, lambda: False, timeout=1.0)    # drain
+    # Hostile values that were valid stay (e.g. max_step_distance 0: no award is ever given);
+    # the valid sequence runs under the defaults again.
+    table = node.table if cls is ControllerNode else CRITIC_PARAMS
+    assert node.set_parameters_atomically([Parameter(p.name, value=p.default) for p in table
+                                           if not p.read_only]).successful
     # A valid sequence afterwards: a new time base, a goal, three steps.
     _goal(harness, 10.0, 0.0)
     assert spin(executor, lambda: node.goal == (10.0, 0.0), timeout=5.0)
