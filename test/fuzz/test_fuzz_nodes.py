@@ -237,8 +237,10 @@ def test_fuzz_node_messages_and_parameters(ros_context, spin, cls):
             harness.pubs[topic].publish(getattr(gen, topic if topic != 'current_goal'
                                                 else 'goal')())
             sent[topic] += 1
-        if i % 7 == 0:                      # now and then a valid step among the hostile ones
-            _valid_observation(harness, i)
+        if i % 7 == 0:      # now and then two consecutive well-formed steps at a hostile pose
+            pose = (gen.f(), gen.f(), 0.0) if i % 14 else (0.0, 0.0, 0.0)
+            _valid_observation(harness, 2 * i, pose)
+            _valid_observation(harness, 2 * i + 1, pose)
         if i % 5 == 0:                      # hostile set_parameters (never raise, never stick)
             name = names[gen.rng.integers(len(names))]
             result = node.set_parameters([Parameter(name, value=gen.parameter_value())])[0]
