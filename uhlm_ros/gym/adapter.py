@@ -1,0 +1,105 @@
+"""Run any of the project's learners through the Gymnasium loop of ``UHLMNav-v0``.
+
+The adapter plays the learning half of :class:`~uhlm_ros.navigation.agent.Agent` on the
+Gymnasium side: in the model zone it asks the learner for its outputs, picks the action
+(argmax, or with ``epsilon`` a seeded random one: :func:`~uhlm_ros.navigation.actions.
+select_action`), and when the step returns it teaches the learner the award of that decision's
+own period (``info['award']['first']``), the same record and award the Agent pairs by stamp.
+A learner without a model (``rules``) seeks the goal there, as the Agent does. At the terminal
+observation the learner is still asked when it lies in the model zone (a Q-learner completes
+its update from it), and its answer is dropped, as the headless runner does.
+
+With ``control='hybrid'`` and the same seed a run gives the headless runner's episodes exactly
+(``test/test_gym_adapter.py``).
+"""
+import time
+
+import numpy as np
+
+from uhlm_ros.navigation.actions import select_action
+from uhlm_ros.navigation.policy import goal_seek_action
+
+
+def build_learner(name, seed=0, **controller):
+    """The learner ``name`` as the headless runner (and so the controller node) builds it, with
+    controller parameter overrides. The one place the adapter depends on how learners are made.
+    """
+    from uhlm_ros.experiments.headless import build_learner as headless_build, RunConfig
+    return headless_build(RunConfig(learner=name, seed=seed, controller=dict(controller)))
+
+
+class LearnerAgent:
+    """A project learner as a Gymnasium agent of ``UHLMNav-v0`` (features, discrete actions)."""
+
+    def __init__(self, learner, policy, epsilon=0.0, seed=None):
+        if not 0.0 <= epsilon <= 1.0:
+            raise ValueError('epsilon must be in [0, 1], got %r' % (epsilon,))
+        self.learner = learner
+        self.policy = policy
+        self.epsilon = float(epsilon)
+        self.rng = np.random.default_rng(seed)
+        self._record = None
+        self.created = 0
+
+    def act(self, obs, info):
+        """The action for a model-zone observation (the Agent's choice for its learner)."""
+        y = self.learner.predict(obs)
+        if y is None:
+            self._record = None
+            return int(goal_seek_action(info['target_bearing'], self.policy))
+        y = np.asarray(y, dtype=float)
+        self._record = (obs, y) if self.learner.learns else None
+        return int(select_action(y, self.epsilon, self.rng))
+
+    def learn(self, info):
+        """Teach the award of the last decision's own period (if it was judged)."""
+        record, self._record = self._record, None
+        award = info['award']
+        if record is None or not award['judged']:
+            return None
+        x, y = record
+        step = self.learner.learn(x, int(award['first']), y)
+        if getattr(step, 'created', False):
+            self.created += 1
+        return step
+
+    def drop(self):
+        """Forget the last decision (its award can never come)."""
+        self._record = None
+
+    def end_episode(self):
+        self._record = None
+        end = getattr(self.learner, 'end_episode', None)
+        if end is not None:
+            end()
+
+
+def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
+    """Run ``episodes`` episodes of ``learner`` on ``env`` (reset with ``seed`` first); return
+    the per-episode rows (``episodes.csv`` columns of the run folder) and the learner."""
+    base = env.unwrapped
+    if base.options['observation'] != 'features' or base.options['action'] != 'discrete':
+        raise ValueError("the project's learners need observation='features' and "
+                         "action='discrete'")
+    if episodes < 1:
+        raise ValueError('episodes must be >= 1')
+    agent = LearnerAgent(learner, base.agent_config.policy, epsilon=epsilon, seed=seed)
+    rows = []
+    for e in range(episodes):
+        wall0 = time.perf_counter()
+        obs, info = env.reset(seed=seed) if e == 0 else env.reset()
+        agent.end_episode()          # the headless runner tells the learner at each start
+        agent.created = 0
+        while info['outcome'] is None:    # (an episode can end inside reset)
+            obs, _, _, _, info = env.step(agent.act(obs, info))
+            agent.learn(info)
+        if info['model_zone']:
+            agent.act(obs, info)             # asked at the terminal observation; dropped
+            agent.drop()
+        row = dict(info['episode_row'], clusters_created=agent.created,
+                   clusters_total=int(learner.n_clusters),
+                   wall_time=time.perf_counter() - wall0)
+        rows.append(row)
+        if progress is not None:
+            progress(row)
+    return rows, learner

@@ -1,0 +1,419 @@
+"""``UHLMNav-v0``: the project's world, features, actions and critic as a Gymnasium environment.
+
+One control period runs exactly the headless runner's sequence
+(:mod:`uhlm_ros.experiments.headless`) with the same objects: the observation of step k passes
+through :mod:`uhlm_ros.navigation.wire`; the :class:`~uhlm_ros.navigation.award.Critic` judges
+step k-1 from it; the :class:`~uhlm_ros.navigation.agent.Agent` decides step k; the
+:class:`~sim_node.world.World` steps with the command. The Gymnasium agent takes the place of
+the learner: wherever the Agent would ask its learner (the model zone), the environment hands
+the observation out and carries out the action it gets back through the Agent's own
+:class:`~uhlm_ros.navigation.actions.TurnExecutor` (the paper's four actions and their Twist).
+
+* ``control='agent'`` (default): the model zone covers everything (no rules, no goal seeking):
+  the Gymnasium agent decides every step, like a plain deep-RL baseline.
+* ``control='hybrid'``: the paper's hybrid system (section IV): the rules act near obstacles and
+  goal seeking far from everything, inside ``step``; the Gymnasium agent decides in the model
+  zone only, exactly where the headless runner calls its learner.
+
+One ``step`` lasts from one decision of the Gymnasium agent to the next (or to the end of the
+episode): one control period with the default limits, more when a turn spans several periods
+(``max_angular`` below 2 pi rad/s) or, with ``control='hybrid'``, when rule or goal-seeking
+periods follow. The reward is the sum of the critic's awards of those periods;
+``info['award']`` holds its components and the award of the decision's own period (the one the
+project's learners learn from). See ``docs/gym.md`` for the spaces, the options and ``info``.
+"""
+import math
+import sys
+import time
+
+import gymnasium
+from gymnasium import spaces
+import numpy as np
+
+from sim_node.world import load_world, World
+from sim_node.worldfile import WorldError
+from uhlm_ros.navigation.actions import N_ACTIONS
+from uhlm_ros.navigation.agent import Agent, AgentConfig, MODEL
+from uhlm_ros.navigation.award import Critic, target_visible
+from uhlm_ros.navigation.features import make_features, N_FEATURES, reduce_scan
+from uhlm_ros.navigation.features import target_geometry
+from uhlm_ros.navigation.policy import PolicyConfig
+from uhlm_ros.navigation.wire import as_float32, through_odometry
+from uhlm_ros.params import (agent_config, award_config, check_values, CRITIC_PARAMS, Param,
+                             RUNTIME_PARAMS)
+
+ENV_ID = 'UHLMNav-v0'
+OBSERVATIONS = ('features', 'scan')
+ACTIONS = ('discrete', 'twist')
+CONTROLS = ('agent', 'hybrid')
+
+# The environment's own options (the others are the sim's, the controller's and the critic's).
+ENV_OPTIONS = (
+    Param('world', 'one_obstacle', 'Shipped world name or path of a world file.'),
+    Param('observation', 'features', 'features: the paper\'s 15-vector; scan: the raw scan '
+          'plus distance and bearing to the target and the heading.', choices=OBSERVATIONS),
+    Param('action', 'discrete', 'discrete: the paper\'s four actions; twist: (linear, angular) '
+          'applied for one control period.', choices=ACTIONS),
+    Param('control', 'agent', 'agent: the Gymnasium agent decides every step; hybrid: rules '
+          'and goal seeking act outside the model zone.', choices=CONTROLS),
+)
+# World keyword arguments (named like the sim node's parameters) with World's defaults.
+SIM_OPTIONS = (
+    Param('n_beams', 12, 'Scan beams around the body.', min=1, max=4096),
+    Param('range_max', 6.0, 'Scan range (m).', min=1e-6, max=1e4),
+    Param('range_min', 0.0, 'Minimum range (m); shorter returns read -inf.', min=0.0),
+    Param('noise_std', 0.0, 'Gaussian range noise (m), seeded.', min=0.0, max=1e3),
+    Param('control_period', 0.5, 'Duration of one command (s).', min=1e-3, max=10.0),
+    Param('substeps', 10, 'Sub-periods of the swept motion.', min=1, max=10000),
+    Param('max_linear', 1.0, 'Linear speed limit of the robot (m/s).', min=1e-6, max=1e3),
+    Param('max_angular', 2.0 * math.pi, 'Angular speed limit (rad/s).', min=1e-3, max=100.0),
+    Param('episode_timeout', 120.0, 'Sim seconds before an episode is truncated.', min=1e-3,
+          max=1e9),
+    Param('stop_on_collision', False, 'A collision ends (terminates) the episode.'),
+)
+# Controller parameters that shape the Agent (the rest, learner and timing of a node, do not
+# apply). control_period and max_angular are shared with the sim, as in the headless runner.
+AGENT_KEYS = ('target_distance_scale', 'target_direction', 'obstacle_near', 'obstacle_far',
+              'target_far', 'heading_tolerance', 'back_bearing', 'linear_speed')
+HYBRID_ONLY = ('obstacle_near', 'obstacle_far', 'target_far', 'heading_tolerance',
+               'back_bearing')
+AGENT_OPTIONS = tuple(p for p in RUNTIME_PARAMS if p.name in AGENT_KEYS)
+OPTIONS = ENV_OPTIONS + SIM_OPTIONS + AGENT_OPTIONS + CRITIC_PARAMS
+TURNS = (1, 2, 3)   # the turning actions (runlog's TURN_ACTIONS)
+
+
+class OptionError(ValueError):
+    """An option of ``UHLMNav-v0`` that cannot be used (raised at ``gymnasium.make``)."""
+
+
+class _External:
+    """The Agent's learner while the environment runs: it records the features the Agent would
+    have fed its learner and answers with neutral outputs; the environment then replaces the
+    placeholder action with the Gymnasium agent's (it learns nothing, so the Agent keeps no
+    record)."""
+
+    name = 'gym'
+    learns = False
+    n_clusters = 0
+    vigilance = math.nan
+
+    def __init__(self):
+        self.asked = None
+
+    def predict(self, x):
+        self.asked = x
+        return np.zeros(N_ACTIONS)    # argmax: KEEP; no random draw (epsilon is 0)
+
+    def learn(self, x, award, y=None):
+        return None
+
+
+def _options(kwargs):
+    """Every option, defaults overridden by ``kwargs``; OptionError names the bad one."""
+    by_name = {p.name: p for p in OPTIONS}
+    unknown = sorted(set(kwargs) - set(by_name))
+    if unknown:
+        raise OptionError('%s: unknown option(s) %s (options: %s)' % (
+            ENV_ID, ', '.join(unknown), ', '.join(by_name)))
+    values = {}
+    for name, p in by_name.items():
+        value = kwargs.get(name, p.default)
+        if isinstance(p.default, bool):
+            ok = isinstance(value, (bool, np.bool_))
+        elif isinstance(p.default, int):
+            ok = isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+        elif isinstance(p.default, float):
+            ok = isinstance(value, (int, float, np.integer, np.floating)) and \
+                not isinstance(value, bool)
+            value = float(value) if ok else value
+        else:
+            ok = isinstance(value, str) or (name == 'world' and hasattr(value, '__fspath__'))
+        if not ok:
+            raise OptionError('%s: option %s must be of type %s, got %r' % (
+                ENV_ID, name, type(p.default).__name__, value))
+        reason = p.check(value) if name != 'world' else ''
+        if reason:
+            raise OptionError('%s: %s' % (ENV_ID, reason))
+        values[name] = value
+    if values['control'] == 'agent':
+        given = sorted(k for k in HYBRID_ONLY if k in kwargs)
+        if given:
+            raise OptionError("%s: %s only appl%s with control='hybrid'" % (
+                ENV_ID, ', '.join(given), 'ies' if len(given) == 1 else 'y'))
+    if values['action'] == 'twist' and 'linear_speed' in kwargs:
+        raise OptionError("%s: linear_speed only applies with action='discrete'" % ENV_ID)
+    return values
+
+
+class UHLMNavEnv(gymnasium.Env):
+    """The robot world of uhlm_ros as a Gymnasium environment (see the module docstring)."""
+
+    metadata = {'render_modes': ['rgb_array'], 'render_fps': 2}
+
+    def __init__(self, render_mode=None, **options):
+        if render_mode not in (None, 'rgb_array'):
+            raise OptionError("%s: render_mode must be None or 'rgb_array', got %r"
+                              % (ENV_ID, render_mode))
+        self.render_mode = render_mode
+        v = _options(options)
+        self.options = v
+        try:
+            self.spec_world = load_world(v['world'])
+        except WorldError as exc:
+            raise OptionError('%s: world %s' % (ENV_ID, exc)) from None
+        self._sim = {p.name: v[p.name] for p in SIM_OPTIONS}
+        try:   # World validates its arguments (e.g. range_min < range_max) once here
+            World(self.spec_world, seed=0, **self._sim)
+        except ValueError as exc:
+            raise OptionError('%s: %s' % (ENV_ID, exc)) from None
+        controller = {k: v[k] for k in AGENT_KEYS}
+        controller.update(control_period=v['control_period'], max_angular=v['max_angular'])
+        cfg = agent_config(check_values(RUNTIME_PARAMS, controller))
+        if v['control'] == 'agent':
+            # The model zone everywhere: no obstacle is nearer than 0, no target farther than
+            # the largest float, so choose_mode never picks the rule or goal-seeking zone.
+            cfg = AgentConfig(features=cfg.features, limits=cfg.limits, epsilon=0.0,
+                              policy=PolicyConfig(0.0, 0.0, sys.float_info.max))
+        self.agent_config = AgentConfig(features=cfg.features, policy=cfg.policy,
+                                        limits=cfg.limits, epsilon=0.0)
+        try:
+            self.award_config = award_config(check_values(
+                CRITIC_PARAMS, {p.name: v[p.name] for p in CRITIC_PARAMS}))
+        except ValueError as exc:
+            raise OptionError('%s: %s' % (ENV_ID, exc)) from None
+        self.action_space = self._action_space()
+        self.observation_space = self._observation_space()
+        self.metadata = dict(self.metadata, render_fps=1.0 / v['control_period'])
+        self.world = None
+        self._learner = _External()
+        self.agent = None
+        self.critic = None
+        self._pending = None          # the Decision waiting for the Gymnasium agent's action
+        self._ended = None            # (obs, info) of an episode that ended inside reset()
+        self._trail = []
+
+    # ------------------------------------------------------------------ spaces
+    def _action_space(self):
+        if self.options['action'] == 'discrete':
+            return spaces.Discrete(N_ACTIONS)
+        lin, ang = self.options['max_linear'], self.options['max_angular']
+        return spaces.Box(np.array([-lin, -ang], dtype=np.float32),
+                          np.array([lin, ang], dtype=np.float32), dtype=np.float32)
+
+    def _observation_space(self):
+        if self.options['observation'] == 'features':
+            return spaces.Box(0.0, 1.0, (N_FEATURES,), dtype=np.float64)
+        n = self.options['n_beams']
+        diagonal = math.hypot(*self.spec_world.size)
+        low = np.concatenate([np.full(n, self.options['range_min']), [0.0, -math.pi, -math.pi]])
+        high = np.concatenate([np.full(n, self.options['range_max']),
+                               [diagonal, math.pi, math.pi]])
+        return spaces.Box(low, high, dtype=np.float64)
+
+    # ------------------------------------------------------------------ episodes
+    def reset(self, *, seed=None, options=None):
+        """Start an episode. With ``seed`` a fresh World of that seed starts its episode 0 (the
+        headless runner's first episode with that seed); without, the next episode of the
+        current World (the headless runner's next episode)."""
+        super().reset(seed=seed)
+        self._ended = None
+        if options:
+            raise OptionError('%s: reset takes no options, got %r' % (ENV_ID, options))
+        if seed is not None or self.world is None:
+            world_seed = seed if seed is not None else int(self.np_random.integers(2 ** 31))
+            self.world = World(self.spec_world, seed=int(world_seed), **self._sim)
+            self.agent = Agent(self._learner, self.agent_config, seed=int(world_seed))
+            self.critic = Critic(self.award_config)
+            w = self.world
+            # LaserScan metadata travels as float32 too.
+            self._scan_meta = tuple(float(x) for x in as_float32(
+                [w.angle_min, w.angle_increment, w.range_min, w.range_max]))
+        self.world.reset()
+        # What the gap in the stamps makes the nodes do: forget the last episode's records.
+        self.agent.end_episode()
+        self.critic.reset()
+        self._wall0 = time.perf_counter()
+        self._start = self.world.pose
+        self._turns = 0
+        self._awards = [0, 0]            # awards > 0, awards < 0 this episode
+        self._trail = [self.world.pose[:2]]
+        obs, info = self._run(None)
+        if self.world.done:
+            self._ended = (obs.copy(), info)
+        return obs, info
+
+    def step(self, action):
+        if self._ended is not None:
+            # The episode ended before the Gymnasium agent's first decision (rules or goal
+            # seeking finished it inside reset): this step reports that end; the action is
+            # not used.
+            self.action_space.contains(action)
+            (obs, info), self._ended = self._ended, None
+            reward = info['award']['value']
+            return (obs, reward, self.world.outcome in ('goal', 'collision'),
+                    self.world.outcome == 'timeout', info)
+        if self.world is None or self._pending is None:
+            raise RuntimeError('%s: call reset() before step() (the episode has ended)'
+                               % ENV_ID)
+        return self._run(action)
+
+    # ------------------------------------------------------------------ the loop
+    def _command(self, action):
+        """(linear, angular) of the Gymnasium agent's action for the pending decision."""
+        if self.options['action'] == 'discrete':
+            if not self.action_space.contains(action):
+                raise ValueError('%s: action must be an integer in [0, %d), got %r'
+                                 % (ENV_ID, N_ACTIONS, action))
+            action = int(action)
+            if action in TURNS:
+                self._turns += 1
+            return self.agent.turn.start(action)   # the Agent's own Twist mapping
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (2,):
+            raise ValueError('%s: a twist action is (linear, angular), got %r'
+                             % (ENV_ID, action))
+        self.agent.turn.cancel()
+        lo, hi = self.action_space.low, self.action_space.high
+        # Non-finite values pass on: the World replaces the command by (0, 0) and says so.
+        return tuple(float(np.clip(x, lo[i], hi[i])) if math.isfinite(x) else float(x)
+                     for i, x in enumerate(a))
+
+    def _run(self, action):
+        """Carry out ``action`` (None at reset) and the periods after it until the Gymnasium
+        agent has to decide again or the episode ends."""
+        world, agent = self.world, self.agent
+        angle_min, angle_inc, range_min, range_max = self._scan_meta
+        award_cfg = self.award_config
+        awards, progress, visible = [], 0.0, False
+        first = None
+        periods = 0
+        invalid = False
+        collided = False
+        if action is not None:
+            linear, angular = self._command(action)
+            result = world.step(linear, angular)
+            invalid, collided = result.invalid_command, result.collided
+            periods = 1
+            self._trail.append(world.pose[:2])
+        while True:
+            key = int(round(world.time * 1e9))
+            pose = through_odometry(world.pose)
+            ranges = as_float32(world.scan())
+            goal = world.goal
+            seen = target_visible(ranges, angle_min, angle_inc, pose, goal,
+                                  award_cfg.visible_margin)
+            award = self.critic.observe(key, pose, goal, seen)
+            if award is not None:
+                awards.append(award.value)
+                progress += award.progress
+                visible = award.visible
+                if award.value > 0:
+                    self._awards[0] += 1
+                elif award.value < 0:
+                    self._awards[1] += 1
+                if first is None and action is not None and periods == 1:
+                    first = award.value
+            # The Agent answers every observation, the terminal one too, as in the runner.
+            self._learner.asked = None
+            d = agent.decide(key, ranges, angle_min, angle_inc, range_min, range_max, pose,
+                             goal)
+            asked = d.mode == MODEL and self._learner.asked is not None
+            if world.done or asked:
+                break
+            if d.action in TURNS:
+                self._turns += 1
+            result = world.step(d.linear, d.angular)
+            invalid |= result.invalid_command
+            collided |= result.collided
+            periods += 1
+            self._trail.append(world.pose[:2])
+        self._pending = None if world.done else d
+        x = self._learner.asked if asked else None
+        obs = self._observation(ranges, pose, goal, x)
+        reward = float(sum(awards))
+        info = self._info(pose, goal, d.mode if not asked else MODEL, asked, periods, dict(
+            value=reward, first=float(first) if first is not None else 0.0,
+            judged=first is not None, progress=float(progress), visible=bool(visible),
+            periods=len(awards)), invalid, collided)
+        if action is None:
+            return obs, info
+        terminated = world.outcome in ('goal', 'collision')
+        truncated = world.outcome == 'timeout'
+        return obs, reward, terminated, truncated, info
+
+    def _observation(self, ranges, pose, goal, x):
+        if self.options['observation'] == 'features':
+            if x is None:
+                angle_min, angle_inc, range_min, range_max = self._scan_meta
+                sectors = reduce_scan(ranges, angle_min, angle_inc, range_min, range_max)
+                x = make_features(sectors.distances, range_max, pose, goal,
+                                  self.agent_config.features)
+            return np.asarray(x, dtype=np.float64)
+        # REP 117: +inf (no return) reads range_max, -inf (too close) range_min.
+        lo, hi = self.observation_space.low, self.observation_space.high
+        r = np.where(ranges == np.inf, hi[0], np.where(ranges == -np.inf, lo[0], ranges))
+        r = np.nan_to_num(r, nan=hi[0])
+        distance, bearing = target_geometry(pose, goal)
+        obs = np.concatenate([r, [distance, bearing, pose[2]]])
+        return np.clip(obs, lo, hi)
+
+    def _info(self, pose, goal, mode, asked, periods, award, invalid, collided):
+        w = self.world
+        distance, bearing = target_geometry(pose, goal)
+        info = dict(pose=np.array(pose), goal=np.array(goal), outcome=w.outcome,
+                    episode=w.episode, steps=w.steps, mode=mode, model_zone=bool(asked),
+                    periods=periods, award=award, target_distance=distance,
+                    target_bearing=bearing, collided=bool(collided),
+                    invalid_command=bool(invalid))
+        if w.done:
+            info['episode_row'] = self._episode_row()
+        return info
+
+    def _episode_row(self):
+        """The per-episode figures of the run folder's episodes.csv (runlog.EpisodeRow names;
+        the learner's cluster counts are left to whoever knows the learner)."""
+        w = self.world
+        gx, gy = w.goal
+        straight = math.hypot(gx - self._start[0], gy - self._start[1])
+        length = w.path_length
+        return dict(episode=w.episode, outcome=w.outcome, success=w.outcome == 'goal',
+                    steps=w.steps, sim_time=w.episode_time, path_length=length,
+                    straight_line=straight,
+                    path_ratio=length / straight if straight > 0 else math.nan,
+                    collisions=w.collisions, turns=self._turns,
+                    turns_per_m=self._turns / length if length > 0 else math.nan,
+                    awards_pos=self._awards[0], awards_neg=self._awards[1],
+                    wall_time=time.perf_counter() - self._wall0)
+
+    # ------------------------------------------------------------------ rendering
+    def render(self):
+        """An RGB image (H x W x 3, uint8) of the world and this episode's path, drawn with
+        :func:`sim_node.plotting.draw_world`; None without ``render_mode='rgb_array'``."""
+        if self.render_mode != 'rgb_array':
+            return None
+        from matplotlib import patches
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        from sim_node.plotting import draw_world
+        fig = Figure(figsize=(4, 4), dpi=80)
+        canvas = FigureCanvasAgg(fig)
+        ax = fig.add_subplot(1, 1, 1)
+        draw_world(ax, self.spec_world)
+        if self.world is not None:
+            xy = np.asarray(self._trail, dtype=float).reshape(-1, 2)
+            ax.plot(xy[:, 0], xy[:, 1], color='tab:purple', linewidth=1.2, zorder=5)
+            x, y, yaw = self.world.pose
+            r = self.spec_world.robot_radius
+            ax.add_patch(patches.Circle((x, y), r, color='tab:purple', zorder=6))
+            ax.plot([x, x + 2.5 * r * math.cos(yaw)], [y, y + 2.5 * r * math.sin(yaw)],
+                    color='black', zorder=7)
+        ax.set_title('%s: episode %d' % (self.spec_world.name,
+                                         self.world.episode if self.world else -1))
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+    def close(self):
+        self.world = None
+        self._pending = None
+        self._ended = None
