@@ -22,6 +22,7 @@ periods follow. The reward is the sum of the critic's awards of those periods;
 ``info['award']`` holds its components and the award of the decision's own period (the one the
 project's learners learn from). See ``docs/gym.md`` for the spaces, the options and ``info``.
 """
+import copy
 import math
 import sys
 import time
@@ -53,7 +54,8 @@ ENV_OPTIONS = (
     Param('observation', 'features', 'features: the paper\'s 15-vector; scan: the raw scan '
           'plus distance and bearing to the target and the heading.', choices=OBSERVATIONS),
     Param('action', 'discrete', 'discrete: the paper\'s four actions; twist: (linear, angular) '
-          'applied for one control period.', choices=ACTIONS),
+          'in [-1, 1] as fractions of max_linear and max_angular, for one control period.',
+          choices=ACTIONS),
     Param('control', 'agent', 'agent: the Gymnasium agent decides every step; hybrid: rules '
           'and goal seeking act outside the model zone.', choices=CONTROLS),
 )
@@ -168,7 +170,10 @@ class UHLMNavEnv(gymnasium.Env):
             raise OptionError('%s: %s' % (ENV_ID, exc)) from None
         controller = {k: v[k] for k in AGENT_KEYS}
         controller.update(control_period=v['control_period'], max_angular=v['max_angular'])
-        cfg = agent_config(check_values(RUNTIME_PARAMS, controller))
+        try:
+            cfg = agent_config(check_values(RUNTIME_PARAMS, controller))
+        except ValueError as exc:
+            raise OptionError('%s: %s' % (ENV_ID, exc)) from None
         if v['control'] == 'agent':
             # The model zone everywhere: no obstacle is nearer than 0, no target farther than
             # the largest float, so choose_mode never picks the rule or goal-seeking zone.
@@ -196,9 +201,9 @@ class UHLMNavEnv(gymnasium.Env):
     def _action_space(self):
         if self.options['action'] == 'discrete':
             return spaces.Discrete(N_ACTIONS)
-        lin, ang = self.options['max_linear'], self.options['max_angular']
-        return spaces.Box(np.array([-lin, -ang], dtype=np.float32),
-                          np.array([lin, ang], dtype=np.float32), dtype=np.float32)
+        # Normalised (Gymnasium's advice for Box actions): (linear / max_linear,
+        # angular / max_angular), each in [-1, 1].
+        return spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
 
     def _observation_space(self):
         if self.options['observation'] == 'features':
@@ -249,6 +254,7 @@ class UHLMNavEnv(gymnasium.Env):
             # not used.
             self.action_space.contains(action)
             (obs, info), self._ended = self._ended, None
+            info = copy.deepcopy(info)
             reward = info['award']['value']
             return (obs, reward, self.world.outcome in ('goal', 'collision'),
                     self.world.outcome == 'timeout', info)
@@ -273,9 +279,10 @@ class UHLMNavEnv(gymnasium.Env):
             raise ValueError('%s: a twist action is (linear, angular), got %r'
                              % (ENV_ID, action))
         self.agent.turn.cancel()
-        lo, hi = self.action_space.low, self.action_space.high
-        # Non-finite values pass on: the World replaces the command by (0, 0) and says so.
-        return tuple(float(np.clip(x, lo[i], hi[i])) if math.isfinite(x) else float(x)
+        scale = (self.options['max_linear'], self.options['max_angular'])
+        # Clipped to [-1, 1]; a non-finite value passes on: the World replaces the command by
+        # (0, 0) and says so (info['invalid_command']).
+        return tuple(float(np.clip(x, -1.0, 1.0)) * scale[i] if math.isfinite(x) else float(x)
                      for i, x in enumerate(a))
 
     def _run(self, action):
