@@ -99,8 +99,8 @@ def main():
         print('  %-34s %8d %9.3f %10.0f' % ('headless runner, ' + learner, hn, hs, hn / hs))
         print('  %-34s %8d %9.3f %10.0f' % ('gym + adapter (hybrid), ' + learner, gn, gs,
                                             gn / gs))
-        print('  %-34s %+.1f%% (target <= +15%%)' % ('overhead of the gym loop', 100 * (gs / hs
-                                                                                   - 1)))
+        overhead = 100.0 * (gs / hs - 1.0)
+        print('  %-34s %+.1f%% (target <= +15%%)' % ('overhead of the gym loop', overhead))
     load0 = os.getloadavg()
     steps = args.vector_steps
     rates = {}
@@ -113,10 +113,9 @@ def main():
     print('random actions (control=agent), %d periods per figure, best of %d'
           % (4 * steps, args.repeats))
     print('  %-34s %10.0f periods/s' % ('one environment', rates['single']))
-    print('  %-34s %10.0f periods/s  x%.2f' % ('SyncVectorEnv of 4', rates['sync'],
-                                             rates['sync'] / rates['single']))
-    print('  %-34s %10.0f periods/s  x%.2f' % ('AsyncVectorEnv of 4', rates['async'],
-                                             rates['async'] / rates['single']))
+    for kind, label in (('sync', 'SyncVectorEnv of 4'), ('async', 'AsyncVectorEnv of 4')):
+        print('  %-34s %10.0f periods/s  x%.2f'
+              % (label, rates[kind], rates[kind] / rates['single']))
     print('  cores %d, load average (1 min) %.2f before, %.2f after'
           % (os.cpu_count(), load0[0], load1[0]))
 

@@ -7,16 +7,14 @@ import sys
 import textwrap
 import warnings
 
+import gymnasium as gym
+from gymnasium.utils.env_checker import check_env
 import numpy as np
 import pytest
 
-gym = pytest.importorskip('gymnasium')
-
-from gymnasium.utils.env_checker import check_env  # noqa: E402
-
-from uhlm_ros.experiments.headless import run_headless, RunConfig  # noqa: E402
-import uhlm_ros.gym  # noqa: E402,F401  (registers UHLMNav-v0)
-from uhlm_ros.gym import OptionError, OPTIONS  # noqa: E402
+from uhlm_ros.experiments.headless import run_headless, RunConfig
+import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
+from uhlm_ros.gym import OptionError, OPTIONS
 
 ROOT = os.path.join(os.path.dirname(__file__), '..')
 

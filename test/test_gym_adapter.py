@@ -1,13 +1,12 @@
 """The project's learners through the Gymnasium loop give the headless runner's episodes."""
 import math
 
+import gymnasium as gym
 import pytest
 
-gym = pytest.importorskip('gymnasium')
-
-from uhlm_ros.experiments.headless import run_headless, RunConfig  # noqa: E402
-import uhlm_ros.gym  # noqa: E402,F401
-from uhlm_ros.gym.adapter import build_learner, run_learner  # noqa: E402
+from uhlm_ros.experiments.headless import run_headless, RunConfig
+import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
+from uhlm_ros.gym.adapter import build_learner, run_learner
 
 KEYS = ('outcome', 'steps', 'path_length', 'straight_line', 'collisions', 'turns',
         'awards_pos', 'awards_neg', 'clusters_created', 'clusters_total')

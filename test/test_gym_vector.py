@@ -1,11 +1,10 @@
 """UHLMNav-v0 in Gymnasium's SyncVectorEnv and AsyncVectorEnv: the same numbers as single
 environments with the same seeds."""
+import gymnasium as gym
 import numpy as np
 import pytest
 
-gym = pytest.importorskip('gymnasium')
-
-import uhlm_ros.gym  # noqa: E402,F401  (registers UHLMNav-v0)
+import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
 
 SEEDS = [3, 4]
 ACTIONS = [[0, 1], [2, 0], [1, 3], [0, 0], [3, 2], [0, 1]]
