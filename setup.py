@@ -46,5 +46,6 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': ['%s = %s:main' % (name, mod) for name, mod in EXECUTABLES.items()],
+        'gymnasium.envs': ['uhlm_ros = uhlm_ros.gym:register_envs'],
     },
 )

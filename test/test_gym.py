@@ -321,3 +321,13 @@ def test_every_option_documented_with_its_default():
         assert row, 'docs/gym.md: option %s is not documented' % p.name
         default = '%.6g' % p.default if isinstance(p.default, float) else str(p.default)
         assert '`%s`' % default in row.group(0), 'default of %s is not %s' % (p.name, default)
+
+
+def test_gymnasium_entry_point_registers():
+    from importlib.metadata import entry_points
+    found = [ep for ep in entry_points(group='gymnasium.envs') if ep.name == 'uhlm_ros']
+    assert len(found) == 1 and found[0].value == 'uhlm_ros.gym:register_envs'
+    register = found[0].load()
+    gym.registry.pop('UHLMNav-v0')
+    register()
+    assert 'UHLMNav-v0' in gym.registry
