@@ -70,7 +70,8 @@ def _rows(recorder, episode):
 
 
 @pytest.mark.parametrize('kwargs', [{}, dict(control='hybrid'), dict(observation='scan'),
-                                    dict(action='twist', stop_on_collision=True)])
+                                    dict(action='twist', stop_on_collision=True),
+                                    dict(control='hybrid', action='twist', linear_speed=0.3)])
 def test_check_env_passes_without_warnings(kwargs):
     env = gym.make('UHLMNav-v0', render_mode='rgb_array', episode_timeout=20.0, **kwargs)
     with warnings.catch_warnings(record=True) as caught:
@@ -146,7 +147,7 @@ def test_reset_is_deterministic_by_seed_and_continues_the_runner_sequence():
                                     sim=dict(episode_timeout=1.0)))
     first = _rows(rec, 1)[0]
     assert tuple(info['pose']) == (first['x'], first['y'], first['yaw'])
-    assert info['episode'] == 1
+    assert info['episode_number'] == 1
 
 
 @pytest.mark.parametrize('kwargs,match', [
@@ -331,3 +332,11 @@ def test_gymnasium_entry_point_registers():
     gym.registry.pop('UHLMNav-v0')
     register()
     assert 'UHLMNav-v0' in gym.registry
+
+
+def test_info_leaves_the_episode_key_to_the_standard_wrappers():
+    env = gym.wrappers.RecordEpisodeStatistics(gym.make('UHLMNav-v0', episode_timeout=2.0))
+    env.reset(seed=0)
+    for _ in range(4):
+        _, _, _, truncated, info = env.step(0)
+    assert truncated and info['episode']['l'] == 4 and info['episode_number'] == 0

@@ -30,7 +30,7 @@ def test_vector_of_two_equals_two_single_environments(kind):
     try:
         obs, info = vec.reset(seed=SEEDS)
         assert obs.shape == (2, 15)
-        assert info['pose'].shape == (2, 3) and list(info['episode']) == [0, 0]
+        assert info['pose'].shape == (2, 3) and list(info['episode_number']) == [0, 0]
         seen, rewards = [obs], []
         for pair in ACTIONS:
             obs, reward, terminated, truncated, info = vec.step(np.array(pair))
@@ -57,6 +57,6 @@ def test_vector_autoreset_starts_the_next_episode():
         assert truncated.all() and list(info['outcome']) == ['timeout', 'timeout']
         vec.step(np.array([0, 0]))                     # next-step autoreset
         _, _, _, _, info = vec.step(np.array([0, 0]))
-        assert list(info['episode']) == [1, 1]
+        assert list(info['episode_number']) == [1, 1]
     finally:
         vec.close()

@@ -142,8 +142,10 @@ def _options(kwargs):
         if given:
             raise OptionError("%s: %s only appl%s with control='hybrid'" % (
                 ENV_ID, ', '.join(given), 'ies' if len(given) == 1 else 'y'))
-    if values['action'] == 'twist' and 'linear_speed' in kwargs:
-        raise OptionError("%s: linear_speed only applies with action='discrete'" % ENV_ID)
+    if values['action'] == 'twist' and values['control'] == 'agent' and \
+            'linear_speed' in kwargs:
+        raise OptionError("%s: linear_speed only applies with action='discrete' or "
+                          "control='hybrid' (its rules)" % ENV_ID)
     return values
 
 
@@ -368,7 +370,7 @@ class UHLMNavEnv(gymnasium.Env):
         w = self.world
         distance, bearing = target_geometry(pose, goal)
         info = dict(pose=np.array(pose), goal=np.array(goal), outcome=w.outcome,
-                    episode=w.episode, steps=w.steps, mode=mode, model_zone=bool(asked),
+                    episode_number=w.episode, steps=w.steps, mode=mode, model_zone=bool(asked),
                     periods=periods, award=award, target_distance=distance,
                     target_bearing=bearing, collided=bool(collided),
                     invalid_command=bool(invalid))
