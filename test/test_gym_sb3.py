@@ -54,8 +54,8 @@ def test_episode_log_writes_the_report_columns(tmp_path):
         reader = csv.DictReader(f)
         rows = list(reader)
     assert tuple(reader.fieldnames) == EPISODE_COLUMNS
-    assert [(r['phase'], r['episode']) for r in rows] == [('learn', '0'), ('learn', '1'),
-                                                           ('frozen', '0')]
+    expected = [('learn', '0'), ('learn', '1'), ('frozen', '0')]
+    assert [(r['phase'], r['episode']) for r in rows] == expected
     assert all(r['condition'] == 'sb3_dqn' and r['seed'] == '3' for r in rows)
     assert [int(r['steps']) for r in rows] == [e['steps'] for e in env.rows] == [10, 10, 10]
     assert rows[0]['outcome'] == 'timeout' and rows[0]['success'] == 'False'
