@@ -9,10 +9,11 @@
 
 Each figure is the best of ``--repeats`` runs, interleaved.
 
-    .venv/bin/python benchmarks/bench_gym.py [--world one_obstacle] [--episodes 5] [--repeats 3]
+    .venv/bin/python benchmarks/bench_gym.py [--world one_obstacle] [--episodes 10] [--repeats 5]
 """
 import argparse
 import os
+import statistics
 import time
 
 import gymnasium as gym
@@ -78,9 +79,9 @@ def best(fn, repeats):
 def main():
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--world', default='one_obstacle')
-    p.add_argument('--episodes', type=int, default=5)
+    p.add_argument('--episodes', type=int, default=10)
     p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--repeats', type=int, default=3)
+    p.add_argument('--repeats', type=int, default=5)
     p.add_argument('--vector-steps', type=int, default=1500,
                    help='steps of each vector (each steps 4 environments)')
     args = p.parse_args()
@@ -89,18 +90,22 @@ def main():
     print('  %-34s %8s %9s %10s' % ('', 'periods', 'seconds', 'periods/s'))
     for learner in ('rules', 'mlp_art_rl'):
         results = {}
-        for _ in range(args.repeats):        # interleaved, so load changes hit both
+        ratios = []
+        for _ in range(args.repeats):        # interleaved pairs, so load changes hit both
+            pair = {}
             for name, fn in (('headless', headless_cell), ('gym', gym_cell)):
-                n, s = fn(args.world, learner, args.episodes, args.seed)
+                n, s = pair[name] = fn(args.world, learner, args.episodes, args.seed)
                 if name not in results or s < results[name][1]:
                     results[name] = (n, s)
+            ratios.append(pair['gym'][1] / pair['headless'][1])
         (hn, hs), (gn, gs) = results['headless'], results['gym']
         assert hn == gn, 'the two runs differ: %d vs %d periods' % (hn, gn)
         print('  %-34s %8d %9.3f %10.0f' % ('headless runner, ' + learner, hn, hs, hn / hs))
         print('  %-34s %8d %9.3f %10.0f' % ('gym + adapter (hybrid), ' + learner, gn, gs,
                                             gn / gs))
-        overhead = 100.0 * (gs / hs - 1.0)
-        print('  %-34s %+.1f%% (target <= +15%%)' % ('overhead of the gym loop', overhead))
+        print('  %-34s best %+.1f%%, median of the pairs %+.1f%% (target <= +15%%)'
+              % ('overhead of the gym loop', 100.0 * (gs / hs - 1.0),
+                 100.0 * (statistics.median(ratios) - 1.0)))
     load0 = os.getloadavg()
     steps = args.vector_steps
     rates = {}

@@ -269,7 +269,8 @@ class UHLMNavEnv(gymnasium.Env):
     def _command(self, action):
         """(linear, angular) of the Gymnasium agent's action for the pending decision."""
         if self.options['action'] == 'discrete':
-            if not self.action_space.contains(action):
+            fast = type(action) is int and 0 <= action < N_ACTIONS   # the common case
+            if not (fast or self.action_space.contains(action)):
                 raise ValueError('%s: action must be an integer in [0, %d), got %r'
                                  % (ENV_ID, N_ACTIONS, action))
             action = int(action)
