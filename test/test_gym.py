@@ -81,21 +81,23 @@ def test_check_env_passes_without_warnings(kwargs):
     env.close()
 
 
-def test_agent_control_equals_headless_runner_step_for_step():
+@pytest.mark.parametrize('world,sim', [('one_obstacle', {}),
+                                       ('cluttered', dict(noise_std=0.05, n_beams=36))])
+def test_agent_control_equals_headless_runner_step_for_step(world, sim):
     """Every step: the model zone everywhere in the runner (no rule or goal-seeking zone), the
     same scripted actions; poses, awards and episode figures are equal, bit for bit."""
     actions = _actions()
-    config = RunConfig(world='one_obstacle', episodes=3, seed=7, sim=dict(episode_timeout=40.0),
+    config = RunConfig(world=world, episodes=3, seed=7, sim=dict(sim, episode_timeout=40.0),
                        controller=dict(obstacle_near=0.0, obstacle_far=0.0, target_far=1000.0))
     rec, _ = run_headless(config, learner=Scripted(actions))
-    env = gym.make('UHLMNav-v0', world='one_obstacle', episode_timeout=40.0)
+    env = gym.make('UHLMNav-v0', world=world, episode_timeout=40.0, **sim)
     played = _play(env, actions, 3, seed=7)
     for e, (poses, rewards, infos) in enumerate(played):
         rows = _rows(rec, e)
         assert all(r['mode'] in ('model', 'terminal') for r in rows)
         assert poses == [(r['x'], r['y'], r['yaw']) for r in rows]
         assert rewards == [float(r['award']) for r in rows[:-1]]
-        assert [i['award']['first'] for i in infos] == rewards
+        assert [i['award']['decision'] for i in infos] == rewards
         head = rec.episodes[e]
         row = infos[-1]['episode_row']
         for k in ('outcome', 'steps', 'path_length', 'collisions', 'turns', 'awards_pos',
@@ -125,7 +127,7 @@ def test_hybrid_control_equals_headless_runner_step_for_step():
             awards = [float(r['award']) for r in rows[a:b] if r['award'] != '']
             assert rewards[j] == sum(awards)
             assert infos[j]['periods'] == b - a
-            assert infos[j]['award']['first'] == float(rows[a]['award'])
+            assert infos[j]['award']['decision'] == float(rows[a]['award'])
         assert infos[-1]['episode_row']['turns'] == rec.episodes[e].turns
     assert {'model', 'goal_seek', 'rule'} <= modes
 
@@ -278,7 +280,7 @@ def test_a_turn_spanning_two_periods_is_one_step(tmp_path):
     assert info['periods'] == 2 and info['award']['periods'] == 2
     assert info['pose'][2] == pytest.approx(math.pi) or info['pose'][2] == pytest.approx(-math.pi)
     # In place: no measurable move; the target is visible (tiebreak): +1 for each period.
-    assert reward == 2.0 and info['award']['first'] == 1.0
+    assert reward == 2.0 and info['award']['decision'] == 1.0
 
 
 def test_render_rgb_array(tmp_path):

@@ -4,7 +4,7 @@ The adapter plays the learning half of :class:`~uhlm_ros.navigation.agent.Agent`
 Gymnasium side: in the model zone it asks the learner for its outputs, picks the action
 (argmax, or with ``epsilon`` a seeded random one: :func:`~uhlm_ros.navigation.actions.
 select_action`), and when the step returns it teaches the learner the award of that decision's
-own period (``info['award']['first']``), the same record and award the Agent pairs by stamp.
+own period (``info['award']['decision']``), the same record and award the Agent pairs by stamp.
 A learner without a model (``rules``) seeks the goal there, as the Agent does. At the terminal
 observation the learner is still asked when it lies in the model zone (a Q-learner completes
 its update from it), and its answer is dropped, as the headless runner does.
@@ -58,7 +58,7 @@ class LearnerAgent:
         if record is None or not award['judged']:
             return None
         x, y = record
-        step = self.learner.learn(x, int(award['first']), y)
+        step = self.learner.learn(x, int(award['decision']), y)
         if getattr(step, 'created', False):
             self.created += 1
         return step

@@ -342,7 +342,7 @@ class UHLMNavEnv(gymnasium.Env):
         obs = self._observation(ranges, pose, goal, x)
         reward = float(sum(awards))
         info = self._info(pose, goal, d.mode if not asked else MODEL, asked, periods, dict(
-            value=reward, first=float(first) if first is not None else 0.0,
+            value=reward, decision=float(first) if first is not None else 0.0,
             judged=first is not None, progress=float(progress), visible=bool(visible),
             periods=len(awards)), invalid, collided)
         if action is None:
