@@ -52,16 +52,30 @@ class LearnerAgent:
         return int(select_action(y, self.epsilon, self.rng))
 
     def learn(self, info):
-        """Teach the award of the last decision's own period (if it was judged)."""
+        """Teach the award of the last decision's own period (if it was judged), then hand the
+        awards of the periods after it (rules, goal seeking, a turn's later periods) to the
+        learner's ``award_only`` where it has one, in the Agent's order."""
         record, self._record = self._record, None
         award = info['award']
-        if record is None or not award['judged']:
-            return None
-        x, y = record
-        step = self.learner.learn(x, int(award['decision']), y)
-        if getattr(step, 'created', False):
-            self.created += 1
+        step = None
+        if award['judged']:
+            if record is not None:
+                x, y = record
+                step = self.learner.learn(x, int(award['decision']), y)
+                if getattr(step, 'created', False):
+                    self.created += 1
+            else:
+                self._award_only(award['decision'])
+        for value in award['rest']:
+            self._award_only(value)
         return step
+
+    def _award_only(self, value):
+        """An award of a step without a record (what Agent.apply_award does with it)."""
+        if self.learner.learns:
+            only = getattr(self.learner, 'award_only', None)
+            if only is not None:
+                only(int(value))
 
     def drop(self):
         """Forget the last decision (its award can never come)."""
@@ -90,6 +104,7 @@ def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
         obs, info = env.reset(seed=seed) if e == 0 else env.reset()
         agent.end_episode()          # the headless runner tells the learner at each start
         agent.created = 0
+        agent.learn(info)            # awards of rule periods before the first decision
         while info['outcome'] is None:    # (an episode can end inside reset)
             obs, _, _, _, info = env.step(agent.act(obs, info))
             agent.learn(info)

@@ -341,10 +341,13 @@ class UHLMNavEnv(gymnasium.Env):
         x = self._learner.asked if asked else None
         obs = self._observation(ranges, pose, goal, x)
         reward = float(sum(awards))
+        # rest: the awards of the periods after the decision's own (rule, goal-seeking and
+        # maneuver periods), in order; the Agent gives them to a learner's award_only.
+        rest = tuple(float(a) for a in (awards[1:] if first is not None else awards))
         info = self._info(pose, goal, d.mode if not asked else MODEL, asked, periods, dict(
             value=reward, decision=float(first) if first is not None else 0.0,
-            judged=first is not None, progress=float(progress), visible=bool(visible),
-            periods=len(awards)), invalid, collided)
+            judged=first is not None, rest=rest, progress=float(progress),
+            visible=bool(visible), periods=len(awards)), invalid, collided)
         if action is None:
             return obs, info
         terminated = world.outcome in ('goal', 'collision')
