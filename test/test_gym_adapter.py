@@ -45,3 +45,42 @@ def test_adapter_refuses_spaces_learners_cannot_read():
     env = gym.make('UHLMNav-v0', observation='scan')
     with pytest.raises(ValueError, match="observation='features'"):
         run_learner(env, build_learner('rules'), 1)
+
+
+class Recording:
+    """A learning learner that records what reaches it."""
+
+    name = 'recording'
+    learns = True
+    n_clusters = 0
+    vigilance = math.nan
+
+    def __init__(self):
+        self.learned, self.only, self.calls = [], [], []
+
+    def predict(self, x):
+        self.calls.append('predict')
+        return [1.0, 0.5, 0.2, 0.1]          # always keep
+
+    def learn(self, x, award, y=None):
+        self.calls.append('learn')
+        self.learned.append(award)
+
+    def award_only(self, award):
+        self.calls.append('only')
+        self.only.append(award)
+
+
+def test_every_judged_award_reaches_the_learner_once():
+    """In the hybrid, the decision's award goes to learn(), those of rule and goal-seeking
+    periods to award_only(): together they are every award the critic gave."""
+    env = gym.make('UHLMNav-v0', control='hybrid', episode_timeout=60.0)
+    learner = Recording()
+    rows, _ = run_learner(env, learner, 2, seed=1)
+    total = sum(r['awards_pos'] - r['awards_neg'] for r in rows)
+    assert sum(learner.learned) + sum(learner.only) == total
+    assert learner.learned and learner.only
+    n_awards = sum(r['awards_pos'] + r['awards_neg'] for r in rows)
+    nonzero = sum(1 for a in learner.learned + learner.only if a != 0)
+    assert nonzero == n_awards
+    assert learner.calls.count('learn') <= learner.calls.count('predict')
