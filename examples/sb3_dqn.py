@@ -8,7 +8,7 @@ no more learning, on new start poses: the sweep's "frozen" phase). Stable-Baseli
 are not dependencies of uhlm_ros: without them the script prints one line and exits 0.
 
     .venv/bin/python examples/sb3_dqn.py [--world one_obstacle] [--seed 0] [--timesteps 20000]
-        [--episodes 20] [--control hybrid|agent] [--out runs/sb3_dqn]
+        [--episodes 20] [--control hybrid|agent] [--set NAME=VALUE ...] [--out runs/sb3_dqn]
 """
 import argparse
 import csv
@@ -18,6 +18,7 @@ import sys
 import time
 
 import gymnasium as gym
+import yaml
 
 from uhlm_ros.experiments.aggregate import EPISODE_COLUMNS
 from uhlm_ros.experiments.sweep import REPEAT_SEED_OFFSET
@@ -72,20 +73,43 @@ def build_parser():
     p.add_argument('--control', choices=('hybrid', 'agent'), default='hybrid',
                    help='hybrid: DQN acts in the model zone, like MLP-ART-RL; agent: '
                         'everywhere')
+    p.add_argument('--set', dest='options', action='append', default=[], metavar='NAME=VALUE',
+                   help='an option of UHLMNav-v0 (docs/gym.md), e.g. visibility=off; repeatable')
+    p.add_argument('--condition', default=None,
+                   help='condition name in episodes.csv (default sb3_dqn, or sb3_dqn_agent with '
+                        '--control agent)')
     p.add_argument('--out', default=os.path.join('runs', 'sb3_dqn'))
     return p
 
 
+def env_options(pairs):
+    """{name: value} from NAME=VALUE strings (values read as YAML: 1.5, true, off ...)."""
+    options = {}
+    for pair in pairs:
+        name, sep, raw = pair.partition('=')
+        if not sep or not name:
+            raise SystemExit('sb3_dqn: --set needs NAME=VALUE, got %r' % pair)
+        options[name.strip()] = yaml.safe_load(raw) if raw.strip() not in ('off', 'on') \
+            else raw.strip()
+    return options
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
+    options = env_options(args.options)
     try:
         from stable_baselines3 import DQN
     except ImportError:
         print('sb3_dqn: stable_baselines3 is not installed (pip install stable-baselines3); '
               'nothing to do')
         return 0
-    condition = 'sb3_dqn' if args.control == 'hybrid' else 'sb3_dqn_agent'
-    env = EpisodeLog(gym.make('UHLMNav-v0', world=args.world, control=args.control))
+    condition = args.condition or ('sb3_dqn' if args.control == 'hybrid' else 'sb3_dqn_agent')
+    try:
+        env = EpisodeLog(gym.make('UHLMNav-v0', world=args.world, control=args.control,
+                                  **options))
+    except ValueError as exc:        # uhlm_ros.gym.OptionError: one line naming the option
+        print('sb3_dqn: %s' % exc, file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     model = DQN('MlpPolicy', env, seed=args.seed, verbose=0, learning_starts=1000,
                 exploration_fraction=0.3, target_update_interval=1000)

@@ -77,3 +77,11 @@ def test_short_dqn_training_where_sb3_is_installed(tmp_path):
         rows = list(csv.DictReader(f))
     assert [r['phase'] for r in rows].count('frozen') == 2
     assert rows[0]['phase'] == 'learn' and rows[0]['condition'] == 'sb3_dqn'
+
+
+def test_set_options_are_read_as_yaml_and_checked():
+    ex = _example()
+    assert ex.env_options(['visibility=off', 'episode_timeout=30', 'stop_on_collision=true']) \
+        == dict(visibility='off', episode_timeout=30, stop_on_collision=True)
+    with pytest.raises(SystemExit, match='NAME=VALUE'):
+        ex.env_options(['visibility'])
