@@ -109,16 +109,19 @@ def main():
     load0 = os.getloadavg()
     steps = args.vector_steps
     rates = {}
-    for kind, n_envs, n_steps in (('single', 1, 4 * steps), ('sync', 4, steps),
-                                  ('async', 4, steps)):
+    for label, kind, n_envs, n_steps in (('single', 'single', 1, 4 * steps),
+                                         ('sync', 'sync', 4, steps),
+                                         ('async', 'async', 4, steps),
+                                         ('async2', 'async', 2, 2 * steps)):
         n, s = best(lambda: vector_run(args.world, n_envs, kind, n_steps, args.seed),
                     args.repeats)
-        rates[kind] = n / s
+        rates[label] = n / s
     load1 = os.getloadavg()
     print('random actions (control=agent), %d periods per figure, best of %d'
           % (4 * steps, args.repeats))
     print('  %-34s %10.0f periods/s' % ('one environment', rates['single']))
-    for kind, label in (('sync', 'SyncVectorEnv of 4'), ('async', 'AsyncVectorEnv of 4')):
+    for kind, label in (('sync', 'SyncVectorEnv of 4'), ('async', 'AsyncVectorEnv of 4'),
+                        ('async2', 'AsyncVectorEnv of 2 (one per core)')):
         print('  %-34s %10.0f periods/s  x%.2f'
               % (label, rates[kind], rates[kind] / rates['single']))
     print('  cores %d, load average (1 min) %.2f before, %.2f after'
