@@ -70,8 +70,7 @@ def _rows(recorder, episode):
 
 
 @pytest.mark.parametrize('kwargs', [{}, dict(control='hybrid'), dict(observation='scan'),
-                                    dict(action='twist', stop_on_collision=True),
-                                    dict(control='hybrid', action='twist', linear_speed=0.3)])
+                                    dict(action='twist', stop_on_collision=True)])
 def test_check_env_passes_without_warnings(kwargs):
     env = gym.make('UHLMNav-v0', render_mode='rgb_array', episode_timeout=20.0, **kwargs)
     with warnings.catch_warnings(record=True) as caught:
@@ -165,6 +164,7 @@ def test_reset_is_deterministic_by_seed_and_continues_the_runner_sequence():
     (dict(obstacle_near=0.5), "obstacle_near only applies with control='hybrid'"),
     (dict(control='hybrid', obstacle_near=2.0), 'obstacle_far must be >= obstacle_near'),
     (dict(action='twist', linear_speed=0.3), "linear_speed only applies with action"),
+    (dict(action='twist', control='hybrid'), "action='twist' needs control='agent'"),
     (dict(render_mode='ansi'), 'render_mode'),
 ])
 def test_bad_option_is_one_clear_error_at_make(kwargs, match):

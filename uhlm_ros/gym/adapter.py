@@ -4,7 +4,9 @@ The adapter plays the learning half of :class:`~uhlm_ros.navigation.agent.Agent`
 Gymnasium side: in the model zone it asks the learner for its outputs, picks the action
 (argmax, or with ``epsilon`` a seeded random one: :func:`~uhlm_ros.navigation.actions.
 select_action`), and when the step returns it teaches the learner the award of that decision's
-own period (``info['award']['decision']``), the same record and award the Agent pairs by stamp.
+own period (``info['award']['decision']``) when the action was carried out
+(``info['accepted']``; a rule base may refuse a learner's choice), the same record and award the
+Agent pairs by stamp.
 A learner without a model (``rules``) seeks the goal there, as the Agent does. At the terminal
 observation the learner is still asked when it lies in the model zone (a Q-learner completes
 its update from it), and its answer is dropped, as the headless runner does.
@@ -59,7 +61,7 @@ class LearnerAgent:
         award = info['award']
         step = None
         if award['judged']:
-            if record is not None:
+            if record is not None and info['accepted']:
                 x, y = record
                 step = self.learner.learn(x, int(award['decision']), y)
                 if getattr(step, 'created', False):

@@ -89,25 +89,44 @@ class OptionError(ValueError):
 
 
 class _External:
-    """The Agent's learner while the environment runs: it records the features the Agent would
-    have fed its learner and answers with neutral outputs; the environment then replaces the
-    placeholder action with the Gymnasium agent's (it learns nothing, so the Agent keeps no
-    record)."""
+    """The Agent's learner while the environment runs: it records the features the Agent feeds
+    its learner and answers with the Gymnasium agent's action as one-hot outputs (neutral
+    outputs while the environment only probes whether the Agent asks). It learns nothing, so
+    the Agent keeps no record."""
 
     name = 'gym'
     learns = False
     n_clusters = 0
     vigilance = math.nan
+    vigilance_ = math.nan
 
     def __init__(self):
         self.asked = None
+        self.answer = None
 
     def predict(self, x):
         self.asked = x
-        return np.zeros(N_ACTIONS)    # argmax: KEEP; no random draw (epsilon is 0)
+        if self.answer is None:
+            return np.zeros(N_ACTIONS)    # argmax: KEEP; no random draw (epsilon is 0)
+        y = np.zeros(N_ACTIONS)
+        y[self.answer] = 1.0
+        return y
 
     def learn(self, x, award, y=None):
         return None
+
+
+def _state_of(agent):
+    """The Agent's per-step state: the flat attributes of its turn executor and (where the
+    rule base has one) its boundary follower. The probe restores it."""
+    parts = [agent.turn, getattr(agent, 'follower', None)]
+    return [(obj, dict(vars(obj))) for obj in parts if obj is not None]
+
+
+def _restore(state):
+    for obj, attrs in state:
+        vars(obj).clear()
+        vars(obj).update(attrs)
 
 
 def _options(kwargs):
@@ -142,10 +161,14 @@ def _options(kwargs):
         if given:
             raise OptionError("%s: %s only appl%s with control='hybrid'" % (
                 ENV_ID, ', '.join(given), 'ies' if len(given) == 1 else 'y'))
-    if values['action'] == 'twist' and values['control'] == 'agent' and \
-            'linear_speed' in kwargs:
-        raise OptionError("%s: linear_speed only applies with action='discrete' or "
-                          "control='hybrid' (its rules)" % ENV_ID)
+    if values['action'] == 'twist':
+        if values['control'] == 'hybrid':
+            # The rule base keeps state about the actions carried out (issue 8's boundary
+            # follower): a free twist in its model zone has no meaning there.
+            raise OptionError("%s: action='twist' needs control='agent' (the hybrid's rules "
+                              "work with the four actions)" % ENV_ID)
+        if 'linear_speed' in kwargs:
+            raise OptionError("%s: linear_speed only applies with action='discrete'" % ENV_ID)
     return values
 
 
@@ -266,17 +289,27 @@ class UHLMNavEnv(gymnasium.Env):
         return self._run(action)
 
     # ------------------------------------------------------------------ the loop
-    def _command(self, action):
-        """(linear, angular) of the Gymnasium agent's action for the pending decision."""
-        if self.options['action'] == 'discrete':
-            fast = type(action) is int and 0 <= action < N_ACTIONS   # the common case
-            if not (fast or self.action_space.contains(action)):
-                raise ValueError('%s: action must be an integer in [0, %d), got %r'
-                                 % (ENV_ID, N_ACTIONS, action))
-            action = int(action)
-            if action in TURNS:
-                self._turns += 1
-            return self.agent.turn.start(action)   # the Agent's own Twist mapping
+    def _decide_with(self, action):
+        """The Agent's decision for the pending observation, now with the Gymnasium agent's
+        discrete action as its learner's answer: the Agent maps it to a Twist through its
+        TurnExecutor, or (a rule base may refuse a learner's choice) carries out its own."""
+        if not (type(action) is int and 0 <= action < N_ACTIONS) and \
+                not self.action_space.contains(action):
+            raise ValueError('%s: action must be an integer in [0, %d), got %r'
+                             % (ENV_ID, N_ACTIONS, action))
+        learner = self._learner
+        learner.answer, learner.asked = int(action), None
+        try:
+            d = self.agent.decide(*self._pending)
+        finally:
+            learner.answer = None
+        if learner.asked is None:       # the probe said it would ask: a broken promise
+            raise RuntimeError('%s: the Agent did not ask for the action it was asked for'
+                               % ENV_ID)
+        return d
+
+    def _twist(self, action):
+        """(linear, angular) of a normalised twist action."""
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (2,):
             raise ValueError('%s: a twist action is (linear, angular), got %r'
@@ -299,8 +332,17 @@ class UHLMNavEnv(gymnasium.Env):
         periods = 0
         invalid = False
         collided = False
+        accepted = False
         if action is not None:
-            linear, angular = self._command(action)
+            if self.options['action'] == 'discrete':
+                d = self._decide_with(action)
+                accepted = d.mode == MODEL
+                if d.action in TURNS:
+                    self._turns += 1
+                linear, angular = d.linear, d.angular
+            else:
+                linear, angular = self._twist(action)
+                accepted = True
             result = world.step(linear, angular)
             invalid, collided = result.invalid_command, result.collided
             periods = 1
@@ -323,12 +365,19 @@ class UHLMNavEnv(gymnasium.Env):
                     self._awards[1] += 1
                 if first is None and action is not None and periods == 1:
                     first = award.value
-            # The Agent answers every observation, the terminal one too, as in the runner.
-            self._learner.asked = None
-            d = agent.decide(key, ranges, angle_min, angle_inc, range_min, range_max, pose,
-                             goal)
-            asked = d.mode == MODEL and self._learner.asked is not None
-            if world.done or asked:
+            # The Agent answers every observation, the terminal one too, as in the runner. A
+            # probe: if it asks its learner, the Gymnasium agent must answer, so what the probe
+            # changed is undone and the Agent decides again in the next step().
+            learner = self._learner
+            learner.asked = None
+            state = _state_of(agent)
+            obs_args = (key, ranges, angle_min, angle_inc, range_min, range_max, pose, goal)
+            d = agent.decide(*obs_args)
+            asked = learner.asked is not None
+            if world.done:
+                break
+            if asked:
+                _restore(state)
                 break
             if d.action in TURNS:
                 self._turns += 1
@@ -337,14 +386,14 @@ class UHLMNavEnv(gymnasium.Env):
             collided |= result.collided
             periods += 1
             self._trail.append(world.pose[:2])
-        self._pending = None if world.done else d
+        self._pending = None if world.done else obs_args
         x = self._learner.asked if asked else None
         obs = self._observation(ranges, pose, goal, x)
         reward = float(sum(awards))
         # rest: the awards of the periods after the decision's own (rule, goal-seeking and
         # maneuver periods), in order; the Agent gives them to a learner's award_only.
         rest = tuple(float(a) for a in (awards[1:] if first is not None else awards))
-        info = self._info(pose, goal, d.mode if not asked else MODEL, asked, periods, dict(
+        info = self._info(pose, goal, accepted, asked, periods, dict(
             value=reward, decision=float(first) if first is not None else 0.0,
             judged=first is not None, rest=rest, progress=float(progress),
             visible=bool(visible), periods=len(awards)), invalid, collided)
@@ -370,11 +419,12 @@ class UHLMNavEnv(gymnasium.Env):
         obs = np.concatenate([r, [distance, bearing, pose[2]]])
         return np.clip(obs, lo, hi)
 
-    def _info(self, pose, goal, mode, asked, periods, award, invalid, collided):
+    def _info(self, pose, goal, accepted, asked, periods, award, invalid, collided):
         w = self.world
         distance, bearing = target_geometry(pose, goal)
         info = dict(pose=np.array(pose), goal=np.array(goal), outcome=w.outcome,
-                    episode_number=w.episode, steps=w.steps, mode=mode, model_zone=bool(asked),
+                    episode_number=w.episode, steps=w.steps, accepted=bool(accepted),
+                    model_zone=bool(asked),
                     periods=periods, award=award, target_distance=distance,
                     target_bearing=bearing, collided=bool(collided),
                     invalid_command=bool(invalid))
