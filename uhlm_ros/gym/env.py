@@ -73,13 +73,17 @@ SIM_OPTIONS = (
           max=1e9),
     Param('stop_on_collision', False, 'A collision ends (terminates) the episode.'),
 )
-# Controller parameters that shape the Agent (the rest, learner and timing of a node, do not
-# apply). control_period and max_angular are shared with the sim, as in the headless runner.
-AGENT_KEYS = ('target_distance_scale', 'target_direction', 'obstacle_near', 'obstacle_far',
-              'target_far', 'heading_tolerance', 'back_bearing', 'linear_speed')
-HYBRID_ONLY = ('obstacle_near', 'obstacle_far', 'target_far', 'heading_tolerance',
-               'back_bearing')
-AGENT_OPTIONS = tuple(p for p in RUNTIME_PARAMS if p.name in AGENT_KEYS)
+# Controller parameters that shape the Agent: all but the node's own (the learner, its file,
+# timeouts) and exploration (the Gymnasium agent's business). control_period and max_angular
+# are the sim's options too and set both, as in the headless runner.
+NODE_ONLY = ('learner', 'seed', 'model_file', 'save_period', 'award_timeout', 'input_timeout',
+             'epsilon', 'control_period', 'max_angular')
+AGENT_OPTIONS = tuple(p for p in RUNTIME_PARAMS if p.name not in NODE_ONLY)
+AGENT_KEYS = tuple(p.name for p in AGENT_OPTIONS)
+# What the Agent needs in both controls: the features and the speed of the four actions; the
+# rest (zones, rules) exists only in the hybrid.
+HYBRID_ONLY = tuple(k for k in AGENT_KEYS
+                    if k not in ('target_distance_scale', 'target_direction', 'linear_speed'))
 OPTIONS = ENV_OPTIONS + SIM_OPTIONS + AGENT_OPTIONS + CRITIC_PARAMS
 TURNS = (1, 2, 3)   # the turning actions (runlog's TURN_ACTIONS)
 
