@@ -22,6 +22,12 @@ from uhlm_ros.navigation.actions import select_action
 from uhlm_ros.navigation.policy import goal_seek_action
 
 
+def _award(value):
+    """An award as the Agent hands it on: the paper's -1/0/+1 as integers."""
+    value = float(value)
+    return int(value) if value.is_integer() else value
+
+
 def build_learner(name, seed=0, **controller):
     """The learner ``name`` as the headless runner (and so the controller node) builds it, with
     controller parameter overrides. The one place the adapter depends on how learners are made.
@@ -63,7 +69,7 @@ class LearnerAgent:
         if award['judged']:
             if record is not None and info['accepted']:
                 x, y = record
-                step = self.learner.learn(x, int(award['decision']), y)
+                step = self.learner.learn(x, _award(award['decision']), y)
                 if getattr(step, 'created', False):
                     self.created += 1
             else:
@@ -77,7 +83,7 @@ class LearnerAgent:
         if self.learner.learns:
             only = getattr(self.learner, 'award_only', None)
             if only is not None:
-                only(int(value))
+                only(_award(value))
 
     def drop(self):
         """Forget the last decision (its award can never come)."""
