@@ -29,8 +29,10 @@ class Scripted:
 
     def __init__(self, actions):
         self.actions = iter(actions)
+        self.asked = []
 
     def predict(self, x):
+        self.asked.append(np.array(x))
         y = np.zeros(4)
         y[next(self.actions)] = 1.0
         return y
@@ -43,16 +45,19 @@ def _actions(n=5000, seed=11):
     return [int(a) for a in np.random.default_rng(seed).integers(0, 4, size=n)]
 
 
-def _play(env, actions, episodes, seed):
+def _play(env, actions, episodes, seed, asked=None):
     """Drive the environment with ``actions`` like the headless runner drives Scripted: poses
-    of every returned observation, rewards and infos per episode."""
+    of every returned observation, rewards and infos (the reset's first) per episode; the
+    observations at which the agent was asked go to ``asked``."""
     it = iter(actions)
+    asked = [] if asked is None else asked
     out = []
     for e in range(episodes):
         obs, info = env.reset(seed=seed) if e == 0 else env.reset()
-        poses, rewards, infos = [tuple(info['pose'])], [], []
-        done = False
+        poses, rewards, infos = [tuple(info['pose'])], [], [info]
+        done = info['outcome'] is not None
         while not done:
+            asked.append(obs)
             obs, reward, terminated, truncated, info = env.step(next(it))
             assert obs in env.observation_space
             poses.append(tuple(info['pose']))
@@ -60,6 +65,7 @@ def _play(env, actions, episodes, seed):
             infos.append(info)
             done = terminated or truncated
         if info['model_zone']:
+            asked.append(obs)
             next(it)     # the runner asks its learner at the terminal observation too
         out.append((poses, rewards, infos))
     return out
@@ -96,7 +102,7 @@ def test_agent_control_equals_headless_runner_step_for_step(world, sim):
         assert all(r['mode'] in ('model', 'terminal') for r in rows)
         assert poses == [(r['x'], r['y'], r['yaw']) for r in rows]
         assert rewards == [float(r['award']) for r in rows[:-1]]
-        assert [i['award']['decision'] for i in infos] == rewards
+        assert [i['award']['decision'] for i in infos[1:]] == rewards
         head = rec.episodes[e]
         row = infos[-1]['episode_row']
         for k in ('outcome', 'steps', 'path_length', 'collisions', 'turns', 'awards_pos',
@@ -107,26 +113,32 @@ def test_agent_control_equals_headless_runner_step_for_step(world, sim):
 
 def test_hybrid_control_equals_headless_runner_step_for_step():
     """The paper's hybrid: rules and goal seeking act inside step(); the Gymnasium agent is
-    asked exactly where the runner asks its learner, and a step's reward is the sum of the
-    awards of the periods it spans."""
+    asked exactly where the runner asks its learner (the same 15-vectors, bit for bit), and a
+    step's reward is the sum of the runner's awards of the periods it spans."""
     actions = _actions(seed=3)
     config = RunConfig(world='one_obstacle', episodes=3, seed=2, sim=dict(episode_timeout=60.0))
-    rec, _ = run_headless(config, learner=Scripted(actions))
+    scripted = Scripted(actions)
+    rec, _ = run_headless(config, learner=scripted)
     env = gym.make('UHLMNav-v0', control='hybrid', world='one_obstacle', episode_timeout=60.0)
-    played = _play(env, actions, 3, seed=2)
+    asked = []
+    played = _play(env, actions, 3, seed=2, asked=asked)
+    assert len(asked) == len(scripted.asked) > 30
+    assert all(np.array_equal(a, b) for a, b in zip(asked, scripted.asked))
     modes = set()
     for e, (poses, rewards, infos) in enumerate(played):
         rows = _rows(rec, e)
+        assert [r['step'] for r in rows] == list(range(len(rows)))
         modes.update(r['mode'] for r in rows)
-        model = [i for i, r in enumerate(rows) if r['mode'] == 'model']
-        assert poses == [(rows[i]['x'], rows[i]['y'], rows[i]['yaw'])
-                         for i in model + [len(rows) - 1]]
-        bounds = model + [len(rows) - 1]
-        for j, (a, b) in enumerate(zip(bounds[:-1], bounds[1:])):
+        # An observation after s control periods is the runner's row s.
+        at = [i['steps'] for i in infos]
+        assert poses == [(rows[s]['x'], rows[s]['y'], rows[s]['yaw']) for s in at]
+        for j, (a, b) in enumerate(zip(at[:-1], at[1:])):
+            info = infos[j + 1]
             awards = [float(r['award']) for r in rows[a:b] if r['award'] != '']
             assert rewards[j] == sum(awards)
-            assert infos[j]['periods'] == b - a
-            assert infos[j]['award']['decision'] == float(rows[a]['award'])
+            assert info['periods'] == b - a
+            assert info['award']['decision'] == float(rows[a]['award'])
+            assert info['accepted'] == (rows[a]['mode'] == 'model')
         assert infos[-1]['episode_row']['turns'] == rec.episodes[e].turns
     assert {'model', 'goal_seek', 'rule'} <= modes
 
