@@ -26,6 +26,7 @@ class Scripted:
     learns = False
     n_clusters = 0
     vigilance = math.nan
+    vigilance_ = math.nan        # the learner registry's name (issue 9)
 
     def __init__(self, actions):
         self.actions = iter(actions)

@@ -54,6 +54,7 @@ class Recording:
     learns = True
     n_clusters = 0
     vigilance = math.nan
+    vigilance_ = math.nan        # the learner registry's name (issue 9)
 
     def __init__(self):
         self.learned, self.only, self.calls = [], [], []
