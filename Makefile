@@ -7,9 +7,9 @@ PY      := $(VENV)/bin/python
 PIP     := $(PY) -m pip --disable-pip-version-check
 DEPS    := $(VENV)/.deps-installed
 PKG     := $(VENV)/.pkg-installed
-SOURCES := $(shell find uhlm_ros sim_node scripts msg_docs resource -type f \
-             \( -name '*.py' -o -name '*.yaml' -o -name '*.md' -o -path 'scripts/*' -o -path 'resource/*' \) \
-             -not -path '*/__pycache__/*' 2>/dev/null) setup.py setup.cfg package.xml
+SOURCES := $(shell find uhlm_ros sim_node msg_docs resource -type f \
+             \( -name '*.py' -o -name '*.yaml' -o -name '*.md' -o -path 'resource/*' \) \
+             -not -path '*/__pycache__/*' 2>/dev/null) setup.py setup.cfg package.xml LICENSE
 RUN_ARGS ?=
 TEST_ARGS ?=
 EXP_ARGS ?=
@@ -34,6 +34,12 @@ bench: $(PKG)
 	$(PY) benchmarks/bench_graph.py
 
 install: $(PKG)
+
+# colcon build (plain and --symlink-install), `ros2 run` checks and colcon test in scratch
+# workspaces (.ci/colcon). Uninstalls the pip copy first; the next make target reinstalls it.
+.PHONY: colcon
+colcon: $(DEPS)
+	bash .ci/colcon
 
 $(DEPS): requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
