@@ -2,10 +2,13 @@
 
 1. The same cells (world, seed, episodes, learner) run by the headless runner and through the
    Gymnasium loop (``control='hybrid'``, the learner adapter): the two produce the same
-   episodes, so the ratio of their times is the environment's overhead (target <= 15%).
-2. One environment, a SyncVectorEnv of 4 and an AsyncVectorEnv of 4 stepped with seeded random
-   actions (``control='agent'``): the vector speed-up, with the load average beside it (the
-   machine is shared).
+   episodes, so the ratio of their times is the environment's overhead (target <= 15%). Both
+   run in this one process, so they are timed in CPU seconds of the process
+   (``time.process_time``), which time slices lost to the other users of the machine do not
+   inflate.
+2. One environment, a SyncVectorEnv of 4 and an AsyncVectorEnv of 4 (and of 2) stepped with
+   seeded random actions (``control='agent'``): the vector speed-up in wall time (it is about
+   using several processes), with the load average beside it (the machine is shared).
 
 Each figure is the best of ``--repeats`` runs, interleaved.
 
@@ -25,16 +28,16 @@ from uhlm_ros.gym.adapter import build_learner, run_learner
 
 
 def headless_cell(world, learner, episodes, seed):
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     rec, _ = run_headless(RunConfig(world=world, episodes=episodes, seed=seed, learner=learner))
-    return sum(e.steps for e in rec.episodes), time.perf_counter() - t0
+    return sum(e.steps for e in rec.episodes), time.process_time() - t0
 
 
 def gym_cell(world, learner, episodes, seed):
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     env = gym.make('UHLMNav-v0', world=world, control='hybrid')
     rows, _ = run_learner(env, build_learner(learner, seed=seed), episodes, seed=seed)
-    return sum(r['steps'] for r in rows), time.perf_counter() - t0
+    return sum(r['steps'] for r in rows), time.process_time() - t0
 
 
 def vector_run(world, n_envs, kind, steps, seed):
@@ -87,7 +90,7 @@ def main():
     args = p.parse_args()
     print('UHLMNav-v0 against the headless runner: %s, %d episodes, seed %d, best of %d'
           % (args.world, args.episodes, args.seed, args.repeats))
-    print('  %-34s %8s %9s %10s' % ('', 'periods', 'seconds', 'periods/s'))
+    print('  %-34s %8s %9s %10s' % ('', 'periods', 'CPU s', 'periods/s'))
     for learner in ('rules', 'mlp_art_rl'):
         results = {}
         ratios = []

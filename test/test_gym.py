@@ -355,3 +355,28 @@ def test_info_leaves_the_episode_key_to_the_standard_wrappers():
     for _ in range(4):
         _, _, _, truncated, info = env.step(0)
     assert truncated and info['episode']['l'] == 4 and info['episode_number'] == 0
+
+
+@pytest.mark.parametrize('control', ['agent', 'hybrid'])
+def test_the_probe_guess_changes_nothing(control):
+    """step() keeps the probe's decision when the probe guessed the action, else the Agent
+    decides anew: both paths give the same episode."""
+    runs = []
+    for speculate in (True, False):
+        env = gym.make('UHLMNav-v0', control=control, max_angular=math.pi,
+                       episode_timeout=40.0)
+        env.unwrapped._speculate = speculate
+        rng = np.random.default_rng(5)
+        trace = []
+        for e in range(3):
+            obs, info = env.reset(seed=9) if e == 0 else env.reset()
+            trace.append(obs)
+            done = False
+            while not done:
+                a = int(rng.choice(4, p=[0.55, 0.2, 0.15, 0.1]))   # repeats often: many hits
+                obs, reward, terminated, truncated, info = env.step(a)
+                trace += [obs, reward, info['periods'], info['accepted']]
+                done = terminated or truncated
+        runs.append(trace)
+    assert len(runs[0]) == len(runs[1]) > 200
+    assert all(np.array_equal(a, b) for a, b in zip(*runs))

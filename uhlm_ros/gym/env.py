@@ -222,7 +222,10 @@ class UHLMNavEnv(gymnasium.Env):
         self._learner = _External()
         self.agent = None
         self.critic = None
-        self._pending = None          # the Decision waiting for the Gymnasium agent's action
+        self._pending = None          # the observation waiting for the Gymnasium agent
+        self._probe = None            # (guessed action, the Agent's decision, its state after)
+        self._guess = 0               # the last discrete action
+        self._speculate = self.options['action'] == 'discrete'
         self._ended = None            # (obs, info) of an episode that ended inside reset()
         self._trail = []
 
@@ -251,6 +254,7 @@ class UHLMNavEnv(gymnasium.Env):
         current World (the headless runner's next episode)."""
         super().reset(seed=seed)
         self._ended = None
+        self._guess = 0
         if options:
             raise OptionError('%s: reset takes no options, got %r' % (ENV_ID, options))
         if seed is not None or self.world is None:
@@ -301,8 +305,15 @@ class UHLMNavEnv(gymnasium.Env):
                 not self.action_space.contains(action):
             raise ValueError('%s: action must be an integer in [0, %d), got %r'
                              % (ENV_ID, N_ACTIONS, action))
+        action = int(action)
+        guess, probed, after = self._probe
+        if action == guess:
+            # The probe already answered with this very action: its decision stands (the
+            # Agent is deterministic given its state, the observation and the answer).
+            _restore(after)
+            return probed
         learner = self._learner
-        learner.answer, learner.asked = int(action), None
+        learner.answer, learner.asked = action, None
         try:
             d = self.agent.decide(*self._pending)
         finally:
@@ -340,6 +351,7 @@ class UHLMNavEnv(gymnasium.Env):
         if action is not None:
             if self.options['action'] == 'discrete':
                 d = self._decide_with(action)
+                self._guess = int(action)
                 accepted = d.mode == MODEL
                 if d.action in TURNS:
                     self._turns += 1
@@ -372,15 +384,23 @@ class UHLMNavEnv(gymnasium.Env):
             # The Agent answers every observation, the terminal one too, as in the runner. A
             # probe: if it asks its learner, the Gymnasium agent must answer, so what the probe
             # changed is undone and the Agent decides again in the next step().
+            # The probe answers with a guess, the last action (policies often repeat one); if
+            # the guess is the action, step() keeps the probe's decision, else it decides anew.
             learner = self._learner
             learner.asked = None
+            learner.answer = self._guess if self._speculate else None
             state = _state_of(agent)
             obs_args = (key, ranges, angle_min, angle_inc, range_min, range_max, pose, goal)
-            d = agent.decide(*obs_args)
+            try:
+                d = agent.decide(*obs_args)
+            finally:
+                learner.answer = None
             asked = learner.asked is not None
             if world.done:
                 break
             if asked:
+                guess = self._guess if self._speculate else None
+                self._probe = (guess, d, _state_of(agent))
                 _restore(state)
                 break
             if d.action in TURNS:
