@@ -49,11 +49,14 @@ class LearnerAgent:
         self._record = None
         self.created = 0
 
-    def act(self, obs, info):
-        """The action for a model-zone observation (the Agent's choice for its learner)."""
+    def act(self, obs, info, env=None):
+        """The action for a model-zone observation (the Agent's choice for its learner). A
+        learner without outputs abstains (``env.abstain()``): the Agent's own rule acts."""
         y = self.learner.predict(obs)
         if y is None:
             self._record = None
+            if env is not None:
+                env.abstain()
             return int(goal_seek_action(info['target_bearing'], self.policy))
         y = np.asarray(y, dtype=float)
         self._record = (obs, y) if self.learner.learns else None
@@ -114,7 +117,7 @@ def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
         agent.created = 0
         agent.learn(info)            # awards of rule periods before the first decision
         while info['outcome'] is None:    # (an episode can end inside reset)
-            obs, _, _, _, info = env.step(agent.act(obs, info))
+            obs, _, _, _, info = env.step(agent.act(obs, info, base))
             agent.learn(info)
         if info['model_zone']:
             agent.act(obs, info)             # asked at the terminal observation; dropped

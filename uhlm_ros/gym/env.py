@@ -92,6 +92,9 @@ class OptionError(ValueError):
     """An option of ``UHLMNav-v0`` that cannot be used (raised at ``gymnasium.make``)."""
 
 
+ABSTAIN = object()   # the learner's answer "no outputs" (a learner without a model)
+
+
 class _External:
     """The Agent's learner while the environment runs: it records the features the Agent feeds
     its learner and answers with the Gymnasium agent's action as one-hot outputs (neutral
@@ -110,6 +113,8 @@ class _External:
 
     def predict(self, x):
         self.asked = x
+        if self.answer is ABSTAIN:
+            return None                   # as a learner without a model
         if self.answer is None:
             return np.zeros(N_ACTIONS)    # argmax: KEEP; no random draw (epsilon is 0)
         y = np.zeros(N_ACTIONS)
@@ -226,6 +231,7 @@ class UHLMNavEnv(gymnasium.Env):
         self._probe = None            # (guessed action, the Agent's decision, its state after)
         self._guess = 0               # the last discrete action
         self._speculate = self.options['action'] == 'discrete'
+        self._abstain = False
         self._ended = None            # (obs, info) of an episode that ended inside reset()
         self._trail = []
 
@@ -255,6 +261,7 @@ class UHLMNavEnv(gymnasium.Env):
         super().reset(seed=seed)
         self._ended = None
         self._guess = 0
+        self._abstain = False
         if options:
             raise OptionError('%s: reset takes no options, got %r' % (ENV_ID, options))
         if seed is not None or self.world is None:
@@ -307,6 +314,8 @@ class UHLMNavEnv(gymnasium.Env):
                              % (ENV_ID, N_ACTIONS, action))
         action = int(action)
         guess, probed, after = self._probe
+        if self._abstain:
+            self._abstain, action, guess = False, ABSTAIN, None
         if action == guess:
             # The probe already answered with this very action: its decision stands (the
             # Agent is deterministic given its state, the observation and the answer).
@@ -322,6 +331,14 @@ class UHLMNavEnv(gymnasium.Env):
             raise RuntimeError('%s: the Agent did not ask for the action it was asked for'
                                % ENV_ID)
         return d
+
+    def abstain(self):
+        """Make the next ``step`` answer the Agent as a learner without a model would (no
+        outputs: the Agent's own rule acts and the step's action is not used). For the learner
+        adapter, so the ``rules`` learner runs exactly as in the headless runner."""
+        if self.options['action'] != 'discrete':
+            raise ValueError('%s: abstain() needs discrete actions' % ENV_ID)
+        self._abstain = True
 
     def _twist(self, action):
         """(linear, angular) of a normalised twist action."""
