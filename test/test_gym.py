@@ -14,9 +14,16 @@ import pytest
 
 from uhlm_ros.experiments.headless import run_headless, RunConfig
 import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
-from uhlm_ros.gym import OptionError, OPTIONS
+from uhlm_ros.gym import OptionError
+from uhlm_ros.gym.env import ENV_OPTIONS, NODE_ONLY, SIM_OPTIONS
+from uhlm_ros.params import CRITIC_PARAMS, RUNTIME_PARAMS
 
 ROOT = os.path.join(os.path.dirname(__file__), '..')
+# The runner with the model zone everywhere, as control='agent' (and the simple rule base where
+# there is a choice: issue 8's boundary follower has zones of its own).
+EVERYWHERE = dict(obstacle_near=0.0, obstacle_far=0.0, target_far=1000.0)
+if 'rules' in {p.name for p in RUNTIME_PARAMS}:
+    EVERYWHERE['rules'] = 'simple'
 
 
 class Scripted:
@@ -94,7 +101,7 @@ def test_agent_control_equals_headless_runner_step_for_step(world, sim):
     same scripted actions; poses, awards and episode figures are equal, bit for bit."""
     actions = _actions()
     config = RunConfig(world=world, episodes=3, seed=7, sim=dict(sim, episode_timeout=40.0),
-                       controller=dict(obstacle_near=0.0, obstacle_far=0.0, target_far=1000.0))
+                       controller=EVERYWHERE)
     rec, _ = run_headless(config, learner=Scripted(actions))
     env = gym.make('UHLMNav-v0', world=world, episode_timeout=40.0, **sim)
     played = _play(env, actions, 3, seed=7)
@@ -329,10 +336,15 @@ def test_gym_package_imports_no_rclpy():
 
 
 def test_every_option_documented_with_its_default():
+    """The environment's and the sim's options in docs/gym.md; the controller's and the
+    critic's are the nodes' parameters (msg_docs, test_msg_docs), those that do not apply are
+    named."""
     import re
     with open(os.path.join(ROOT, 'docs', 'gym.md')) as f:
         text = f.read()
-    for p in OPTIONS:
+    for name in NODE_ONLY:
+        assert '`%s`' % name in text, 'docs/gym.md: %s (not an option) is not named' % name
+    for p in ENV_OPTIONS + SIM_OPTIONS:
         row = re.search(r'^\| `%s` \|[^\n]*' % re.escape(p.name), text, re.M)
         assert row, 'docs/gym.md: option %s is not documented' % p.name
         default = '%.6g' % p.default if isinstance(p.default, float) else str(p.default)
@@ -380,3 +392,44 @@ def test_the_probe_guess_changes_nothing(control):
         runs.append(trace)
     assert len(runs[0]) == len(runs[1]) > 200
     assert all(np.array_equal(a, b) for a, b in zip(*runs))
+
+
+def test_reward_is_the_sum_of_the_award_components():
+    env = gym.make('UHLMNav-v0', control='hybrid')
+    env.reset(seed=4)
+    for a in [0, 1, 2, 3, 0, 0, 1] * 10:
+        _, reward, terminated, truncated, info = env.step(a)
+        assert sum(info['award']['components'].values()) == pytest.approx(reward, abs=1e-12)
+        if terminated or truncated:
+            break
+
+
+@pytest.mark.skipif('no_progress_award' not in {p.name for p in CRITIC_PARAMS},
+                    reason='award components arrive with issue 8')
+@pytest.mark.parametrize('control', ['agent', 'hybrid'])
+def test_award_components_equal_the_runner(control):
+    """Issue 8's award components (a cost per step, none for no move, goal and collision
+    events): the rewards are the runner's awards and info carries the components' sums."""
+    critic = dict(no_progress_award=-1.0, step_cost=0.05, goal_award=10.0,
+                  collision_award=-5.0)
+    controller = EVERYWHERE if control == 'agent' else {}
+    actions = _actions(seed=8)
+    config = RunConfig(world='cluttered', episodes=3, seed=1, sim=dict(episode_timeout=60.0),
+                       controller=controller, critic=critic)
+    rec, _ = run_headless(config, learner=Scripted(actions))
+    env = gym.make('UHLMNav-v0', world='cluttered', control=control, episode_timeout=60.0,
+                   **critic)
+    played = _play(env, actions, 3, seed=1)
+    sums = {}
+    for e, (poses, rewards, infos) in enumerate(played):
+        rows = _rows(rec, e)
+        at = [i['steps'] for i in infos]
+        for j, (a, b) in enumerate(zip(at[:-1], at[1:])):
+            awards = [float(r['award']) for r in rows[a:b] if r['award'] != '']
+            assert rewards[j] == pytest.approx(sum(awards), abs=1e-12)
+        for info in infos:
+            for name, v in info['award']['components'].items():
+                sums[name] = sums.get(name, 0.0) + v
+    for name, v in rec.award_components.items():
+        assert sums[name] == pytest.approx(v, abs=1e-9), name
+    assert sums['collision'] < 0 and sums['step_cost'] < 0 and sums['no_progress'] < 0

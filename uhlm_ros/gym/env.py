@@ -23,6 +23,7 @@ periods follow. The reward is the sum of the critic's awards of those periods;
 project's learners learn from). See ``docs/gym.md`` for the spaces, the options and ``info``.
 """
 import copy
+import dataclasses
 import math
 import sys
 import time
@@ -36,6 +37,10 @@ from sim_node.worldfile import WorldError
 from uhlm_ros.navigation.actions import N_ACTIONS
 from uhlm_ros.navigation.agent import Agent, AgentConfig, MODEL
 from uhlm_ros.navigation.award import Critic, target_visible
+try:    # issue 8: award components and the sim's goal and collision events, paired by stamp
+    from uhlm_ros.navigation.award import COMPONENTS, EventPairer
+except ImportError:    # before it the award is the paper's +1 / 0 / -1 alone; remove then
+    COMPONENTS, EventPairer = ('progress',), None
 from uhlm_ros.navigation.features import make_features, N_FEATURES, reduce_scan
 from uhlm_ros.navigation.features import target_geometry
 from uhlm_ros.navigation.policy import PolicyConfig
@@ -86,6 +91,7 @@ HYBRID_ONLY = tuple(k for k in AGENT_KEYS
                     if k not in ('target_distance_scale', 'target_direction', 'linear_speed'))
 OPTIONS = ENV_OPTIONS + SIM_OPTIONS + AGENT_OPTIONS + CRITIC_PARAMS
 TURNS = (1, 2, 3)   # the turning actions (runlog's TURN_ACTIONS)
+AGENT_FIELDS = tuple(f.name for f in dataclasses.fields(AgentConfig))
 
 
 class OptionError(ValueError):
@@ -211,10 +217,12 @@ class UHLMNavEnv(gymnasium.Env):
         if v['control'] == 'agent':
             # The model zone everywhere: no obstacle is nearer than 0, no target farther than
             # the largest float, so choose_mode never picks the rule or goal-seeking zone.
-            cfg = AgentConfig(features=cfg.features, limits=cfg.limits, epsilon=0.0,
-                              policy=PolicyConfig(0.0, 0.0, sys.float_info.max))
-        self.agent_config = AgentConfig(features=cfg.features, policy=cfg.policy,
-                                        limits=cfg.limits, epsilon=0.0)
+            # With the simple rule base where there is a choice (issue 8's boundary follower
+            # has zones of its own).
+            simple = {'rules': 'simple'} if 'rules' in AGENT_FIELDS else {}
+            cfg = dataclasses.replace(cfg, policy=PolicyConfig(0.0, 0.0, sys.float_info.max),
+                                      **simple)
+        self.agent_config = dataclasses.replace(cfg, epsilon=0.0)
         try:
             self.award_config = award_config(check_values(
                 CRITIC_PARAMS, {p.name: v[p.name] for p in CRITIC_PARAMS}))
@@ -269,6 +277,7 @@ class UHLMNavEnv(gymnasium.Env):
             self.world = World(self.spec_world, seed=int(world_seed), **self._sim)
             self.agent = Agent(self._learner, self.agent_config, seed=int(world_seed))
             self.critic = Critic(self.award_config)
+            self.pairer = EventPairer(self.award_config) if EventPairer is not None else None
             w = self.world
             # LaserScan metadata travels as float32 too.
             self._scan_meta = tuple(float(x) for x in as_float32(
@@ -360,6 +369,8 @@ class UHLMNavEnv(gymnasium.Env):
         angle_min, angle_inc, range_min, range_max = self._scan_meta
         award_cfg = self.award_config
         awards, progress, visible = [], 0.0, False
+        components = dict.fromkeys(COMPONENTS, 0.0)
+        contact = False      # the period before this observation touched something
         first = None
         periods = 0
         invalid = False
@@ -378,6 +389,7 @@ class UHLMNavEnv(gymnasium.Env):
                 accepted = True
             result = world.step(linear, angular)
             invalid, collided = result.invalid_command, result.collided
+            contact = result.collided
             periods = 1
             self._trail.append(world.pose[:2])
         while True:
@@ -387,8 +399,20 @@ class UHLMNavEnv(gymnasium.Env):
             goal = world.goal
             seen = target_visible(ranges, angle_min, angle_inc, pose, goal,
                                   award_cfg.visible_margin)
+            pairer = self.pairer
+            if pairer is not None:
+                # The sim's order: /collision and the /episode goal event, then the observation.
+                if contact:
+                    pairer.event(key, 'collision')
+                if world.done and world.outcome == 'goal':
+                    pairer.event(key, 'goal')
             award = self.critic.observe(key, pose, goal, seen)
             if award is not None:
+                if pairer is not None:
+                    award = pairer.judged(key, award)
+                for name, v in (getattr(award, 'components', None) or
+                                {'progress': award.value}).items():
+                    components[name] += float(v)
                 awards.append(award.value)
                 progress += award.progress
                 visible = award.visible
@@ -425,6 +449,7 @@ class UHLMNavEnv(gymnasium.Env):
             result = world.step(d.linear, d.angular)
             invalid |= result.invalid_command
             collided |= result.collided
+            contact = result.collided
             periods += 1
             self._trail.append(world.pose[:2])
         self._pending = None if world.done else obs_args
@@ -437,7 +462,8 @@ class UHLMNavEnv(gymnasium.Env):
         info = self._info(pose, goal, accepted, asked, periods, dict(
             value=reward, decision=float(first) if first is not None else 0.0,
             judged=first is not None, rest=rest, progress=float(progress),
-            visible=bool(visible), periods=len(awards)), invalid, collided)
+            visible=bool(visible), periods=len(awards), components=components), invalid,
+            collided)
         if action is None:
             return obs, info
         terminated = world.outcome in ('goal', 'collision')
