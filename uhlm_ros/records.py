@@ -138,10 +138,11 @@ class Learned:
 
 @dataclass(frozen=True)
 class Award:
-    """The critic's judgement of step ``key``: value +1/-1/0, progress (m), target visible."""
+    """The critic's judgement of step ``key``: the total award (a finite real; the paper's
+    +1/-1/0 when every extra component is 0), progress (m), target visible."""
 
     key: int
-    value: int
+    value: float
     progress: float = 0.0
     visible: bool = False
 
@@ -151,10 +152,16 @@ class Award:
 
     @classmethod
     def from_vector(cls, key, x, y, z):
-        """Decode; ValueError when x is not -1, 0 or 1 (a bad award is never learned)."""
-        if not math.isfinite(x) or x not in (-1.0, 0.0, 1.0):
-            raise ValueError('award %r: must be -1, 0 or 1' % (x,))
-        return cls(key=int(key), value=int(x), progress=float(y), visible=z > 0.5)
+        """Decode; ValueError when x is not finite (a bad award is never learned).
+
+        Any finite total of the critic's components is an award (issue 8); an integral value
+        decodes as an int, so the paper's +1/-1/0 stay exactly what they were."""
+        x = float(x)
+        if not math.isfinite(x):
+            raise ValueError('award %r: must be finite' % (x,))
+        value = int(x) if x.is_integer() else x
+        y = float(y) if math.isfinite(y) else 0.0
+        return cls(key=int(key), value=value, progress=y, visible=z > 0.5)
 
 
 _BY_STATUS = {Decision.STATUS: Decision, Learned.STATUS: Learned}

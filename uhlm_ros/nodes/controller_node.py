@@ -155,7 +155,7 @@ class ControllerNode(Node):
 
     def _on_award(self, msg):
         v = msg.vector
-        try:
+        try:     # any finite total of the critic's components is an award (issue 8)
             award = Award.from_vector(stamp_key(msg.header.stamp), v.x, v.y, v.z)
         except ValueError as exc:
             self.get_logger().warn('ignoring %s' % exc, throttle_duration_sec=5.0)
