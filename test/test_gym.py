@@ -16,14 +16,11 @@ from uhlm_ros.experiments.headless import run_headless, RunConfig
 import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
 from uhlm_ros.gym import OptionError
 from uhlm_ros.gym.env import ENV_OPTIONS, NODE_ONLY, SIM_OPTIONS
-from uhlm_ros.params import CRITIC_PARAMS, RUNTIME_PARAMS
 
 ROOT = os.path.join(os.path.dirname(__file__), '..')
-# The runner with the model zone everywhere, as control='agent' (and the simple rule base where
-# there is a choice: issue 8's boundary follower has zones of its own).
-EVERYWHERE = dict(obstacle_near=0.0, obstacle_far=0.0, target_far=1000.0)
-if 'rules' in {p.name for p in RUNTIME_PARAMS}:
-    EVERYWHERE['rules'] = 'simple'
+# The runner with the model zone everywhere, as control='agent' (with the simple rule base:
+# the boundary follower has zones of its own).
+EVERYWHERE = dict(obstacle_near=0.0, obstacle_far=0.0, target_far=1000.0, rules='simple')
 
 
 class Scripted:
@@ -404,8 +401,6 @@ def test_reward_is_the_sum_of_the_award_components():
             break
 
 
-@pytest.mark.skipif('no_progress_award' not in {p.name for p in CRITIC_PARAMS},
-                    reason='award components arrive with issue 8')
 @pytest.mark.parametrize('control', ['agent', 'hybrid'])
 def test_award_components_equal_the_runner(control):
     """Issue 8's award components (a cost per step, none for no move, goal and collision

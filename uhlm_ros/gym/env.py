@@ -35,12 +35,8 @@ import numpy as np
 from sim_node.world import load_world, World
 from sim_node.worldfile import WorldError
 from uhlm_ros.navigation.actions import N_ACTIONS
-from uhlm_ros.navigation.agent import Agent, AgentConfig, MODEL
-from uhlm_ros.navigation.award import Critic, target_visible
-try:    # issue 8: award components and the sim's goal and collision events, paired by stamp
-    from uhlm_ros.navigation.award import COMPONENTS, EventPairer
-except ImportError:    # before it the award is the paper's +1 / 0 / -1 alone; remove then
-    COMPONENTS, EventPairer = ('progress',), None
+from uhlm_ros.navigation.agent import Agent, MODEL
+from uhlm_ros.navigation.award import COMPONENTS, Critic, EventPairer, target_visible
 from uhlm_ros.navigation.features import make_features, N_FEATURES, reduce_scan
 from uhlm_ros.navigation.features import target_geometry
 from uhlm_ros.navigation.policy import PolicyConfig
@@ -91,7 +87,6 @@ HYBRID_ONLY = tuple(k for k in AGENT_KEYS
                     if k not in ('target_distance_scale', 'target_direction', 'linear_speed'))
 OPTIONS = ENV_OPTIONS + SIM_OPTIONS + AGENT_OPTIONS + CRITIC_PARAMS
 TURNS = (1, 2, 3)   # the turning actions (runlog's TURN_ACTIONS)
-AGENT_FIELDS = tuple(f.name for f in dataclasses.fields(AgentConfig))
 
 
 class OptionError(ValueError):
@@ -217,11 +212,9 @@ class UHLMNavEnv(gymnasium.Env):
         if v['control'] == 'agent':
             # The model zone everywhere: no obstacle is nearer than 0, no target farther than
             # the largest float, so choose_mode never picks the rule or goal-seeking zone.
-            # With the simple rule base where there is a choice (issue 8's boundary follower
-            # has zones of its own).
-            simple = {'rules': 'simple'} if 'rules' in AGENT_FIELDS else {}
-            cfg = dataclasses.replace(cfg, policy=PolicyConfig(0.0, 0.0, sys.float_info.max),
-                                      **simple)
+            # With the simple rule base (the boundary follower has zones of its own).
+            cfg = dataclasses.replace(cfg, rules='simple',
+                                      policy=PolicyConfig(0.0, 0.0, sys.float_info.max))
         self.agent_config = dataclasses.replace(cfg, epsilon=0.0)
         try:
             self.award_config = award_config(check_values(
@@ -277,7 +270,7 @@ class UHLMNavEnv(gymnasium.Env):
             self.world = World(self.spec_world, seed=int(world_seed), **self._sim)
             self.agent = Agent(self._learner, self.agent_config, seed=int(world_seed))
             self.critic = Critic(self.award_config)
-            self.pairer = EventPairer(self.award_config) if EventPairer is not None else None
+            self.pairer = EventPairer(self.award_config)
             w = self.world
             # LaserScan metadata travels as float32 too.
             self._scan_meta = tuple(float(x) for x in as_float32(
@@ -399,19 +392,16 @@ class UHLMNavEnv(gymnasium.Env):
             goal = world.goal
             seen = target_visible(ranges, angle_min, angle_inc, pose, goal,
                                   award_cfg.visible_margin)
-            pairer = self.pairer
-            if pairer is not None:
-                # The sim's order: /collision and the /episode goal event, then the observation.
-                if contact:
-                    pairer.event(key, 'collision')
-                if world.done and world.outcome == 'goal':
-                    pairer.event(key, 'goal')
+            # The sim's order: /collision and the /episode goal event, then the observation;
+            # the pairer adds their award components to the award judged from it.
+            if contact:
+                self.pairer.event(key, 'collision')
+            if world.done and world.outcome == 'goal':
+                self.pairer.event(key, 'goal')
             award = self.critic.observe(key, pose, goal, seen)
             if award is not None:
-                if pairer is not None:
-                    award = pairer.judged(key, award)
-                for name, v in (getattr(award, 'components', None) or
-                                {'progress': award.value}).items():
+                award = self.pairer.judged(key, award)
+                for name, v in award.components.items():
                     components[name] += float(v)
                 awards.append(award.value)
                 progress += award.progress
