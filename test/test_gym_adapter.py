@@ -14,16 +14,16 @@ KEYS = ('outcome', 'steps', 'path_length', 'straight_line', 'collisions', 'turns
 
 @pytest.mark.parametrize('learner,controller', [
     ('mlp_art_rl', {}), ('qlearning', {}), ('random', {}), ('rules', {}),
-    ('mlp_art_rl_current_award', dict(epsilon=0.2))])
+    ('mlp_art_rl_current_award', dict(epsilon=0.2)), ('mlp_art_rl', dict(rules='simple'))])
 def test_adapter_equals_headless_runner(learner, controller):
     config = RunConfig(world='one_obstacle', episodes=3, seed=4, learner=learner,
                        controller=controller, sim=dict(episode_timeout=60.0))
     rec, head = run_headless(config)
     epsilon = controller.get('epsilon', 0.0)
-    env = gym.make('UHLMNav-v0', control='hybrid', episode_timeout=60.0)
-    built = build_learner(learner, seed=4, **{k: v for k, v in controller.items()
-                                              if k != 'epsilon'})
-    rows, through_gym = run_learner(env, built, 3, seed=4, epsilon=epsilon)
+    options = {k: v for k, v in controller.items() if k != 'epsilon'}   # the Agent's
+    env = gym.make('UHLMNav-v0', control='hybrid', episode_timeout=60.0, **options)
+    rows, through_gym = run_learner(env, build_learner(learner, seed=4), 3, seed=4,
+                                    epsilon=epsilon)
     assert [[r[k] for k in KEYS] for r in rows] == \
         [[getattr(e, k) for k in KEYS] for e in rec.episodes]
     assert through_gym.n_clusters == head.n_clusters
@@ -45,6 +45,12 @@ def test_adapter_refuses_spaces_learners_cannot_read():
     env = gym.make('UHLMNav-v0', observation='scan')
     with pytest.raises(ValueError, match="observation='features'"):
         run_learner(env, build_learner('rules'), 1)
+
+
+def test_adapter_refuses_a_learner_that_controls_everything():
+    env = gym.make('UHLMNav-v0', control='hybrid')
+    with pytest.raises(ValueError, match='bug2 chooses every action itself'):
+        run_learner(env, build_learner('bug2'), 1)
 
 
 class Recording:

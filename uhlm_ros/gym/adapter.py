@@ -108,6 +108,9 @@ def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
                          "action='discrete'")
     if episodes < 1:
         raise ValueError('episodes must be >= 1')
+    if getattr(learner, 'controls_all', False):
+        raise ValueError('%s chooses every action itself (not a model-zone learner): run it '
+                         'with the headless runner' % getattr(learner, 'name', learner))
     agent = LearnerAgent(learner, base.agent_config.policy, epsilon=epsilon, seed=seed)
     rows = []
     for e in range(episodes):
