@@ -140,5 +140,6 @@ setup(
     entry_points={
         'console_scripts': ['%s = %s:main' % (alias, EXECUTABLES[name])
                             for alias, name in ALIASES.items()],
+        'gymnasium.envs': ['uhlm_ros = uhlm_ros.gym:register_envs'],
     },
 )

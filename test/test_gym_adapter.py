@@ -1,0 +1,93 @@
+"""The project's learners through the Gymnasium loop give the headless runner's episodes."""
+import math
+
+import gymnasium as gym
+import pytest
+
+from uhlm_ros.experiments.headless import run_headless, RunConfig
+import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
+from uhlm_ros.gym.adapter import build_learner, run_learner
+
+KEYS = ('outcome', 'steps', 'path_length', 'straight_line', 'collisions', 'turns',
+        'awards_pos', 'awards_neg', 'clusters_created', 'clusters_total')
+
+
+@pytest.mark.parametrize('learner,controller', [
+    ('mlp_art_rl', {}), ('qlearning', {}), ('random', {}), ('rules', {}),
+    ('mlp_art_rl_current_award', dict(epsilon=0.2)), ('mlp_art_rl', dict(rules='simple'))])
+def test_adapter_equals_headless_runner(learner, controller):
+    config = RunConfig(world='one_obstacle', episodes=3, seed=4, learner=learner,
+                       controller=controller, sim=dict(episode_timeout=60.0))
+    rec, head = run_headless(config)
+    epsilon = controller.get('epsilon', 0.0)
+    options = {k: v for k, v in controller.items() if k != 'epsilon'}   # the Agent's
+    env = gym.make('UHLMNav-v0', control='hybrid', episode_timeout=60.0, **options)
+    rows, through_gym = run_learner(env, build_learner(learner, seed=4), 3, seed=4,
+                                    epsilon=epsilon)
+    assert [[r[k] for k in KEYS] for r in rows] == \
+        [[getattr(e, k) for k in KEYS] for e in rec.episodes]
+    assert through_gym.n_clusters == head.n_clusters
+    if learner == 'qlearning':
+        assert through_gym.q_.tolist() == head.q_.tolist() and head.updates_ > 0
+
+
+def test_adapter_learns_in_agent_control_too():
+    """With control='agent' the learner decides every step (no rules): MLP-ART-RL creates
+    clusters from the very first steps."""
+    env = gym.make('UHLMNav-v0', episode_timeout=20.0)
+    rows, learner = run_learner(env, build_learner('mlp_art_rl', seed=0), 2, seed=0)
+    assert len(rows) == 2 and learner.n_clusters > 0
+    assert all(r['steps'] == 40 or r['outcome'] == 'goal' for r in rows)
+    assert all(math.isfinite(r['wall_time']) for r in rows)
+
+
+def test_adapter_refuses_spaces_learners_cannot_read():
+    env = gym.make('UHLMNav-v0', observation='scan')
+    with pytest.raises(ValueError, match="observation='features'"):
+        run_learner(env, build_learner('rules'), 1)
+
+
+def test_adapter_refuses_a_learner_that_controls_everything():
+    env = gym.make('UHLMNav-v0', control='hybrid')
+    with pytest.raises(ValueError, match='bug2 chooses every action itself'):
+        run_learner(env, build_learner('bug2'), 1)
+
+
+class Recording:
+    """A learning learner that records what reaches it."""
+
+    name = 'recording'
+    learns = True
+    n_clusters = 0
+    vigilance = math.nan
+    vigilance_ = math.nan        # the learner registry's name (issue 9)
+
+    def __init__(self):
+        self.learned, self.only, self.calls = [], [], []
+
+    def predict(self, x):
+        self.calls.append('predict')
+        return [1.0, 0.5, 0.2, 0.1]          # always keep
+
+    def learn(self, x, award, y=None):
+        self.calls.append('learn')
+        self.learned.append(award)
+
+    def award_only(self, award):
+        self.calls.append('only')
+        self.only.append(award)
+
+
+def test_every_judged_award_reaches_the_learner_once():
+    """In the hybrid, the decision's award goes to learn(), those of rule and goal-seeking
+    periods to award_only(): together they are every award the critic gave."""
+    env = gym.make('UHLMNav-v0', control='hybrid', episode_timeout=60.0)
+    learner = Recording()
+    rows, _ = run_learner(env, learner, 2, seed=1)
+    total = sum(r['awards_pos'] - r['awards_neg'] for r in rows)
+    assert sum(learner.learned) + sum(learner.only) == total
+    assert learner.learned and learner.only
+    n_awards = sum(r['awards_pos'] + r['awards_neg'] for r in rows)
+    nonzero = sum(1 for a in learner.learned + learner.only if a != 0)
+    assert nonzero == n_awards
+    assert learner.calls.count('learn') <= learner.calls.count('predict')
