@@ -41,7 +41,7 @@ def test_qlearning_beats_random_on_a_synthetic_task():
 
 
 def test_qlearning_update_by_hand():
-    q = QLearner(seed=0, alpha=0.5, gamma=0.9, epsilon=0.0)
+    q = QLearner(seed=0, alpha=0.5, gamma=0.9, exploration=0.0)
     x1, x2 = _x(0.75), _x(0.25)
     s1, s2 = q.state(x1), q.state(x2)
     assert s1 != s2
@@ -62,11 +62,11 @@ def test_qlearning_update_by_hand():
 
 
 def test_qlearning_is_seeded():
-    a = [int(np.argmax(make_learner('qlearning', seed=3, epsilon=0.5).predict(_x())))
+    a = [int(np.argmax(make_learner('qlearning', seed=3, exploration=0.5).predict(_x())))
          for _ in range(1)]
     ys = []
     for _ in range(2):
-        q = make_learner('qlearning', seed=3, epsilon=0.5)
+        q = make_learner('qlearning', seed=3, exploration=0.5)
         ys.append([int(np.argmax(q.predict(_x(b)))) for b in np.linspace(0, 0.99, 30)])
     assert ys[0] == ys[1] and a
     with pytest.raises(ValueError):

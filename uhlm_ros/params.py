@@ -5,15 +5,13 @@ validation); the headless runner builds the very same objects from the same name
 parameter means the same in both.
 """
 from dataclasses import dataclass
-import inspect
 import math
 
-from uhlm_ros import models
+from uhlm_ros import learners
 from uhlm_ros.navigation.actions import TwistLimits
 from uhlm_ros.navigation.agent import AgentConfig
 from uhlm_ros.navigation.award import AwardConfig
 from uhlm_ros.navigation.features import FeatureConfig
-from uhlm_ros.navigation.learners import LEARNERS
 from uhlm_ros.navigation.policy import PolicyConfig
 
 
@@ -28,6 +26,10 @@ class Param:
     max: float = None
     choices: tuple = None
     read_only: bool = False
+    choices_from: object = None     # a callable giving the choices when asked (the registry)
+
+    def all_choices(self):
+        return tuple(self.choices_from()) if self.choices_from is not None else self.choices
 
     def descriptor(self):
         """The rcl_interfaces ParameterDescriptor (imported here: this module is pure)."""
@@ -43,8 +45,8 @@ class Param:
             d.floating_point_range = [FloatingPointRange(
                 from_value=float(self.min if self.min is not None else -1e300),
                 to_value=float(self.max if self.max is not None else 1e300), step=0.0)]
-        if self.choices:
-            d.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        if self.all_choices():
+            d.additional_constraints = 'one of: ' + ', '.join(self.all_choices())
         return d
 
     def check(self, value):
@@ -55,14 +57,18 @@ class Param:
             return '%s must be >= %s, got %s' % (self.name, self.min, value)
         if self.max is not None and isinstance(value, (int, float)) and value > self.max:
             return '%s must be <= %s, got %s' % (self.name, self.max, value)
-        if self.choices and value not in self.choices:
-            return '%s must be one of %s, got %r' % (self.name, ', '.join(self.choices), value)
+        choices = self.all_choices()
+        if choices and value not in choices:
+            return '%s must be one of %s, got %r' % (self.name, ', '.join(choices), value)
         return ''
 
 
+# The controller's default learner: the best on the tuning worlds (docs/results.md).
+DEFAULT_LEARNER = 'mlp_art_rl'
+
 RUNTIME_PARAMS = (
-    Param('learner', 'mlp_art_rl', 'What acts in the model zone.', choices=LEARNERS,
-          read_only=True),
+    Param('learner', DEFAULT_LEARNER, 'What acts in the model zone (a registered learner, '
+          'uhlm_ros.learners).', choices_from=learners.names, read_only=True),
     Param('seed', 0, 'Seed of the model initialisation and of exploration.', min=0,
           read_only=True),
     Param('model_file', '', 'Learned state (.npz): loaded at start if it exists, saved on a '
@@ -97,48 +103,38 @@ RUNTIME_PARAMS = (
           min=1e-3, max=10.0),
 )
 
-MODEL_DESCRIPTIONS = {
-    'hidden': 'Hidden layer sizes of the MLP.',
-    'rate': 'EBP learning rate r.',
-    'iterations': 'EBP/EBPP iterations per learning call.',
-    'vigilance': 'Initial ART-2 vigilance r (adapted online, section III.B).',
-    'ebpp': 'EBPP variant for punishment (see README).',
-    'k': 'EBPP timidity k.',
-    'sigma': 'EBPP sensitivity sigma (Gaussian variants).',
-    'clip': 'Clip of |d - y| in the clipped reciprocal EBPP variant.',
-    'init': 'Initial weights: jitter (1/n plus seeded jitter) or literal (exactly 1/n).',
-    'jitter': 'Size of the seeded jitter added to 1/n.',
-    'presynaptic': 'x_i in delta_w = a r phi_j x_i: output (standard) or literal (derivative).',
-    'bias': 'Neurons have a bias input.',
-    'max_clusters': 'Cap on ART-2 clusters (0: no cap).',
-    'memory_steps': 'MLP-RL: steps the last awarded output stays the target.',
-}
+
+def _ros_value(default, doc):
+    """A ROS-typed default: tuples become lists, None the documented stand-in."""
+    if default is None:
+        return doc.none_as
+    if isinstance(default, tuple):
+        return [type(default[0])(v) for v in default] if default else []
+    return default
 
 
-def model_params():
-    """ROS parameters for every model hyper-parameter, defaults taken from the model classes."""
-    defaults = {}
-    for cls in (models.MLPARTRL, models.MLPRL, models.PlainMLPLearner):
-        for name, p in inspect.signature(cls).parameters.items():
-            if name in MODEL_DESCRIPTIONS and name not in defaults:
-                defaults[name] = p.default
+def learner_params(name=None):
+    """ROS parameters of learner ``name`` (default: the default learner), from the registry:
+    names and defaults from its constructor, descriptions and ranges from its PARAMS."""
+    name = DEFAULT_LEARNER if name is None else name
     table = []
-    for name, default in defaults.items():
-        if name == 'hidden':
-            default = [int(v) for v in default]
-        elif name == 'max_clusters':
-            default = 0 if default is None else int(default)
-        choices = None
-        if name == 'ebpp':
-            choices = tuple(models.EBPP_VARIANTS)
-        elif name == 'init':
-            choices = ('jitter', 'literal')
-        elif name == 'presynaptic':
-            choices = ('output', 'literal')
-        table.append(Param(name, default, MODEL_DESCRIPTIONS[name], choices=choices,
-                           min=0 if isinstance(default, (int, float)) and
-                           not isinstance(default, bool) else None, read_only=True))
+    runtime = {p.name for p in RUNTIME_PARAMS}
+    for pname, (default, doc) in learners.parameters(name).items():
+        if pname in runtime:
+            raise ValueError('learner %s: parameter %s clashes with a controller parameter'
+                             % (name, pname))
+        value = _ros_value(default, doc)
+        numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+        table.append(Param(pname, value, doc.description,
+                           min=doc.min if numeric else None,
+                           max=doc.max if numeric else None,
+                           choices=doc.choices, read_only=True))
     return tuple(table)
+
+
+def model_params(name=None):
+    """The learner parameters of ``name`` (kept under its earlier name)."""
+    return learner_params(name)
 
 
 def agent_config(v):
@@ -152,11 +148,22 @@ def agent_config(v):
 
 
 def hyper_parameters(v, table=None):
-    """Model constructor arguments from parameter values."""
-    table = model_params() if table is None else table
-    hyper = {p.name: v[p.name] for p in table}
-    hyper['hidden'] = tuple(int(h) for h in hyper['hidden'])
-    hyper['max_clusters'] = hyper['max_clusters'] or None
+    """Learner constructor arguments from parameter values (of ``v['learner']`` by default)."""
+    name = v.get('learner', DEFAULT_LEARNER)
+    table = learner_params(name) if table is None else table
+    specs = learners.parameters(name)
+    hyper = {}
+    for p in table:
+        if p.name not in v:
+            continue
+        value = v[p.name]
+        default, doc = specs.get(p.name, (None, None))
+        if doc is not None and doc.none_as is not None and value == doc.none_as \
+                and default is None:
+            value = None
+        elif isinstance(default, tuple) and isinstance(value, (list, tuple)):
+            value = tuple(type(default[0])(e) for e in value) if default else tuple(value)
+        hyper[p.name] = value
     return hyper
 
 
@@ -180,9 +187,9 @@ def award_config(values):
                        max_step_distance=values['max_step_distance'])
 
 
-def controller_params():
-    """The whole controller table: run-time parameters and model hyper-parameters."""
-    return RUNTIME_PARAMS + model_params()
+def controller_params(learner=None):
+    """The whole controller table: run-time parameters and the parameters of ``learner``."""
+    return RUNTIME_PARAMS + learner_params(learner)
 
 
 def defaults(table):

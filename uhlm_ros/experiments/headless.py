@@ -55,7 +55,7 @@ class RunConfig:
             values.setdefault('control_period', float(self.sim['control_period']))
         if 'max_angular' in self.sim:
             values.setdefault('max_angular', float(self.sim['max_angular']))
-        return check_values(controller_params(), values)
+        return check_values(controller_params(values['learner']), values)
 
     def critic_values(self):
         return check_values(CRITIC_PARAMS, self.critic)
@@ -81,8 +81,8 @@ class FrozenLearner:
         return self.inner.n_clusters
 
     @property
-    def vigilance(self):
-        return self.inner.vigilance
+    def vigilance_(self):
+        return self.inner.vigilance_
 
 
 def build_learner(config):
@@ -145,7 +145,7 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
                                      getattr(info, 'branch', ''))
             # The controller answers every observation, the terminal one too (it cannot know
             # in-band that it is terminal); the sim discards that answer.
-            clusters, vigilance = learner.n_clusters, learner.vigilance
+            clusters, vigilance = learner.n_clusters, learner.vigilance_
             d = agent.decide(key, ranges, angle_min, angle_inc, range_min, range_max, pose,
                              goal)
             if world.done:

@@ -18,9 +18,11 @@ import math
 import numpy as np
 
 from uhlm_ros.models.common import check_positive_int, check_real, check_vector
+from uhlm_ros.models.state import model_kind
 from uhlm_ros.models.teacher import Teacher, TeacherOutcome
 
 
+@model_kind
 class ART2(Teacher):
     """ART-2 clusterer: Euclidean winner, vigilance radius R, running-mean centre update."""
 

@@ -17,6 +17,9 @@ class StepInfo:
     None. vigilance: r after the step (nan for learners without one). distance: minimal
     distance to the existing cluster centres before the step (inf with no cluster, nan for
     learners without clusters). memory_left: remaining memory steps (MLP-RL only).
+    action: the executed action credited (-1 if none). td_error: the TD error of the completed
+    transition (nan if none completed). value: the value of the credited situation after the
+    step (nan for learners without values).
     """
 
     branch: str
@@ -27,6 +30,9 @@ class StepInfo:
     vigilance: float = math.nan
     distance: float = math.nan
     memory_left: int = 0
+    action: int = -1
+    td_error: float = math.nan
+    value: float = math.nan
 
 
 def make_rng(seed):

@@ -32,6 +32,7 @@ import numpy as np
 from uhlm_ros.models.common import (
     check_award, check_batch, check_choice, check_positive_int, check_real, check_vector,
     make_rng, nest, StepInfo, unnest)
+from uhlm_ros.models.state import model_kind, save_model
 
 EBPP_VARIANTS = ('gaussian-signed', 'gaussian', 'reciprocal', 'reciprocal-clipped')
 INITS = ('jitter', 'literal')
@@ -94,6 +95,7 @@ def _gaussian_phi(y, d, k, sigma, signed):
     return phi
 
 
+@model_kind
 class MLP:
     """Sigmoid multilayer perceptron trained online by EBP and EBPP (one pattern at a time)."""
 
@@ -256,10 +258,10 @@ class MLP:
 
     def save(self, path):
         """Write the model atomically to one versioned .npz file."""
-        from uhlm_ros.models.state import save_model
         save_model(self, path)
 
 
+@model_kind
 class PlainMLPLearner:
     """The paper's comparison: 'MLP without ART, memory and punishment'.
 
@@ -313,7 +315,6 @@ class PlainMLPLearner:
 
     def save(self, path):
         """Write the model atomically to one versioned .npz file."""
-        from uhlm_ros.models.state import save_model
         save_model(self, path)
 
 

@@ -12,9 +12,11 @@ import numpy as np
 from uhlm_ros.models.art2 import ART2
 from uhlm_ros.models.common import check_batch, check_positive_int, check_vector, nest, unnest
 from uhlm_ros.models.mlp import MLP
+from uhlm_ros.models.state import model_kind, save_model
 from uhlm_ros.models.teacher import Teacher
 
 
+@model_kind
 class MLPART2:
     """MLP whose outputs are clustered by a teacher that also provides its EBP targets."""
 
@@ -106,5 +108,4 @@ class MLPART2:
 
     def save(self, path):
         """Write the model and its teacher atomically to one versioned .npz file."""
-        from uhlm_ros.models.state import save_model
         save_model(self, path)

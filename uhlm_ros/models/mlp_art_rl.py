@@ -42,10 +42,12 @@ from uhlm_ros.models.art2 import ART2
 from uhlm_ros.models.common import (
     check_award, check_positive_int, check_real, check_vector, nest, StepInfo, unnest)
 from uhlm_ros.models.mlp import MLP
+from uhlm_ros.models.state import model_kind, save_model
 
 BRANCHES = ('idle-empty', 'created', 'r-prev-created', 'r-no-award', 'r-cap', 'recognized')
 
 
+@model_kind
 class MLPARTRL:
     """MLP-ART-RL learner (see module docstring for the procedure and its branches)."""
 
@@ -187,5 +189,4 @@ class MLPARTRL:
 
     def save(self, path):
         """Write the model atomically to one versioned .npz file."""
-        from uhlm_ros.models.state import save_model
         save_model(self, path)

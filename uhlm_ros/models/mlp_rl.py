@@ -15,8 +15,10 @@ import numpy as np
 from uhlm_ros.models.common import (check_award, check_positive_int, check_vector, nest,
                                     StepInfo, unnest)
 from uhlm_ros.models.mlp import MLP
+from uhlm_ros.models.state import model_kind, save_model
 
 
+@model_kind
 class MLPRL:
     """MLP trained by EBP/EBPP on the critic's award, with a memory of the last target."""
 
@@ -103,5 +105,4 @@ class MLPRL:
 
     def save(self, path):
         """Write the model atomically to one versioned .npz file."""
-        from uhlm_ros.models.state import save_model
         save_model(self, path)

@@ -34,15 +34,20 @@ class ModelFileError(ValueError):
         super().__init__('%s: %s' % (self.path, reason))
 
 
+# kind name -> model class, filled by @model_kind in each model module (this module imports
+# none of them, so there is no import circle; importing it imports the uhlm_ros.models package
+# first, which defines every kind).
+KINDS = {}
+
+
+def model_kind(cls):
+    """Class decorator: make ``cls`` (with a ``_kind`` name) loadable by load_model."""
+    KINDS[cls._kind] = cls
+    return cls
+
+
 def _registry():
-    from uhlm_ros.models.art2 import ART2
-    from uhlm_ros.models.mlp import MLP, PlainMLPLearner
-    from uhlm_ros.models.mlp_art2 import MLPART2
-    from uhlm_ros.models.mlp_art_rl import MLPARTRL
-    from uhlm_ros.models.mlp_rl import MLPRL
-    from uhlm_ros.models.teacher import SOMTeacher
-    return {cls._kind: cls for cls in (MLP, PlainMLPLearner, ART2, SOMTeacher, MLPART2, MLPRL,
-                                       MLPARTRL)}
+    return dict(KINDS)
 
 
 def _encode(value):

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from uhlm_ros.models.common import check_positive_int, check_real, check_vector
+from uhlm_ros.models.state import model_kind
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,7 @@ class Teacher(abc.ABC):
         return self.nearest(y)[0]
 
 
+@model_kind
 class SOMTeacher(Teacher):
     """Fixed-size online Kohonen chain: n_units centres on a line, Gaussian neighbourhood.
 

@@ -24,6 +24,10 @@ from uhlm_ros.navigation.policy import (choose_mode, GOAL_SEEK, goal_seek_action
 STOP = 'stop'
 
 
+def _ignore(award):
+    return None
+
+
 @dataclass(frozen=True)
 class AgentConfig:
     """Everything the agent needs besides the learner."""
@@ -117,6 +121,8 @@ class Agent:
             raise ValueError('award must be -1, 0 or 1, got %r' % (award,))
         record = self._pending.pop(key, None)
         if record is None:
+            if self.learner.learns:     # a rule step's award: part of the learner's transition
+                getattr(self.learner, 'award_only', _ignore)(award)
             return None
         award = int(award)
         x, y, pose = record

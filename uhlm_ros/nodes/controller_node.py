@@ -27,7 +27,7 @@ from uhlm_ros.nodes.common import (CMD_VEL, goal_from_pose_stamped, LATCHED_1, O
                                    pose_from_odometry, RECORDS, RELIABLE_10, RELIABLE_50,
                                    run_node)
 from uhlm_ros.nodes.params import declare_all, make_validator
-from uhlm_ros.params import agent_config, hyper_parameters, model_params, RUNTIME_PARAMS
+from uhlm_ros.params import agent_config, hyper_parameters, learner_params, RUNTIME_PARAMS
 
 
 def _kv(**values):
@@ -39,9 +39,11 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('controller_node', **kwargs)
-        self.model_table = model_params()
+        self.values = declare_all(self, RUNTIME_PARAMS)
+        # Only the chosen learner's parameters (from the registry, with its defaults).
+        self.model_table = learner_params(self.values['learner'])
+        self.values.update(declare_all(self, self.model_table))
         self.table = RUNTIME_PARAMS + self.model_table
-        self.values = declare_all(self, self.table)
         v = self.values
         self.learner = self._make_or_load_learner(v)
         self.agent = Agent(self.learner, agent_config(v), seed=v['seed'])
@@ -206,7 +208,7 @@ class ControllerNode(Node):
         self.last_mode = mode
         values = _kv(key=key, mode=mode, action=action, linear=repr(linear),
                      angular=repr(angular), x=repr(pose[0]), y=repr(pose[1]), yaw=repr(pose[2]),
-                     clusters=self.learner.n_clusters, vigilance=repr(self.learner.vigilance),
+                     clusters=self.learner.n_clusters, vigilance=repr(self.learner.vigilance_),
                      outputs=' '.join(repr(o) for o in outputs) if outputs else '')
         self.step_pub.publish(self._stamped(key, 'uhlm/decision', values))
 
@@ -248,7 +250,7 @@ class ControllerNode(Node):
             name='controller_node: %s' % self.learner.name, hardware_id='uhlm_ros',
             message='inputs stale: robot stopped' if self.stale else 'running',
             values=_kv(learner=self.learner.name, clusters=self.learner.n_clusters,
-                       vigilance='%.6g' % self.learner.vigilance, mode=self.last_mode,
+                       vigilance='%.6g' % self.learner.vigilance_, mode=self.last_mode,
                        last_award=self.last_award, steps=self.steps,
                        learned_steps=self.learned_steps))
         msg = DiagnosticArray()

@@ -1,0 +1,254 @@
+"""What every learner shares: parameters from the constructor, one step-info type, atomic files.
+
+scikit-learn conventions: the constructor's keyword arguments are the parameters, stored as
+given (and checked by ``_check_params``); ``get_params``/``set_params`` read and write them;
+fitted (learned) state has a trailing underscore; randomness comes from ``seed``.
+
+File format of :meth:`Learner.save` (np.savez, no pickle, every entry a plain array):
+  __format__   'uhlm_ros.learner'
+  __version__  LEARNER_FORMAT_VERSION
+  __learner__  registered name, e.g. 'uhlm'
+  __params__   the parameters as JSON
+  __rng__      JSON of the bit-generator state ('' if none)
+  <name>       learned arrays (``_get_state``)
+The file is written to a temporary file in the target's folder and ``os.replace``d, so a failed
+save leaves the previous file intact. A file that is not one of ours, truncated, of another
+version or inconsistent with its parameters raises :class:`LearnerFileError` (a ValueError)
+naming the file.
+"""
+import inspect
+import json
+import math
+import os
+import tempfile
+import zipfile
+
+import numpy as np
+
+from uhlm_ros.models.common import StepInfo
+from uhlm_ros.models.state import ModelFileError
+
+LEARNER_FORMAT = 'uhlm_ros.learner'
+LEARNER_FORMAT_VERSION = 1
+N_INPUTS = 15      # the 15-vector of uhlm_ros.navigation.features
+N_OUTPUTS = 4      # KEEP, LEFT, RIGHT, BACK
+
+
+class LearnerFileError(ModelFileError):
+    """A learner file is missing, unreadable, foreign, of another version or inconsistent."""
+
+
+class ParamDoc:
+    """Description and range of one learner parameter (the default is the constructor's)."""
+
+    def __init__(self, description, min=None, max=None, choices=None, none_as=None):
+        self.description = description
+        self.min = min
+        self.max = max
+        self.choices = tuple(choices) if choices else None
+        self.none_as = none_as        # the ROS value that stands for None (e.g. 0 clusters)
+
+
+def check_finite_award(award):
+    """The award as a float; ValueError for NaN, inf or a non-number."""
+    try:
+        value = float(award)
+    except (TypeError, ValueError):
+        raise ValueError('award must be a finite real number, got %r' % (award,)) from None
+    if not math.isfinite(value):
+        raise ValueError('award must be a finite real number, got %r' % (award,))
+    return value
+
+
+def sign_award(award):
+    """The paper's models see sign(award) in {-1, 0, +1} (the critic may give real values)."""
+    value = check_finite_award(award)
+    return 1 if value > 0 else (-1 if value < 0 else 0)
+
+
+class Learner:
+    """Base of every registered learner: what acts (and learns) in the model zone.
+
+    Subclasses set ``PARAMS`` ({parameter: ParamDoc}), implement ``predict(x)`` (4 outputs whose
+    argmax is the action, or None to leave the step to the rules) and ``learn(x, award, y)``
+    returning a :class:`StepInfo` (or None for a learner that learns nothing), and for saving
+    ``_get_state``/``_set_state`` (dict of arrays).
+    """
+
+    name = None          # set by uhlm_ros.learners.register
+    label = ''
+    learns = True
+    PARAMS = {}
+
+    # -- parameters ----------------------------------------------------------------------------
+    @classmethod
+    def _param_names(cls):
+        return tuple(p for p in inspect.signature(cls.__init__).parameters if p != 'self')
+
+    @classmethod
+    def param_defaults(cls):
+        """{parameter: default} from the constructor signature."""
+        sig = inspect.signature(cls.__init__).parameters
+        return {p: sig[p].default for p in cls._param_names()}
+
+    def get_params(self, deep=False):
+        """The parameters as given to the constructor (or to ``set_params``)."""
+        return {p: getattr(self, p) for p in self._param_names()}
+
+    def set_params(self, **params):
+        """Change parameters (checked); learned state is kept (``reset`` rebuilds it)."""
+        unknown = set(params) - set(self._param_names())
+        if unknown:
+            raise ValueError('%s takes no parameter %s' % (self.name, ', '.join(sorted(unknown))))
+        old = self.get_params()
+        for k, v in params.items():
+            setattr(self, k, v)
+        try:
+            self._check_params()
+        except ValueError:
+            for k, v in old.items():
+                setattr(self, k, v)
+            raise
+        return self
+
+    def _check_params(self):
+        """Raise ValueError naming a bad parameter (subclasses extend)."""
+
+    def reset(self):
+        """Forget everything learned (a fresh learner with the same parameters)."""
+        self._init_state()
+
+    def _init_state(self):
+        """Build the fitted state (subclasses)."""
+
+    # -- operation -----------------------------------------------------------------------------
+    def predict(self, x):
+        return None
+
+    def learn(self, x, award, y=None):
+        return None
+
+    def award_only(self, award):
+        """The award of a step the learner did not decide (a rule step between two model steps);
+        a learner with semi-MDP credit (``uhlm``) sums it into the running transition."""
+
+    def end_episode(self):
+        """The episode ended: complete any waiting transition as terminal."""
+
+    @property
+    def n_clusters(self):
+        return 0
+
+    @property
+    def vigilance_(self):
+        """The current (adapted) vigilance, nan for learners without one."""
+        return math.nan
+
+    # -- persistence ---------------------------------------------------------------------------
+    def _get_state(self):
+        return {}
+
+    def _set_state(self, state):
+        pass
+
+    def _rng(self):
+        return getattr(self, 'rng_', None)
+
+    def save(self, path):
+        """Write parameters and learned state to ``path`` (.npz) atomically."""
+        path = os.fspath(path)
+        arrays = {'learned.' + k: np.asarray(v) for k, v in self._get_state().items()}
+        rng = self._rng()
+        arrays['__rng__'] = np.array(json.dumps(rng.bit_generator.state, default=_encode)
+                                     if rng is not None else '')
+        arrays['__format__'] = np.array(LEARNER_FORMAT)
+        arrays['__version__'] = np.array(LEARNER_FORMAT_VERSION)
+        arrays['__learner__'] = np.array(self.name)
+        arrays['__params__'] = np.array(json.dumps(_jsonable(self.get_params())))
+        folder = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
+                                   dir=folder)
+        try:
+            with os.fdopen(fd, 'wb') as handle:
+                np.savez(handle, **arrays)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+            raise
+
+    @classmethod
+    def from_arrays(cls, arrays, path):
+        """A learner of this class from the arrays of a file written by ``save``."""
+        try:
+            params = json.loads(str(arrays['__params__']))
+            sig = cls.param_defaults()
+            for k, v in params.items():
+                if isinstance(sig.get(k), tuple) and isinstance(v, list):
+                    params[k] = tuple(v)
+            learner = cls(**params)
+            learner._set_state({k[len('learned.'):]: v for k, v in arrays.items()
+                                if k.startswith('learned.')})
+            rng_json = str(arrays['__rng__'])
+            rng = learner._rng()
+            if rng_json and rng is not None:
+                rng.bit_generator.state = json.loads(rng_json, object_hook=_decode)
+        except LearnerFileError:
+            raise
+        except (ValueError, TypeError, KeyError, AttributeError) as exc:
+            raise LearnerFileError(path, 'inconsistent %s learner: %s' % (cls.name, exc)) \
+                from None
+        return learner
+
+
+def read_arrays(path):
+    """{entry: array} of an .npz file; LearnerFileError naming the file when unreadable."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise LearnerFileError(path, 'no such learner file')
+    try:
+        npz = np.load(path, allow_pickle=False)
+        if not isinstance(npz, np.lib.npyio.NpzFile):
+            raise LearnerFileError(path, 'not an .npz archive')
+        with npz:
+            return {key: npz[key] for key in npz.files}
+    except LearnerFileError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise LearnerFileError(path, 'unreadable or truncated file (%s)' % exc) from None
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.random.Generator):
+        return None
+    return value
+
+
+def _encode(value):
+    if isinstance(value, np.ndarray):
+        return {'__ndarray__': value.tolist(), 'dtype': str(value.dtype)}
+    if isinstance(value, np.integer):
+        return int(value)
+    raise TypeError('cannot store %r' % type(value))
+
+
+def _decode(obj):
+    if '__ndarray__' in obj:
+        return np.array(obj['__ndarray__'], dtype=obj['dtype'])
+    return obj
+
+
+__all__ = ['Learner', 'LearnerFileError', 'ParamDoc', 'StepInfo', 'check_finite_award',
+           'sign_award', 'read_arrays', 'N_INPUTS', 'N_OUTPUTS']

@@ -1,0 +1,333 @@
+"""``uhlm``: MLP-ART-RL as an actor-critic, keeping the paper's parts (the default learner).
+
+The paper (section III.B) says "We use in this paper last kind of RL", the actor-critic. Here:
+
+* **Actor**: the paper's MLP (15 inputs, sigmoid units) trained by EBP (attraction) and EBPP
+  (repulsion), either phi variant (``ebpp``), ``iterations`` 1 or 5. Its outputs choose the
+  action (argmax), with an exploration schedule: a seeded random action with probability
+  ``exploration * exploration_decay ** episode`` (never below ``exploration_min``) while learning.
+* **Critic**: ART-2 (section III.A: Euclidean winner, radius = vigilance, running-mean centres)
+  clusters *situations*: the 15-vector inputs (``situation='inputs'``) or the MLP's hidden
+  features (``'hidden'``). With ``adaptive_vigilance`` the paper's rule adapts the radius
+  (r = d when the step brings no award, or when the previous step created a cluster with the
+  same award; a cluster is created only for an awarded step), else the radius is fixed and a
+  full ART-2 (``max_clusters``) lets the nearest cluster capture. Each cluster keeps an
+  **award memory** (the mean award seen in it, the paper's stored award) and a **TD(0) value V**.
+* **Credit**: "outputs of MLP must be obtained in previous step": ``learn(x, award, y)`` gets
+  the judged decision's record and opens a transition (cluster c, executed action a = argmax y).
+  Model steps are not consecutive (rule steps happen between them), so the interval between two
+  decisions is one semi-MDP transition: the awards of the k steps in it are summed discounted,
+  ``R = sum_i gamma^i r_i`` (``award_only`` brings the rule steps' awards), and the next
+  decision (``predict``) completes it with the bootstrap ``gamma^k V(c')``:
+  ``delta = R + gamma^k V(c') - V(c)``, ``V(c) += value_rate * delta`` (TD(0));
+  ``end_episode`` completes it with V(terminal) = 0. A side choice at a hit point therefore gets
+  credit for the whole detour.
+* **Actor update**: the sign of delta chooses attraction or repulsion of the *executed action's
+  output unit only*: delta > 0: EBP toward d = y with d_a = ``target`` (the other units' error
+  is zero); delta < 0: EBPP on unit a with the danger vector d = y (phi masked to unit a), which
+  lowers y_a. With ``credit='scaled'`` the learning rate is multiplied by min(|delta|, 1)
+  (``'sign'``: the paper's fixed rate).
+* **Replay**: on an award-free step (award 0, e.g. a turn in place) the cluster's stored award
+  stands in for the missing one (``replay``), the paper's use of the award memory.
+
+Awards are real numbers (the critic's components); nothing here assumes +-1.
+"""
+import math
+
+import numpy as np
+
+from uhlm_ros.learners import register
+from uhlm_ros.learners.base import (check_finite_award, Learner, N_INPUTS, N_OUTPUTS,
+                                    ParamDoc)
+from uhlm_ros.models import ART2, MLP, StepInfo
+from uhlm_ros.models.common import check_vector
+from uhlm_ros.models.mlp import _gaussian_phi, ebpp_phi
+
+SITUATIONS = ('inputs', 'hidden')
+CREDITS = ('sign', 'scaled')
+
+CRITIC_DOCS = {
+    'situation': ParamDoc('What ART-2 clusters as a situation: the 15-vector inputs or the '
+                          'MLP\'s hidden features.', choices=SITUATIONS),
+    'vigilance': ParamDoc('ART-2 radius R of a situation cluster (initial r when adaptive).',
+                          min=0.0, max=10.0),
+    'adaptive_vigilance': ParamDoc('Adapt r with the paper\'s rule (section III.B); false: '
+                                   'a fixed radius.'),
+    'max_clusters': ParamDoc('Cap on situation clusters (the nearest captures when full).',
+                             min=1, max=100000),
+    'gamma': ParamDoc('Discount per control step (semi-MDP: gamma^k over k steps).', min=0.0,
+                      max=0.999999),
+    'value_rate': ParamDoc('TD(0) learning rate of the cluster values V.', min=1e-6, max=1.0),
+    'replay': ParamDoc('On an award-free step the cluster\'s stored award stands in.'),
+    'semi_mdp': ParamDoc('Sum the rule steps\' awards into the transition (gamma^k '
+                         'bootstrap); false: one-step TD between decisions.'),
+    'credit': ParamDoc('Actor step size: sign (fixed rate, the paper) or scaled by '
+                       'min(|delta|, 1).', choices=CREDITS),
+    'exploration': ParamDoc('Initial exploration probability (random action) while '
+                            'learning.', min=0.0, max=1.0),
+    'exploration_decay': ParamDoc('Exploration factor per episode.', min=0.0, max=1.0),
+    'exploration_min': ParamDoc('Floor of the exploration probability.', min=0.0, max=1.0),
+}
+ACTOR_DOCS = {
+    'hidden': ParamDoc('Hidden layer sizes of the actor.', min=1),
+    'rate': ParamDoc('EBP/EBPP learning rate r of the actor.', min=0.0, max=100.0),
+    'iterations': ParamDoc('EBP/EBPP iterations per credited step (the paper: 1 or 5).', min=1,
+                           max=100),
+    'ebpp': ParamDoc('EBPP phi variant (see the models README).',
+                     choices=('gaussian-signed', 'gaussian', 'reciprocal',
+                              'reciprocal-clipped')),
+    'k': ParamDoc('EBPP timidity k.', min=1e-9, max=100.0),
+    'sigma': ParamDoc('EBPP sensitivity sigma (Gaussian variants).', min=1e-9, max=100.0),
+    'target': ParamDoc('EBP target of the executed unit on a positive TD error.', min=0.5,
+                       max=1.0),
+    'jitter': ParamDoc('Size of the seeded jitter added to the initial weights 1/n.',
+                       min=0.0, max=10.0),
+}
+
+
+class ActorCritic(Learner):
+    """The critic, the credit rule and exploration; subclasses give the actor."""
+
+    def _check_params(self):
+        if self.situation not in SITUATIONS:
+            raise ValueError('situation must be one of %s' % ', '.join(SITUATIONS))
+        if self.credit not in CREDITS:
+            raise ValueError('credit must be one of %s' % ', '.join(CREDITS))
+        for name in ('gamma', 'exploration', 'exploration_decay', 'exploration_min', 'value_rate'):
+            v = float(getattr(self, name))
+            if not 0.0 <= v <= 1.0:
+                raise ValueError('%s must be in [0, 1], got %r' % (name, v))
+        if not 0.0 <= float(self.vigilance):
+            raise ValueError('vigilance must be >= 0')
+        if int(self.max_clusters) < 1:
+            raise ValueError('max_clusters must be >= 1')
+
+    # -- fitted state --------------------------------------------------------------------------
+    def _init_state(self):
+        self.rng_ = np.random.default_rng(self.seed)
+        self._init_actor()
+        width = N_INPUTS if self.situation == 'inputs' else self._hidden_width()
+        self.art_ = ART2(width, vigilance=float(self.vigilance),
+                         max_clusters=int(self.max_clusters))
+        self.values_ = np.zeros(int(self.max_clusters))
+        self.award_sums_ = np.zeros(int(self.max_clusters))
+        self.award_counts_ = np.zeros(int(self.max_clusters), dtype=np.int64)
+        self.r_ = float(self.vigilance)
+        self.last_created_sign_ = 0
+        self.episodes_ = 0
+        self.explore = True
+        self._pending = None        # [x, action, cluster, discounted award sum, k, actor memo]
+
+    @property
+    def n_clusters(self):
+        return self.art_.n_clusters_
+
+    @property
+    def vigilance_(self):
+        return self.r_
+
+    def exploration_now(self):
+        """The exploration probability of the current episode."""
+        return max(float(self.exploration_min),
+                   float(self.exploration) * float(self.exploration_decay) ** self.episodes_)
+
+    # -- the critic ----------------------------------------------------------------------------
+    def _situation(self, x, memo):
+        return x if self.situation == 'inputs' else self._hidden_of(x, memo)
+
+    def _value(self, s):
+        c, _ = self.art_._nearest(s)
+        return 0.0 if c < 0 else float(self.values_[c])
+
+    def _cluster(self, s, award):
+        """ART-2 for situation s of a step with ``award``: (cluster, created)."""
+        art = self.art_
+        c, d = art._nearest(s)
+        sign = 1 if award > 0 else (-1 if award < 0 else 0)
+        created = False
+        if d > self.r_:
+            if self.adaptive_vigilance and c >= 0 and (
+                    sign == 0 or sign == self.last_created_sign_):
+                self.r_ = d        # III.B: r = d, so the nearest cluster is recognised
+            elif not art.full_:
+                c = art._add(s)
+                created = True
+            # full: the nearest cluster captures
+        if not created and c >= 0:
+            art._update(c, s)
+        self.last_created_sign_ = sign if created else 0
+        return c, created
+
+    # -- operation -----------------------------------------------------------------------------
+    def predict(self, x):
+        x = check_vector('x', x, N_INPUTS)
+        y, memo = self._act(x)
+        if self._pending is not None:
+            self._complete(self._value(self._situation(x, memo)))
+        out = np.array(y, dtype=float)
+        if self.explore and self.rng_.random() < self.exploration_now():
+            a = int(self.rng_.integers(N_OUTPUTS))
+            out[a] = float(out.max()) + 1e-3     # the explored action is the argmax
+        return out
+
+    def learn(self, x, award, y=None):
+        award = check_finite_award(award)
+        x = check_vector('x', x, N_INPUTS)
+        if self._pending is not None:          # two judged steps with no decision between
+            self._complete(None)
+        memo = self._memo(x)
+        if y is None:
+            y = self._act(x, commit=False)[0]
+        a = int(np.argmax(y))
+        c, created = self._cluster(self._situation(x, memo), award)
+        if c >= 0:
+            self.award_sums_[c] += award
+            self.award_counts_[c] += 1
+            if award == 0 and self.replay and self.award_counts_[c] > 1:
+                award = float(self.award_sums_[c] / self.award_counts_[c])
+        self._pending = [x, a, c, award, 1, memo]
+        return StepInfo(branch='created' if created else 'recognized', created=created,
+                        cluster=c, cluster_award=int(np.sign(award)), action=a,
+                        vigilance=self.r_,
+                        value=float(self.values_[c]) if c >= 0 else math.nan)
+
+    def award_only(self, award):
+        if self._pending is not None and self.semi_mdp:
+            p = self._pending
+            p[3] += float(self.gamma) ** p[4] * check_finite_award(award)
+            p[4] += 1
+
+    def end_episode(self):
+        if self._pending is not None:
+            self._complete(None)
+        self.episodes_ += 1
+        self._end_actor_episode()
+
+    def _complete(self, next_value):
+        """delta = R + gamma^k V(c') - V(c); V(c) += beta delta; credit the executed unit."""
+        x, a, c, ret, k, memo = self._pending
+        self._pending = None
+        if c < 0:
+            return math.nan
+        boot = 0.0 if next_value is None else float(self.gamma) ** k * next_value
+        delta = ret + boot - self.values_[c]
+        self.values_[c] += float(self.value_rate) * delta
+        scale = 1.0 if self.credit == 'sign' else min(abs(delta), 1.0)
+        if delta > 0.0:
+            self._attract(x, a, scale, memo)
+        elif delta < 0.0:
+            self._repel(x, a, scale, memo)
+        self.last_td_ = float(delta)
+        return float(delta)
+
+    # -- persistence ---------------------------------------------------------------------------
+    def _get_state(self):
+        state = {'art.' + k: v for k, v in self.art_._get_state().items()}
+        state.update(values=self.values_, award_sums=self.award_sums_,
+                     award_counts=self.award_counts_, r=np.array(self.r_),
+                     episodes=np.array(self.episodes_))
+        state.update({'actor.' + k: v for k, v in self._actor_state().items()})
+        return state
+
+    def _set_state(self, state):
+        self.art_._set_state({k[4:]: v for k, v in state.items() if k.startswith('art.')})
+        for name in ('values', 'award_sums', 'award_counts'):
+            arr = np.asarray(state[name])
+            if arr.shape != getattr(self, name + '_').shape:
+                raise ValueError('%s has shape %s' % (name, arr.shape))
+            setattr(self, name + '_', arr.copy())
+        self.r_ = float(state['r'])
+        self.episodes_ = int(state['episodes'])
+        self._set_actor_state({k[6:]: v for k, v in state.items() if k.startswith('actor.')})
+
+    # -- the actor (subclasses) ----------------------------------------------------------------
+    def _end_actor_episode(self):
+        pass
+
+
+@register('uhlm', 'MLP-ART-RL as an actor-critic: ART-2 situations with TD values, the TD '
+          'error\'s sign chooses EBP or EBPP of the executed unit')
+class UHLM(ActorCritic):
+    """MLP actor + ART-2 situation critic (module docstring)."""
+
+    PARAMS = dict(ACTOR_DOCS, **CRITIC_DOCS)
+
+    def __init__(self, hidden=(10,), rate=0.5, iterations=1, ebpp='gaussian-signed', k=1.0,
+                 sigma=0.2, target=0.9, jitter=0.5, situation='inputs', vigilance=0.3,
+                 adaptive_vigilance=False, max_clusters=100, gamma=0.9, value_rate=0.3,
+                 replay=True, semi_mdp=True, credit='sign', exploration=0.2,
+                 exploration_decay=0.85, exploration_min=0.0, seed=None):
+        self.hidden = hidden
+        self.rate = rate
+        self.iterations = iterations
+        self.ebpp = ebpp
+        self.k = k
+        self.sigma = sigma
+        self.target = target
+        self.jitter = jitter
+        self.situation = situation
+        self.vigilance = vigilance
+        self.adaptive_vigilance = adaptive_vigilance
+        self.max_clusters = max_clusters
+        self.gamma = gamma
+        self.value_rate = value_rate
+        self.replay = replay
+        self.semi_mdp = semi_mdp
+        self.credit = credit
+        self.exploration = exploration
+        self.exploration_decay = exploration_decay
+        self.exploration_min = exploration_min
+        self.seed = seed
+        self._check_params()
+        self._init_state()
+
+    def _init_actor(self):
+        self.mlp_ = MLP(N_INPUTS, N_OUTPUTS, hidden=tuple(self.hidden), rate=self.rate,
+                        iterations=self.iterations, jitter=self.jitter, ebpp_variant=self.ebpp,
+                        k=self.k, sigma=self.sigma, seed=self.rng_)
+
+    def _hidden_width(self):
+        return int(tuple(self.hidden)[-1])
+
+    def _memo(self, x):
+        return None
+
+    def _act(self, x, commit=True):
+        return self.mlp_._forward(x)[-1], None
+
+    def _hidden_of(self, x, memo):
+        return self.mlp_._forward(x)[-2]
+
+    def _attract(self, x, a, scale, memo):
+        mlp = self.mlp_
+        for _ in range(int(self.iterations)):
+            acts = mlp._forward(x)
+            y = acts[-1]
+            # III.B EBP on the executed unit only: phi_a = y_a (1 - y_a) (d_a - y_a)
+            phi = np.zeros(N_OUTPUTS)
+            phi[a] = y[a] * (1.0 - y[a]) * (float(self.target) - y[a])
+            mlp._backward(acts, phi, mlp.rate * scale)
+
+    def _repel(self, x, a, scale, memo):
+        mlp = self.mlp_
+        for _ in range(int(self.iterations)):
+            acts = mlp._forward(x)
+            y = acts[-1]
+            # III.B EBPP (a = -1) away from the danger vector d = y, on the executed unit only
+            phi = np.zeros(N_OUTPUTS)
+            phi[a] = _repel_phi(y[a], self.ebpp, self.k, self.sigma)
+            mlp._backward(acts, phi, -mlp.rate * scale)
+
+    def _actor_state(self):
+        return self.mlp_._get_state()
+
+    def _set_actor_state(self, state):
+        self.mlp_._set_state(state)
+
+
+def _repel_phi(y, variant, k, sigma):
+    """EBPP phi of one output at its own value (d = y): every variant gives k y (1 - y) or k."""
+    ya = np.array([y])
+    if variant in ('gaussian', 'gaussian-signed'):
+        return float(_gaussian_phi(ya, ya.copy(), k, sigma, variant == 'gaussian-signed')[0])
+    return float(ebpp_phi(ya, ya.copy(), variant, k, sigma)[0])
