@@ -1,0 +1,168 @@
+"""``rnn_rl``: the paper's RNN-RL, an Elman network trained by EBP/EBPP through truncated time.
+
+The actor is an Elman network (15 inputs, one sigmoid hidden layer whose previous activations
+come back as a context input, 4 sigmoid outputs); the critic, the semi-MDP TD credit, the award
+memory and the exploration schedule are those of ``uhlm`` (:mod:`uhlm_ros.learners.uhlm`): the
+sign of the TD error chooses EBP toward ``target`` or EBPP (danger vector = the output itself)
+on the executed action's output unit only, and the error is back-propagated through the last
+``bptt`` decisions (truncated back-propagation through time) with the weights as they are.
+
+The context is the hidden state of the previous *decision* (model steps are the network's time
+steps; rule steps between them do not pass through it). It is cleared at each episode's end.
+``predict`` advances the context: it is called once per decision (the agent's contract).
+"""
+import collections
+
+import numpy as np
+
+from uhlm_ros.learners import register
+from uhlm_ros.learners.base import N_INPUTS, N_OUTPUTS, ParamDoc
+from uhlm_ros.learners.uhlm import _repel_phi, ACTOR_DOCS, ActorCritic, CRITIC_DOCS
+from uhlm_ros.models.mlp import _sigmoid_
+
+
+@register('rnn_rl', 'the paper\'s RNN-RL: an Elman actor, EBP/EBPP through truncated time, '
+          'the uhlm critic')
+class RNNRL(ActorCritic):
+    """Elman actor + the ART-2 situation critic of ``uhlm``."""
+
+    PARAMS = dict({k: ACTOR_DOCS[k] for k in ('rate', 'iterations', 'ebpp', 'k', 'sigma',
+                                              'target', 'jitter')},
+                  n_hidden=ParamDoc('Hidden (and context) units of the Elman network.', min=1,
+                                    max=1000),
+                  bptt=ParamDoc('Decisions the error is back-propagated through (truncated '
+                                'time, 1 = no recurrence in training).', min=1, max=100),
+                  **CRITIC_DOCS)
+
+    def __init__(self, n_hidden=10, bptt=3, rate=0.5, iterations=1, ebpp='gaussian-signed',
+                 k=1.0, sigma=0.2, target=0.9, jitter=0.5, situation='inputs', vigilance=0.3,
+                 adaptive_vigilance=False, max_clusters=100, gamma=0.9, value_rate=0.3,
+                 replay=True, semi_mdp=True, credit='sign', exploration=0.2,
+                 exploration_decay=0.85, exploration_min=0.0, seed=None):
+        self.n_hidden = n_hidden
+        self.bptt = bptt
+        self.rate = rate
+        self.iterations = iterations
+        self.ebpp = ebpp
+        self.k = k
+        self.sigma = sigma
+        self.target = target
+        self.jitter = jitter
+        self.situation = situation
+        self.vigilance = vigilance
+        self.adaptive_vigilance = adaptive_vigilance
+        self.max_clusters = max_clusters
+        self.gamma = gamma
+        self.value_rate = value_rate
+        self.replay = replay
+        self.semi_mdp = semi_mdp
+        self.credit = credit
+        self.exploration = exploration
+        self.exploration_decay = exploration_decay
+        self.exploration_min = exploration_min
+        self.seed = seed
+        self._check_params()
+        self._init_state()
+
+    def _check_params(self):
+        super()._check_params()
+        if int(self.n_hidden) < 1 or int(self.bptt) < 1 or int(self.iterations) < 1:
+            raise ValueError('n_hidden, bptt and iterations must be >= 1')
+
+    # -- the Elman actor -----------------------------------------------------------------------
+    def _init_actor(self):
+        h = int(self.n_hidden)
+
+        def init(n_in, n_out):
+            # III.A step 1: w = 1/n, with the seeded jitter of the MLP
+            return (1.0 + self.rng_.uniform(-self.jitter, self.jitter, (n_in, n_out))) / n_in
+        self.w_in_ = init(N_INPUTS, h)
+        self.w_ctx_ = init(h, h)
+        self.b_h_ = np.zeros(h)
+        self.w_out_ = init(h, N_OUTPUTS)
+        self.b_out_ = np.zeros(N_OUTPUTS)
+        self._end_actor_episode()
+
+    def _end_actor_episode(self):
+        self._context = np.zeros(int(self.n_hidden))
+        self._history = collections.deque(maxlen=int(self.bptt))   # (x, context before x)
+
+    def _hidden_width(self):
+        return int(self.n_hidden)
+
+    def _step(self, x, context):
+        z = np.dot(x, self.w_in_)
+        z += np.dot(context, self.w_ctx_)
+        z += self.b_h_
+        h = _sigmoid_(z)
+        return h, _sigmoid_(np.dot(h, self.w_out_) + self.b_out_)
+
+    def _act(self, x, commit=True):
+        h, y = self._step(x, self._context)
+        if commit:
+            self._history.append((x, self._context))
+            self._context = h
+        return y, h
+
+    def _memo(self, x):
+        window = list(self._history)
+        if not window or not np.array_equal(window[-1][0], x):
+            window = [(x, np.zeros(int(self.n_hidden)))]   # not the last decision: no past
+        return window
+
+    def _hidden_of(self, x, memo):
+        if isinstance(memo, np.ndarray):     # from _act: the hidden state just computed
+            return memo
+        context = memo[-1][1] if memo else self._context
+        return self._step(x, context)[0]
+
+    def _train(self, window, a, phi_of, scale):
+        """One EBP/EBPP step through the window (truncated BPTT), phi only on unit a."""
+        hs = [window[0][1]]
+        for x, _ in window:
+            hs.append(self._step(x, hs[-1])[0])
+        h_last = hs[-1]
+        y = _sigmoid_(np.dot(h_last, self.w_out_) + self.b_out_)
+        phi = np.zeros(N_OUTPUTS)
+        phi[a] = phi_of(y[a])
+        g_out = np.multiply.outer(h_last, phi)
+        delta = h_last * (1.0 - h_last) * np.dot(self.w_out_, phi)
+        g_in = np.zeros_like(self.w_in_)
+        g_ctx = np.zeros_like(self.w_ctx_)
+        g_b = np.zeros_like(self.b_h_)
+        for i in range(len(window), 0, -1):
+            x = window[i - 1][0]
+            prev = hs[i - 1]
+            g_in += np.multiply.outer(x, delta)
+            g_ctx += np.multiply.outer(prev, delta)
+            g_b += delta
+            delta = prev * (1.0 - prev) * np.dot(self.w_ctx_, delta)
+        # III.B: delta_w = a r phi x (a = +1 EBP, -1 EBPP), through time
+        step = scale * float(self.rate)
+        self.w_out_ += step * g_out
+        self.b_out_ += step * phi
+        self.w_in_ += step * g_in
+        self.w_ctx_ += step * g_ctx
+        self.b_h_ += step * g_b
+
+    def _attract(self, x, a, scale, memo):
+        target = float(self.target)
+        for _ in range(int(self.iterations)):
+            self._train(memo, a, lambda ya: ya * (1.0 - ya) * (target - ya), scale)
+
+    def _repel(self, x, a, scale, memo):
+        for _ in range(int(self.iterations)):
+            self._train(memo, a, lambda ya: _repel_phi(ya, self.ebpp, self.k, self.sigma),
+                        -scale)
+
+    def _actor_state(self):
+        return {'w_in': self.w_in_, 'w_ctx': self.w_ctx_, 'b_h': self.b_h_,
+                'w_out': self.w_out_, 'b_out': self.b_out_}
+
+    def _set_actor_state(self, state):
+        for name, value in state.items():
+            old = getattr(self, name + '_')
+            value = np.array(value, dtype=float)
+            if value.shape != old.shape:
+                raise ValueError('%s has shape %s, expected %s' % (name, value.shape, old.shape))
+            setattr(self, name + '_', value)

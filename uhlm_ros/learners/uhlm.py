@@ -82,6 +82,14 @@ ACTOR_DOCS = {
                        max=1.0),
     'jitter': ParamDoc('Size of the seeded jitter added to the initial weights 1/n.',
                        min=0.0, max=10.0),
+    'init_gain': ParamDoc('Factor on the initial input-layer weights (1 + u) / n (1: the '
+                          'paper\'s III.A step 1; larger: features that depend on the '
+                          'inputs).',
+                          min=1e-3, max=1000.0),
+    'centre_inputs': ParamDoc('The actor sees 2x - 1 instead of x (features in [0, 1]).'),
+    'train_hidden': ParamDoc('EBP/EBPP of the executed unit reaches the hidden layer too; '
+                             'false: the output layer only (the other units stay as they '
+                             'are).'),
 }
 
 
@@ -252,8 +260,10 @@ class UHLM(ActorCritic):
 
     PARAMS = dict(ACTOR_DOCS, **CRITIC_DOCS)
 
-    def __init__(self, hidden=(10,), rate=0.5, iterations=1, ebpp='gaussian-signed', k=1.0,
-                 sigma=0.2, target=0.9, jitter=0.5, situation='inputs', vigilance=0.3,
+    def __init__(self, hidden=(10,), rate=2.0, iterations=1, ebpp='gaussian-signed', k=0.2,
+                 sigma=0.2, target=1.0, jitter=2.0, init_gain=3.0, centre_inputs=True,
+                 train_hidden=True,
+                 situation='inputs', vigilance=0.3,
                  adaptive_vigilance=False, max_clusters=100, gamma=0.9, value_rate=0.3,
                  replay=True, semi_mdp=True, credit='sign', exploration=0.2,
                  exploration_decay=0.85, exploration_min=0.0, seed=None):
@@ -265,6 +275,9 @@ class UHLM(ActorCritic):
         self.sigma = sigma
         self.target = target
         self.jitter = jitter
+        self.train_hidden = train_hidden
+        self.init_gain = init_gain
+        self.centre_inputs = centre_inputs
         self.situation = situation
         self.vigilance = vigilance
         self.adaptive_vigilance = adaptive_vigilance
@@ -285,6 +298,7 @@ class UHLM(ActorCritic):
         self.mlp_ = MLP(N_INPUTS, N_OUTPUTS, hidden=tuple(self.hidden), rate=self.rate,
                         iterations=self.iterations, jitter=self.jitter, ebpp_variant=self.ebpp,
                         k=self.k, sigma=self.sigma, seed=self.rng_)
+        self.mlp_.weights_[0] *= float(self.init_gain)     # the input layer only
 
     def _hidden_width(self):
         return int(tuple(self.hidden)[-1])
@@ -292,31 +306,44 @@ class UHLM(ActorCritic):
     def _memo(self, x):
         return None
 
+    def _in(self, x):
+        # centred inputs 2x - 1 (features are in [0, 1]); the paper feeds x as it is
+        return 2.0 * x - 1.0 if self.centre_inputs else x
+
     def _act(self, x, commit=True):
-        return self.mlp_._forward(x)[-1], None
+        return self.mlp_._forward(self._in(x))[-1], None
 
     def _hidden_of(self, x, memo):
-        return self.mlp_._forward(x)[-2]
+        return self.mlp_._forward(self._in(x))[-2]
 
     def _attract(self, x, a, scale, memo):
         mlp = self.mlp_
         for _ in range(int(self.iterations)):
-            acts = mlp._forward(x)
+            acts = mlp._forward(self._in(x))
             y = acts[-1]
             # III.B EBP on the executed unit only: phi_a = y_a (1 - y_a) (d_a - y_a)
             phi = np.zeros(N_OUTPUTS)
             phi[a] = y[a] * (1.0 - y[a]) * (float(self.target) - y[a])
-            mlp._backward(acts, phi, mlp.rate * scale)
+            self._apply(acts, phi, mlp.rate * scale)
 
     def _repel(self, x, a, scale, memo):
         mlp = self.mlp_
         for _ in range(int(self.iterations)):
-            acts = mlp._forward(x)
+            acts = mlp._forward(self._in(x))
             y = acts[-1]
             # III.B EBPP (a = -1) away from the danger vector d = y, on the executed unit only
             phi = np.zeros(N_OUTPUTS)
             phi[a] = _repel_phi(y[a], self.ebpp, self.k, self.sigma)
-            mlp._backward(acts, phi, -mlp.rate * scale)
+            self._apply(acts, phi, -mlp.rate * scale)
+
+    def _apply(self, acts, phi, scale):
+        if self.train_hidden:
+            self.mlp_._backward(acts, phi, scale)
+            return
+        # output layer only: the other units' weights and the shared features stay as they are
+        sphi = phi * scale
+        self.mlp_.weights_[-1] += np.multiply.outer(acts[-2], sphi)
+        self.mlp_.biases_[-1] += sphi
 
     def _actor_state(self):
         return self.mlp_._get_state()
