@@ -92,3 +92,52 @@ def test_identical_episodes():
     b[2] = dict(b[2], steps=7)
     assert identical_episodes(a + b, 'b', 'a') == (2, 3)
     assert identical_episodes(a + b, 'b', 'nothing') == (0, 0)
+
+
+def test_paired_t_interval_by_hand():
+    from uhlm_ros.experiments.stats import paired_differences, paired_t
+    a = {0: 2.0, 1: 4.0, 2: 6.0, 3: 8.0, 4: 10.0, 5: 99.0}
+    b = {0: 1.0, 1: 2.0, 2: 3.0, 3: 4.0, 4: 5.0, 7: 0.0}
+    d = paired_differences(a, b)
+    assert d == [1.0, 2.0, 3.0, 4.0, 5.0]          # seeds 5 and 7 are not shared
+    m, lo, hi, n = paired_t(d)
+    # mean 3, sd sqrt(2.5), se sqrt(0.5), t_{0.975,4} = 2.7764: half width 1.96322
+    assert (m, n) == (3.0, 5)
+    assert lo == pytest.approx(3.0 - 2.7764 * math.sqrt(0.5), abs=1e-9)
+    assert hi == pytest.approx(3.0 + 2.7764 * math.sqrt(0.5), abs=1e-9)
+
+
+def test_wilcoxon_signed_rank_exact_by_hand():
+    from uhlm_ros.experiments.stats import wilcoxon_signed_rank
+    # all five positive: W+ = 15, P(W+ = 15) = 1/32, two-sided 2/32
+    assert wilcoxon_signed_rank([1, 2, 3, 4, 5]) == (15.0, pytest.approx(0.0625), 5)
+    # one negative of rank 2: W+ = 13; P(W- <= 2) = #{(), (1), (2)} / 32 = 3/32 -> p = 6/32
+    w, p, n = wilcoxon_signed_rank([1, -2, 3, 4, 5])
+    assert (w, n) == (13.0, 5) and p == pytest.approx(0.1875)
+    # zeros are dropped; ties share their mean rank: |d| = 1, 1, 2 -> ranks 1.5, 1.5, 3
+    w, p, n = wilcoxon_signed_rank([0.0, 1.0, -1.0, 2.0])
+    assert (w, n) == (4.5, 3)
+    # sign patterns of ranks (1.5, 1.5, 3): W+ in {0, 1.5, 1.5, 3, 3, 4.5, 4.5, 6};
+    # P(W+ >= 4.5) = 3/8, P(W+ <= 4.5) = 7/8 -> p = 0.75
+    assert p == pytest.approx(0.75)
+    assert wilcoxon_signed_rank([0.0, 0.0]) == (0.0, 1.0, 0)
+
+
+def test_wilcoxon_normal_approximation_is_close_to_exact_for_large_n():
+    from uhlm_ros.experiments import stats
+    rng = __import__('numpy').random.default_rng(0)
+    d = list(rng.normal(0.3, 1.0, 61))
+    w, p, n = stats.wilcoxon_signed_rank(d)
+    exact = stats.wilcoxon_signed_rank(d[:60])[1]
+    assert n == 61 and 0.0 < p < 1.0 and abs(p - exact) < 0.1
+
+
+def test_paired_comparison_verdicts():
+    from uhlm_ros.experiments.stats import paired_comparison
+    a = {s: 10.0 + 0.1 * s for s in range(8)}
+    b = {s: 12.0 + 0.1 * s + (0.05 if s % 2 else -0.05) for s in range(8)}
+    r = paired_comparison(a, b)
+    assert r['verdict'] == 'a<b' and r['high'] < 0 and r['wilcoxon_p'] < 0.01
+    assert paired_comparison(b, a)['verdict'] == 'a>b'
+    same = paired_comparison(a, {s: v + (0.1 if s % 2 else -0.1) for s, v in a.items()})
+    assert same['verdict'] == 'no difference'

@@ -4,7 +4,9 @@ import re
 
 import pytest
 
-from uhlm_ros.params import CRITIC_PARAMS, model_params, RUNTIME_PARAMS
+from uhlm_ros import learners
+from uhlm_ros.learners.docs import heading
+from uhlm_ros.params import CRITIC_PARAMS, learner_params, RUNTIME_PARAMS
 
 DOCS = os.path.join(os.path.dirname(__file__), '..', 'msg_docs')
 
@@ -14,16 +16,34 @@ def _doc(name):
         return f.read()
 
 
-@pytest.mark.parametrize('page,table', [('controller_node.md', RUNTIME_PARAMS + model_params()),
-                                        ('critic_node.md', CRITIC_PARAMS)])
-def test_every_parameter_documented_with_its_default(page, table):
-    text = _doc(page)
+def _check_rows(page, text, table):
     for p in table:
         row = re.search(r'^\| `%s` \|[^\n]*' % re.escape(p.name), text, re.M)
         assert row, '%s: parameter %s is not documented' % (page, p.name)
         default = '%.6g' % p.default if isinstance(p.default, float) else str(p.default)
         assert '`%s`' % default in row.group(0), '%s: default of %s is not %s' % (
             page, p.name, default)
+
+
+@pytest.mark.parametrize('page,table', [('controller_node.md', RUNTIME_PARAMS),
+                                        ('critic_node.md', CRITIC_PARAMS)])
+def test_every_parameter_documented_with_its_default(page, table):
+    _check_rows(page, _doc(page), table)
+
+
+BUILTIN = [n for n in learners.names()
+           if learners.get(n).__module__.startswith('uhlm_ros.learners.')]
+
+
+@pytest.mark.parametrize('name', BUILTIN)
+def test_every_learner_parameter_documented_under_its_learner(name):
+    text = _doc('controller_node.md')
+    start = text.find(heading(name) + '\n')
+    assert start >= 0, 'controller_node.md: no section for learner %s' % name
+    nxt = text.find('\n### ', start + 1)
+    _check_rows('controller_node.md (%s)' % name, text[start:nxt if nxt > 0 else None],
+                learner_params(name))
+    assert '`%s`' % name in text.split('## Learners')[0]     # in the learner row's choices
 
 
 @pytest.mark.parametrize('page,topics', [

@@ -177,3 +177,16 @@ def identical_episodes(rows, condition, reference):
             n += 1
             same += value(r) == ref[key(r)]
     return same, n
+
+
+def paired_table(means, a, b, metric, worlds):
+    """{world: paired_comparison of a - b} over the seeds both conditions ran in that world
+    (``means`` from :func:`run_means`); worlds where either did not run are left out."""
+    from uhlm_ros.experiments.stats import paired_comparison
+    out = {}
+    for w in worlds:
+        xa = {s: v[metric] for (c, ww, s), v in means.items() if c == a and ww == w}
+        xb = {s: v[metric] for (c, ww, s), v in means.items() if c == b and ww == w}
+        if xa and xb:
+            out[w] = paired_comparison(xa, xb)
+    return out

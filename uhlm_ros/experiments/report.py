@@ -6,8 +6,9 @@ import os
 
 from uhlm_ros.experiments.aggregate import (EPISODE_COLUMNS, episode_rows, identical_episodes,
                                             learning_curves,
-                                            METRIC_LABELS, METRICS, repeat_summary, run_means,
-                                            sample_efficiency, summarise)
+                                            METRIC_LABELS, METRICS, paired_table,
+                                            repeat_summary, run_means, sample_efficiency,
+                                            summarise)
 from uhlm_ros.experiments.plots import write_plots
 from uhlm_ros.experiments.stats import fmt_ci
 from uhlm_ros.experiments.sweep import CONDITIONS, HELD_OUT_WORLDS
@@ -219,6 +220,7 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
                     _cell(d['clusters_needed_frozen'], 'clusters_created'),
                     _cell(d['clusters_new_unfrozen'], 'clusters_created'),
                     d['no_new_cluster'], d['n']))
+    L.extend(paired_section(means, conditions, worlds))
     L.append('')
     L.append('## Files')
     L.append('')
@@ -233,6 +235,45 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
     with open(path, 'w') as f:
         f.write('\n'.join(L))
     return path
+
+
+# (a, b, metric, higher is better): paired over the shared seeds, per world.
+PAIRED = (
+    ('uhlm_tuned', 'rules', 'success', True), ('uhlm_tuned', 'rules', 'steps', False),
+    ('uhlm_tuned', 'rules', 'path_ratio', False),
+    ('uhlm_progress', 'rules', 'success', True), ('uhlm_progress', 'rules', 'steps', False),
+    ('uhlm_progress', 'rules', 'path_ratio', False),
+    ('uhlm_progress', 'qlearning_progress', 'success', True),
+    ('uhlm_progress', 'td_falcon_progress', 'success', True),
+    ('rnn_rl_progress', 'rules', 'success', True),
+    ('qlearning_progress', 'rules', 'success', True),
+    ('td_falcon_progress', 'rules', 'success', True),
+    ('uhlm_tuned', 'mlp_art_rl_1', 'success', True),
+)
+
+
+def paired_section(means, conditions, worlds, pairs=PAIRED):
+    """Markdown lines: paired comparisons a - b per world (t interval, Wilcoxon p)."""
+    rows = []
+    for a, b, metric, hib in pairs:
+        if a not in conditions or b not in conditions:
+            continue
+        for w, r in paired_table(means, a, b, metric, worlds).items():
+            better = (r['verdict'] == 'a>b') == hib and r['verdict'] != 'no difference'
+            verdict = ('%s better' % a if better else
+                       'no difference' if r['verdict'] == 'no difference' else '%s better' % b)
+            rows.append('| %s | %s | %s | %s | %s | %d | %.3g | %s |' % (
+                a, b, metric, w, fmt_ci(r['mean'], r['low'], r['high'], DIGITS[metric]),
+                r['n'], r['wilcoxon_p'], verdict))
+    if not rows:
+        return []
+    return ['', '## Paired comparisons over shared seeds', '',
+            'Per world, the per-seed differences a - b of the run means (the same seeds, so '
+            'the same start jitter): their mean with the paired Student-t 95% interval, and '
+            'the two-sided Wilcoxon signed-rank p (exact). The verdict uses the t interval '
+            '(excluding 0 or not).', '',
+            '| a | b | metric | world | mean a - b [95%] | seeds | Wilcoxon p | verdict |',
+            '|---|---|---|---|---|---|---|---|'] + rows
 
 
 def _claims(summary, rep, conditions, groups):

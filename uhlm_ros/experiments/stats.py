@@ -90,3 +90,92 @@ def fmt_ci(mean, low, high, digits=2):
     if low is None or math.isnan(low):
         return f % mean
     return (f + ' [' + f + ', ' + f + ']') % (mean, low, high)
+
+
+def paired_differences(a, b):
+    """Per-seed differences a[s] - b[s] over the seeds both dicts have (finite values only).
+
+    ``a`` and ``b`` map a seed to one value (a run's mean); a seed missing or NaN on either
+    side is dropped, so the comparison is paired over the shared seeds only.
+    """
+    out = []
+    for seed in sorted(set(a) & set(b)):
+        x, y = a[seed], b[seed]
+        if x is None or y is None:
+            continue
+        x, y = float(x), float(y)
+        if math.isfinite(x) and math.isfinite(y):
+            out.append(x - y)
+    return out
+
+
+def paired_t(differences):
+    """(mean difference, low, high, n) with the paired Student-t 95% interval.
+
+    The interval excludes 0 exactly when a two-sided paired t test rejects at 5%.
+    """
+    return mean_ci(differences)
+
+
+def wilcoxon_signed_rank(differences):
+    """(W+, two-sided p, n used) of the Wilcoxon signed-rank test on paired differences.
+
+    Zero differences are dropped (Wilcoxon's convention); tied |d| get their mean rank. The
+    p-value is exact (the distribution of W+ under H0, every sign equally likely, by dynamic
+    programming over the ranks, tied ranks included) up to n = 60, and from the normal
+    approximation with the tie correction beyond. With no non-zero difference p = 1.
+    """
+    d = [float(x) for x in differences if x is not None and math.isfinite(float(x))]
+    d = [x for x in d if x != 0.0]
+    n = len(d)
+    if n == 0:
+        return 0.0, 1.0, 0
+    order = sorted(range(n), key=lambda i: abs(d[i]))
+    ranks = [0.0] * n
+    i = 0
+    while i < n:
+        j = i
+        while j + 1 < n and abs(d[order[j + 1]]) == abs(d[order[i]]):
+            j += 1
+        for k in range(i, j + 1):
+            ranks[order[k]] = (i + j) / 2.0 + 1.0      # mean rank of the tie group
+        i = j + 1
+    w_plus = sum(r for r, x in zip(ranks, d) if x > 0)
+    if n <= 60:
+        doubled = [int(round(2 * r)) for r in ranks]   # ranks are multiples of 1/2
+        total = sum(doubled)
+        counts = [0] * (total + 1)
+        counts[0] = 1
+        for r in doubled:
+            for s in range(total, r - 1, -1):
+                counts[s] += counts[s - r]
+        w2 = int(round(2 * w_plus))
+        all_ = float(2 ** n)
+        low = sum(counts[:w2 + 1]) / all_
+        high = sum(counts[w2:]) / all_
+        return w_plus, min(1.0, 2.0 * min(low, high)), n
+    mean = n * (n + 1) / 4.0
+    ties = {}
+    for r in ranks:
+        ties[r] = ties.get(r, 0) + 1
+    var = n * (n + 1) * (2 * n + 1) / 24.0 - sum(t ** 3 - t for t in ties.values()) / 48.0
+    z = (abs(w_plus - mean) - 0.5) / math.sqrt(var) if var > 0 else 0.0
+    p = math.erfc(max(z, 0.0) / math.sqrt(2.0))
+    return w_plus, min(1.0, p), n
+
+
+def paired_comparison(a, b):
+    """Paired summary of a - b over shared seeds: dict with the mean difference, its t 95%
+    interval, the Wilcoxon p and a verdict ('a<b', 'a>b' or 'no difference' at 5% by the t
+    interval)."""
+    diff = paired_differences(a, b)
+    m, lo, hi, n = paired_t(diff)
+    w, p, n_w = wilcoxon_signed_rank(diff)
+    if n >= 2 and hi < 0:
+        verdict = 'a<b'
+    elif n >= 2 and lo > 0:
+        verdict = 'a>b'
+    else:
+        verdict = 'no difference'
+    return dict(n=n, mean=m, low=lo, high=hi, wilcoxon_w=w, wilcoxon_p=p, wilcoxon_n=n_w,
+                verdict=verdict)

@@ -19,6 +19,7 @@ import sys
 import time
 
 from sim_node.world import list_worlds
+from uhlm_ros import learners
 from uhlm_ros.experiments.headless import build_learner, FrozenLearner, run_headless, RunConfig
 from uhlm_ros.experiments.runlog import jsonable
 
@@ -30,7 +31,8 @@ CODE_MODULES = ('sim_node.world', 'sim_node.worldfile', 'sim_node.geometry',
                 'uhlm_ros.navigation.agent', 'uhlm_ros.navigation.actions',
                 'uhlm_ros.navigation.award', 'uhlm_ros.navigation.features',
                 'uhlm_ros.navigation.learners', 'uhlm_ros.navigation.policy',
-                'uhlm_ros.navigation.wire', 'uhlm_ros.params', 'uhlm_ros.models')
+                'uhlm_ros.navigation.wire', 'uhlm_ros.params', 'uhlm_ros.models',
+                'uhlm_ros.learners')
 REPEAT_SEED_OFFSET = 10000
 HELD_OUT_WORLDS = ('u_trap', 'cluttered')
 SMALL_ZONE = {'target_far': 1.0, 'obstacle_far': 1.2}
@@ -38,15 +40,43 @@ SMALL_ZONE = {'target_far': 1.0, 'obstacle_far': 1.2}
 
 @dataclass(frozen=True)
 class Condition:
-    """A named learner with controller overrides (ROS parameter names) and learner arguments."""
+    """A named learner with controller overrides (ROS parameter names: run-time parameters and
+    the learner's own) and critic overrides."""
 
     name: str
     learner: str
     controller: dict = field(default_factory=dict)
     label: str = ''
+    critic: dict = field(default_factory=dict)
 
 
-CONDITIONS = {c.name: c for c in (
+class _Conditions(dict):
+    """The named presets below plus one condition per registered learner (its defaults), a
+    learner registered later (in a test module, say) included."""
+
+    def __missing__(self, name):
+        if name in learners.names():
+            return Condition(name, name, {}, learners.get(name).label)
+        raise KeyError(name)
+
+    def __contains__(self, name):
+        return dict.__contains__(self, name) or name in learners.names()
+
+
+# The critic setting of the anchors' and uhlm's presets: progress only (see docs/results.md:
+# with the default 'tiebreak' a turn in place facing a visible target earns +1 per step, which
+# TD learners that sum a maneuver's awards learn to farm).
+PROGRESS_ONLY = {'visibility': 'off'}
+# Chosen by uhlm_ros.experiments.tune (tuning worlds, tuning seeds, the same number of
+# candidates per learner); docs/results.md has the table.
+TUNED = {
+    'uhlm': {},
+    'rnn_rl': {},
+    'td_falcon': {},
+    'qlearning': {},
+}
+
+_PRESETS = (
     Condition('mlp_art_rl_1', 'mlp_art_rl', {'iterations': 1},
               'MLP-ART-RL, 1 EBP iteration (paper)'),
     Condition('mlp_art_rl_5', 'mlp_art_rl', {'iterations': 5},
@@ -56,7 +86,6 @@ CONDITIONS = {c.name: c for c in (
     Condition('mlp_50', 'mlp', {'iterations': 50}, 'plain MLP, 50 iterations'),
     Condition('mlp_rl', 'mlp_rl', {'iterations': 1}, 'MLP-RL (EBP/EBPP + memory, no ART)'),
     Condition('rules', 'rules', {}, 'rules only (goal seeking in the model zone)'),
-    Condition('qlearning', 'qlearning', {}, 'tabular Q-learning (discretised state)'),
     Condition('random', 'random', {}, 'random action in the model zone (floor)'),
     Condition('mlp_art_rl_current_award_1', 'mlp_art_rl_current_award', {'iterations': 1},
               'improved: MLP-ART-RL, current award decides EBP/EBPP, 1 iteration'),
@@ -82,8 +111,32 @@ CONDITIONS = {c.name: c for c in (
               'control: random floor in the smaller model zone'),
     Condition('mlp_target_action_5', 'mlp_target_action', {'iterations': 5},
               'improved plain MLP: EBP toward the taken action (one-hot) on +1, 5 iterations'),
-)}
-DEFAULT_CONDITIONS = tuple(CONDITIONS)
+    # The actor-critic learners and the anchors, tuned with the same budget (TUNED), on the
+    # default critic and on the progress-only critic.
+    Condition('uhlm_tuned', 'uhlm', TUNED['uhlm'], 'uhlm (actor-critic MLP-ART-RL), tuned'),
+    Condition('rnn_rl_tuned', 'rnn_rl', TUNED['rnn_rl'], 'RNN-RL (Elman actor), tuned'),
+    Condition('td_falcon_tuned', 'td_falcon', TUNED['td_falcon'], 'TD-FALCON anchor, tuned'),
+    Condition('qlearning_tuned', 'qlearning', TUNED['qlearning'],
+              'tabular Q-learning anchor (semi-MDP credit), tuned'),
+    Condition('uhlm_progress', 'uhlm', TUNED['uhlm'], 'uhlm, tuned, progress-only critic',
+              PROGRESS_ONLY),
+    Condition('rnn_rl_progress', 'rnn_rl', TUNED['rnn_rl'], 'RNN-RL, tuned, progress-only '
+              'critic', PROGRESS_ONLY),
+    Condition('td_falcon_progress', 'td_falcon', TUNED['td_falcon'],
+              'TD-FALCON, tuned, progress-only critic', PROGRESS_ONLY),
+    Condition('qlearning_progress', 'qlearning', TUNED['qlearning'],
+              'Q-learning, tuned, progress-only critic', PROGRESS_ONLY),
+    Condition('rules_progress', 'rules', {}, 'rules only, progress-only critic (the same '
+              'episodes as rules: the critic does not act)', PROGRESS_ONLY),
+)
+CONDITIONS = _Conditions({c.name: c for c in _PRESETS})
+# 'qlearning' keeps its earlier meaning (one-step credit), so its figures do not change.
+CONDITIONS['qlearning'] = Condition('qlearning', 'qlearning', {'semi_mdp': False},
+                                    'tabular Q-learning (discretised state, one-step credit)')
+for _name in learners.names():
+    if _name not in CONDITIONS:
+        CONDITIONS[_name] = CONDITIONS[_name]
+DEFAULT_CONDITIONS = tuple(dict.keys(CONDITIONS))
 
 
 @dataclass(frozen=True)
@@ -119,8 +172,11 @@ class SweepConfig:
 
     def signature(self, condition):
         cond = CONDITIONS[condition]
-        return dict(schema=SCHEMA, episodes=self.episodes, repeat=self.repeat,
-                    learner=cond.learner, controller=cond.controller, code=self.code)
+        sig = dict(schema=SCHEMA, episodes=self.episodes, repeat=self.repeat,
+                   learner=cond.learner, controller=cond.controller, code=self.code)
+        if cond.critic:
+            sig['critic'] = cond.critic
+        return sig
 
 
 _FINGERPRINT = []
@@ -189,7 +245,7 @@ def run_cell(config, condition, world, seed, trajectories=None):
     keep = (seed == 0) if trajectories is None else trajectories
     t0 = time.perf_counter()
     run = RunConfig(world=world, episodes=config.episodes, seed=seed, learner=cond.learner,
-                    controller=dict(cond.controller))
+                    controller=dict(cond.controller), critic=dict(cond.critic))
     learner = build_learner(run)
     end = getattr(learner, 'end_episode', None)
 
@@ -203,7 +259,8 @@ def run_cell(config, condition, world, seed, trajectories=None):
     record['phases']['learn'] = _rows(learn_rec, 'learn', keep)
     if config.repeat:
         new = RunConfig(world=world, episodes=config.repeat, seed=seed + REPEAT_SEED_OFFSET,
-                        learner=cond.learner, controller=dict(cond.controller))
+                        learner=cond.learner, controller=dict(cond.controller),
+                        critic=dict(cond.critic))
         probe = _ProbeFrozen(learner)
         explore = getattr(learner, 'explore', None)
         if explore is not None:

@@ -1,8 +1,11 @@
 """Tuning on the tuning worlds only, with seeds the sweep never uses.
 
-``python -m uhlm_ros.experiments.tune [--out FILE]`` scores every candidate of ``GRID`` (a
-learner with controller overrides) by its mean success over ``TUNING_SEEDS`` x episodes in the
-tuning worlds. Held-out worlds (:data:`~.sweep.HELD_OUT_WORLDS`) are refused, so nothing tuned
+``python -m uhlm_ros.experiments.tune [--grid learners|legacy] [--out FILE]`` scores every
+candidate of a grid (a learner with controller and critic overrides) by its mean success over
+``TUNING_SEEDS`` x episodes in the tuning worlds. ``learners`` (default): the same number of
+candidates (``BUDGET``) for ``uhlm``, ``rnn_rl`` and the anchors ``td_falcon`` and
+``qlearning``, each its defaults plus one-parameter changes, on the progress-only critic;
+``legacy``: the grid that chose ``mlp_art_rl_tuned``. Held-out worlds (:data:`~.sweep.HELD_OUT_WORLDS`) are refused, so nothing tuned
 here has seen them; the sweep evaluates on seeds 0..9, disjoint from the tuning seeds.
 """
 import argparse
@@ -14,7 +17,7 @@ import sys
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
-from uhlm_ros.experiments.sweep import HELD_OUT_WORLDS
+from uhlm_ros.experiments.sweep import HELD_OUT_WORLDS, PROGRESS_ONLY
 
 TUNING_SEEDS = tuple(range(100, 105))
 
@@ -37,9 +40,26 @@ def _grid():
 
 
 GRID = _grid()
+BUDGET = 8
+_CANDIDATES = {
+    'uhlm': ({}, {'iterations': 5}, {'vigilance': 0.6}, {'adaptive_vigilance': True},
+             {'situation': 'hidden'}, {'gamma': 0.7}, {'exploration': 0.1},
+             {'train_hidden': False}),
+    'rnn_rl': ({}, {'iterations': 5}, {'bptt': 1}, {'bptt': 5}, {'vigilance': 0.6},
+               {'gamma': 0.7}, {'rate': 2.0, 'k': 0.2, 'jitter': 2.0}, {'exploration': 0.1}),
+    'td_falcon': ({}, {'rho_state': 0.95}, {'rho_state': 0.97}, {'rho_state': 0.99},
+                  {'rho_state': 0.97, 'discount': 0.5}, {'rho_state': 0.97, 'exploration': 0.2},
+                  {'rho_state': 0.97, 'td_rate': 0.8},
+                  {'rho_state': 0.97, 'exploration_decay': 0.95}),
+    'qlearning': ({}, {'alpha': 0.5}, {'gamma': 0.7}, {'gamma': 0.97}, {'exploration': 0.05},
+                  {'exploration': 0.2}, {'bearing_bins': 12}, {'semi_mdp': False}),
+}
+assert all(len(c) == BUDGET for c in _CANDIDATES.values())
+LEARNER_GRID = [(name, dict(c), dict(PROGRESS_ONLY)) for name, cands in _CANDIDATES.items()
+                for c in cands]
 
 
-def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20):
+def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, critic=None):
     """Mean success over worlds x seeds x episodes (learning carried within a seed)."""
     bad = [w for w in worlds if w in HELD_OUT_WORLDS]
     if bad:
@@ -48,7 +68,7 @@ def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20):
     for w in worlds:
         for s in seeds:
             cfg = RunConfig(world=w, episodes=episodes, seed=s, learner=learner,
-                            controller=dict(controller))
+                            controller=dict(controller), critic=dict(critic or {}))
             lr = build_learner(cfg)
             end = getattr(lr, 'end_episode', None)
             rec, _ = run_headless(cfg, learner=lr,
@@ -59,29 +79,31 @@ def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20):
 
 
 def _job(args):
-    learner, controller, worlds = args
-    return dict(learner=learner, controller=controller,
-                success=score(learner, controller, worlds))
+    learner, controller, critic, worlds = args
+    return dict(learner=learner, controller=controller, critic=critic,
+                success=score(learner, controller, worlds, critic=critic))
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--out', default='results/tuning.json')
     p.add_argument('--workers', type=int, default=2)
+    p.add_argument('--grid', choices=('learners', 'legacy'), default='learners')
     args = p.parse_args(argv)
+    grid = LEARNER_GRID if args.grid == 'learners' else [(lr, c, {}) for lr, c in GRID]
     if os.path.dirname(args.out):
         os.makedirs(os.path.dirname(args.out), exist_ok=True)
     worlds = tuning_worlds()
     with multiprocessing.get_context('spawn').Pool(args.workers) as pool:
         results = []
-        for i, r in enumerate(pool.imap(_job, [(lr, c, worlds) for lr, c in GRID])):
+        for i, r in enumerate(pool.imap(_job, [(lr, c, cr, worlds) for lr, c, cr in grid])):
             results.append(r)
-            sys.stderr.write('\r%d/%d' % (i + 1, len(GRID)))
+            sys.stderr.write('\r%d/%d' % (i + 1, len(grid)))
     sys.stderr.write('\n')
     with open(args.out, 'w') as f:
         json.dump(dict(worlds=worlds, seeds=TUNING_SEEDS, results=results), f, indent=1)
     for r in sorted(results, key=lambda r: -r['success']):
-        print('%.3f  %-26s %s' % (r['success'], r['learner'], r['controller']))
+        print('%.3f  %-26s %s %s' % (r['success'], r['learner'], r['controller'], r['critic']))
     return 0
 
 

@@ -125,6 +125,7 @@ class ActorCritic(Learner):
         self.episodes_ = 0
         self.explore = True
         self._pending = None        # [x, action, cluster, discounted award sum, k, actor memo]
+        self._near = None           # (x, nearest cluster, distance) of the last predict
 
     @property
     def n_clusters(self):
@@ -143,14 +144,20 @@ class ActorCritic(Learner):
     def _situation(self, x, memo):
         return x if self.situation == 'inputs' else self._hidden_of(x, memo)
 
-    def _value(self, s):
-        c, _ = self.art_._nearest(s)
+    def _value(self, s, x=None):
+        c, d = self.art_._nearest(s)
+        self._near = (x, c, d)            # the same x reaches learn() next: no second search
         return 0.0 if c < 0 else float(self.values_[c])
 
-    def _cluster(self, s, award):
+    def _cluster(self, s, award, x=None):
         """ART-2 for situation s of a step with ``award``: (cluster, created)."""
         art = self.art_
-        c, d = art._nearest(s)
+        near, self._near = self._near, None
+        if near is not None and near[0] is not None and x is not None and \
+                self.situation == 'inputs' and np.array_equal(near[0], x):
+            c, d = near[1], near[2]
+        else:
+            c, d = art._nearest(s)
         sign = 1 if award > 0 else (-1 if award < 0 else 0)
         created = False
         if d > self.r_:
@@ -170,8 +177,9 @@ class ActorCritic(Learner):
     def predict(self, x):
         x = check_vector('x', x, N_INPUTS)
         y, memo = self._act(x)
+        value = self._value(self._situation(x, memo), x)
         if self._pending is not None:
-            self._complete(self._value(self._situation(x, memo)))
+            self._complete(value)
         out = np.array(y, dtype=float)
         if self.explore and self.rng_.random() < self.exploration_now():
             a = int(self.rng_.integers(N_OUTPUTS))
@@ -187,7 +195,7 @@ class ActorCritic(Learner):
         if y is None:
             y = self._act(x, commit=False)[0]
         a = int(np.argmax(y))
-        c, created = self._cluster(self._situation(x, memo), award)
+        c, created = self._cluster(self._situation(x, memo), award, x)
         if c >= 0:
             self.award_sums_[c] += award
             self.award_counts_[c] += 1
@@ -246,6 +254,7 @@ class ActorCritic(Learner):
             setattr(self, name + '_', arr.copy())
         self.r_ = float(state['r'])
         self.episodes_ = int(state['episodes'])
+        self._near = None
         self._set_actor_state({k[6:]: v for k, v in state.items() if k.startswith('actor.')})
 
     # -- the actor (subclasses) ----------------------------------------------------------------
