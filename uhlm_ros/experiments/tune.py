@@ -6,7 +6,8 @@ candidate of a grid (a learner with controller and critic overrides) by its mean
 candidates (``BUDGET``) for ``uhlm``, ``rnn_rl`` and the anchors ``td_falcon`` and
 ``qlearning``, each its defaults plus one-parameter changes, on the progress-only critic;
 ``legacy``: the grid that chose ``mlp_art_rl_tuned``. Held-out worlds
-(:data:`~.sweep.HELD_OUT_WORLDS`) are refused, so nothing tuned here has seen them; the sweep evaluates on seeds 0..9, disjoint from the tuning seeds.
+(:data:`~.sweep.HELD_OUT_WORLDS`) are refused, so nothing tuned here has seen them; the
+sweep evaluates on seeds 0..9, disjoint from the tuning seeds.
 """
 import argparse
 import itertools
