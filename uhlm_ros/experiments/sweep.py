@@ -70,9 +70,9 @@ PROGRESS_ONLY = {'visibility': 'off'}
 # Chosen by uhlm_ros.experiments.tune (tuning worlds, tuning seeds, the same number of
 # candidates per learner); docs/results.md has the table.
 TUNED = {
-    'uhlm': {},
-    'rnn_rl': {},
-    'td_falcon': {},
+    'uhlm': {'iterations': 5},
+    'rnn_rl': {'gamma': 0.7},
+    'td_falcon': {'rho_state': 0.97, 'exploration_decay': 0.95},
     'qlearning': {},
 }
 
