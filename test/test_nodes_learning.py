@@ -210,7 +210,9 @@ def test_critic_award_signs(ros_context, spin):
 
 def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
     path = str(tmp_path / 'model.npz')
-    executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, award_timeout=0.0)
+    # the paper's model, named: its clusters are what this test follows
+    executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, award_timeout=0.0,
+                               learner='mlp_art_rl')
     connected(executor, sim, ctrl, spin)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)
@@ -230,7 +232,9 @@ def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
     executor.remove_node(ctrl)
     ctrl.destroy_node()
     ctx, _ = ros_context
-    again = ControllerNode(context=ctx, parameter_overrides=[Parameter('model_file', value=path)])
+    again = ControllerNode(context=ctx, parameter_overrides=[Parameter('model_file', value=path),
+                                                             Parameter('learner',
+                                                                       value='mlp_art_rl')])
     executor.add_node(again)
     assert again.learner.n_clusters == clusters
     np.testing.assert_array_equal(np.array(again.learner.model.cluster_centers_), centers)

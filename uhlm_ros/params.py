@@ -63,8 +63,10 @@ class Param:
         return ''
 
 
-# The controller's default learner: the best on the tuning worlds (docs/results.md).
-DEFAULT_LEARNER = 'mlp_art_rl'
+# The controller's default learner: the best learner on the tuning worlds (docs/results.md:
+# tabular Q-learning with semi-MDP credit, level with `rules` on today's rule base; the literal
+# model is `mlp_art_rl`).
+DEFAULT_LEARNER = 'qlearning'
 
 RUNTIME_PARAMS = (
     Param('learner', DEFAULT_LEARNER, 'What acts in the model zone (a registered learner, '
