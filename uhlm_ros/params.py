@@ -7,6 +7,7 @@ parameter means the same in both.
 from dataclasses import dataclass
 import math
 
+from sim_node.world import CONTROL_PERIOD
 from uhlm_ros import learners
 from uhlm_ros.navigation.actions import TwistLimits
 from uhlm_ros.navigation.agent import AgentConfig
@@ -26,6 +27,7 @@ class Param:
     max: float = None
     choices: tuple = None
     read_only: bool = False
+    max_items: int = None       # lists: at most this many items
     choices_from: object = None     # a callable giving the choices when asked (the registry)
 
     def all_choices(self):
@@ -50,7 +52,18 @@ class Param:
         return d
 
     def check(self, value):
-        """A reason why ``value`` is refused, or '' when it is fine."""
+        """A reason why ``value`` is refused, or '' when it is fine (lists: every item)."""
+        if isinstance(value, (list, tuple)) and isinstance(self.default, (list, tuple)):
+            if not value:
+                return '%s must not be empty' % self.name
+            if self.max_items is not None and len(value) > self.max_items:
+                return '%s takes at most %d items, got %d' % (self.name, self.max_items,
+                                                              len(value))
+            for item in value:
+                reason = self.check(item)
+                if reason:
+                    return '%s (item %r of %r)' % (reason, item, list(value))
+            return ''
         if isinstance(value, float) and not math.isfinite(value):
             return '%s must be finite' % self.name
         if self.min is not None and isinstance(value, (int, float)) and value < self.min:
@@ -63,10 +76,10 @@ class Param:
         return ''
 
 
-# The controller's default learner: the best learner on the tuning worlds (docs/results.md:
-# tabular Q-learning with semi-MDP credit, level with `rules` on today's rule base; the literal
-# model is `mlp_art_rl`).
-DEFAULT_LEARNER = 'qlearning'
+# The controller's default learner (docs/results.md): the actor-critic MLP-ART-RL. On today's
+# rule base the tabular `qlearning` anchor scores higher on the tuning worlds (0.76 against
+# 0.67, both level with or below `rules`); the literal model is `learner:=mlp_art_rl`.
+DEFAULT_LEARNER = 'uhlm'
 
 RUNTIME_PARAMS = (
     Param('learner', DEFAULT_LEARNER, 'What acts in the model zone (a registered learner, '
@@ -101,9 +114,12 @@ RUNTIME_PARAMS = (
           min=1e-3, max=10.0),
     Param('max_angular', 2.0 * math.pi, 'Angular speed limit (rad/s); slower turns span several '
           'control periods.', min=1e-3, max=100.0),
-    Param('control_period', 0.5, 'Duration of one command (s); must match the sim.',
+    Param('control_period', CONTROL_PERIOD, 'Duration of one command (s); must match the sim.',
           min=1e-3, max=10.0),
 )
+
+MAX_LAYER = 1024     # neurons per hidden layer (the paper uses tens)
+MAX_LAYERS = 8       # hidden layers
 
 
 def _ros_value(default, doc):
@@ -126,11 +142,15 @@ def learner_params(name=None):
             raise ValueError('learner %s: parameter %s clashes with a controller parameter'
                              % (name, pname))
         value = _ros_value(default, doc)
-        numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
-        table.append(Param(pname, value, doc.description,
-                           min=doc.min if numeric else None,
-                           max=doc.max if numeric else None,
-                           choices=doc.choices, read_only=True))
+        numeric = isinstance(value, (int, float, list)) and not isinstance(value, bool)
+        low, high = (doc.min, doc.max) if numeric else (None, None)
+        items = None
+        if isinstance(value, list):
+            items = MAX_LAYERS
+            if pname == 'hidden':   # layer sizes: capped, so a typo cannot allocate gigabytes
+                low, high = 1, MAX_LAYER
+        table.append(Param(pname, value, doc.description, min=low, max=high,
+                           choices=doc.choices, read_only=True, max_items=items))
     return tuple(table)
 
 

@@ -42,6 +42,9 @@ def section(name):
     for p in table:
         if p.choices:
             rng = ', '.join('`%s`' % c for c in p.choices)
+        elif isinstance(p.default, list):
+            rng = '%s .. %s each, at most %s items' % (
+                '' if p.min is None else p.min, '' if p.max is None else p.max, p.max_items)
         elif p.min is not None or p.max is not None:
             rng = '%s .. %s' % ('' if p.min is None else p.min, '' if p.max is None else p.max)
         else:
