@@ -5,6 +5,8 @@ this module re-exports its entry points under their earlier names.
 """
 from uhlm_ros import learners as _registry
 from uhlm_ros.learners.qlearning import QLearner
+from uhlm_ros.learners.random_action import RandomLearner
+from uhlm_ros.learners.rules import RulesLearner
 
 LEARNERS = _registry.names()
 
@@ -24,4 +26,5 @@ def model_parameters(name):
     return tuple(_registry.parameters(name))
 
 
-__all__ = ['LEARNERS', 'QLearner', 'load_learner', 'make_learner', 'model_parameters']
+__all__ = ['LEARNERS', 'QLearner', 'RandomLearner', 'RulesLearner', 'load_learner',
+           'make_learner', 'model_parameters']
