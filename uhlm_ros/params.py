@@ -77,10 +77,10 @@ class Param:
         return ''
 
 
-# The controller's default learner (docs/results.md): the actor-critic MLP-ART-RL. On today's
-# rule base the tabular `qlearning` anchor scores higher on the tuning worlds (0.76 against
-# 0.67, both level with or below `rules`); the literal model is `learner:=mlp_art_rl`.
-DEFAULT_LEARNER = 'uhlm'
+# The controller's default learner. Kept at the paper's literal model for now (docs/results.md,
+# "Default learner": the choice is the lead's once the learners are measured on the issue-8
+# rule base; `learner:=uhlm` is the actor-critic).
+DEFAULT_LEARNER = 'mlp_art_rl'
 
 RUNTIME_PARAMS = (
     Param('learner', DEFAULT_LEARNER, 'What acts in the model zone (a registered learner, '
