@@ -32,6 +32,10 @@ bench: $(PKG)
 	$(PY) benchmarks/bench_mlp_art_rl.py
 	$(PY) benchmarks/bench_sim.py
 	$(PY) benchmarks/bench_graph.py
+	$(PY) benchmarks/bench_idle.py
+	$(PY) benchmarks/bench_rules.py
+	$(PY) benchmarks/bench_learners.py
+	$(PY) benchmarks/bench_gym.py
 
 install: $(PKG)
 

@@ -46,15 +46,13 @@ from typing import Optional, Tuple
 import numpy as np
 import pymunk
 
+from sim_node.timing import CONTROL_PERIOD  # noqa: F401  (one source of truth, re-exported)
 from sim_node.worldfile import (  # noqa: F401  (re-exported: the public API lives here)
     Box, Circle, list_worlds, load_world, parse_world, Polygon, WorldError, WorldSpec)
 
 __all__ = ['World', 'StepResult', 'WorldSpec', 'WorldError', 'Circle', 'Box', 'Polygon',
            'load_world', 'parse_world', 'list_worlds', 'OUTCOMES']
 
-# Sim seconds per control step: the one default of the sim node, the controller and the
-# headless runner (uhlm_ros.params reads it from here).
-CONTROL_PERIOD = 0.5
 OUTCOMES = ('goal', 'timeout', 'collision')
 
 _CAT_ROBOT = 0b01

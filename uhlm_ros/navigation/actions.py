@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from sim_node.timing import CONTROL_PERIOD
+
 
 class Action(enum.IntEnum):
     """The four actions, indexed like the MLP's outputs."""
@@ -55,7 +57,7 @@ class TwistLimits:
 
     linear_speed: float = 0.5
     max_angular: float = 2.0 * math.pi
-    control_period: float = 0.5
+    control_period: float = CONTROL_PERIOD
 
     def __post_init__(self):
         for name in ('linear_speed', 'max_angular', 'control_period'):
