@@ -5,9 +5,12 @@ Examples::
     uhlm-experiments --quick --out /tmp/uhlm_quick      # CI-sized, about 1-2 minutes
     uhlm-experiments --out results/default              # default sweep, about 5-15 minutes
     uhlm-experiments --conditions mlp_art_rl_1,qlearning --worlds one_obstacle --seeds 3
+    uhlm-experiments --scheduler local:2 --quick         # the same cells on a Dask LocalCluster
+    uhlm-experiments --scheduler tcp://host:8786         # on a running Dask cluster
 
 A rerun with the same ``--out`` reuses every finished cell (one JSON file per cell in
-``OUT/cells``) and recomputes only missing ones; the report is rewritten each time.
+``OUT/cells``) and recomputes only missing ones; the report is rewritten each time. A cell that
+fails twice is reported with its traceback (exit status 1, no report); the others are stored.
 """
 import argparse
 import os
@@ -17,8 +20,9 @@ import time
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.report import write_report
-from uhlm_ros.experiments.sweep import (CONDITIONS, DEFAULT_CONDITIONS, HELD_OUT_WORLDS,
-                                        run_sweep, SweepConfig)
+from uhlm_ros.experiments.sweep import (cell_name, CONDITIONS, DEFAULT_CONDITIONS,
+                                        HELD_OUT_WORLDS, run_sweep, SweepConfig, SweepError,
+                                        SweepFailed)
 
 QUICK = dict(seeds=2, episodes=10, repeat=2)
 DEFAULT = dict(seeds=10, episodes=20, repeat=5)
@@ -40,7 +44,12 @@ def build_parser():
                         '%(repeat)d repeat episodes (about 1-2 minutes on 2 cores)' % QUICK)
     p.add_argument('--out', default=None,
                    help='results folder (default: results/quick or results/default)')
-    p.add_argument('--workers', type=int, default=2, help='parallel processes (default 2)')
+    p.add_argument('--workers', type=int, default=2,
+                   help='parallel local processes (default 2; ignored with --scheduler)')
+    p.add_argument('--scheduler', default=None, metavar='ADDRESS',
+                   help='run the cells on Dask (needs the [dask] extra): local:N starts a '
+                        'LocalCluster of N worker processes, tcp://host:8786 uses a running '
+                        'scheduler (default: the local process pool)')
     p.add_argument('--conditions', type=_csv, default=DEFAULT_CONDITIONS,
                    help='comma-separated conditions (default: all)')
     p.add_argument('--worlds', type=_csv, default=(),
@@ -62,6 +71,13 @@ def main(argv=None):
     if args.workers < 1:
         print('uhlm-experiments: --workers must be >= 1', file=sys.stderr)
         return 2
+    if args.scheduler is not None:
+        from uhlm_ros.experiments.distributed import parse_scheduler   # no Dask import
+        try:
+            parse_scheduler(args.scheduler)
+        except ValueError as exc:
+            print('uhlm-experiments: %s' % exc, file=sys.stderr)
+            return 2
     try:
         config = SweepConfig(
             conditions=tuple(args.conditions), worlds=tuple(args.worlds),
@@ -75,8 +91,18 @@ def main(argv=None):
     command = 'uhlm-experiments ' + ' '.join(shlex.quote(a) for a in (
         argv if argv is not None else sys.argv[1:]))
     t0 = time.time()
-    records, computed = run_sweep(config, out, workers=args.workers,
-                                  progress=not args.no_progress)
+    try:
+        records, computed = run_sweep(config, out, workers=args.workers,
+                                      progress=not args.no_progress, scheduler=args.scheduler)
+    except SweepError as exc:
+        print('uhlm-experiments: %s' % exc, file=sys.stderr)
+        return 2
+    except SweepFailed as exc:
+        for cell, text in exc.failures:
+            print('cell %s failed twice:\n%s' % (cell_name(*cell), text.rstrip()),
+                  file=sys.stderr)
+        print('uhlm-experiments: %s; no report written' % exc, file=sys.stderr)
+        return 1
     path = write_report(out, config, records, command=command.strip(),
                         elapsed=time.time() - t0, computed=computed)
     print('report: %s (%d cells, %d computed now, %.0f s)'

@@ -12,10 +12,8 @@ A cell is one seed of one condition in one world:
 """
 from dataclasses import asdict, dataclass, field
 import json
-import math
 import multiprocessing
 import os
-import sys
 import time
 
 from sim_node.world import list_worlds
@@ -221,17 +219,6 @@ def run_cell(config, condition, world, seed, trajectories=None):
     return record
 
 
-def _work(args):
-    config, condition, world, seed, out_dir = args
-    record = run_cell(config, condition, world, seed)
-    path = cell_path(out_dir, condition, world, seed)
-    tmp = '%s.%d.tmp' % (path, os.getpid())
-    with open(tmp, 'w') as f:
-        json.dump(jsonable(record), f)
-    os.replace(tmp, path)        # atomic: a cell file is either complete or absent
-    return condition, world, seed, record['wall_time']
-
-
 def load_cell(out_dir, config, condition, world, seed):
     """The stored record of a cell, or None when absent, unreadable or from another config."""
     path = cell_path(out_dir, condition, world, seed)
@@ -245,47 +232,139 @@ def load_cell(out_dir, config, condition, world, seed):
     return record
 
 
-def progress_bar(done, total, start, stream=sys.stderr, width=30):
-    """Draw a one-line text progress bar with an ETA."""
-    frac = done / total if total else 1.0
-    elapsed = time.time() - start
-    eta = elapsed / done * (total - done) if done else math.nan
-    bar = '#' * int(round(width * frac)) + '-' * (width - int(round(width * frac)))
-    stream.write('\r[%s] %d/%d cells  %5.1f%%  %4.0fs elapsed  ETA %s ' % (
-        bar, done, total, 100 * frac, elapsed, '%.0fs' % eta if math.isfinite(eta) else '?'))
-    if done == total:
-        stream.write('\n')
-    stream.flush()
+# --- Execution engine (issue 11): where cells run, retries, progress, cell files. ------------
+# The cells run in a local process pool (the default), in-process (one worker) or on a Dask
+# cluster (``scheduler``, see uhlm_ros.experiments.distributed). Every path yields results to
+# the submitting process, which alone writes the cell files: workers need no shared file system.
+
+class SweepError(RuntimeError):
+    """A sweep cannot start (no scheduler, no Dask, a worker at another code fingerprint)."""
 
 
-def run_sweep(config, out_dir, workers=2, progress=True):
-    """Run every cell not yet stored in ``out_dir/cells``; return (records, n_computed)."""
+class SweepFailed(RuntimeError):
+    """Some cells failed twice; every other cell is stored and a rerun computes only these."""
+
+    def __init__(self, failures, computed, total, out_dir):
+        self.failures = failures          # [((condition, world, seed), traceback text)]
+        self.computed = computed
+        self.total = total
+        super().__init__(
+            '%d of %d cells failed (each tried twice): %s; the other cells are stored in %s, '
+            'a rerun of the same command computes only the missing ones'
+            % (len(failures), total, ', '.join(cell_name(*c) for c, _ in failures),
+               os.path.join(out_dir, 'cells')))
+
+
+def cell_name(condition, world, seed):
+    return '%s/%s/seed %d' % (condition, world, seed)
+
+
+def store_cell(out_dir, record):
+    """Write a cell record atomically: a cell file is either complete or absent."""
+    path = cell_path(out_dir, record['condition'], record['world'], record['seed'])
+    tmp = '%s.%d.tmp' % (path, os.getpid())
+    with open(tmp, 'w') as f:
+        json.dump(jsonable(record), f)
+    os.replace(tmp, path)
+
+
+def compute_cell(config, condition, world, seed, cell_fn=None):
+    """Run one cell (``cell_fn`` defaults to :func:`run_cell`); return its JSON-ready record."""
+    return jsonable((cell_fn or run_cell)(config, condition, world, seed))
+
+
+def _guarded(args):
+    """Pool task: ('ok', record) or ('error', traceback text), so a failure is a result."""
+    import traceback
+    try:
+        return 'ok', compute_cell(*args)
+    except Exception:
+        return 'error', traceback.format_exc()
+
+
+def _local_results(config, todo, workers, cell_fn, note):
+    """Yield (cell, record, None) or (cell, None, traceback) per cell, each tried twice."""
+    attempts = {cell: 0 for cell in todo}
+    if workers <= 1 or len(todo) <= 1:
+        for cell in todo:
+            while True:
+                attempts[cell] += 1
+                status, value = _guarded((config,) + cell + (cell_fn,))
+                if status == 'ok' or attempts[cell] >= 2:
+                    break
+                note('cell %s failed, retrying once' % cell_name(*cell))
+            yield (cell, value, None) if status == 'ok' else (cell, None, value)
+        return
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+    ctx = multiprocessing.get_context('spawn')
+    pending = list(todo)
+    while pending:       # a pool broken by a killed worker is replaced (once per cell attempt)
+        with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+            futures = {}
+            for cell in pending:
+                attempts[cell] += 1
+                futures[pool.submit(_guarded, (config,) + cell + (cell_fn,))] = cell
+            pending, broken = [], False
+            while futures:
+                done, _ = wait(futures, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    cell = futures.pop(fut)
+                    try:
+                        status, value = fut.result()
+                    except BrokenProcessPool:
+                        # Every queued cell fails with the pool, not only the in-flight ones.
+                        status, value, broken = 'error', 'a local worker process died', True
+                    if status == 'ok':
+                        yield cell, value, None
+                    elif attempts[cell] >= 2:
+                        yield cell, None, value
+                    else:
+                        note('cell %s failed, retrying once' % cell_name(*cell))
+                        if broken:
+                            pending.append(cell)
+                        else:
+                            attempts[cell] += 1
+                            futures[pool.submit(_guarded, (config,) + cell + (cell_fn,))] = cell
+
+
+def run_sweep(config, out_dir, workers=2, progress=True, scheduler=None, cell_fn=None):
+    """Run every cell not yet stored in ``out_dir/cells``; return (records, n_computed).
+
+    ``scheduler``: None (local processes, ``workers`` of them), ``'local:N'`` (a Dask
+    ``LocalCluster`` of N worker processes) or a Dask scheduler address (``tcp://host:8786``).
+    A failing cell is retried once; cells failing twice raise :class:`SweepFailed` after every
+    other cell is stored. ``cell_fn(config, condition, world, seed)`` replaces :func:`run_cell`
+    (tests inject failures with it; it must be importable on the workers).
+    """
+    from uhlm_ros.progress import progress as progress_bar
     os.makedirs(os.path.join(out_dir, 'cells'), exist_ok=True)
     cells = config.cells()
-    todo = [(config, c, w, s, out_dir) for c, w, s in cells
-            if load_cell(out_dir, config, c, w, s) is None]
-    start = time.time()
-    done = len(cells) - len(todo)
-    if progress:
-        if done:
-            sys.stderr.write('%d of %d cells already stored, not recomputed\n'
-                             % (done, len(cells)))
-        progress_bar(done, len(cells), start)
-    if todo:
-        if workers > 1 and len(todo) > 1:
-            ctx = multiprocessing.get_context('spawn')
-            with ctx.Pool(workers) as pool:
-                for _ in pool.imap_unordered(_work, todo):
-                    done += 1
-                    if progress:
-                        progress_bar(done, len(cells), start)
-        else:
-            for args in todo:
-                _work(args)
-                done += 1
-                if progress:
-                    progress_bar(done, len(cells), start)
+    todo = [(c, w, s) for c, w, s in cells if load_cell(out_dir, config, c, w, s) is None]
+    failures = []
+    computed = 0
+    with progress_bar(len(todo), desc='cells', unit='cell', disable=not progress) as bar:
+        if progress and len(todo) < len(cells):
+            bar.write('%d of %d cells already stored, not recomputed'
+                      % (len(cells) - len(todo), len(cells)))
+        if todo:
+            if scheduler:
+                from uhlm_ros.experiments.distributed import dask_results
+                results = dask_results(config, todo, scheduler, cell_fn, bar.write)
+            else:
+                results = _local_results(config, todo, workers, cell_fn, bar.write)
+            for cell, record, error in results:
+                if record is not None:
+                    store_cell(out_dir, record)
+                    computed += 1
+                else:
+                    failures.append((cell, error))
+                    bar.write('cell %s failed twice' % cell_name(*cell))
+                bar.set_postfix_str(cell_name(*cell), refresh=False)
+                bar.update(1)
+    if failures:
+        raise SweepFailed(failures, computed, len(cells), out_dir)
     records = [load_cell(out_dir, config, c, w, s) for c, w, s in cells]
     if any(r is None for r in records):
         raise RuntimeError('some cells were not written to %s' % out_dir)
-    return records, len(todo)
+    return records, computed

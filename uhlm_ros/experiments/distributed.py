@@ -1,0 +1,143 @@
+"""The sweep's cells on a Dask distributed cluster (``uhlm-experiments --scheduler``).
+
+Imported only when ``--scheduler`` is given, so the default local pool works without Dask
+installed (``pip install .[dask]`` adds it). ``--scheduler local:N`` starts a ``LocalCluster``
+of N single-threaded worker *processes* (no dashboard); any other value is the address of a
+running scheduler (``dask scheduler`` / ``dask worker tcp://host:8786``, see the README).
+
+- Before any cell runs, every connected worker reports its code fingerprint
+  (:func:`~uhlm_ros.experiments.sweep.code_fingerprint`); a worker at another fingerprint
+  refuses the sweep with a clear message. A worker joining later is checked by the cell task
+  itself, which refuses to compute a cell under another fingerprint.
+- A cell that raises is retried once (Dask ``retries=1``); a cell whose worker dies is
+  rescheduled once on ``local:N`` (``allowed-failures`` 1; a remote scheduler uses its own
+  setting, default 3). Then it is reported with its traceback; the other cells still land.
+- Results flow back to the submitting process, which writes the cell files as soon as each
+  cell completes: a worker killed mid-sweep loses only its in-flight cells.
+"""
+import logging
+import traceback
+import uuid
+
+from uhlm_ros.experiments.sweep import code_fingerprint, compute_cell, SweepError
+
+LOCAL_PREFIX = 'local:'
+CONNECT_TIMEOUT = '20s'
+WAIT_FOR_WORKERS = 60.0           # seconds to wait for a first worker on a remote scheduler
+
+
+class FingerprintMismatch(SweepError):
+    """A worker has the package installed at another code fingerprint."""
+
+
+def parse_scheduler(value):
+    """``'local:N'`` -> ('local', N); an address -> ('remote', address); else ValueError."""
+    value = (value or '').strip()
+    if value.startswith(LOCAL_PREFIX):
+        try:
+            n = int(value[len(LOCAL_PREFIX):])
+        except ValueError:
+            n = 0
+        if n < 1:
+            raise ValueError('--scheduler local:N needs N >= 1 worker processes, got %r'
+                             % value)
+        return 'local', n
+    if not value or ' ' in value:
+        raise ValueError('--scheduler needs local:N or a scheduler address such as '
+                         'tcp://host:8786, got %r' % value)
+    return 'remote', value
+
+
+def worker_fingerprint():
+    """What a worker reports before any cell runs: its code fingerprint and package path."""
+    import uhlm_ros
+    return dict(code=code_fingerprint(), package=uhlm_ros.__path__[0])
+
+
+def check_fingerprints(client, code):
+    """Refuse the sweep unless every connected worker reports fingerprint ``code``."""
+    reports = client.run(worker_fingerprint, on_error='return')
+    if not reports:
+        raise SweepError('no Dask worker is connected to the scheduler; start some with '
+                         '`dask worker %s`' % client.scheduler.address)
+    bad = []
+    for address, report in sorted(reports.items()):
+        if isinstance(report, BaseException):
+            bad.append('%s cannot report a fingerprint (%s: %s; is uhlm_ros installed there?)'
+                       % (address, type(report).__name__, report))
+        elif report['code'] != code:
+            bad.append('%s has %s (uhlm_ros at %s)' % (address, report['code'],
+                                                       report['package']))
+    if bad:
+        raise FingerprintMismatch(
+            'refusing to run: this sweep has code fingerprint %s but worker %s; install the '
+            'same uhlm_ros code on every worker (pip install .[dask] from the same commit)'
+            % (code, '; worker '.join(bad)))
+    return reports
+
+
+def cell_task(config, condition, world, seed, cell_fn=None):
+    """The task a worker runs: refuse another code fingerprint, then compute the cell."""
+    here = code_fingerprint()
+    if here != config.code:
+        raise FingerprintMismatch('worker has code fingerprint %s, the sweep %s: cell %s/%s/%d '
+                                  'refused' % (here, config.code, condition, world, seed))
+    return compute_cell(config, condition, world, seed, cell_fn)
+
+
+def _connect(scheduler):
+    try:
+        import dask
+        from dask.distributed import Client, LocalCluster
+    except ImportError as exc:
+        raise SweepError('--scheduler needs Dask: pip install .[dask] (%s)' % exc)
+    kind, target = parse_scheduler(scheduler)
+    if kind == 'local':
+        # Only the executing cell sits on a worker (saturation 1.0), so a killed worker loses
+        # only that cell; a dead worker's cell is rescheduled once, like a raised one.
+        with dask.config.set({'distributed.scheduler.allowed-failures': 1,
+                              'distributed.scheduler.worker-saturation': 1.0}):
+            cluster = LocalCluster(n_workers=target, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.CRITICAL)
+        return Client(cluster), cluster
+    try:
+        client = Client(target, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError) as exc:
+        raise SweepError('cannot reach the Dask scheduler at %s: %s' % (target, exc))
+    try:
+        client.wait_for_workers(1, timeout=WAIT_FOR_WORKERS)
+    except (OSError, TimeoutError):
+        client.close()
+        raise SweepError('no Dask worker joined the scheduler at %s within %.0f s; start one '
+                         'with `dask worker %s`' % (target, WAIT_FOR_WORKERS, target))
+    return client, None
+
+
+def _error_text(future):
+    exc = future.exception()
+    return ''.join(traceback.format_exception(type(exc), exc, future.traceback()))
+
+
+def dask_results(config, todo, scheduler, cell_fn=None, note=None):
+    """Yield (cell, record, None) or (cell, None, traceback) for every cell of ``todo``."""
+    from dask.distributed import as_completed
+    client, cluster = _connect(scheduler)
+    try:
+        check_fingerprints(client, config.code)
+        run = uuid.uuid4().hex[:8]
+        futures = {}
+        for c, w, s in todo:
+            key = 'uhlm-cell-%s-%s-%s-%03d-%s' % (config.code, c, w, s, run)
+            futures[client.submit(cell_task, config, c, w, s, cell_fn, key=key, retries=1,
+                                  pure=False)] = (c, w, s)
+        for future in as_completed(futures):
+            cell = futures.pop(future)
+            if future.status == 'finished':
+                yield cell, future.result(), None
+            else:
+                yield cell, None, _error_text(future)
+            future.release()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
