@@ -120,8 +120,8 @@ def _error_text(future):
 
 def dask_results(config, todo, scheduler, cell_fn=None, note=None):
     """Yield (cell, record, None) or (cell, None, traceback) for every cell of ``todo``."""
+    client, cluster = _connect(scheduler)        # a clear SweepError without Dask
     from dask.distributed import as_completed
-    client, cluster = _connect(scheduler)
     try:
         check_fingerprints(client, config.code)
         run = uuid.uuid4().hex[:8]

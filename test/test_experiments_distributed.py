@@ -1,0 +1,234 @@
+"""The sweep engine: retries and resumption on the local pool and on Dask (a LocalCluster here).
+
+Cells are tiny (1-2 episodes). Faults are injected with ``run_sweep(cell_fn=...)``: the functions
+below are module-level, so Dask workers (spawned processes, same ``sys.path``) import them.
+"""
+import csv
+import functools
+import json
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from uhlm_ros.experiments import cli
+from uhlm_ros.experiments.distributed import cell_task, FingerprintMismatch, parse_scheduler
+from uhlm_ros.experiments.sweep import (cell_path, code_fingerprint, run_cell, run_sweep,
+                                        SweepConfig, SweepError, SweepFailed)
+
+pytest.importorskip('distributed')     # the [dask] extra (make test installs it)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(180)]
+TARGET = ('rules', 'one_obstacle', 1)
+
+
+def _config(**kw):
+    args = dict(conditions=('rules', 'random'), worlds=('one_obstacle',), seeds=2, episodes=2,
+                repeat=1)
+    args.update(kw)
+    return SweepConfig(**args)
+
+
+def _attempt(log_dir, condition, world, seed):
+    """Count one attempt of a cell in a file; return how many came before this one."""
+    path = os.path.join(log_dir, 'attempts__%s__%s__%d' % (condition, world, seed))
+    before = os.path.getsize(path) if os.path.exists(path) else 0
+    with open(path, 'a') as f:
+        f.write('x')
+    return before
+
+
+def always_fails(log_dir, config, condition, world, seed):
+    if (condition, world, seed) == TARGET:
+        _attempt(log_dir, condition, world, seed)
+        raise ValueError('injected failure in %s/%s/%d' % TARGET)
+    return run_cell(config, condition, world, seed)
+
+
+def fails_once(log_dir, config, condition, world, seed):
+    if (condition, world, seed) == TARGET and _attempt(log_dir, condition, world, seed) == 0:
+        raise ValueError('injected first-attempt failure')
+    return run_cell(config, condition, world, seed)
+
+
+def kills_worker(log_dir, config, condition, world, seed):
+    """Kill the worker process running TARGET (as SIGKILL would), until a 'fixed' file exists."""
+    if (condition, world, seed) == TARGET and not os.path.exists(os.path.join(log_dir, 'fixed')):
+        _attempt(log_dir, condition, world, seed)
+        os.kill(os.getpid(), signal.SIGKILL)
+    return run_cell(config, condition, world, seed)
+
+
+def _strip(value):
+    """A record without its wall times (the only field that depends on where a cell ran)."""
+    if isinstance(value, dict):
+        return {k: _strip(v) for k, v in value.items() if k != 'wall_time'}
+    if isinstance(value, list):
+        return [_strip(v) for v in value]
+    return value
+
+
+def _stored(out, config):
+    return {cell: os.path.exists(cell_path(out, *cell)) for cell in config.cells()}
+
+
+def _csv_rows(path, drop_metric=None, drop_column=None):
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return [{k: v for k, v in r.items() if k != drop_column} for r in rows
+            if drop_metric is None or r.get('metric') != drop_metric]
+
+
+def test_dask_sweep_end_to_end_same_results_as_local_pool(tmp_path):
+    args = ['--conditions', 'rules,mlp_art_rl_1', '--worlds', 'one_obstacle', '--seeds', '2',
+            '--episodes', '2', '--repeat', '1', '--no-progress']
+    local, dask = str(tmp_path / 'local'), str(tmp_path / 'dask')
+    assert cli.main(args + ['--workers', '1', '--out', local]) == 0
+    assert cli.main(args + ['--scheduler', 'local:2', '--out', dask]) == 0
+    for cell in (('rules', 'one_obstacle', 0), ('mlp_art_rl_1', 'one_obstacle', 1)):
+        a = json.load(open(cell_path(local, *cell)))
+        b = json.load(open(cell_path(dask, *cell)))
+        assert b['phases']['learn']['episodes'], cell
+        assert _strip(a) == _strip(b), cell
+    # Identical tables, wall times aside (summary.csv has a wall_time metric).
+    assert _csv_rows(os.path.join(local, 'summary.csv'), drop_metric='wall_time') == \
+        _csv_rows(os.path.join(dask, 'summary.csv'), drop_metric='wall_time')
+    assert _csv_rows(os.path.join(local, 'episodes.csv'), drop_column='wall_time') == \
+        _csv_rows(os.path.join(dask, 'episodes.csv'), drop_column='wall_time')
+    # A rerun on Dask computes nothing.
+    records, computed = run_sweep(SweepConfig(
+        conditions=('rules', 'mlp_art_rl_1'), worlds=('one_obstacle',), seeds=2, episodes=2,
+        repeat=1), dask, progress=False, scheduler='local:1')
+    assert computed == 0 and len(records) == 4
+
+
+def test_a_cell_computed_in_process_equals_one_from_a_dask_worker():
+    from dask.distributed import Client, LocalCluster
+    config = _config(conditions=('mlp_art_rl_1',), seeds=1)
+    here = _strip(run_cell(config, 'mlp_art_rl_1', 'one_obstacle', 0))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None, silence_logs=50) as cluster, \
+            Client(cluster) as client:
+        there = client.submit(cell_task, config, 'mlp_art_rl_1', 'one_obstacle', 0).result()
+    assert here['phases']['learn']['episodes']
+    assert _strip(there) == json.loads(json.dumps(here))
+
+
+@pytest.mark.parametrize('scheduler,workers', [('local:2', 2), (None, 2), (None, 1)])
+def test_failing_cell_is_retried_once_then_reported(tmp_path, scheduler, workers):
+    out, log = str(tmp_path / 'out'), str(tmp_path)
+    config = _config()
+    with pytest.raises(SweepFailed) as info:
+        run_sweep(config, out, workers=workers, progress=False, scheduler=scheduler,
+                  cell_fn=functools.partial(always_fails, log))
+    failures = info.value.failures
+    assert [cell for cell, _ in failures] == [TARGET]
+    assert 'ValueError: injected failure in rules/one_obstacle/1' in failures[0][1]
+    assert 'always_fails' in failures[0][1]           # the traceback names the frame
+    assert 'rules/one_obstacle/seed 1' in str(info.value)
+    assert os.path.getsize(os.path.join(log, 'attempts__rules__one_obstacle__1')) == 2
+    stored = _stored(out, config)
+    assert not stored.pop(TARGET) and all(stored.values())     # every other cell landed
+    # A cell failing only once lands; the rerun computes only the missing cell.
+    again = tmp_path / 'again'
+    again.mkdir()
+    records, computed = run_sweep(config, out, workers=workers, progress=False,
+                                  scheduler=scheduler,
+                                  cell_fn=functools.partial(fails_once, str(again)))
+    assert computed == 1 and len(records) == len(config.cells())
+
+
+def test_killed_worker_loses_only_its_cell_and_a_rerun_resumes(tmp_path):
+    out, log = str(tmp_path / 'out'), str(tmp_path)
+    config = _config(seeds=3)
+    with pytest.raises(SweepFailed) as info:
+        run_sweep(config, out, progress=False, scheduler='local:2',
+                  cell_fn=functools.partial(kills_worker, log))
+    failed = [cell for cell, _ in info.value.failures]
+    assert failed == [TARGET]
+    assert 'KilledWorker' in info.value.failures[0][1]
+    # killed once, rescheduled once on a restarted worker, killed again
+    assert os.path.getsize(os.path.join(log, 'attempts__rules__one_obstacle__1')) == 2
+    stored = _stored(out, config)
+    assert not stored.pop(TARGET) and all(stored.values())
+    before = {c: os.path.getmtime(cell_path(out, *c)) for c in stored}
+    open(os.path.join(log, 'fixed'), 'w').close()
+    records, computed = run_sweep(config, out, progress=False, scheduler='local:2',
+                                  cell_fn=functools.partial(kills_worker, log))
+    assert computed == 1 and len(records) == len(config.cells())
+    assert before == {c: os.path.getmtime(cell_path(out, *c)) for c in stored}
+
+
+def test_killed_local_pool_worker_is_retried_on_a_new_pool(tmp_path):
+    out, log = str(tmp_path / 'out'), str(tmp_path)
+    config = _config()
+    with pytest.raises(SweepFailed) as info:
+        run_sweep(config, out, workers=2, progress=False,
+                  cell_fn=functools.partial(kills_worker, log))
+    assert TARGET in [cell for cell, _ in info.value.failures]
+    assert 'worker process died' in info.value.failures[0][1]
+    open(os.path.join(log, 'fixed'), 'w').close()
+    records, computed = run_sweep(config, out, workers=2, progress=False,
+                                  cell_fn=functools.partial(kills_worker, log))
+    assert computed == len(info.value.failures) and len(records) == len(config.cells())
+
+
+def test_fingerprint_mismatch_is_refused_before_any_cell_runs(tmp_path):
+    from dask.distributed import LocalCluster
+    out = str(tmp_path / 'out')
+    config = _config(code='0' * 12)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None, silence_logs=50) as cluster:
+        # the address of a running scheduler, as `dask scheduler` would give
+        with pytest.raises(FingerprintMismatch) as info:
+            run_sweep(config, out, progress=False, scheduler=cluster.scheduler_address)
+    message = str(info.value)
+    assert 'fingerprint 000000000000' in message and code_fingerprint() in message
+    assert 'but worker tcp://' in message and 'install the same uhlm_ros code' in message
+    assert not os.listdir(os.path.join(out, 'cells'))
+    with pytest.raises(FingerprintMismatch, match='refused'):
+        cell_task(config, 'rules', 'one_obstacle', 0)      # a worker joining later refuses
+    assert isinstance(info.value, SweepError)
+
+
+def test_cli_reports_setup_errors_and_failed_cells(tmp_path, capsys, monkeypatch):
+    base = ['--conditions', 'rules', '--worlds', 'one_obstacle', '--seeds', '1', '--out',
+            str(tmp_path), '--no-progress']
+    assert cli.main(base + ['--scheduler', 'local:0']) == 2
+    assert 'N >= 1' in capsys.readouterr().err
+    assert cli.main(base + ['--scheduler', 'tcp://127.0.0.1:9', '--episodes', '1']) == 2
+    assert 'cannot reach the Dask scheduler at tcp://127.0.0.1:9' in capsys.readouterr().err
+
+    def fail(config, out, **kw):
+        raise SweepFailed([(TARGET, 'Traceback...\nValueError: boom\n')], 0, 1, out)
+    monkeypatch.setattr(cli, 'run_sweep', fail)
+    assert cli.main(base) == 1
+    err = capsys.readouterr().err
+    assert 'cell rules/one_obstacle/seed 1 failed twice:\nTraceback...\nValueError: boom' in err
+    assert 'rerun of the same command computes only the missing ones' in err
+    assert not os.path.exists(os.path.join(str(tmp_path), 'report.md'))
+
+
+def test_parse_scheduler():
+    assert parse_scheduler('local:3') == ('local', 3)
+    assert parse_scheduler('tcp://10.0.0.2:8786') == ('remote', 'tcp://10.0.0.2:8786')
+    for bad in ('local:', 'local:x', 'local:-1', '', 'tcp://a b'):
+        with pytest.raises(ValueError):
+            parse_scheduler(bad)
+
+
+def test_default_path_needs_no_dask(tmp_path):
+    """The local pool runs a cell with dask unimportable (as if the extra were not installed)."""
+    code = ('import sys; sys.modules["dask"] = sys.modules["distributed"] = None\n'
+            'from uhlm_ros.experiments import cli\n'
+            'rc = cli.main(["--conditions", "rules", "--worlds", "one_obstacle", "--seeds", "1",'
+            ' "--episodes", "1", "--repeat", "0", "--workers", "1", "--no-progress",'
+            ' "--out", sys.argv[1]])\n'
+            'assert rc == 0, rc\n'
+            'rc = cli.main(["--scheduler", "local:1", "--out", sys.argv[1], "--no-progress"])\n'
+            'assert rc == 2, rc\n')
+    proc = subprocess.run([sys.executable, '-c', code, str(tmp_path)], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert '--scheduler needs Dask: pip install .[dask]' in proc.stderr
