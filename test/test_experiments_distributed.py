@@ -232,3 +232,24 @@ def test_default_path_needs_no_dask(tmp_path):
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert '--scheduler needs Dask: pip install .[dask]' in proc.stderr
+
+
+@pytest.mark.parametrize('scheduler', [None, 'local:1'])
+def test_progress_is_the_same_tqdm_bar_on_both_paths(tmp_path, capsys, scheduler):
+    config = _config(conditions=('rules',), seeds=2)
+    run_sweep(config, str(tmp_path), workers=1, scheduler=scheduler)
+    err = capsys.readouterr().err
+    assert 'cells: 100%' in err and '2/2' in err and 'rules/one_obstacle/seed' in err
+    run_sweep(config, str(tmp_path), workers=1, scheduler=scheduler)
+    assert '2 of 2 cells already stored, not recomputed' in capsys.readouterr().err
+
+
+def test_tuning_progress_uses_the_same_bar(tmp_path, capsys, monkeypatch):
+    from uhlm_ros.experiments import tune
+    monkeypatch.setattr(tune, 'GRID', [('random', {})])
+    monkeypatch.setattr(tune, 'tuning_worlds', lambda: ('one_obstacle',))
+    assert tune.main(['--out', str(tmp_path / 't.json'), '--workers', '1']) == 0
+    captured = capsys.readouterr()
+    assert 'candidates: 100%' in captured.err and '1/1' in captured.err
+    assert 'random' in captured.out
+    assert json.load(open(str(tmp_path / 't.json')))['results'][0]['learner'] == 'random'

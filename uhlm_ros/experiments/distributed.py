@@ -123,7 +123,10 @@ def dask_results(config, todo, scheduler, cell_fn=None, note=None):
     client, cluster = _connect(scheduler)        # a clear SweepError without Dask
     from dask.distributed import as_completed
     try:
-        check_fingerprints(client, config.code)
+        reports = check_fingerprints(client, config.code)
+        if note is not None:
+            note('dask: %d worker(s) at %s, all at code fingerprint %s'
+                 % (len(reports), client.scheduler.address, config.code))
         run = uuid.uuid4().hex[:8]
         futures = {}
         for c, w, s in todo:

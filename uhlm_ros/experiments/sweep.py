@@ -344,22 +344,26 @@ def run_sweep(config, out_dir, workers=2, progress=True, scheduler=None, cell_fn
     failures = []
     computed = 0
     with progress_bar(len(todo), desc='cells', unit='cell', disable=not progress) as bar:
-        if progress and len(todo) < len(cells):
-            bar.write('%d of %d cells already stored, not recomputed'
-                      % (len(cells) - len(todo), len(cells)))
+
+        def note(line):          # a line above the bar, on the bar's stream (quiet if disabled)
+            if not bar.disable:
+                bar.write(line, file=bar.fp)
+        if len(todo) < len(cells):
+            note('%d of %d cells already stored, not recomputed'
+                 % (len(cells) - len(todo), len(cells)))
         if todo:
             if scheduler:
                 from uhlm_ros.experiments.distributed import dask_results
-                results = dask_results(config, todo, scheduler, cell_fn, bar.write)
+                results = dask_results(config, todo, scheduler, cell_fn, note)
             else:
-                results = _local_results(config, todo, workers, cell_fn, bar.write)
+                results = _local_results(config, todo, workers, cell_fn, note)
             for cell, record, error in results:
                 if record is not None:
                     store_cell(out_dir, record)
                     computed += 1
                 else:
                     failures.append((cell, error))
-                    bar.write('cell %s failed twice' % cell_name(*cell))
+                    note('cell %s failed twice' % cell_name(*cell))
                 bar.set_postfix_str(cell_name(*cell), refresh=False)
                 bar.update(1)
     if failures:

@@ -15,6 +15,7 @@ import sys
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
 from uhlm_ros.experiments.sweep import HELD_OUT_WORLDS
+from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
 
@@ -68,16 +69,19 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--out', default='results/tuning.json')
     p.add_argument('--workers', type=int, default=2)
+    p.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = p.parse_args(argv)
     if os.path.dirname(args.out):
         os.makedirs(os.path.dirname(args.out), exist_ok=True)
     worlds = tuning_worlds()
-    with multiprocessing.get_context('spawn').Pool(args.workers) as pool:
-        results = []
-        for i, r in enumerate(pool.imap(_job, [(lr, c, worlds) for lr, c in GRID])):
+    results = []
+    with multiprocessing.get_context('spawn').Pool(args.workers) as pool, \
+            progress(len(GRID), desc='candidates', unit='cand',
+                     disable=args.no_progress) as bar:
+        for r in pool.imap(_job, [(lr, c, worlds) for lr, c in GRID]):
             results.append(r)
-            sys.stderr.write('\r%d/%d' % (i + 1, len(GRID)))
-    sys.stderr.write('\n')
+            bar.set_postfix_str('%s %.3f' % (r['learner'], r['success']), refresh=False)
+            bar.update(1)
     with open(args.out, 'w') as f:
         json.dump(dict(worlds=worlds, seeds=TUNING_SEEDS, results=results), f, indent=1)
     for r in sorted(results, key=lambda r: -r['success']):
