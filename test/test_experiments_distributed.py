@@ -253,3 +253,36 @@ def test_tuning_progress_uses_the_same_bar(tmp_path, capsys, monkeypatch):
     assert 'candidates: 100%' in captured.err and '1/1' in captured.err
     assert 'random' in captured.out
     assert json.load(open(str(tmp_path / 't.json')))['results'][0]['learner'] == 'random'
+
+
+def test_sweep_on_a_cluster_started_with_the_dask_cli(tmp_path):
+    """`dask scheduler` + `dask worker` processes (as on several machines), then a sweep."""
+    import time
+    bin_dir = os.path.dirname(sys.executable)
+    info = str(tmp_path / 'scheduler.json')
+    quiet = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    procs = [subprocess.Popen([os.path.join(bin_dir, 'dask'), 'scheduler', '--host',
+                               '127.0.0.1', '--port', '0', '--no-dashboard',
+                               '--scheduler-file', info], **quiet)]
+    try:
+        deadline = time.monotonic() + 60
+        while not os.path.exists(info) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(0.5)                      # the file is complete once it parses
+        address = json.load(open(info))['address']
+        procs.append(subprocess.Popen([os.path.join(bin_dir, 'dask'), 'worker', address,
+                                       '--nthreads', '1', '--no-dashboard'],
+                                      cwd=str(tmp_path), **quiet))
+        out = str(tmp_path / 'out')
+        assert cli.main(['--conditions', 'rules', '--worlds', 'one_obstacle', '--seeds', '2',
+                         '--episodes', '1', '--repeat', '0', '--scheduler', address,
+                         '--out', out, '--no-progress']) == 0
+        assert all(_stored(out, _config(conditions=('rules',), episodes=1, repeat=0)).values())
+    finally:
+        for proc in reversed(procs):
+            proc.terminate()
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
