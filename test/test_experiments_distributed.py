@@ -13,7 +13,7 @@ import sys
 
 import pytest
 
-from uhlm_ros.experiments import cli
+from uhlm_ros.experiments import cli, distributed
 from uhlm_ros.experiments.distributed import cell_task, FingerprintMismatch, parse_scheduler
 from uhlm_ros.experiments.sweep import (cell_path, code_fingerprint, run_cell, run_sweep,
                                         SweepConfig, SweepError, SweepFailed)
@@ -197,6 +197,7 @@ def test_cli_reports_setup_errors_and_failed_cells(tmp_path, capsys, monkeypatch
             str(tmp_path), '--no-progress']
     assert cli.main(base + ['--scheduler', 'local:0']) == 2
     assert 'N >= 1' in capsys.readouterr().err
+    monkeypatch.setattr(distributed, 'CONNECT_TIMEOUT', '2s')
     assert cli.main(base + ['--scheduler', 'tcp://127.0.0.1:9', '--episodes', '1']) == 2
     assert 'cannot reach the Dask scheduler at tcp://127.0.0.1:9' in capsys.readouterr().err
 

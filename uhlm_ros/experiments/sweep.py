@@ -300,7 +300,8 @@ def _local_results(config, todo, workers, cell_fn, note):
     ctx = multiprocessing.get_context('spawn')
     pending = list(todo)
     while pending:       # a pool broken by a killed worker is replaced (once per cell attempt)
-        with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+        pool = ProcessPoolExecutor(workers, mp_context=ctx)
+        try:
             futures = {}
             for cell in pending:
                 attempts[cell] += 1
@@ -326,6 +327,8 @@ def _local_results(config, todo, workers, cell_fn, note):
                         else:
                             attempts[cell] += 1
                             futures[pool.submit(_guarded, (config,) + cell + (cell_fn,))] = cell
+        finally:       # on an interrupt, queued cells are dropped instead of waited for
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def run_sweep(config, out_dir, workers=2, progress=True, scheduler=None, cell_fn=None):
