@@ -5,7 +5,9 @@ processes and a Dask ``LocalCluster`` of 2 workers (``--scheduler local:2``).
 
 Prints per engine the wall time of ``run_sweep`` (pool or cluster start-up and shut-down
 included), the speed-up over 1 worker, and the overhead per cell: worker time not spent in a
-cell, ``(wall x workers - sum of the cells' own wall times) / cells``. Targets (issue 11): the
+cell, ``(wall x workers - sum of the cells' own wall times) / cells``, with and without the
+engine's start-up (the wall time of a sweep of one near-empty cell per worker, measured just
+before). Targets (issue 11): the
 speed-up of ``local:2`` over ``--workers 1`` >= 1.7 on 2 cores; the Dask overhead per cell
 within 10 % of the local pool's. ``summary.csv`` (wall-time rows aside: a wall time is not
 reproducible) and every cell record (wall times aside) must be identical on all engines. The
@@ -37,6 +39,20 @@ def _summary_without_wall_time(out):
         return [line for line in f if ',wall_time,' not in line]
 
 
+def _startup(tmp, workers, scheduler):
+    """Wall time of a sweep of one near-empty cell per worker: start-up and shut-down."""
+    tiny = SweepConfig(conditions=('rules',), worlds=('one_obstacle',), seeds=max(2, workers),
+                       episodes=1, repeat=0)
+    out = tempfile.mkdtemp(dir=tmp)
+    t0 = time.perf_counter()
+    records, _ = run_sweep(tiny, out, workers=workers, progress=False, scheduler=scheduler)
+    return time.perf_counter() - t0 - sum(r['wall_time'] for r in records) / workers
+
+
+def _ratio(a, b):
+    return a / b if b > 0 else float('inf')
+
+
 def _load():
     return '%.2f %.2f %.2f' % os.getloadavg()
 
@@ -66,6 +82,7 @@ def main():
             order = ENGINES if rnd % 2 == 0 else ENGINES[::-1]
             for name, workers, scheduler in order:
                 out = os.path.join(tmp, '%d_%d_%s' % (rnd, workers, scheduler or 'pool'))
+                startup = _startup(tmp, workers, scheduler)
                 load_before = _load()
                 t0 = time.perf_counter()
                 records, computed = run_sweep(config, out, workers=workers, progress=False,
@@ -74,8 +91,9 @@ def main():
                 assert computed == len(cells)
                 busy = sum(r['wall_time'] for r in records)
                 write_report(out, config, records)
-                row = dict(name=name, workers=workers, wall=wall, busy=busy,
+                row = dict(name=name, workers=workers, wall=wall, busy=busy, startup=startup,
                            overhead=(wall * workers - busy) / len(cells),
+                           steady=((wall - startup) * workers - busy) / len(cells),
                            load='%s -> %s' % (load_before, _load()),
                            summary=_summary_without_wall_time(out),
                            cells=[_strip(json.load(open(cell_path(out, *c)))) for c in cells])
@@ -86,21 +104,24 @@ def main():
         if args.rounds > 1:
             print('best of %d rounds per engine' % args.rounds)
         base = rows[0]['wall']
-        print('%-27s %8s %8s %13s %15s  %s' % (
-            'engine', 'wall s', 'speed-up', 's/cell/worker', 'overhead s/cell',
+        print('%-26s %6s %8s %9s %9s %9s %10s  %s' % (
+            'engine', 'wall s', 'speed-up', 's/cell/w', 'overhead', 'start-up', 'overhead',
             'load average (1, 5, 15 min)'))
+        print('%-26s %6s %8s %9s %9s %9s %10s' % ('', '', '', '', 's/cell', 's', 'after s-u'))
         for r in rows:
-            print('%-27s %8.1f %7.2fx %13.3f %15.3f  %s' % (
+            print('%-26s %6.1f %7.2fx %9.3f %9.3f %9.2f %10.3f  %s' % (
                 r['name'], r['wall'], base / r['wall'], r['wall'] * r['workers'] / len(cells),
-                r['overhead'], r['load']))
+                r['overhead'], r['startup'], r['steady'], r['load']))
         local2, dask2 = rows[1], rows[2]
         print('speed-up local:2 over --workers 1: %.2fx (target >= 1.7)'
               % (base / dask2['wall']))
         print('overhead per cell, Dask / local pool (2 workers each): %.3f / %.3f s = %.2f '
-              '(target <= 1.10); whole cost per cell (wall x workers / cells): %.2f'
-              % (dask2['overhead'], local2['overhead'],
-                 dask2['overhead'] / local2['overhead'] if local2['overhead'] > 0 else
-                 float('inf'), dask2['wall'] / local2['wall']))
+              '(target <= 1.10)' % (dask2['overhead'], local2['overhead'],
+                                    _ratio(dask2['overhead'], local2['overhead'])))
+        print('  after start-up (less a tiny sweep wall time): %.3f / %.3f s = %.2f; '
+              'start-up %.2f / %.2f s; whole cost per cell (wall x workers / cells): %.2f'
+              % (dask2['steady'], local2['steady'], _ratio(dask2['steady'], local2['steady']),
+                 dask2['startup'], local2['startup'], dask2['wall'] / local2['wall']))
         same_summary = all(r['summary'] == rows[0]['summary'] for r in best['all'])
         same_cells = all(r['cells'] == rows[0]['cells'] for r in best['all'])
         print('summary.csv identical on all engines (wall-time rows aside): %s; cell records '
