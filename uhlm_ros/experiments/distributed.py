@@ -57,7 +57,12 @@ def worker_fingerprint():
 
 def check_fingerprints(client, code):
     """Refuse the sweep unless every connected worker reports fingerprint ``code``."""
-    reports = client.run(worker_fingerprint, on_error='return')
+    try:
+        reports = client.run(worker_fingerprint, on_error='return')
+    except Exception as exc:       # e.g. a worker cannot unpickle the check: no uhlm_ros there
+        raise FingerprintMismatch('refusing to run: a Dask worker cannot report its code '
+                                  'fingerprint (%s: %s); install uhlm_ros at fingerprint %s on '
+                                  'every worker' % (type(exc).__name__, exc, code))
     if not reports:
         raise SweepError('no Dask worker is connected to the scheduler; start some with '
                          '`dask worker %s`' % client.scheduler.address)
@@ -112,7 +117,7 @@ def _connect(scheduler):
         raise SweepError('cannot reach the Dask scheduler at %s: %s' % (target, exc))
     try:
         client.wait_for_workers(1, timeout=WAIT_FOR_WORKERS)
-    except (OSError, TimeoutError):
+    except Exception:                   # distributed raises TimeoutError
         client.close()
         raise SweepError('no Dask worker joined the scheduler at %s within %.0f s; start one '
                          'with `dask worker %s`' % (target, WAIT_FOR_WORKERS, target))
