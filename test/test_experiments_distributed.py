@@ -257,8 +257,11 @@ def test_tuning_progress_uses_the_same_bar(tmp_path, capsys, monkeypatch):
 
 
 def test_sweep_on_a_cluster_started_with_the_dask_cli(tmp_path):
-    """`dask scheduler` + `dask worker` processes (as on several machines), then a sweep."""
+    """`dask scheduler` + `dask worker` processes (as on several machines): a sweep runs; a
+    worker that joins with changed code makes the next sweep refuse, naming that worker."""
+    import shutil
     import time
+    import uhlm_ros
     bin_dir = os.path.dirname(sys.executable)
     info = str(tmp_path / 'scheduler.json')
     quiet = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -271,14 +274,31 @@ def test_sweep_on_a_cluster_started_with_the_dask_cli(tmp_path):
             time.sleep(0.2)
         time.sleep(0.5)                      # the file is complete once it parses
         address = json.load(open(info))['address']
-        procs.append(subprocess.Popen([os.path.join(bin_dir, 'dask'), 'worker', address,
-                                       '--nthreads', '1', '--no-dashboard'],
-                                      cwd=str(tmp_path), **quiet))
+        worker = [os.path.join(bin_dir, 'dask'), 'worker', address, '--nthreads', '1',
+                  '--no-dashboard']
+        procs.append(subprocess.Popen(worker, cwd=str(tmp_path), **quiet))
         out = str(tmp_path / 'out')
-        assert cli.main(['--conditions', 'rules', '--worlds', 'one_obstacle', '--seeds', '2',
-                         '--episodes', '1', '--repeat', '0', '--scheduler', address,
-                         '--out', out, '--no-progress']) == 0
+        args = ['--conditions', 'rules', '--worlds', 'one_obstacle', '--episodes', '1',
+                '--repeat', '0', '--scheduler', address, '--out', out, '--no-progress']
+        assert cli.main(args + ['--seeds', '2']) == 0
         assert all(_stored(out, _config(conditions=('rules',), episodes=1, repeat=0)).values())
+        # A second machine with other code: a copy of uhlm_ros with one changed line.
+        other = tmp_path / 'other'
+        shutil.copytree(uhlm_ros.__path__[0], str(other / 'uhlm_ros'),
+                        ignore=shutil.ignore_patterns('__pycache__'))
+        with open(str(other / 'uhlm_ros' / 'navigation' / 'policy.py'), 'a') as f:
+            f.write('\n# another version\n')
+        env = dict(os.environ, PYTHONPATH=str(other))
+        procs.append(subprocess.Popen(worker, cwd=str(tmp_path), env=env, **quiet))
+        from dask.distributed import Client
+        with Client(address, timeout='20s') as client:
+            client.wait_for_workers(2, timeout=60)
+        with pytest.raises(FingerprintMismatch) as refused:
+            run_sweep(_config(conditions=('rules',), seeds=3, episodes=1, repeat=0), out,
+                      progress=False, scheduler=address)
+        message = str(refused.value)
+        assert message.count('tcp://') == 1 and str(other / 'uhlm_ros') in message
+        assert not os.path.exists(cell_path(out, 'rules', 'one_obstacle', 2))
     finally:
         for proc in reversed(procs):
             proc.terminate()
