@@ -320,13 +320,15 @@ def _local_results(config, todo, workers, cell_fn, note):
                         yield cell, value, None
                     elif attempts[cell] >= 2:
                         yield cell, None, value
+                    elif broken:
+                        pending.append(cell)
                     else:
                         note('cell %s failed, retrying once' % cell_name(*cell))
-                        if broken:
-                            pending.append(cell)
-                        else:
-                            attempts[cell] += 1
-                            futures[pool.submit(_guarded, (config,) + cell + (cell_fn,))] = cell
+                        attempts[cell] += 1
+                        futures[pool.submit(_guarded, (config,) + cell + (cell_fn,))] = cell
+            if pending:
+                note('a local worker process died: %d unfinished cells go to a new pool'
+                     % len(pending))
         finally:       # on an interrupt, queued cells are dropped instead of waited for
             pool.shutdown(wait=True, cancel_futures=True)
 
