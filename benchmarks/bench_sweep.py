@@ -97,6 +97,8 @@ def main():
                            load='%s -> %s' % (load_before, _load()),
                            summary=_summary_without_wall_time(out),
                            cells=[_strip(json.load(open(cell_path(out, *c)))) for c in cells])
+                print('  round %d, %s: %.1f s (start-up %.2f s, load %s)'
+                      % (rnd + 1, name, wall, startup, row['load']), flush=True)
                 if name not in best or wall < best[name]['wall']:
                     best[name] = row
                 best.setdefault('all', []).append(row)
