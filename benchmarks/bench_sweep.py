@@ -16,6 +16,7 @@ load average is printed with the figures: on a shared machine, a high one makes 
 import argparse
 import json
 import os
+import statistics
 import tempfile
 import time
 
@@ -102,6 +103,7 @@ def main():
                 if name not in best or wall < best[name]['wall']:
                     best[name] = row
                 best.setdefault('all', []).append(row)
+                row['round'] = rnd
         rows = [best[name] for name, _, _ in ENGINES]
         if args.rounds > 1:
             print('best of %d rounds per engine' % args.rounds)
@@ -129,6 +131,20 @@ def main():
         print('summary.csv identical on all engines (wall-time rows aside): %s; cell records '
               'identical (wall times aside): %s' % ('yes' if same_summary else 'NO',
                                                     'yes' if same_cells else 'NO'))
+        if args.rounds > 1:
+            # Per round (the engines ran back to back, in alternating order): less sensitive to
+            # a burst of other load than the best of each engine, which may come from
+            # different moments.
+            speed, over = [], []
+            for rnd in range(args.rounds):
+                by = {r['name']: r for r in best['all'] if r['round'] == rnd}
+                one, pool, dask = (by[name] for name, _, _ in ENGINES)
+                speed.append(one['wall'] / dask['wall'])
+                over.append(_ratio(dask['overhead'], pool['overhead']))
+            print('per round: speed-up local:2 / --workers 1 %s (median %.2f); overhead Dask / '
+                  'pool %s (median %.2f)' % (
+                      ' '.join('%.2f' % v for v in speed), statistics.median(speed),
+                      ' '.join('%.2f' % v for v in over), statistics.median(over)))
         # The sweeps themselves add up to `workers` to the load; the one before them is others'.
         print('load average before the first sweep: %.2f on %d CPUs%s' % (
             idle_load, os.cpu_count(), ': HIGH, other processes share the cores, so the '
