@@ -8,10 +8,12 @@ from dataclasses import dataclass
 import inspect
 import math
 
+from sim_node.world import CONTROL_PERIOD
 from uhlm_ros import models
 from uhlm_ros.navigation.actions import TwistLimits
-from uhlm_ros.navigation.agent import AgentConfig
+from uhlm_ros.navigation.agent import AgentConfig, RULE_BASES
 from uhlm_ros.navigation.award import AwardConfig
+from uhlm_ros.navigation.boundary import BoundaryConfig
 from uhlm_ros.navigation.features import FeatureConfig
 from uhlm_ros.navigation.learners import LEARNERS
 from uhlm_ros.navigation.policy import PolicyConfig
@@ -28,6 +30,7 @@ class Param:
     max: float = None
     choices: tuple = None
     read_only: bool = False
+    max_items: int = None       # lists: at most this many items
 
     def descriptor(self):
         """The rcl_interfaces ParameterDescriptor (imported here: this module is pure)."""
@@ -48,7 +51,18 @@ class Param:
         return d
 
     def check(self, value):
-        """A reason why ``value`` is refused, or '' when it is fine."""
+        """A reason why ``value`` is refused, or '' when it is fine (lists: every item)."""
+        if isinstance(value, (list, tuple)) and isinstance(self.default, (list, tuple)):
+            if not value:
+                return '%s must not be empty' % self.name
+            if self.max_items is not None and len(value) > self.max_items:
+                return '%s takes at most %d items, got %d' % (self.name, self.max_items,
+                                                              len(value))
+            for item in value:
+                reason = self.check(item)
+                if reason:
+                    return '%s (item %r of %r)' % (reason, item, list(value))
+            return ''
         if isinstance(value, float) and not math.isfinite(value):
             return '%s must be finite' % self.name
         if self.min is not None and isinstance(value, (int, float)) and value < self.min:
@@ -89,13 +103,39 @@ RUNTIME_PARAMS = (
           'this bearing (rad).', min=0.0, max=math.pi),
     Param('back_bearing', math.radians(120.0), 'Goal seeking turns 180 degrees beyond this '
           'bearing (rad).', min=0.0, max=math.pi),
+    Param('rules', 'boundary', 'Rule base: simple (the paper-literal rules: turn away from a '
+          'blocked front) or boundary (boundary following with a leave rule).',
+          choices=RULE_BASES),
+    Param('diagonal_block', 0.5, 'Boundary rules: a front diagonal (+-30 deg) nearer than this '
+          'blocks the front (m).', min=0.0, max=100.0),
+    Param('follow_distance', 0.6, 'Boundary rules: side distance kept while following (m).',
+          min=0.01, max=100.0),
+    Param('follow_band', 0.2, 'Boundary rules: tolerance around follow_distance (m).',
+          min=0.0, max=100.0),
+    Param('leave_margin', 0.3, 'Boundary rules: leave only nearer the goal than at the hit '
+          'point by this (m).', min=0.0, max=100.0),
+    Param('leave_clear', 1.5, 'Boundary rules: the goal direction is free when its sector '
+          'reads at least min(goal distance, this) (m).', min=0.0, max=100.0),
+    Param('loop_radius', 0.5, 'Boundary rules: back within this of the hit point is a loop '
+          '(m).', min=0.0, max=100.0),
+    Param('loop_departure', 1.5, 'Boundary rules: a loop needs this far from the hit point '
+          'first (m).', min=0.0, max=1000.0),
+    Param('stuck_distance', 0.02, 'Boundary rules: a forward step moving less than this is '
+          'blocked (m).', min=0.0, max=10.0),
+    Param('side_open_margin', 1.0, 'Boundary rules: at a hit, a side whose beams at 60, 90 and '
+          '120 deg sum this much more is the freer side (m).', min=0.0, max=1000.0),
+    Param('model_max_bearing', math.radians(75.0), 'Boundary rules: a model step in the band '
+          'must keep the goal within this bearing (rad).', min=1e-3, max=math.pi / 2),
     Param('linear_speed', 0.5, 'Forward speed while keeping or turning 30 degrees (m/s).',
           min=1e-3, max=10.0),
     Param('max_angular', 2.0 * math.pi, 'Angular speed limit (rad/s); slower turns span several '
           'control periods.', min=1e-3, max=100.0),
-    Param('control_period', 0.5, 'Duration of one command (s); must match the sim.',
+    Param('control_period', CONTROL_PERIOD, 'Duration of one command (s); must match the sim.',
           min=1e-3, max=10.0),
 )
+
+MAX_LAYER = 1024     # neurons per hidden layer (the paper uses tens)
+MAX_LAYERS = 8       # hidden layers
 
 MODEL_DESCRIPTIONS = {
     'hidden': 'Hidden layer sizes of the MLP.',
@@ -135,9 +175,12 @@ def model_params():
             choices = ('jitter', 'literal')
         elif name == 'presynaptic':
             choices = ('output', 'literal')
+        low = 0 if isinstance(default, (int, float)) and not isinstance(default, bool) else None
+        high = items = None
+        if name == 'hidden':        # layer sizes: capped, so a typo cannot allocate gigabytes
+            low, high, items = 1, MAX_LAYER, MAX_LAYERS
         table.append(Param(name, default, MODEL_DESCRIPTIONS[name], choices=choices,
-                           min=0 if isinstance(default, (int, float)) and
-                           not isinstance(default, bool) else None, read_only=True))
+                           min=low, max=high, read_only=True, max_items=items))
     return tuple(table)
 
 
@@ -148,7 +191,14 @@ def agent_config(v):
         policy=PolicyConfig(v['obstacle_near'], v['obstacle_far'], v['target_far'],
                             v['heading_tolerance'], v['back_bearing']),
         limits=TwistLimits(v['linear_speed'], v['max_angular'], v['control_period']),
-        epsilon=v['epsilon'])
+        epsilon=v['epsilon'], rules=v['rules'],
+        boundary=BoundaryConfig(*(v[name] for name in BOUNDARY_PARAMS)),
+        model_max_bearing=v['model_max_bearing'])
+
+
+BOUNDARY_PARAMS = ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',
+                   'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance',
+                   'side_open_margin')
 
 
 def hyper_parameters(v, table=None):
@@ -169,6 +219,14 @@ CRITIC_PARAMS = (
           min=0.0, max=10.0),
     Param('max_step_distance', 2.0, 'A jump longer than this (m) is a reset, not judged.',
           min=0.0, max=100.0),
+    Param('no_progress_award', 0.0, 'Added to the award of a step with no measurable move '
+          '(e.g. a turn in place); 0: the paper.', min=-100.0, max=100.0),
+    Param('step_cost', 0.0, 'Subtracted from the award of every judged step; 0: the paper.',
+          min=-100.0, max=100.0),
+    Param('goal_award', 0.0, 'Added to the award of the step that reached the goal (/episode '
+          'goal event); 0: the paper.', min=-1000.0, max=1000.0),
+    Param('collision_award', 0.0, 'Added to the award of a step with a contact (/collision '
+          'event); 0: the paper.', min=-1000.0, max=1000.0),
 )
 
 
@@ -177,7 +235,10 @@ def award_config(values):
     return AwardConfig(visibility=values['visibility'],
                        progress_epsilon=values['progress_epsilon'],
                        visible_margin=values['visible_margin'],
-                       max_step_distance=values['max_step_distance'])
+                       max_step_distance=values['max_step_distance'],
+                       no_progress_award=values['no_progress_award'],
+                       step_cost=values['step_cost'], goal_award=values['goal_award'],
+                       collision_award=values['collision_award'])
 
 
 def controller_params():
