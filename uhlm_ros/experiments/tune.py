@@ -19,6 +19,7 @@ import sys
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
 from uhlm_ros.experiments.sweep import HELD_OUT_WORLDS, PROGRESS_ONLY
+from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
 
@@ -101,17 +102,20 @@ def main(argv=None):
     p.add_argument('--out', default='results/tuning.json')
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--grid', choices=('learners', 'legacy'), default='learners')
+    p.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = p.parse_args(argv)
     grid = LEARNER_GRID if args.grid == 'learners' else [(lr, c, {}) for lr, c in GRID]
     if os.path.dirname(args.out):
         os.makedirs(os.path.dirname(args.out), exist_ok=True)
     worlds = tuning_worlds()
-    with multiprocessing.get_context('spawn').Pool(args.workers) as pool:
-        results = []
-        for i, r in enumerate(pool.imap(_job, [(lr, c, cr, worlds) for lr, c, cr in grid])):
+    results = []
+    with multiprocessing.get_context('spawn').Pool(args.workers) as pool, \
+            progress(len(grid), desc='candidates', unit='cand',
+                     disable=args.no_progress) as bar:
+        for r in pool.imap(_job, [(lr, c, cr, worlds) for lr, c, cr in grid]):
             results.append(r)
-            sys.stderr.write('\r%d/%d' % (i + 1, len(grid)))
-    sys.stderr.write('\n')
+            bar.set_postfix_str('%s %.3f' % (r['learner'], r['success']), refresh=False)
+            bar.update(1)
     with open(args.out, 'w') as f:
         json.dump(dict(worlds=worlds, seeds=TUNING_SEEDS, results=results), f, indent=1)
     for r in sorted(results, key=lambda r: -r['success']):
