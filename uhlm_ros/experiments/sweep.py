@@ -12,15 +12,14 @@ A cell is one seed of one condition in one world:
 """
 from dataclasses import asdict, dataclass, field
 import json
-import math
 import multiprocessing
 import os
-import sys
 import time
 
 from sim_node.world import list_worlds, load_world
+from uhlm_ros import learners
 from uhlm_ros.experiments.headless import build_learner, FrozenLearner, run_headless, RunConfig
-from uhlm_ros.experiments.runlog import jsonable
+from uhlm_ros.runlog import jsonable
 
 SCHEMA = 1
 # Modules whose code decides what a cell computes; their hash is part of a cell's signature, so
@@ -30,7 +29,8 @@ CODE_MODULES = ('sim_node.world', 'sim_node.worldfile', 'sim_node.geometry',
                 'uhlm_ros.navigation.agent', 'uhlm_ros.navigation.actions',
                 'uhlm_ros.navigation.award', 'uhlm_ros.navigation.features',
                 'uhlm_ros.navigation.learners', 'uhlm_ros.navigation.policy',
-                'uhlm_ros.navigation.wire', 'uhlm_ros.params', 'uhlm_ros.models')
+                'uhlm_ros.navigation.wire', 'uhlm_ros.params', 'uhlm_ros.models',
+                'uhlm_ros.learners')
 REPEAT_SEED_OFFSET = 10000
 HELD_OUT_WORLDS = ('u_trap', 'cluttered', 'double_u', 'maze')
 SMALL_ZONE = {'target_far': 1.0, 'obstacle_far': 1.2}
@@ -38,15 +38,43 @@ SMALL_ZONE = {'target_far': 1.0, 'obstacle_far': 1.2}
 
 @dataclass(frozen=True)
 class Condition:
-    """A named learner with controller overrides (ROS parameter names) and learner arguments."""
+    """A named learner with controller overrides (ROS parameter names: run-time parameters and
+    the learner's own) and critic overrides."""
 
     name: str
     learner: str
     controller: dict = field(default_factory=dict)
     label: str = ''
+    critic: dict = field(default_factory=dict)
 
 
-CONDITIONS = {c.name: c for c in (
+class _Conditions(dict):
+    """The named presets below plus one condition per registered learner (its defaults), a
+    learner registered later (in a test module, say) included."""
+
+    def __missing__(self, name):
+        if name in learners.names():
+            return Condition(name, name, {}, learners.get(name).label)
+        raise KeyError(name)
+
+    def __contains__(self, name):
+        return dict.__contains__(self, name) or name in learners.names()
+
+
+# The critic setting of the anchors' and uhlm's presets: progress only (see docs/results.md:
+# with the default 'tiebreak' a turn in place facing a visible target earns +1 per step, which
+# TD learners that sum a maneuver's awards learn to farm).
+PROGRESS_ONLY = {'visibility': 'off'}
+# Chosen by uhlm_ros.experiments.tune (tuning worlds, tuning seeds, the same number of
+# candidates per learner); docs/results.md has the table.
+TUNED = {
+    'uhlm': {'iterations': 5},
+    'rnn_rl': {'gamma': 0.7},
+    'td_falcon': {'rho_state': 0.97, 'exploration_decay': 0.95},
+    'qlearning': {},
+}
+
+_PRESETS = (
     Condition('mlp_art_rl_1', 'mlp_art_rl', {'iterations': 1},
               'MLP-ART-RL, 1 EBP iteration (paper)'),
     Condition('mlp_art_rl_5', 'mlp_art_rl', {'iterations': 5},
@@ -56,7 +84,6 @@ CONDITIONS = {c.name: c for c in (
     Condition('mlp_50', 'mlp', {'iterations': 50}, 'plain MLP, 50 iterations'),
     Condition('mlp_rl', 'mlp_rl', {'iterations': 1}, 'MLP-RL (EBP/EBPP + memory, no ART)'),
     Condition('rules', 'rules', {}, 'rules only (goal seeking in the model zone)'),
-    Condition('qlearning', 'qlearning', {}, 'tabular Q-learning (discretised state)'),
     Condition('random', 'random', {}, 'random action in the model zone (floor)'),
     Condition('mlp_art_rl_current_award_1', 'mlp_art_rl_current_award', {'iterations': 1},
               'improved: MLP-ART-RL, current award decides EBP/EBPP, 1 iteration'),
@@ -88,7 +115,7 @@ CONDITIONS = {c.name: c for c in (
               'literal: simple rules only (goal seeking in the model zone)'),
     Condition('random_simple', 'random', {'rules': 'simple'},
               'literal: simple rules, random action in the model zone'),
-    Condition('qlearning_simple', 'qlearning', {'rules': 'simple'},
+    Condition('qlearning_simple', 'qlearning', {'rules': 'simple', 'semi_mdp': False},
               'literal: simple rules, tabular Q-learning in the model zone'),
     Condition('mlp_art_rl_1_simple', 'mlp_art_rl', {'rules': 'simple', 'iterations': 1},
               'literal: simple rules, MLP-ART-RL, 1 EBP iteration (paper)'),
@@ -96,8 +123,32 @@ CONDITIONS = {c.name: c for c in (
               'literal: simple rules, MLP-ART-RL, 5 EBP iterations (paper)'),
     Condition('mlp_1_simple', 'mlp', {'rules': 'simple', 'iterations': 1},
               'literal: simple rules, plain MLP, 1 iteration (paper comparison)'),
-)}
-DEFAULT_CONDITIONS = tuple(CONDITIONS)
+    # The actor-critic learners and the anchors, tuned with the same budget (TUNED), on the
+    # default critic and on the progress-only critic.
+    Condition('uhlm_tuned', 'uhlm', TUNED['uhlm'], 'uhlm (actor-critic MLP-ART-RL), tuned'),
+    Condition('rnn_rl_tuned', 'rnn_rl', TUNED['rnn_rl'], 'RNN-RL (Elman actor), tuned'),
+    Condition('td_falcon_tuned', 'td_falcon', TUNED['td_falcon'], 'TD-FALCON anchor, tuned'),
+    Condition('qlearning_tuned', 'qlearning', TUNED['qlearning'],
+              'tabular Q-learning anchor (semi-MDP credit), tuned'),
+    Condition('uhlm_progress', 'uhlm', TUNED['uhlm'], 'uhlm, tuned, progress-only critic',
+              PROGRESS_ONLY),
+    Condition('rnn_rl_progress', 'rnn_rl', TUNED['rnn_rl'], 'RNN-RL, tuned, progress-only '
+              'critic', PROGRESS_ONLY),
+    Condition('td_falcon_progress', 'td_falcon', TUNED['td_falcon'],
+              'TD-FALCON, tuned, progress-only critic', PROGRESS_ONLY),
+    Condition('qlearning_progress', 'qlearning', TUNED['qlearning'],
+              'Q-learning, tuned, progress-only critic', PROGRESS_ONLY),
+    Condition('rules_progress', 'rules', {}, 'rules only, progress-only critic (the same '
+              'episodes as rules: the critic does not act)', PROGRESS_ONLY),
+)
+CONDITIONS = _Conditions({c.name: c for c in _PRESETS})
+# 'qlearning' keeps its earlier meaning (one-step credit), so its figures do not change.
+CONDITIONS['qlearning'] = Condition('qlearning', 'qlearning', {'semi_mdp': False},
+                                    'tabular Q-learning (discretised state, one-step credit)')
+for _name in learners.names():
+    if _name not in CONDITIONS:
+        CONDITIONS[_name] = CONDITIONS[_name]
+DEFAULT_CONDITIONS = tuple(dict.keys(CONDITIONS))
 
 
 @dataclass(frozen=True)
@@ -153,6 +204,8 @@ class SweepConfig:
         cond = CONDITIONS[condition]
         sig = dict(schema=SCHEMA, episodes=self.episodes, repeat=self.repeat,
                    learner=cond.learner, controller=self.controller(condition), code=self.code)
+        if cond.critic:
+            sig['critic'] = cond.critic
         if world is not None and world not in list_worlds():
             sig['world_file'] = _file_hash(world)   # a world file: its content, not its name
         return sig
@@ -239,7 +292,7 @@ def run_cell(config, condition, world, seed, trajectories=None):
     keep = (seed == 0) if trajectories is None else trajectories
     t0 = time.perf_counter()
     run = RunConfig(world=world, episodes=config.episodes, seed=seed, learner=cond.learner,
-                    controller=config.controller(condition))
+                    controller=config.controller(condition), critic=dict(cond.critic))
     learner = build_learner(run)
     end = getattr(learner, 'end_episode', None)
 
@@ -254,7 +307,8 @@ def run_cell(config, condition, world, seed, trajectories=None):
     record['phases']['learn'] = _rows(learn_rec, 'learn', keep)
     if config.repeat:
         new = RunConfig(world=world, episodes=config.repeat, seed=seed + REPEAT_SEED_OFFSET,
-                        learner=cond.learner, controller=config.controller(condition))
+                        learner=cond.learner, controller=config.controller(condition),
+                        critic=dict(cond.critic))
         probe = _ProbeFrozen(learner)
         explore = getattr(learner, 'explore', None)
         if explore is not None:
@@ -272,17 +326,6 @@ def run_cell(config, condition, world, seed, trajectories=None):
     return record
 
 
-def _work(args):
-    config, condition, world, seed, out_dir = args
-    record = run_cell(config, condition, world, seed)
-    path = cell_path(out_dir, condition, world, seed)
-    tmp = '%s.%d.tmp' % (path, os.getpid())
-    with open(tmp, 'w') as f:
-        json.dump(jsonable(record), f)
-    os.replace(tmp, path)        # atomic: a cell file is either complete or absent
-    return condition, world, seed, record['wall_time']
-
-
 def load_cell(out_dir, config, condition, world, seed):
     """The stored record of a cell, or None when absent, unreadable or from another config."""
     path = cell_path(out_dir, condition, world, seed)
@@ -296,47 +339,148 @@ def load_cell(out_dir, config, condition, world, seed):
     return record
 
 
-def progress_bar(done, total, start, stream=sys.stderr, width=30):
-    """Draw a one-line text progress bar with an ETA."""
-    frac = done / total if total else 1.0
-    elapsed = time.time() - start
-    eta = elapsed / done * (total - done) if done else math.nan
-    bar = '#' * int(round(width * frac)) + '-' * (width - int(round(width * frac)))
-    stream.write('\r[%s] %d/%d cells  %5.1f%%  %4.0fs elapsed  ETA %s ' % (
-        bar, done, total, 100 * frac, elapsed, '%.0fs' % eta if math.isfinite(eta) else '?'))
-    if done == total:
-        stream.write('\n')
-    stream.flush()
+# --- Execution engine (issue 11): where cells run, retries, progress, cell files. ------------
+# The cells run in a local process pool (the default), in-process (one worker) or on a Dask
+# cluster (``scheduler``, see uhlm_ros.experiments.distributed). Every path yields results to
+# the submitting process, which alone writes the cell files: workers need no shared file system.
+
+class SweepError(RuntimeError):
+    """A sweep cannot start (no scheduler, no Dask, a worker at another code fingerprint)."""
 
 
-def run_sweep(config, out_dir, workers=2, progress=True):
-    """Run every cell not yet stored in ``out_dir/cells``; return (records, n_computed)."""
+class SweepFailed(RuntimeError):
+    """Some cells failed twice; every other cell is stored and a rerun computes only these."""
+
+    def __init__(self, failures, computed, total, out_dir):
+        self.failures = failures          # [((condition, world, seed), traceback text)]
+        self.computed = computed
+        self.total = total
+        super().__init__(
+            '%d of %d cells failed (each tried twice): %s; the other cells are stored in %s, '
+            'a rerun of the same command computes only the missing ones'
+            % (len(failures), total, ', '.join(cell_name(*c) for c, _ in failures),
+               os.path.join(out_dir, 'cells')))
+
+
+def cell_name(condition, world, seed):
+    return '%s/%s/seed %d' % (condition, world, seed)
+
+
+def store_cell(out_dir, record):
+    """Write a cell record atomically: a cell file is either complete or absent."""
+    path = cell_path(out_dir, record['condition'], record['world'], record['seed'])
+    tmp = '%s.%d.tmp' % (path, os.getpid())
+    with open(tmp, 'w') as f:
+        json.dump(jsonable(record), f)
+    os.replace(tmp, path)
+
+
+def compute_cell(config, condition, world, seed, cell_fn=None):
+    """Run one cell (``cell_fn`` defaults to :func:`run_cell`); return its JSON-ready record."""
+    return jsonable((cell_fn or run_cell)(config, condition, world, seed))
+
+
+def _guarded(args):
+    """Pool task: ('ok', record) or ('error', traceback text), so a failure is a result."""
+    import traceback
+    try:
+        return 'ok', compute_cell(*args)
+    except Exception:
+        return 'error', traceback.format_exc()
+
+
+def _local_results(config, todo, workers, cell_fn, note):
+    """Yield (cell, record, None) or (cell, None, traceback) per cell, each tried twice."""
+    attempts = {cell: 0 for cell in todo}
+    if workers <= 1 or len(todo) <= 1:
+        for cell in todo:
+            while True:
+                attempts[cell] += 1
+                status, value = _guarded((config,) + cell + (cell_fn,))
+                if status == 'ok' or attempts[cell] >= 2:
+                    break
+                note('cell %s failed, retrying once' % cell_name(*cell))
+            yield (cell, value, None) if status == 'ok' else (cell, None, value)
+        return
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+    ctx = multiprocessing.get_context('spawn')
+    pending = list(todo)
+    while pending:       # a pool broken by a killed worker is replaced (once per cell attempt)
+        pool = ProcessPoolExecutor(workers, mp_context=ctx)
+        try:
+            futures = {}
+            for cell in pending:
+                attempts[cell] += 1
+                futures[pool.submit(_guarded, (config,) + cell + (cell_fn,))] = cell
+            pending, broken = [], False
+            while futures:
+                done, _ = wait(futures, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    cell = futures.pop(fut)
+                    try:
+                        status, value = fut.result()
+                    except BrokenProcessPool:
+                        # Every queued cell fails with the pool, not only the in-flight ones.
+                        status, value, broken = 'error', 'a local worker process died', True
+                    if status == 'ok':
+                        yield cell, value, None
+                    elif attempts[cell] >= 2:
+                        yield cell, None, value
+                    elif broken:
+                        pending.append(cell)
+                    else:
+                        note('cell %s failed, retrying once' % cell_name(*cell))
+                        attempts[cell] += 1
+                        futures[pool.submit(_guarded, (config,) + cell + (cell_fn,))] = cell
+            if pending:
+                note('a local worker process died: %d unfinished cells go to a new pool'
+                     % len(pending))
+        finally:       # on an interrupt, queued cells are dropped instead of waited for
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def run_sweep(config, out_dir, workers=2, progress=True, scheduler=None, cell_fn=None):
+    """Run every cell not yet stored in ``out_dir/cells``; return (records, n_computed).
+
+    ``scheduler``: None (local processes, ``workers`` of them), ``'local:N'`` (a Dask
+    ``LocalCluster`` of N worker processes) or a Dask scheduler address (``tcp://host:8786``).
+    A failing cell is retried once; cells failing twice raise :class:`SweepFailed` after every
+    other cell is stored. ``cell_fn(config, condition, world, seed)`` replaces :func:`run_cell`
+    (tests inject failures with it; it must be importable on the workers).
+    """
+    from uhlm_ros.progress import progress as progress_bar
     os.makedirs(os.path.join(out_dir, 'cells'), exist_ok=True)
     cells = config.cells()
-    todo = [(config, c, w, s, out_dir) for c, w, s in cells
-            if load_cell(out_dir, config, c, w, s) is None]
-    start = time.time()
-    done = len(cells) - len(todo)
-    if progress:
-        if done:
-            sys.stderr.write('%d of %d cells already stored, not recomputed\n'
-                             % (done, len(cells)))
-        progress_bar(done, len(cells), start)
-    if todo:
-        if workers > 1 and len(todo) > 1:
-            ctx = multiprocessing.get_context('spawn')
-            with ctx.Pool(workers) as pool:
-                for _ in pool.imap_unordered(_work, todo):
-                    done += 1
-                    if progress:
-                        progress_bar(done, len(cells), start)
-        else:
-            for args in todo:
-                _work(args)
-                done += 1
-                if progress:
-                    progress_bar(done, len(cells), start)
+    todo = [(c, w, s) for c, w, s in cells if load_cell(out_dir, config, c, w, s) is None]
+    failures = []
+    computed = 0
+    with progress_bar(len(todo), desc='cells', unit='cell', disable=not progress) as bar:
+
+        def note(line):          # a line above the bar, on the bar's stream (quiet if disabled)
+            if not bar.disable:
+                bar.write(line, file=bar.fp)
+        if len(todo) < len(cells):
+            note('%d of %d cells already stored, not recomputed'
+                 % (len(cells) - len(todo), len(cells)))
+        if todo:
+            if scheduler:
+                from uhlm_ros.experiments.distributed import dask_results
+                results = dask_results(config, todo, scheduler, cell_fn, note)
+            else:
+                results = _local_results(config, todo, workers, cell_fn, note)
+            for cell, record, error in results:
+                if record is not None:
+                    store_cell(out_dir, record)
+                    computed += 1
+                else:
+                    failures.append((cell, error))
+                    note('cell %s failed twice' % cell_name(*cell))
+                bar.set_postfix_str(cell_name(*cell), refresh=False)
+                bar.update(1)
+    if failures:
+        raise SweepFailed(failures, computed, len(cells), out_dir)
     records = [load_cell(out_dir, config, c, w, s) for c, w, s in cells]
     if any(r is None for r in records):
         raise RuntimeError('some cells were not written to %s' % out_dir)
-    return records, len(todo)
+    return records, computed

@@ -31,7 +31,7 @@ from uhlm_ros.nodes.common import (bounded_scan_callback, CMD_VEL, goal_from_pos
                                    guarded, LATCHED_1, ObservationPairer, pose_from_odometry,
                                    quiet, RECORDS, RELIABLE_10, RELIABLE_50, run_node)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
-from uhlm_ros.params import agent_config, hyper_parameters, model_params, RUNTIME_PARAMS
+from uhlm_ros.params import agent_config, hyper_parameters, learner_params, RUNTIME_PARAMS
 from uhlm_ros.records import Award, Decision, Learned
 
 
@@ -52,9 +52,11 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('controller_node', **kwargs)
-        self.model_table = model_params()
+        self.values = declare_all(self, RUNTIME_PARAMS)
+        # Only the chosen learner's parameters (from the registry, with its defaults).
+        self.model_table = learner_params(self.values['learner'])
+        self.values.update(declare_all(self, self.model_table))
         self.table = RUNTIME_PARAMS + self.model_table
-        self.values = declare_all(self, self.table)
         v = self.values
         self.learner = self._make_or_load_learner(v)
         self.agent = Agent(self.learner, agent_config(v), seed=v['seed'])
@@ -321,7 +323,7 @@ class ControllerNode(Node):
     def _publish_decision(self, key, mode, action, linear, angular, pose, outputs=None):
         self.last_mode = mode
         record = Decision(key, mode, action, linear, angular, *pose, self.learner.n_clusters,
-                          self.learner.vigilance, tuple(outputs) if outputs is not None else ())
+                          self.learner.vigilance_, tuple(outputs) if outputs is not None else ())
         self.step_pub.publish(self._stamped(key, Decision.STATUS, _pairs(record.values())))
 
     def _publish_learned(self, learned):
@@ -355,7 +357,7 @@ class ControllerNode(Node):
             name='controller_node: %s' % self.learner.name, hardware_id='uhlm_ros',
             message='inputs stale: robot stopped' if self.stale else 'running',
             values=_kv(learner=self.learner.name, clusters=self.learner.n_clusters,
-                       vigilance='%.6g' % self.learner.vigilance, mode=self.last_mode,
+                       vigilance='%.6g' % self.learner.vigilance_, mode=self.last_mode,
                        last_award=self.last_award, steps=self.steps,
                        learned_steps=self.learned_steps))
         msg = DiagnosticArray()
@@ -397,7 +399,7 @@ def _save_at_shutdown(node):
 def main(args=None):
     """Entry point of `ros2 run uhlm_ros controller_node`."""
     run_node(ControllerNode, 'controller_node', args, before_destroy=_save_at_shutdown,
-             parameters=help_rows(RUNTIME_PARAMS + model_params()), doc=__doc__)
+             parameters=help_rows(RUNTIME_PARAMS + learner_params()), doc=__doc__)
 
 
 if __name__ == '__main__':
