@@ -33,7 +33,8 @@ def test_help_lists_the_parameters_and_exits_0(name):
     assert 'usage: ros2 run uhlm_ros %s' % name in proc.stdout
     expected = {'sim_node': ('range_max', 'n_beams', 'lockstep_timeout'),
                 'critic_node': ('visibility', 'max_step_distance'),
-                'controller_node': ('epsilon', 'hidden', 'award_timeout')}[name]
+                # the default learner's own parameters are listed too (rnn_rl: n_hidden)
+                'controller_node': ('epsilon', 'n_hidden', 'award_timeout')}[name]
     for param in expected:
         assert '\n  %s ' % param in proc.stdout, param
     assert 'running' not in proc.stdout + proc.stderr          # it did not start
@@ -44,13 +45,17 @@ def test_help_lists_the_parameters_and_exits_0(name):
     ('sim_node', 'n_beams:=0', 'n_beams out of range [1, 4096], got 0'),
     ('sim_node', 'world:=no_such_world', 'no_such_world'),
     ('controller_node', 'epsilon:=1.5', 'epsilon out of range [0, 1], got 1.5'),
-    ('controller_node', 'hidden:=[]', 'hidden must be a non-empty list of integers'),
-    ('controller_node', 'hidden:=[100000000]', 'hidden must be <= 1024'),
+    # `hidden` belongs to the MLP learners (the default rnn_rl has n_hidden)
+    ('controller_node', 'learner:=mlp_art_rl hidden:=[]',
+     'hidden must be a non-empty list of integers'),
+    ('controller_node', 'learner:=mlp_art_rl hidden:=[100000000]', 'hidden must be <= 1024'),
+    ('controller_node', 'n_hidden:=100000000', 'n_hidden'),
     ('controller_node', 'seed:=abc', 'seed must be an integer'),
     ('critic_node', 'visibility:=sometimes', 'visibility must be one of'),
 ])
 def test_a_bad_start_up_parameter_is_one_line_and_exit_2(name, param, expect):
-    proc = subprocess.run([_exe(name), '--ros-args', '-p', param], capture_output=True,
+    args = [a for p in param.split() for a in ('-p', p)]
+    proc = subprocess.run([_exe(name), '--ros-args'] + args, capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]

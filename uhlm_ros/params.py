@@ -77,10 +77,10 @@ class Param:
         return ''
 
 
-# The controller's default learner. Kept at the paper's literal model for now (docs/results.md,
-# "Default learner": the choice is the lead's once the learners are measured on the issue-8
-# rule base; `learner:=uhlm` is the actor-critic).
-DEFAULT_LEARNER = 'mlp_art_rl'
+# The controller's default learner: the best learner on the tuning worlds and tuning seeds on
+# the boundary rule base (docs/results.md, "Default learner"): the paper's RNN-RL with its
+# tuned gamma. The paper's literal model stays one flag away: `learner:=mlp_art_rl`.
+DEFAULT_LEARNER = 'rnn_rl'
 
 RUNTIME_PARAMS = (
     Param('learner', DEFAULT_LEARNER, 'What acts in the model zone (a registered learner, '

@@ -22,7 +22,7 @@ from uhlm_ros.navigation.award import Critic, EventPairer, target_visible
 from uhlm_ros.navigation.learners import make_learner
 from uhlm_ros.navigation.wire import as_float32, through_odometry
 from uhlm_ros.params import (agent_config, award_config, check_values, controller_params,
-                             CRITIC_PARAMS, hyper_parameters)
+                             CRITIC_PARAMS, DEFAULT_LEARNER, hyper_parameters)
 from uhlm_ros.records import Decision, Learned
 from uhlm_ros.runlog import RunRecorder
 
@@ -38,7 +38,7 @@ class RunConfig:
     world: str = 'one_obstacle'
     episodes: int = 5
     seed: int = 0
-    learner: str = 'mlp_art_rl'
+    learner: str = DEFAULT_LEARNER
     sim: dict = field(default_factory=dict)
     controller: dict = field(default_factory=dict)
     critic: dict = field(default_factory=dict)
@@ -127,8 +127,6 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
         world.reset()
         if last_key is not None:
             offset += max(0, last_key + 2 * period_ns - (key_of(world.time) + offset))
-        # What the gap in the stamps makes the nodes do: forget the last episode's records.
-        agent.end_episode()
         critic.reset()
         collided = False
         while True:
@@ -163,6 +161,11 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
                 break
             recorder.add_decision(record, world.episode, world.steps)
             collided = world.step(d.linear, d.angular).collided
+        # Once per episode, after its terminal observation: what the gap in the stamps makes the
+        # controller node do at the next episode's first observation (forget the records no
+        # award can reach, tell the learner: Q-learning completes its last update, the
+        # actor-critics decay their exploration). Not before the first episode, as in the node.
+        agent.end_episode()
         recorder.episode_end(world.episode, world.outcome, world.steps, world.episode_time,
                              world.path_length, world.collisions, goal,
                              wall_time=time.perf_counter() - wall0,

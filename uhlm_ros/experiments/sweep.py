@@ -294,13 +294,8 @@ def run_cell(config, condition, world, seed, trajectories=None):
     run = RunConfig(world=world, episodes=config.episodes, seed=seed, learner=cond.learner,
                     controller=config.controller(condition), critic=dict(cond.critic))
     learner = build_learner(run)
-    end = getattr(learner, 'end_episode', None)
-
-    def progress(_row):
-        if end is not None:       # Q-learning: the last update of an episode is terminal
-            end()
-
-    learn_rec, learner = run_headless(run, learner=learner, progress=progress)
+    # run_headless ends every episode for the learner itself (once, as the node does)
+    learn_rec, learner = run_headless(run, learner=learner)
     record = dict(condition=condition, world=world_label(world), seed=seed,
                   signature=config.signature(condition, world), phases={},
                   critic=run.critic_values())
@@ -319,7 +314,7 @@ def run_cell(config, condition, world, seed, trajectories=None):
         frozen = _rows(frozen_rec, 'frozen', keep)
         frozen['clusters_needed'] = probe.needed
         record['phases']['frozen'] = frozen
-        unfrozen_rec, _ = run_headless(new, learner=learner, progress=progress)
+        unfrozen_rec, _ = run_headless(new, learner=learner)
         record['phases']['unfrozen'] = _rows(unfrozen_rec, 'unfrozen', keep)
     record['clusters_after_learning'] = int(learner.n_clusters)
     record['wall_time'] = time.perf_counter() - t0

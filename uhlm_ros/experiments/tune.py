@@ -83,9 +83,7 @@ def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, critic=N
             cfg = RunConfig(world=w, episodes=episodes, seed=s, learner=learner,
                             controller=dict(controller), critic=dict(critic or {}))
             lr = build_learner(cfg)
-            end = getattr(lr, 'end_episode', None)
-            rec, _ = run_headless(cfg, learner=lr,
-                                  progress=(lambda _e: end()) if end else None)
+            rec, _ = run_headless(cfg, learner=lr)    # it ends each episode for the learner
             ok += sum(e.success for e in rec.episodes)
             n += len(rec.episodes)
     return ok / n

@@ -116,7 +116,6 @@ def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
     for e in range(episodes):
         wall0 = time.perf_counter()
         obs, info = env.reset(seed=seed) if e == 0 else env.reset()
-        agent.end_episode()          # the headless runner tells the learner at each start
         agent.created = 0
         agent.learn(info)            # awards of rule periods before the first decision
         while info['outcome'] is None:    # (an episode can end inside reset)
@@ -125,6 +124,7 @@ def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
         if info['model_zone']:
             agent.act(obs, info)             # asked at the terminal observation; dropped
             agent.drop()
+        agent.end_episode()          # once per episode, after it, as the headless runner
         row = dict(info['episode_row'], clusters_created=agent.created,
                    clusters_total=int(learner.n_clusters),
                    wall_time=time.perf_counter() - wall0)

@@ -132,6 +132,13 @@ class Learner:
         """The award of a step the learner did not decide (a rule step between two model steps);
         a learner with semi-MDP credit (``uhlm``) sums it into the running transition."""
 
+    @property
+    def wants_rule_awards(self):
+        """True when ``award_only`` does something (a learner that overrides it, with semi-MDP
+        credit on): the controller must then wait for a rule step's award too."""
+        return (type(self).award_only is not Learner.award_only
+                and bool(getattr(self, 'semi_mdp', True)))
+
     def end_episode(self):
         """The episode ended: complete any waiting transition as terminal."""
 

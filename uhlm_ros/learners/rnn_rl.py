@@ -36,7 +36,7 @@ class RNNRL(ActorCritic):
 
     def __init__(self, n_hidden=10, bptt=3, rate=0.5, iterations=1, ebpp='gaussian-signed',
                  k=1.0, sigma=0.2, target=0.9, jitter=0.5, situation='inputs', vigilance=0.3,
-                 adaptive_vigilance=False, max_clusters=100, gamma=0.9, value_rate=0.3,
+                 adaptive_vigilance=False, max_clusters=100, gamma=0.7, value_rate=0.3,
                  replay=True, semi_mdp=True, credit='sign', exploration=0.2,
                  exploration_decay=0.85, exploration_min=0.0, seed=None):
         self.n_hidden = n_hidden
@@ -52,7 +52,7 @@ class RNNRL(ActorCritic):
         self.vigilance = vigilance
         self.adaptive_vigilance = adaptive_vigilance
         self.max_clusters = max_clusters
-        self.gamma = gamma
+        self.gamma = gamma      # default 0.7: the equal-budget tuning's pick (tune.py)
         self.value_rate = value_rate
         self.replay = replay
         self.semi_mdp = semi_mdp

@@ -117,6 +117,7 @@ class Agent:
         self.rng = np.random.default_rng(seed)
         self.turn = TurnExecutor(self.config.limits)
         self._pending = OrderedDict()
+        self._last_key = None      # the last observation decided (its award may be wanted)
         self.follower = BoundaryFollower(self.config.policy, self.config.boundary)
         self.config = self.config         # hand the thresholds to the follower and bug2
 
@@ -137,6 +138,7 @@ class Agent:
 
     def decide(self, key, ranges, angle_min, angle_increment, range_min, range_max, pose, goal):
         """Command for the observation ``key``. Never raises for bad sensor data: it stops."""
+        self._last_key = key
         try:
             sectors = reduce_scan(ranges, angle_min, angle_increment, range_min, range_max)
         except ValueError as exc:
@@ -225,8 +227,14 @@ class Agent:
             self._remember(key, (x, np.asarray(y, dtype=float), tuple(pose)))
 
     def expects_award(self, key):
-        """True when a record waits for the award of ``key``."""
-        return key in self._pending
+        """True when the award of ``key`` will be learned from: a record waits for it, or it is
+        the last decided step and the learner sums rule steps' awards into its transition
+        (semi-MDP credit, ``wants_rule_awards``). The lockstep controller waits for exactly these
+        awards before deciding, so it learns in the headless runner's order."""
+        if key in self._pending:
+            return True
+        return (key is not None and key == self._last_key and self.learner.learns
+                and bool(getattr(self.learner, 'wants_rule_awards', False)))
 
     def apply_award(self, key, award):
         """Learn from the award of step ``key``; None when that step has nothing to learn."""
@@ -237,6 +245,8 @@ class Agent:
         if not math.isfinite(award):
             raise ValueError('award must be finite, got %r' % (award,))
         record = self._pending.pop(key, None)
+        if key == self._last_key:
+            self._last_key = None          # its award has come: nothing more to wait for
         if record is None:
             if self.learner.learns:     # a rule step's award: part of the learner's transition
                 getattr(self.learner, 'award_only', _ignore)(award)
@@ -251,6 +261,7 @@ class Agent:
         """Drop records no award can reach any more and any unfinished turn; tell the learner
         (a learner with episode state, such as Q-learning, completes it)."""
         self._pending.clear()
+        self._last_key = None
         self.turn.cancel()
         self.follower.reset()
         end = getattr(self.learner, 'end_episode', None)
