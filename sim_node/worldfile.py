@@ -18,8 +18,13 @@ Schema (metres, radians; walls around [0, w] x [0, h])::
       - {type: polygon, points: [[12, 3], [15, 3], [13.5, 6]]}           # convex
 """
 from dataclasses import dataclass
+import datetime
 import math
 import os
+import re
+import select
+import stat
+import time
 from typing import Optional, Tuple, Union
 
 import yaml
@@ -33,15 +38,46 @@ MIN_SIZE = 1.0
 MAX_SIZE = 1000.0
 MAX_OBSTACLES = 10000
 MAX_POLYGON_POINTS = 64
-MAX_FILE_BYTES = 1 << 20
 # Obstacles may stick out of the arena, but not absurdly far (coordinates within this margin).
 COORD_MARGIN = 100.0
 # The robot disc at the nominal start must be at least this far (m) from every obstacle and wall.
 START_CLEARANCE = 1e-3
 
+# Limits of the reader and the YAML layer (hostile files, issue 12). Each refusal is a one-line
+# WorldError within a fraction of a second and a few MB (benchmarks/bench_worldfile.py).
+# Bytes read at most: the reader reads limit + 1 bytes for real (devices and pipes report no
+# size), never trusting st_size.
+MAX_FILE_BYTES = 1 << 20
+# Wall seconds the reader waits for a pipe or a device to deliver the file (a FIFO with a slow
+# or silent writer, a terminal).
+READ_TIMEOUT = 1.0
+# Nesting of YAML collections (the schema needs 4: world > obstacles > polygon > points > point).
+MAX_DEPTH = 16
+# YAML nodes (scalars and collections) in the document: 10,000 circles need 70,000.
+MAX_NODES = 200_000
+# Entries of one sequence or mapping: twice the longest legitimate list (the obstacles), so a
+# list just over MAX_OBSTACLES still gets the schema's message naming the field.
+MAX_ITEMS = 2 * MAX_OBSTACLES
+# Characters of one scalar (names, keys, numbers).
+MAX_SCALAR_CHARS = 256
+# Characters of an error message (longer ones are cut, and every message is one line).
+MAX_MESSAGE_CHARS = 300
+
+
+def _one_line(message, limit=MAX_MESSAGE_CHARS):
+    """``message`` on one line (whitespace runs collapsed), cut to ``limit`` characters."""
+    text = ' '.join(str(message).split())
+    return text if len(text) <= limit else text[:limit - 3] + '...'
+
 
 class WorldError(ValueError):
-    """A world file that cannot be read or does not follow the schema."""
+    """A world file that cannot be read or does not follow the schema.
+
+    The message is always one line of at most MAX_MESSAGE_CHARS characters.
+    """
+
+    def __init__(self, message=''):
+        super().__init__(_one_line(message))
 
 
 @dataclass(frozen=True)
@@ -93,32 +129,6 @@ class WorldSpec:
     source: Optional[str] = None
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """yaml.SafeLoader that refuses duplicate mapping keys (PyYAML keeps the last silently)."""
-
-
-def _construct_mapping(loader, node, deep=False):
-    seen = set()
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=deep)
-        try:
-            duplicate = key in seen
-        except TypeError:  # unhashable key; let the default constructor report it
-            duplicate = False
-        if duplicate:
-            raise yaml.constructor.ConstructorError(
-                None, None, 'duplicate key %r' % (key,), key_node.start_mark)
-        try:
-            seen.add(key)
-        except TypeError:
-            pass
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
-
-
-_UniqueKeyLoader.add_constructor(
-    yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
 class _Checker:
     """Type and range checks that raise WorldError('<file>: <field>: <reason>')."""
 
@@ -134,7 +144,7 @@ class _Checker:
             self.fail(field, 'must be a mapping, got %s' % _type_name(value))
         for key in value:
             if not isinstance(key, str):
-                self.fail(field, 'keys must be strings, got %r' % (key,))
+                self.fail(field, 'keys must be strings, got %s' % _brief(key))
         unknown = sorted(set(value) - set(required) - set(optional))
         if unknown:
             allowed = ', '.join(sorted(set(required) | set(optional)))
@@ -154,7 +164,10 @@ class _Checker:
                 except ValueError:
                     pass
             self.fail(field, 'must be a number, got %s%s' % (_type_name(value), hint))
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:                  # an int beyond the float range
+            value = math.copysign(math.inf, value)
         if not math.isfinite(value):
             self.fail(field, 'must be finite, got %r' % value)
         if low is not None and (value <= low if low_open else value < low):
@@ -204,25 +217,221 @@ def resolve_world_path(name_or_path):
 
 
 def load_world(name_or_path):
-    """Load and validate a world file; a bare name resolves to a shipped world."""
+    """Load and validate a world file; a bare name resolves to a shipped world.
+
+    Raises only WorldError (one line), also for hostile files: see read_world_text and
+    parse_yaml for the limits.
+    """
     path = resolve_world_path(name_or_path)
     label = os.path.basename(path)
+    text = read_world_text(path)
     try:
-        size = os.path.getsize(path)
-        if size > MAX_FILE_BYTES:
-            raise WorldError('%s: file is %d bytes, more than the %d allowed'
-                             % (label, size, MAX_FILE_BYTES))
-        with open(path, 'r', encoding='utf-8') as stream:
-            text = stream.read()
-    except WorldError:
-        raise
-    except (OSError, UnicodeDecodeError) as exc:
-        raise WorldError('%s: cannot read world file: %s' % (path, exc)) from exc
+        data = parse_yaml(text, label)
+        return parse_world(data, source=os.path.abspath(path))
+    except (RecursionError, MemoryError, OverflowError) as exc:   # last resort, never expected
+        raise WorldError('%s: world file too complex (%s)' % (label, type(exc).__name__)) from None
+
+
+def read_world_text(path, limit=MAX_FILE_BYTES, timeout=READ_TIMEOUT):
+    """The text of ``path``: at most ``limit`` bytes of UTF-8, read within ``timeout`` seconds.
+
+    Reads for real (``limit + 1`` bytes at most) instead of trusting ``st_size``, which is 0
+    for devices (``/dev/zero``) and pipes. The file is opened non-blocking, so a FIFO without a
+    writer reads as empty instead of hanging, and a silent writer runs into the timeout.
+    """
+    label = os.path.basename(os.fspath(path))
+    flags = os.O_RDONLY | getattr(os, 'O_NONBLOCK', 0) | getattr(os, 'O_CLOEXEC', 0)
     try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader: no Python objects
-    except yaml.YAMLError as exc:
-        raise WorldError('%s: invalid YAML: %s' % (label, ' '.join(str(exc).split()))) from exc
-    return parse_world(data, source=os.path.abspath(path))
+        fd = os.open(path, flags)
+    except (OSError, ValueError) as exc:       # ValueError: a NUL byte in the path
+        raise WorldError('%s: cannot read world file: %s' % (path, exc)) from None
+    chunks, total = [], 0
+    deadline = time.monotonic() + timeout
+    try:
+        if stat.S_ISDIR(os.fstat(fd).st_mode):
+            raise WorldError('%s: cannot read world file: is a directory' % (path,))
+        while total <= limit:
+            try:
+                chunk = os.read(fd, limit + 1 - total)
+            except BlockingIOError:
+                chunk = None
+            if chunk == b'':
+                break                            # end of file
+            if chunk:
+                chunks.append(chunk)
+                total += len(chunk)
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                raise WorldError('%s: cannot read world file: no end of file within %g s '
+                                 '(a pipe or a device?)' % (label, timeout))
+            if chunk is None:
+                select.select([fd], [], [], min(remaining, 0.05))
+    except OSError as exc:
+        raise WorldError('%s: cannot read world file: %s' % (path, exc)) from None
+    finally:
+        os.close(fd)
+    if total > limit:
+        raise WorldError('%s: file is larger than the %d bytes allowed' % (label, limit))
+    try:
+        return b''.join(chunks).decode('utf-8')
+    except UnicodeDecodeError as exc:
+        raise WorldError('%s: cannot read world file: not UTF-8 (%s)' % (label, exc)) from None
+
+
+# Explicit tags a world file may use (the YAML core schema); any other is refused.
+_CORE = 'tag:yaml.org,2002:'
+_SCALAR_TAGS = tuple(_CORE + t for t in ('str', 'int', 'float', 'bool', 'null'))
+_COLLECTION_TAGS = {yaml.SequenceStartEvent: _CORE + 'seq', yaml.MappingStartEvent: _CORE + 'map'}
+# Implicitly resolved tags that become values; every other resolution (timestamp, merge key
+# '<<', value key '=') stays a plain string.
+_IMPLICIT = {_CORE + t for t in ('int', 'float', 'bool', 'null')}
+_EventParser = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)  # libyaml: 20x faster events
+_NO_KEY = object()
+# Fast paths for plain numbers, read exactly as PyYAML's YAML 1.1 resolver and constructor
+# read them (decimal ints without a leading 0, which would be octal; floats with a dot and an
+# optional signed exponent; a leading dot takes no sign). Everything else goes through the
+# resolver (a test compares both on random strings).
+_PLAIN_INT = re.compile(r'[-+]?(?:0|[1-9][0-9]*)\Z')
+_PLAIN_FLOAT = re.compile(r'(?:[-+]?[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+][0-9]+)?\Z')
+
+
+class _Composer:
+    """Builds Python values from YAML parser events, iteratively and within the limits.
+
+    Differences from yaml.safe_load, all refusals: anchors and aliases (so no alias expansion,
+    ever: billion laughs), explicit tags outside the core schema, more than one document,
+    duplicate keys, collections as mapping keys, nesting deeper than MAX_DEPTH, more than
+    MAX_NODES nodes, collections of more than MAX_ITEMS entries, scalars longer than
+    MAX_SCALAR_CHARS. No recursion, so no depth can exhaust the stack.
+    """
+
+    def __init__(self, label):
+        self.label = label
+        self.resolver = yaml.resolver.Resolver()
+        self.constructor = yaml.constructor.SafeConstructor()
+
+    def fail(self, event, reason):
+        line = '' if event is None or event.start_mark is None else \
+            'line %d: ' % (event.start_mark.line + 1)
+        raise WorldError('%s: invalid YAML: %s%s' % (self.label, line, reason))
+
+    def compose(self, text):
+        parser = _EventParser(text)
+        try:
+            return self._run(parser)
+        except yaml.YAMLError as exc:
+            raise WorldError('%s: invalid YAML: %s' % (self.label, exc)) from None
+        finally:
+            parser.dispose()
+
+    def _run(self, parser):
+        root, documents, nodes = None, 0, 0
+        stack = []                   # [container, pending key] per open collection
+        get_event = parser.get_event
+        while True:
+            event = get_event()
+            kind = type(event)
+            if kind is yaml.ScalarEvent:
+                if event.anchor is not None:
+                    self.fail(event, 'anchors (&%s) are not allowed' % _brief_text(event.anchor))
+                nodes += 1
+                if nodes > MAX_NODES:
+                    self.fail(event, 'more than %d nodes' % MAX_NODES)
+                value = self._scalar(event)
+            elif kind is yaml.SequenceEndEvent or kind is yaml.MappingEndEvent:
+                value = stack.pop()[0]
+            elif kind is yaml.SequenceStartEvent or kind is yaml.MappingStartEvent:
+                if event.anchor is not None:
+                    self.fail(event, 'anchors (&%s) are not allowed' % _brief_text(event.anchor))
+                nodes += 1
+                if nodes > MAX_NODES:
+                    self.fail(event, 'more than %d nodes' % MAX_NODES)
+                self._check_collection(event, stack)
+                stack.append([{} if kind is yaml.MappingStartEvent else [], _NO_KEY])
+                continue
+            elif kind is yaml.AliasEvent:
+                self.fail(event, 'aliases (*%s) are not allowed' % _brief_text(event.anchor))
+            elif kind is yaml.DocumentStartEvent:
+                documents += 1
+                if documents > 1:
+                    self.fail(event, 'more than one YAML document')
+                continue
+            elif kind is yaml.StreamEndEvent:
+                return root
+            else:                    # stream start, document end
+                continue
+            if not stack:
+                root = value
+                continue
+            top = stack[-1]
+            container = top[0]
+            if type(container) is list:
+                container.append(value)
+                if len(container) > MAX_ITEMS:
+                    self.fail(event, 'a sequence of more than %d entries' % MAX_ITEMS)
+            elif top[1] is _NO_KEY:
+                if value in container:
+                    self.fail(event, 'duplicate key %s' % _brief(value))
+                top[1] = value
+            else:
+                container[top[1]] = value
+                top[1] = _NO_KEY
+                if len(container) > MAX_ITEMS:
+                    self.fail(event, 'a mapping of more than %d entries' % MAX_ITEMS)
+
+    def _check_collection(self, event, stack):
+        tag = event.tag
+        if tag is not None and tag not in ('!', _COLLECTION_TAGS[type(event)]):
+            self.fail(event, 'tag %s is not allowed' % _brief_text(tag))
+        if len(stack) >= MAX_DEPTH:
+            self.fail(event, 'nested deeper than %d levels' % MAX_DEPTH)
+        if stack and isinstance(stack[-1][0], dict) and stack[-1][1] is _NO_KEY:
+            self.fail(event, 'mapping keys must be scalars')
+
+    def _scalar(self, event):
+        value = event.value
+        if len(value) > MAX_SCALAR_CHARS:
+            self.fail(event, 'a scalar of %d characters (at most %d)'
+                      % (len(value), MAX_SCALAR_CHARS))
+        tag = event.tag
+        if tag is None and event.implicit[0]:     # a plain scalar: the common numbers first
+            if _PLAIN_INT.match(value):
+                return int(value)
+            if _PLAIN_FLOAT.match(value):
+                return float(value)
+        if tag is None or tag == '!':
+            tag = self.resolver.resolve(yaml.ScalarNode, value, event.implicit)
+            if tag not in _IMPLICIT:
+                return value
+        elif tag not in _SCALAR_TAGS:
+            self.fail(event, 'tag %s is not allowed' % _brief_text(tag))
+        if tag == _CORE + 'str':
+            return value
+        node = yaml.ScalarNode(tag, value, event.start_mark, event.end_mark)
+        try:
+            return self.constructor.construct_object(node)
+        except (yaml.YAMLError, ValueError, OverflowError) as exc:   # e.g. int('9' * 5000)
+            self.fail(event, 'cannot read %s as %s (%s)'
+                      % (_brief_text(value), tag[len(_CORE):], type(exc).__name__))
+
+
+def parse_yaml(text, label='<world>'):
+    """The YAML document ``text`` as plain Python values (see _Composer for what is refused)."""
+    return _Composer(label).compose(text)
+
+
+def _brief_text(text, limit=40):
+    text = str(text)
+    return text if len(text) <= limit else text[:limit - 3] + '...'
+
+
+def _brief(value):
+    """A short description of a value for an error message (never a full repr of a list)."""
+    if isinstance(value, (list, tuple, dict)):
+        return '%s of %d' % (_type_name(value), len(value))
+    if isinstance(value, (str, bool, int, float, datetime.date)) or value is None:
+        return _brief_text(repr(value))
+    return _type_name(value)
 
 
 def parse_world(data, source=None):
@@ -236,7 +445,7 @@ def parse_world(data, source=None):
     default_name = os.path.splitext(label)[0] if source else 'world'
     name = data.get('name', default_name)
     if not isinstance(name, str) or not name.strip():
-        c.fail('name', 'must be a non-empty string, got %r' % (name,))
+        c.fail('name', 'must be a non-empty string, got %s' % _brief(name))
 
     w, h = c.vector(data['size'], 'size', 2, low=MIN_SIZE, high=MAX_SIZE)
 
@@ -339,7 +548,7 @@ def _parse_obstacle(c, obs, field, lo, hi, max_extent):
             c.fail(field + '.points', 'polygon must be convex (split a concave one into '
                    'several convex polygons or boxes)')
         return Polygon(points=points)
-    c.fail(field + '.type', 'must be circle, box or polygon, got %r' % (kind,))
+    c.fail(field + '.type', 'must be circle, box or polygon, got %s' % _brief(kind))
 
 
 def _point(c, value, field, lo, hi):

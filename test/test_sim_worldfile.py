@@ -150,7 +150,8 @@ def test_error_absurd_sizes(tmp_path):
     expect_error(tmp_path, mutated(lambda d: d['robot'].update(radius=8.0)), 'robot.radius')
     expect_error(tmp_path, mutated(lambda d: d['obstacles'][0].update(center=[1e5, 1.0])),
                  'obstacles[0].center[0]', 'absurdly far')
-    many = [{'type': 'circle', 'center': [19.0, 1.0], 'radius': 0.1}] * 10001
+    # distinct dicts: safe_dump writes one object listed twice as an anchor and aliases
+    many = [{'type': 'circle', 'center': [19.0, 1.0], 'radius': 0.1} for _ in range(10001)]
     expect_error(tmp_path, mutated(lambda d: d.update(obstacles=many)), 'at most 10000')
 
 
