@@ -167,7 +167,7 @@ class _Checker:
         try:
             value = float(value)
         except OverflowError:                  # an int beyond the float range
-            value = math.copysign(math.inf, value)
+            value = math.inf if value > 0 else -math.inf
         if not math.isfinite(value):
             self.fail(field, 'must be finite, got %r' % value)
         if low is not None and (value <= low if low_open else value < low):
