@@ -10,6 +10,8 @@ The ROS graph (:mod:`uhlm_ros.graph`) and the headless runner (:mod:`.headless`)
 * ``episodes.csv``: episode, outcome, success, steps, sim_time, path_length, straight_line
   (start to goal, m), path_ratio, collisions, turns, turns_per_m, clusters_created,
   clusters_total, awards_pos, awards_neg, wall_time;
+* a float that is not finite is written as an empty cell (``wire.record_float``), never as
+  'nan' or 'inf';
 * ``summary.json``; ``trajectories.png`` (Figs. 3 and 4: paths over the world, cluster creation
   points marked by award); ``learning_curve.png``.
 """
@@ -18,6 +20,8 @@ from dataclasses import asdict, dataclass, fields
 import json
 import math
 import os
+
+from uhlm_ros.navigation.wire import record_float
 
 STEP_FIELDS = ('episode', 'step', 'time', 'x', 'y', 'yaw', 'mode', 'action', 'linear',
                'angular', 'award', 'clusters', 'vigilance', 'created', 'cluster_award', 'branch')
@@ -172,7 +176,8 @@ def _write_csv(path, names, rows):
         writer = csv.DictWriter(f, fieldnames=names, extrasaction='ignore')
         writer.writeheader()
         for row in rows:
-            writer.writerow(row)
+            writer.writerow({k: record_float(v) if isinstance(v, float) else v
+                             for k, v in row.items()})
 
 
 def jsonable(value):

@@ -19,6 +19,19 @@ to measure) counts as ``range_min``; NaN (measurement error) and finite readings
 ``[range_min, range_max]`` are discarded, never trusted. A sector left with no valid reading is
 reported as ``range_max`` and is not counted in ``n_valid``; callers treat a scan with no valid
 reading at all as bad input (the controller then stops the robot).
+
+Bounded arithmetic (issue 12): no input makes a NaN or an infinity by overflow.
+
+* Pose and goal positions are clipped to ``+-MAX_COORDINATE`` (1e6 m, a thousand times the
+  largest world) before any difference is taken, so distances stay finite: a goal at
+  (1.7e308, 1.7e308) is a goal very far to the north-east (feature 12 is 1, as for any goal
+  beyond ``target_distance_scale``). Yaw is only wrapped, which is finite for any finite value.
+* Non-finite positions are refused: ``make_features`` raises ValueError, ``target_geometry``
+  returns NaN for them (its callers refuse such a pose before: the agent stops, the critic
+  does not judge the step).
+* In a scan, beams whose angle ``angle_min + i * angle_increment`` is not finite (overflow for
+  huge metadata) are discarded like invalid readings; ``angle_increment`` 0 or negative is
+  accepted as written (every beam at ``angle_min``, or a clockwise scan).
 """
 from dataclasses import dataclass
 import math
@@ -28,11 +41,19 @@ import numpy as np
 N_SECTORS = 12
 N_FEATURES = N_SECTORS + 3
 TWO_PI = 2.0 * math.pi
+# Positions (m) are clipped to +-MAX_COORDINATE before any arithmetic (see the module docstring).
+MAX_COORDINATE = 1e6
+
+
+def clip_coordinate(value):
+    """A position coordinate (m) clipped to [-MAX_COORDINATE, MAX_COORDINATE]; NaN stays NaN."""
+    return min(max(float(value), -MAX_COORDINATE), MAX_COORDINATE)
 
 
 def wrap_angle(angle):
-    """Wrap an angle (radians, scalar or array) to [-pi, pi)."""
-    return (np.asarray(angle, dtype=float) + math.pi) % TWO_PI - math.pi
+    """Wrap an angle (radians, scalar or array) to [-pi, pi); a non-finite angle gives NaN."""
+    with np.errstate(invalid='ignore'):
+        return (np.asarray(angle, dtype=float) + math.pi) % TWO_PI - math.pi
 
 
 @dataclass(frozen=True)
@@ -59,13 +80,16 @@ def reduce_scan(ranges, angle_min, angle_increment, range_min, range_max, n_sect
     out = np.full(n_sectors, float(range_max))
     if r.size == 0:
         return ScanSectors(out, 0)
-    angles = angle_min + angle_increment * np.arange(r.size)
-    width = TWO_PI / n_sectors
-    sector = np.rint((wrap_angle(angles) + math.pi) / width).astype(int) % n_sectors
+    with np.errstate(over='ignore', invalid='ignore'):     # huge metadata: angles overflow
+        angles = angle_min + angle_increment * np.arange(r.size)
     value = np.where(r == np.inf, range_max, np.where(r == -np.inf, range_min, r))
-    valid = np.isfinite(value) & (value >= range_min) & (value <= range_max)
+    valid = (np.isfinite(value) & (value >= range_min) & (value <= range_max)
+             & np.isfinite(angles))
     if not valid.any():
         return ScanSectors(out, 0)
+    width = TWO_PI / n_sectors
+    sector = np.zeros(r.size, dtype=int)
+    sector[valid] = np.rint((wrap_angle(angles[valid]) + math.pi) / width).astype(int) % n_sectors
     np.minimum.at(out, sector[valid], value[valid])
     n_valid = int(np.unique(sector[valid]).size)
     return ScanSectors(out, n_valid)
@@ -86,9 +110,14 @@ class FeatureConfig:
 
 
 def target_geometry(pose, goal):
-    """Distance (m) and bearing relative to the heading (rad, [-pi, pi)) from pose to goal."""
+    """Distance (m) and bearing relative to the heading (rad, [-pi, pi)) from pose to goal.
+
+    Positions are clipped to +-MAX_COORDINATE first, so both are finite for any finite input;
+    a non-finite input gives NaN.
+    """
     x, y, yaw = pose
-    dx, dy = goal[0] - x, goal[1] - y
+    dx = clip_coordinate(goal[0]) - clip_coordinate(x)
+    dy = clip_coordinate(goal[1]) - clip_coordinate(y)
     return math.hypot(dx, dy), float(wrap_angle(math.atan2(dy, dx) - yaw))
 
 
@@ -101,6 +130,10 @@ def make_features(sectors, range_max, pose, goal, config=FeatureConfig()):
     d = np.asarray(sectors, dtype=float)
     if d.shape != (N_SECTORS,):
         raise ValueError('need %d sector distances, got shape %s' % (N_SECTORS, d.shape))
+    if np.isnan(d).any():
+        raise ValueError('sector distances must not be NaN')
+    if not (math.isfinite(range_max) and range_max > 0.0):
+        raise ValueError('range_max must be finite and > 0, got %r' % (range_max,))
     if not all(math.isfinite(v) for v in (*pose, *goal[:2])):
         raise ValueError('pose and goal must be finite')
     dist, bearing = target_geometry(pose, goal)

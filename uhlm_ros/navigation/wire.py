@@ -3,6 +3,11 @@
 The headless runner passes its observations through these same functions so that it sees
 exactly what the controller sees over DDS (LaserScan ranges are float32; the yaw travels as a
 quaternion), which is what makes the headless/ROS parity test hold bit for bit.
+
+Bounded arithmetic (issue 12): a quaternion that is not of unit norm is normalised first (a zero
+or non-finite one gives NaN, which the nodes refuse as a non-finite pose); a ``scan_time`` above
+MAX_SCAN_TIME counts as unknown; records (``/uhlm/steps`` values, CSV cells) carry a
+non-finite float as the empty string, never as 'nan' or 'inf'.
 """
 import math
 
@@ -10,13 +15,35 @@ import numpy as np
 
 
 def yaw_to_quaternion(yaw):
-    """(x, y, z, w) of a rotation by ``yaw`` about +z (REP 103)."""
+    """(x, y, z, w) of a rotation by ``yaw`` about +z (REP 103); NaN for a non-finite yaw."""
     half = 0.5 * float(yaw)
+    if not math.isfinite(half):
+        return 0.0, 0.0, math.nan, math.nan
     return 0.0, 0.0, math.sin(half), math.cos(half)
 
 
+# A scan_time (s) longer than this is not a control period: the step gap counts as unknown.
+MAX_SCAN_TIME = 3600.0
+# |norm^2 - 1| up to which a quaternion counts as a unit one and is used as it is (bit for bit
+# the formula of before; every quaternion of yaw_to_quaternion is within 1e-15).
+UNIT_TOLERANCE = 1e-9
+
+
 def quaternion_to_yaw(x, y, z, w):
-    """Yaw (rad, [-pi, pi]) of a quaternion; NaN components give NaN."""
+    """Yaw (rad, [-pi, pi]) of a quaternion, normalised first unless it is a unit one.
+
+    A zero quaternion or one with a non-finite component gives NaN (never an overflow: huge
+    components are scaled down before squaring).
+    """
+    x, y, z, w = float(x), float(y), float(z), float(w)
+    norm2 = x * x + y * y + z * z + w * w
+    if not abs(norm2 - 1.0) <= UNIT_TOLERANCE:
+        m = max(abs(x), abs(y), abs(z), abs(w))
+        if not (math.isfinite(m) and m > 0.0):
+            return math.nan
+        x, y, z, w = x / m, y / m, z / m, w / m
+        n = math.sqrt(x * x + y * y + z * z + w * w)   # in [1, 2]: no overflow, no zero
+        x, y, z, w = x / n, y / n, z / n, w / n
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
@@ -41,8 +68,28 @@ def max_step_gap(scan_time):
 
     The sim publishes one observation per control period (``LaserScan.scan_time``) and leaves
     an extra period between episodes, so anything beyond 1.5 periods is not one step. None when
-    ``scan_time`` is unknown (0 or not finite).
+    ``scan_time`` is unknown (0, negative, not finite or above MAX_SCAN_TIME).
     """
-    if not (math.isfinite(scan_time) and scan_time > 0.0):
+    if not (math.isfinite(scan_time) and 0.0 < scan_time <= MAX_SCAN_TIME):
         return None
     return int(1.5 * scan_time * 1e9)
+
+
+def record_float(value):
+    """A float as a record carries it (``/uhlm/steps`` values, CSV cells): ``repr`` of the
+    float, or '' when it is not finite (never the strings 'nan' or 'inf')."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError, OverflowError):
+        return ''
+    return repr(value) if math.isfinite(value) else ''
+
+
+def parse_record_float(text):
+    """The float of a record string written by :func:`record_float`: NaN for '' (or anything
+    that is not a finite number)."""
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return math.nan
+    return value if math.isfinite(value) else math.nan
