@@ -116,8 +116,8 @@ def test_quaternion_to_yaw_bounded():
 
 def test_max_step_gap_of_absurd_scan_times():
     assert max_step_gap(0.5) == 750_000_000
-    for bad in (HUGE, math.inf, math.nan, 0.0, -0.5, 3600.5):
-        assert max_step_gap(bad) is None       # HUGE was an OverflowError in int()
+    for bad in (HUGE, math.inf, math.nan, 0.0, -0.5, 3600.5, 5e-324, 1e-7):
+        assert max_step_gap(bad) is None    # HUGE: OverflowError in int(); 5e-324: a gap of 0
 
 
 def test_record_floats_never_say_nan_or_inf():

@@ -4,10 +4,10 @@ The headless runner passes its observations through these same functions so that
 exactly what the controller sees over DDS (LaserScan ranges are float32; the yaw travels as a
 quaternion), which is what makes the headless/ROS parity test hold bit for bit.
 
-Bounded arithmetic (issue 12): a quaternion that is not of unit norm is normalised first (a zero
-or non-finite one gives NaN, which the nodes refuse as a non-finite pose); a ``scan_time`` above
-MAX_SCAN_TIME counts as unknown; records (``/uhlm/steps`` values, CSV cells) carry a
-non-finite float as the empty string, never as 'nan' or 'inf'.
+Bounded arithmetic (issue 12): a quaternion that is not of unit norm is normalised first (a
+zero or non-finite one gives NaN, which the nodes refuse as a non-finite pose); a ``scan_time``
+outside [MIN_SCAN_TIME, MAX_SCAN_TIME] counts as unknown; records (``/uhlm/steps`` values, CSV
+cells) carry a non-finite float as the empty string, never as 'nan' or 'inf'.
 """
 import math
 
@@ -22,7 +22,9 @@ def yaw_to_quaternion(yaw):
     return 0.0, 0.0, math.sin(half), math.cos(half)
 
 
-# A scan_time (s) longer than this is not a control period: the step gap counts as unknown.
+# A scan_time (s) outside [MIN_SCAN_TIME, MAX_SCAN_TIME] is not a control period: the step gap
+# counts as unknown (a denormal scan_time gave a gap of 0 ns: every step a new episode).
+MIN_SCAN_TIME = 1e-6
 MAX_SCAN_TIME = 3600.0
 # |norm^2 - 1| up to which a quaternion counts as a unit one and is used as it is (bit for bit
 # the formula of before; every quaternion of yaw_to_quaternion is within 1e-15).
@@ -68,9 +70,9 @@ def max_step_gap(scan_time):
 
     The sim publishes one observation per control period (``LaserScan.scan_time``) and leaves
     an extra period between episodes, so anything beyond 1.5 periods is not one step. None when
-    ``scan_time`` is unknown (0, negative, not finite or above MAX_SCAN_TIME).
+    ``scan_time`` is unknown (not finite or outside [MIN_SCAN_TIME, MAX_SCAN_TIME], 0 included).
     """
-    if not (math.isfinite(scan_time) and 0.0 < scan_time <= MAX_SCAN_TIME):
+    if not (math.isfinite(scan_time) and MIN_SCAN_TIME <= scan_time <= MAX_SCAN_TIME):
         return None
     return int(1.5 * scan_time * 1e9)
 
