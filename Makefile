@@ -14,7 +14,7 @@ RUN_ARGS ?=
 TEST_ARGS ?=
 EXP_ARGS ?=
 
-.PHONY: run test install demo bench experiments clean
+.PHONY: run test install demo bench experiments clean fuzz
 
 run: $(PKG)
 	$(VENV)/bin/uhlm-graph $(RUN_ARGS)
@@ -34,6 +34,19 @@ bench: $(PKG)
 	$(PY) benchmarks/bench_graph.py
 
 install: $(PKG)
+
+# Fuzz suite, long profile (issue 12): FUZZ_EXAMPLES examples per entry point from FUZZ_SEED
+# (printed; `make fuzz FUZZ_SEED=N` replays a run). The normal `make test` runs the quick,
+# derandomized profile of the same suite.
+ifndef FUZZ_SEED
+FUZZ_SEED := $(shell date +%s)
+endif
+FUZZ_EXAMPLES ?= 10000
+FUZZ_ARGS ?=
+fuzz: $(PKG)
+	@echo "fuzz: seed $(FUZZ_SEED), $(FUZZ_EXAMPLES) examples per entry point"
+	UHLM_FUZZ_PROFILE=long UHLM_FUZZ_SEED=$(FUZZ_SEED) UHLM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) \
+	  $(PY) -m pytest -p no:cacheprovider --hypothesis-show-statistics test/fuzz $(FUZZ_ARGS)
 
 $(DEPS): requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)

@@ -4,6 +4,7 @@ The nodes declare these as ROS parameters (types from the defaults, descriptions
 validation); the headless runner builds the very same objects from the same names, so a
 parameter means the same in both.
 """
+import array
 from dataclasses import dataclass
 import inspect
 import math
@@ -49,6 +50,9 @@ class Param:
 
     def check(self, value):
         """A reason why ``value`` is refused, or '' when it is fine."""
+        if not _same_type(self.default, value):   # issue 12: a wrong type is refused, not used
+            return '%s must be %s, got %s' % (self.name, _type_label(self.default),
+                                              type(value).__name__)
         if isinstance(value, float) and not math.isfinite(value):
             return '%s must be finite' % self.name
         if self.min is not None and isinstance(value, (int, float)) and value < self.min:
@@ -58,6 +62,31 @@ class Param:
         if self.choices and value not in self.choices:
             return '%s must be one of %s, got %r' % (self.name, ', '.join(self.choices), value)
         return ''
+
+
+def _same_type(default, value):
+    """True when ``value`` has the type of ``default`` (an int is a float; a bool is no int; a
+    list default takes a list, tuple or array.array of the same element type)."""
+    if isinstance(default, bool):
+        return isinstance(value, bool)
+    if isinstance(default, (int, float)):
+        return isinstance(value, (int, float) if isinstance(default, float) else int) and \
+            not isinstance(value, bool)
+    if isinstance(default, str):
+        return isinstance(value, str)
+    if isinstance(default, (list, tuple)):
+        if not isinstance(value, (list, tuple, array.array)):
+            return False
+        kinds = {type(v) for v in default} or {int}
+        return all(any(_same_type(k(), v) for k in kinds) for v in value)
+    return True
+
+
+def _type_label(default):
+    if isinstance(default, (list, tuple)):
+        return 'a list of %s' % ', '.join(sorted({type(v).__name__ for v in default} or {'int'}))
+    name = type(default).__name__
+    return ('an %s' if name == 'int' else 'a %s') % name
 
 
 RUNTIME_PARAMS = (

@@ -171,7 +171,12 @@ def test_agent_decide_and_apply_award(steps, name):
                 assert award in (-1, 0, 1)
                 if learned is not None:
                     assert_finite(learned.pose, 'learned.pose')
-                    assert_finite(getattr(learned.info, 'vigilance', 0.0), 'vigilance')
+                    # A learner without ART reports vigilance NaN ("none"): the node must
+                    # format it with wire.record_float (''), never as 'nan'.
+                    if name == 'mlp_art_rl':
+                        assert_finite(learned.info.vigilance, 'vigilance')
+                    assert_finite(record_float(getattr(learned.info, 'vigilance', 0.0)),
+                                  'vigilance record')
         else:
             agent.end_episode()
     assert_finite(learner.model._get_state(), 'learned state')     # nothing learned is lost

@@ -1,0 +1,111 @@
+"""Cost of refusing hostile world files: wall time and peak RSS growth per file (issue 12).
+
+    .venv/bin/python benchmarks/bench_worldfile.py [--repeat 3]
+
+Each file is loaded in a fresh Python process (so the peak RSS, ``ru_maxrss``, belongs to that
+one load): the figures are the best wall time of ``--repeat`` loads and the growth of the peak
+RSS over the process's baseline after the imports (which includes libyaml's C allocations,
+unlike tracemalloc). Printed side by side with the target (1 s, 50 MB) as ratios; a valid
+10,000-obstacle world and the shipped worlds are the reference of a successful load.
+"""
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+
+TARGET_S = 1.0
+TARGET_MB = 50.0
+HEAD = ('size: [20.0, 20.0]\nrobot: {radius: 0.2, start: [2.0, 2.0, 0.0]}\n'
+        'goal: {position: [18.0, 18.0], radius: 0.5}\n')
+
+
+def _laughs(where):
+    lines = ['a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    for i in range(8):
+        prev, cur = chr(ord('a') + i), chr(ord('b') + i)
+        lines.append('%s: &%s [%s]' % (cur, cur, ', '.join(['*' + prev] * 9)))
+    lines.append('name: *i' if where == 'name' else
+                 'obstacles: [{type: *i, center: [1.0, 1.0], radius: 1.0}]')
+    return HEAD + '\n'.join(lines) + '\n'
+
+
+def cases():
+    """{name: file text}: the issue's hostile files, the worst cases under the limits, and
+    valid worlds for reference."""
+    return {
+        'billion laughs in name': _laughs('name'),
+        'billion laughs in type': _laughs('type'),
+        '50,000-deep flow nesting': '[' * 50000 + ']' * 50000,
+        '50,000-deep block nesting': '- ' * 50000 + '1\n',
+        '100,000-point polygon': HEAD + 'obstacles:\n  - {type: polygon, points: [%s]}\n'
+        % ','.join('[%d,%d]' % (i % 9, i % 7) for i in range(100000)),
+        '200,001 nodes (limit)': HEAD + 'obstacles: [%s]\n'
+        % ','.join('[%s]' % ','.join('0' * 10000) for _ in range(25)),
+        '1 MB + 1 comment': HEAD + '#' * (1 << 20),
+        '10,001 circles': HEAD + 'obstacles:\n' + ''.join(
+            '  - {type: circle, center: [%.3f, 10.0], radius: 0.001}\n' % (5 + i * 1e-3)
+            for i in range(10001)),
+        'valid: 10,000 circles': HEAD + 'obstacles:\n' + ''.join(
+            '  - {type: circle, center: [%.3f, 10.0], radius: 0.001}\n' % (5 + i * 1e-3)
+            for i in range(10000)),
+        'valid: 10,000 triangles': HEAD + 'obstacles:\n' + ''.join(
+            '  - {type: polygon, points: [[%.3f, 10], [%.3f, 10], [%.3f, 10.01]]}\n'
+            % (5 + i * 1e-3, 5.0005 + i * 1e-3, 5 + i * 1e-3) for i in range(10000)),
+    }
+
+
+_CHILD = r'''
+import json, resource, sys, time
+from sim_node.worldfile import load_world, WorldError
+path, repeat = sys.argv[1], int(sys.argv[2])
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+best, outcome = float('inf'), ''
+for _ in range(repeat):
+    t = time.perf_counter()
+    try:
+        spec = load_world(path)
+        outcome = 'loaded, %d obstacles' % len(spec.obstacles)
+    except WorldError as exc:
+        outcome = str(exc)
+    best = min(best, time.perf_counter() - t)
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps(dict(seconds=best, mb=(peak - base) / 1024.0, outcome=outcome)))
+'''
+
+
+def measure(path, repeat):
+    out = subprocess.run([sys.executable, '-c', _CHILD, path, str(repeat)], check=True,
+                         capture_output=True, text=True, timeout=600).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--repeat', type=int, default=3)
+    args = parser.parse_args(argv)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = {}
+        for i, (name, text) in enumerate(cases().items()):
+            paths[name] = os.path.join(tmp, 'case%d.yaml' % i)
+            with open(paths[name], 'w') as f:
+                f.write(text)
+        paths['/dev/zero'] = '/dev/zero'
+        for name in ('one_obstacle', 'cluttered'):
+            paths['shipped: ' + name] = name
+        for name, path in paths.items():
+            size = os.path.getsize(path) if os.path.isfile(path) else math.nan
+            rows.append((name, size, measure(path, args.repeat)))
+    header = ('file', 'bytes', 'time s', 'x 1 s', 'RSS+ MB', 'x 50 MB', 'outcome')
+    print('%-28s %9s %9s %8s %9s %8s  %s' % header)
+    for name, size, m in rows:
+        print('%-28s %9s %9.4f %8.3f %9.1f %8.3f  %s' % (
+            name, '-' if math.isnan(size) else '%d' % size, m['seconds'],
+            m['seconds'] / TARGET_S, m['mb'], m['mb'] / TARGET_MB, m['outcome'][:70]))
+
+
+if __name__ == '__main__':
+    main()
