@@ -46,7 +46,7 @@ FUZZ_ARGS ?=
 fuzz: $(PKG)
 	@echo "fuzz: seed $(FUZZ_SEED), $(FUZZ_EXAMPLES) examples per entry point"
 	UHLM_FUZZ_PROFILE=long UHLM_FUZZ_SEED=$(FUZZ_SEED) UHLM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) \
-	  $(PY) -m pytest -p no:cacheprovider --hypothesis-show-statistics test/fuzz $(FUZZ_ARGS)
+	  $(PY) -m pytest -p no:cacheprovider --timeout=0 --hypothesis-show-statistics test/fuzz $(FUZZ_ARGS)
 
 $(DEPS): requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)

@@ -51,10 +51,17 @@ def cases():
         'valid: 10,000 circles': HEAD + 'obstacles:\n' + ''.join(
             '  - {type: circle, center: [%.3f, 10.0], radius: 0.001}\n' % (5 + i * 1e-3)
             for i in range(10000)),
-        'valid: 10,000 triangles': HEAD + 'obstacles:\n' + ''.join(
-            '  - {type: polygon, points: [[%.3f, 10], [%.3f, 10], [%.3f, 10.01]]}\n'
-            % (5 + i * 1e-3, 5.0005 + i * 1e-3, 5 + i * 1e-3) for i in range(10000)),
+        'valid: 10,000 triangles': HEAD + _triangles(10000),
+        '10,000 triangles, bad start': HEAD.replace('[2.0, 2.0, 0.0]', '[14.9995, 10.002, 0]')
+        + _triangles(10000),
     }
+
+
+def _triangles(n):
+    """``n`` small triangles in a row from x = 5 m; the last one ends near x = 15 m."""
+    return 'obstacles:\n' + ''.join(
+        '  - {type: polygon, points: [[%.4f, 10], [%.4f, 10], [%.4f, 10.01]]}\n'
+        % (5 + i * 1e-3, 5.0009 + i * 1e-3, 5 + i * 1e-3) for i in range(n))
 
 
 _CHILD = r'''

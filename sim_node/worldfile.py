@@ -382,7 +382,7 @@ class _Composer:
     def _check_collection(self, event, stack):
         tag = event.tag
         if tag is not None and tag not in ('!', _COLLECTION_TAGS[type(event)]):
-            self.fail(event, 'tag %s is not allowed' % _brief_text(tag))
+            self.fail(event, 'tag %s is not allowed' % _tag_text(tag))
         if len(stack) >= MAX_DEPTH:
             self.fail(event, 'nested deeper than %d levels' % MAX_DEPTH)
         if stack and isinstance(stack[-1][0], dict) and stack[-1][1] is _NO_KEY:
@@ -404,7 +404,7 @@ class _Composer:
             if tag not in _IMPLICIT:
                 return value
         elif tag not in _SCALAR_TAGS:
-            self.fail(event, 'tag %s is not allowed' % _brief_text(tag))
+            self.fail(event, 'tag %s is not allowed' % _tag_text(tag))
         if tag == _CORE + 'str':
             return value
         node = yaml.ScalarNode(tag, value, event.start_mark, event.end_mark)
@@ -423,6 +423,10 @@ def parse_yaml(text, label='<world>'):
 def _brief_text(text, limit=40):
     text = str(text)
     return text if len(text) <= limit else text[:limit - 3] + '...'
+
+
+def _tag_text(tag):
+    return _brief_text('!!' + tag[len(_CORE):] if tag.startswith(_CORE) else tag)
 
 
 def _brief(value):
