@@ -132,3 +132,34 @@ def assert_finite(value, where='value'):
             assert_finite(getattr(value, name), '%s.%s' % (where, name))
     elif hasattr(value, '__len__') and hasattr(value, 'typecode'):  # array.array of a message
         assert_finite(list(value), where)
+
+
+# ------------------------------------------------------------------ hostile world files
+WORLD_HEAD = ('size: [20.0, 20.0]\nrobot: {radius: 0.2, start: [2.0, 2.0, 0.0]}\n'
+              'goal: {position: [18.0, 18.0], radius: 0.5}\n')
+
+
+def billion_laughs(where='name'):
+    """The alias bomb (9 ** 9 'lol's once expanded) in ``name`` or in an obstacle ``type``."""
+    lines = ['a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    for i in range(8):
+        prev, cur = chr(ord('a') + i), chr(ord('b') + i)
+        lines.append('%s: &%s [%s]' % (cur, cur, ', '.join(['*' + prev] * 9)))
+    lines.append('name: *i' if where == 'name' else
+                 'obstacles: [{type: *i, center: [1.0, 1.0], radius: 1.0}]')
+    return WORLD_HEAD + '\n'.join(lines) + '\n'
+
+
+def hostile_world_texts():
+    """{name: text} of world files the issue's campaign used (each must be refused)."""
+    return {
+        'laughs_name': billion_laughs('name'),
+        'laughs_type': billion_laughs('type'),
+        'deep_flow': '[' * 50000 + ']' * 50000,
+        'deep_block': '- ' * 50000 + '1\n',
+        'polygon_100k': WORLD_HEAD + 'obstacles:\n  - {type: polygon, points: [%s]}\n'
+        % ','.join('[%d,%d]' % (i % 9, i % 7) for i in range(100000)),
+        'python_tag': WORLD_HEAD + 'name: !!python/object/apply:os.system ["true"]\n',
+        'nan_size': WORLD_HEAD.replace('[20.0, 20.0]', '[.nan, 20.0]'),
+        'empty': '',
+    }
