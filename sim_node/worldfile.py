@@ -3,6 +3,13 @@
 Pure Python (PyYAML only): no pymunk, no rclpy. Every validation error is a `WorldError` whose
 message names the file and the field, e.g. ``one_obstacle.yaml: obstacles[1].radius: must be > 0``.
 
+Hardened against hostile files (issue 12; limits below, rules in docs/hardening.md): the reader
+reads at most MAX_FILE_BYTES + 1 bytes for real (devices and pipes too) within READ_TIMEOUT; the
+YAML layer composes values from libyaml's events itself, without recursion, refusing anchors and
+aliases (no alias is ever expanded), non-core tags, several documents, duplicate or collection
+keys, and more than MAX_DEPTH / MAX_NODES / MAX_ITEMS / MAX_SCALAR_CHARS; every message is one
+line of at most MAX_MESSAGE_CHARS characters. ``load_world`` raises nothing but WorldError.
+
 Schema (metres, radians; walls around [0, w] x [0, h])::
 
     name: one_obstacle                 # optional, defaults to the file stem
