@@ -27,9 +27,9 @@ from sim_node.node import LATCHED_1, LATCHED_50, SimNode
 
 pytestmark = pytest.mark.ros
 
-# One example sends up to MESSAGES messages, so max_examples // 10 examples send about
+# One example sends 10 to 20 messages, so max_examples // 10 examples send at least
 # max_examples messages per topic (10,000 in the long profile).
-MESSAGES = 20
+MIN_MESSAGES, MESSAGES = 10, 20
 NODE_SETTINGS = dict(
     max_examples=max(5, settings.default.max_examples // 10),
     suppress_health_check=list(settings.default.suppress_health_check)
@@ -100,7 +100,8 @@ def _answers(sim, probe, run):
     probe.check_outputs()
 
 
-twists = st.lists(st.tuples(*[hostile_floats()] * 6), min_size=1, max_size=MESSAGES)
+twists = st.lists(st.tuples(*[hostile_floats()] * 6), min_size=MIN_MESSAGES,
+                  max_size=MESSAGES)
 
 
 @fuzz
@@ -122,7 +123,7 @@ def test_cmd_vel(sim_graph, commands):
 
 goals = st.lists(st.tuples(mixed_floats(-5.0, 25.0), mixed_floats(-5.0, 25.0), hostile_floats(),
                            st.integers(-2 ** 31, 2 ** 31 - 1), st.integers(0, 2 ** 32 - 1),
-                           st.text(max_size=12)), min_size=1, max_size=MESSAGES)
+                           st.text(max_size=12)), min_size=MIN_MESSAGES, max_size=MESSAGES)
 
 
 @fuzz
