@@ -54,9 +54,12 @@ def _still_works():
     assert load_world('one_obstacle').name == 'one_obstacle'
 
 
+_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)    # libyaml: 10,001 obstacles fast
+
+
 def _dump(data):
     try:
-        return yaml.safe_dump(data, allow_unicode=True)
+        return yaml.dump(data, Dumper=_DUMPER, allow_unicode=True)
     except (yaml.YAMLError, ValueError, TypeError, RecursionError):
         return None
 
@@ -108,7 +111,8 @@ def test_mutated_shipped_worlds(world, data):
         elif action == 'add' and isinstance(parent, dict):
             parent[data.draw(st.text(max_size=8), label='key')] = data.draw(any_values())
         elif action == 'grow':                 # many copies of an element (obstacles, points)
-            n = data.draw(st.sampled_from((2, 65, 10001)), label='copies')
+            # (10,001 obstacles and 20,001 entries are fixed cases in test_sim_worldfile.py)
+            n = data.draw(st.sampled_from((2, 3, 65, 1000)), label='copies')
             value = parent[path[-1]]
             parent[path[-1]] = [copy.deepcopy(value) for _ in range(n)] \
                 if not isinstance(value, list) or not value else \
