@@ -140,7 +140,8 @@ def make_features(sectors, range_max, pose, goal, config=FeatureConfig()):
     if config.target_direction == 'absolute':
         bearing = bearing + pose[2]
     x = np.empty(N_FEATURES)
-    x[:N_SECTORS] = np.clip(d / range_max, 0.0, 1.0)
+    with np.errstate(over='ignore'):      # a denormal range_max: inf, clipped to 1
+        x[:N_SECTORS] = np.clip(d / range_max, 0.0, 1.0)
     x[12] = min(dist / config.target_distance_scale, 1.0)
     x[13] = _unit_angle(bearing)
     x[14] = _unit_angle(pose[2])
