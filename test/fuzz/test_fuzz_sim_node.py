@@ -2,9 +2,10 @@
 hostile values, set_parameters with hostile world files and values.
 
 Property: the node never raises out of a callback, publishes no NaN (LaserScan ranges may be
-+inf: REP 117 "no return"), keeps its world when a parameter is refused, and steps again on a
-valid command afterwards. The node lives for the whole test (examples share it; the sequence
-is still reproducible from the seed, the node's own state is not reset between examples).
++-inf: REP 117 "no return" and "too close"), keeps its world when a parameter is refused, and
+steps again on a valid command afterwards. The node lives for the whole test: examples share
+it, so the sequence is reproducible from the seed but the node's state is not reset between
+examples (a failure may need the examples before it).
 """
 import math
 import os
@@ -60,7 +61,7 @@ class Probe(Node):
         """Every output so far is free of NaN (and of inf except in scan ranges); then forget."""
         for msg in self.outputs:
             if isinstance(msg, LaserScan):
-                assert not any(math.isnan(r) or r == -math.inf for r in msg.ranges), msg
+                assert not any(math.isnan(r) for r in msg.ranges), msg   # +-inf: REP 117
                 scan = LaserScan()
                 scan.header, scan.angle_min, scan.angle_max = msg.header, msg.angle_min, \
                     msg.angle_max
