@@ -7,9 +7,9 @@ PY      := $(VENV)/bin/python
 PIP     := $(PY) -m pip --disable-pip-version-check
 DEPS    := $(VENV)/.deps-installed
 PKG     := $(VENV)/.pkg-installed
-SOURCES := $(shell find uhlm_ros sim_node scripts msg_docs resource -type f \
-             \( -name '*.py' -o -name '*.yaml' -o -name '*.md' -o -path 'scripts/*' -o -path 'resource/*' \) \
-             -not -path '*/__pycache__/*' 2>/dev/null) setup.py setup.cfg package.xml
+SOURCES := $(shell find uhlm_ros sim_node msg_docs resource -type f \
+             \( -name '*.py' -o -name '*.yaml' -o -name '*.md' -o -path 'resource/*' \) \
+             -not -path '*/__pycache__/*' 2>/dev/null) setup.py setup.cfg package.xml LICENSE
 RUN_ARGS ?=
 TEST_ARGS ?=
 EXP_ARGS ?=
@@ -47,6 +47,12 @@ fuzz: $(PKG)
 	@echo "fuzz: seed $(FUZZ_SEED), $(FUZZ_EXAMPLES) examples per entry point"
 	UHLM_FUZZ_PROFILE=long UHLM_FUZZ_SEED=$(FUZZ_SEED) UHLM_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) \
 	  $(PY) -m pytest -p no:cacheprovider --timeout=0 --hypothesis-show-statistics test/fuzz $(FUZZ_ARGS)
+
+# colcon build (plain and --symlink-install), `ros2 run` checks and colcon test in scratch
+# workspaces (.ci/colcon). Uninstalls the pip copy first; the next make target reinstalls it.
+.PHONY: colcon
+colcon: $(DEPS)
+	bash .ci/colcon
 
 $(DEPS): requirements.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)

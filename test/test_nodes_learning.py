@@ -5,8 +5,8 @@ A test node plays the simulator: it publishes scans, odometry and the goal with 
 import math
 import os
 
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, Twist, Vector3Stamped
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped, PoseStamped, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
@@ -31,7 +31,7 @@ class FakeSim(Node):
         super().__init__('fake_sim', context=context)
         self.scan_pub = self.create_publisher(LaserScan, '/scan', 10)
         self.odom_pub = self.create_publisher(Odometry, '/odom', RELIABLE_10)
-        self.goal_pub = self.create_publisher(PoseStamped, '/goal_pose', LATCHED_1)
+        self.goal_pub = self.create_publisher(PoseStamped, '/current_goal', LATCHED_1)
         self.award_pub = self.create_publisher(Vector3Stamped, '/award', RELIABLE_50)
         self.cmds, self.awards, self.steps = [], [], []
         self.create_subscription(Twist, '/cmd_vel', self.cmds.append, CMD_VEL)
@@ -82,7 +82,7 @@ class FakeSim(Node):
         return out
 
 
-def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/goal_pose')):
+def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/current_goal')):
     assert spin(executor, lambda: all(sim.count_subscribers(t) >= 1 for t in topics) and
                 node.count_subscribers('/cmd_vel') >= 0, timeout=5.0)
 
@@ -155,7 +155,7 @@ def test_awards_pair_with_their_step_when_reordered(ros_context, spin):
 
 def test_controller_waits_for_the_previous_award_before_deciding(ros_context, spin):
     executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=5.0)
-    connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/goal_pose', '/award'))
+    connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/current_goal', '/award'))
     assert spin(executor, lambda: ctrl.count_publishers('/award') >= 1)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)
@@ -210,7 +210,10 @@ def test_critic_award_signs(ros_context, spin):
 
 def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
     path = str(tmp_path / 'model.npz')
-    executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, award_timeout=0.0)
+    # the simple rules: every step of this static scene is a model step (the boundary rules
+    # refuse a 180-degree turn in the band, and this test is about saving, not rules)
+    executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, award_timeout=0.0,
+                               rules='simple')
     connected(executor, sim, ctrl, spin)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)
@@ -285,3 +288,63 @@ def test_controller_main_exits_with_a_reason_on_a_bad_model_file(tmp_path):
     assert proc.returncode == 2
     assert 'cannot start' in proc.stderr and 'model.npz' in proc.stderr
     assert path.read_text() == 'hello'
+
+
+def test_a_late_reader_of_the_records_gets_a_recent_one_not_the_oldest(ros_context, spin):
+    """What `ros2 topic echo uhlm/steps --once` sees: records are volatile, so a reader that
+    joins after steps 1-3 first gets step 4's record, not step 1's from a latched history."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.0)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    for k in (1, 2, 3):
+        sim.observe(k, (5.0 + 0.1 * k, 5.0, 0.0))
+        assert spin(executor, lambda: len(sim.cmds) == k)
+    late = []
+    # like `ros2 topic echo`: the reader asks for all the durability the writer offers
+    reader = sim.create_subscription(
+        DiagnosticArray, '/uhlm/steps', late.append,
+        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                   durability=DurabilityPolicy.TRANSIENT_LOCAL
+                   if ctrl.step_pub.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                   else DurabilityPolicy.VOLATILE))
+    assert spin(executor, lambda: reader.get_publisher_count() >= 1)
+    spin(executor, lambda: False, timeout=0.3)
+    sim.observe(4, (5.4, 5.0, 0.0))
+    assert spin(executor, lambda: late)
+    assert stamp_key(late[0].header.stamp) == 4 * DT_NS
+
+
+def _episode_event(k, event):
+    msg = DiagnosticArray()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * DT_NS, 1_000_000_000)
+    msg.status = [DiagnosticStatus(name='episode', message=event)]
+    return msg
+
+
+def test_critic_pairs_goal_and_collision_events_by_stamp(ros_context, spin):
+    """An event before its observation is merged; one after it is a supplement (same stamp)."""
+    executor, sim, critic = make(ros_context, CriticNode, goal_award=10.0,
+                                 collision_award=-2.0)
+    episode_pub = sim.create_publisher(DiagnosticArray, '/episode', RELIABLE_50)
+    collision_pub = sim.create_publisher(PointStamped, '/collision', RELIABLE_10)
+    connected(executor, sim, critic, spin)
+    assert spin(executor, lambda: sim.count_subscribers('/episode') >= 1 and
+                sim.count_subscribers('/collision') >= 1)
+    sim.goal(10.0, 0.0)
+    assert spin(executor, lambda: critic.goal is not None)
+    blocked = np.full(12, 1.0)
+    sim.observe(1, (0.0, 0.0, 0.0), blocked)
+    contact = PointStamped()
+    contact.header.stamp.sec, contact.header.stamp.nanosec = divmod(2 * DT_NS, 1_000_000_000)
+    collision_pub.publish(contact)                 # a contact in step 1, stamped 2
+    assert spin(executor, lambda: 2 * DT_NS in critic.events._events)
+    sim.observe(2, (0.25, 0.0, 0.0), blocked)      # judged with the contact merged
+    assert spin(executor, lambda: len(sim.awards) == 1)
+    sim.observe(3, (0.5, 0.0, 0.0), blocked)       # the terminal observation (stamp 3)...
+    assert spin(executor, lambda: len(sim.awards) == 2)
+    episode_pub.publish(_episode_event(3, 'goal'))  # ...whose /episode goal comes after it
+    assert spin(executor, lambda: len(sim.awards) == 3)
+    got = [(stamp_key(a.header.stamp), a.vector.x) for a in sim.awards]
+    assert got == [(1 * DT_NS, -1.0), (2 * DT_NS, 1.0), (2 * DT_NS, 10.0)]
