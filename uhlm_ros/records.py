@@ -120,8 +120,9 @@ class Learned:
                    clusters=int(clusters))
 
     def values(self):
-        return [('key', str(self.key)), ('award', str(self.award)), ('x', record_float(self.x)),
-                ('y', record_float(self.y)), ('branch', self.branch), ('created', str(self.created)),
+        return [('key', str(self.key)), ('award', str(self.award)),
+                ('x', record_float(self.x)), ('y', record_float(self.y)),
+                ('branch', self.branch), ('created', str(self.created)),
                 ('cluster', str(self.cluster)), ('cluster_award', str(self.cluster_award)),
                 ('trained', str(self.trained)), ('vigilance', record_float(self.vigilance)),
                 ('clusters', str(self.clusters))]

@@ -165,10 +165,10 @@ def test_agent_decide_and_apply_award(steps, name):
                 key = decided[-1] if decided else 0
             try:
                 learned = agent.apply_award(key, award)
-            except ValueError:
-                assert award not in (-1, 0, 1)
+            except ValueError:          # the documented refusal: an award that is not finite
+                assert not math.isfinite(award)
             else:
-                assert award in (-1, 0, 1)
+                assert math.isfinite(award)
                 if learned is not None:
                     assert_finite(learned.pose, 'learned.pose')
                     # A learner without ART reports vigilance NaN ("none"): the node must

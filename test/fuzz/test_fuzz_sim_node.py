@@ -24,7 +24,8 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan
 
-from sim_node.node import LATCHED_1, LATCHED_50, SimNode
+from sim_node.node import SimNode
+from sim_node.qos import EPISODE_EVENTS, GOAL_INPUT, LATCHED_1
 
 pytestmark = pytest.mark.ros
 
@@ -45,13 +46,13 @@ class Probe(Node):
         self.outputs = []
         self.odoms = []
         for msg_type, topic, qos in ((LaserScan, '/scan', 10), (Clock, '/clock', 10),
-                                     (DiagnosticArray, '/episode', LATCHED_50),
+                                     (DiagnosticArray, '/episode', EPISODE_EVENTS),
                                      (PointStamped, '/collision', 10),
-                                     (PoseStamped, '/goal_pose', LATCHED_1)):
+                                     (PoseStamped, '/current_goal', LATCHED_1)):
             self.create_subscription(msg_type, topic, self.outputs.append, qos)
         self.create_subscription(Odometry, '/odom', self._on_odom, 10)
         self.cmd = self.create_publisher(Twist, '/cmd_vel', 1)
-        self.goal = self.create_publisher(PoseStamped, '/goal_pose', LATCHED_1)
+        self.goal = self.create_publisher(PoseStamped, '/goal_pose', GOAL_INPUT)
 
     def _on_odom(self, msg):
         self.odoms.append(msg)
@@ -68,7 +69,7 @@ class Probe(Node):
                 scan.angle_increment, scan.scan_time = msg.angle_increment, msg.scan_time
                 scan.range_min, scan.range_max = msg.range_min, msg.range_max
                 assert_finite(scan, 'scan')
-            elif not (isinstance(msg, PoseStamped) and msg.header.frame_id == '<mine>'):
+            else:
                 assert_finite(msg, type(msg).__name__)
         del self.outputs[:]
 
@@ -143,9 +144,6 @@ def test_goal_pose(sim_graph, messages):
     gx, gy = sim.world.goal
     w, h = sim.world.spec.size
     assert math.isfinite(gx) and math.isfinite(gy) and 0.0 < gx < w and 0.0 < gy < h
-    for out in probe.outputs:           # our own hostile goals come back on the shared topic
-        if isinstance(out, PoseStamped) and out.header.frame_id != 'odom':
-            out.header.frame_id = '<mine>'
     probe.check_outputs()
     _answers(sim, probe, run)
 
