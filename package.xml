@@ -33,6 +33,7 @@
   <test_depend>ament_index_python</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-flake8</test_depend>
   <test_depend>python3-flake8-import-order</test_depend>
 

@@ -7,8 +7,6 @@ the expected answer.
 """
 import math
 
-from fuzz_common import (arrays, assert_finite, fuzz, goals, hostile_floats, keys, mixed_floats,
-                         poses, sane_floats, scan_meta, scan_ranges)
 from hypothesis import given
 from hypothesis import strategies as st
 import numpy as np
@@ -22,6 +20,8 @@ from uhlm_ros.navigation.learners import make_learner
 from uhlm_ros.navigation.wire import (max_step_gap, quaternion_to_yaw, record_float,
                                       through_odometry)
 from uhlm_ros.params import agent_config, controller_params, defaults, hyper_parameters
+from .fuzz_common import (arrays, assert_finite, fuzz, goals, hostile_floats, keys,
+                          mixed_floats, poses, sane_floats, scan_meta, scan_ranges)
 
 VALID_SCAN = (np.linspace(0.5, 5.5, 12), -math.pi, math.pi / 6, 0.05, 6.0)
 MODES = ('rule', 'goal_seek', 'model', 'maneuver', STOP)

@@ -4,13 +4,13 @@ Property: check_values raises ValueError (one line naming the parameter) or retu
 of the default's type and passing its own check; the config builders then raise nothing but
 ValueError; a valid call afterwards gives the defaults.
 """
-from fuzz_common import any_values, fuzz, hostile_floats
 from hypothesis import given
 from hypothesis import strategies as st
 import pytest
 
 from uhlm_ros.params import (_same_type, agent_config, award_config, check_values,
                              controller_params, CRITIC_PARAMS, defaults)
+from .fuzz_common import any_values, fuzz, hostile_floats
 
 TABLES = {'controller': controller_params(), 'critic': CRITIC_PARAMS}
 

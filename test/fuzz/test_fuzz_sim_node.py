@@ -13,7 +13,6 @@ import tempfile
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from fuzz_common import (assert_finite, fuzz, hostile_floats, hostile_world_texts, mixed_floats)
 from geometry_msgs.msg import PointStamped, PoseStamped, Twist
 from hypothesis import given, HealthCheck, settings
 from hypothesis import strategies as st
@@ -26,6 +25,8 @@ from sensor_msgs.msg import LaserScan
 
 from sim_node.node import SimNode
 from sim_node.qos import EPISODE_EVENTS, GOAL_INPUT, LATCHED_1
+from .fuzz_common import (assert_finite, fuzz, hostile_floats, hostile_world_texts,
+                          mixed_floats)
 
 pytestmark = pytest.mark.ros
 

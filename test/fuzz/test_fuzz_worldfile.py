@@ -10,13 +10,13 @@ import math
 import os
 import tempfile
 
-from fuzz_common import any_values, assert_finite, fuzz, hostile_floats
 from hypothesis import given
 from hypothesis import strategies as st
 import yaml
 
 from sim_node import worldfile
 from sim_node.worldfile import list_worlds, load_world, WorldError, WorldSpec
+from .fuzz_common import any_values, assert_finite, fuzz, hostile_floats
 
 _TMP = tempfile.TemporaryDirectory(prefix='uhlm_fuzz_world_')
 PATH = os.path.join(_TMP.name, 'fuzz.yaml')
