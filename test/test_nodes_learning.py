@@ -210,10 +210,11 @@ def test_critic_award_signs(ros_context, spin):
 
 def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
     path = str(tmp_path / 'model.npz')
-    # the simple rules: every step of this static scene is a model step (the boundary rules
-    # refuse a 180-degree turn in the band, and this test is about saving, not rules)
+    # the paper's model, named: its clusters are what this test follows; the simple rules:
+    # every step of this static scene is a model step (the boundary rules refuse a 180-degree
+    # turn in the band, and this test is about saving, not rules)
     executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, award_timeout=0.0,
-                               rules='simple')
+                               rules='simple', learner='mlp_art_rl')
     connected(executor, sim, ctrl, spin)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)
@@ -233,7 +234,9 @@ def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
     executor.remove_node(ctrl)
     ctrl.destroy_node()
     ctx, _ = ros_context
-    again = ControllerNode(context=ctx, parameter_overrides=[Parameter('model_file', value=path)])
+    again = ControllerNode(context=ctx, parameter_overrides=[Parameter('model_file', value=path),
+                                                             Parameter('learner',
+                                                                       value='mlp_art_rl')])
     executor.add_node(again)
     assert again.learner.n_clusters == clusters
     np.testing.assert_array_equal(np.array(again.learner.model.cluster_centers_), centers)

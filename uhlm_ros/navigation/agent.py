@@ -56,6 +56,10 @@ RULE_BASES = ('simple', 'boundary')
 _SIDE_OF_ACTION = {Action.LEFT: RIGHT_SIDE, Action.RIGHT: LEFT_SIDE}
 
 
+def _ignore(award):
+    return None
+
+
 @dataclass(frozen=True)
 class AgentConfig:
     """Everything the agent needs besides the learner."""
@@ -234,6 +238,8 @@ class Agent:
             raise ValueError('award must be finite, got %r' % (award,))
         record = self._pending.pop(key, None)
         if record is None:
+            if self.learner.learns:     # a rule step's award: part of the learner's transition
+                getattr(self.learner, 'award_only', _ignore)(award)
             return None
         if award == int(award):
             award = int(award)     # the paper's -1/0/+1 stay integers
