@@ -60,6 +60,20 @@ def check_finite_award(award):
     return value
 
 
+def epsilon_greedy_outputs(q, explore, rng):
+    """Outputs whose unique maximum is the chosen action over action values ``q``: a random
+    action with probability ``explore``, else the greedy one (ties broken at random, seeded).
+    The agent takes the argmax, so the value tables of Q-learning and TD-FALCON act through it."""
+    if explore > 0.0 and rng.random() < explore:
+        a = int(rng.integers(len(q)))
+    else:
+        best = np.flatnonzero(q == q.max())
+        a = int(best[0] if best.size == 1 else rng.choice(best))
+    out = q - q.max() - 1.0
+    out[a] = q.max()
+    return out
+
+
 def sign_award(award):
     """The paper's models see sign(award) in {-1, 0, +1} (the critic may give real values)."""
     value = check_finite_award(award)

@@ -17,7 +17,8 @@ action (greedy with seeded random tie-breaking, or random with probability ``exp
 import numpy as np
 
 from uhlm_ros.learners import register
-from uhlm_ros.learners.base import check_finite_award, Learner, N_OUTPUTS, ParamDoc, StepInfo
+from uhlm_ros.learners.base import (check_finite_award, epsilon_greedy_outputs, Learner,
+                                    N_OUTPUTS, ParamDoc, StepInfo)
 
 
 @register('qlearning', 'classical tabular Q-learning on a discretised state (an anchor)')
@@ -97,14 +98,7 @@ class QLearner(Learner):
         if self._pending is not None:
             self._complete(s)
         q = self.q_[s]
-        if self.explore and self.exploration > 0.0 and self.rng_.random() < self.exploration:
-            a = int(self.rng_.integers(N_OUTPUTS))
-        else:
-            best = np.flatnonzero(q == q.max())
-            a = int(best[0] if best.size == 1 else self.rng_.choice(best))
-        out = q - q.max() - 1.0
-        out[a] = q.max()
-        return out
+        return epsilon_greedy_outputs(q, self.exploration if self.explore else 0.0, self.rng_)
 
     def learn(self, x, award, y=None):
         award = check_finite_award(award)

@@ -30,8 +30,8 @@ import math
 import numpy as np
 
 from uhlm_ros.learners import register
-from uhlm_ros.learners.base import (check_finite_award, Learner, N_INPUTS, N_OUTPUTS,
-                                    ParamDoc, StepInfo)
+from uhlm_ros.learners.base import (check_finite_award, epsilon_greedy_outputs, Learner,
+                                    N_INPUTS, N_OUTPUTS, ParamDoc, StepInfo)
 from uhlm_ros.models.common import check_vector
 
 
@@ -198,14 +198,8 @@ class TDFALCON(Learner):
         q, _ = self._q_values(s)
         if self._pending is not None:
             self._complete(float(q.max()))
-        if self.explore and self.rng_.random() < self.exploration_now():
-            a = int(self.rng_.integers(N_OUTPUTS))
-        else:
-            best = np.flatnonzero(q == q.max())
-            a = int(best[0] if best.size == 1 else self.rng_.choice(best))
-        out = q - q.max() - 1.0
-        out[a] = q.max()
-        return out
+        return epsilon_greedy_outputs(q, self.exploration_now() if self.explore else 0.0,
+                                      self.rng_)
 
     def learn(self, x, award, y=None):
         award = check_finite_award(award)
