@@ -4,6 +4,7 @@ The nodes declare these as ROS parameters (types from the defaults, descriptions
 validation); the headless runner builds the very same objects from the same names, so a
 parameter means the same in both.
 """
+import array
 from dataclasses import dataclass
 import math
 
@@ -54,17 +55,24 @@ class Param:
 
     def check(self, value):
         """A reason why ``value`` is refused, or '' when it is fine (lists: every item)."""
-        if isinstance(value, (list, tuple)) and isinstance(self.default, (list, tuple)):
+        if not _same_type(self.default, value):   # issue 12: a wrong type is refused, not used
+            return '%s must be %s, got %s' % (self.name, _type_label(self.default),
+                                              type(value).__name__)
+        if isinstance(self.default, (list, tuple)):
+            value = list(value)                   # also an array.array of a ROS parameter
             if not value:
                 return '%s must not be empty' % self.name
             if self.max_items is not None and len(value) > self.max_items:
                 return '%s takes at most %d items, got %d' % (self.name, self.max_items,
                                                               len(value))
             for item in value:
-                reason = self.check(item)
+                reason = self._check_one(item)
                 if reason:
-                    return '%s (item %r of %r)' % (reason, item, list(value))
+                    return '%s (item %r of %r)' % (reason, item, value)
             return ''
+        return self._check_one(value)
+
+    def _check_one(self, value):
         if isinstance(value, float) and not math.isfinite(value):
             return '%s must be finite' % self.name
         if self.min is not None and isinstance(value, (int, float)) and value < self.min:
@@ -77,10 +85,35 @@ class Param:
         return ''
 
 
-# The controller's default learner. Kept at the paper's literal model for now (docs/results.md,
-# "Default learner": the choice is the lead's once the learners are measured on the issue-8
-# rule base; `learner:=uhlm` is the actor-critic).
-DEFAULT_LEARNER = 'mlp_art_rl'
+def _same_type(default, value):
+    """True when ``value`` has the type of ``default`` (an int is a float; a bool is no int; a
+    list default takes a list, tuple or array.array of the same element type)."""
+    if isinstance(default, bool):
+        return isinstance(value, bool)
+    if isinstance(default, (int, float)):
+        return isinstance(value, (int, float) if isinstance(default, float) else int) and \
+            not isinstance(value, bool)
+    if isinstance(default, str):
+        return isinstance(value, str)
+    if isinstance(default, (list, tuple)):
+        if not isinstance(value, (list, tuple, array.array)):
+            return False
+        kinds = {type(v) for v in default} or {int}
+        return all(any(_same_type(k(), v) for k in kinds) for v in value)
+    return True
+
+
+def _type_label(default):
+    if isinstance(default, (list, tuple)):
+        return 'a list of %s' % ', '.join(sorted({type(v).__name__ for v in default} or {'int'}))
+    name = type(default).__name__
+    return ('an %s' if name == 'int' else 'a %s') % name
+
+
+# The controller's default learner: the best learner on the tuning worlds and tuning seeds on
+# the boundary rule base (docs/results.md, "Default learner"): the paper's RNN-RL with its
+# tuned gamma. The paper's literal model stays one flag away: `learner:=mlp_art_rl`.
+DEFAULT_LEARNER = 'rnn_rl'
 
 RUNTIME_PARAMS = (
     Param('learner', DEFAULT_LEARNER, 'What acts in the model zone (a registered learner, '

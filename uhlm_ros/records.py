@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import math
 
 from sim_node.records import END_EVENTS, EpisodeEvent, EVENTS, STATUS_NAME as EPISODE_STATUS
+from uhlm_ros.navigation.wire import record_float
 
 __all__ = ['Award', 'Decision', 'decode_status', 'END_EVENTS', 'EPISODE_STATUS', 'EpisodeEvent',
            'EVENTS', 'Learned', 'TERMINAL']
@@ -60,13 +61,14 @@ class Decision:
         return self.x, self.y, self.yaw
 
     def values(self):
-        """[(key, text), ...]: floats as repr, so decoding gives the very same number."""
+        """[(key, text), ...]: floats as repr, so decoding gives the very same number; a
+        non-finite float as '' (wire.record_float, issue 12), decoded as NaN."""
         return [('key', str(self.key)), ('mode', self.mode), ('action', str(self.action)),
-                ('linear', repr(float(self.linear))), ('angular', repr(float(self.angular))),
-                ('x', repr(float(self.x))), ('y', repr(float(self.y))),
-                ('yaw', repr(float(self.yaw))), ('clusters', str(self.clusters)),
-                ('vigilance', repr(float(self.vigilance))),
-                ('outputs', ' '.join(repr(float(o)) for o in self.outputs))]
+                ('linear', record_float(self.linear)), ('angular', record_float(self.angular)),
+                ('x', record_float(self.x)), ('y', record_float(self.y)),
+                ('yaw', record_float(self.yaw)), ('clusters', str(self.clusters)),
+                ('vigilance', record_float(self.vigilance)),
+                ('outputs', ' '.join(record_float(o) for o in self.outputs))]
 
     @classmethod
     def from_values(cls, key, values):
@@ -118,10 +120,11 @@ class Learned:
                    clusters=int(clusters))
 
     def values(self):
-        return [('key', str(self.key)), ('award', str(self.award)), ('x', repr(self.x)),
-                ('y', repr(self.y)), ('branch', self.branch), ('created', str(self.created)),
+        return [('key', str(self.key)), ('award', str(self.award)),
+                ('x', record_float(self.x)), ('y', record_float(self.y)),
+                ('branch', self.branch), ('created', str(self.created)),
                 ('cluster', str(self.cluster)), ('cluster_award', str(self.cluster_award)),
-                ('trained', str(self.trained)), ('vigilance', repr(self.vigilance)),
+                ('trained', str(self.trained)), ('vigilance', record_float(self.vigilance)),
                 ('clusters', str(self.clusters))]
 
     @classmethod

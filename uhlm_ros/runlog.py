@@ -20,6 +20,8 @@ import json
 import math
 import os
 
+from uhlm_ros.navigation.wire import record_float
+
 STEP_FIELDS = ('episode', 'step', 'time', 'x', 'y', 'yaw', 'mode', 'action', 'linear',
                'angular', 'award', 'clusters', 'vigilance', 'created', 'cluster_award', 'branch')
 TURN_ACTIONS = (1, 2, 3)
@@ -192,8 +194,9 @@ def _write_csv(path, names, rows):
     with open(path, 'w', newline='') as f:
         writer = csv.DictWriter(f, fieldnames=names, extrasaction='ignore')
         writer.writeheader()
-        for row in rows:
-            writer.writerow(row)
+        for row in rows:      # a non-finite float as an empty cell, never 'nan' (issue 12)
+            writer.writerow({k: record_float(v) if isinstance(v, float) else v
+                             for k, v in row.items()})
 
 
 def jsonable(value):
