@@ -7,7 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
-from uhlm_ros.experiments.runlog import RunRecorder
+from uhlm_ros.runlog import RunRecorder
 from uhlm_ros.navigation.award import Critic, target_visible
 from uhlm_ros.navigation.features import (make_features, MAX_COORDINATE, N_SECTORS, reduce_scan,
                                           target_geometry)
