@@ -7,12 +7,12 @@ import warnings
 import numpy as np
 import pytest
 
-from uhlm_ros.runlog import RunRecorder
 from uhlm_ros.navigation.award import Critic, target_visible
 from uhlm_ros.navigation.features import (make_features, MAX_COORDINATE, N_SECTORS, reduce_scan,
                                           target_geometry)
 from uhlm_ros.navigation.wire import (max_step_gap, parse_record_float, quaternion_to_yaw,
                                       record_float, yaw_to_quaternion)
+from uhlm_ros.runlog import RunRecorder
 
 HUGE = 1.7e308
 A12 = dict(angle_min=-math.pi, angle_increment=math.pi / 6, range_min=0.05, range_max=6.0)

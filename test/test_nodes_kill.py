@@ -46,7 +46,8 @@ def test_kills_of_the_save_loop_lose_at_most_the_work_since_the_last_save(tmp_pa
     for i in range(TRIES):
         if _temporaries(path):
             left_over += 1
-        proc = subprocess.Popen([sys.executable, WORKER, path, '0.02'], stdout=subprocess.PIPE,
+        period = '0.0' if i % 2 else '0.02'     # odd tries save without pause: kills in saves
+        proc = subprocess.Popen([sys.executable, WORKER, path, period], stdout=subprocess.PIPE,
                                 text=True)
         lines = []
         reader = threading.Thread(target=_reader, args=(proc, lines), daemon=True)
