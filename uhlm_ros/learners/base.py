@@ -20,13 +20,12 @@ import inspect
 import json
 import math
 import os
-import tempfile
 import zipfile
 
 import numpy as np
 
 from uhlm_ros.models.common import StepInfo
-from uhlm_ros.models.state import ModelFileError
+from uhlm_ros.models.state import atomic_write, ModelFileError
 
 LEARNER_FORMAT = 'uhlm_ros.learner'
 LEARNER_FORMAT_VERSION = 1
@@ -186,21 +185,7 @@ class Learner:
         arrays['__version__'] = np.array(LEARNER_FORMAT_VERSION)
         arrays['__learner__'] = np.array(self.name)
         arrays['__params__'] = np.array(json.dumps(_jsonable(self.get_params())))
-        folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
-                                   dir=folder)
-        try:
-            with os.fdopen(fd, 'wb') as handle:
-                np.savez(handle, **arrays)
-                handle.flush()
-                os.fsync(handle.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
+        atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
     @classmethod
     def from_arrays(cls, arrays, path):
