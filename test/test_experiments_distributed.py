@@ -289,7 +289,9 @@ def test_sweep_on_a_cluster_started_with_the_dask_cli(tmp_path):
                         ignore=shutil.ignore_patterns('__pycache__'))
         with open(str(other / 'uhlm_ros' / 'navigation' / 'policy.py'), 'a') as f:
             f.write('\n# another version\n')
-        env = dict(os.environ, PYTHONPATH=str(other))
+        # other/ first; the rest of the path stays (a colcon workspace brings sim_node there)
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+            [str(other)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p]))
         procs.append(subprocess.Popen(worker, cwd=str(tmp_path), env=env, **quiet))
         from dask.distributed import Client
         with Client(address, timeout='20s') as client:
