@@ -20,12 +20,11 @@ import inspect
 import json
 import math
 import os
-import zipfile
 
 import numpy as np
 
 from uhlm_ros.models.common import StepInfo
-from uhlm_ros.models.state import atomic_write, ModelFileError
+from uhlm_ros.models.state import atomic_write, ModelFileError, read_npz
 
 LEARNER_FORMAT = 'uhlm_ros.learner'
 LEARNER_FORMAT_VERSION = 1
@@ -213,19 +212,7 @@ class Learner:
 
 def read_arrays(path):
     """{entry: array} of an .npz file; LearnerFileError naming the file when unreadable."""
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise LearnerFileError(path, 'no such learner file')
-    try:
-        npz = np.load(path, allow_pickle=False)
-        if not isinstance(npz, np.lib.npyio.NpzFile):
-            raise LearnerFileError(path, 'not an .npz archive')
-        with npz:
-            return {key: npz[key] for key in npz.files}
-    except LearnerFileError:
-        raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
-        raise LearnerFileError(path, 'unreadable or truncated file (%s)' % exc) from None
+    return read_npz(path, LearnerFileError, 'learner')
 
 
 def _jsonable(value):

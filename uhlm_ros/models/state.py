@@ -184,21 +184,29 @@ def _build(arrays, prefix, path, registry):
     return model
 
 
-def load_model(path):
-    """Read a model written by save_model; returns an instance of the saved class."""
+def read_npz(path, error=None, what='model'):
+    """{entry: array} of the .npz file ``path`` (no pickle); ``error`` (a ModelFileError class,
+    default ModelFileError) naming the file when it is missing, not an archive or unreadable."""
+    error = ModelFileError if error is None else error
     path = os.fspath(path)
     if not os.path.isfile(path):
-        raise ModelFileError(path, 'no such model file')
+        raise error(path, 'no such %s file' % what)
     try:
         npz = np.load(path, allow_pickle=False)
         if not isinstance(npz, np.lib.npyio.NpzFile):
-            raise ModelFileError(path, 'not an .npz archive')
+            raise error(path, 'not an .npz archive')
         with npz:
-            arrays = {key: npz[key] for key in npz.files}
+            return {key: npz[key] for key in npz.files}
     except ModelFileError:
         raise
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
-        raise ModelFileError(path, 'unreadable or truncated model file (%s)' % exc) from None
+        raise error(path, 'unreadable or truncated %s file (%s)' % (what, exc)) from None
+
+
+def load_model(path):
+    """Read a model written by save_model; returns an instance of the saved class."""
+    path = os.fspath(path)
+    arrays = read_npz(path)
     if _string(arrays, '__format__', path) != FORMAT:
         raise ModelFileError(path, 'not a uhlm_ros model file')
     version = arrays.get('__version__')
