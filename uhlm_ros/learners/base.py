@@ -24,7 +24,8 @@ import os
 import numpy as np
 
 from uhlm_ros.models.common import StepInfo
-from uhlm_ros.models.state import atomic_write, ModelFileError, read_npz
+from uhlm_ros.models.state import (atomic_write, decode_json, encode_json, ModelFileError,
+                                   read_npz)
 
 LEARNER_FORMAT = 'uhlm_ros.learner'
 LEARNER_FORMAT_VERSION = 1
@@ -178,7 +179,7 @@ class Learner:
         path = os.fspath(path)
         arrays = {'learned.' + k: np.asarray(v) for k, v in self._get_state().items()}
         rng = self._rng()
-        arrays['__rng__'] = np.array(json.dumps(rng.bit_generator.state, default=_encode)
+        arrays['__rng__'] = np.array(json.dumps(rng.bit_generator.state, default=encode_json)
                                      if rng is not None else '')
         arrays['__format__'] = np.array(LEARNER_FORMAT)
         arrays['__version__'] = np.array(LEARNER_FORMAT_VERSION)
@@ -201,7 +202,7 @@ class Learner:
             rng_json = str(arrays['__rng__'])
             rng = learner._rng()
             if rng_json and rng is not None:
-                rng.bit_generator.state = json.loads(rng_json, object_hook=_decode)
+                rng.bit_generator.state = json.loads(rng_json, object_hook=decode_json)
         except LearnerFileError:
             raise
         except (ValueError, TypeError, KeyError, AttributeError) as exc:
@@ -227,20 +228,6 @@ def _jsonable(value):
     if isinstance(value, np.random.Generator):
         return None
     return value
-
-
-def _encode(value):
-    if isinstance(value, np.ndarray):
-        return {'__ndarray__': value.tolist(), 'dtype': str(value.dtype)}
-    if isinstance(value, np.integer):
-        return int(value)
-    raise TypeError('cannot store %r' % type(value))
-
-
-def _decode(obj):
-    if '__ndarray__' in obj:
-        return np.array(obj['__ndarray__'], dtype=obj['dtype'])
-    return obj
 
 
 __all__ = ['Learner', 'LearnerFileError', 'ParamDoc', 'StepInfo', 'check_finite_award',

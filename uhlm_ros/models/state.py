@@ -51,7 +51,8 @@ def _registry():
     return dict(KINDS)
 
 
-def _encode(value):
+def encode_json(value):
+    """json.dumps ``default`` for generator states (arrays, numpy ints)."""
     if isinstance(value, np.ndarray):
         return {'__ndarray__': value.tolist(), 'dtype': str(value.dtype)}
     if isinstance(value, np.integer):
@@ -59,7 +60,8 @@ def _encode(value):
     raise TypeError('cannot store %r' % type(value))
 
 
-def _decode(obj):
+def decode_json(obj):
+    """json.loads ``object_hook`` undoing :func:`encode_json`."""
     if '__ndarray__' in obj:
         return np.array(obj['__ndarray__'], dtype=obj['dtype'])
     return obj
@@ -142,7 +144,7 @@ def save_model(model, path):
     path = os.fspath(path)
     arrays = _to_arrays(model)
     rng = _rng_of(model)
-    rng_json = json.dumps(rng.bit_generator.state, default=_encode) if rng is not None else ''
+    rng_json = json.dumps(rng.bit_generator.state, default=encode_json) if rng is not None else ''
     arrays['__rng__'] = np.array([rng_json])
     arrays['__format__'] = np.array(FORMAT)
     arrays['__version__'] = np.array(FORMAT_VERSION)
@@ -221,7 +223,7 @@ def load_model(path):
     rng = _rng_of(model)
     if rng_json and rng is not None:
         try:
-            state = json.loads(rng_json, object_hook=_decode)
+            state = json.loads(rng_json, object_hook=decode_json)
             if state.get('bit_generator') != rng.bit_generator.__class__.__name__:
                 bit_generator = getattr(np.random, state['bit_generator'])()
                 rng = np.random.Generator(bit_generator)
