@@ -41,6 +41,10 @@ _TYPE_NAMES = {
     'a list of strings',
 }
 
+# Logged once the node is built and its executor spins; uhlm-graph waits for it in each node's
+# log before it trusts the graph's endpoints (uhlm_ros.graph.supervision.NodeProcesses).
+RUNNING_LINE = 'running (SIGINT or SIGTERM stops it cleanly)'
+
 
 def declare(node, name, default, descriptor):
     """``node.declare_parameter`` with a one-line ValueError for a refused start-up value."""
@@ -160,7 +164,7 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
         worker.start()
         if stop.is_set():          # a signal came while the node was being built
             wake()
-        node.get_logger().info('running (SIGINT or SIGTERM stops it cleanly)')
+        node.get_logger().info(RUNNING_LINE)
         while worker.is_alive():
             worker.join()          # interruptible: the handlers above run here
         if failure:

@@ -291,12 +291,63 @@ def test_repeated_signals_stop_the_graph_cleanly(tmp_path, sig):
     from concurrent.futures import ThreadPoolExecutor
     (tmp_path / 'tiny.yaml').write_text(TINY)
     tries = int(os.environ.get('UHLM_SHUTDOWN_TRIES', '20'))
-    base = int(os.environ['ROS_DOMAIN_ID']) + 3
+    # One domain per worker thread, not per try: with `i % 2`, tries 6 and 8 could overlap on
+    # one domain, and try 8's monitor then followed try 6's nodes while its own still imported.
+    import queue
+    domains = queue.Queue()
+    for k in range(2):
+        domains.put(int(os.environ['ROS_DOMAIN_ID']) + 3 + k)
+
+    def one(i):
+        domain = domains.get()
+        try:
+            return _interrupt_graph(tmp_path, sig, i, domain)
+        finally:
+            domains.put(domain)
+
     with ThreadPoolExecutor(2) as pool:
-        results = list(pool.map(lambda i: _interrupt_graph(tmp_path, sig, i, base + i % 2),
-                                range(tries)))
+        results = list(pool.map(one, range(tries)))
     bad = [r for r in results if r[0] != 0 or 'Traceback' in r[1]
            or not r[2].get('model_saved') or set(r[2].get('exit_codes', {}).values()) != {0}
            or not r[2].get('interrupted')]
     assert not bad, '%d/%d tries failed; first: %r\n%s' % (
         len(bad), tries, bad[0][0], bad[0][1][-3000:])
+
+
+def test_two_graphs_on_one_domain_never_run_mixed_silently(tmp_path):
+    """Two graphs on one domain and namespace would count each other's episodes. The second is
+    refused before its nodes start, or, when discovery is slower than its look (up to ~3 s on a
+    busy host), one of the two stops once the twins show up: never both running mixed, never a
+    hang, no orphans."""
+    import signal as signals
+    (tmp_path / 'tiny.yaml').write_text(TINY)
+    domain = str(int(os.environ['ROS_DOMAIN_ID']) + 5)
+
+    def graph(name):
+        return [GRAPH, '--world', str(tmp_path / 'tiny.yaml'), '--episodes', '1000', '--out',
+                str(tmp_path / name), '--domain-id', domain, '--timeout', '40']
+
+    first = subprocess.Popen(graph('first'), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             text=True)
+    try:
+        for line in first.stdout:
+            if 'episodes:' in line:
+                break
+        second = subprocess.run(graph('second'), capture_output=True, text=True, timeout=120)
+    finally:
+        if first.poll() is None:
+            first.send_signal(signals.SIGINT)
+        first_out, _ = first.communicate(timeout=90)
+    summaries = {name: json.loads((tmp_path / name / 'summary.json').read_text())
+                 for name in ('first', 'second')}
+    refused = [name for name, s in summaries.items()
+               if 'another graph runs on ROS_DOMAIN_ID %s' % domain in (s['failure'] or '')]
+    assert refused, (first_out[-2000:], second.stderr)
+    if 'second' in refused:
+        assert second.returncode == 1 and 'another graph runs' in second.stderr
+        assert any('/' + n in second.stderr for n in ('sim_node', 'critic_node',
+                                                      'controller_node')), second.stderr
+    else:
+        assert first.returncode == 1
+    for s in summaries.values():
+        assert set(s['exit_codes'].values()) <= {0} and not s['orphans'], s

@@ -142,3 +142,17 @@ def test_steps_csv_has_no_nan_strings(tmp_path):
         rows = list(csv.DictReader(f))
     assert [rows[0][k] for k in ('x', 'y', 'yaw', 'vigilance')] == [''] * 4
     assert [rows[1][k] for k in ('x', 'y', 'yaw', 'vigilance')] == ['1.0', '2.0', '0.25', '0.9']
+
+
+def test_run_plots_survive_an_episode_without_step_records(tmp_path):
+    """An episode end heard without its step records (a late monitor) has no trajectory: the
+    plots skip it and say so, instead of failing the whole run folder."""
+    from sim_node.world import load_world
+    rec = RunRecorder()
+    rec.decision(1, 0, 0, 0.5, (1.0, 1.0, 0.0), 'go', 0, 0.5, 0.0, 0, 0.9)
+    rec.decision(2, 0, 1, 1.0, (1.5, 1.2, 0.0), 'go', 0, 0.5, 0.0, 0, 0.9)
+    rec.episode_end(0, 'timeout', 2, 1.0, 0.5, 0, (5.0, 5.0))
+    rec.episode_end(1, 'goal', 40, 20.0, 9.0, 0, (5.0, 5.0))     # no rows for episode 1
+    rec.write(str(tmp_path), spec=load_world('one_obstacle'))
+    assert (tmp_path / 'trajectories.png').stat().st_size > 0
+    assert (tmp_path / 'learning_curve.png').stat().st_size > 0

@@ -165,9 +165,15 @@ def plot_run(recorder, spec, out_dir, title=None):
     import matplotlib.pyplot as plt
 
     from sim_node.plotting import plot_trajectories
-    plot_trajectories(spec, recorder.trajectories(), os.path.join(out_dir, 'trajectories.png'),
+    # An episode whose step records never arrived (a monitor that joined late, a lost record)
+    # has no trajectory to draw; it still counts in the title and the learning curve.
+    drawn = [t for t in recorder.trajectories() if t]
+    plot_trajectories(spec, drawn, os.path.join(out_dir, 'trajectories.png'),
                       markers=recorder.markers,
-                      title=title or '%s: %d episodes' % (spec.name, len(recorder.episodes)))
+                      title=title or '%s: %d episodes%s' % (
+                          spec.name, len(recorder.episodes),
+                          '' if len(drawn) == len(recorder.episodes) else
+                          ' (%d without step records)' % (len(recorder.episodes) - len(drawn))))
     eps = recorder.episodes
     fig, ax = plt.subplots(figsize=(7, 4))
     if eps:

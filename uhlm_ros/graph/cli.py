@@ -112,6 +112,18 @@ def build_params(args, model_file, layout=None):
             for node, values in params.items()}
 
 
+# How long the monitor listens for a graph already on the domain before starting the nodes
+# (measured on one busy host: 0.02-2.7 s; it returns at the first sighting, so a free domain
+# costs this once). What it misses, the twin check during the run catches (_drive).
+STRANGER_DISCOVERY = 1.0
+
+
+def busy_message(domain_id, names):
+    return ('another graph runs on ROS_DOMAIN_ID %s: nodes named %s are already there (two '
+            'graphs on one domain and namespace would count each other\'s episodes); pick a '
+            'free --domain-id or a --namespace' % (domain_id, ', '.join(names)))
+
+
 class _Stop:
     """SIGINT/SIGTERM: ask the monitor to stop waiting (no exception mid-call)."""
 
@@ -179,24 +191,30 @@ def run(args, stop=None):
     code, failure = 0, ''
     saved = None
     try:
-        procs.start()
-        if not stop.requested:
-            monitor = GraphMonitor(domain_id=domain_id, layout=layout)
-            stop.monitor = monitor
-            if stop.requested:
-                monitor.cancel()
+        # The monitor first: it looks for a graph already on this domain and namespace, before
+        # our nodes exist to be confused with it (afterwards _drive's check watches for twins).
+        monitor = GraphMonitor(domain_id=domain_id, layout=layout)
+        stop.monitor = monitor
+        if stop.requested:
+            monitor.cancel()
+        busy = monitor.nodes_present(STRANGER_DISCOVERY)
+        if busy:
+            code, failure = 1, busy_message(domain_id, busy)
+        elif not stop.requested:
+            procs.start()
             code, failure = _drive(args, monitor, procs, stop)
     finally:
         # What our processes hold in /dev/shm: after a clean stop none of it may remain
         # (other users' files on a shared machine do not count).
         ours = shm_open_by(procs.pids() + [os.getpid()])
-        if monitor is not None and procs.dead() is None:
+        if monitor is not None and procs.procs and procs.dead() is None:
             monitor.cancelled = False       # the clean-up calls below must be able to wait
             monitor.set_paused(True)
             saved = monitor.save_model()
         codes = procs.stop()
         if monitor is not None:
-            rec = monitor.record()
+            # Refused for a busy domain: what the monitor heard is the other graph's.
+            rec = monitor.record() if procs.procs else RunRecorder()
             monitor.close()
         else:
             rec = RunRecorder()
@@ -232,18 +250,26 @@ def _drive(args, monitor, procs, stop):
     """Wait for the loop to connect, un-pause the sim and follow the episodes."""
     def died():
         dead = procs.dead()
-        return '' if dead is None else '%s exited with code %s; its last lines:\n%s' % (
-            dead[0], dead[1], procs.tail(dead[0]))
+        if dead is not None:
+            return '%s exited with code %s; its last lines:\n%s' % (
+                dead[0], dead[1], procs.tail(dead[0]))
+        twins = monitor.duplicate_nodes()
+        return busy_message(monitor.domain_id, twins) if twins else ''
 
-    missing = monitor.wait_until_ready(args.startup_timeout, check=died)
+    missing = monitor.wait_until_ready(args.startup_timeout, check=died,
+                                       pending=procs.not_running)
     if stop.requested:
         return 0, ''
+    missing = missing or [reason for reason in [died()] if reason]
     if missing:
         reason = missing[0]
+        if reason.startswith('another graph runs'):
+            return 1, reason
         if ' exited with code ' in reason:
             return 1, reason.replace('; its last lines', ' during start-up; its last lines')
         return 1, 'the graph did not connect within %.0f s: %s' % (
             args.startup_timeout, '; '.join(missing))
+    monitor.forget()        # our sim is still paused: nothing heard so far is ours
     if monitor.set_paused(False) is None:
         return 1, 'the sim did not answer %s' % monitor.layout.resolve(
             'sim_node', '~/set_paused')

@@ -47,6 +47,7 @@ class GraphMonitor:
                                   quiet_reader)
 
         self.layout = layout if layout is not None else GraphLayout(namespace, remaps)
+        self.domain_id = domain_id
         lay = self.layout
         self.rclpy = rclpy
         self.context = rclpy.Context()
@@ -172,14 +173,42 @@ class GraphMonitor:
                                                                         'current_goal'))
         return out
 
-    def wait_until_ready(self, timeout=60.0, check=None):
+    def _our_names_seen(self):
+        from uhlm_ros.graph.supervision import NODES
+        names = ['%s/%s' % (ns.rstrip('/'), n) for n, ns in
+                 self.node.get_node_names_and_namespaces()]
+        return {self.layout.node_name(n): names.count(self.layout.node_name(n)) for n in NODES}
+
+    def nodes_present(self, seconds=0.5):
+        """This graph's node names already in the domain, listening up to ``seconds``.
+
+        Call it before starting the nodes: anything found belongs to someone else.
+        """
+        deadline = time.monotonic() + seconds
+        while True:
+            found = sorted(n for n, k in self._our_names_seen().items() if k)
+            if found or self.cancelled or time.monotonic() >= deadline:
+                return found
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def duplicate_nodes(self):
+        """This graph's node names that more than one node in the domain carries.
+
+        Two graphs on one ROS_DOMAIN_ID and namespace cross-talk: each one's monitor would count
+        the other's episodes. ROS 2 itself only warns about duplicate names; uhlm-graph refuses.
+        """
+        return sorted(n for n, k in self._our_names_seen().items() if k > 1)
+
+    def wait_until_ready(self, timeout=60.0, check=None, pending=None):
         """Spin until :meth:`missing` is empty; return what is still missing ([] = ready).
 
-        ``check()`` may return a reason to give up early (e.g. a node process died).
+        ``check()`` may return a reason to give up early (e.g. a node process died);
+        ``pending()`` may return more of what is missing (e.g. nodes whose process has not
+        said it runs: endpoints of the same names elsewhere in the domain must not count).
         """
         deadline = time.monotonic() + timeout
         while not self.cancelled:
-            missing = self.missing()
+            missing = (list(pending()) if pending is not None else []) + self.missing()
             if not missing:
                 self.spin(0.5)       # let the endpoints finish matching each other
                 return []
@@ -258,6 +287,14 @@ class GraphMonitor:
         self._goal_pub.publish(msg)
 
     # -- the record --------------------------------------------------------------------------
+    def forget(self):
+        """Drop every record heard so far (uhlm-graph: before it un-pauses its own sim, what
+        arrived can only be another graph's)."""
+        self.spin(0.0)
+        self.events = []
+        self._decisions, self._learned, self._awards = [], [], []
+        self._raw_steps, self._raw_awards = [], []
+
     def record(self):
         """A RunRecorder filled from what the monitor heard (episodes assigned by start stamps)."""
         return record_run(self.events, self.decisions, self.learned, self.awards, self.goal)

@@ -202,6 +202,22 @@ class NodeProcesses:
                                                 stdin=subprocess.DEVNULL, env=self.env,
                                                 start_new_session=True)
 
+    def not_running(self):
+        """'NODE: starting' for each node whose log does not yet say it runs (sim_node.run)."""
+        from sim_node.run import RUNNING_LINE
+        out = []
+        for name in self.procs:
+            log, path = self.logs[name]
+            log.flush()
+            try:
+                with open(path, errors='replace') as f:
+                    said = RUNNING_LINE in f.read()
+            except OSError:
+                said = False
+            if not said:
+                out.append('%s: process started, node not running yet' % name)
+        return out
+
     def pids(self):
         return [proc.pid for proc in self.procs.values() if proc.poll() is None]
 
