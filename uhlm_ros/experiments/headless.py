@@ -76,6 +76,11 @@ class FrozenLearner:
     def predict(self, x):
         return self.inner.predict(x)
 
+    def note_decision(self, kind, default):
+        note = getattr(self.inner, 'note_decision', None)
+        if note is not None:
+            note(kind, default)
+
     def learn(self, x, award, y=None):
         return None
 

@@ -54,6 +54,7 @@ STOP = 'stop'
 RULE_BASES = ('simple', 'boundary')
 # The side a learner's action picks at a hit point (KEEP and BACK: the rule base's choice).
 _SIDE_OF_ACTION = {Action.LEFT: RIGHT_SIDE, Action.RIGHT: LEFT_SIDE}
+_ACTION_OF_SIDE = {RIGHT_SIDE: Action.LEFT, LEFT_SIDE: Action.RIGHT}
 
 
 def _ignore(award):
@@ -166,6 +167,9 @@ class Agent:
             action = goal_seek_action(bearing, self.config.policy)
         else:
             x = make_features(sectors.distances, range_max, pose, goal, self.config.features)
+            note = getattr(self.learner, 'note_decision', None)
+            if note is not None:       # the simple base's model zone: its rule is goal seeking
+                note('band', int(goal_seek_action(bearing, self.config.policy)))
             y = self.learner.predict(x)
             if y is None:      # a learner without a model (rules only) seeks the goal here
                 action = goal_seek_action(bearing, self.config.policy)
@@ -182,7 +186,9 @@ class Agent:
         kind, action, reason = follower.plan(d, pose, goal)
         mode, outputs = RULE, None
         if kind == 'hit':
-            x, y, chosen = self._consult(d, range_max, pose, goal)
+            rule_side = follower.default_side(d, pose, goal)
+            x, y, chosen = self._consult(d, range_max, pose, goal, 'hit',
+                                         _ACTION_OF_SIDE[rule_side])
             side = None if y is None else _SIDE_OF_ACTION.get(chosen)
             action = follower.act_hit(d, pose, goal, side)
             if y is not None:
@@ -195,7 +201,7 @@ class Agent:
             if zone == GOAL_SEEK:
                 mode = GOAL_SEEK
             elif zone == MODEL and not reason:
-                x, y, chosen = self._consult(d, range_max, pose, goal)
+                x, y, chosen = self._consult(d, range_max, pose, goal, 'band', action)
                 if y is not None:
                     outputs = tuple(float(v) for v in y)
                     if self._band_allowed(chosen, d, bearing):
@@ -205,9 +211,14 @@ class Agent:
         linear, angular = self.turn.start(action)
         return Decision(key, mode, int(action), linear, angular, outputs, reason)
 
-    def _consult(self, d, range_max, pose, goal):
-        """Ask the learner: (features, outputs or None, chosen action or None)."""
+    def _consult(self, d, range_max, pose, goal, kind, default):
+        """Ask the learner: (features, outputs or None, chosen action or None). A learner with
+        ``note_decision(kind, default)`` hears first which decision this is (``'hit'``: the side,
+        ``'band'``: early steering) and the rule base's own action for it."""
         x = make_features(d, range_max, pose, goal, self.config.features)
+        note = getattr(self.learner, 'note_decision', None)
+        if note is not None:
+            note(kind, int(default))
         y = self.learner.predict(x)
         if y is None:
             return x, None, None

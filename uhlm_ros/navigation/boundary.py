@@ -288,15 +288,21 @@ class BoundaryFollower:
             return 'hit', None, 'hit'
         return 'go', safe_goal_action(d, bearing, self.policy), ''
 
+    def default_side(self, d, pose, goal):
+        """The side the rule base itself takes at a hit here (:meth:`hit_side`, or the side
+        followed before when the hit is just after a leave)."""
+        side = self.hit_side(np.asarray(d, dtype=float), target_geometry(pose, goal)[1])
+        if self.last_leave is not None and math.hypot(
+                pose[0] - self.last_leave[0], pose[1] - self.last_leave[1]) < \
+                self.config.loop_departure:
+            side = self.last_side      # hit again just after leaving: carry on as before
+        return side
+
     def act_hit(self, d, pose, goal, side=None):
-        """Start following at a hit point on ``side`` (None: :meth:`hit_side`); the action."""
+        """Start following at a hit point on ``side`` (None: :meth:`default_side`); the action."""
         d = np.asarray(d, dtype=float)
         if side is None:
-            side = self.hit_side(d, target_geometry(pose, goal)[1])
-            if self.last_leave is not None and math.hypot(
-                    pose[0] - self.last_leave[0], pose[1] - self.last_leave[1]) < \
-                    self.config.loop_departure:
-                side = self.last_side      # hit again just after leaving: carry on as before
+            side = self.default_side(d, pose, goal)
         stuck = self.stuck(pose)
         self.start_follow(side, pose, goal)
         action = follow_action(d, side, self.policy, self.config, stuck)
