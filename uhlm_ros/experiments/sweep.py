@@ -74,6 +74,27 @@ TUNED = {
     'qlearning': {},
 }
 
+# Issue 9b: a critic that values a detour. The progress award (+1 closer, -1 farther) minus a
+# step cost of 1 gives 0 / -2 per step (-1 for a turn in place): over a path its sum is about
+# -(steps - straight-line steps), so a semi-MDP return with gamma near 1 compares the sides of
+# a hit point by steps to the goal. The paper's award stays the default of every other
+# condition.
+DETOUR = {'visibility': 'off', 'step_cost': 1.0}
+# The actor-critics' side choice (docs/results.md, issue 9b): only the side at a hit point,
+# following the rule's side until a situation's value is known (rule prior), one count-based
+# trial of the other side per recognised situation instead of random exploration, the first
+# return as a new cluster's value, gamma near 1, no replay (0 is a real award here).
+DETOUR_SIDE = {'decisions': 'hit', 'rule_prior': 0.1, 'try_alternatives': 1,
+               'value_init': 'first', 'gamma': 0.99, 'replay': False, 'exploration': 0.0,
+               'iterations': 5}
+# Chosen by uhlm_ros.experiments.tune --grid detour (tuning worlds and seeds, BUDGET each).
+TUNED_DETOUR = {
+    'uhlm': dict(DETOUR_SIDE),
+    'rnn_rl': dict(DETOUR_SIDE),
+    'td_falcon': dict(TUNED['td_falcon']),
+    'qlearning': {},
+}
+
 _PRESETS = (
     Condition('mlp_art_rl_1', 'mlp_art_rl', {'iterations': 1},
               'MLP-ART-RL, 1 EBP iteration (paper)'),
@@ -140,6 +161,16 @@ _PRESETS = (
               'Q-learning, tuned, progress-only critic', PROGRESS_ONLY),
     Condition('rules_progress', 'rules', {}, 'rules only, progress-only critic (the same '
               'episodes as rules: the critic does not act)', PROGRESS_ONLY),
+    # Issue 9b: the detour critic and the side choice, every learner tuned on it with the same
+    # budget (TUNED_DETOUR).
+    Condition('uhlm_detour', 'uhlm', TUNED_DETOUR['uhlm'], 'uhlm choosing the side at hit '
+              'points, detour critic (step cost), rule prior, count-based trial', DETOUR),
+    Condition('rnn_rl_detour', 'rnn_rl', TUNED_DETOUR['rnn_rl'], 'RNN-RL choosing the side '
+              'at hit points, detour critic, rule prior, count-based trial', DETOUR),
+    Condition('td_falcon_detour', 'td_falcon', TUNED_DETOUR['td_falcon'],
+              'TD-FALCON, tuned on the detour critic', DETOUR),
+    Condition('qlearning_detour', 'qlearning', TUNED_DETOUR['qlearning'],
+              'Q-learning, tuned on the detour critic', DETOUR),
 )
 CONDITIONS = _Conditions({c.name: c for c in _PRESETS})
 # 'qlearning' keeps its earlier meaning (one-step credit), so its figures do not change.

@@ -18,7 +18,8 @@ import sys
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
-from uhlm_ros.experiments.sweep import HELD_OUT_WORLDS, PROGRESS_ONLY
+from uhlm_ros.experiments.sweep import (DETOUR, DETOUR_SIDE, HELD_OUT_WORLDS, PROGRESS_ONLY,
+                                        TUNED)
 from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
@@ -70,14 +71,45 @@ _CANDIDATES = {
 assert all(len(c) == BUDGET for c in _CANDIDATES.values())
 LEARNER_GRID = [(name, dict(c), dict(PROGRESS_ONLY)) for name, cands in _CANDIDATES.items()
                 for c in cands]
+# Issue 9b: the same budget on the detour critic (DETOUR: progress plus a step cost), ranked by
+# success then steps. uhlm and rnn_rl start from the side-choice settings (DETOUR_SIDE), the
+# anchors from their earlier picks; each list is its base plus one-parameter changes.
+_DETOUR_CANDIDATES = {
+    'uhlm': ({}, {'returns': 'episode'}, {'decisions': 'band'},
+             {'decisions': 'band', 'returns': 'episode'}, {'decisions': 'all'},
+             {'try_alternatives': 0}, {'gamma': 0.95}, {'rule_prior': 0.3}),
+    'rnn_rl': ({}, {'returns': 'episode'}, {'decisions': 'band'},
+               {'decisions': 'band', 'returns': 'episode'}, {'decisions': 'all'},
+               {'try_alternatives': 0}, {'gamma': 0.95}, {'rule_prior': 0.3}),
+    'td_falcon': (dict(TUNED['td_falcon']), dict(TUNED['td_falcon'], discount=0.99),
+                  dict(TUNED['td_falcon'], exploration=0.05),
+                  dict(TUNED['td_falcon'], exploration=0.0), {'rho_state': 0.99},
+                  dict(TUNED['td_falcon'], td_rate=0.8),
+                  dict(TUNED['td_falcon'], discount=0.99, exploration=0.05),
+                  dict(TUNED['td_falcon'], discount=0.5)),
+    'qlearning': ({}, {'gamma': 0.99}, {'gamma': 0.99, 'exploration': 0.02},
+                  {'exploration': 0.0}, {'gamma': 0.99, 'alpha': 0.5},
+                  {'gamma': 0.99, 'exploration': 0.0}, {'bearing_bins': 12},
+                  {'gamma': 0.7}),
+}
+assert all(len(c) == BUDGET for c in _DETOUR_CANDIDATES.values())
+DETOUR_GRID = [(name, dict(DETOUR_SIDE if name in ('uhlm', 'rnn_rl') else {}, **c),
+                dict(DETOUR)) for name, cands in _DETOUR_CANDIDATES.items() for c in cands]
 
 
 def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, critic=None):
     """Mean success over worlds x seeds x episodes (learning carried within a seed)."""
+    return score_detail(learner, controller, worlds, seeds, episodes, critic)['success']
+
+
+def score_detail(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, critic=None):
+    """{success, steps, path_ratio}: mean success and steps per episode over worlds x seeds x
+    episodes and the mean path/straight of the successes (learning carried within a seed)."""
     bad = [w for w in worlds if w in HELD_OUT_WORLDS or _held_out_file(w)]
     if bad:
         raise ValueError('refusing to tune on held-out world(s): %s' % ', '.join(bad))
-    ok = n = 0
+    ok = n = steps = 0
+    paths = []
     for w in worlds:
         for s in seeds:
             cfg = RunConfig(world=w, episodes=episodes, seed=s, learner=learner,
@@ -85,24 +117,34 @@ def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, critic=N
             lr = build_learner(cfg)
             rec, _ = run_headless(cfg, learner=lr)    # it ends each episode for the learner
             ok += sum(e.success for e in rec.episodes)
+            steps += sum(e.steps for e in rec.episodes)
+            paths += [e.path_ratio for e in rec.episodes if e.success]
             n += len(rec.episodes)
-    return ok / n
+    return dict(success=ok / n, steps=steps / n,
+                path_ratio=sum(paths) / len(paths) if paths else float('nan'))
 
 
 def _job(args):
     learner, controller, critic, worlds = args
     return dict(learner=learner, controller=controller, critic=critic,
-                success=score(learner, controller, worlds, critic=critic))
+                **score_detail(learner, controller, worlds, critic=critic))
+
+
+def rank_key(result):
+    """Candidates rank by success, then by fewer steps per episode (the detour grid's aim:
+    on the tuning worlds every candidate may succeed)."""
+    return (-result['success'], result.get('steps', 0.0))
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--out', default='results/tuning.json')
     p.add_argument('--workers', type=int, default=2)
-    p.add_argument('--grid', choices=('learners', 'legacy'), default='learners')
+    p.add_argument('--grid', choices=('learners', 'legacy', 'detour'), default='learners')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = p.parse_args(argv)
-    grid = LEARNER_GRID if args.grid == 'learners' else [(lr, c, {}) for lr, c in GRID]
+    grid = {'learners': LEARNER_GRID, 'detour': DETOUR_GRID}.get(args.grid) or \
+        [(lr, c, {}) for lr, c in GRID]
     if os.path.dirname(args.out):
         os.makedirs(os.path.dirname(args.out), exist_ok=True)
     worlds = tuning_worlds()
@@ -116,8 +158,9 @@ def main(argv=None):
             bar.update(1)
     with open(args.out, 'w') as f:
         json.dump(dict(worlds=worlds, seeds=TUNING_SEEDS, results=results), f, indent=1)
-    for r in sorted(results, key=lambda r: -r['success']):
-        print('%.3f  %-26s %s %s' % (r['success'], r['learner'], r['controller'], r['critic']))
+    for r in sorted(results, key=rank_key):
+        print('%.3f  %6.1f steps  %-12s %s %s' % (r['success'], r['steps'], r['learner'],
+                                                  r['controller'], r['critic']))
     return 0
 
 

@@ -38,7 +38,8 @@ class RNNRL(ActorCritic):
                  k=1.0, sigma=0.2, target=0.9, jitter=0.5, situation='inputs', vigilance=0.3,
                  adaptive_vigilance=False, max_clusters=100, gamma=0.7, value_rate=0.3,
                  replay=True, semi_mdp=True, credit='sign', exploration=0.2,
-                 exploration_decay=0.85, exploration_min=0.0, seed=None):
+                 exploration_decay=0.85, exploration_min=0.0, decisions='all', rule_prior=0.0,
+                 try_alternatives=0, value_init='zero', returns='td', seed=None):
         self.n_hidden = n_hidden
         self.bptt = bptt
         self.rate = rate
@@ -60,6 +61,11 @@ class RNNRL(ActorCritic):
         self.exploration = exploration
         self.exploration_decay = exploration_decay
         self.exploration_min = exploration_min
+        self.decisions = decisions
+        self.rule_prior = rule_prior
+        self.try_alternatives = try_alternatives
+        self.value_init = value_init
+        self.returns = returns
         self.seed = seed
         self._check_params()
         self._init_state()

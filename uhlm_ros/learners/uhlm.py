@@ -45,6 +45,14 @@ from uhlm_ros.models.mlp import _gaussian_phi, ebpp_phi
 
 SITUATIONS = ('inputs', 'hidden')
 CREDITS = ('sign', 'scaled')
+DECISIONS = ('all', 'hit', 'band')
+VALUE_INITS = ('zero', 'first')
+RETURNS = ('td', 'episode')
+# 'episode' returns: open transitions kept at most (the oldest is completed as it stands)
+MAX_OPEN = 1000
+# The alternatives a count-based trial may take per decision (the agent refuses BACK in the band
+# and reads KEEP/BACK at a hit as the rule's own side).
+_ALTERNATIVES = {'hit': (1, 2), 'band': (0, 1, 2)}
 
 CRITIC_DOCS = {
     'situation': ParamDoc('What ART-2 clusters as a situation: the 15-vector inputs or the '
@@ -67,6 +75,23 @@ CRITIC_DOCS = {
                             'learning.', min=0.0, max=1.0),
     'exploration_decay': ParamDoc('Exploration factor per episode.', min=0.0, max=1.0),
     'exploration_min': ParamDoc('Floor of the exploration probability.', min=0.0, max=1.0),
+    'decisions': ParamDoc('Which model-zone decisions the learner takes (the boundary rule '
+                          'base): all, only the side at a hit point, or only early steering in '
+                          'the band; the others stay the rule base\'s.', choices=DECISIONS),
+    'rule_prior': ParamDoc('Margin added to the output of the rule base\'s own action before '
+                           'the argmax: the learner follows the rule until its actor prefers '
+                           'another action by more (0: off).', min=0.0, max=10.0),
+    'try_alternatives': ParamDoc('Count-based exploration: at a recognised situation cluster '
+                                 'where the rule\'s action was taken this many times (and no '
+                                 'random exploration fired), take an alternative tried fewer '
+                                 'times, once each (0: off).', min=0, max=100),
+    'returns': ParamDoc('What a decision is credited with: td (the semi-MDP TD(0) target '
+                        'R + gamma^k V(c\') at the next decision) or episode (the discounted '
+                        'return to the end of the episode, Monte Carlo: every later award, '
+                        'no bootstrap).', choices=RETURNS),
+    'value_init': ParamDoc('V of a new cluster: zero, or its first return (then the actor is '
+                           'not credited on that first transition: no baseline yet).',
+                           choices=VALUE_INITS),
 }
 ACTOR_DOCS = {
     'hidden': ParamDoc('Hidden layer sizes of the actor.', min=1),
@@ -107,6 +132,16 @@ class ActorCritic(Learner):
                 raise ValueError('%s must be in [0, 1], got %r' % (name, v))
         if not 0.0 <= float(self.vigilance):
             raise ValueError('vigilance must be >= 0')
+        if self.decisions not in DECISIONS:
+            raise ValueError('decisions must be one of %s' % ', '.join(DECISIONS))
+        if self.returns not in RETURNS:
+            raise ValueError('returns must be one of %s' % ', '.join(RETURNS))
+        if self.value_init not in VALUE_INITS:
+            raise ValueError('value_init must be one of %s' % ', '.join(VALUE_INITS))
+        if not (math.isfinite(float(self.rule_prior)) and float(self.rule_prior) >= 0.0):
+            raise ValueError('rule_prior must be finite and >= 0')
+        if int(self.try_alternatives) < 0:
+            raise ValueError('try_alternatives must be >= 0')
         if int(self.max_clusters) < 1:
             raise ValueError('max_clusters must be >= 1')
 
@@ -120,11 +155,16 @@ class ActorCritic(Learner):
         self.values_ = np.zeros(int(self.max_clusters))
         self.award_sums_ = np.zeros(int(self.max_clusters))
         self.award_counts_ = np.zeros(int(self.max_clusters), dtype=np.int64)
+        self.visits_ = np.zeros(int(self.max_clusters), dtype=np.int64)   # completed transitions
+        self.tries_ = np.zeros((int(self.max_clusters), N_OUTPUTS), dtype=np.int64)
+        self._decision = None       # (kind, rule's action) from the agent's note_decision
+        self._trialled = None       # (cluster, action) of the count-based trial just asked
         self.r_ = float(self.vigilance)
         self.last_created_sign_ = 0
         self.episodes_ = 0
         self.explore = True
         self._pending = None        # [x, action, cluster, discounted award sum, k, actor memo]
+        self._open = []             # returns='episode': the episode's transitions, in order
         self._near = None           # (x, nearest cluster, distance) of the last predict
 
     @property
@@ -174,34 +214,84 @@ class ActorCritic(Learner):
         return c, created
 
     # -- operation -----------------------------------------------------------------------------
+    def note_decision(self, kind, default):
+        """The agent's hint before ``predict``: which decision (``'hit'``, ``'band'``) and the
+        rule base's own action for it."""
+        self._decision = (str(kind), int(default))
+
     def predict(self, x):
         x = check_vector('x', x, N_INPUTS)
+        kind, default = self._decision or (None, None)
+        self._decision = None
+        self._trialled = None
+        if kind is not None and self.decisions != 'all' and kind != self.decisions:
+            return None      # not this learner's decision: a rule step (its award is summed)
         y, memo = self._act(x)
         value = self._value(self._situation(x, memo), x)
         if self._pending is not None:
             self._complete(value)
         out = np.array(y, dtype=float)
+        if kind in _ALTERNATIVES and self.decisions != 'all':
+            # a learner of one decision: only the actions the agent carries out as it compete
+            # (at a hit the two sides; KEEP or BACK would hand the choice back unlearned)
+            low = float(out.min()) - 1.0
+            for a in range(N_OUTPUTS):
+                if a not in _ALTERNATIVES[kind]:
+                    out[a] = low
+        if default is not None and 0 <= default < N_OUTPUTS:
+            out[default] += float(self.rule_prior)
         if self.explore and self.rng_.random() < self.exploration_now():
             a = int(self.rng_.integers(N_OUTPUTS))
             out[a] = float(out.max()) + 1e-3     # the explored action is the argmax
+        elif self.explore and int(self.try_alternatives) > 0 and default is not None:
+            a = self._trial(kind, default)
+            if a is not None:
+                out[a] = float(out.max()) + 1e-3
         return out
+
+    def _trial(self, kind, default):
+        """Count-based exploration at a recognised cluster: an alternative tried fewer times
+        than the rule's action once the rule's action was taken ``try_alternatives`` times."""
+        _, c, d = self._near if self._near is not None else (None, -1, math.inf)
+        if c < 0 or d > self.r_:
+            return None                   # a new situation: the rule (or the actor) first
+        tries = self.tries_[c]
+        if tries[default] < int(self.try_alternatives):
+            return None
+        options = [a for a in _ALTERNATIVES.get(kind, (0, 1, 2)) if a != default and
+                   tries[a] < 1]
+        if not options:
+            return None
+        a = options[0]
+        tries[a] += 1          # counted when asked: a choice the agent refuses is not retried
+        self._trialled = (c, a)
+        return a
 
     def learn(self, x, award, y=None):
         award = check_finite_award(award)
         x = check_vector('x', x, N_INPUTS)
         if self._pending is not None:          # two judged steps with no decision between
             self._complete(None)
+        self._add_to_open(award)
         memo = self._memo(x)
         if y is None:
             y = self._act(x, commit=False)[0]
         a = int(np.argmax(y))
         c, created = self._cluster(self._situation(x, memo), award, x)
         if c >= 0:
+            if self._trialled != (c, a):     # a trial was counted when it was asked
+                self.tries_[c, a] += 1
             self.award_sums_[c] += award
             self.award_counts_[c] += 1
             if award == 0 and self.replay and self.award_counts_[c] > 1:
                 award = float(self.award_sums_[c] / self.award_counts_[c])
-        self._pending = [x, a, c, award, 1, memo]
+        if self.returns == 'episode':
+            self._open.append([x, a, c, award, 1, memo])
+            if len(self._open) > MAX_OPEN:
+                self._pending = self._open.pop(0)
+                self._complete(None)
+        else:
+            self._pending = [x, a, c, award, 1, memo]
         return StepInfo(branch='created' if created else 'recognized', created=created,
                         cluster=c, cluster_award=int(np.sign(award)), action=a,
                         vigilance=self.r_,
@@ -212,10 +302,22 @@ class ActorCritic(Learner):
             p = self._pending
             p[3] += float(self.gamma) ** p[4] * check_finite_award(award)
             p[4] += 1
+        if self.semi_mdp:
+            self._add_to_open(check_finite_award(award))
+
+    def _add_to_open(self, award):
+        """returns='episode': a later step's award enters every open transition's return."""
+        for p in self._open:
+            p[3] += float(self.gamma) ** p[4] * award
+            p[4] += 1
 
     def end_episode(self):
         if self._pending is not None:
             self._complete(None)
+        for p in self._open:                   # Monte Carlo returns, in time order
+            self._pending = p
+            self._complete(None)
+        self._open = []
         self.episodes_ += 1
         self._end_actor_episode()
 
@@ -226,6 +328,13 @@ class ActorCritic(Learner):
         if c < 0:
             return math.nan
         boot = 0.0 if next_value is None else float(self.gamma) ** k * next_value
+        first = self.visits_[c] == 0
+        self.visits_[c] += 1
+        if first and self.value_init == 'first':
+            # no baseline yet: V(c) starts at the first return, the actor is not credited
+            self.values_[c] = ret + boot
+            self.last_td_ = 0.0
+            return 0.0
         delta = ret + boot - self.values_[c]
         self.values_[c] += float(self.value_rate) * delta
         scale = 1.0 if self.credit == 'sign' else min(abs(delta), 1.0)
@@ -240,14 +349,17 @@ class ActorCritic(Learner):
     def _get_state(self):
         state = {'art.' + k: v for k, v in self.art_._get_state().items()}
         state.update(values=self.values_, award_sums=self.award_sums_,
-                     award_counts=self.award_counts_, r=np.array(self.r_),
+                     award_counts=self.award_counts_, visits=self.visits_, tries=self.tries_,
+                     r=np.array(self.r_),
                      episodes=np.array(self.episodes_))
         state.update({'actor.' + k: v for k, v in self._actor_state().items()})
         return state
 
     def _set_state(self, state):
         self.art_._set_state({k[4:]: v for k, v in state.items() if k.startswith('art.')})
-        for name in ('values', 'award_sums', 'award_counts'):
+        for name in ('values', 'award_sums', 'award_counts', 'visits', 'tries'):
+            if name not in state and name in ('visits', 'tries'):
+                continue           # a file from before these counts: they start at zero
             arr = np.asarray(state[name])
             if arr.shape != getattr(self, name + '_').shape:
                 raise ValueError('%s has shape %s' % (name, arr.shape))
@@ -275,7 +387,8 @@ class UHLM(ActorCritic):
                  situation='inputs', vigilance=0.3,
                  adaptive_vigilance=False, max_clusters=100, gamma=0.9, value_rate=0.3,
                  replay=True, semi_mdp=True, credit='sign', exploration=0.2,
-                 exploration_decay=0.85, exploration_min=0.0, seed=None):
+                 exploration_decay=0.85, exploration_min=0.0, decisions='all', rule_prior=0.0,
+                 try_alternatives=0, value_init='zero', returns='td', seed=None):
         self.hidden = hidden
         self.rate = rate
         self.iterations = iterations
@@ -299,6 +412,11 @@ class UHLM(ActorCritic):
         self.exploration = exploration
         self.exploration_decay = exploration_decay
         self.exploration_min = exploration_min
+        self.decisions = decisions
+        self.rule_prior = rule_prior
+        self.try_alternatives = try_alternatives
+        self.value_init = value_init
+        self.returns = returns
         self.seed = seed
         self._check_params()
         self._init_state()
