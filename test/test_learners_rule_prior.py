@@ -140,8 +140,10 @@ def test_fixed_rule_choices_are_the_rules_condition_exactly():
 
 def test_headroom_oracle_is_the_per_seed_best():
     pols = [('rule', 'rule'), ('left', 'rule')]
-    res = {('w', 0, 'rule', 'rule'): [(True, 100, 2.0)], ('w', 0, 'left', 'rule'): [(True, 90, 1.8)],
-           ('w', 1, 'rule', 'rule'): [(True, 80, 1.5)], ('w', 1, 'left', 'rule'): [(True, 95, 1.9)]}
+    res = {('w', 0, 'rule', 'rule'): [(True, 100, 2.0)],
+           ('w', 0, 'left', 'rule'): [(True, 90, 1.8)],
+           ('w', 1, 'rule', 'rule'): [(True, 80, 1.5)],
+           ('w', 1, 'left', 'rule'): [(True, 95, 1.9)]}
     out = headroom(res, ['w'], 2, pols)['w']
     assert out['rule']['steps'] == 90.0
     assert out['oracle']['steps'] == 85.0
@@ -163,3 +165,23 @@ def test_episode_returns_credit_every_later_award_by_hand():
     np.testing.assert_allclose(lr.values_[:2], [2.25, 1.0])
     with pytest.raises(ValueError):
         learners.make('uhlm', returns='lambda')
+
+
+def test_a_hit_just_after_a_leave_is_not_the_learners():
+    import math
+    from uhlm_ros.navigation.agent import Agent, MODEL
+    from uhlm_ros.navigation.boundary import LEFT_SIDE
+    ranges = [3.0] * 12
+    ranges[6] = 0.5                        # blocked ahead: a hit
+    scan = (ranges, -math.pi, math.pi / 6, 0.05, 5.0)
+    pose, goal = (0.0, 0.0, 0.0), (5.0, 0.3)
+    notes = _Notes()
+    agent = Agent(notes)
+    agent.decide(1, *scan, pose, goal)
+    assert [k for k, _ in notes.notes] == ['hit']
+    notes2 = _Notes()
+    agent = Agent(notes2)
+    agent.follower.last_leave, agent.follower.last_side = (0.2, 0.0), LEFT_SIDE
+    d = agent.decide(1, *scan, pose, goal)
+    assert notes2.notes == [] and d.mode != MODEL
+    assert agent.follower.side == LEFT_SIDE

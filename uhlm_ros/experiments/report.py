@@ -250,6 +250,12 @@ PAIRED = (
     ('qlearning_progress', 'rules', 'success', True),
     ('td_falcon_progress', 'rules', 'success', True),
     ('uhlm_tuned', 'mlp_art_rl_1', 'success', True),
+    # issue 9b: the side choice on the detour critic against its own rule base and the anchors
+    ('uhlm_detour', 'rules', 'success', True), ('uhlm_detour', 'rules', 'steps', False),
+    ('uhlm_detour', 'rules', 'path_ratio', False),
+    ('rnn_rl_detour', 'rules', 'steps', False), ('rnn_rl_detour', 'rules', 'path_ratio', False),
+    ('uhlm_detour', 'qlearning_detour', 'steps', False),
+    ('uhlm_detour', 'td_falcon_detour', 'steps', False),
 )
 
 

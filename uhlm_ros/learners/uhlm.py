@@ -31,6 +31,26 @@ The paper (section III.B) says "We use in this paper last kind of RL", the actor
   stands in for the missing one (``replay``), the paper's use of the award memory.
 
 Awards are real numbers (the critic's components); nothing here assumes +-1.
+
+Model-zone options (issue 9b; every default reproduces the learner above exactly). The paper
+says "this proposed model was used at enough distance between robot and any obstacle and the
+simple rules were used near the obstacles"; it says nothing about exploration or about how the
+model and the rules share a decision, so these are choices of ours:
+
+* ``decisions``: the agent names each decision before ``predict`` (``note_decision``: ``hit``,
+  the side at a hit point, or ``band``, early steering) with the rule base's own action;
+  ``'hit'`` or ``'band'`` answers only that kind (``predict`` returns None for the other, a rule
+  step whose award still enters the running transition), and then only that decision's
+  actions compete (at a hit the two sides, in the band keep / left / right);
+* ``rule_prior``: a margin added to the rule's own action's output: a fresh actor (outputs
+  within about 0.03 of each other) follows the rules until credit moves it by more;
+* ``try_alternatives``: count-based exploration instead of (or beside) the random schedule:
+  at a recognised situation cluster where the rule's action was taken that many times, each
+  alternative is tried once (counted when asked, so a choice the agent refuses is not retried);
+* ``value_init='first'``: a new cluster's V is its first return and the actor is not credited
+  on that transition (no baseline yet; with V = 0 and a step cost every first action looks bad);
+* ``returns='episode'``: a decision is credited with the discounted return to the end of the
+  episode (Monte Carlo, every later award, no bootstrap) instead of the semi-MDP TD(0) target.
 """
 import math
 

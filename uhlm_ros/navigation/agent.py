@@ -185,7 +185,9 @@ class Agent:
         follower = self.follower
         kind, action, reason = follower.plan(d, pose, goal)
         mode, outputs = RULE, None
-        if kind == 'hit':
+        if kind == 'hit' and follower.carries_on(pose):
+            action = follower.act_hit(d, pose, goal)   # just after a leave: the rule's side
+        elif kind == 'hit':
             rule_side = follower.default_side(d, pose, goal)
             x, y, chosen = self._consult(d, range_max, pose, goal, 'hit',
                                          _ACTION_OF_SIDE[rule_side])

@@ -288,15 +288,19 @@ class BoundaryFollower:
             return 'hit', None, 'hit'
         return 'go', safe_goal_action(d, bearing, self.policy), ''
 
+    def carries_on(self, pose):
+        """True for a hit just after a leave (within ``loop_departure`` of it): the rule base
+        keeps the side followed before, whoever else might choose."""
+        return self.last_leave is not None and math.hypot(
+            pose[0] - self.last_leave[0], pose[1] - self.last_leave[1]) < \
+            self.config.loop_departure
+
     def default_side(self, d, pose, goal):
         """The side the rule base itself takes at a hit here (:meth:`hit_side`, or the side
         followed before when the hit is just after a leave)."""
-        side = self.hit_side(np.asarray(d, dtype=float), target_geometry(pose, goal)[1])
-        if self.last_leave is not None and math.hypot(
-                pose[0] - self.last_leave[0], pose[1] - self.last_leave[1]) < \
-                self.config.loop_departure:
-            side = self.last_side      # hit again just after leaving: carry on as before
-        return side
+        if self.carries_on(pose):
+            return self.last_side      # hit again just after leaving: carry on as before
+        return self.hit_side(np.asarray(d, dtype=float), target_geometry(pose, goal)[1])
 
     def act_hit(self, d, pose, goal, side=None):
         """Start following at a hit point on ``side`` (None: :meth:`default_side`); the action."""
