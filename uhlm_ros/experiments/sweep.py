@@ -80,19 +80,23 @@ TUNED = {
 # a hit point by steps to the goal. The paper's award stays the default of every other
 # condition.
 DETOUR = {'visibility': 'off', 'step_cost': 1.0}
-# The actor-critics' side choice (docs/results.md, issue 9b): only the side at a hit point,
-# following the rule's side until a situation's value is known (rule prior), one count-based
-# trial of the other side per recognised situation instead of random exploration, the first
-# return as a new cluster's value, gamma near 1, no replay (0 is a real award here).
-DETOUR_SIDE = {'decisions': 'hit', 'rule_prior': 0.1, 'try_alternatives': 1,
-               'value_init': 'first', 'gamma': 0.99, 'replay': False, 'exploration': 0.0,
-               'iterations': 5}
-# Chosen by uhlm_ros.experiments.tune --grid detour (tuning worlds and seeds, BUDGET each).
+# The actor-critics' model-zone settings of issue 9b (the base of the detour grid): the side at a
+# hit point only, following the rule's own action until a situation's value is known (rule
+# prior), one count-based trial of each alternative per recognised situation instead of random
+# exploration, the first return as a new cluster's value, gamma near 1, no replay (0 is a real
+# award on the detour critic).
+DETOUR_MODEL = {'decisions': 'hit', 'rule_prior': 0.1, 'try_alternatives': 1,
+                'value_init': 'first', 'gamma': 0.99, 'replay': False, 'exploration': 0.0,
+                'iterations': 5}
+# Chosen by `python -m uhlm_ros.experiments.tune --grid detour` (tuning worlds one_obstacle,
+# multi_obstacle, corridor; tuning seeds 100-104; BUDGET = 8 candidates each; ranked by success,
+# then steps): both actor-critics do best steering early in the band (their side choice loses
+# 5-10 % success on corridor); docs/results.md has the table.
 TUNED_DETOUR = {
-    'uhlm': dict(DETOUR_SIDE),
-    'rnn_rl': dict(DETOUR_SIDE),
-    'td_falcon': dict(TUNED['td_falcon']),
-    'qlearning': {},
+    'uhlm': dict(DETOUR_MODEL, decisions='band'),
+    'rnn_rl': dict(DETOUR_MODEL, decisions='band', returns='episode'),
+    'td_falcon': dict(TUNED['td_falcon'], exploration=0.05),
+    'qlearning': {'exploration': 0.0},
 }
 
 _PRESETS = (
@@ -163,10 +167,11 @@ _PRESETS = (
               'episodes as rules: the critic does not act)', PROGRESS_ONLY),
     # Issue 9b: the detour critic and the side choice, every learner tuned on it with the same
     # budget (TUNED_DETOUR).
-    Condition('uhlm_detour', 'uhlm', TUNED_DETOUR['uhlm'], 'uhlm choosing the side at hit '
-              'points, detour critic (step cost), rule prior, count-based trial', DETOUR),
-    Condition('rnn_rl_detour', 'rnn_rl', TUNED_DETOUR['rnn_rl'], 'RNN-RL choosing the side '
-              'at hit points, detour critic, rule prior, count-based trial', DETOUR),
+    Condition('uhlm_detour', 'uhlm', TUNED_DETOUR['uhlm'], 'uhlm steering early in the band, '
+              'detour critic (step cost), rule prior, count-based trial, tuned', DETOUR),
+    Condition('rnn_rl_detour', 'rnn_rl', TUNED_DETOUR['rnn_rl'], 'RNN-RL steering early in '
+              'the band, detour critic, rule prior, count-based trial, episode returns, tuned',
+              DETOUR),
     Condition('td_falcon_detour', 'td_falcon', TUNED_DETOUR['td_falcon'],
               'TD-FALCON, tuned on the detour critic', DETOUR),
     Condition('qlearning_detour', 'qlearning', TUNED_DETOUR['qlearning'],

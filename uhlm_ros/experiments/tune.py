@@ -18,8 +18,8 @@ import sys
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
-from uhlm_ros.experiments.sweep import (DETOUR, DETOUR_SIDE, HELD_OUT_WORLDS, PROGRESS_ONLY,
-                                        TUNED)
+from uhlm_ros.experiments.sweep import (DETOUR, DETOUR_MODEL, HELD_OUT_WORLDS,
+                                        PROGRESS_ONLY, TUNED)
 from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
@@ -72,7 +72,7 @@ assert all(len(c) == BUDGET for c in _CANDIDATES.values())
 LEARNER_GRID = [(name, dict(c), dict(PROGRESS_ONLY)) for name, cands in _CANDIDATES.items()
                 for c in cands]
 # Issue 9b: the same budget on the detour critic (DETOUR: progress plus a step cost), ranked by
-# success then steps. uhlm and rnn_rl start from the side-choice settings (DETOUR_SIDE), the
+# success then steps. uhlm and rnn_rl start from the side-choice settings (DETOUR_MODEL), the
 # anchors from their earlier picks; each list is its base plus one-parameter changes.
 _DETOUR_CANDIDATES = {
     'uhlm': ({}, {'returns': 'episode'}, {'decisions': 'band'},
@@ -93,7 +93,7 @@ _DETOUR_CANDIDATES = {
                   {'gamma': 0.7}),
 }
 assert all(len(c) == BUDGET for c in _DETOUR_CANDIDATES.values())
-DETOUR_GRID = [(name, dict(DETOUR_SIDE if name in ('uhlm', 'rnn_rl') else {}, **c),
+DETOUR_GRID = [(name, dict(DETOUR_MODEL if name in ('uhlm', 'rnn_rl') else {}, **c),
                 dict(DETOUR)) for name, cands in _DETOUR_CANDIDATES.items() for c in cands]
 
 
