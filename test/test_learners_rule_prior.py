@@ -185,3 +185,36 @@ def test_a_hit_just_after_a_leave_is_not_the_learners():
     d = agent.decide(1, *scan, pose, goal)
     assert notes2.notes == [] and d.mode != MODEL
     assert agent.follower.side == LEFT_SIDE
+
+
+def test_detour_tuning_ranks_by_success_then_steps_and_has_equal_budgets():
+    from uhlm_ros.experiments import tune
+    rows = [dict(success=0.9, steps=100.0), dict(success=1.0, steps=130.0),
+            dict(success=1.0, steps=120.0)]
+    assert [r['steps'] for r in sorted(rows, key=tune.rank_key)] == [120.0, 130.0, 100.0]
+    counts = {}
+    for name, _, critic in tune.DETOUR_GRID:
+        counts[name] = counts.get(name, 0) + 1
+        assert critic == {'visibility': 'off', 'step_cost': 1.0}
+    assert set(counts.values()) == {tune.BUDGET}
+    assert {'uhlm', 'rnn_rl', 'qlearning', 'td_falcon'} == set(counts)
+
+
+@pytest.mark.parametrize('name', ['uhlm', 'rnn_rl'])
+def test_defaults_ignore_the_note(name):
+    """With their defaults the actor-critics act and learn as if no note came (issue 9)."""
+    a = learners.make(name, seed=5)
+    b = learners.make(name, seed=5)
+    rng = np.random.default_rng(0)
+    for i in range(60):
+        x = rng.random(15)
+        a.note_decision('hit' if i % 3 else 'band', int(rng.integers(3)))
+        ya, yb = a.predict(x), b.predict(x)
+        np.testing.assert_array_equal(ya, yb)
+        award = float(rng.choice([-1.0, 1.0]))
+        a.learn(x, award, ya)
+        b.learn(x, award, yb)
+        if i % 20 == 19:
+            a.end_episode()
+            b.end_episode()
+    np.testing.assert_array_equal(a.values_, b.values_)
