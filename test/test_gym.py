@@ -387,7 +387,9 @@ def test_the_probe_guess_changes_nothing(control):
                 trace += [obs, reward, info['periods'], info['accepted']]
                 done = terminated or truncated
         runs.append(trace)
-    assert len(runs[0]) == len(runs[1]) > 200
+    # > 150 (was > 200): since issue 9b a hit just after a leave keeps the rule's side without
+    # asking the learner, so the hybrid asks the Gymnasium agent a little less often
+    assert len(runs[0]) == len(runs[1]) > 150
     assert all(np.array_equal(a, b) for a, b in zip(*runs))
 
 
