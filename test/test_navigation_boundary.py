@@ -59,11 +59,24 @@ def test_follow_step_keeps_turns_toward_and_away():
     assert follow_action(wall_right, RIGHT_SIDE, p, c) == Action.KEEP
     # too close: turn away (left); too far: turn toward (right)
     assert follow_action(sectors(s3=0.3, s4=0.35, s5=0.6), RIGHT_SIDE, p, c) == Action.LEFT
-    assert follow_action(sectors(s3=1.5, s4=1.7, s5=3.0), RIGHT_SIDE, p, c) == Action.RIGHT
+    assert follow_action(sectors(s3=1.5, s4=1.7, s2=1.7, s5=3.0), RIGHT_SIDE, p, c) == \
+        Action.RIGHT
+    # too far but already heading toward the wall (60-degree beam half the 120-degree one): keep
+    assert follow_action(sectors(s3=1.5, s4=1.2, s2=2.4, s5=3.0), RIGHT_SIDE, p, c) == \
+        Action.KEEP
     # the mirror image with the wall on the left
     assert follow_action(sectors(s9=0.6, s8=0.69, s10=0.69, s7=1.2), LEFT_SIDE, p, c) == \
         Action.KEEP
-    assert follow_action(sectors(s9=1.5, s8=1.7, s7=3.0), LEFT_SIDE, p, c) == Action.LEFT
+    assert follow_action(sectors(s9=1.5, s8=1.7, s10=1.7, s7=3.0), LEFT_SIDE, p, c) == \
+        Action.LEFT
+    # in the band: closing in on its near half turns back to parallel, drifting off on its far
+    # half too; parallel in the band keeps
+    assert follow_action(sectors(s9=0.5, s8=0.5, s10=1.0, s7=1.0), LEFT_SIDE, p, c) == \
+        Action.RIGHT
+    assert follow_action(sectors(s9=0.7, s8=1.4, s10=0.7, s7=3.0), LEFT_SIDE, p, c) == \
+        Action.LEFT
+    assert follow_action(sectors(s9=0.7, s8=0.81, s10=0.81, s7=1.4), LEFT_SIDE, p, c) == \
+        Action.KEEP
     # an inside corner: a wall ahead too: turn away from the followed side
     corner = sectors(s3=0.6, s4=0.69, s5=0.8, s6=0.5)
     assert follow_action(corner, RIGHT_SIDE, p, c) == Action.LEFT
@@ -146,6 +159,54 @@ def test_loop_detection_switches_side_then_leaves():
     assert f.check_loop((0.0, 2.5)) == ''
     assert f.check_loop((0.1, 0.1)) == 'leave'         # second loop: leave anyway
     assert f.mode == GO and f.d_hit == math.inf
+
+
+def test_loop_that_misses_the_hit_point_is_detected_on_the_trail():
+    # a square round an island, 2 m a side, never within loop_radius of the hit point
+    f = BoundaryFollower(config=BoundaryConfig(loop_radius=0.5, loop_departure=2.5))
+    f.start_follow(RIGHT_SIDE, (2.0, 0.2, 0.0), (20.0, 20.0))
+    square = [(1.0 + 0.125 * i, 1.0, 0.0) for i in range(16)] + \
+        [(3.0, 1.0 + 0.125 * i, math.pi / 2) for i in range(16)] + \
+        [(3.0 - 0.125 * i, 3.0, math.pi) for i in range(16)] + \
+        [(1.0, 3.0 - 0.125 * i, -math.pi / 2) for i in range(16)]
+    events = []
+    for pose in square + square[:4]:
+        events.append(f.check_loop(pose))
+        f.note_command(pose, Action.KEEP)
+    assert events.count('switch') == 1
+    assert events.index('switch') == len(square)       # first back on the trail, same heading
+    assert f.side == LEFT_SIDE
+
+
+def test_trail_ignores_a_crossing_with_another_heading():
+    f = BoundaryFollower(config=BoundaryConfig(loop_radius=0.5, loop_departure=1.0))
+    f.start_follow(RIGHT_SIDE, (0.0, -5.0, 0.0), (20.0, 20.0))
+    path = [(0.125 * i, 0.0, 0.0) for i in range(40)] + \
+        [(2.5, -2.0 + 0.125 * i, math.pi / 2) for i in range(40)]   # crosses (2.5, 0) north
+    out = []
+    for pose in path:
+        out.append(f.check_loop(pose))
+        f.note_command(pose, Action.KEEP)
+    assert 'switch' not in out
+
+
+def test_a_hit_near_an_earlier_hit_point_follows_the_other_side():
+    f = BoundaryFollower()
+    wall = sectors(s6=0.5, s5=0.58, s7=0.58)
+    goal = (10.0, 0.0)
+    f.act_hit(wall, (5.0, 0.0, 0.0), goal, side=LEFT_SIDE)
+    f.leave((5.0, 3.0, 0.0))
+    f.last_leave = None                                # not a re-hit right after a leave
+    f.act_hit(wall, (5.3, 0.2, 0.0), goal)
+    assert f.side == RIGHT_SIDE                        # the other way than last time here
+    f.leave()
+    f.act_hit(wall, (5.2, 0.1, 0.0), goal)
+    assert f.side == LEFT_SIDE                         # and alternates on
+    g = BoundaryFollower(config=BoundaryConfig(revisit_radius=0.0))
+    g.act_hit(wall, (5.0, 0.0, 0.0), goal, side=LEFT_SIDE)
+    g.leave()
+    g.act_hit(wall, (5.3, 0.2, 0.0), goal)
+    assert g.side == g.hit_side(wall, math.atan2(-0.2, 4.7))   # off: the rule base choice
 
 
 def test_enclosed_goal_makes_the_follower_loop():

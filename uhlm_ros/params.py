@@ -160,12 +160,14 @@ RUNTIME_PARAMS = (
           'reads at least min(goal distance, this) (m).', min=0.0, max=100.0),
     Param('loop_radius', 0.5, 'Boundary rules: back within this of the hit point is a loop '
           '(m).', min=0.0, max=100.0),
-    Param('loop_departure', 1.5, 'Boundary rules: a loop needs this far from the hit point '
+    Param('loop_departure', 2.5, 'Boundary rules: a loop needs this far from the hit point '
           'first (m).', min=0.0, max=1000.0),
     Param('stuck_distance', 0.02, 'Boundary rules: a forward step moving less than this is '
           'blocked (m).', min=0.0, max=10.0),
     Param('side_open_margin', 1.0, 'Boundary rules: at a hit, a side whose beams at 60, 90 and '
           '120 deg sum this much more is the freer side (m).', min=0.0, max=1000.0),
+    Param('revisit_radius', 1.0, 'Boundary rules: a hit within this of an earlier hit point '
+          'follows the other side than there (m; 0: off).', min=0.0, max=100.0),
     Param('model_max_bearing', math.radians(75.0), 'Boundary rules: a model step in the band '
           'must keep the goal within this bearing (rad).', min=1e-3, max=math.pi / 2),
     Param('linear_speed', 0.5, 'Forward speed while keeping or turning 30 degrees (m/s).',
@@ -231,7 +233,7 @@ def agent_config(v):
 
 BOUNDARY_PARAMS = ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',
                    'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance',
-                   'side_open_margin')
+                   'side_open_margin', 'revisit_radius')
 
 
 def hyper_parameters(v, table=None):

@@ -20,8 +20,10 @@ Modes
     Per step, in this order: a blocked front (as above) or a side reading below
     ``follow_distance - follow_band`` turns away from the obstacle (180 degrees when the away
     side is blocked too: the escape when boxed in); a side reading above ``follow_distance +
-    follow_band`` turns toward it (round an outside corner), unless that turn leads into a
-    blocked sector; otherwise keep.
+    follow_band`` turns toward it (round an outside corner), unless the robot already heads
+    toward the wall or that turn leads into a blocked sector; in the band it turns back to
+    parallel when closing in or drifting off (:func:`follow_action`, :func:`wall_tilt`);
+    otherwise keep.
 
     *Leave rule* (a distance-based Bug2 equivalent, as in DistBug): leave when the goal is
     nearer than ``d_hit - leave_margin`` and the sector nearest the goal's bearing reads at
@@ -39,8 +41,10 @@ Modes
     a step whose forward command did not move the robot.
 
     *Loop detection*: once the robot has been farther than ``loop_departure`` from the hit point
-    and comes back within ``loop_radius`` of it, it has gone round the whole obstacle without a
-    leave point. The first time it switches side (a 180-degree turn, new hit point); the second
+    and comes back within ``loop_radius`` of it, or comes back to a place of this follow's trail
+    (the same ``loop_radius`` cell and 45-degree heading octant, more than ``2 loop_departure``
+    of travel later: a loop that misses the hit point), it has gone round without a leave
+    point. The first time it switches side (a 180-degree turn, new hit point); the second
     time it leaves anyway (go mode, the hit distance forgotten), so a missed leave point can not
     trap it forever.
 
@@ -48,15 +52,19 @@ Side at a hit point
 -------------------
 :meth:`BoundaryFollower.hit_side` is the rule base's own choice: the clearly freer side (front
 diagonals, then the open space abeam), else the side that turns the robot toward the goal's
-bearing (goal on the left: turn left, obstacle on the right). A hit within
-``loop_departure`` of the last leave point keeps the side followed before it (a leave that
+bearing (goal on the left: turn left, obstacle on the right). Every hit point of the episode
+is kept (``hit_list``): a hit within ``revisit_radius`` of an earlier one follows the other
+side than the latest there (Rev1's reversal on a return to a hit point, Horiuchi and Noborio).
+Otherwise a hit within ``loop_departure`` of the last leave point keeps the side followed
+before it (a leave that
 ends at once on the same boundary must not reverse the robot). The agent may replace it by
 the learner's decision (see :mod:`uhlm_ros.navigation.agent`).
 
 Tuning: the thresholds and the rules above were settled on the tuning worlds
 (``one_obstacle``, ``multi_obstacle``, ``corridor``) and on scenes that exist only in the tests
-(``test/worlds``: a bay, a wall with an off-axis gap, a forest of posts, a serpentine), never on
-the held-out worlds.
+(``test/worlds``: a bay, a wall with an off-axis gap, a forest of posts, a serpentine, and the
+tuning mazes of the second round: a spiral, four rooms with one door each, a comb of dead-end
+bays, four zig-zag corridors), never on the held-out worlds.
 
 Every threshold is a controller parameter (``uhlm_ros/params.py``, ``msg_docs``).
 """
@@ -88,14 +96,15 @@ class BoundaryConfig:
     leave_margin: float = 0.3
     leave_clear: float = 1.5
     loop_radius: float = 0.5
-    loop_departure: float = 1.5
+    loop_departure: float = 2.5
     stuck_distance: float = 0.02
     side_open_margin: float = 1.0
+    revisit_radius: float = 1.0
 
     def __post_init__(self):
         for name in ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',
                      'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance',
-                     'side_open_margin'):
+                     'side_open_margin', 'revisit_radius'):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError('%s must be finite and >= 0, got %r' % (name, v))
@@ -112,6 +121,28 @@ def side_sectors(side):
     return (5, 4, 3), (7, 8, 9), Action.RIGHT, Action.LEFT
 
 
+# The beam 120 degrees toward the followed side (behind abeam), for the tilt estimate.
+_BEHIND = {LEFT_SIDE: 10, RIGHT_SIDE: 2}
+# A straight wall read by the beams at 60 and 120 degrees: equal when the robot runs parallel,
+# the 60-degree one half the other at 30 degrees toward the wall, twice at 30 degrees away.
+TILT_RATIO = 0.75
+_SIN60 = math.sin(math.pi / 3.0)
+
+
+def wall_tilt(d, side):
+    """+1 heading toward the followed wall, -1 away from it, 0 parallel or unknown.
+
+    From the beams at 60 and 120 degrees on ``side``, which read ``w / sin(60 + t)`` and
+    ``w / sin(120 + t)`` for a straight wall at perpendicular distance ``w`` and a heading
+    ``t`` toward it."""
+    ahead, behind = d[side_sectors(side)[0][1]], d[_BEHIND[side]]
+    if ahead < TILT_RATIO * behind:
+        return 1
+    if behind < TILT_RATIO * ahead:
+        return -1
+    return 0
+
+
 def front_blocked(d, policy, config, stuck=False):
     """True when the robot cannot keep going: ahead, a front diagonal, or it did not move."""
     return bool(stuck or d[AHEAD] < policy.obstacle_near or
@@ -119,19 +150,38 @@ def front_blocked(d, policy, config, stuck=False):
 
 
 def follow_action(d, side, policy=PolicyConfig(), config=BoundaryConfig(), stuck=False):
-    """One step of boundary following with the obstacle on ``side`` (pure, no state)."""
+    """One step of boundary following with the obstacle on ``side`` (pure, no state).
+
+    Too near (a blocked front, or the wall nearer than ``follow_distance - follow_band``):
+    turn away (180 degrees when boxed in). Too far (beyond ``+ follow_band``): turn toward,
+    unless already heading toward the wall (:func:`wall_tilt`) or into a blocked sector. In the
+    band: turn back to parallel when heading toward the wall on its near half or away from it
+    on its far half, else keep. The wall distance is the least of the beam at 90 degrees and
+    the perpendicular component (``r sin 60``) of the beam at 60 degrees (not the one at 120:
+    just past an outside corner it sees the corner behind and would turn the robot away from
+    the boundary it is to go round). Without
+    the tilt test (the first rule base) the robot zig-zags along a straight wall: it turned
+    toward three times in a row while the perpendicular distance was still above the band.
+    """
     wall, away_s, toward, away = side_sectors(side)
     near = policy.obstacle_near
-    side_min = min(d[wall[1]], d[wall[2]])
     low = config.follow_distance - config.follow_band
     high = config.follow_distance + config.follow_band
+    side_min = min(d[wall[2]], _SIN60 * d[wall[1]])
     if front_blocked(d, policy, config, stuck) or side_min < low or d[wall[0]] < low:
         if min(d[away_s[0]], d[away_s[1]]) < config.diagonal_block or \
                 (d[AHEAD] < config.diagonal_block and d[away_s[0]] < near):
             return Action.BACK        # boxed in: the escape
         return away
-    if side_min > high and d[wall[0]] >= near:
-        return toward                 # round an outside corner / back to the wall
+    tilt = wall_tilt(d, side)
+    if side_min > high:
+        if tilt <= 0 and d[wall[0]] >= near:
+            return toward             # round an outside corner / back to the wall
+        return Action.KEEP
+    if tilt > 0 and side_min < config.follow_distance:
+        return away                   # in the band, closing in: parallel again
+    if tilt < 0 and side_min > config.follow_distance and d[wall[0]] >= near:
+        return toward                 # in the band, drifting off: parallel again
     return Action.KEEP
 
 
@@ -170,6 +220,9 @@ class BoundaryFollower:
         self.last_leave = None    # where the last leave happened, and on which side
         self.last_side = 0
         self.hits = 0
+        self.hit_list = []        # every hit point of the episode: (x, y, side followed)
+        self._trail = {}          # follow mode: (cell, heading octant) -> distance travelled
+        self._travel = 0.0
 
     # ------------------------------------------------------------------ sensing helpers
     def stuck(self, pose):
@@ -228,7 +281,9 @@ class BoundaryFollower:
         self.d_hit = min(self.d_hit, target_geometry(pose, goal)[0])
         self.d_min = self.d_hit
         self._departed = False
+        self._trail, self._travel = {}, 0.0
         self.hits += 1
+        self.hit_list.append((self.hit_point[0], self.hit_point[1], side))
 
     def leave(self, pose=None):
         if pose is not None:
@@ -245,19 +300,48 @@ class BoundaryFollower:
         r = math.hypot(pose[0] - self.hit_point[0], pose[1] - self.hit_point[1])
         if r > self.config.loop_departure:
             self._departed = True
-            return ''
-        if not (self._departed and r < self.config.loop_radius):
+        back = self._departed and r < self.config.loop_radius
+        if not (back or self._on_trail(pose)):
             return ''
         self.loops += 1
         if self.loops == 1:
             self.side = -self.side
             self.hit_point = (float(pose[0]), float(pose[1]))
             self._departed = False
+            self._trail, self._travel = {}, 0.0
             return 'switch'
         self.leave()
         self.d_hit = math.inf
         self.loops = 0
         return 'leave'
+
+    def _on_trail(self, pose):
+        """True when the robot is where it was earlier in this follow, heading the same way
+        (the same ``loop_radius`` cell and 45-degree octant), more than twice
+        ``loop_departure`` of travel ago: a loop even when it misses the hit point."""
+        cell = self.config.loop_radius
+        if cell <= 0.0:
+            return False
+        if self._last is not None:
+            prev = self._last[0]
+            self._travel += math.hypot(pose[0] - prev[0], pose[1] - prev[1])
+        yaw = pose[2] if len(pose) > 2 else 0.0
+        key = (math.floor(pose[0] / cell), math.floor(pose[1] / cell),
+               math.floor(((yaw + math.pi) % (2.0 * math.pi)) / (math.pi / 4.0)))
+        seen = self._trail.get(key)
+        if seen is not None and self._travel - seen > 2.0 * self.config.loop_departure:
+            return True
+        if seen is None:
+            self._trail[key] = self._travel
+        return False
+
+    def revisited(self, pose):
+        """The side followed at the latest earlier hit point within ``revisit_radius``."""
+        r = self.config.revisit_radius
+        for x, y, side in reversed(self.hit_list):
+            if math.hypot(pose[0] - x, pose[1] - y) < r:
+                return side
+        return None
 
     # ------------------------------------------------------------------ one step
     def plan(self, d, pose, goal):
@@ -293,7 +377,10 @@ class BoundaryFollower:
         d = np.asarray(d, dtype=float)
         if side is None:
             side = self.hit_side(d, target_geometry(pose, goal)[1])
-            if self.last_leave is not None and math.hypot(
+            before = self.revisited(pose)
+            if before is not None:
+                side = -before             # Rev-style: the other way than last time here
+            elif self.last_leave is not None and math.hypot(
                     pose[0] - self.last_leave[0], pose[1] - self.last_leave[1]) < \
                     self.config.loop_departure:
                 side = self.last_side      # hit again just after leaving: carry on as before
