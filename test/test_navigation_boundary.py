@@ -1,6 +1,7 @@
 """The boundary-following rule base on small constructed scenes, loop detection, the model zone
 decisions it leaves to a learner, and bug2."""
 import math
+import os
 
 import numpy as np
 import pytest
@@ -333,3 +334,24 @@ def test_parameters_reach_the_boundary_config():
     assert cfg.rules == 'simple' and cfg.boundary.follow_distance == 0.9
     assert cfg.boundary.side_open_margin == 2.5 and cfg.boundary.loop_departure == 3.0
     assert agent_config(check_values(controller_params(), {})).rules == 'boundary'
+
+
+# ------------------------------------------------------------------ the tuning mazes
+def test_narrow_opening_round_a_wall_end_is_taken():
+    # a wall across the room leaves a 1.0 m opening at its south end; the goal is behind it
+    spec = scene([box(6.0, 6.5, 0.3, 11.0)], (2.0, 6.0, 0.0), (10.0, 6.0))
+    world, path, agent = drive(spec, steps=480)
+    assert world.outcome == 'goal'
+    assert path[:, 1].min() < 1.0                      # through the opening, not over the top
+
+
+@pytest.mark.parametrize('name', ['spiral', 'narrows', 'rooms', 'comb', 'zigzag',
+                                  'serpentine'])
+def test_rule_base_is_complete_on_the_tuning_mazes(name):
+    # Completeness (the leave rule with loop detection), not speed: with a 600 s episode every
+    # episode of the rule base alone reaches the goal (at 120 s many time out: docs/results.md)
+    from uhlm_ros.experiments.headless import run_headless, RunConfig
+    path = os.path.join(os.path.dirname(__file__), 'worlds', name + '.yaml')
+    rec, _ = run_headless(RunConfig(world=path, episodes=3, seed=7, learner='rules',
+                                    sim={'episode_timeout': 600.0}))
+    assert [e.outcome for e in rec.episodes] == ['goal'] * 3

@@ -126,6 +126,8 @@ _BEHIND = {LEFT_SIDE: 10, RIGHT_SIDE: 2}
 # A straight wall read by the beams at 60 and 120 degrees: equal when the robot runs parallel,
 # the 60-degree one half the other at 30 degrees toward the wall, twice at 30 degrees away.
 TILT_RATIO = 0.75
+# ... and neither more than this times the beam abeam (1.73 at 30 degrees), else no one wall.
+TILT_SPAN = 2.0
 _SIN60 = math.sin(math.pi / 3.0)
 
 
@@ -136,6 +138,8 @@ def wall_tilt(d, side):
     ``w / sin(120 + t)`` for a straight wall at perpendicular distance ``w`` and a heading
     ``t`` toward it."""
     ahead, behind = d[side_sectors(side)[0][1]], d[_BEHIND[side]]
+    if max(ahead, behind) > TILT_SPAN * d[side_sectors(side)[0][2]]:
+        return 0        # not one straight wall (a corner or an opening beside the robot)
     if ahead < TILT_RATIO * behind:
         return 1
     if behind < TILT_RATIO * ahead:
@@ -171,6 +175,8 @@ def follow_action(d, side, policy=PolicyConfig(), config=BoundaryConfig(), stuck
     if front_blocked(d, policy, config, stuck) or side_min < low or d[wall[0]] < low:
         if min(d[away_s[0]], d[away_s[1]]) < config.diagonal_block or \
                 (d[AHEAD] < config.diagonal_block and d[away_s[0]] < near):
+            if not stuck and side_min >= low and d[wall[0]] >= near:
+                return toward         # the way on is round the wall's end (a narrow opening)
             return Action.BACK        # boxed in: the escape
         return away
     tilt = wall_tilt(d, side)
