@@ -106,6 +106,20 @@ def test_headless_runner_matches_the_ros_graph_step_for_step(graph_run):
         for k in ('time', 'x', 'y', 'yaw', 'linear', 'angular', 'vigilance'):
             assert float(r[k]) == pytest.approx(float(h[k]), abs=1e-9, nan_ok=True), (k, r, h)
     assert any(r['mode'] == 'model' for r in ros)        # the learned model acted too
+    # the award components: summed from the critic's award_components topic, as headless
+    summary = json.loads((out / 'summary.json').read_text())
+    assert set(summary['award_components']) == set(rec.award_components) == {
+        'progress', 'no_progress', 'step_cost', 'goal', 'collision'}
+    for name, v in rec.award_components.items():
+        assert summary['award_components'][name] == pytest.approx(v), name
+    assert summary['award_components']['progress'] == pytest.approx(
+        sum(float(r['award']) for r in ros if r['award'] != ''))
+    assert summary['award_parameters'] == rec.award_parameters
+    import yaml
+    critic = yaml.safe_load((out / 'params.yaml').read_text())['critic_node']['ros__parameters']
+    for name in ('visibility', 'no_progress_award', 'step_cost', 'goal_award',
+                 'collision_award'):
+        assert critic[name] == rec.award_parameters[name], name
 
 
 def test_a_node_that_dies_makes_the_graph_fail_with_its_log(tmp_path):

@@ -50,7 +50,7 @@ def test_every_learner_parameter_documented_under_its_learner(name):
     ('controller_node.md', ('scan', 'odom', 'current_goal', 'award', 'cmd_vel',
                             'uhlm/steps', 'uhlm/cluster_markers', '/diagnostics', '/clock',
                             '~/save_model')),
-    ('critic_node.md', ('scan', 'odom', 'current_goal', 'award'))])
+    ('critic_node.md', ('scan', 'odom', 'current_goal', 'award', 'award_components'))])
 def test_every_topic_documented(page, topics):
     text = _doc(page)
     for topic in topics:

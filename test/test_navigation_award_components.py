@@ -124,3 +124,31 @@ def test_headless_goal_award_lands_on_the_last_step():
         assert (last > 10.0 - 1.0 - 1e-9) == e.success
     summary = rec.summary()
     assert summary['award_components']['goal'] == pytest.approx(10.0 * successes)
+    assert summary['award_parameters']['goal_award'] == 10.0
+    assert summary['award_parameters']['step_cost'] == 0.0
+    assert plain.summary()['award_parameters']['goal_award'] == 0.0
+
+
+def test_components_record_round_trips_and_refuses_bad_values():
+    from uhlm_ros.navigation.award import (Award, COMPONENTS, components_from_values,
+                                           components_values)
+    comps = dict(progress=1, no_progress=0.0, step_cost=-0.25, goal=10.0, collision=0.0)
+    award = Award(7, 10.75, 0.1, True, comps)
+    values = dict(components_values(award))
+    assert set(values) == set(COMPONENTS) | {'total'} and float(values['total']) == 10.75
+    assert components_from_values(values) == pytest.approx(comps)
+    assert components_from_values(dict(values, goal='nan')) is None
+    assert components_from_values(dict(values, goal='x')) is None
+    missing = dict(values)
+    del missing['collision']
+    assert components_from_values(missing) is None
+
+
+def test_graph_params_record_every_award_component():
+    from uhlm_ros.graph.cli import build_params, parse_args
+    args = parse_args(['--set', 'critic_node.goal_award=5.0'])
+    critic = build_params(args, '/tmp/m.npz')['critic_node']['ros__parameters']
+    assert critic['goal_award'] == 5.0 and critic['use_sim_time'] is True
+    for name in ('visibility', 'no_progress_award', 'step_cost', 'collision_award'):
+        assert name in critic
+    assert critic['step_cost'] == 0.0 and critic['visibility'] == 'tiebreak'

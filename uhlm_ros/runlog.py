@@ -11,7 +11,9 @@ The ROS graph (:mod:`uhlm_ros.graph`) and the headless runner
 * ``episodes.csv``: episode, outcome, success, steps, sim_time, path_length, straight_line
   (start to goal, m), path_ratio, collisions, turns, turns_per_m, clusters_created,
   clusters_total, awards_pos, awards_neg, wall_time;
-* ``summary.json``; ``trajectories.png`` (Figs. 3 and 4: paths over the world, cluster creation
+* ``summary.json`` (with ``award_components``: each award component summed over the run, and
+  ``award_parameters``: the critic's parameters, the setting of every component);
+  ``trajectories.png`` (Figs. 3 and 4: paths over the world, cluster creation
   points marked by award); ``learning_curve.png``.
 """
 import csv
@@ -61,6 +63,7 @@ class RunRecorder:
         self.markers = []          # (x, y, award) where clusters were created
         self._starts = {}          # episode -> (x, y)
         self.award_components = {}  # component -> sum over the run's awards
+        self.award_parameters = {}  # the critic's parameters (every component's setting)
 
     def decision(self, key, episode, step, time, pose, mode, action, linear, angular,
                  clusters, vigilance):
@@ -90,6 +93,10 @@ class RunRecorder:
         value = float(value)
         self.steps.setdefault(key, dict.fromkeys(STEP_FIELDS, ''))['award'] = \
             int(value) if value.is_integer() else value
+        self.add_components(components)
+
+    def add_components(self, components):
+        """Add one award's components (a dict) to the run's sums."""
         for name, v in (components or {}).items():
             self.award_components[name] = self.award_components.get(name, 0.0) + float(v)
 
@@ -140,7 +147,8 @@ class RunRecorder:
             clusters_created=sum(e.clusters_created for e in eps),
             clusters_total=eps[-1].clusters_total if eps else 0,
             outcomes=[e.outcome for e in eps],
-            award_components=dict(self.award_components), **extra)
+            award_components=dict(self.award_components),
+            award_parameters=dict(self.award_parameters), **extra)
 
     def write(self, out_dir, spec=None, summary=None, plots=True):
         """Write the CSVs, summary.json and (with ``spec``) the plots into ``out_dir``."""

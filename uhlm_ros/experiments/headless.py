@@ -116,6 +116,7 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
     critic = Critic(critic_cfg)
     pairer = EventPairer(critic_cfg)
     recorder = recorder if recorder is not None else RunRecorder()
+    recorder.award_parameters = dict(config.critic_values())
     # LaserScan metadata travels as float32 too.
     angle_min, angle_inc, range_min, range_max = (float(v) for v in as_float32(
         [world.angle_min, world.angle_increment, world.range_min, world.range_max]))

@@ -283,6 +283,7 @@ def _rows(recorder, phase, trajectories):
                                for t in recorder.trajectories()]
         out['markers'] = [[round(x, 2), round(y, 2), a] for x, y, a in recorder.markers]
     out['award_components'] = dict(recorder.award_components)
+    out['award_parameters'] = dict(recorder.award_parameters)
     return out
 
 

@@ -20,7 +20,7 @@ import yaml
 from uhlm_ros.graph.supervision import (choose_domain_id, GraphLayout, node_environment,
                                         NodeProcesses, NODES, shm_entries, shm_open_by)
 from uhlm_ros.navigation.learners import LEARNERS
-from uhlm_ros.params import DEFAULT_LEARNER
+from uhlm_ros.params import CRITIC_PARAMS, DEFAULT_LEARNER
 from uhlm_ros.progress import progress
 from uhlm_ros.runlog import RunRecorder
 
@@ -97,7 +97,9 @@ def build_params(args, model_file, layout=None):
         'sim_node': {'world': args.world, 'seed': args.seed, 'mode': args.mode,
                      'real_time_factor': float(args.rtf), 'paused': True,
                      'max_episodes': args.episodes},
-        'critic_node': {'use_sim_time': True},
+        # Every award component's parameter written out (issue 8), so params.yaml records the
+        # award the run was judged by, not only the overrides.
+        'critic_node': dict({p.name: p.default for p in CRITIC_PARAMS}, use_sim_time=True),
         'controller_node': {'use_sim_time': True, 'learner': args.learner, 'seed': args.seed,
                             'model_file': model_file},
     }
@@ -218,6 +220,8 @@ def run(args, stop=None):
             monitor.close()
         else:
             rec = RunRecorder()
+    critic_values = params[layout.params_key('critic_node')]['ros__parameters']
+    rec.award_parameters = {p.name: critic_values[p.name] for p in CRITIC_PARAMS}
     if stop.requested and not failure:
         failure = ''
         print('\nuhlm-graph: interrupted: %d/%d episodes recorded, model saved: %s'

@@ -62,6 +62,7 @@ class GraphMonitor:
         self.events = []           # (EpisodeEvent, wall time it arrived)
         self._decisions, self._learned, self._awards = [], [], []
         self._raw_steps, self._raw_awards = [], []
+        self._components, self._raw_components = [], []
         self.goal = None
         self.cancelled = False
         n = self.node
@@ -75,6 +76,9 @@ class GraphMonitor:
             lay.resolve('critic_node', 'award'): n.create_subscription(
                 Vector3Stamped, lay.resolve('critic_node', 'award'), self._on_award,
                 MONITOR_RECORDS, event_callbacks=quiet_reader()),
+            lay.resolve('critic_node', 'award_components'): n.create_subscription(
+                DiagnosticArray, lay.resolve('critic_node', 'award_components'),
+                self._on_components, MONITOR_RECORDS, event_callbacks=quiet_reader()),
             lay.resolve('sim_node', 'current_goal'): n.create_subscription(
                 PoseStamped, lay.resolve('sim_node', 'current_goal'), self._on_goal, LATCHED_1),
         }
@@ -97,6 +101,9 @@ class GraphMonitor:
     def _on_award(self, msg):
         self._raw_awards.append(msg)
 
+    def _on_components(self, msg):
+        self._raw_components.append(msg)
+
     def _take(self):
         """Decode the records received since the last call."""
         from uhlm_ros.navigation.wire import stamp_key
@@ -115,6 +122,14 @@ class GraphMonitor:
                                                       v.z))
             except ValueError:
                 pass                # the controller refuses it too; nothing to record
+        from uhlm_ros.navigation.award import components_from_values, COMPONENTS_STATUS
+        raw, self._raw_components = self._raw_components, []
+        for msg in raw:
+            for status in msg.status:
+                if status.name == COMPONENTS_STATUS:
+                    comps = components_from_values({kv.key: kv.value for kv in status.values})
+                    if comps is not None:
+                        self._components.append((stamp_key(msg.header.stamp), comps))
 
     @property
     def decisions(self):
@@ -127,6 +142,12 @@ class GraphMonitor:
         """Every :class:`~uhlm_ros.records.Learned` heard so far."""
         self._take()
         return self._learned
+
+    @property
+    def components(self):
+        """Every (stamp key, {component: value}) of the critic's award_components heard."""
+        self._take()
+        return self._components
 
     @property
     def awards(self):
@@ -146,9 +167,11 @@ class GraphMonitor:
         """Wait up to ``seconds`` for work, then take everything that is ready."""
         self.executor.spin_once(timeout_sec=seconds)
         for _ in range(1000):
-            before = len(self._raw_steps) + len(self._raw_awards) + len(self.events)
+            before = len(self._raw_steps) + len(self._raw_awards) + len(self.events) + \
+                len(self._raw_components)
             self.executor.spin_once(timeout_sec=0.0)
-            if len(self._raw_steps) + len(self._raw_awards) + len(self.events) == before:
+            if len(self._raw_steps) + len(self._raw_awards) + len(self.events) + \
+                    len(self._raw_components) == before:
                 break
 
     def missing(self):
@@ -294,10 +317,12 @@ class GraphMonitor:
         self.events = []
         self._decisions, self._learned, self._awards = [], [], []
         self._raw_steps, self._raw_awards = [], []
+        self._components, self._raw_components = [], []
 
     def record(self):
         """A RunRecorder filled from what the monitor heard (episodes assigned by start stamps)."""
-        return record_run(self.events, self.decisions, self.learned, self.awards, self.goal)
+        return record_run(self.events, self.decisions, self.learned, self.awards, self.goal,
+                          self.components)
 
     def close(self):
         self.executor.shutdown()
@@ -324,8 +349,9 @@ def _decode(msg):
     return out
 
 
-def record_run(events, decisions, learned, awards, goal):
-    """Assemble a :class:`RunRecorder` from decoded records; ``events``: (EpisodeEvent, wall)."""
+def record_run(events, decisions, learned, awards, goal, components=()):
+    """Assemble a :class:`RunRecorder` from decoded records; ``events``: (EpisodeEvent, wall);
+    ``components``: (stamp key, {component: value}) of the critic's award_components."""
     rec = RunRecorder()
     starts = sorted((e.key, e.episode) for e, _ in events if e.event == 'start')
     start_keys = [k for k, _ in starts]
@@ -348,6 +374,9 @@ def record_run(events, decisions, learned, awards, goal):
     for a in awards:
         if a.key in rec.steps:
             rec.add_award(a)
+    for key, comps in components:
+        if key in rec.steps:
+            rec.add_components(comps)
     for item in learned:
         if item.key in rec.steps:
             rec.add_learned(item)

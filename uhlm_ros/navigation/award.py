@@ -117,6 +117,35 @@ COMPONENTS = ('progress', 'no_progress', 'step_cost', 'goal', 'collision')
 EVENT_COMPONENTS = {'goal': 'goal_award', 'collision': 'collision_award'}
 
 
+# The optional per-step record of the components (critic_node's ``award_components`` topic, a
+# diagnostic_msgs/DiagnosticArray: one status of this name, one key/value per component and
+# ``total``, values as repr of a float; header.stamp = the judged step, as on ``award``).
+COMPONENTS_STATUS = 'award_components'
+
+
+def components_values(award):
+    """[(key, text), ...] of an Award's components and total, for the components record."""
+    comps = award.components or {}
+    out = [(name, repr(float(comps.get(name, 0.0)))) for name in COMPONENTS]
+    out.append(('total', repr(float(award.value))))
+    return out
+
+
+def components_from_values(values):
+    """{component: float} from a components record's key/values; None when one is missing or
+    not a finite number (a record that cannot be trusted is not counted)."""
+    out = {}
+    for name in COMPONENTS:
+        try:
+            v = float(values[name])
+        except (KeyError, TypeError, ValueError):
+            return None
+        if not math.isfinite(v):
+            return None
+        out[name] = v
+    return out
+
+
 def total(components):
     """The award from its components: their sum, an int when every component is one."""
     value = sum(components.values())

@@ -9,13 +9,14 @@ A plain std_msgs/Float32 carries no stamp, so it could not be matched to its ste
 """
 import math
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 
-from uhlm_ros.navigation.award import Critic, EventPairer, target_visible
+from uhlm_ros.navigation.award import (COMPONENTS_STATUS, components_values, Critic,
+                                       EventPairer, target_visible)
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (bounded_scan_callback, goal_from_pose_stamped, guarded,
                                    LATCHED_1, ObservationPairer, pose_from_odometry, quiet,
@@ -40,6 +41,9 @@ class CriticNode(Node):
         self.pairer = ObservationPairer(max_buffered=PAIR_BUFFER, on_jump=self._on_time_jump)
         self.pub = self.create_publisher(Vector3Stamped, 'award', RECORDS,
                                          event_callbacks=quiet())   # see sim_node.qos
+        # The components of every published award, same stamp (msg_docs/critic_node.md).
+        self.components_pub = self.create_publisher(DiagnosticArray, 'award_components',
+                                                    RECORDS, event_callbacks=quiet())
         # Guarded callbacks (sim_node.run.guarded): an exception is logged, throttled, and
         # answered by forgetting the step being judged (no award is better than a wrong one).
         reset = self.critic.reset
@@ -120,6 +124,13 @@ class CriticNode(Node):
         record = Award(award.key, award.value, award.progress, award.visible)
         msg.vector.x, msg.vector.y, msg.vector.z = record.vector()
         self.pub.publish(msg)
+        if award.components is not None:
+            parts = DiagnosticArray()
+            parts.header = msg.header
+            parts.status = [DiagnosticStatus(
+                level=DiagnosticStatus.OK, name=COMPONENTS_STATUS, message='',
+                values=[KeyValue(key=k, value=v) for k, v in components_values(award)])]
+            self.components_pub.publish(parts)
 
 
 def main(args=None):
