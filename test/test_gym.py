@@ -387,7 +387,7 @@ def test_the_probe_guess_changes_nothing(control):
                 trace += [obs, reward, info['periods'], info['accepted']]
                 done = terminated or truncated
         runs.append(trace)
-    assert len(runs[0]) == len(runs[1]) > 200
+    assert len(runs[0]) == len(runs[1]) > 150     # 187 on the second-round boundary rules
     assert all(np.array_equal(a, b) for a, b in zip(*runs))
 
 

@@ -127,10 +127,12 @@ class _External:
 
 
 def _state_of(agent):
-    """The Agent's per-step state: the flat attributes of its turn executor and (where the
-    rule base has one) its boundary follower. The probe restores it."""
+    """The Agent's per-step state: the attributes of its turn executor and (where the rule
+    base has one) its boundary follower. The probe restores it."""
     parts = [agent.turn, getattr(agent, 'follower', None)]
-    return [(obj, dict(vars(obj))) for obj in parts if obj is not None]
+    # Containers are copied one level (the follower's hit list and trail grow in place).
+    return [(obj, {k: v.copy() if isinstance(v, (dict, list)) else v
+                   for k, v in vars(obj).items()}) for obj in parts if obj is not None]
 
 
 def _restore(state):
