@@ -185,8 +185,10 @@ class Agent:
         follower = self.follower
         kind, action, reason = follower.plan(d, pose, goal)
         mode, outputs = RULE, None
-        if kind == 'hit' and follower.carries_on(pose):
-            action = follower.act_hit(d, pose, goal)   # just after a leave: the rule's side
+        if kind == 'hit' and follower.rule_decides_side(pose):
+            # Just after a leave, or back at an earlier hit point: the rule's side (a learner
+            # overriding the reversal could undo the rule base's completeness).
+            action = follower.act_hit(d, pose, goal)
         elif kind == 'hit':
             rule_side = follower.default_side(d, pose, goal)
             x, y, chosen = self._consult(d, range_max, pose, goal, 'hit',
