@@ -10,10 +10,19 @@ learner (:mod:`uhlm_ros.navigation.agent`), through the headless runner
   (turn away from it);
 * early steering in the band (``band``): ``rule`` (the rule's goal seeking, no early steering),
   ``keep`` (straight on whenever allowed), ``free`` (steer toward the freer front diagonal,
-  i.e. round the obstacle ahead early), ``left``, ``right``.
+  i.e. round the obstacle ahead early), ``left``, ``right``;
+* leaving the boundary early (``leave``, issue 9c, through the follower's opt-in
+  ``leave_hook``): asked at a follow step where the goal direction is free but the leave rule
+  waits: ``rule`` (never early: the rule base), ``greedy`` (leave at once), ``not_farther``
+  (leave when not farther from the goal than at the hit point, the margin dropped),
+  ``departed`` (leave once farther than ``loop_departure`` from the hit point), ``loose``
+  (greedy, with the free test at ``LOOSE_CLEAR`` = 1.0 m instead of ``leave_clear``: more
+  places to leave from). An early leave that leads back disables early leaves for the episode
+  (:mod:`uhlm_ros.navigation.boundary`).
 
-Every pair (hit, band) is a fixed policy. Per world and seed the tool prints the mean steps per
-episode and mean path/straight (successes) of ``rule/rule`` (the ``rules`` condition exactly),
+Every pair (hit, band), or triple (hit, band, leave), is a fixed policy. Per world and seed
+the tool prints the mean steps per episode and mean path/straight (successes) of ``rule/rule``
+(or ``rule/rule/rule``: the ``rules`` condition exactly),
 of the best single fixed policy over the whole world (one choice for every seed: what a learner
 that finds the world's best fixed choice could reach), and of the per-seed best (an oracle
 that knows each seed's best fixed policy in advance). The gains are upper bounds for a learner
@@ -36,6 +45,9 @@ from uhlm_ros.navigation.actions import Action
 
 HIT_CHOICES = ('rule', 'left', 'right', 'goal', 'away')
 BAND_CHOICES = ('rule', 'keep', 'free', 'left', 'right')
+LEAVE_CHOICES = ('rule', 'greedy', 'not_farther', 'departed', 'loose')
+# 'loose': greedy with a looser free test (the goal's sector reads this far, not leave_clear)
+LOOSE_CLEAR = 1.0
 # feature indices: sector 7 is +30 degrees (left diagonal), 5 is -30 degrees; 13 the bearing
 _LEFT_DIAG, _RIGHT_DIAG, _BEARING = 7, 5, 13
 
@@ -45,13 +57,27 @@ class FixedChoice(Learner):
 
     learns = False
 
-    def __init__(self, hit='rule', band='rule'):
-        if hit not in HIT_CHOICES or band not in BAND_CHOICES:
-            raise ValueError('hit must be one of %s and band one of %s'
-                             % (HIT_CHOICES, BAND_CHOICES))
+    def __init__(self, hit='rule', band='rule', leave='rule'):
+        if hit not in HIT_CHOICES or band not in BAND_CHOICES or leave not in LEAVE_CHOICES:
+            raise ValueError('hit must be one of %s, band one of %s and leave one of %s'
+                             % (HIT_CHOICES, BAND_CHOICES, LEAVE_CHOICES))
         self.hit = hit
         self.band = band
+        self.leave = leave
         self._decision = None
+        if leave == 'rule':
+            self.leave_early = None     # no hook at all: the follower is the rule base exactly
+        self.early_clear = LOOSE_CLEAR if leave == 'loose' else None
+
+    def leave_early(self, d, pose, goal, follower):
+        """The fixed leave choice at a step where the goal direction is free (module doc)."""
+        if self.leave in ('greedy', 'loose'):
+            return True
+        if self.leave == 'not_farther':
+            return math.hypot(goal[0] - pose[0], goal[1] - pose[1]) <= follower.d_hit
+        hit = follower.hit_point
+        return hit is not None and math.hypot(pose[0] - hit[0], pose[1] - hit[1]) > \
+            follower.config.loop_departure
 
     def note_decision(self, kind, default):
         self._decision = (kind, Action(default))
@@ -78,20 +104,27 @@ class FixedChoice(Learner):
         return out
 
 
-def policies(hits=HIT_CHOICES, bands=BAND_CHOICES):
-    return list(itertools.product(hits, bands))
+def policies(hits=HIT_CHOICES, bands=BAND_CHOICES, leaves=None):
+    """Every fixed policy: (hit, band) pairs, or (hit, band, leave) triples with ``leaves``."""
+    if leaves is None:
+        return list(itertools.product(hits, bands))
+    return list(itertools.product(hits, bands, leaves))
 
 
-def run_policy(world, seed, episodes, hit, band):
+def _is_rule(p):
+    return all(c == 'rule' for c in p)
+
+
+def run_policy(world, seed, episodes, hit, band, leave='rule'):
     """Per-episode (success, steps, path_ratio) of one fixed policy on one world and seed."""
     cfg = RunConfig(world=world, episodes=episodes, seed=seed, learner='rules')
-    rec, _ = run_headless(cfg, learner=FixedChoice(hit, band))
+    rec, _ = run_headless(cfg, learner=FixedChoice(hit, band, leave))
     return [(bool(e.success), int(e.steps), float(e.path_ratio)) for e in rec.episodes]
 
 
 def _job(args):
-    world, seed, episodes, hit, band = args
-    return args, run_policy(world, seed, episodes, hit, band)
+    world, seed, episodes = args[:3]
+    return args, run_policy(world, seed, episodes, *args[3:])
 
 
 def summarise(rows):
@@ -107,21 +140,22 @@ def headroom(results, worlds, seeds, pols):
     for w in worlds:
         per = {p: [summarise(results[(w, s) + p]) for s in range(seeds)] for p in pols}
         mean_steps = {p: np.mean([v[1] for v in per[p]]) for p in pols}
-        best = min(pols, key=lambda p: (mean_steps[p], p != ('rule', 'rule')))
-        rule = per[('rule', 'rule')]
+        base = next(p for p in pols if _is_rule(p))
+        best = min(pols, key=lambda p: (mean_steps[p], p != base))
+        rule = per[base]
         oracle = []
         for s in range(seeds):
-            p = min(pols, key=lambda q: (per[q][s][1], q != ('rule', 'rule')))
+            p = min(pols, key=lambda q: (per[q][s][1], q != base))
             oracle.append((p, per[p][s]))
         out[w] = dict(
-            rule=dict(success=np.mean([v[0] for v in rule]), steps=mean_steps[('rule', 'rule')],
+            rule=dict(success=np.mean([v[0] for v in rule]), steps=mean_steps[base],
                       path=np.nanmean([v[2] for v in rule])),
             best=dict(policy='/'.join(best), success=np.mean([v[0] for v in per[best]]),
                       steps=mean_steps[best], path=np.nanmean([v[2] for v in per[best]])),
             oracle=dict(success=np.mean([o[1][0] for o in oracle]),
                         steps=np.mean([o[1][1] for o in oracle]),
                         path=np.nanmean([o[1][2] for o in oracle]),
-                        rule_is_best=sum(o[0] == ('rule', 'rule') for o in oracle),
+                        rule_is_best=sum(o[0] == base for o in oracle),
                         policies=sorted({'/'.join(o[0]) for o in oracle})),
             table={'/'.join(p): dict(steps=mean_steps[p],
                                      success=np.mean([v[0] for v in per[p]]),
@@ -137,26 +171,37 @@ def main(argv=None):
     p.add_argument('--episodes', type=int, default=20)
     p.add_argument('--hits', default=','.join(HIT_CHOICES))
     p.add_argument('--bands', default=','.join(BAND_CHOICES))
+    p.add_argument('--leaves', default='',
+                   help='leave choices (e.g. %s); empty: no leave decision (9b policies)'
+                   % ','.join(LEAVE_CHOICES))
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--out', default='', help='JSON file for the per-world figures')
     args = p.parse_args(argv)
     worlds = [w for w in args.worlds.split(',') if w]
-    pols = policies(tuple(args.hits.split(',')), tuple(args.bands.split(',')))
-    if ('rule', 'rule') not in pols:
-        pols.insert(0, ('rule', 'rule'))
+    leaves = tuple(args.leaves.split(',')) if args.leaves else None
+    for name, given, allowed in (('hits', args.hits, HIT_CHOICES),
+                                 ('bands', args.bands, BAND_CHOICES),
+                                 ('leaves', args.leaves, LEAVE_CHOICES)):
+        bad = [c for c in given.split(',') if c and c not in allowed]
+        if bad:
+            p.error('--%s: unknown choice(s) %s (one of %s)' % (name, bad, ','.join(allowed)))
+    pols = policies(tuple(args.hits.split(',')), tuple(args.bands.split(',')), leaves)
+    base = ('rule',) * (2 if leaves is None else 3)
+    if base not in pols:
+        pols.insert(0, base)
     jobs = [(w, s, args.episodes) + pol for w in worlds for s in range(args.seeds)
             for pol in pols]
     results = {}
     if args.workers <= 1:
         for j in jobs:
-            results[(j[0], j[1], j[3], j[4])] = _job(j)[1]
+            results[(j[0], j[1]) + j[3:]] = _job(j)[1]
     else:
         with multiprocessing.get_context('spawn').Pool(args.workers) as pool:
             for j, rows in pool.imap_unordered(_job, jobs, chunksize=4):
-                results[(j[0], j[1], j[3], j[4])] = rows
+                results[(j[0], j[1]) + j[3:]] = rows
     out = headroom(results, worlds, args.seeds, pols)
-    print('%d seeds x %d episodes, %d fixed policies (hit/band)'
-          % (args.seeds, args.episodes, len(pols)))
+    print('%d seeds x %d episodes, %d fixed policies (hit/band%s)'
+          % (args.seeds, args.episodes, len(pols), '' if leaves is None else '/leave'))
     print('| world | rules steps | best fixed (policy) steps | per-seed oracle steps | '
           'oracle gain steps | rules path | best fixed path | oracle path | seeds where '
           'rules is best |')
@@ -168,6 +213,15 @@ def main(argv=None):
               % (w, r['steps'], r['success'], b['steps'], b['policy'], b['success'],
                  o['steps'], o['success'], r['steps'] - o['steps'], r['path'], b['path'],
                  o['path'], o['rule_is_best'], args.seeds))
+    if len(pols) <= 12:
+        names = ['/'.join(q) for q in pols]
+        print('\nEvery policy: mean steps (success) path/straight')
+        print('| world | ' + ' | '.join(names) + ' |')
+        print('|---|' + '---|' * len(names))
+        for w in worlds:
+            t = out[w]['table']
+            print('| %s | ' % w + ' | '.join('%.1f (%.2f) %.2f' % (
+                t[n]['steps'], t[n]['success'], t[n]['path']) for n in names) + ' |')
     if args.out:
         with open(args.out, 'w') as f:
             json.dump(out, f, indent=1, default=float)

@@ -120,6 +120,11 @@ class Agent:
         self._pending = OrderedDict()
         self._last_key = None      # the last observation decided (its award may be wanted)
         self.follower = BoundaryFollower(self.config.policy, self.config.boundary)
+        # Opt-in early leaves (issue 9c): a learner with ``leave_early(d, pose, goal,
+        # follower) -> bool`` is asked where the goal direction is free but the leave rule
+        # waits; without one the follower is the rule base exactly.
+        self.follower.leave_hook = getattr(learner, 'leave_early', None)
+        self.follower.early_clear = getattr(learner, 'early_clear', None)
         self.config = self.config         # hand the thresholds to the follower and bug2
 
     @property

@@ -67,6 +67,21 @@ tuning mazes of the second round: a spiral, four rooms with one door each, a com
 bays, four zig-zag corridors), never on the held-out worlds.
 
 Every threshold is a controller parameter (``uhlm_ros/params.py``, ``msg_docs``).
+
+Early leaves (opt-in hook, issue 9c)
+------------------------------------
+``BoundaryFollower.leave_hook`` is None by default: the follower is then exactly the rule base
+above. A callable ``leave_hook(d, pose, goal, follower) -> bool`` is asked at a follow step
+where the goal direction is free (the goal's sector reads at least ``min(distance to goal,
+leave_clear)``, the leave rule's own test; ``early_clear`` replaces ``leave_clear`` when
+set) but the rule does not leave; True leaves now (reason
+``'early leave'``), the hit distance is kept (``d_hit`` only decreases). Completeness: once an
+early leave has been taken in the episode, a hit at a revisited hit point (within
+``revisit_radius`` of an earlier one) or a detected loop disables early leaves for the rest of
+the episode (``early_ok``), so the follower falls back to its complete rule. Until then the
+hit points are pairwise farther apart than ``revisit_radius`` (a bounded world holds finitely
+many), so the early leaves cannot go on forever. Simplification: the follower has no identity
+of an obstacle, so "disable for that obstacle" is "disable for the rest of the episode".
 """
 from dataclasses import dataclass
 import math
@@ -229,6 +244,11 @@ class BoundaryFollower:
         self.hit_list = []        # every hit point of the episode: (x, y, side followed)
         self._trail = {}          # follow mode: (cell, heading octant) -> distance travelled
         self._travel = 0.0
+        self.early_leaves = 0     # early leaves taken this episode (leave_hook)
+        self.early_ok = True      # False once an early leave led back (see module docstring)
+
+    leave_hook = None             # opt-in: leave_hook(d, pose, goal, follower) -> bool
+    early_clear = None            # the hook's free test in metres (None: leave_clear)
 
     # ------------------------------------------------------------------ sensing helpers
     def stuck(self, pose):
@@ -277,6 +297,19 @@ class BoundaryFollower:
         if distance >= self.d_hit - self.config.leave_margin:
             return False
         return bool(reading >= min(distance, self.config.leave_clear))
+
+    def goal_free(self, d, pose, goal):
+        """The leave rule's free test alone: the goal's sector reads at least ``min(distance,
+        leave_clear)`` (where an early leave may be taken; ``early_clear`` replaces
+        ``leave_clear`` when set)."""
+        distance, bearing = target_geometry(pose, goal)
+        clear = self.config.leave_clear if self.early_clear is None else self.early_clear
+        return bool(d[goal_sector(bearing)] >= min(distance, clear))
+
+    def _led_back(self):
+        """An early leave of this episode led back (a revisited hit point, a loop): no more."""
+        if self.early_leaves:
+            self.early_ok = False
 
     # ------------------------------------------------------------------ transitions
     def start_follow(self, side, pose, goal):
@@ -363,6 +396,8 @@ class BoundaryFollower:
         if self.mode == FOLLOW:
             self.d_min = min(self.d_min, distance)
             loop = self.check_loop(pose)
+            if loop:
+                self._led_back()
             if loop == 'switch':
                 return 'follow', Action.BACK, 'loop: switch side'
             if loop == 'leave':
@@ -370,11 +405,18 @@ class BoundaryFollower:
             if not stuck and self.should_leave(d, pose, goal):
                 self.leave(pose)
                 return 'go', safe_goal_action(d, bearing, self.policy), 'leave'
+            if self.leave_hook is not None and self.early_ok and not stuck and \
+                    self.goal_free(d, pose, goal) and self.leave_hook(d, pose, goal, self):
+                self.early_leaves += 1
+                self.leave(pose)
+                return 'go', safe_goal_action(d, bearing, self.policy), 'early leave'
             action = follow_action(d, self.side, self.policy, self.config, stuck)
             if action == Action.BACK and self.backed:
                 return 'follow', self.escape(d), 'escape'
             return 'follow', action, ''
         if front_blocked(d, self.policy, self.config, stuck):
+            if self.early_leaves and self.revisited(pose) is not None:
+                self._led_back()
             return 'hit', None, 'hit'
         return 'go', safe_goal_action(d, bearing, self.policy), ''
 
