@@ -126,3 +126,10 @@ def test_headroom_with_leave_triples_uses_the_all_rule_policy_as_base():
     assert out['rule']['steps'] == 95.0
     assert out['best']['policy'] == 'rule/rule/rule'     # 95 vs 160
     assert out['oracle']['steps'] == 85.0 and out['oracle']['rule_is_best'] == 1
+
+
+def test_leave_chances_counts_the_hooks_questions():
+    from uhlm_ros.experiments.headroom import leave_chances
+    n = leave_chances('double_u', 0, 2)
+    assert n > 0
+    assert n == leave_chances('double_u', 0, 2)      # deterministic per seed

@@ -122,6 +122,27 @@ def run_policy(world, seed, episodes, hit, band, leave='rule'):
     return [(bool(e.success), int(e.steps), float(e.path_ratio)) for e in rec.episodes]
 
 
+class _CountLeaveChances(FixedChoice):
+    """The rule base exactly (its hook never leaves), counting where an early leave could be."""
+
+    def __init__(self):
+        super().__init__(leave='greedy')
+        self.asked = 0
+
+    def leave_early(self, d, pose, goal, follower):
+        self.asked += 1
+        return False
+
+
+def leave_chances(world, seed, episodes):
+    """Mean follow steps per episode at which the goal direction is free but the leave rule
+    waits: the decision points of an early leave."""
+    counter = _CountLeaveChances()
+    cfg = RunConfig(world=world, episodes=episodes, seed=seed, learner='rules')
+    rec, _ = run_headless(cfg, learner=counter)
+    return counter.asked / max(1, len(rec.episodes))
+
+
 def _job(args):
     world, seed, episodes = args[:3]
     return args, run_policy(world, seed, episodes, *args[3:])
@@ -174,6 +195,8 @@ def main(argv=None):
     p.add_argument('--leaves', default='',
                    help='leave choices (e.g. %s); empty: no leave decision (9b policies)'
                    % ','.join(LEAVE_CHOICES))
+    p.add_argument('--chances', action='store_true',
+                   help='also print the early-leave decision points per episode of the rules')
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--out', default='', help='JSON file for the per-world figures')
     args = p.parse_args(argv)
@@ -222,6 +245,13 @@ def main(argv=None):
             t = out[w]['table']
             print('| %s | ' % w + ' | '.join('%.1f (%.2f) %.2f' % (
                 t[n]['steps'], t[n]['success'], t[n]['path']) for n in names) + ' |')
+    if args.chances:
+        print('\nEarly-leave decision points per episode (goal direction free, the rule '
+              'waits), rules condition:')
+        for w in worlds:
+            c = [leave_chances(w, s, args.episodes) for s in range(args.seeds)]
+            out[w]['leave_chances'] = float(np.mean(c))
+            print('| %s | %.2f (seeds %.2f-%.2f) |' % (w, np.mean(c), min(c), max(c)))
     if args.out:
         with open(args.out, 'w') as f:
             json.dump(out, f, indent=1, default=float)
