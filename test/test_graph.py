@@ -365,3 +365,25 @@ def test_two_graphs_on_one_domain_never_run_mixed_silently(tmp_path):
         assert first.returncode == 1
     for s in summaries.values():
         assert set(s['exit_codes'].values()) <= {0} and not s['orphans'], s
+
+
+def test_nodes_stopped_while_they_start_exit_cleanly(tmp_path):
+    """NodeProcesses.stop() right after start(): each node is still importing. The supervisor
+    lets it get to its clean stop (exit 0, no traceback) instead of signalling it mid-import."""
+    import yaml
+
+    from uhlm_ros.graph.supervision import GraphLayout, node_environment, NodeProcesses
+    (tmp_path / 'tiny.yaml').write_text(TINY)
+    params = tmp_path / 'params.yaml'
+    params.write_text(yaml.safe_dump({
+        '/sim_node': {'ros__parameters': {'world': str(tmp_path / 'tiny.yaml'), 'paused': True}},
+        '/controller_node': {'ros__parameters': {
+            'model_file': str(tmp_path / 'model.npz')}}}))
+    procs = NodeProcesses(str(tmp_path), str(params),
+                          node_environment(int(os.environ['ROS_DOMAIN_ID']) + 6), GraphLayout())
+    procs.start()
+    codes = procs.stop()
+    logs = ''.join((tmp_path / 'logs' / (n + '.log')).read_text()
+                   for n in ('sim_node', 'critic_node', 'controller_node'))
+    assert codes == {'sim_node': 0, 'critic_node': 0, 'controller_node': 0}, (codes, logs)
+    assert 'Traceback' not in logs and 'Fatal Python error' not in logs, logs

@@ -202,8 +202,8 @@ class NodeProcesses:
                                                 stdin=subprocess.DEVNULL, env=self.env,
                                                 start_new_session=True)
 
-    def not_running(self):
-        """'NODE: starting' for each node whose log does not yet say it runs (sim_node.run)."""
+    def _starting(self):
+        """The nodes whose log does not yet say they run (sim_node.run.RUNNING_LINE)."""
         from sim_node.run import RUNNING_LINE
         out = []
         for name in self.procs:
@@ -215,8 +215,12 @@ class NodeProcesses:
             except OSError:
                 said = False
             if not said:
-                out.append('%s: process started, node not running yet' % name)
+                out.append(name)
         return out
+
+    def not_running(self):
+        """'NODE: ...' for each node whose process started but whose node does not run yet."""
+        return ['%s: process started, node not running yet' % name for name in self._starting()]
 
     def pids(self):
         return [proc.pid for proc in self.procs.values() if proc.poll() is None]
@@ -234,8 +238,17 @@ class NodeProcesses:
         with open(path, errors='replace') as f:
             return ''.join(f.readlines()[-lines:])
 
-    def stop(self, grace=10.0):
-        """SIGINT every node (the controller saves its model), then TERM, then KILL."""
+    def stop(self, grace=10.0, startup=15.0):
+        """SIGINT every node (the controller saves its model), then TERM, then KILL.
+
+        A node still starting (its log does not yet say it runs) is given up to ``startup`` s
+        to get there first: a signal in the middle of its imports would end it with Python's
+        KeyboardInterrupt traceback (or a fatal error inside site) instead of its clean stop.
+        """
+        deadline = time.monotonic() + startup
+        while time.monotonic() < deadline and any(
+                self.procs[n].poll() is None for n in self._starting()):
+            time.sleep(0.05)
         for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
             alive = [p for p in self.procs.values() if p.poll() is None]
             if not alive:
