@@ -1,53 +1,133 @@
-"""The same 40 sweep cells on three engines, side by side: the local pool with 1 and 2 worker
+"""The same sweep cells on three engines, side by side: the local pool with 1 and 2 worker
 processes and a Dask ``LocalCluster`` of 2 workers (``--scheduler local:2``).
 
-    .venv/bin/python benchmarks/bench_sweep.py [--seeds 10] [--episodes 20] [--rounds 1]
+    .venv/bin/python benchmarks/bench_sweep.py [--rounds 3]    # 40 cells, about 2 min a round
+    .venv/bin/python benchmarks/bench_sweep.py --quick         # 16 cells, one round (make bench)
 
-Prints per engine the wall time of ``run_sweep`` (pool or cluster start-up and shut-down
-included), the speed-up over 1 worker, and the overhead per cell: worker time not spent in a
-cell, ``(wall x workers - sum of the cells' own wall times) / cells``, with and without the
-engine's start-up (the wall time of a sweep of one near-empty cell per worker, measured just
-before). Targets (issue 11): the
-speed-up of ``local:2`` over ``--workers 1`` >= 1.7 on 2 cores; the Dask overhead per cell
-within 10 % of the local pool's. ``summary.csv`` (wall-time rows aside: a wall time is not
-reproducible) and every cell record (wall times aside) must be identical on all engines. The
-load average is printed with the figures: on a shared machine, a high one makes them unfair.
+What is measured (issue 11; docs/distributed.md says the same). An engine with W workers runs
+N cells in a sweep of wall time T (the call of ``run_sweep``: pool or cluster start-up and
+shut-down included). Each cell i runs from s_i to e_i (wall clock, taken on the worker around
+``run_cell``); its compute time is c_i = e_i - s_i. The worker time W x T splits exactly into
+
+    W x T = sum c_i + start-up + dispatch + tail + shut-down
+    start-up   sum over workers of (first s_i on the worker - the call of run_sweep)
+    dispatch   sum over workers of the gaps between one cell's end and the next one's start
+               on that worker (result serialised and returned, next cell sent and unpacked)
+    tail       sum over workers of (the sweep's last e_i - the worker's last e_i): idle while
+               the last cells finish (a worker that got no cell counts here whole)
+    shut-down  W x (return of run_sweep - the sweep's last e_i)
+
+- overhead per cell = (W x T - sum c_i) / N: worker time not spent computing a cell;
+- steady overhead per cell = (dispatch + tail) / N: the same without start-up and shut-down,
+  which are paid once per sweep (printed in seconds: start-up / W is the wait of one worker);
+- dispatch per cell = dispatch / (N - W): the cost of handing out one more cell;
+- compute per cell = sum c_i / N on each engine: a cell computed on an engine whose
+  background threads steal CPU takes longer, which the overhead above does not see, so it is
+  printed too, and so is the whole cost per cell W x T / N;
+- engine CPU per cell = (CPU time of this process and all its children, sampled every 0.5 s
+  with psutil, - the cells' own thread CPU) / N: the engine's own work (start-up imports,
+  scheduling, transfer, monitors), the figure least sensitive to other processes' load.
+
+Targets (issue 11): the speed-up of ``local:2`` over ``--workers 1`` >= 1.7 on 2 cores; the
+Dask overhead per cell within 10 % of the local pool's. ``summary.csv`` (wall-time rows aside:
+a wall time is not reproducible) and every cell record (wall times and the timing of this
+benchmark aside) must be identical on all engines. The load average is printed with the
+figures: on a shared machine, a high one makes them unfair.
 """
 import argparse
+import collections
 import json
 import os
 import statistics
 import tempfile
+import threading
 import time
 
 from uhlm_ros.experiments.report import write_report
-from uhlm_ros.experiments.sweep import cell_path, run_sweep, SweepConfig
+from uhlm_ros.experiments.sweep import cell_path, run_cell, run_sweep, SweepConfig
 
 ENGINES = (('local pool, --workers 1', 1, None), ('local pool, --workers 2', 2, None),
            ('Dask, --scheduler local:2', 2, 'local:2'))
+TIMING = '_bench_timing'          # the key timed_cell adds to a record (stripped for checks)
+
+
+def timed_cell(config, condition, world, seed):
+    """``run_cell`` with the worker's pid, wall-clock start and end and thread CPU time."""
+    start, cpu = time.time(), time.thread_time()
+    record = run_cell(config, condition, world, seed)
+    record[TIMING] = [os.getpid(), start, time.time(), time.thread_time() - cpu]
+    return record
 
 
 def _strip(value):
     if isinstance(value, dict):
-        return {k: _strip(v) for k, v in value.items() if k != 'wall_time'}
+        return {k: _strip(v) for k, v in value.items() if k not in ('wall_time', TIMING)}
     if isinstance(value, list):
         return [_strip(v) for v in value]
     return value
 
 
-def _summary_without_wall_time(out):
-    with open(os.path.join(out, 'summary.csv')) as f:
-        return [line for line in f if ',wall_time,' not in line]
+def timeline(spans, workers, t_call, t_return):
+    """Split ``workers x (t_return - t_call)`` of worker time (see the module docstring).
+
+    ``spans``: (worker id, start, end) per cell. Returns a dict of seconds: compute,
+    startup, dispatch, tail, shutdown (summing to workers x wall) and wall.
+    """
+    by = collections.defaultdict(list)
+    for worker, start, end in spans:
+        by[worker].append((start, end))
+    last = max(end for _, _, end in spans)
+    parts = dict(compute=sum(end - start for _, start, end in spans), startup=0.0,
+                 dispatch=0.0, tail=0.0, shutdown=workers * (t_return - last),
+                 wall=t_return - t_call)
+    for cells in by.values():
+        cells.sort()
+        parts['startup'] += cells[0][0] - t_call
+        parts['dispatch'] += sum(b[0] - a[1] for a, b in zip(cells, cells[1:]))
+        parts['tail'] += last - cells[-1][1]
+    # A worker that got no cell (fewer workers seen than started) idles the whole sweep.
+    parts['tail'] += max(0, workers - len(by)) * (last - t_call)
+    return parts
 
 
-def _startup(tmp, workers, scheduler):
-    """Wall time of a sweep of one near-empty cell per worker: start-up and shut-down."""
-    tiny = SweepConfig(conditions=('rules',), worlds=('one_obstacle',), seeds=max(2, workers),
-                       episodes=1, repeat=0)
-    out = tempfile.mkdtemp(dir=tmp)
-    t0 = time.perf_counter()
-    records, _ = run_sweep(tiny, out, workers=workers, progress=False, scheduler=scheduler)
-    return time.perf_counter() - t0 - sum(r['wall_time'] for r in records) / workers
+class TreeCPU(threading.Thread):
+    """CPU time (user + system) of this process and its children, sampled every 0.5 s."""
+
+    def __init__(self):
+        super().__init__(daemon=True)
+        import psutil
+        self.psutil, self.me, self.seen = psutil, psutil.Process(), {}
+        self.done = threading.Event()
+        self.base = self._cpu(self.me)
+
+    @staticmethod
+    def _cpu(proc):
+        t = proc.cpu_times()
+        return t.user + t.system
+
+    def _sample(self):
+        for proc in [self.me] + self.me.children(recursive=True):
+            try:
+                self.seen[proc.pid] = self._cpu(proc)
+            except self.psutil.Error:       # gone since children() listed it
+                pass
+
+    def run(self):
+        while not self.done.wait(0.5):
+            self._sample()
+
+    def stop(self):
+        self.done.set()
+        self.join()
+        self._sample()
+        return sum(self.seen.values()) - self.base
+
+
+def _tree_cpu():
+    try:
+        return TreeCPU()
+    except ImportError:                     # psutil comes with the [dask] extra
+        return None
 
 
 def _ratio(a, b):
@@ -58,97 +138,144 @@ def _load():
     return '%.2f %.2f %.2f' % os.getloadavg()
 
 
+def run_engine(config, out, workers, scheduler):
+    """One sweep on one engine; its figures (see the module docstring) as a dict."""
+    cells = config.cells()
+    cpu = _tree_cpu()
+    if cpu is not None:
+        cpu.start()
+    t0 = time.time()
+    records, computed = run_sweep(config, out, workers=workers, progress=False,
+                                  scheduler=scheduler, cell_fn=timed_cell)
+    t1 = time.time()
+    tree = cpu.stop() if cpu is not None else float('nan')
+    assert computed == len(cells)
+    parts = timeline([r[TIMING][:3] for r in records], workers, t0, t1)
+    n = len(cells)
+    own_cpu = sum(r[TIMING][3] for r in records)
+    return dict(parts, workers=workers, cells=n,
+                overhead=(workers * parts['wall'] - parts['compute']) / n,
+                steady=(parts['dispatch'] + parts['tail']) / n,
+                per_dispatch=parts['dispatch'] / max(1, n - workers),
+                per_cell=parts['compute'] / n, cost=workers * parts['wall'] / n,
+                engine_cpu=(tree - own_cpu) / n, busy=sum(r['wall_time'] for r in records))
+
+
+def _summary_without_wall_time(out):
+    with open(os.path.join(out, 'summary.csv')) as f:
+        return [line for line in f if ',wall_time,' not in line]
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--conditions', default='mlp_art_rl_1,qlearning')
     p.add_argument('--worlds', default='one_obstacle,multi_obstacle')
-    p.add_argument('--seeds', type=int, default=10)
+    p.add_argument('--seeds', type=int, default=None, help='default 10 (quick: 4)')
     p.add_argument('--episodes', type=int, default=20)
     p.add_argument('--repeat', type=int, default=5)
     p.add_argument('--rounds', type=int, default=1,
-                   help='run every engine this many times, report the fastest of each')
+                   help='run every engine this many times, in alternating order')
+    p.add_argument('--quick', action='store_true', help='4 seeds (16 cells), as make bench')
     args = p.parse_args()
+    seeds = args.seeds or (4 if args.quick else 10)
     config = SweepConfig(conditions=tuple(args.conditions.split(',')),
-                         worlds=tuple(args.worlds.split(',')), seeds=args.seeds,
+                         worlds=tuple(args.worlds.split(',')), seeds=seeds,
                          episodes=args.episodes, repeat=args.repeat)
     cells = config.cells()
     idle_load = os.getloadavg()[0]
     print('%d cells (%s x %s x %d seeds, %d + 2 x %d episodes), code %s, %d CPUs'
-          % (len(cells), args.conditions, args.worlds, args.seeds, args.episodes, args.repeat,
+          % (len(cells), args.conditions, args.worlds, seeds, args.episodes, args.repeat,
              config.code, os.cpu_count()))
-    best = {}
+    runs = []
     with tempfile.TemporaryDirectory() as tmp:
         for rnd in range(args.rounds):
             # Alternate the order per round, so a burst of other load hits no engine always.
             order = ENGINES if rnd % 2 == 0 else ENGINES[::-1]
             for name, workers, scheduler in order:
                 out = os.path.join(tmp, '%d_%d_%s' % (rnd, workers, scheduler or 'pool'))
-                startup = _startup(tmp, workers, scheduler)
                 load_before = _load()
-                t0 = time.perf_counter()
-                records, computed = run_sweep(config, out, workers=workers, progress=False,
-                                              scheduler=scheduler)
-                wall = time.perf_counter() - t0
-                assert computed == len(cells)
-                busy = sum(r['wall_time'] for r in records)
+                row = run_engine(config, out, workers, scheduler)
+                records = [json.load(open(cell_path(out, *c))) for c in cells]
                 write_report(out, config, records)
-                row = dict(name=name, workers=workers, wall=wall, busy=busy, startup=startup,
-                           overhead=(wall * workers - busy) / len(cells),
-                           steady=((wall - startup) * workers - busy) / len(cells),
-                           load='%s -> %s' % (load_before, _load()),
+                row.update(name=name, round=rnd, load='%s -> %s' % (load_before, _load()),
                            summary=_summary_without_wall_time(out),
-                           cells=[_strip(json.load(open(cell_path(out, *c)))) for c in cells])
+                           records=[_strip(r) for r in records])
+                runs.append(row)
                 print('  round %d, %s: %.1f s (start-up %.2f s, load %s)'
-                      % (rnd + 1, name, wall, startup, row['load']), flush=True)
-                if name not in best or wall < best[name]['wall']:
-                    best[name] = row
-                best.setdefault('all', []).append(row)
-                row['round'] = rnd
-        rows = [best[name] for name, _, _ in ENGINES]
-        if args.rounds > 1:
-            print('best of %d rounds per engine' % args.rounds)
-        base = rows[0]['wall']
-        print('%-26s %6s %8s %9s %9s %9s %10s  %s' % (
-            'engine', 'wall s', 'speed-up', 's/cell/w', 'overhead', 'start-up', 'overhead',
-            'load average (1, 5, 15 min)'))
-        print('%-26s %6s %8s %9s %9s %9s %10s' % ('', '', '', '', 's/cell', 's', 'after s-u'))
-        for r in rows:
-            print('%-26s %6.1f %7.2fx %9.3f %9.3f %9.2f %10.3f  %s' % (
-                r['name'], r['wall'], base / r['wall'], r['wall'] * r['workers'] / len(cells),
-                r['overhead'], r['startup'], r['steady'], r['load']))
-        local2, dask2 = rows[1], rows[2]
-        print('speed-up local:2 over --workers 1: %.2fx (target >= 1.7)'
-              % (base / dask2['wall']))
-        print('overhead per cell, Dask / local pool (2 workers each): %.3f / %.3f s = %.2f '
-              '(target <= 1.10)' % (dask2['overhead'], local2['overhead'],
-                                    _ratio(dask2['overhead'], local2['overhead'])))
-        print('  after start-up (less a tiny sweep wall time): %.3f / %.3f s = %.2f; '
-              'start-up %.2f / %.2f s; whole cost per cell (wall x workers / cells): %.2f'
-              % (dask2['steady'], local2['steady'], _ratio(dask2['steady'], local2['steady']),
-                 dask2['startup'], local2['startup'], dask2['wall'] / local2['wall']))
-        same_summary = all(r['summary'] == rows[0]['summary'] for r in best['all'])
-        same_cells = all(r['cells'] == rows[0]['cells'] for r in best['all'])
-        print('summary.csv identical on all engines (wall-time rows aside): %s; cell records '
-              'identical (wall times aside): %s' % ('yes' if same_summary else 'NO',
-                                                    'yes' if same_cells else 'NO'))
-        if args.rounds > 1:
-            # Per round (the engines ran back to back, in alternating order): less sensitive to
-            # a burst of other load than the best of each engine, which may come from
-            # different moments.
-            speed, over = [], []
-            for rnd in range(args.rounds):
-                by = {r['name']: r for r in best['all'] if r['round'] == rnd}
-                one, pool, dask = (by[name] for name, _, _ in ENGINES)
-                speed.append(one['wall'] / dask['wall'])
-                over.append(_ratio(dask['overhead'], pool['overhead']))
-            print('per round: speed-up local:2 / --workers 1 %s (median %.2f); overhead Dask / '
-                  'pool %s (median %.2f)' % (
-                      ' '.join('%.2f' % v for v in speed), statistics.median(speed),
-                      ' '.join('%.2f' % v for v in over), statistics.median(over)))
-        # The sweeps themselves add up to `workers` to the load; the one before them is others'.
-        print('load average before the first sweep: %.2f on %d CPUs%s' % (
-            idle_load, os.cpu_count(), ': HIGH, other processes share the cores, so the '
-            'speed-ups are understated' if idle_load > 0.5 * (os.cpu_count() or 1) else ''))
+                      % (rnd + 1, name, row['wall'], row['startup'] / workers, row['load']),
+                      flush=True)
+    report(runs, args.rounds, idle_load)
+
+
+def _median_row(rows):
+    keys = [k for k, v in rows[0].items() if isinstance(v, float)]
+    return dict(rows[0], **{k: statistics.median(r[k] for r in rows) for k in keys})
+
+
+def report(runs, rounds, idle_load):
+    by_name = collections.defaultdict(list)
+    for r in runs:
+        by_name[r['name']].append(r)
+    rows = [_median_row(by_name[name]) for name, _, _ in ENGINES]
+    if rounds > 1:
+        print('median of %d rounds per engine (and per figure)' % rounds)
+    print('%-26s %6s %8s %8s %8s %8s %8s %8s %8s %8s %8s' % (
+        'engine', 'wall', 'speed-up', 'compute', 'overhead', 'steady', 'dispatch', 'start-up',
+        'tail', 'shut-dn', 'eng. CPU'))
+    print('%-26s %6s %8s %8s %8s %8s %8s %8s %8s %8s %8s' % (
+        '', 's', '', 's/cell', 's/cell', 's/cell', 'ms/cell', 's/worker', 'worker-s', 's',
+        's/cell'))
+    base = rows[0]['wall']
+    for r in rows:
+        print('%-26s %6.1f %7.2fx %8.3f %8.4f %8.4f %8.1f %8.2f %8.2f %8.3f %8.3f' % (
+            r['name'], r['wall'], base / r['wall'], r['per_cell'], r['overhead'], r['steady'],
+            1000 * r['per_dispatch'], r['startup'] / r['workers'], r['tail'],
+            r['shutdown'] / r['workers'], r['engine_cpu']))
+    for r in rows:
+        print('  load average (1, 5, 15 min) %s: %s' % (r['name'], ', '.join(
+            x['load'] for x in by_name[r['name']])))
+    one, pool, dask = rows
+    print('speed-up local:2 over --workers 1: %.2fx (target >= 1.7)'
+          % (one['wall'] / dask['wall']))
+    print('overhead per cell, Dask / local pool (2 workers each): %.4f / %.4f s = %.2f '
+          '(target <= 1.10)' % (dask['overhead'], pool['overhead'],
+                                _ratio(dask['overhead'], pool['overhead'])))
+    print('  steady (start-up and shut-down apart): %.4f / %.4f s = %.2f; start-up %.2f / '
+          '%.2f s per worker; dispatch %.1f / %.1f ms per cell' % (
+              dask['steady'], pool['steady'], _ratio(dask['steady'], pool['steady']),
+              dask['startup'] / 2, pool['startup'] / 2, 1000 * dask['per_dispatch'],
+              1000 * pool['per_dispatch']))
+    print('  compute per cell %.3f / %.3f s = %.3f; whole cost per cell (wall x workers / '
+          'cells) %.3f / %.3f s = %.3f; engine CPU per cell %.3f / %.3f s' % (
+              dask['per_cell'], pool['per_cell'], _ratio(dask['per_cell'], pool['per_cell']),
+              dask['cost'], pool['cost'], _ratio(dask['cost'], pool['cost']),
+              dask['engine_cpu'], pool['engine_cpu']))
+    first = runs[0]
+    same_summary = all(r['summary'] == first['summary'] for r in runs)
+    same_cells = all(r['records'] == first['records'] for r in runs)
+    print('summary.csv identical on all engines (wall-time rows aside): %s; cell records '
+          'identical (wall times aside): %s' % ('yes' if same_summary else 'NO',
+                                                'yes' if same_cells else 'NO'))
+    if rounds > 1:
+        # Per round (the engines ran back to back, in alternating order): less sensitive to
+        # a burst of other load than figures from different moments.
+        speed, over, steady, cost = [], [], [], []
+        for rnd in range(rounds):
+            by = {r['name']: r for r in runs if r['round'] == rnd}
+            one, pool, dask = (by[name] for name, _, _ in ENGINES)
+            speed.append(one['wall'] / dask['wall'])
+            over.append(_ratio(dask['overhead'], pool['overhead']))
+            steady.append(_ratio(dask['steady'], pool['steady']))
+            cost.append(_ratio(dask['cost'], pool['cost']))
+        for label, values in (('speed-up local:2 / --workers 1', speed),
+                              ('overhead Dask / pool', over), ('steady overhead', steady),
+                              ('whole cost per cell', cost)):
+            print('per round: %s %s (median %.2f)' % (
+                label, ' '.join('%.2f' % v for v in values), statistics.median(values)))
+    # The sweeps themselves add up to `workers` to the load; the one before them is others'.
+    print('load average before the first sweep: %.2f on %d CPUs%s' % (
+        idle_load, os.cpu_count(), ': HIGH, other processes share the cores, so the '
+        'speed-ups are understated' if idle_load > 0.5 * (os.cpu_count() or 1) else ''))
 
 
 if __name__ == '__main__':

@@ -25,6 +25,34 @@ from uhlm_ros.experiments.sweep import code_fingerprint, compute_cell, SweepErro
 LOCAL_PREFIX = 'local:'
 CONNECT_TIMEOUT = '20s'
 WAIT_FOR_WORKERS = 60.0           # seconds to wait for a first worker on a remote scheduler
+# Dask settings of a ``local:N`` cluster (a remote cluster keeps its own; docs/distributed.md
+# gives the environment variables that do the same for `dask worker`).
+LOCAL_CONFIG = {
+    # Only the executing cell sits on a worker (saturation 1.0), so a killed worker loses only
+    # that cell; a dead worker's cell is rescheduled once, like a raised one.
+    'distributed.scheduler.allowed-failures': 1,
+    'distributed.scheduler.worker-saturation': 1.0,
+    # Quiet workers (issue 11, second round). A worker's background threads share the cores
+    # and the GIL with the cell it computes: by default the statistical profiler samples every
+    # 10 ms, the event-loop tick runs every 20 ms and the memory and system monitors every
+    # 100 and 500 ms. Together they cost about 2.5 s of CPU per 40 cells (8 % of the cells'
+    # own CPU) on this machine; with these settings 0.2-0.4 s (benchmarks/bench_sweep.py).
+    'distributed.worker.profile.enabled': False,
+    'distributed.admin.tick.interval': '1s',
+    'distributed.admin.system-monitor.interval': '5s',
+    'distributed.worker.memory.monitor-interval': '1s',
+    # No queued tasks sit on workers (saturation 1.0), no data is replicated: nothing to
+    # steal or to rebalance. No HTTP routes either: the dashboard is off already.
+    'distributed.scheduler.work-stealing': False,
+    'distributed.scheduler.active-memory-manager.start': False,
+    'distributed.scheduler.http.routes': [],
+    'distributed.worker.http.routes': [],
+    # The workers' environment as the local pool's, one BLAS thread per worker process, but
+    # without MALLOC_TRIM_THRESHOLD_ (Dask's default sets it, which changes how glibc malloc
+    # returns memory and would make a cell's speed differ between the two engines).
+    'distributed.nanny.pre-spawn-environ': {'OMP_NUM_THREADS': 1, 'MKL_NUM_THREADS': 1,
+                                            'OPENBLAS_NUM_THREADS': 1},
+}
 
 
 class FingerprintMismatch(SweepError):
@@ -99,15 +127,12 @@ def _connect(scheduler):
         raise SweepError('--scheduler needs Dask: pip install .[dask] (%s)' % exc)
     kind, target = parse_scheduler(scheduler)
     if kind == 'local':
-        # Only the executing cell sits on a worker (saturation 1.0), so a killed worker loses
-        # only that cell; a dead worker's cell is rescheduled once, like a raised one. Workers
-        # fork from a forkserver that has imported distributed and numpy once (about 1 s
-        # instead of 3 s to start 2 workers here); a restarted worker is spawned.
+        # Workers fork from a forkserver that has imported distributed and numpy once (about
+        # 1 s instead of 3 s to start 2 workers here); a restarted worker is spawned.
         method = ('forkserver' if 'forkserver' in multiprocessing.get_all_start_methods()
                   else 'spawn')
-        with dask.config.set({'distributed.scheduler.allowed-failures': 1,
-                              'distributed.scheduler.worker-saturation': 1.0,
-                              'distributed.worker.multiprocessing-method': method}):
+        with dask.config.set(dict(LOCAL_CONFIG, **{
+                'distributed.worker.multiprocessing-method': method})):
             cluster = LocalCluster(n_workers=target, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=logging.CRITICAL)
         return Client(cluster), cluster
