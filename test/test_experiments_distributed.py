@@ -310,3 +310,29 @@ def test_sweep_on_a_cluster_started_with_the_dask_cli(tmp_path):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+
+
+def _worker_settings():
+    import os
+    import dask
+    return dict(profile=dask.config.get('distributed.worker.profile.enabled'),
+                tick=dask.config.get('distributed.admin.tick.interval'),
+                monitor=dask.config.get('distributed.worker.memory.monitor-interval'),
+                trim=os.environ.get('MALLOC_TRIM_THRESHOLD_'),
+                omp=os.environ.get('OMP_NUM_THREADS'))
+
+
+def test_local_cluster_workers_are_quiet():
+    """local:N workers run without the profiler and with slow monitors (distributed.LOCAL_CONFIG),
+    a restarted worker too; the scheduler steals no work. The Dask defaults are untouched."""
+    import contextlib
+    import dask
+    with contextlib.ExitStack() as stack:
+        client = distributed._connect('local:1', stack)
+        quiet = dict(profile=False, tick='1s', monitor='1s', trim=None, omp='1')
+        assert list(client.run(_worker_settings).values()) == [quiet]
+        assert client.run_on_scheduler(
+            lambda dask_scheduler: 'stealing' in dask_scheduler.extensions) is False
+        client.restart()              # as the nanny restarts a killed worker
+        assert list(client.run(_worker_settings).values()) == [quiet]
+    assert dask.config.get('distributed.worker.profile.enabled') is True

@@ -15,6 +15,7 @@ running scheduler (``dask scheduler`` / ``dask worker tcp://host:8786``, see the
 - Results flow back to the submitting process, which writes the cell files as soon as each
   cell completes: a worker killed mid-sweep loses only its in-flight cells.
 """
+import contextlib
 import logging
 import multiprocessing
 import traceback
@@ -119,7 +120,8 @@ def cell_task(config, condition, world, seed, cell_fn=None):
     return compute_cell(config, condition, world, seed, cell_fn)
 
 
-def _connect(scheduler):
+def _connect(scheduler, stack):
+    """A client of ``scheduler`` (and its LocalCluster), both closed by ``stack``."""
     try:
         import dask
         from dask.distributed import Client, LocalCluster
@@ -128,25 +130,30 @@ def _connect(scheduler):
     kind, target = parse_scheduler(scheduler)
     if kind == 'local':
         # Workers fork from a forkserver that has imported distributed and numpy once (about
-        # 1 s instead of 3 s to start 2 workers here); a restarted worker is spawned.
+        # 1 s instead of 3 s to start 2 workers here); a restarted worker is spawned. The
+        # settings hold for the cluster's lifetime: a nanny restarting a killed worker gives
+        # it the configuration of that moment.
         method = ('forkserver' if 'forkserver' in multiprocessing.get_all_start_methods()
                   else 'spawn')
-        with dask.config.set(dict(LOCAL_CONFIG, **{
-                'distributed.worker.multiprocessing-method': method})):
-            cluster = LocalCluster(n_workers=target, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.CRITICAL)
-        return Client(cluster), cluster
+        stack.enter_context(dask.config.set(dict(LOCAL_CONFIG, **{
+            'distributed.worker.multiprocessing-method': method})))
+        cluster = LocalCluster(n_workers=target, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
+        stack.callback(cluster.close)
+        client = Client(cluster)
+        stack.callback(client.close)
+        return client
     try:
         client = Client(target, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError) as exc:
         raise SweepError('cannot reach the Dask scheduler at %s: %s' % (target, exc))
+    stack.callback(client.close)
     try:
         client.wait_for_workers(1, timeout=WAIT_FOR_WORKERS)
     except Exception:                   # distributed raises TimeoutError
-        client.close()
         raise SweepError('no Dask worker joined the scheduler at %s within %.0f s; start one '
                          'with `dask worker %s`' % (target, WAIT_FOR_WORKERS, target))
-    return client, None
+    return client
 
 
 def _error_text(future):
@@ -156,9 +163,9 @@ def _error_text(future):
 
 def dask_results(config, todo, scheduler, cell_fn=None, note=None):
     """Yield (cell, record, None) or (cell, None, traceback) for every cell of ``todo``."""
-    client, cluster = _connect(scheduler)        # a clear SweepError without Dask
-    from dask.distributed import as_completed
-    try:
+    with contextlib.ExitStack() as stack:
+        client = _connect(scheduler, stack)        # a clear SweepError without Dask
+        from dask.distributed import as_completed
         reports = check_fingerprints(client, config.code)
         if note is not None:
             note('dask: %d worker(s) at %s, all at code fingerprint %s'
@@ -176,7 +183,3 @@ def dask_results(config, todo, scheduler, cell_fn=None, note=None):
             else:
                 yield cell, None, _error_text(future)
             future.release()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
