@@ -48,6 +48,9 @@ from uhlm_ros.experiments.sweep import cell_path, run_cell, run_sweep, SweepConf
 
 ENGINES = (('local pool, --workers 1', 1, None), ('local pool, --workers 2', 2, None),
            ('Dask, --scheduler local:2', 2, 'local:2'))
+# --dask-defaults: local:2 with Dask's own worker settings (distributed.QUIET_WORKERS off), as
+# in the first round of issue 11, to show what the quiet settings change.
+DEFAULTS = ('Dask local:2, Dask defaults', 2, 'local:2')
 TIMING = '_bench_timing'          # the key timed_cell adds to a record (stripped for checks)
 
 
@@ -138,8 +141,18 @@ def _load():
     return '%.2f %.2f %.2f' % os.getloadavg()
 
 
-def run_engine(config, out, workers, scheduler):
+def run_engine(config, out, workers, scheduler, dask_defaults=False):
     """One sweep on one engine; its figures (see the module docstring) as a dict."""
+    if dask_defaults:
+        from uhlm_ros.experiments import distributed
+        saved = dict(distributed.LOCAL_CONFIG)
+        distributed.LOCAL_CONFIG.clear()
+        distributed.LOCAL_CONFIG.update(distributed.LOCAL_RULES)
+        try:
+            return run_engine(config, out, workers, scheduler)
+        finally:
+            distributed.LOCAL_CONFIG.clear()
+            distributed.LOCAL_CONFIG.update(saved)
     cells = config.cells()
     cpu = _tree_cpu()
     if cpu is not None:
@@ -176,6 +189,8 @@ def main():
     p.add_argument('--rounds', type=int, default=1,
                    help='run every engine this many times, in alternating order')
     p.add_argument('--quick', action='store_true', help='4 seeds (16 cells), as make bench')
+    p.add_argument('--dask-defaults', action='store_true',
+                   help="also run local:2 with Dask's default worker settings")
     args = p.parse_args()
     seeds = args.seeds or (4 if args.quick else 10)
     config = SweepConfig(conditions=tuple(args.conditions.split(',')),
@@ -187,14 +202,15 @@ def main():
           % (len(cells), args.conditions, args.worlds, seeds, args.episodes, args.repeat,
              config.code, os.cpu_count()))
     runs = []
+    engines = ENGINES + ((DEFAULTS,) if args.dask_defaults else ())
     with tempfile.TemporaryDirectory() as tmp:
         for rnd in range(args.rounds):
             # Alternate the order per round, so a burst of other load hits no engine always.
-            order = ENGINES if rnd % 2 == 0 else ENGINES[::-1]
-            for name, workers, scheduler in order:
-                out = os.path.join(tmp, '%d_%d_%s' % (rnd, workers, scheduler or 'pool'))
+            order = engines if rnd % 2 == 0 else engines[::-1]
+            for index, (name, workers, scheduler) in enumerate(order):
+                out = os.path.join(tmp, '%d_%d' % (rnd, index))
                 load_before = _load()
-                row = run_engine(config, out, workers, scheduler)
+                row = run_engine(config, out, workers, scheduler, name == DEFAULTS[0])
                 records = [json.load(open(cell_path(out, *c))) for c in cells]
                 write_report(out, config, records)
                 row.update(name=name, round=rnd, load='%s -> %s' % (load_before, _load()),
@@ -204,7 +220,7 @@ def main():
                 print('  round %d, %s: %.1f s (start-up %.2f s, load %s)'
                       % (rnd + 1, name, row['wall'], row['startup'] / workers, row['load']),
                       flush=True)
-    report(runs, args.rounds, idle_load)
+    report(runs, args.rounds, idle_load, engines)
 
 
 def _median_row(rows):
@@ -212,11 +228,11 @@ def _median_row(rows):
     return dict(rows[0], **{k: statistics.median(r[k] for r in rows) for k in keys})
 
 
-def report(runs, rounds, idle_load):
+def report(runs, rounds, idle_load, engines=ENGINES):
     by_name = collections.defaultdict(list)
     for r in runs:
         by_name[r['name']].append(r)
-    rows = [_median_row(by_name[name]) for name, _, _ in ENGINES]
+    rows = [_median_row(by_name[name]) for name, _, _ in engines]
     if rounds > 1:
         print('median of %d rounds per engine (and per figure)' % rounds)
     print('%-26s %6s %8s %8s %8s %8s %8s %8s %8s %8s %8s' % (
@@ -234,7 +250,7 @@ def report(runs, rounds, idle_load):
     for r in rows:
         print('  load average (1, 5, 15 min) %s: %s' % (r['name'], ', '.join(
             x['load'] for x in by_name[r['name']])))
-    one, pool, dask = rows
+    one, pool, dask = rows[:3]
     print('speed-up local:2 over --workers 1: %.2fx (target >= 1.7)'
           % (one['wall'] / dask['wall']))
     print('overhead per cell, Dask / local pool (2 workers each): %.4f / %.4f s = %.2f '
@@ -250,6 +266,14 @@ def report(runs, rounds, idle_load):
               dask['per_cell'], pool['per_cell'], _ratio(dask['per_cell'], pool['per_cell']),
               dask['cost'], pool['cost'], _ratio(dask['cost'], pool['cost']),
               dask['engine_cpu'], pool['engine_cpu']))
+    if len(rows) > 3:
+        loud = rows[3]
+        print('  Dask with its default worker settings: overhead %.4f s/cell (%.2f of the '
+              'pool\'s), compute %.3f s/cell (%.3f of the pool\'s), whole cost %.3f of the '
+              'pool\'s, engine CPU %.3f s/cell' % (
+                  loud['overhead'], _ratio(loud['overhead'], pool['overhead']),
+                  loud['per_cell'], _ratio(loud['per_cell'], pool['per_cell']),
+                  _ratio(loud['cost'], pool['cost']), loud['engine_cpu']))
     first = runs[0]
     same_summary = all(r['summary'] == first['summary'] for r in runs)
     same_cells = all(r['records'] == first['records'] for r in runs)

@@ -27,12 +27,14 @@ LOCAL_PREFIX = 'local:'
 CONNECT_TIMEOUT = '20s'
 WAIT_FOR_WORKERS = 60.0           # seconds to wait for a first worker on a remote scheduler
 # Dask settings of a ``local:N`` cluster (a remote cluster keeps its own; docs/distributed.md
-# gives the environment variables that do the same for `dask worker`).
-LOCAL_CONFIG = {
+# gives the environment variables that do the same for `dask worker`): LOCAL_CONFIG.
+LOCAL_RULES = {
     # Only the executing cell sits on a worker (saturation 1.0), so a killed worker loses only
     # that cell; a dead worker's cell is rescheduled once, like a raised one.
     'distributed.scheduler.allowed-failures': 1,
     'distributed.scheduler.worker-saturation': 1.0,
+}
+QUIET_WORKERS = {
     # Quiet workers (issue 11, second round). A worker's background threads share the cores
     # and the GIL with the cell it computes: by default the statistical profiler samples every
     # 10 ms, the event-loop tick runs every 20 ms and the memory and system monitors every
@@ -54,6 +56,7 @@ LOCAL_CONFIG = {
     'distributed.nanny.pre-spawn-environ': {'OMP_NUM_THREADS': 1, 'MKL_NUM_THREADS': 1,
                                             'OPENBLAS_NUM_THREADS': 1},
 }
+LOCAL_CONFIG = dict(LOCAL_RULES, **QUIET_WORKERS)
 
 
 class FingerprintMismatch(SweepError):
