@@ -36,6 +36,7 @@ bench: $(PKG)
 	$(PY) benchmarks/bench_rules.py
 	$(PY) benchmarks/bench_learners.py
 	$(PY) benchmarks/bench_gym.py
+	$(PY) benchmarks/bench_sweep.py --quick
 
 install: $(PKG)
 
