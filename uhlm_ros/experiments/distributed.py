@@ -38,8 +38,8 @@ QUIET_WORKERS = {
     # Quiet workers (issue 11, second round). A worker's background threads share the cores
     # and the GIL with the cell it computes: by default the statistical profiler samples every
     # 10 ms, the event-loop tick runs every 20 ms and the memory and system monitors every
-    # 100 and 500 ms. Together they cost about 2.5 s of CPU per 40 cells (8 % of the cells'
-    # own CPU) on this machine; with these settings 0.2-0.4 s (benchmarks/bench_sweep.py).
+    # 100 and 500 ms. Together they cost 1.3-2 s of CPU per 40 bench_sweep cells here (4-7 %
+    # of the cells' own CPU); with these settings 0.35 s (1 %). See docs/distributed.md.
     'distributed.worker.profile.enabled': False,
     'distributed.admin.tick.interval': '1s',
     'distributed.admin.system-monitor.interval': '5s',
