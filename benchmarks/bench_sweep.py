@@ -39,6 +39,8 @@ import collections
 import json
 import os
 import statistics
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -191,18 +193,29 @@ def main():
     p.add_argument('--quick', action='store_true', help='4 seeds (16 cells), as make bench')
     p.add_argument('--dask-defaults', action='store_true',
                    help="also run local:2 with Dask's default worker settings")
+    p.add_argument('--child', type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument('--child-out', default=None, help=argparse.SUPPRESS)
     args = p.parse_args()
     seeds = args.seeds or (4 if args.quick else 10)
     config = SweepConfig(conditions=tuple(args.conditions.split(',')),
                          worlds=tuple(args.worlds.split(',')), seeds=seeds,
                          episodes=args.episodes, repeat=args.repeat)
+    engines = ENGINES + (DEFAULTS,)
+    if args.child is not None:       # one sweep in this fresh process; its figures as JSON
+        name, workers, scheduler = engines[args.child]
+        row = run_engine(config, args.child_out, workers, scheduler, name == DEFAULTS[0])
+        print('BENCH_ROW ' + json.dumps(row))
+        return
     cells = config.cells()
     idle_load = os.getloadavg()[0]
     print('%d cells (%s x %s x %d seeds, %d + 2 x %d episodes), code %s, %d CPUs'
           % (len(cells), args.conditions, args.worlds, seeds, args.episodes, args.repeat,
              config.code, os.cpu_count()))
     runs = []
-    engines = ENGINES + ((DEFAULTS,) if args.dask_defaults else ())
+    engines = engines if args.dask_defaults else ENGINES
+    child = [sys.executable, os.path.abspath(__file__), '--conditions', args.conditions,
+             '--worlds', args.worlds, '--seeds', str(seeds), '--episodes', str(args.episodes),
+             '--repeat', str(args.repeat)]
     with tempfile.TemporaryDirectory() as tmp:
         for rnd in range(args.rounds):
             # Alternate the order per round, so a burst of other load hits no engine always.
@@ -210,7 +223,10 @@ def main():
             for index, (name, workers, scheduler) in enumerate(order):
                 out = os.path.join(tmp, '%d_%d' % (rnd, index))
                 load_before = _load()
-                row = run_engine(config, out, workers, scheduler, name == DEFAULTS[0])
+                # Each sweep in a fresh process, as the CLI runs it: no engine inherits another's
+                # imports, forkserver or warm caches.
+                row = _run_child(child + ['--child', str((ENGINES + (DEFAULTS,)).index(
+                    (name, workers, scheduler))), '--child-out', out])
                 records = [json.load(open(cell_path(out, *c))) for c in cells]
                 write_report(out, config, records)
                 row.update(name=name, round=rnd, load='%s -> %s' % (load_before, _load()),
@@ -221,6 +237,15 @@ def main():
                       % (rnd + 1, name, row['wall'], row['startup'] / workers, row['load']),
                       flush=True)
     report(runs, args.rounds, idle_load, engines)
+
+
+def _run_child(command):
+    proc = subprocess.run(command, capture_output=True, text=True)
+    lines = [line for line in proc.stdout.splitlines() if line.startswith('BENCH_ROW ')]
+    if proc.returncode or not lines:
+        raise SystemExit('bench_sweep: a sweep failed (%s):\n%s' % (' '.join(command),
+                                                                    proc.stderr[-3000:]))
+    return json.loads(lines[-1][len('BENCH_ROW '):])
 
 
 def _median_row(rows):
