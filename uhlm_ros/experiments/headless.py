@@ -76,6 +76,11 @@ class FrozenLearner:
     def predict(self, x):
         return self.inner.predict(x)
 
+    def note_decision(self, kind, default):
+        note = getattr(self.inner, 'note_decision', None)
+        if note is not None:
+            note(kind, default)
+
     def learn(self, x, award, y=None):
         return None
 
@@ -116,6 +121,7 @@ def run_headless(config, learner=None, recorder=None, progress=None, freeze=Fals
     critic = Critic(critic_cfg)
     pairer = EventPairer(critic_cfg)
     recorder = recorder if recorder is not None else RunRecorder()
+    recorder.award_parameters = dict(config.critic_values())
     # LaserScan metadata travels as float32 too.
     angle_min, angle_inc, range_min, range_max = (float(v) for v in as_float32(
         [world.angle_min, world.angle_increment, world.range_min, world.range_max]))

@@ -74,6 +74,31 @@ TUNED = {
     'qlearning': {},
 }
 
+# Issue 9b: a critic that values a detour. The progress award (+1 closer, -1 farther) minus a
+# step cost of 1 gives 0 / -2 per step (-1 for a turn in place): over a path its sum is about
+# -(steps - straight-line steps), so a semi-MDP return with gamma near 1 compares the sides of
+# a hit point by steps to the goal. The paper's award stays the default of every other
+# condition.
+DETOUR = {'visibility': 'off', 'step_cost': 1.0}
+# The actor-critics' model-zone settings of issue 9b (the base of the detour grid): the side at a
+# hit point only, following the rule's own action until a situation's value is known (rule
+# prior), one count-based trial of each alternative per recognised situation instead of random
+# exploration, the first return as a new cluster's value, gamma near 1, no replay (0 is a real
+# award on the detour critic).
+DETOUR_MODEL = {'decisions': 'hit', 'rule_prior': 0.1, 'try_alternatives': 1,
+                'value_init': 'first', 'gamma': 0.99, 'replay': False, 'exploration': 0.0,
+                'iterations': 5}
+# Chosen by `python -m uhlm_ros.experiments.tune --grid detour` (tuning worlds one_obstacle,
+# multi_obstacle, corridor; tuning seeds 100-104; BUDGET = 8 candidates each; ranked by success,
+# then steps): both actor-critics do best steering early in the band (their side choice loses
+# 5-10 % success on corridor); docs/results.md has the table.
+TUNED_DETOUR = {
+    'uhlm': dict(DETOUR_MODEL, decisions='band'),
+    'rnn_rl': dict(DETOUR_MODEL, decisions='band', returns='episode'),
+    'td_falcon': dict(TUNED['td_falcon'], exploration=0.05),
+    'qlearning': {'exploration': 0.0},
+}
+
 _PRESETS = (
     Condition('mlp_art_rl_1', 'mlp_art_rl', {'iterations': 1},
               'MLP-ART-RL, 1 EBP iteration (paper)'),
@@ -140,6 +165,17 @@ _PRESETS = (
               'Q-learning, tuned, progress-only critic', PROGRESS_ONLY),
     Condition('rules_progress', 'rules', {}, 'rules only, progress-only critic (the same '
               'episodes as rules: the critic does not act)', PROGRESS_ONLY),
+    # Issue 9b: the detour critic and the side choice, every learner tuned on it with the same
+    # budget (TUNED_DETOUR).
+    Condition('uhlm_detour', 'uhlm', TUNED_DETOUR['uhlm'], 'uhlm steering early in the band, '
+              'detour critic (step cost), rule prior, count-based trial, tuned', DETOUR),
+    Condition('rnn_rl_detour', 'rnn_rl', TUNED_DETOUR['rnn_rl'], 'RNN-RL steering early in '
+              'the band, detour critic, rule prior, count-based trial, episode returns, tuned',
+              DETOUR),
+    Condition('td_falcon_detour', 'td_falcon', TUNED_DETOUR['td_falcon'],
+              'TD-FALCON, tuned on the detour critic', DETOUR),
+    Condition('qlearning_detour', 'qlearning', TUNED_DETOUR['qlearning'],
+              'Q-learning, tuned on the detour critic', DETOUR),
 )
 CONDITIONS = _Conditions({c.name: c for c in _PRESETS})
 # 'qlearning' keeps its earlier meaning (one-step credit), so its figures do not change.
@@ -283,6 +319,7 @@ def _rows(recorder, phase, trajectories):
                                for t in recorder.trajectories()]
         out['markers'] = [[round(x, 2), round(y, 2), a] for x, y, a in recorder.markers]
     out['award_components'] = dict(recorder.award_components)
+    out['award_parameters'] = dict(recorder.award_parameters)
     return out
 
 
