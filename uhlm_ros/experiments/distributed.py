@@ -15,6 +15,7 @@ running scheduler (``dask scheduler`` / ``dask worker tcp://host:8786``, see the
 - Results flow back to the submitting process, which writes the cell files as soon as each
   cell completes: a worker killed mid-sweep loses only its in-flight cells.
 """
+import contextlib
 import logging
 import multiprocessing
 import traceback
@@ -25,6 +26,37 @@ from uhlm_ros.experiments.sweep import code_fingerprint, compute_cell, SweepErro
 LOCAL_PREFIX = 'local:'
 CONNECT_TIMEOUT = '20s'
 WAIT_FOR_WORKERS = 60.0           # seconds to wait for a first worker on a remote scheduler
+# Dask settings of a ``local:N`` cluster (a remote cluster keeps its own; docs/distributed.md
+# gives the environment variables that do the same for `dask worker`): LOCAL_CONFIG.
+LOCAL_RULES = {
+    # Only the executing cell sits on a worker (saturation 1.0), so a killed worker loses only
+    # that cell; a dead worker's cell is rescheduled once, like a raised one.
+    'distributed.scheduler.allowed-failures': 1,
+    'distributed.scheduler.worker-saturation': 1.0,
+}
+QUIET_WORKERS = {
+    # Quiet workers (issue 11, second round). A worker's background threads share the cores
+    # and the GIL with the cell it computes: by default the statistical profiler samples every
+    # 10 ms, the event-loop tick runs every 20 ms and the memory and system monitors every
+    # 100 and 500 ms. Together they cost 1.3-2 s of CPU per 40 bench_sweep cells here (4-7 %
+    # of the cells' own CPU); with these settings 0.35 s (1 %). See docs/distributed.md.
+    'distributed.worker.profile.enabled': False,
+    'distributed.admin.tick.interval': '1s',
+    'distributed.admin.system-monitor.interval': '5s',
+    'distributed.worker.memory.monitor-interval': '1s',
+    # No queued tasks sit on workers (saturation 1.0), no data is replicated: nothing to
+    # steal or to rebalance. No HTTP routes either: the dashboard is off already.
+    'distributed.scheduler.work-stealing': False,
+    'distributed.scheduler.active-memory-manager.start': False,
+    'distributed.scheduler.http.routes': [],
+    'distributed.worker.http.routes': [],
+    # The workers' environment as the local pool's, one BLAS thread per worker process, but
+    # without MALLOC_TRIM_THRESHOLD_ (Dask's default sets it, which changes how glibc malloc
+    # returns memory and would make a cell's speed differ between the two engines).
+    'distributed.nanny.pre-spawn-environ': {'OMP_NUM_THREADS': 1, 'MKL_NUM_THREADS': 1,
+                                            'OPENBLAS_NUM_THREADS': 1},
+}
+LOCAL_CONFIG = dict(LOCAL_RULES, **QUIET_WORKERS)
 
 
 class FingerprintMismatch(SweepError):
@@ -91,7 +123,8 @@ def cell_task(config, condition, world, seed, cell_fn=None):
     return compute_cell(config, condition, world, seed, cell_fn)
 
 
-def _connect(scheduler):
+def _connect(scheduler, stack):
+    """A client of ``scheduler`` (and its LocalCluster), both closed by ``stack``."""
     try:
         import dask
         from dask.distributed import Client, LocalCluster
@@ -99,29 +132,31 @@ def _connect(scheduler):
         raise SweepError('--scheduler needs Dask: pip install .[dask] (%s)' % exc)
     kind, target = parse_scheduler(scheduler)
     if kind == 'local':
-        # Only the executing cell sits on a worker (saturation 1.0), so a killed worker loses
-        # only that cell; a dead worker's cell is rescheduled once, like a raised one. Workers
-        # fork from a forkserver that has imported distributed and numpy once (about 1 s
-        # instead of 3 s to start 2 workers here); a restarted worker is spawned.
+        # Workers fork from a forkserver that has imported distributed and numpy once (about
+        # 1 s instead of 3 s to start 2 workers here); a restarted worker is spawned. The
+        # settings hold for the cluster's lifetime: a nanny restarting a killed worker gives
+        # it the configuration of that moment.
         method = ('forkserver' if 'forkserver' in multiprocessing.get_all_start_methods()
                   else 'spawn')
-        with dask.config.set({'distributed.scheduler.allowed-failures': 1,
-                              'distributed.scheduler.worker-saturation': 1.0,
-                              'distributed.worker.multiprocessing-method': method}):
-            cluster = LocalCluster(n_workers=target, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.CRITICAL)
-        return Client(cluster), cluster
+        stack.enter_context(dask.config.set(dict(LOCAL_CONFIG, **{
+            'distributed.worker.multiprocessing-method': method})))
+        cluster = LocalCluster(n_workers=target, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
+        stack.callback(cluster.close)
+        client = Client(cluster)
+        stack.callback(client.close)
+        return client
     try:
         client = Client(target, timeout=CONNECT_TIMEOUT)
     except (OSError, TimeoutError) as exc:
         raise SweepError('cannot reach the Dask scheduler at %s: %s' % (target, exc))
+    stack.callback(client.close)
     try:
         client.wait_for_workers(1, timeout=WAIT_FOR_WORKERS)
     except Exception:                   # distributed raises TimeoutError
-        client.close()
         raise SweepError('no Dask worker joined the scheduler at %s within %.0f s; start one '
                          'with `dask worker %s`' % (target, WAIT_FOR_WORKERS, target))
-    return client, None
+    return client
 
 
 def _error_text(future):
@@ -131,9 +166,9 @@ def _error_text(future):
 
 def dask_results(config, todo, scheduler, cell_fn=None, note=None):
     """Yield (cell, record, None) or (cell, None, traceback) for every cell of ``todo``."""
-    client, cluster = _connect(scheduler)        # a clear SweepError without Dask
-    from dask.distributed import as_completed
-    try:
+    with contextlib.ExitStack() as stack:
+        client = _connect(scheduler, stack)        # a clear SweepError without Dask
+        from dask.distributed import as_completed
         reports = check_fingerprints(client, config.code)
         if note is not None:
             note('dask: %d worker(s) at %s, all at code fingerprint %s'
@@ -151,7 +186,3 @@ def dask_results(config, todo, scheduler, cell_fn=None, note=None):
             else:
                 yield cell, None, _error_text(future)
             future.release()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
