@@ -86,3 +86,32 @@ def test_tuning_refuses_held_out_worlds():
     assert len(HELD_OUT_WORLDS) >= 2 and min(TUNING_SEEDS) >= 10    # sweep seeds are 0..9
     with pytest.raises(ValueError, match='held-out'):
         score('rules', {}, ('one_obstacle', 'u_trap'), seeds=(100,), episodes=1)
+
+
+def test_the_code_fingerprint_covers_every_module_a_headless_run_loads():
+    """A cell is reused while the fingerprint is unchanged: a module its result depends on but
+    the fingerprint misses (boundary.py was one) would let a resumed sweep reuse stale cells.
+    A fresh interpreter runs one cell the way a sweep worker does and lists what it loaded."""
+    import subprocess
+    import sys
+
+    from uhlm_ros.experiments.sweep import fingerprint_paths
+    probe = ("import json, sys\n"
+             "from uhlm_ros.experiments.sweep import run_cell, SweepConfig\n"
+             "run_cell(SweepConfig(conditions=('uhlm', 'rules'), worlds=('u_trap',), seeds=1,"
+             " episodes=1, repeat=1), 'uhlm', 'u_trap', 0)\n"
+             "print(json.dumps({n: getattr(m, '__file__', None) for n, m in sys.modules.items()"
+             " if n.split('.')[0] in ('uhlm_ros', 'sim_node')}))\n")
+    out = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    loaded = json.loads(out.stdout.strip().splitlines()[-1])
+    covered = {os.path.realpath(p) for p in fingerprint_paths()}
+    # Modules that cannot change a cell's result: progress display, DDS set-up.
+    display = {'uhlm_ros.progress', 'sim_node.dds_env'}
+    missing = sorted(name for name, path in loaded.items()
+                     if path and not path.endswith('__init__.py') and name not in display
+                     and os.path.realpath(path) not in covered)
+    assert not missing, missing
+    assert 'uhlm_ros.navigation.boundary' in loaded
+    assert any(p.endswith(os.path.join('worlds', 'maze.yaml')) for p in covered)

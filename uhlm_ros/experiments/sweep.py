@@ -24,13 +24,13 @@ from uhlm_ros.runlog import jsonable
 SCHEMA = 1
 # Modules whose code decides what a cell computes; their hash is part of a cell's signature, so
 # a stored cell is recomputed after any change to them.
+# What a cell's result depends on (test_experiments_sweep checks that every module a headless
+# run loads is here). The navigation, models and learners packages count whole.
 CODE_MODULES = ('sim_node.world', 'sim_node.worldfile', 'sim_node.geometry',
-                'uhlm_ros.experiments.headless', 'uhlm_ros.experiments.sweep',
-                'uhlm_ros.navigation.agent', 'uhlm_ros.navigation.actions',
-                'uhlm_ros.navigation.award', 'uhlm_ros.navigation.features',
-                'uhlm_ros.navigation.learners', 'uhlm_ros.navigation.policy',
-                'uhlm_ros.navigation.wire', 'uhlm_ros.params', 'uhlm_ros.models',
-                'uhlm_ros.learners')
+                'sim_node.timing', 'uhlm_ros.experiments.headless',
+                'uhlm_ros.experiments.sweep', 'uhlm_ros.navigation', 'uhlm_ros.params',
+                'uhlm_ros.models', 'uhlm_ros.learners', 'uhlm_ros.records', 'uhlm_ros.runlog',
+                'sim_node.records')
 REPEAT_SEED_OFFSET = 10000
 HELD_OUT_WORLDS = ('u_trap', 'cluttered', 'double_u', 'maze')
 SMALL_ZONE = {'target_far': 1.0, 'obstacle_far': 1.2}
@@ -263,22 +263,33 @@ def _file_hash(path):
 _FINGERPRINT = []
 
 
+def fingerprint_paths():
+    """The files :func:`code_fingerprint` hashes: each module of :data:`CODE_MODULES` (a
+    package: every .py file in its folder) and the shipped world files."""
+    import importlib
+    paths = []
+    for name in CODE_MODULES:
+        mod = importlib.import_module(name)
+        if os.path.basename(mod.__file__) == '__init__.py':
+            folder = os.path.dirname(mod.__file__)
+            paths += sorted(os.path.join(folder, f) for f in os.listdir(folder)
+                            if f.endswith('.py'))
+        else:
+            paths.append(mod.__file__)
+    from sim_node.worldfile import WORLDS_DIR
+    paths += sorted(os.path.join(WORLDS_DIR, f) for f in os.listdir(WORLDS_DIR)
+                    if f.endswith('.yaml'))
+    return paths
+
+
 def code_fingerprint():
-    """Short SHA-1 over the source of :data:`CODE_MODULES` (packages: every .py file)."""
+    """Short SHA-1 over the source of :data:`CODE_MODULES` and the shipped worlds."""
     if not _FINGERPRINT:
         import hashlib
-        import importlib
         h = hashlib.sha1()
-        for name in CODE_MODULES:
-            mod = importlib.import_module(name)
-            paths = [mod.__file__]
-            if os.path.basename(mod.__file__) == '__init__.py':
-                folder = os.path.dirname(mod.__file__)
-                paths = sorted(os.path.join(folder, f) for f in os.listdir(folder)
-                               if f.endswith('.py'))
-            for path in paths:
-                with open(path, 'rb') as f:
-                    h.update(f.read())
+        for path in fingerprint_paths():
+            with open(path, 'rb') as f:
+                h.update(f.read())
         _FINGERPRINT.append(h.hexdigest()[:12])
     return _FINGERPRINT[0]
 
