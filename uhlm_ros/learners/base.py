@@ -104,6 +104,12 @@ class Learner:
         sig = inspect.signature(cls.__init__).parameters
         return {p: sig[p].default for p in cls._param_names()}
 
+    def _store_params(self, given):
+        """Keep every constructor argument as given (``given``: the constructor's ``locals()``),
+        scikit-learn style: checks happen where the fitted state is built."""
+        for p in self._param_names():
+            setattr(self, p, given[p])
+
     def get_params(self, deep=False):
         """The parameters as given to the constructor (or to ``set_params``)."""
         return {p: getattr(self, p) for p in self._param_names()}

@@ -19,12 +19,5 @@ class PlainMLP(ModelLearner):
 
     def __init__(self, hidden=(10,), rate=0.5, iterations=1, init='jitter', jitter=0.5,
                  presynaptic='output', bias=True, seed=None):
-        self.hidden = hidden
-        self.rate = rate
-        self.iterations = iterations
-        self.init = init
-        self.jitter = jitter
-        self.presynaptic = presynaptic
-        self.bias = bias
-        self.seed = seed
+        self._store_params(locals())
         self._init_state()

@@ -20,18 +20,5 @@ class MLPARTRLLearner(ModelLearner):
     def __init__(self, hidden=(10,), vigilance=0.01, rate=0.5, iterations=1,
                  ebpp='gaussian-signed', k=1.0, sigma=0.2, clip=0.05, init='jitter',
                  jitter=0.5, presynaptic='output', bias=True, max_clusters=None, seed=None):
-        self.hidden = hidden
-        self.vigilance = vigilance
-        self.rate = rate
-        self.iterations = iterations
-        self.ebpp = ebpp
-        self.k = k
-        self.sigma = sigma
-        self.clip = clip
-        self.init = init
-        self.jitter = jitter
-        self.presynaptic = presynaptic
-        self.bias = bias
-        self.max_clusters = max_clusters
-        self.seed = seed
+        self._store_params(locals())
         self._init_state()

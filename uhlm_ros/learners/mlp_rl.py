@@ -16,17 +16,5 @@ class MLPRLLearner(ModelLearner):
     def __init__(self, hidden=(10,), rate=0.5, iterations=1, memory_steps=5,
                  ebpp='gaussian-signed', k=1.0, sigma=0.2, clip=0.05, init='jitter',
                  jitter=0.5, presynaptic='output', bias=True, seed=None):
-        self.hidden = hidden
-        self.rate = rate
-        self.iterations = iterations
-        self.memory_steps = memory_steps
-        self.ebpp = ebpp
-        self.k = k
-        self.sigma = sigma
-        self.clip = clip
-        self.init = init
-        self.jitter = jitter
-        self.presynaptic = presynaptic
-        self.bias = bias
-        self.seed = seed
+        self._store_params(locals())
         self._init_state()

@@ -39,14 +39,7 @@ class QLearner(Learner):
 
     def __init__(self, alpha=0.2, gamma=0.9, exploration=0.1, obstacle_bins=(0.12, 0.3),
                  bearing_bins=8, distance_bins=(0.3,), semi_mdp=True, seed=None):
-        self.alpha = alpha
-        self.gamma = gamma
-        self.exploration = exploration
-        self.obstacle_bins = obstacle_bins
-        self.bearing_bins = bearing_bins
-        self.distance_bins = distance_bins
-        self.semi_mdp = semi_mdp
-        self.seed = seed
+        self._store_params(locals())
         self._check_params()
         self.explore = True
         self._init_state()

@@ -12,7 +12,7 @@ class RandomLearner(Learner):
     learns = False
 
     def __init__(self, seed=None):
-        self.seed = seed
+        self._store_params(locals())
         self._init_state()
 
     def _init_state(self):

@@ -70,21 +70,7 @@ class TDFALCON(Learner):
                  rho_state=0.9, rho_reward=0.5, td_rate=0.5, discount=0.1, q_init=0.5,
                  exploration=0.5, exploration_decay=0.8, exploration_min=0.0,
                  max_codes=2000, semi_mdp=True, seed=None):
-        self.alpha = alpha
-        self.beta = beta
-        self.gamma_state = gamma_state
-        self.gamma_action = gamma_action
-        self.rho_state = rho_state
-        self.rho_reward = rho_reward
-        self.td_rate = td_rate
-        self.discount = discount
-        self.q_init = q_init
-        self.exploration = exploration
-        self.exploration_decay = exploration_decay
-        self.exploration_min = exploration_min
-        self.max_codes = max_codes
-        self.semi_mdp = semi_mdp
-        self.seed = seed
+        self._store_params(locals())
         self._check_params()
         self._init_state()
 

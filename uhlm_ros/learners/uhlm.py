@@ -409,35 +409,7 @@ class UHLM(ActorCritic):
                  replay=True, semi_mdp=True, credit='sign', exploration=0.2,
                  exploration_decay=0.85, exploration_min=0.0, decisions='all', rule_prior=0.0,
                  try_alternatives=0, value_init='zero', returns='td', seed=None):
-        self.hidden = hidden
-        self.rate = rate
-        self.iterations = iterations
-        self.ebpp = ebpp
-        self.k = k
-        self.sigma = sigma
-        self.target = target
-        self.jitter = jitter
-        self.train_hidden = train_hidden
-        self.init_gain = init_gain
-        self.centre_inputs = centre_inputs
-        self.situation = situation
-        self.vigilance = vigilance
-        self.adaptive_vigilance = adaptive_vigilance
-        self.max_clusters = max_clusters
-        self.gamma = gamma
-        self.value_rate = value_rate
-        self.replay = replay
-        self.semi_mdp = semi_mdp
-        self.credit = credit
-        self.exploration = exploration
-        self.exploration_decay = exploration_decay
-        self.exploration_min = exploration_min
-        self.decisions = decisions
-        self.rule_prior = rule_prior
-        self.try_alternatives = try_alternatives
-        self.value_init = value_init
-        self.returns = returns
-        self.seed = seed
+        self._store_params(locals())
         self._check_params()
         self._init_state()
 
