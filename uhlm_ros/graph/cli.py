@@ -118,8 +118,6 @@ def build_params(args, model_file, layout=None):
 # (measured on one busy host: 0.02-2.7 s; it returns at the first sighting, so a free domain
 # costs this once). What it misses, the twin check during the run catches (_drive).
 STRANGER_DISCOVERY = 1.0
-# How often, during the run, the monitor looks for a second node of one of its names.
-TWIN_CHECK_PERIOD = 0.5
 
 
 def busy_message(domain_id, names):
@@ -254,17 +252,11 @@ def run(args, stop=None):
 
 def _drive(args, monitor, procs, stop):
     """Wait for the loop to connect, un-pause the sim and follow the episodes."""
-    last_look = [0.0]
-
-    def died(force=False):
+    def died():
         dead = procs.dead()
         if dead is not None:
             return '%s exited with code %s; its last lines:\n%s' % (
                 dead[0], dead[1], procs.tail(dead[0]))
-        now = time.monotonic()
-        if not force and now - last_look[0] < TWIN_CHECK_PERIOD:
-            return ''
-        last_look[0] = now          # a graph query, not on every 0.1 s wake-up
         twins = monitor.duplicate_nodes()
         return busy_message(monitor.domain_id, twins) if twins else ''
 
@@ -272,7 +264,7 @@ def _drive(args, monitor, procs, stop):
                                        pending=procs.not_running)
     if stop.requested:
         return 0, ''
-    missing = missing or [reason for reason in [died(force=True)] if reason]
+    missing = missing or [reason for reason in [died()] if reason]
     if missing:
         reason = missing[0]
         if reason.startswith('another graph runs'):

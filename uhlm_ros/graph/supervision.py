@@ -182,7 +182,6 @@ class NodeProcesses:
         self.out_dir = out_dir
         self.logs = {}
         self.procs = {}
-        self._running = set()       # nodes whose log said RUNNING_LINE
         self.params_file = params_file
         self.env = env
         self.layout = layout if layout is not None else GraphLayout()
@@ -208,8 +207,6 @@ class NodeProcesses:
         from sim_node.run import RUNNING_LINE
         out = []
         for name in self.procs:
-            if name in self._running:
-                continue            # said once, for good: its log is not read again
             log, path = self.logs[name]
             log.flush()
             try:
@@ -217,9 +214,7 @@ class NodeProcesses:
                     said = RUNNING_LINE in f.read()
             except OSError:
                 said = False
-            if said:
-                self._running.add(name)
-            else:
+            if not said:
                 out.append(name)
         return out
 
