@@ -14,6 +14,7 @@ The executor spins in a worker thread while the main thread waits for it: Python
 handlers in the main thread only, and a main thread blocked in rcl_wait would not run them until
 the next message. No timer polls.
 """
+import faulthandler
 import gc
 import math
 import os
@@ -140,6 +141,9 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    # A crash in C (rcl, Fast DDS) leaves the Python stacks in the node's log, not just an exit
+    # code of -11 (uhlm-graph's logs/NODE.log; stderr on a terminal).
+    faulthandler.enable()
     udp_localhost(os.environ)        # no /dev/shm segments, even under LOCALHOST (dds_env)
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -186,6 +190,15 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
             gc.collect()            # drop a suspended wait generator that may hold handles
             node.destroy_node()
         rclpy.try_shutdown()
+        if node is not None:
+            watchdog.cancel()
+            # Everything is saved and torn down. The interpreter's own finalisation, which
+            # garbage-collects rclpy's C++ handles after rcl shut down, is where Python ROS
+            # nodes have been seen to exit with -11 now and then (one of several hundred
+            # graph stops in CI; ros2/rclpy#178 is the same class of crash), so it is skipped.
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
         if code:
             sys.exit(code)
 

@@ -321,11 +321,21 @@ def test_repeated_signals_stop_the_graph_cleanly(tmp_path, sig):
 
     with ThreadPoolExecutor(2) as pool:
         results = list(pool.map(one, range(tries)))
-    bad = [r for r in results if r[0] != 0 or 'Traceback' in r[1]
-           or not r[2].get('model_saved') or set(r[2].get('exit_codes', {}).values()) != {0}
-           or not r[2].get('interrupted')]
-    assert not bad, '%d/%d tries failed; first: %r\n%s' % (
-        len(bad), tries, bad[0][0], bad[0][1][-3000:])
+
+    def faults(r):
+        rc, text, summary = r
+        return [what for what, wrong in (
+            ('exit code %r' % rc, rc != 0),
+            ('a traceback', 'Traceback' in text),
+            ('model not saved', not summary.get('model_saved')),
+            ('node exit codes %r' % summary.get('exit_codes'),
+             set(summary.get('exit_codes', {}).values()) != {0}),
+            ('not marked interrupted', not summary.get('interrupted'))) if wrong]
+
+    bad = [(faults(r), r) for r in results if faults(r)]
+    assert not bad, '%d/%d tries failed; first: %s; failure %r\n%s' % (
+        len(bad), tries, '; '.join(bad[0][0]), bad[0][1][2].get('failure'),
+        bad[0][1][1][-3000:])
 
 
 def test_two_graphs_on_one_domain_never_run_mixed_silently(tmp_path):

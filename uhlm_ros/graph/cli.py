@@ -247,6 +247,10 @@ def run(args, stop=None):
     if orphans:
         print('uhlm-graph: processes did not stop: %s' % ', '.join(orphans), file=sys.stderr)
         code = code or 1
+    unclean = ['%s (code %s)' % (n, c) for n, c in codes.items() if c not in (0, None)]
+    if unclean and not failure:
+        print('uhlm-graph: stopped with a non-zero exit: %s; see %s' % (
+            ', '.join(unclean), os.path.join(out_dir, 'logs')), file=sys.stderr)
     return code
 
 
