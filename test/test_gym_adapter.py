@@ -2,6 +2,7 @@
 import math
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 from uhlm_ros.experiments.headless import run_headless, RunConfig
@@ -12,17 +13,23 @@ KEYS = ('outcome', 'steps', 'path_length', 'straight_line', 'collisions', 'turns
         'awards_pos', 'awards_neg', 'clusters_created', 'clusters_total')
 
 
-@pytest.mark.parametrize('learner,controller', [
-    ('mlp_art_rl', {}), ('qlearning', {}), ('random', {}), ('rules', {}),
-    ('mlp_art_rl_current_award', dict(epsilon=0.2)), ('mlp_art_rl', dict(rules='simple'))])
-def test_adapter_equals_headless_runner(learner, controller):
+# The last four use note_decision (the Agent names the decision, 'hit' or 'band', and the rule
+# base's own action before predict): decisions, try_alternatives and rule_prior read it.
+@pytest.mark.parametrize('learner,controller,hyper', [
+    ('mlp_art_rl', {}, {}), ('qlearning', {}, {}), ('random', {}, {}), ('rules', {}, {}),
+    ('mlp_art_rl_current_award', dict(epsilon=0.2), {}),
+    ('mlp_art_rl', dict(rules='simple'), {}),
+    ('rnn_rl', {}, {}), ('uhlm', {}, dict(decisions='hit')),
+    ('uhlm', {}, dict(try_alternatives=1)),
+    ('rnn_rl', {}, dict(decisions='band', rule_prior=0.05))])
+def test_adapter_equals_headless_runner(learner, controller, hyper):
     config = RunConfig(world='one_obstacle', episodes=3, seed=4, learner=learner,
-                       controller=controller, sim=dict(episode_timeout=60.0))
+                       controller=dict(controller, **hyper), sim=dict(episode_timeout=60.0))
     rec, head = run_headless(config)
     epsilon = controller.get('epsilon', 0.0)
     options = {k: v for k, v in controller.items() if k != 'epsilon'}   # the Agent's
     env = gym.make('UHLMNav-v0', control='hybrid', episode_timeout=60.0, **options)
-    rows, through_gym = run_learner(env, build_learner(learner, seed=4), 3, seed=4,
+    rows, through_gym = run_learner(env, build_learner(learner, seed=4, **hyper), 3, seed=4,
                                     epsilon=epsilon)
     assert [[r[k] for k in KEYS] for r in rows] == \
         [[getattr(e, k) for k in KEYS] for e in rec.episodes]
@@ -91,3 +98,75 @@ def test_every_judged_award_reaches_the_learner_once():
     nonzero = sum(1 for a in learner.learned + learner.only if a != 0)
     assert nonzero == n_awards
     assert learner.calls.count('learn') <= learner.calls.count('predict')
+
+
+class Noting:
+    """Wraps a learner and logs every note_decision and predict that reaches it."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.name = inner.name
+        self.learns = inner.learns
+        self.log = []
+
+    def note_decision(self, kind, default):
+        self.log.append(('note', kind, int(default)))
+        self.inner.note_decision(kind, default)
+
+    def predict(self, x):
+        y = self.inner.predict(x)
+        self.log.append(('predict', tuple(float(v) for v in x),
+                         None if y is None else int(np.argmax(y))))
+        return y
+
+    def learn(self, x, award, y=None):
+        self.log.append(('learn', award))
+        return self.inner.learn(x, award, y)
+
+    def award_only(self, award):
+        self.log.append(('only', award))
+        self.inner.award_only(award)
+
+    def end_episode(self):
+        self.log.append(('end',))
+        self.inner.end_episode()
+
+    @property
+    def n_clusters(self):
+        return self.inner.n_clusters
+
+    @property
+    def vigilance_(self):
+        return self.inner.vigilance_
+
+
+@pytest.mark.parametrize('rules', ['boundary', 'simple'])
+def test_learner_hears_the_same_decisions_as_under_the_headless_runner(rules):
+    """The Agent's note_decision reaches the learner through the adapter: the same hints, the
+    same inputs, the same choices and the same awards, call for call, on a fixed seed."""
+    hyper = dict(decisions='hit', try_alternatives=1, rule_prior=0.05)
+    config = RunConfig(world='one_obstacle', episodes=2, seed=3, learner='uhlm',
+                       controller=dict(hyper, rules=rules), sim=dict(episode_timeout=60.0))
+    head = Noting(build_learner('uhlm', seed=3, **hyper))
+    run_headless(config, learner=head)
+    env = gym.make('UHLMNav-v0', control='hybrid', episode_timeout=60.0, rules=rules)
+    through_gym = Noting(build_learner('uhlm', seed=3, **hyper))
+    run_learner(env, through_gym, 2, seed=3)
+    kinds = {e[1] for e in head.log if e[0] == 'note'}
+    assert kinds == ({'hit', 'band'} if rules == 'boundary' else {'band'})
+    assert any(e[0] == 'predict' and e[2] is None for e in head.log)   # 'band': not its own
+    assert through_gym.log == head.log
+
+
+def test_info_names_the_decision_and_the_rule_action():
+    env = gym.make('UHLMNav-v0', control='hybrid', episode_timeout=60.0)
+    _, info = env.reset(seed=3)
+    seen = set()
+    while info['outcome'] is None:
+        if info['model_zone']:
+            assert info['decision_kind'] in ('hit', 'band') and 0 <= info['rule_action'] < 4
+            seen.add(info['decision_kind'])
+        else:
+            assert info['decision_kind'] is None and info['rule_action'] == -1
+        _, _, _, _, info = env.step(0)
+    assert seen == {'hit', 'band'}

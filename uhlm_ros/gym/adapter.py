@@ -51,7 +51,14 @@ class LearnerAgent:
 
     def act(self, obs, info, env=None):
         """The action for a model-zone observation (the Agent's choice for its learner). A
-        learner without outputs abstains (``env.abstain()``): the Agent's own rule acts."""
+        learner without outputs abstains (``env.abstain()``): the Agent's own rule acts. A
+        learner with ``note_decision`` first hears which decision this is and the rule base's
+        own action for it (``info['decision_kind']``, ``info['rule_action']``), as the Agent
+        tells it before ``predict``."""
+        kind = info.get('decision_kind')
+        note = getattr(self.learner, 'note_decision', None)
+        if kind is not None and note is not None:
+            note(kind, int(info['rule_action']))
         y = self.learner.predict(obs)
         if y is None:
             self._record = None

@@ -111,6 +111,13 @@ class _External:
     def __init__(self):
         self.asked = None
         self.answer = None
+        self.noted = None
+
+    def note_decision(self, kind, default):
+        """The Agent names the decision (``'hit'``: the side at a hit point, ``'band'``: early
+        steering) and the rule base's own action for it; handed on in ``info`` so that a
+        learner driven through the adapter hears it too, as under the Agent."""
+        self.noted = (str(kind), int(default))
 
     def predict(self, x):
         self.asked = x
@@ -420,7 +427,7 @@ class UHLMNavEnv(gymnasium.Env):
             # The probe answers with a guess, the last action (policies often repeat one); if
             # the guess is the action, step() keeps the probe's decision, else it decides anew.
             learner = self._learner
-            learner.asked = None
+            learner.asked = learner.noted = None
             learner.answer = self._guess if self._speculate else None
             state = _state_of(agent)
             obs_args = (key, ranges, angle_min, angle_inc, range_min, range_max, pose, goal)
@@ -446,6 +453,7 @@ class UHLMNavEnv(gymnasium.Env):
             self._trail.append(world.pose[:2])
         self._pending = None if world.done else obs_args
         x = self._learner.asked if asked else None
+        noted = self._learner.noted if asked else None
         obs = self._observation(ranges, pose, goal, x)
         reward = float(sum(awards))
         # rest: the awards of the periods after the decision's own (rule, goal-seeking and
@@ -455,7 +463,7 @@ class UHLMNavEnv(gymnasium.Env):
             value=reward, decision=float(first) if first is not None else 0.0,
             judged=first is not None, rest=rest, progress=float(progress),
             visible=bool(visible), periods=len(awards), components=components), invalid,
-            collided)
+            collided, noted)
         if action is None:
             return obs, info
         terminated = world.outcome in ('goal', 'collision')
@@ -478,12 +486,14 @@ class UHLMNavEnv(gymnasium.Env):
         obs = np.concatenate([r, [distance, bearing, pose[2]]])
         return np.clip(obs, lo, hi)
 
-    def _info(self, pose, goal, accepted, asked, periods, award, invalid, collided):
+    def _info(self, pose, goal, accepted, asked, periods, award, invalid, collided, noted):
         w = self.world
         distance, bearing = target_geometry(pose, goal)
         info = dict(pose=np.array(pose), goal=np.array(goal), outcome=w.outcome,
                     episode_number=w.episode, steps=w.steps, accepted=bool(accepted),
                     model_zone=bool(asked),
+                    decision_kind=noted[0] if noted else None,
+                    rule_action=noted[1] if noted else -1,
                     periods=periods, award=award, target_distance=distance,
                     target_bearing=bearing, collided=bool(collided),
                     invalid_command=bool(invalid))
