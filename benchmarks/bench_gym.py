@@ -74,11 +74,6 @@ def vector_run(world, n_envs, kind, steps, seed):
     return periods, elapsed
 
 
-def best(fn, repeats):
-    runs = [fn() for _ in range(repeats)]
-    return min(runs, key=lambda r: r[1])
-
-
 def main():
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     p.add_argument('--world', default='one_obstacle')
@@ -112,13 +107,13 @@ def main():
     load0 = os.getloadavg()
     steps = args.vector_steps
     rates = {}
-    for label, kind, n_envs, n_steps in (('single', 'single', 1, 4 * steps),
-                                         ('sync', 'sync', 4, steps),
-                                         ('async', 'async', 4, steps),
-                                         ('async2', 'async', 2, 2 * steps)):
-        n, s = best(lambda: vector_run(args.world, n_envs, kind, n_steps, args.seed),
-                    args.repeats)
-        rates[label] = n / s
+    for _ in range(args.repeats):     # interleaved, so a change of load hits every figure
+        for label, kind, n_envs, n_steps in (('single', 'single', 1, 4 * steps),
+                                             ('sync', 'sync', 4, steps),
+                                             ('async', 'async', 4, steps),
+                                             ('async2', 'async', 2, 2 * steps)):
+            n, s = vector_run(args.world, n_envs, kind, n_steps, args.seed)
+            rates[label] = max(rates.get(label, 0.0), n / s)
     load1 = os.getloadavg()
     print('random actions (control=agent), %d periods per figure, best of %d'
           % (4 * steps, args.repeats))

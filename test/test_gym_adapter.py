@@ -54,10 +54,24 @@ def test_adapter_refuses_spaces_learners_cannot_read():
         run_learner(env, build_learner('rules'), 1)
 
 
-def test_adapter_refuses_a_learner_that_controls_everything():
+def test_adapter_refuses_a_learner_that_controls_everything_in_the_hybrid():
     env = gym.make('UHLMNav-v0', control='hybrid')
-    with pytest.raises(ValueError, match='bug2 chooses every action itself'):
+    with pytest.raises(ValueError, match="bug2 chooses every action itself.*control='agent'"):
         run_learner(env, build_learner('bug2'), 1)
+
+
+@pytest.mark.parametrize('world', ['one_obstacle', 'u_trap'])
+def test_bug2_with_agent_control_equals_headless_runner(world):
+    """bug2 acts at every step: with control='agent' the adapter hands it the sectors, pose and
+    goal of every decision and the episodes are the headless runner's."""
+    config = RunConfig(world=world, episodes=2, seed=2, learner='bug2',
+                       sim=dict(episode_timeout=60.0))
+    rec, _ = run_headless(config)
+    env = gym.make('UHLMNav-v0', world=world, episode_timeout=60.0)
+    rows, _ = run_learner(env, build_learner('bug2', seed=2), 2, seed=2)
+    assert [[r[k] for k in KEYS] for r in rows] == \
+        [[getattr(e, k) for k in KEYS] for e in rec.episodes]
+    assert sum(r['turns'] for r in rows) > 0
 
 
 class Recording:
@@ -170,3 +184,17 @@ def test_info_names_the_decision_and_the_rule_action():
             assert info['decision_kind'] is None and info['rule_action'] == -1
         _, _, _, _, info = env.step(0)
     assert seen == {'hit', 'band'}
+
+
+def test_sectors_are_the_agents_and_need_a_waiting_observation():
+    env = gym.make('UHLMNav-v0', episode_timeout=1.0)
+    base = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    d = base.sectors()
+    assert d.shape == (12,) and np.allclose(d[:12] / 6.0, obs[:12])   # features: d / range_max
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(0)
+        done = terminated or truncated
+    with pytest.raises(RuntimeError, match='no observation waits'):
+        base.sectors()

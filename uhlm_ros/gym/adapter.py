@@ -7,7 +7,9 @@ select_action`), and when the step returns it teaches the learner the award of t
 own period (``info['award']['decision']``) when the action was carried out
 (``info['accepted']``; a rule base may refuse a learner's choice), the same record and award the
 Agent pairs by stamp.
-A learner without a model (``rules``) seeks the goal there, as the Agent does. At the terminal
+A learner without a model (``rules``) seeks the goal there, as the Agent does. A learner that
+chooses every action itself (``controls_all``: ``bug2``) runs with ``control='agent'`` and is
+handed the sectors, pose and goal of every decision, as the Agent hands them. At the terminal
 observation the learner is still asked when it lies in the model zone (a Q-learner completes
 its update from it), and its answer is dropped, as the headless runner does.
 
@@ -115,9 +117,16 @@ def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
                          "action='discrete'")
     if episodes < 1:
         raise ValueError('episodes must be >= 1')
-    if getattr(learner, 'controls_all', False):
-        raise ValueError('%s chooses every action itself (not a model-zone learner): run it '
-                         'with the headless runner' % getattr(learner, 'name', learner))
+    controls_all = bool(getattr(learner, 'controls_all', False))
+    if controls_all:
+        # bug2 chooses every action from the sectors, pose and goal (the Agent's controls_all
+        # path): the environment's control='agent' hands it every decision.
+        if base.options['control'] != 'agent':
+            raise ValueError("%s chooses every action itself (not a model-zone learner): run "
+                             "it with control='agent'" % getattr(learner, 'name', learner))
+        configure = getattr(learner, 'configure', None)
+        if configure is not None:      # the controller's thresholds, as the Agent gives them
+            configure(base.controller_config.policy, base.controller_config.boundary)
     agent = LearnerAgent(learner, base.agent_config.policy, epsilon=epsilon, seed=seed)
     rows = []
     for e in range(episodes):
@@ -126,9 +135,13 @@ def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
         agent.created = 0
         agent.learn(info)            # awards of rule periods before the first decision
         while info['outcome'] is None:    # (an episode can end inside reset)
-            obs, _, _, _, info = env.step(agent.act(obs, info, base))
+            if controls_all:
+                action = int(learner.act(base.sectors(), info['pose'], info['goal']))
+            else:
+                action = agent.act(obs, info, base)
+            obs, _, _, _, info = env.step(action)
             agent.learn(info)
-        if info['model_zone']:
+        if info['model_zone'] and not controls_all:
             agent.act(obs, info)             # asked at the terminal observation; dropped
             agent.drop()
         agent.end_episode()          # once per episode, after it, as the headless runner

@@ -218,6 +218,9 @@ class UHLMNavEnv(gymnasium.Env):
             cfg = agent_config(check_values(RUNTIME_PARAMS, controller))
         except ValueError as exc:
             raise OptionError('%s: %s' % (ENV_ID, exc)) from None
+        # The controller's own configuration (its zones and rule thresholds), before the
+        # model zone is widened below: what a learner that acts everywhere (bug2) is given.
+        self.controller_config = dataclasses.replace(cfg, epsilon=0.0)
         if v['control'] == 'agent':
             # The model zone everywhere: no obstacle is nearer than 0, no target farther than
             # the largest float, so choose_mode never picks the rule or goal-seeking zone.
@@ -342,6 +345,15 @@ class UHLMNavEnv(gymnasium.Env):
             raise RuntimeError('%s: the Agent did not ask for the action it was asked for'
                                % ENV_ID)
         return d
+
+    def sectors(self):
+        """The 12 sector distances (m) of the observation waiting for an action, reduced from
+        its scan as the Agent reduces it (for a learner that reads sectors, pose and goal
+        instead of the 15-vector: bug2 through the adapter)."""
+        if self._pending is None:
+            raise RuntimeError('%s: no observation waits for an action' % ENV_ID)
+        _, ranges, angle_min, angle_inc, range_min, range_max, _, _ = self._pending
+        return reduce_scan(ranges, angle_min, angle_inc, range_min, range_max).distances
 
     def abstain(self):
         """Make the next ``step`` answer the Agent as a learner without a model would (no
