@@ -85,3 +85,67 @@ def test_set_options_are_read_as_yaml_and_checked():
         == dict(visibility='off', episode_timeout=30, stop_on_collision=True)
     with pytest.raises(SystemExit, match='NAME=VALUE'):
         ex.env_options(['visibility'])
+
+
+COMPARE = os.path.join(ROOT, 'examples', 'compare_episodes.py')
+
+
+def _compare():
+    spec = importlib.util.spec_from_file_location('compare_episodes_example', COMPARE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _experiments_csv(path, condition, successes):
+    """An episodes.csv as uhlm-experiments writes it (report._write_csv: bools as True/False,
+    NaN as empty), one seed per list of successes."""
+    with open(path, 'w', newline='') as f:
+        w = csv.writer(f)
+        w.writerow(EPISODE_COLUMNS)
+        for seed, run in enumerate(successes):
+            for e, ok in enumerate(run):
+                row = dict(condition=condition, world='one_obstacle', seed=seed, phase='learn',
+                           episode=e, outcome='goal' if ok else 'timeout', success=ok,
+                           steps=50 if ok else 240, path_length=12.0, straight_line=10.0,
+                           path_ratio=1.2 if ok else float('nan'), collisions=0, turns=4,
+                           turns_per_m=0.3, clusters_created=1, clusters_total=3,
+                           awards_pos=30, awards_neg=5, wall_time=0.1)
+                w.writerow(['' if isinstance(v, float) and v != v else v
+                            for v in (row[k] for k in EPISODE_COLUMNS)])
+
+
+def test_compare_puts_the_dqn_rows_beside_the_experiments(tmp_path, capsys):
+    """The SB3 example's episodes.csv and an uhlm-experiments one read into one table with
+    the report's aggregation (per-seed means, then an interval over seeds)."""
+    ex, cmp_ = _example(), _compare()
+    exp = tmp_path / 'experiments.csv'
+    _experiments_csv(exp, 'rules', [[True, True], [True, False]])
+    env = ex.EpisodeLog(gym.make('UHLMNav-v0', episode_timeout=5.0))
+    env.reset(seed=3)
+    for _ in range(2):
+        done = False
+        while not done:
+            _, _, terminated, truncated, _ = env.step(3)      # turn in place: a timeout
+            done = terminated or truncated
+        env.reset()
+    dqn = ex.write_episodes(str(tmp_path / 'dqn.csv'), env.rows, 'sb3_dqn', 'one_obstacle', 0)
+    assert cmp_.main([str(exp), dqn, '--metrics', 'success,steps']) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0] == ('| condition | one_obstacle: success rate | '
+                        'one_obstacle: steps per episode |')
+    assert lines[2].startswith('| rules | 0.75 [') and '(n=2)' in lines[2]   # seeds 1.0, 0.5
+    assert lines[3] == '| sb3_dqn | 0.00 (n=1) | 10 (n=1) |'
+    assert len(lines) == 4
+
+
+def test_compare_gives_one_line_for_a_bad_file(tmp_path, capsys):
+    cmp_ = _compare()
+    bad = tmp_path / 'bad.csv'
+    bad.write_text('condition,world\nx,y\n')
+    assert cmp_.main([str(bad)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and 'not an episodes.csv' in err[0] and 'seed' in err[0]
+    assert cmp_.main([str(tmp_path / 'missing.csv')]) == 2
+    assert cmp_.main([str(bad), '--metrics', 'speed']) == 2
+    assert 'unknown metric(s) speed' in capsys.readouterr().err
