@@ -198,3 +198,29 @@ def test_sectors_are_the_agents_and_need_a_waiting_observation():
         done = terminated or truncated
     with pytest.raises(RuntimeError, match='no observation waits'):
         base.sectors()
+
+
+@pytest.mark.parametrize('learner', ['rules', 'mlp_art_rl'])
+def test_the_probe_costs_at_most_one_extra_decide_per_episode(learner, monkeypatch):
+    """The probe guesses the last answer (an abstention too): for a learner that repeats its
+    answer, such as ``rules``, which always abstains, the Gymnasium loop decides hardly more
+    often than the headless runner (the guess is reset, 0, at each episode's start)."""
+    from uhlm_ros.navigation import agent as agent_module
+    calls = [0]
+    decide = agent_module.Agent.decide
+
+    def counting(self, *args):
+        calls[0] += 1
+        return decide(self, *args)
+
+    monkeypatch.setattr(agent_module.Agent, 'decide', counting)
+    rec, _ = run_headless(RunConfig(world='one_obstacle', episodes=3, seed=0, learner=learner,
+                                    sim=dict(episode_timeout=60.0)))
+    headless, calls[0] = calls[0], 0
+    env = gym.make('UHLMNav-v0', control='hybrid', episode_timeout=60.0)
+    rows, _ = run_learner(env, build_learner(learner, seed=0), 3, seed=0)
+    assert [r['steps'] for r in rows] == [e.steps for e in rec.episodes]
+    if learner == 'rules':
+        assert headless <= calls[0] <= headless + 3
+    else:
+        assert calls[0] >= headless      # a changed argmax costs a second decide

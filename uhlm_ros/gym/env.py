@@ -242,7 +242,7 @@ class UHLMNavEnv(gymnasium.Env):
         self.critic = None
         self._pending = None          # the observation waiting for the Gymnasium agent
         self._probe = None            # (guessed action, the Agent's decision, its state after)
-        self._guess = 0               # the last discrete action
+        self._guess = 0               # the last discrete answer (an action or ABSTAIN)
         self._speculate = self.options['action'] == 'discrete'
         self._abstain = False
         self._ended = None            # (obs, info) of an episode that ended inside reset()
@@ -329,8 +329,11 @@ class UHLMNavEnv(gymnasium.Env):
         action = int(action)
         guess, probed, after = self._probe
         if self._abstain:
-            self._abstain, action, guess = False, ABSTAIN, None
-        if action == guess:
+            self._abstain, action = False, ABSTAIN
+        # The next probe's guess: this answer (a learner that abstained, such as ``rules``,
+        # likely abstains again; a policy often repeats its action).
+        self._guess = action
+        if action is guess or action == guess:
             # The probe already answered with this very action: its decision stands (the
             # Agent is deterministic given its state, the observation and the answer).
             _restore(after)
@@ -393,7 +396,6 @@ class UHLMNavEnv(gymnasium.Env):
         if action is not None:
             if self.options['action'] == 'discrete':
                 d = self._decide_with(action)
-                self._guess = int(action)
                 accepted = d.mode == MODEL
                 if d.action in TURNS:
                     self._turns += 1
