@@ -5,6 +5,7 @@
 * ``--help`` / ``-h`` before ``--ros-args`` prints the node's parameters and exits 0;
 * a refused start-up parameter (wrong type, out of range, a ValueError from the node) prints one
   line naming it and exits 2, with no traceback;
+* SIGUSR1 prints every thread's stack (faulthandler) and the node runs on;
 * SIGINT and SIGTERM only set a flag and wake the executor through a guard condition (rclpy's
   own handlers are not installed, so no KeyboardInterrupt can land in the middle of a callback or
   of the clean-up); the node then runs ``before_destroy`` (the controller saves its model), is
@@ -142,8 +143,10 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     # A crash in C (rcl, Fast DDS) leaves the Python stacks in the node's log, not just an exit
-    # code of -11 (uhlm-graph's logs/NODE.log; stderr on a terminal).
+    # code of -11 (uhlm-graph's logs/NODE.log; stderr on a terminal); `kill -USR1 PID` prints
+    # the stacks of a node that seems hung, and it runs on.
     faulthandler.enable()
+    faulthandler.register(signal.SIGUSR1, all_threads=True, chain=False)
     udp_localhost(os.environ)        # no /dev/shm segments, even under LOCALHOST (dds_env)
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)

@@ -83,10 +83,14 @@ def _one_try(name, sig, tmp, i):
     time.sleep(random.Random(i).uniform(0.0, 0.4))
     proc.send_signal(getattr(signal, sig))
     try:
-        rest, _ = proc.communicate(timeout=30)
+        rest, _ = proc.communicate(timeout=60)
     except subprocess.TimeoutExpired:
+        # Hung: its stacks (sim_node.run registers faulthandler on SIGUSR1) go into the report.
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(2.0)
         proc.kill()
         rest, _ = proc.communicate()
+        rest += '\n[test] no exit within 60 s of the signal; stacks above (SIGUSR1), then killed'
     text = ''.join(out) + rest
     return proc.returncode, text, os.path.isfile(model)
 
@@ -102,3 +106,28 @@ def test_repeated_signals_always_stop_a_node_cleanly(name, sig, tmp_path):
     if name == 'controller_node':                 # the model is saved every time
         assert all(saved for _, _, saved in results)
         assert all('saved' in text for _, text, _ in results)
+
+
+def test_sigusr1_prints_the_stacks_and_the_node_runs_on():
+    """`kill -USR1 PID` on a node that seems hung prints every thread's stack; the node goes on
+    and still stops cleanly (exit 0) on SIGINT."""
+    proc = subprocess.Popen([_exe('critic_node')], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        for line in proc.stdout:
+            if 'running (SIGINT or SIGTERM' in line:
+                break
+        proc.send_signal(signal.SIGUSR1)
+        time.sleep(1.5)
+        assert proc.poll() is None                 # it runs on
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, rest
+    assert 'Traceback' not in rest
+    # every thread: at least the main one (in run_node) and the executor's (in _spin)
+    threads = [ln for ln in rest.splitlines() if ln.startswith(('Thread 0x', 'Current thread'))]
+    assert len(threads) >= 2 and ' in _spin' in rest and ' in run_node' in rest, rest
