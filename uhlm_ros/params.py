@@ -13,7 +13,7 @@ from uhlm_ros import learners
 from uhlm_ros.navigation.actions import TwistLimits
 from uhlm_ros.navigation.agent import AgentConfig, RULE_BASES
 from uhlm_ros.navigation.award import AwardConfig
-from uhlm_ros.navigation.boundary import BoundaryConfig
+from uhlm_ros.navigation.boundary import BoundaryConfig, FOLLOW_SEARCHES, HIT_SIDE_RULES
 from uhlm_ros.navigation.features import FeatureConfig
 from uhlm_ros.navigation.policy import PolicyConfig
 
@@ -168,6 +168,24 @@ RUNTIME_PARAMS = (
           '120 deg sum this much more is the freer side (m).', min=0.0, max=1000.0),
     Param('revisit_radius', 1.0, 'Boundary rules: a hit within this of an earlier hit point '
           'follows the other side than there (m; 0: off).', min=0.0, max=100.0),
+    Param('follow_search', 'loop', 'Boundary rules: how a follow searches the boundary: loop '
+          '(one side until a loop, then the other; the first two rounds) or doubling (the '
+          'cow-path search: turn back after search_budget m, then 2x, 4x, ...).',
+          choices=FOLLOW_SEARCHES),
+    Param('search_budget', 4.0, 'Boundary rules, follow_search doubling: metres followed '
+          'on the first side before turning back (then doubled at every turn).',
+          min=0.1, max=1000.0),
+    Param('leave_tabu_radius', 0.0, 'Boundary rules: the DistBug range leave is not taken '
+          'within this of an earlier leave point of the episode (m; 0: off).',
+          min=0.0, max=100.0),
+    Param('trail_cell', 0.0, 'Boundary rules: cell side of the loop test on the follow\'s '
+          'trail (m; 0: loop_radius, as in the second round).', min=0.0, max=100.0),
+    Param('trail_sector', math.pi / 4.0, 'Boundary rules: heading bin of the loop test on the '
+          'follow\'s trail (rad; pi/4: octants, as in the second round).', min=1e-3,
+          max=2.0 * math.pi),
+    Param('hit_side_rule', 'free', 'Boundary rules: the side at a new hit point: free (the '
+          'freer side, else toward the goal) or keep (the side of the last follow).',
+          choices=HIT_SIDE_RULES),
     Param('model_max_bearing', math.radians(75.0), 'Boundary rules: a model step in the band '
           'must keep the goal within this bearing (rad).', min=1e-3, max=math.pi / 2),
     Param('linear_speed', 0.5, 'Forward speed while keeping or turning 30 degrees (m/s).',
@@ -233,7 +251,8 @@ def agent_config(v):
 
 BOUNDARY_PARAMS = ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',
                    'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance',
-                   'side_open_margin', 'revisit_radius')
+                   'side_open_margin', 'revisit_radius', 'follow_search', 'search_budget',
+                   'leave_tabu_radius', 'trail_cell', 'trail_sector', 'hit_side_rule')
 
 
 def hyper_parameters(v, table=None):
