@@ -99,6 +99,27 @@ TUNED_DETOUR = {
     'qlearning': {'exploration': 0.0},
 }
 
+# Issue 9d: mazes, where a wrong side at a hit point costs a dead end, a loop or the whole
+# episode. The detour critic plus a goal award of one episode's worth of steps (120 s / 0.5 s):
+# a timeout then costs what it should (a decision whose episode missed the goal has a return
+# about GOAL_AWARD below one whose episode reached it), where with the step cost alone a
+# decision late in a timed-out episode looks cheaper than an early one of a success.
+MAZE = dict(DETOUR, goal_award=240.0)
+# The side at a hit point, the rule as the prior: Monte Carlo returns (a dead end shows up many
+# decisions later), gamma near 1 over one episode, a count-based trial of the other side only at
+# a recognised situation whose value says its outcomes were bad (V < 0 on the maze critic: the
+# goal was mostly missed from there), the actor credited only beyond a margin of noise, and the
+# goal distance and bearing weighted up in the situation vector so that hit points in different
+# places of a maze are different situations. uhlm.py documents each against the paper.
+MAZE_MODEL = dict(DETOUR_MODEL, returns='episode', gamma=0.999, trial_when='bad',
+                  bad_value=0.0, credit_margin=40.0, goal_weight=3.0)
+# Chosen by `python -m uhlm_ros.experiments.tune --grid maze` (tuning mazes only; see
+# docs/results.md, "Issue 9d"); equal to the base where no candidate beat it.
+TUNED_MAZE = {
+    'uhlm': dict(MAZE_MODEL),
+    'qlearning': {'exploration': 0.0, 'gamma': 0.999},
+}
+
 _PRESETS = (
     Condition('mlp_art_rl_1', 'mlp_art_rl', {'iterations': 1},
               'MLP-ART-RL, 1 EBP iteration (paper)'),
@@ -176,6 +197,14 @@ _PRESETS = (
               'TD-FALCON, tuned on the detour critic', DETOUR),
     Condition('qlearning_detour', 'qlearning', TUNED_DETOUR['qlearning'],
               'Q-learning, tuned on the detour critic', DETOUR),
+    # Issue 9d: the side at a hit point where it is worth an episode (mazes), on the maze critic
+    # (MAZE); tuned on tuning mazes only (TUNED_MAZE). 'rules_maze' is rules on the same critic
+    # (the critic does not act: the same episodes as 'rules').
+    Condition('uhlm_maze', 'uhlm', TUNED_MAZE['uhlm'], 'uhlm choosing the side at hit points, '
+              'maze critic (goal award), rule prior, trials only where outcomes were bad, '
+              'episode returns, tuned on tuning mazes', MAZE),
+    Condition('qlearning_maze', 'qlearning', TUNED_MAZE['qlearning'],
+              'Q-learning, maze critic, tuned on tuning mazes with the same budget', MAZE),
 )
 CONDITIONS = _Conditions({c.name: c for c in _PRESETS})
 # 'qlearning' keeps its earlier meaning (one-step credit), so its figures do not change.

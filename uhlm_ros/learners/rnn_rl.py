@@ -39,7 +39,8 @@ class RNNRL(ActorCritic):
                  adaptive_vigilance=False, max_clusters=100, gamma=0.7, value_rate=0.3,
                  replay=True, semi_mdp=True, credit='sign', exploration=0.2,
                  exploration_decay=0.85, exploration_min=0.0, decisions='all', rule_prior=0.0,
-                 try_alternatives=0, value_init='zero', returns='td', seed=None):
+                 try_alternatives=0, value_init='zero', returns='td', trial_when='always',
+                 bad_value=0.0, credit_margin=0.0, goal_weight=1.0, seed=None):
         # gamma's default 0.7 is the equal-budget tuning's pick (tune.py)
         self._store_params(locals())
         self._check_params()

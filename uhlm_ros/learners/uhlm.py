@@ -51,6 +51,25 @@ model and the rules share a decision, so these are choices of ours:
   on that transition (no baseline yet; with V = 0 and a step cost every first action looks bad);
 * ``returns='episode'``: a decision is credited with the discounted return to the end of the
   episode (Monte Carlo, every later award, no bootstrap) instead of the semi-MDP TD(0) target.
+
+Maze options (issue 9d; every default reproduces the learner above exactly). In a maze a wrong
+side at a hit point costs a dead end or a loop, i.e. the episode, so the side is worth learning
+there; the rule base stays the prior and exploration is spent only where it failed:
+
+* ``trial_when='bad'``: the count-based trial of the other side happens only at a recognised
+  cluster whose value V is below ``bad_value`` (award units): a situation whose outcomes were
+  bad. With the maze critic (a goal award, ``sweep.MAZE``) a V below 0 means the returns seen
+  from there mostly missed the goal; where the rules are right nothing is tried. The paper's
+  award memory ("the award stored for the cluster") is what decides where to look.
+* ``credit_margin``: the actor (EBP / EBPP of the executed unit, chosen by the sign of delta, as
+  before) is credited only when ``|delta| > credit_margin``: a return that differs from the
+  cluster's value by a few steps of noise does not repel the rule's side (issue 9b's failure:
+  noise around delta = 0 crossed the prior margin), a dead end or a missed goal does.
+* ``goal_weight``: the factor on the goal distance and bearing inputs (x[12], x[13]) in the
+  *situation* vector ART-2 clusters (``situation='inputs'``; the actor's inputs are unchanged).
+  Two hit points of a maze with alike sector readings lie at different goal distances and
+  bearings; with weight w a difference of 1/w in those inputs is worth a full unit of radius,
+  so they fall into different clusters at the same vigilance. 1: the paper's inputs as they are.
 """
 import math
 
@@ -68,6 +87,7 @@ CREDITS = ('sign', 'scaled')
 DECISIONS = ('all', 'hit', 'band')
 VALUE_INITS = ('zero', 'first')
 RETURNS = ('td', 'episode')
+TRIAL_WHEN = ('always', 'bad')
 # 'episode' returns: open transitions kept at most (the oldest is completed as it stands)
 MAX_OPEN = 1000
 # The alternatives a count-based trial may take per decision (the agent refuses BACK in the band
@@ -112,6 +132,20 @@ CRITIC_DOCS = {
     'value_init': ParamDoc('V of a new cluster: zero, or its first return (then the actor is '
                            'not credited on that first transition: no baseline yet).',
                            choices=VALUE_INITS),
+    'trial_when': ParamDoc('Where a count-based trial may happen: always (at every recognised '
+                           'cluster) or bad (only at a cluster whose value V is below '
+                           'bad_value: a situation whose outcomes were bad).',
+                           choices=TRIAL_WHEN),
+    'bad_value': ParamDoc('trial_when=bad: a cluster with V below this (award units) counts as '
+                          'bad (the maze critic: below 0 = its returns mostly missed the goal).',
+                          min=-1e6, max=1e6),
+    'credit_margin': ParamDoc('The actor is credited (EBP or EBPP by the sign of the TD error) '
+                              'only when |delta| exceeds this (award units; 0: every non-zero '
+                              'delta, the paper\'s sign rule).', min=0.0, max=1e6),
+    'goal_weight': ParamDoc('Factor on the goal distance and bearing inputs (x[12], x[13]) in '
+                            'the situation vector ART-2 clusters (situation=inputs only; the '
+                            'actor sees the inputs unchanged; 1: as they are).', min=0.0,
+                            max=100.0),
 }
 ACTOR_DOCS = {
     'hidden': ParamDoc('Hidden layer sizes of the actor.', min=1),
@@ -164,6 +198,14 @@ class ActorCritic(Learner):
             raise ValueError('try_alternatives must be >= 0')
         if int(self.max_clusters) < 1:
             raise ValueError('max_clusters must be >= 1')
+        if self.trial_when not in TRIAL_WHEN:
+            raise ValueError('trial_when must be one of %s' % ', '.join(TRIAL_WHEN))
+        for name, low in (('bad_value', -math.inf), ('credit_margin', 0.0),
+                          ('goal_weight', 0.0)):
+            v = float(getattr(self, name))
+            if not (math.isfinite(v) and v >= low):
+                raise ValueError('%s must be finite%s, got %r'
+                                 % (name, '' if low == -math.inf else ' and >= %g' % low, v))
 
     # -- fitted state --------------------------------------------------------------------------
     def _init_state(self):
@@ -202,7 +244,13 @@ class ActorCritic(Learner):
 
     # -- the critic ----------------------------------------------------------------------------
     def _situation(self, x, memo):
-        return x if self.situation == 'inputs' else self._hidden_of(x, memo)
+        if self.situation != 'inputs':
+            return self._hidden_of(x, memo)
+        if float(self.goal_weight) == 1.0:
+            return x
+        s = np.array(x, dtype=float)
+        s[12:14] *= float(self.goal_weight)     # goal distance and bearing (issue 9d)
+        return s
 
     def _value(self, s, x=None):
         c, d = self.art_._nearest(s)
@@ -282,6 +330,8 @@ class ActorCritic(Learner):
                    tries[a] < 1]
         if not options:
             return None
+        if self.trial_when == 'bad' and self.values_[c] >= float(self.bad_value):
+            return None          # the rule's outcomes here were good enough: nothing to try
         a = options[0]
         tries[a] += 1          # counted when asked: a choice the agent refuses is not retried
         self._trialled = (c, a)
@@ -358,7 +408,9 @@ class ActorCritic(Learner):
         delta = ret + boot - self.values_[c]
         self.values_[c] += float(self.value_rate) * delta
         scale = 1.0 if self.credit == 'sign' else min(abs(delta), 1.0)
-        if delta > 0.0:
+        if abs(delta) <= float(self.credit_margin):
+            pass               # within the margin: noise, the actor is not credited (9d)
+        elif delta > 0.0:
             self._attract(x, a, scale, memo)
         elif delta < 0.0:
             self._repel(x, a, scale, memo)
@@ -408,7 +460,8 @@ class UHLM(ActorCritic):
                  adaptive_vigilance=False, max_clusters=100, gamma=0.9, value_rate=0.3,
                  replay=True, semi_mdp=True, credit='sign', exploration=0.2,
                  exploration_decay=0.85, exploration_min=0.0, decisions='all', rule_prior=0.0,
-                 try_alternatives=0, value_init='zero', returns='td', seed=None):
+                 try_alternatives=0, value_init='zero', returns='td', trial_when='always',
+                 bad_value=0.0, credit_margin=0.0, goal_weight=1.0, seed=None):
         self._store_params(locals())
         self._check_params()
         self._init_state()
