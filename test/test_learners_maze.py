@@ -142,6 +142,30 @@ def test_save_load_round_trip_keeps_the_maze_state(tmp_path):
 def test_maze_parameters_are_checked(name):
     for bad in (dict(trial_when='sometimes'), dict(credit_margin=-1.0),
                 dict(goal_weight=-0.5), dict(bad_value=float('nan')),
-                dict(goal_weight=float('inf'))):
+                dict(goal_weight=float('inf')), dict(trials_per_episode=-1)):
         with pytest.raises(ValueError):
             learners.make(name, **bad)
+
+
+def test_one_trial_per_episode():
+    lr = learners.make('uhlm', seed=0, **dict(MAZE, trials_per_episode=1, goal_weight=10.0))
+    xs = [_x(bearing=b) for b in (0.1, 0.5, 0.9)]       # three places, all dead ends
+
+    def episode():
+        taken = []
+        for x in xs:
+            lr.note_decision('hit', RULE)
+            y = lr.predict(x)
+            taken.append(int(np.argmax(y)))
+            lr.learn(x, 0.0, y)
+        for r in [-1.0] * 240:
+            lr.award_only(r)
+        lr.end_episode()
+        return taken
+    assert episode() == [RULE] * 3
+    assert lr.n_clusters == 3
+    assert episode().count(OTHER) == 1          # three bad situations, one trial
+    unlimited = learners.make('uhlm', seed=0, **dict(MAZE, goal_weight=10.0))
+    lr = unlimited
+    episode()
+    assert episode().count(OTHER) == 3

@@ -5,7 +5,9 @@ candidate of a grid (a learner with controller and critic overrides) by its mean
 ``TUNING_SEEDS`` x episodes in the tuning worlds. ``learners`` (default): the same number of
 candidates (``BUDGET``) for ``uhlm``, ``rnn_rl`` and the anchors ``td_falcon`` and
 ``qlearning``, each its defaults plus one-parameter changes, on the progress-only critic;
-``legacy``: the grid that chose ``mlp_art_rl_tuned``. Held-out worlds
+``legacy``: the grid that chose ``mlp_art_rl_tuned``; ``detour`` (issue 9b) and ``maze``
+(issue 9d: ``uhlm`` and ``qlearning`` on the maze critic, on the tuning mazes of
+``test/worlds``, run from the repository root). Held-out worlds
 (:data:`~.sweep.HELD_OUT_WORLDS`) are refused, so nothing tuned here has seen them; the
 sweep evaluates on seeds 0..9, disjoint from the tuning seeds.
 """
@@ -18,8 +20,8 @@ import sys
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
-from uhlm_ros.experiments.sweep import (DETOUR, DETOUR_MODEL, HELD_OUT_WORLDS,
-                                        PROGRESS_ONLY, TUNED)
+from uhlm_ros.experiments.sweep import (DETOUR, DETOUR_MODEL, HELD_OUT_WORLDS, MAZE,
+                                        MAZE_MODEL, PROGRESS_ONLY, TUNED)
 from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
@@ -97,6 +99,25 @@ DETOUR_GRID = [(name, dict(DETOUR_MODEL if name in ('uhlm', 'rnn_rl') else {}, *
                 dict(DETOUR)) for name, cands in _DETOUR_CANDIDATES.items() for c in cands]
 
 
+# Issue 9d: the same budget (4 candidates each, fewer than 8 for lack of machine time, said in
+# docs/results.md) on the maze critic, on the tuning mazes of test/worlds (paths relative to
+# the repository) where the rules miss the goal in 27-77 % of the episodes. uhlm starts from
+# MAZE_MODEL, qlearning from its detour pick.
+TUNING_MAZES = tuple('test/worlds/%s.yaml' % n for n in ('narrows', 'spiral', 'rooms', 'zigzag',
+                                                          'serpentine'))
+MAZE_SEEDS = TUNING_SEEDS[:3]
+MAZE_BUDGET = 4
+_MAZE_CANDIDATES = {
+    'uhlm': ({}, {'trials_per_episode': 1}, {'trials_per_episode': 1, 'goal_weight': 1.0},
+             {'trials_per_episode': 1, 'credit_margin': 0.0}),
+    'qlearning': ({}, {'exploration': 0.0}, {'gamma': 0.999},
+                  {'exploration': 0.0, 'gamma': 0.999}),
+}
+assert all(len(c) == MAZE_BUDGET for c in _MAZE_CANDIDATES.values())
+MAZE_GRID = [(name, dict(MAZE_MODEL if name == 'uhlm' else {}, **c), dict(MAZE))
+             for name, cands in _MAZE_CANDIDATES.items() for c in cands]
+
+
 def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, critic=None):
     """Mean success over worlds x seeds x episodes (learning carried within a seed)."""
     return score_detail(learner, controller, worlds, seeds, episodes, critic)['success']
@@ -125,9 +146,10 @@ def score_detail(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, c
 
 
 def _job(args):
-    learner, controller, critic, worlds = args
+    learner, controller, critic, worlds = args[:4]
+    seeds = args[4] if len(args) > 4 else TUNING_SEEDS
     return dict(learner=learner, controller=controller, critic=critic,
-                **score_detail(learner, controller, worlds, critic=critic))
+                **score_detail(learner, controller, worlds, seeds, critic=critic))
 
 
 def rank_key(result):
@@ -140,24 +162,26 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--out', default='results/tuning.json')
     p.add_argument('--workers', type=int, default=2)
-    p.add_argument('--grid', choices=('learners', 'legacy', 'detour'), default='learners')
+    p.add_argument('--grid', choices=('learners', 'legacy', 'detour', 'maze'),
+                   default='learners')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = p.parse_args(argv)
-    grid = {'learners': LEARNER_GRID, 'detour': DETOUR_GRID}.get(args.grid) or \
-        [(lr, c, {}) for lr, c in GRID]
+    grid = {'learners': LEARNER_GRID, 'detour': DETOUR_GRID, 'maze': MAZE_GRID}.get(args.grid) \
+        or [(lr, c, {}) for lr, c in GRID]
     if os.path.dirname(args.out):
         os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    worlds = tuning_worlds()
+    worlds = TUNING_MAZES if args.grid == 'maze' else tuning_worlds()
+    seeds = MAZE_SEEDS if args.grid == 'maze' else TUNING_SEEDS
     results = []
     with multiprocessing.get_context('spawn').Pool(args.workers) as pool, \
             progress(len(grid), desc='candidates', unit='cand',
                      disable=args.no_progress) as bar:
-        for r in pool.imap(_job, [(lr, c, cr, worlds) for lr, c, cr in grid]):
+        for r in pool.imap(_job, [(lr, c, cr, worlds, seeds) for lr, c, cr in grid]):
             results.append(r)
             bar.set_postfix_str('%s %.3f' % (r['learner'], r['success']), refresh=False)
             bar.update(1)
     with open(args.out, 'w') as f:
-        json.dump(dict(worlds=worlds, seeds=TUNING_SEEDS, results=results), f, indent=1)
+        json.dump(dict(worlds=worlds, seeds=seeds, results=results), f, indent=1)
     for r in sorted(results, key=rank_key):
         print('%.3f  %6.1f steps  %-12s %s %s' % (r['success'], r['steps'], r['learner'],
                                                   r['controller'], r['critic']))

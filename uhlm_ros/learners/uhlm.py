@@ -65,6 +65,9 @@ there; the rule base stays the prior and exploration is spent only where it fail
   before) is credited only when ``|delta| > credit_margin``: a return that differs from the
   cluster's value by a few steps of noise does not repel the rule's side (issue 9b's failure:
   noise around delta = 0 crossed the prior margin), a dead end or a missed goal does.
+* ``trials_per_episode``: at most that many count-based trials in one episode (0: no limit).
+  Every decision of an episode shares the episode's outcome under Monte Carlo returns; with one
+  trial per episode a changed outcome is the trial's (one perturbation at a time).
 * ``goal_weight``: the factor on the goal distance and bearing inputs (x[12], x[13]) in the
   *situation* vector ART-2 clusters (``situation='inputs'``; the actor's inputs are unchanged).
   Two hit points of a maze with alike sector readings lie at different goal distances and
@@ -142,6 +145,9 @@ CRITIC_DOCS = {
     'credit_margin': ParamDoc('The actor is credited (EBP or EBPP by the sign of the TD error) '
                               'only when |delta| exceeds this (award units; 0: every non-zero '
                               'delta, the paper\'s sign rule).', min=0.0, max=1e6),
+    'trials_per_episode': ParamDoc('At most this many count-based trials per episode, so an '
+                                   'episode\'s outcome can be told apart by the one choice '
+                                   'that changed (0: no limit).', min=0, max=1000),
     'goal_weight': ParamDoc('Factor on the goal distance and bearing inputs (x[12], x[13]) in '
                             'the situation vector ART-2 clusters (situation=inputs only; the '
                             'actor sees the inputs unchanged; 1: as they are).', min=0.0,
@@ -198,6 +204,8 @@ class ActorCritic(Learner):
             raise ValueError('try_alternatives must be >= 0')
         if int(self.max_clusters) < 1:
             raise ValueError('max_clusters must be >= 1')
+        if int(self.trials_per_episode) < 0:
+            raise ValueError('trials_per_episode must be >= 0')
         if self.trial_when not in TRIAL_WHEN:
             raise ValueError('trial_when must be one of %s' % ', '.join(TRIAL_WHEN))
         for name, low in (('bad_value', -math.inf), ('credit_margin', 0.0),
@@ -221,6 +229,7 @@ class ActorCritic(Learner):
         self.tries_ = np.zeros((int(self.max_clusters), N_OUTPUTS), dtype=np.int64)
         self._decision = None       # (kind, rule's action) from the agent's note_decision
         self._trialled = None       # (cluster, action) of the count-based trial just asked
+        self._trials_now = 0        # count-based trials in this episode
         self.r_ = float(self.vigilance)
         self.last_created_sign_ = 0
         self.episodes_ = 0
@@ -332,6 +341,9 @@ class ActorCritic(Learner):
             return None
         if self.trial_when == 'bad' and self.values_[c] >= float(self.bad_value):
             return None          # the rule's outcomes here were good enough: nothing to try
+        if 0 < int(self.trials_per_episode) <= self._trials_now:
+            return None          # one change per episode: its outcome is the trial's
+        self._trials_now += 1
         a = options[0]
         tries[a] += 1          # counted when asked: a choice the agent refuses is not retried
         self._trialled = (c, a)
@@ -388,6 +400,7 @@ class ActorCritic(Learner):
             self._pending = p
             self._complete(None)
         self._open = []
+        self._trials_now = 0
         self.episodes_ += 1
         self._end_actor_episode()
 
@@ -461,7 +474,8 @@ class UHLM(ActorCritic):
                  replay=True, semi_mdp=True, credit='sign', exploration=0.2,
                  exploration_decay=0.85, exploration_min=0.0, decisions='all', rule_prior=0.0,
                  try_alternatives=0, value_init='zero', returns='td', trial_when='always',
-                 bad_value=0.0, credit_margin=0.0, goal_weight=1.0, seed=None):
+                 bad_value=0.0, credit_margin=0.0, trials_per_episode=0, goal_weight=1.0,
+                 seed=None):
         self._store_params(locals())
         self._check_params()
         self._init_state()
