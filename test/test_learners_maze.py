@@ -8,7 +8,7 @@ from uhlm_ros import learners
 from uhlm_ros.experiments import sweep
 
 RULE, OTHER = 2, 1       # at a hit: RIGHT is the rule's side here, LEFT the other one
-MAZE = dict(decisions='hit', rule_prior=0.1, try_alternatives=1, value_init='first',
+MAZE = dict(decisions='hit', rule_prior=0.3, try_alternatives=1, value_init='first',
             gamma=0.999, replay=False, exploration=0.0, iterations=5, returns='episode',
             trial_when='bad', bad_value=0.0, credit_margin=40.0, goal_weight=3.0)
 
@@ -169,3 +169,23 @@ def test_one_trial_per_episode():
     lr = unlimited
     episode()
     assert episode().count(OTHER) == 3
+
+
+def test_a_fresh_maze_learner_follows_the_rule_at_every_hit():
+    rng = np.random.default_rng(0)
+    for seed in range(100, 110):
+        lr = learners.make('uhlm', seed=seed, **sweep.MAZE_MODEL)
+        lr.explore = False
+        for _ in range(100):
+            rule = int(rng.integers(1, 3))
+            lr.note_decision('hit', rule)
+            assert int(np.argmax(lr.predict(rng.random(15)))) == rule
+    # the 9b prior (0.1) does not hold the fresh actor: it overrides the rule somewhere
+    overrides = 0
+    for seed in range(100, 110):
+        lr = learners.make('uhlm', seed=seed, **dict(sweep.MAZE_MODEL, rule_prior=0.1))
+        for _ in range(100):
+            rule = int(rng.integers(1, 3))
+            lr.note_decision('hit', rule)
+            overrides += int(np.argmax(lr.predict(rng.random(15)))) != rule
+    assert overrides > 0

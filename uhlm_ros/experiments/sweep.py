@@ -111,8 +111,12 @@ MAZE = dict(DETOUR, goal_award=240.0)
 # goal was mostly missed from there), the actor credited only beyond a margin of noise, and the
 # goal distance and bearing weighted up in the situation vector so that hit points in different
 # places of a maze are different situations. uhlm.py documents each against the paper.
-MAZE_MODEL = dict(DETOUR_MODEL, returns='episode', gamma=0.999, trial_when='bad',
-                  bad_value=0.0, credit_margin=40.0, goal_weight=3.0)
+# rule_prior 0.3, not DETOUR_MODEL's 0.1: the fresh actor's LEFT/RIGHT outputs differ by up to
+# 0.18 (init_gain 3, jitter 2), so with 0.1 a fresh learner overrode the rule's side at up to
+# 36 % of hit points before learning anything (measured on random inputs, seeds 100-119; 0.3
+# follows the rule at all of them, test_learners_maze checks it).
+MAZE_MODEL = dict(DETOUR_MODEL, rule_prior=0.3, returns='episode', gamma=0.999,
+                  trial_when='bad', bad_value=0.0, credit_margin=40.0, goal_weight=3.0)
 # Chosen by `python -m uhlm_ros.experiments.tune --grid maze` (tuning mazes only; see
 # docs/results.md, "Issue 9d"); equal to the base where no candidate beat it.
 TUNED_MAZE = {

@@ -103,8 +103,8 @@ DETOUR_GRID = [(name, dict(DETOUR_MODEL if name in ('uhlm', 'rnn_rl') else {}, *
 # docs/results.md) on the maze critic, on the tuning mazes of test/worlds (paths relative to
 # the repository) where the rules miss the goal in 27-77 % of the episodes. uhlm starts from
 # MAZE_MODEL, qlearning from its detour pick.
-TUNING_MAZES = tuple('test/worlds/%s.yaml' % n for n in ('narrows', 'spiral', 'rooms', 'zigzag',
-                                                          'serpentine'))
+_MAZE_NAMES = ('narrows', 'spiral', 'rooms', 'zigzag', 'serpentine')
+TUNING_MAZES = tuple('test/worlds/%s.yaml' % n for n in _MAZE_NAMES)
 MAZE_SEEDS = TUNING_SEEDS[:3]
 MAZE_BUDGET = 4
 _MAZE_CANDIDATES = {
