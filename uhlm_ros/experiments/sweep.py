@@ -117,11 +117,13 @@ MAZE = dict(DETOUR, goal_award=240.0)
 # follows the rule at all of them, test_learners_maze checks it).
 MAZE_MODEL = dict(DETOUR_MODEL, rule_prior=0.3, returns='episode', gamma=0.999,
                   trial_when='bad', bad_value=0.0, credit_margin=40.0, goal_weight=3.0)
-# Chosen by `python -m uhlm_ros.experiments.tune --grid maze` (tuning mazes only; see
-# docs/results.md, "Issue 9d"); equal to the base where no candidate beat it.
+# Chosen by `python -m uhlm_ros.experiments.tune --grid maze` (tuning mazes narrows, spiral,
+# rooms, zigzag, serpentine of test/worlds; tuning seeds 100-102; 8 candidates each; ranked by
+# success, then steps; docs/results.md, "Issue 9d"): uhlm one trial per episode (success 0.570
+# against the rules' 0.527), qlearning gamma 0.999 (0.453; gamma 0.99 gives the same episodes).
 TUNED_MAZE = {
-    'uhlm': dict(MAZE_MODEL),
-    'qlearning': {'exploration': 0.0, 'gamma': 0.999},
+    'uhlm': dict(MAZE_MODEL, trials_per_episode=1),
+    'qlearning': {'gamma': 0.999},
 }
 
 _PRESETS = (

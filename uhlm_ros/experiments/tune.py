@@ -99,21 +99,27 @@ DETOUR_GRID = [(name, dict(DETOUR_MODEL if name in ('uhlm', 'rnn_rl') else {}, *
                 dict(DETOUR)) for name, cands in _DETOUR_CANDIDATES.items() for c in cands]
 
 
-# Issue 9d: the same budget (4 candidates each, fewer than 8 for lack of machine time, said in
-# docs/results.md) on the maze critic, on the tuning mazes of test/worlds (paths relative to
-# the repository) where the rules miss the goal in 27-77 % of the episodes. uhlm starts from
-# MAZE_MODEL, qlearning from its detour pick.
+# Issue 9d: the same budget (8 candidates each) on the maze critic, on the tuning mazes of
+# test/worlds (paths relative to the repository) where the rules miss the goal in 27-77 % of the
+# episodes; 3 tuning seeds (machine time). uhlm starts from MAZE_MODEL; its first six candidates
+# were run before the rule prior was raised to 0.3 and keep the 9b prior 0.1 (docs/results.md,
+# "Issue 9d"); qlearning starts from its defaults.
 _MAZE_NAMES = ('narrows', 'spiral', 'rooms', 'zigzag', 'serpentine')
 TUNING_MAZES = tuple('test/worlds/%s.yaml' % n for n in _MAZE_NAMES)
 MAZE_SEEDS = TUNING_SEEDS[:3]
-MAZE_BUDGET = 4
+_P01 = {'rule_prior': 0.1}
+_TPE = {'trials_per_episode': 1}
 _MAZE_CANDIDATES = {
-    'uhlm': ({}, {'trials_per_episode': 1}, {'trials_per_episode': 1, 'goal_weight': 1.0},
-             {'trials_per_episode': 1, 'credit_margin': 0.0}),
+    'uhlm': (dict(_P01), dict(_P01, **_TPE), dict(_P01, goal_weight=1.0, **_TPE),
+             dict(_P01, credit_margin=0.0, **_TPE), dict(_P01, try_alternatives=2, **_TPE),
+             dict(_P01, vigilance=0.5, **_TPE), dict(_TPE), dict(_TPE, vigilance=0.5)),
     'qlearning': ({}, {'exploration': 0.0}, {'gamma': 0.999},
-                  {'exploration': 0.0, 'gamma': 0.999}),
+                  {'exploration': 0.0, 'gamma': 0.999},
+                  {'exploration': 0.0, 'gamma': 0.999, 'alpha': 0.5},
+                  {'exploration': 0.02, 'gamma': 0.99}, {'gamma': 0.999, 'bearing_bins': 12},
+                  {'gamma': 0.99}),
 }
-assert all(len(c) == MAZE_BUDGET for c in _MAZE_CANDIDATES.values())
+assert all(len(c) == BUDGET for c in _MAZE_CANDIDATES.values())
 MAZE_GRID = [(name, dict(MAZE_MODEL if name == 'uhlm' else {}, **c), dict(MAZE))
              for name, cands in _MAZE_CANDIDATES.items() for c in cands]
 
