@@ -256,6 +256,10 @@ PAIRED = (
     ('rnn_rl_detour', 'rules', 'steps', False), ('rnn_rl_detour', 'rules', 'path_ratio', False),
     ('uhlm_detour', 'qlearning_detour', 'steps', False),
     ('uhlm_detour', 'td_falcon_detour', 'steps', False),
+    # issue 9d: the side at recognised hit points on the maze critic
+    ('uhlm_maze', 'rules', 'success', True), ('uhlm_maze', 'rules', 'steps', False),
+    ('uhlm_maze', 'qlearning_maze', 'success', True),
+    ('uhlm_maze', 'qlearning_maze', 'steps', False),
 )
 
 
