@@ -31,6 +31,13 @@ from uhlm_ros.records import Award, Decision, decode_status, EPISODE_STATUS, Lea
 from uhlm_ros.runlog import RunRecorder
 
 
+# Once the monitor sees every endpoint of the loop, it still cannot see whether the nodes'
+# endpoints have matched one another (sim -> critic and controller, critic -> controller), so
+# it spins this long more, in full (a single spin_once returns at the first callback, e.g. a
+# latched goal, so the settle it was meant to be could shrink to nothing).
+SETTLE = 0.5
+
+
 class GraphMonitor:
     """Readiness, control and the run record of one graph (sim, critic, controller)."""
 
@@ -232,9 +239,11 @@ class GraphMonitor:
         deadline = time.monotonic() + timeout
         while not self.cancelled:
             missing = (list(pending()) if pending is not None else []) + self.missing()
-            if not missing:
-                self.spin(0.5)       # let the endpoints finish matching each other
-                return []
+            if not missing:      # let the nodes' endpoints finish matching each other
+                settle_until = time.monotonic() + SETTLE
+                while not self.cancelled and time.monotonic() < settle_until:
+                    self.spin(min(0.1, max(0.0, settle_until - time.monotonic())))
+                return [] if not self.cancelled else ['cancelled']
             reason = check() if check is not None else ''
             if reason or time.monotonic() > deadline:
                 return [reason] if reason else missing
