@@ -210,8 +210,8 @@ def yaml_key(out, ns):
 
 def test_every_topic_of_every_node_can_be_remapped(tmp_path):
     remaps = []
-    for topic in ('scan', 'odom', 'current_goal', 'award', 'episode', 'collision',
-                  'goal_pose', 'uhlm/steps', 'uhlm/cluster_markers'):
+    for topic in ('scan', 'odom', 'current_goal', 'award', 'award_components', 'episode',
+                  'collision', 'goal_pose', 'uhlm/steps', 'uhlm/cluster_markers'):
         remaps += ['--remap', '%s:=moved/%s' % (topic, topic)]
     # one topic per node, the NODE: form (both ends of cmd_vel must agree)
     remaps += ['--remap', 'sim_node:cmd_vel:=moved/cmd', '--remap',
@@ -222,6 +222,9 @@ def test_every_topic_of_every_node_can_be_remapped(tmp_path):
                 _headless_steps(tmp_path, world, 3))
     log = (out / 'logs' / 'sim_node.log').read_text()
     assert 'Traceback' not in log
+    # the monitor heard the critic's components on their moved name
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['award_components']['progress'] > 0, summary['award_components']
 
 
 def test_a_volatile_goal_mid_run_is_honoured(tmp_path):
