@@ -111,6 +111,13 @@ class _External:
     def __init__(self):
         self.asked = None
         self.answer = None
+        self.noted = None
+
+    def note_decision(self, kind, default):
+        """The Agent names the decision (``'hit'``: the side at a hit point, ``'band'``: early
+        steering) and the rule base's own action for it; handed on in ``info`` so that a
+        learner driven through the adapter hears it too, as under the Agent."""
+        self.noted = (str(kind), int(default))
 
     def predict(self, x):
         self.asked = x
@@ -211,6 +218,9 @@ class UHLMNavEnv(gymnasium.Env):
             cfg = agent_config(check_values(RUNTIME_PARAMS, controller))
         except ValueError as exc:
             raise OptionError('%s: %s' % (ENV_ID, exc)) from None
+        # The controller's own configuration (its zones and rule thresholds), before the
+        # model zone is widened below: what a learner that acts everywhere (bug2) is given.
+        self.controller_config = dataclasses.replace(cfg, epsilon=0.0)
         if v['control'] == 'agent':
             # The model zone everywhere: no obstacle is nearer than 0, no target farther than
             # the largest float, so choose_mode never picks the rule or goal-seeking zone.
@@ -232,7 +242,7 @@ class UHLMNavEnv(gymnasium.Env):
         self.critic = None
         self._pending = None          # the observation waiting for the Gymnasium agent
         self._probe = None            # (guessed action, the Agent's decision, its state after)
-        self._guess = 0               # the last discrete action
+        self._guess = 0               # the last discrete answer (an action or ABSTAIN)
         self._speculate = self.options['action'] == 'discrete'
         self._abstain = False
         self._ended = None            # (obs, info) of an episode that ended inside reset()
@@ -319,8 +329,11 @@ class UHLMNavEnv(gymnasium.Env):
         action = int(action)
         guess, probed, after = self._probe
         if self._abstain:
-            self._abstain, action, guess = False, ABSTAIN, None
-        if action == guess:
+            self._abstain, action = False, ABSTAIN
+        # The next probe's guess: this answer (a learner that abstained, such as ``rules``,
+        # likely abstains again; a policy often repeats its action).
+        self._guess = action
+        if action is guess or action == guess:
             # The probe already answered with this very action: its decision stands (the
             # Agent is deterministic given its state, the observation and the answer).
             _restore(after)
@@ -335,6 +348,15 @@ class UHLMNavEnv(gymnasium.Env):
             raise RuntimeError('%s: the Agent did not ask for the action it was asked for'
                                % ENV_ID)
         return d
+
+    def sectors(self):
+        """The 12 sector distances (m) of the observation waiting for an action, reduced from
+        its scan as the Agent reduces it (for a learner that reads sectors, pose and goal
+        instead of the 15-vector: bug2 through the adapter)."""
+        if self._pending is None:
+            raise RuntimeError('%s: no observation waits for an action' % ENV_ID)
+        _, ranges, angle_min, angle_inc, range_min, range_max, _, _ = self._pending
+        return reduce_scan(ranges, angle_min, angle_inc, range_min, range_max).distances
 
     def abstain(self):
         """Make the next ``step`` answer the Agent as a learner without a model would (no
@@ -374,7 +396,6 @@ class UHLMNavEnv(gymnasium.Env):
         if action is not None:
             if self.options['action'] == 'discrete':
                 d = self._decide_with(action)
-                self._guess = int(action)
                 accepted = d.mode == MODEL
                 if d.action in TURNS:
                     self._turns += 1
@@ -420,7 +441,7 @@ class UHLMNavEnv(gymnasium.Env):
             # The probe answers with a guess, the last action (policies often repeat one); if
             # the guess is the action, step() keeps the probe's decision, else it decides anew.
             learner = self._learner
-            learner.asked = None
+            learner.asked = learner.noted = None
             learner.answer = self._guess if self._speculate else None
             state = _state_of(agent)
             obs_args = (key, ranges, angle_min, angle_inc, range_min, range_max, pose, goal)
@@ -446,6 +467,7 @@ class UHLMNavEnv(gymnasium.Env):
             self._trail.append(world.pose[:2])
         self._pending = None if world.done else obs_args
         x = self._learner.asked if asked else None
+        noted = self._learner.noted if asked else None
         obs = self._observation(ranges, pose, goal, x)
         reward = float(sum(awards))
         # rest: the awards of the periods after the decision's own (rule, goal-seeking and
@@ -455,7 +477,7 @@ class UHLMNavEnv(gymnasium.Env):
             value=reward, decision=float(first) if first is not None else 0.0,
             judged=first is not None, rest=rest, progress=float(progress),
             visible=bool(visible), periods=len(awards), components=components), invalid,
-            collided)
+            collided, noted)
         if action is None:
             return obs, info
         terminated = world.outcome in ('goal', 'collision')
@@ -478,12 +500,14 @@ class UHLMNavEnv(gymnasium.Env):
         obs = np.concatenate([r, [distance, bearing, pose[2]]])
         return np.clip(obs, lo, hi)
 
-    def _info(self, pose, goal, accepted, asked, periods, award, invalid, collided):
+    def _info(self, pose, goal, accepted, asked, periods, award, invalid, collided, noted):
         w = self.world
         distance, bearing = target_geometry(pose, goal)
         info = dict(pose=np.array(pose), goal=np.array(goal), outcome=w.outcome,
                     episode_number=w.episode, steps=w.steps, accepted=bool(accepted),
                     model_zone=bool(asked),
+                    decision_kind=noted[0] if noted else None,
+                    rule_action=noted[1] if noted else -1,
                     periods=periods, award=award, target_distance=distance,
                     target_bearing=bearing, collided=bool(collided),
                     invalid_command=bool(invalid))
