@@ -172,8 +172,11 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
         if stop.is_set():          # a signal came while the node was being built
             wake()
         node.get_logger().info(RUNNING_LINE)
+        # With a timeout: Python runs signal handlers in the main thread only, and a blocking
+        # join() is not woken when the kernel delivers the signal to another thread (a DDS
+        # thread), which left a node hung after SIGINT (test_nodes_signal_thread.py).
         while worker.is_alive():
-            worker.join()          # interruptible: the handlers above run here
+            worker.join(0.2)
         if failure:
             print('[%s] stopped by an unexpected error:\n%s' % (name, failure[0]),
                   file=sys.stderr, flush=True)
