@@ -32,6 +32,7 @@ import gymnasium
 from gymnasium import spaces
 import numpy as np
 
+from sim_node.timing import CONTROL_PERIOD
 from sim_node.world import load_world, World
 from sim_node.worldfile import WorldError
 from uhlm_ros.navigation.actions import N_ACTIONS
@@ -66,7 +67,7 @@ SIM_OPTIONS = (
     Param('range_max', 6.0, 'Scan range (m).', min=1e-6, max=1e4),
     Param('range_min', 0.0, 'Minimum range (m); shorter returns read -inf.', min=0.0),
     Param('noise_std', 0.0, 'Gaussian range noise (m), seeded.', min=0.0, max=1e3),
-    Param('control_period', 0.5, 'Duration of one command (s).', min=1e-3, max=10.0),
+    Param('control_period', CONTROL_PERIOD, 'Duration of one command (s).', min=1e-3, max=10.0),
     Param('substeps', 10, 'Sub-periods of the swept motion.', min=1, max=10000),
     Param('max_linear', 1.0, 'Linear speed limit of the robot (m/s).', min=1e-6, max=1e3),
     Param('max_angular', 2.0 * math.pi, 'Angular speed limit (rad/s).', min=1e-3, max=100.0),
