@@ -197,6 +197,11 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
             node.destroy_node()
         rclpy.try_shutdown()
         if node is not None:
+            # The DDS participant is deleted here (rcl_context_fini), not left to the garbage
+            # collector: its goodbye tells the other processes at once that the node is gone.
+            # With the finalisation skipped below, it would stay in their graph until its
+            # lease ran out, and a graph started next on this domain would take it for a twin.
+            rclpy.utilities.get_default_context().destroy()
             watchdog.cancel()
             # Everything is saved and torn down. The interpreter's own finalisation, which
             # garbage-collects rclpy's C++ handles after rcl shut down, is where Python ROS
