@@ -186,7 +186,8 @@ def bench_soak(args):
         odom = Odometry()
         odom.pose.pose.orientation.w = 1.0
         warm = min(1000, args.soak // 10)
-        marks = {}
+        time.sleep(1.0)
+        marks = {'before any scan': _rss_mb(proc.pid)}      # subscribed, idle
         t0 = time.monotonic()
         for k in range(args.soak):
             for msg in (scan, odom):
@@ -217,6 +218,7 @@ def bench_soak(args):
           % (args.soak, SOAK_RANGES, args.soak / elapsed))
     print('  ' + '  '.join('%s: %.1f MB' % kv for kv in marks.items()))
     print('  %-22s %10s %10s %12s %12s' % ('', 'RSS MB', 'growth MB', 'bound MB', 'ratio'))
+    print('  %-22s %10.1f' % ('before any scan', marks['before any scan']))
     print('  %-22s %10.1f' % ('after %d (warm-up)' % warm, before))
     print('  %-22s %10.1f %10.1f %12.1f %12.2f' % ('after the soak', after, after - before,
                                                    RSS_GROWTH_TARGET,

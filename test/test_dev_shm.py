@@ -1,4 +1,5 @@
-"""Issue 12 item 8: no node maps Fast DDS shared memory, so a SIGKILL leaves nothing in /dev/shm.
+"""Issue 12 item 8: no node (sim, critic, controller) maps Fast DDS shared memory, so a SIGKILL
+leaves nothing in /dev/shm.
 
 Under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, rmw_fastrtps chose its own transports, shared
 memory included (sim_node.dds_env explains it); run_node now switches such an environment to
@@ -30,7 +31,7 @@ def _shm_mapped(pid):
     return {p for p in maps | fds if 'fastrtps' in p or 'fastdds' in p}
 
 
-@pytest.mark.parametrize('name', ['critic_node', 'controller_node'])
+@pytest.mark.parametrize('name', ['sim_node', 'critic_node', 'controller_node'])
 def test_a_killed_node_leaves_nothing_in_dev_shm(name):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                FASTDDS_BUILTIN_TRANSPORTS='UDPv4')

@@ -102,3 +102,48 @@ def test_repeated_signals_always_stop_a_node_cleanly(name, sig, tmp_path):
     if name == 'controller_node':                 # the model is saved every time
         assert all(saved for _, _, saved in results)
         assert all('saved' in text for _, text, _ in results)
+
+
+_PROBE = '''
+from rclpy.node import Node
+from sim_node.run import run_node
+
+
+def last_words(node):
+    node.get_logger().info('last words before destroy')
+    print('printed before destroy')
+
+
+run_node(lambda: Node('exit_probe'), 'exit_probe', before_destroy=last_words)
+'''
+
+
+@pytest.mark.parametrize('stream', ['stderr', 'stdout'])
+def test_a_clean_stop_keeps_the_last_log_lines(stream, tmp_path):
+    """run_node ends with os._exit after a clean stop: what before_destroy logged (rcutils, on
+    stderr or RCUTILS_LOGGING_USE_STDOUT's stdout, written to files, and the ROS log file) and
+    printed must still be there."""
+    import sys
+    script = tmp_path / 'exit_probe.py'
+    script.write_text(_PROBE)
+    env = dict(os.environ, ROS_LOG_DIR=str(tmp_path / 'log'))
+    env.pop('RCUTILS_LOGGING_USE_STDOUT', None)
+    if stream == 'stdout':
+        env['RCUTILS_LOGGING_USE_STDOUT'] = '1'
+    with open(tmp_path / 'out', 'w') as out, open(tmp_path / 'err', 'w') as err:
+        proc = subprocess.Popen([sys.executable, str(script)], stdout=out, stderr=err, env=env)
+        try:
+            deadline = time.monotonic() + 60
+            while 'running (SIGINT' not in (tmp_path / stream.replace('std', '')).read_text():
+                assert time.monotonic() < deadline and proc.poll() is None, 'did not start'
+                time.sleep(0.05)
+        finally:
+            proc.send_signal(signal.SIGINT)
+            code = proc.wait(timeout=30)
+    text = {name: (tmp_path / name).read_text() for name in ('out', 'err')}
+    assert code == 0, text
+    logged = text[stream.replace('std', '')]
+    assert 'last words before destroy' in logged, text
+    assert 'printed before destroy' in text['out'], text
+    files = [p for p in (tmp_path / 'log').rglob('*.log')]
+    assert any('last words before destroy' in p.read_text() for p in files), files

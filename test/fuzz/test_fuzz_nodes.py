@@ -28,6 +28,7 @@ from uhlm_ros.nodes.common import CMD_VEL, LATCHED_1, RECORDS, RELIABLE_10, RELI
 from uhlm_ros.nodes.controller_node import ControllerNode
 from uhlm_ros.nodes.critic_node import CriticNode
 from uhlm_ros.params import CRITIC_PARAMS
+from .fuzz_common import hostile_world_texts
 
 pytestmark = pytest.mark.ros
 PROFILE = os.environ.get('UHLM_FUZZ_PROFILE', 'quick')
@@ -213,7 +214,8 @@ OUTPUTS = {ControllerNode: (('/cmd_vel', Twist, CMD_VEL),
                             ('/uhlm/steps', DiagnosticArray, RECORDS),
                             ('/uhlm/cluster_markers', MarkerArray, LATCHED_1),
                             ('/diagnostics', DiagnosticArray, RELIABLE_10)),
-           CriticNode: (('/award', Vector3Stamped, RECORDS),)}
+           CriticNode: (('/award', Vector3Stamped, RECORDS),
+                        ('/award_components', DiagnosticArray, RECORDS))}
 TOPICS = {ControllerNode: ('scan', 'odom', 'current_goal', 'award', 'clock'),
           CriticNode: ('scan', 'odom', 'current_goal', 'episode', 'collision', 'clock')}
 
@@ -276,9 +278,11 @@ def test_fuzz_node_messages_and_parameters(ros_context, spin, cls):
              getattr(node, 'callback_errors', 0), params_tried, params_refused,
              harness.received, answers))
     assert harness.bad == [], harness.bad[:5]
+    if cls is CriticNode:       # the components record was checked too, not just the award
+        assert harness.received['/award_components'] >= answers, harness.received
 
 
-P_QUICK, P_LONG = 6, 60
+P_QUICK, P_LONG = 9, 60
 P_TRIES = int(os.environ.get('UHLM_FUZZ_P_TRIES') or (P_LONG if PROFILE == 'long' else P_QUICK))
 P_VALUES = ('nan', '.nan', 'inf', '-.inf', '1.7e308', '-1.7e308', '-1', '0', '1e400', '[]',
             '[0]', '[100000000]', '[1.5, .nan]', 'abc', "''", 'true', '[true]',
@@ -287,12 +291,14 @@ P_VALUES = ('nan', '.nan', 'inf', '-.inf', '1.7e308', '-1.7e308', '-1', '0', '1e
 
 
 def _p_cases():
+    from sim_node.node import PARAMETERS
     from uhlm_ros.params import CRITIC_PARAMS, model_params, RUNTIME_PARAMS
     rng = np.random.default_rng(SEED)
     tables = {'controller_node': [p.name for p in RUNTIME_PARAMS + model_params()],
-              'critic_node': [p.name for p in CRITIC_PARAMS]}
+              'critic_node': [p.name for p in CRITIC_PARAMS],
+              'sim_node': sorted(PARAMETERS)}
     for i in range(P_TRIES):
-        node = ('controller_node', 'critic_node')[i % 2]
+        node = ('controller_node', 'critic_node', 'sim_node')[i % 3]
         name = tables[node][rng.integers(len(tables[node]))]
         yield node, '%s:=%s' % (name, P_VALUES[rng.integers(len(P_VALUES))])
 
@@ -310,14 +316,15 @@ def test_fuzz_start_up_parameter(node, param, tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=str(tmp_path))
     deadline = time.monotonic() + 60
-    out = []
-    for line in proc.stdout:
-        out.append(line)
+    err_start = []
+    for line in proc.stderr:                # the node logs (RUNNING_LINE included) on stderr
+        err_start.append(line)
         if 'running (SIGINT' in line or time.monotonic() > deadline:
             proc.send_signal(signal.SIGINT)
             break
-    rest, err = proc.communicate(timeout=60)
-    text = ''.join(out) + rest + err
+    out, rest = proc.communicate(timeout=60)
+    err = ''.join(err_start) + rest
+    text = out + err
     assert 'Traceback' not in text, text[-2000:]
     if proc.returncode == 2:
         lines = [ln for ln in err.splitlines() if ln.strip()]
@@ -327,3 +334,33 @@ def test_fuzz_start_up_parameter(node, param, tmp_path):
     else:
         assert proc.returncode == 0, text[-2000:]
         print('\nP-FUZZ %s %s -> accepted, ran, stopped cleanly' % (node, param[:60]))
+
+
+def _start_up_refusal(node, args, cwd):
+    """Run ``node`` with ``args``; return (exit code, stderr lines, whole output)."""
+    import subprocess
+
+    from conftest import executable
+    proc = subprocess.run([executable(node), '--ros-args'] + args, capture_output=True,
+                          text=True, timeout=120, cwd=str(cwd))
+    return (proc.returncode, [ln for ln in proc.stderr.splitlines() if ln.strip()],
+            proc.stdout + proc.stderr)
+
+
+@pytest.mark.multiprocess
+@pytest.mark.parametrize('name', sorted(hostile_world_texts()) + ['/dev/zero'])
+def test_fuzz_sim_node_refuses_a_hostile_world_file_at_start_up(name, tmp_path):
+    """world:=FILE through -p: the campaign's hostile files (alias bombs, 50,000-deep nesting,
+    a 100,000-point polygon, a python tag, a NaN size, an empty file, /dev/zero) each end in
+    one line naming the file and exit 2, never a traceback or a MemoryError."""
+    if name.startswith('/'):
+        path = name
+    else:
+        path = str(tmp_path / (name + '.yaml'))
+        with open(path, 'w') as f:
+            f.write(hostile_world_texts()[name])
+    code, lines, text = _start_up_refusal('sim_node', ['-p', 'world:=%s' % path], tmp_path)
+    assert code == 2 and 'Traceback' not in text, text[-2000:]
+    assert len(lines) == 1 and lines[0].startswith('[sim_node] cannot start: '), lines
+    assert os.path.basename(path) in lines[0] and len(lines[0]) < 1000, lines
+    print('\nWORLD-P %s -> %s' % (name, lines[0][:160]))
