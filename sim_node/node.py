@@ -27,7 +27,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from sim_node.qos import CMD_VEL, EPISODE_EVENTS, GOAL_INPUT, LATCHED_1, quiet, RELIABLE_10
 from sim_node.records import EpisodeEvent, STATUS_NAME
-from sim_node.run import declare, run_node
+from sim_node.run import declare, guarded, one_line, run_node
 from sim_node.world import CONTROL_PERIOD, load_world, World, WorldError
 
 ODOM_FRAME = 'odom'
@@ -129,16 +129,25 @@ class SimNode(Node):
                                 event_callbacks=quiet())
         self._collision_pub = pub(PointStamped, 'collision', RELIABLE_10,
                                   event_callbacks=quiet())
+        # Every callback is guarded (sim_node.run.guarded): an unexpected exception is logged
+        # (throttled) and answered by _safe_hold, services answer success false; the node goes
+        # on (issue 12 item 2).
+        hold = self._safe_hold
         self._cmd_sub = self.create_subscription(
-            Twist, 'cmd_vel', self._on_cmd_vel, CMD_VEL,
+            Twist, 'cmd_vel', guarded(self, self._on_cmd_vel, 'cmd_vel', hold), CMD_VEL,
             event_callbacks=SubscriptionEventCallbacks(
                 matched=lambda info: self._wake()))
-        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal_pose, GOAL_INPUT)
-        self.create_service(Trigger, '~/reset', self._on_reset)
-        self.create_service(Trigger, '~/next_episode', self._on_next_episode)
-        self.create_service(SetBool, '~/set_paused', self._on_set_paused)
+        self.create_subscription(PoseStamped, 'goal_pose',
+                                 guarded(self, self._on_goal_pose, 'goal_pose'), GOAL_INPUT)
+        for srv_type, name, callback in ((Trigger, 'reset', self._on_reset),
+                                         (Trigger, 'next_episode', self._on_next_episode),
+                                         (SetBool, 'set_paused', self._on_set_paused)):
+            self.create_service(srv_type, '~/' + name, guarded(self, callback, name, hold,
+                                                               default=_failed_response))
+        self._validated = None      # (values, World) of the last world change validated
         self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.add_post_set_parameters_callback(guarded(self, self._apply_parameters,
+                                                      'applying parameters', hold))
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._time_offset_ns = 0
@@ -157,8 +166,9 @@ class SimNode(Node):
         self._stale_warned = False
         # Everything that is not a command arriving wakes this (matches, un-pause, parameters):
         # a one-shot timer, re-armed by _wake() (any executor supports timers).
-        self._kick = self.create_timer(1e-3, self._on_kick_timer, clock=Clock(
-            clock_type=ClockType.STEADY_TIME), autostart=False)
+        self._kick = self.create_timer(1e-3, guarded(self, self._on_kick_timer, 'wake-up', hold),
+                                       clock=Clock(clock_type=ClockType.STEADY_TIME),
+                                       autostart=False)
         self._hold_timer = None     # lockstep_timeout: armed at each publication
         self._rt_timer = None
         self._configure_timers()
@@ -188,13 +198,17 @@ class SimNode(Node):
             if timer is not None:
                 self.destroy_timer(timer)
         self._rt_timer = None
-        self._hold_timer = self.create_timer(self._p('lockstep_timeout'), self._on_hold_timeout,
-                                             clock=self._steady, autostart=False)
+        self._hold_timer = self.create_timer(
+            self._p('lockstep_timeout'),
+            guarded(self, self._on_hold_timeout, 'lockstep timeout', self._safe_hold),
+            clock=self._steady, autostart=False)
         if self._startup:
             self._hold_timer.reset()    # the start-up gives up waiting after lockstep_timeout
         if self._p('mode') == 'realtime':
             period = self._p('control_period') / self._p('real_time_factor')
-            self._rt_timer = self.create_timer(period, self._on_realtime_tick, clock=self._steady)
+            self._rt_timer = self.create_timer(
+                period, guarded(self, self._on_realtime_tick, 'realtime step'),
+                clock=self._steady)
 
     # ------------------------------------------------------------------ publishing
     def _publish_obs(self):
@@ -384,15 +398,30 @@ class SimNode(Node):
         self._kick.cancel()
         self._on_kick()
 
+    def _safe_hold(self):
+        """The safe action after an unexpected error in a callback: in lockstep, wait for the
+        next command again, so lockstep_timeout holds the robot still and the loop never stalls
+        (a step that raised half-way published nothing to answer)."""
+        if self._startup or self._p('paused') or self._p('mode') != 'lockstep':
+            return
+        self._cmd = None
+        self._awaiting = True
+        self._hold_timer.reset()
+
     def _on_kick(self):
         """Woken by a matched endpoint, an un-pause or a parameter change."""
         if self._world_dirty:
             self._world_dirty = False
-            try:
-                world = build_world(self._values())
-            except (WorldError, ValueError) as exc:     # validated before: not expected
-                self.get_logger().error('world not rebuilt: %s' % exc)
-                return
+            values = self._values()
+            validated, self._validated = self._validated, None
+            if validated is not None and validated[0] == values:
+                world = validated[1]    # the World validated: the file is not read again
+            else:
+                try:
+                    world = build_world(values)
+                except (WorldError, ValueError) as exc:     # validated before: not expected
+                    self.get_logger().error('world not rebuilt: %s' % exc)
+                    return
             self.get_logger().info('world parameters changed: restarting %s at episode 0'
                                    % world.spec.name)
             self._restart(world)
@@ -501,9 +530,15 @@ class SimNode(Node):
             values = self._values()
             values.update(changes)
             try:
-                build_world(values)
+                world = build_world(values)
             except (WorldError, ValueError, TypeError) as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
+            except Exception as exc:    # noqa: B902 - never let a set_parameters kill the sim
+                return SetParametersResult(successful=False,
+                                           reason='refused: %s' % one_line(exc))
+            # Kept for the rebuild (_on_kick): a file that changes between the check and the
+            # rebuild cannot swap in an unchecked world.
+            self._validated = (values, world)
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params):
@@ -521,6 +556,11 @@ class SimNode(Node):
         if 'paused' in names and self._p('paused'):
             self._hold_timer.cancel()
         self._wake()
+
+
+def _failed_response(request, response):
+    response.success, response.message = False, 'internal error (logged)'
+    return response
 
 
 def parameter_rows():

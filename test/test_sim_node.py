@@ -310,3 +310,47 @@ def test_param_load_of_many_world_parameters_rebuilds_the_world_once(make_graph)
     assert sim.world.spec.name == 'corridor' and sim.world.n_beams == 16
     assert sim.world.control_period == 0.25
     assert len(probe.scans[-1].ranges) == 16
+
+
+def test_a_world_file_changed_after_its_check_is_not_read_again(make_graph, tmp_path):
+    """set_parameters checks the world by building it; the rebuild on the next wake uses that
+    very World, so a file rewritten in between cannot swap in an unchecked one (issue 12)."""
+    import os
+    import sim_node
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=30.0)
+    path = tmp_path / 'mine.yaml'
+    shipped = os.path.join(os.path.dirname(sim_node.__file__), 'worlds', 'corridor.yaml')
+    with open(shipped) as f:
+        path.write_text(f.read())
+    result = sim.set_parameters([Parameter('world', value=str(path))])[0]
+    assert result.successful, result.reason
+    path.write_text('[' * 50000)                     # rewritten before the rebuild
+    assert run(lambda: probe.event_names()[-1:] == ['start'] and len(probe.events) >= 3)
+    assert sim.world.spec.name == 'corridor' and sim._validated is None
+
+
+def test_an_exception_in_a_callback_is_caught_and_the_loop_goes_on(make_graph):
+    """A step that raises half-way (nothing published) must not stall lockstep: the sim waits
+    for a command again and lockstep_timeout holds still; a service that raises answers."""
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=0.3)
+    world = sim.world
+    step = world.step
+
+    def broken(*args):
+        world.step = step
+        raise RuntimeError('injected')
+
+    world.step = broken
+    probe.send(1.0)
+    assert run(lambda: len(probe.odoms) >= 2)        # spin_once raised nothing
+    assert sim.callback_errors == 1
+    probe.send(1.0)
+    assert run(lambda: len(probe.odoms) >= 3)        # the loop goes on
+    restart = sim._restart
+    sim._restart = lambda world: 1 / 0
+    res = call(run, probe, Trigger, '/sim_node/reset', Trigger.Request())
+    assert not res.success and res.message
+    sim._restart = restart
+    assert call(run, probe, Trigger, '/sim_node/reset', Trigger.Request()).success
