@@ -3,10 +3,11 @@
     .venv/bin/python benchmarks/bench_worldfile.py [--repeat 3]
 
 Each file is loaded in a fresh Python process (so the peak RSS, ``ru_maxrss``, belongs to that
-one load): the figures are the best wall time of ``--repeat`` loads and the growth of the peak
-RSS over the process's baseline after the imports (which includes libyaml's C allocations,
-unlike tracemalloc). Printed side by side with the target (1 s, 50 MB) as ratios; a valid
-10,000-obstacle world and the shipped worlds are the reference of a successful load.
+one load): the figures are the best wall and CPU times of ``--repeat`` loads and the growth
+of the peak RSS over the process's baseline after the imports (which includes libyaml's C
+allocations, unlike tracemalloc). Printed side by side with the target (1 s, 50 MB) as
+ratios; a valid 10,000-obstacle world and the shipped worlds are the reference of a successful
+load.
 """
 import argparse
 import json
@@ -69,17 +70,18 @@ import json, resource, sys, time
 from sim_node.worldfile import load_world, WorldError
 path, repeat = sys.argv[1], int(sys.argv[2])
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-best, outcome = float('inf'), ''
+best, cpu, outcome = float('inf'), float('inf'), ''
 for _ in range(repeat):
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     try:
         spec = load_world(path)
         outcome = 'loaded, %d obstacles' % len(spec.obstacles)
     except WorldError as exc:
         outcome = str(exc)
     best = min(best, time.perf_counter() - t)
+    cpu = min(cpu, time.process_time() - c)
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps(dict(seconds=best, mb=(peak - base) / 1024.0, outcome=outcome)))
+print(json.dumps(dict(seconds=best, cpu=cpu, mb=(peak - base) / 1024.0, outcome=outcome)))
 '''
 
 
@@ -106,12 +108,16 @@ def main(argv=None):
         for name, path in paths.items():
             size = os.path.getsize(path) if os.path.isfile(path) else math.nan
             rows.append((name, size, measure(path, args.repeat)))
-    header = ('file', 'bytes', 'time s', 'x 1 s', 'RSS+ MB', 'x 50 MB', 'outcome')
-    print('%-28s %9s %9s %8s %9s %8s  %s' % header)
+    # CPU time beside wall time: on a loaded shared machine the wall time also counts the
+    # time the process waited for a core; the CPU time is what the load itself costs.
+    header = ('file', 'bytes', 'time s', 'x 1 s', 'CPU s', 'x 1 s', 'RSS+ MB', 'x 50 MB',
+              'outcome')
+    print('%-28s %9s %9s %8s %9s %8s %9s %8s  %s' % header)
     for name, size, m in rows:
-        print('%-28s %9s %9.4f %8.3f %9.1f %8.3f  %s' % (
+        print('%-28s %9s %9.4f %8.3f %9.4f %8.3f %9.1f %8.3f  %s' % (
             name, '-' if math.isnan(size) else '%d' % size, m['seconds'],
-            m['seconds'] / TARGET_S, m['mb'], m['mb'] / TARGET_MB, m['outcome'][:70]))
+            m['seconds'] / TARGET_S, m['cpu'], m['cpu'] / TARGET_S, m['mb'],
+            m['mb'] / TARGET_MB, m['outcome'][:70]))
 
 
 if __name__ == '__main__':
