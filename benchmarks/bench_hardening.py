@@ -2,7 +2,7 @@
 clusters, the stale-input stop latency, and the critic's RSS over a soak of oversized scans.
 
     .venv/bin/python benchmarks/bench_hardening.py [--only save,stale,soak] [--trials 10]
-        [--soak 100000] [--domain-id 184]
+        [--soak 100000] [--oversized scan|odom] [--domain-id 184]
 
 Each part prints its figures side by side with the target as a ratio (figure / target).
 """
@@ -180,11 +180,15 @@ def bench_soak(args):
             assert time.monotonic() < end, 'critic_node did not subscribe'
             time.sleep(0.05)
         scan = LaserScan()
-        scan.angle_min, scan.angle_increment = -math.pi, 2 * math.pi / SOAK_RANGES
         scan.range_min, scan.range_max, scan.scan_time = 0.05, 6.0, 0.5
-        scan.ranges = array.array('f', [2.0]) * SOAK_RANGES
         odom = Odometry()
         odom.pose.pose.orientation.w = 1.0
+        if args.oversized == 'scan':
+            scan.angle_min, scan.angle_increment = -math.pi, 2 * math.pi / SOAK_RANGES
+            scan.ranges = array.array('f', [2.0]) * SOAK_RANGES
+        else:       # odometry with a frame id as large as an oversized scan; no scans at all
+            odom.header.frame_id = 'x' * (4 * SOAK_RANGES)
+        pubs = (scan_pub, odom_pub) if args.oversized == 'scan' else (odom_pub,)
         warm = min(1000, args.soak // 10)
         time.sleep(1.0)
         marks = {'before any scan': _rss_mb(proc.pid)}      # subscribed, idle
@@ -193,8 +197,8 @@ def bench_soak(args):
             for msg in (scan, odom):
                 msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(
                     (k + 1) * 500_000_000, 1_000_000_000)
-            scan_pub.publish(scan)
-            odom_pub.publish(odom)
+            for pub in pubs:
+                pub.publish(odom if pub is odom_pub else scan)
             if k + 1 == warm:
                 time.sleep(1.0)
                 marks['after warm-up'] = _rss_mb(proc.pid)
@@ -214,8 +218,10 @@ def bench_soak(args):
             proc.kill()
             proc.wait()
     before = marks['after warm-up']
-    print('critic_node RSS over %d scans of %d ranges (+ odometry), %.0f msg/s sent'
-          % (args.soak, SOAK_RANGES, args.soak / elapsed))
+    print('critic_node RSS over %d %s, %.0f msg/s sent'
+          % (args.soak, 'scans of %d ranges (+ odometry)' % SOAK_RANGES
+             if args.oversized == 'scan' else 'odometry messages with a %d-byte frame id'
+             % (4 * SOAK_RANGES), args.soak / elapsed))
     print('  ' + '  '.join('%s: %.1f MB' % kv for kv in marks.items()))
     print('  %-22s %10s %10s %12s %12s' % ('', 'RSS MB', 'growth MB', 'bound MB', 'ratio'))
     print('  %-22s %10.1f' % ('before any scan', marks['before any scan']))
@@ -232,6 +238,8 @@ def main():
     p.add_argument('--saves', type=int, default=20)
     p.add_argument('--trials', type=int, default=10)
     p.add_argument('--soak', type=int, default=100_000, help='oversized scans to send')
+    p.add_argument('--oversized', choices=('scan', 'odom'), default='scan',
+                   help='soak: oversized scans, or odometry with an oversized frame id')
     p.add_argument('--domain-id', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', 184)))
     args = p.parse_args()
     parts = args.only.split(',')

@@ -138,6 +138,24 @@ def test_an_oversized_scan_is_dropped_and_the_next_one_answered(ros_context, spi
     assert node.pairer.last_key == 3 * DT_NS
 
 
+@pytest.mark.parametrize('cls', [ControllerNode, CriticNode])
+def test_an_oversized_odometry_is_dropped_and_the_next_one_answered(ros_context, spin, cls):
+    """A 100 kB frame id (any input longer than MAX_MESSAGE_BYTES) is dropped undecoded."""
+    executor, sim, node = make(ros_context, cls, award_timeout=0.0)
+    _ready(executor, sim, node, spin, goal=(10.0, 0.0))
+    sim.observe(1, (0.0, 0.0, 0.0), child_frame='x' * 100_000)
+    sim.observe(2, (0.1, 0.0, 0.0))
+    sim.observe(3, (0.2, 0.0, 0.0))
+    if cls is ControllerNode:
+        assert spin(executor, lambda: node.steps == 2)
+    else:
+        assert spin(executor, lambda: len(sim.awards) == 1)
+        assert stamp_key(sim.awards[0].header.stamp) == 2 * DT_NS
+    assert node.pairer.last_key == 3 * DT_NS
+    spin(executor, lambda: False, timeout=0.3)
+    assert node.pairer.last_key == 3 * DT_NS and not node.pairer._odoms
+
+
 def test_temporaries_of_interrupted_saves_are_removed_at_start(ros_context, tmp_path):
     ctx, executor = ros_context
     ours = tmp_path / '.model.npz.ab3_x9zq.tmp'

@@ -45,7 +45,7 @@ class FakeSim(Node):
         msg.pose.orientation.w = 1.0
         self.goal_pub.publish(msg)
 
-    def observe(self, k, pose, ranges=None, n=12, odom_first=False):
+    def observe(self, k, pose, ranges=None, n=12, odom_first=False, child_frame='base_link'):
         stamp = divmod(k * DT_NS, 1_000_000_000)
         scan = LaserScan()
         scan.header.frame_id = 'base_link'
@@ -57,7 +57,7 @@ class FakeSim(Node):
         scan.scan_time = DT_NS * 1e-9
         scan.ranges = [float(r) for r in (np.full(n, np.inf) if ranges is None else ranges)]
         odom = Odometry()
-        odom.header.frame_id, odom.child_frame_id = 'odom', 'base_link'
+        odom.header.frame_id, odom.child_frame_id = 'odom', child_frame
         odom.header.stamp.sec, odom.header.stamp.nanosec = stamp
         odom.pose.pose.position.x, odom.pose.pose.position.y = pose[0], pose[1]
         q = yaw_to_quaternion(pose[2])

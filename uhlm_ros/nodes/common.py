@@ -23,22 +23,39 @@ def bounded_scan_callback(node, callback):
     the CDR bytes and checking their length first keeps the memory and the time per oversized
     message flat (issue 12 item 9). Scans within the limit are deserialised and handed on.
     """
-    from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import LaserScan
 
-    def on_raw(raw):
-        if len(raw) > MAX_SCAN_BYTES:
-            node.get_logger().warn('dropping a scan of %d bytes (at most %d: %d ranges)'
-                                   % (len(raw), MAX_SCAN_BYTES, MAX_SCAN_RANGES),
-                                   throttle_duration_sec=5.0)
-            return None
-        msg = deserialize_message(raw, LaserScan)
+    def check(msg):
         if len(msg.ranges) > MAX_SCAN_RANGES:
             node.get_logger().warn('dropping a scan of %d ranges (at most %d)'
                                    % (len(msg.ranges), MAX_SCAN_RANGES),
                                    throttle_duration_sec=5.0)
             return None
         return callback(msg)
+
+    return bounded_callback(node, check, LaserScan, 'scan', MAX_SCAN_BYTES,
+                            '%d ranges' % MAX_SCAN_RANGES)
+
+
+# Every other message the learning nodes take (odometry, goal, award, episode event, contact)
+# is a few hundred bytes plus its strings (frame ids, the episode record's values): anything
+# longer is hostile and refused before it is deserialised, so neither rclpy nor a pairing
+# buffer holds it (issue 12 item 9: a 400 kB frame id in 200-deep odometry cost 144 MB).
+MAX_MESSAGE_BYTES = 64 * 1024
+
+
+def bounded_callback(node, callback, msg_type, topic, limit=MAX_MESSAGE_BYTES, why=''):
+    """A raw (serialized) subscription callback that drops messages longer than ``limit``
+    bytes (one warning per 5 s) and hands the others, deserialised, to ``callback``."""
+    from rclpy.serialization import deserialize_message
+
+    def on_raw(raw):
+        if len(raw) > limit:
+            node.get_logger().warn('dropping a %s message of %d bytes (at most %d%s)'
+                                   % (topic, len(raw), limit, ': ' + why if why else ''),
+                                   throttle_duration_sec=5.0)
+            return None
+        return callback(deserialize_message(raw, msg_type))
 
     return on_raw
 

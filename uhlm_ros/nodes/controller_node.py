@@ -27,9 +27,10 @@ from uhlm_ros.models.state import clean_temporaries
 from uhlm_ros.navigation.agent import Agent, STOP
 from uhlm_ros.navigation.learners import load_learner, make_learner
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
-from uhlm_ros.nodes.common import (bounded_scan_callback, CMD_VEL, goal_from_pose_stamped,
-                                   guarded, LATCHED_1, ObservationPairer, pose_from_odometry,
-                                   quiet, RECORDS, RELIABLE_10, RELIABLE_50, run_node)
+from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback, CMD_VEL,
+                                   goal_from_pose_stamped, guarded, LATCHED_1,
+                                   ObservationPairer, pose_from_odometry, quiet, RECORDS,
+                                   RELIABLE_10, RELIABLE_50, run_node)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import agent_config, hyper_parameters, learner_params, RUNTIME_PARAMS
 from uhlm_ros.records import Award, Decision, Learned
@@ -86,12 +87,16 @@ class ControllerNode(Node):
         self.create_subscription(LaserScan, 'scan', guarded(     # raw: sized before decoding
             self, bounded_scan_callback(self, self._on_scan), 'scan', stop),
             qos_profile_sensor_data, raw=True)
-        self.create_subscription(Odometry, 'odom', guarded(self, self._on_odom, 'odom', stop),
-                                 RELIABLE_10)
-        self.create_subscription(PoseStamped, 'current_goal',
-                                 guarded(self, self._on_goal, 'current_goal', stop), LATCHED_1)
-        self.award_sub = self.create_subscription(
-            Vector3Stamped, 'award', guarded(self, self._on_award, 'award', stop), RELIABLE_50)
+        # The other inputs are raw too: anything longer than MAX_MESSAGE_BYTES is dropped
+        # before it is deserialised (common.bounded_callback).
+        for msg_type, topic, callback, qos in (
+                (Odometry, 'odom', self._on_odom, RELIABLE_10),
+                (PoseStamped, 'current_goal', self._on_goal, LATCHED_1),
+                (Vector3Stamped, 'award', self._on_award, RELIABLE_50)):
+            sub = self.create_subscription(msg_type, topic, guarded(
+                self, bounded_callback(self, callback, msg_type, topic), topic, stop), qos,
+                raw=True)
+        self.award_sub = sub
         self.create_service(Trigger, '~/save_model', guarded(
             self, self._on_save, 'save_model', default=_failed_response))
 

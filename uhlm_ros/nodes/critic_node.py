@@ -18,9 +18,10 @@ from sensor_msgs.msg import LaserScan
 from uhlm_ros.navigation.award import (COMPONENTS_STATUS, components_values, Critic,
                                        EventPairer, target_visible)
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
-from uhlm_ros.nodes.common import (bounded_scan_callback, goal_from_pose_stamped, guarded,
-                                   LATCHED_1, ObservationPairer, pose_from_odometry, quiet,
-                                   RECORDS, RELIABLE_10, RELIABLE_200, run_node, SENSOR_DEEP)
+from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback,
+                                   goal_from_pose_stamped, guarded, LATCHED_1,
+                                   ObservationPairer, pose_from_odometry, quiet, RECORDS,
+                                   RELIABLE_10, RELIABLE_200, RELIABLE_50, run_node, SENSOR_DEEP)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import award_config, CRITIC_PARAMS
 from uhlm_ros.records import Award
@@ -50,17 +51,19 @@ class CriticNode(Node):
         self.create_subscription(LaserScan, 'scan', guarded(     # raw: sized before decoding
             self, bounded_scan_callback(self, self._on_scan), 'scan', reset),
             SENSOR_DEEP, raw=True)
-        self.create_subscription(Odometry, 'odom', guarded(self, self._on_odom, 'odom', reset),
-                                 RELIABLE_200)
-        self.create_subscription(PoseStamped, 'current_goal',
-                                 guarded(self, self._on_goal, 'current_goal', reset), LATCHED_1)
         # Terminal / contact award components (issue 8): the rule is in EventPairer.
         self.events = EventPairer(self.critic.config)
-        self.create_subscription(DiagnosticArray, 'episode',
-                                 guarded(self, self._on_episode, 'episode', reset), RELIABLE_200)
-        self.create_subscription(PointStamped, 'collision',
-                                 guarded(self, self._on_collision, 'collision', reset),
-                                 RELIABLE_10)
+        # Raw as well: a message longer than MAX_MESSAGE_BYTES is dropped before it is
+        # deserialised (common.bounded_callback). Odometry is as deep as the scans (50): the
+        # reader's history keeps what it queues at the largest size seen, and a pair needs both.
+        for msg_type, topic, callback, qos in (
+                (Odometry, 'odom', self._on_odom, RELIABLE_50),
+                (PoseStamped, 'current_goal', self._on_goal, LATCHED_1),
+                (DiagnosticArray, 'episode', self._on_episode, RELIABLE_200),
+                (PointStamped, 'collision', self._on_collision, RELIABLE_10)):
+            self.create_subscription(msg_type, topic, guarded(
+                self, bounded_callback(self, callback, msg_type, topic), topic, reset), qos,
+                raw=True)
 
     def _rebuild(self, changes):
         values = dict(self._values, **changes)
