@@ -146,7 +146,7 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
     faulthandler.enable()
     udp_localhost(os.environ)        # no /dev/shm segments, even under LOCALHOST (dds_env)
     try:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        _init_quietly(args)
     except Exception as exc:       # bad --ros-args: rcl's reason in one line
         print('[%s] cannot start: %s' % (name, str(exc).strip().splitlines()[0]),
               file=sys.stderr, flush=True)
@@ -201,6 +201,26 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
             os._exit(code)
         if code:
             sys.exit(code)
+
+
+def _init_quietly(args):
+    """``rclpy.init`` with what rcl writes to stderr meanwhile held back, and kept only if it
+    succeeds: on refused --ros-args (``-p x:={a: 1}``) rcl logs its own ``[ERROR] [rcl]: Failed
+    to parse global arguments`` before raising, and the refusal must stay one line."""
+    import tempfile
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as held:      # a file, not a pipe: it cannot fill up
+        saved = os.dup(2)
+        os.dup2(held.fileno(), 2)
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        held.seek(0)
+        text = held.read()
+    if text:
+        os.write(2, text)
 
 
 TEARDOWN_S = 5.0

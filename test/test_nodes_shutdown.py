@@ -65,6 +65,19 @@ def test_a_bad_start_up_parameter_is_one_line_and_exit_2(name, param, expect):
     assert lines[0].startswith('[%s] cannot start: ' % name) and expect in lines[0], lines
 
 
+@pytest.mark.parametrize('name', NODES)
+def test_ros_args_rcl_cannot_parse_are_one_line_and_exit_2(name):
+    """rcl logs its own '[ERROR] [rcl]: Failed to parse global arguments' before rclpy.init
+    raises (a YAML mapping as a value; found by the long -p fuzz): still one line."""
+    proc = subprocess.run([_exe(name), '--ros-args', '-p', 'seed:={a: 1}'], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and 'Traceback' not in proc.stderr + proc.stdout, lines
+    assert lines[0].startswith('[%s] cannot start: ' % name), lines
+    assert "Couldn't parse parameter override rule" in lines[0], lines
+
+
 def _one_try(name, sig, tmp, i):
     """Start ``name``, signal it once it runs (at a random moment), return what happened."""
     model = os.path.join(str(tmp), '%s-%s-%d.npz' % (name, sig, i))
