@@ -322,17 +322,38 @@ def _worker_settings():
                 omp=os.environ.get('OMP_NUM_THREADS'))
 
 
-def test_local_cluster_workers_are_quiet():
+MARK = []       # set in this process only: a forked worker has it, a spawned one does not
+
+
+def _marked():
+    return bool(MARK)
+
+
+def test_local_cluster_workers_are_quiet(monkeypatch):
     """local:N workers run without the profiler and with slow monitors (distributed.LOCAL_CONFIG),
     a restarted worker too; the scheduler steals no work. The Dask defaults are untouched."""
     import contextlib
     import dask
+    # A worker's environment is this process's (as a local pool worker's), plus Dask's BLAS
+    # settings. Earlier LocalClusters with Dask's defaults may have left MALLOC_TRIM_THRESHOLD_
+    # in it (a nanny sets its pre-spawn environment in the parent): not ours to test.
+    monkeypatch.delenv('MALLOC_TRIM_THRESHOLD_', raising=False)
+    monkeypatch.delenv('OMP_NUM_THREADS', raising=False)
+    environ = dict(os.environ)
+    monkeypatch.setattr(sys.modules[__name__], 'MARK', ['set here'])
     with contextlib.ExitStack() as stack:
         client = distributed._connect('local:1', stack)
         quiet = dict(profile=False, tick='1s', monitor='1s', trim=None, omp='1')
         assert list(client.run(_worker_settings).values()) == [quiet]
         assert client.run_on_scheduler(
             lambda dask_scheduler: 'stealing' in dask_scheduler.extensions) is False
+        # The first worker is a fork of this process (it has MARK set), ...
+        assert list(client.run(_marked).values()) == [True]
         client.restart()              # as the nanny restarts a killed worker
         assert list(client.run(_worker_settings).values()) == [quiet]
+        # ... a restarted one is spawned (a fresh interpreter).
+        assert list(client.run(_marked).values()) == [False]
     assert dask.config.get('distributed.worker.profile.enabled') is True
+    assert dask.config.get('distributed.worker.multiprocessing-method') == 'spawn'
+    # The nanny's environment (OMP_NUM_THREADS=1, PYTHONHASHSEED) does not stay in this process.
+    assert dict(os.environ) == environ

@@ -18,6 +18,7 @@ running scheduler (``dask scheduler`` / ``dask worker tcp://host:8786``, see the
 import contextlib
 import logging
 import multiprocessing
+import os
 import traceback
 import uuid
 
@@ -57,6 +58,10 @@ QUIET_WORKERS = {
                                             'OPENBLAS_NUM_THREADS': 1},
 }
 LOCAL_CONFIG = dict(LOCAL_RULES, **QUIET_WORKERS)
+# How a ``local:N`` cluster starts its worker processes: the first ones by fork, a restarted
+# one by spawn (see _connect; 'fork' exists on Linux and macOS, else spawn everywhere).
+FIRST_START = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
+RESTART = 'spawn'
 
 
 class FingerprintMismatch(SweepError):
@@ -123,6 +128,12 @@ def cell_task(config, condition, world, seed, cell_fn=None):
     return compute_cell(config, condition, world, seed, cell_fn)
 
 
+def _restore_environ(saved):
+    for key in set(os.environ) - set(saved):
+        del os.environ[key]
+    os.environ.update(saved)
+
+
 def _connect(scheduler, stack):
     """A client of ``scheduler`` (and its LocalCluster), both closed by ``stack``."""
     try:
@@ -132,17 +143,25 @@ def _connect(scheduler, stack):
         raise SweepError('--scheduler needs Dask: pip install .[dask] (%s)' % exc)
     kind, target = parse_scheduler(scheduler)
     if kind == 'local':
-        # Workers fork from a forkserver that has imported distributed and numpy once (about
-        # 1 s instead of 3 s to start 2 workers here); a restarted worker is spawned. The
-        # settings hold for the cluster's lifetime: a nanny restarting a killed worker gives
-        # it the configuration of that moment.
-        method = ('forkserver' if 'forkserver' in multiprocessing.get_all_start_methods()
-                  else 'spawn')
+        # A Nanny sets its pre-spawn environment (OMP_NUM_THREADS=1, PYTHONHASHSEED, ...) in
+        # this process's os.environ before it starts a worker, and leaves it there: put the
+        # environment back when the cluster is gone, so a later local pool (or anything else
+        # this process starts) does not inherit Dask's settings.
+        stack.callback(_restore_environ, dict(os.environ))
+        # The first workers are forks of this process (issue 11, third round): they start with
+        # distributed, numpy and uhlm_ros already imported, so a cluster's start-up costs
+        # about one import of distributed here (0.25 s of CPU) instead of a forkserver and
+        # workers that import everything again (1 s and more). Only the first workers fork,
+        # while the calling thread waits in LocalCluster(): no other thread of ours writes
+        # then. A worker the nanny restarts later (killed mid-sweep) is spawned: a fork at
+        # that moment could copy a lock another thread holds (the progress bar's stderr).
         stack.enter_context(dask.config.set(dict(LOCAL_CONFIG, **{
-            'distributed.worker.multiprocessing-method': method})))
+            'distributed.worker.multiprocessing-method': FIRST_START})))
         cluster = LocalCluster(n_workers=target, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.CRITICAL)
         stack.callback(cluster.close)
+        stack.enter_context(dask.config.set({
+            'distributed.worker.multiprocessing-method': RESTART}))
         client = Client(cluster)
         stack.callback(client.close)
         return client
