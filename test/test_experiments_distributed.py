@@ -60,6 +60,22 @@ def kills_worker(log_dir, config, condition, world, seed):
     return run_cell(config, condition, world, seed)
 
 
+def _held():
+    from distributed import get_worker
+    return len([ts for ts in list(get_worker().state.tasks.values())
+                if ts.state in ('waiting', 'ready', 'constrained', 'executing')])
+
+
+def counts_held(log_dir, config, condition, world, seed):
+    """Record how many cells the running worker holds (waiting, ready or executing), the most
+    of before and after computing this one."""
+    before = _held()
+    record = run_cell(config, condition, world, seed)
+    with open(os.path.join(log_dir, 'held__%s__%s__%d' % (condition, world, seed)), 'w') as f:
+        f.write('%d' % max(before, _held()))
+    return record
+
+
 def _strip(value):
     """A record without its wall times (the only field that depends on where a cell ran)."""
     if isinstance(value, dict):
@@ -158,6 +174,19 @@ def test_killed_worker_loses_only_its_cell_and_a_rerun_resumes(tmp_path):
                                   cell_fn=functools.partial(kills_worker, log))
     assert computed == 1 and len(records) == len(config.cells())
     assert before == {c: os.path.getmtime(cell_path(out, *c)) for c in stored}
+
+
+def test_a_local_cluster_worker_holds_only_the_cell_it_runs(tmp_path):
+    """Cells wait on the scheduler, not on a worker (so a killed worker takes no waiting cell
+    and no cell's reschedule with it): from the first cell on, each worker holds one."""
+    config = _config(seeds=4, episodes=1, repeat=0)          # 8 cells on 2 workers
+    records, computed = run_sweep(config, str(tmp_path / 'out'), progress=False,
+                                  scheduler='local:2',
+                                  cell_fn=functools.partial(counts_held, str(tmp_path)))
+    assert computed == 8
+    held = {f: open(str(tmp_path / f)).read() for f in os.listdir(str(tmp_path))
+            if f.startswith('held__')}
+    assert len(held) == 8 and set(held.values()) == {'1'}, held
 
 
 def test_killed_local_pool_worker_is_retried_on_a_new_pool(tmp_path):

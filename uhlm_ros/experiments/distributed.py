@@ -2,8 +2,9 @@
 
 Imported only when ``--scheduler`` is given, so the default local pool works without Dask
 installed (``pip install .[dask]`` adds it). ``--scheduler local:N`` starts a ``LocalCluster``
-of N single-threaded worker *processes* (no dashboard); any other value is the address of a
-running scheduler (``dask scheduler`` / ``dask worker tcp://host:8786``, see the README).
+of N single-threaded worker *processes* (no dashboard; the first ones forked from this process,
+so they start with everything imported); any other value is the address of a running scheduler
+(``dask scheduler`` / ``dask worker tcp://host:8786``, see the README).
 
 - Before any cell runs, every connected worker reports its code fingerprint
   (:func:`~uhlm_ros.experiments.sweep.code_fingerprint`); a worker at another fingerprint
@@ -53,7 +54,9 @@ QUIET_WORKERS = {
     'distributed.worker.http.routes': [],
     # The workers' environment as the local pool's, one BLAS thread per worker process, but
     # without MALLOC_TRIM_THRESHOLD_ (Dask's default sets it, which changes how glibc malloc
-    # returns memory and would make a cell's speed differ between the two engines).
+    # returns memory and would make a cell's speed differ between the two engines). The BLAS
+    # variables take effect in a spawned (restarted) worker only: a forked one has numpy's
+    # BLAS loaded already, with this process's thread count, as a local pool worker has.
     'distributed.nanny.pre-spawn-environ': {'OMP_NUM_THREADS': 1, 'MKL_NUM_THREADS': 1,
                                             'OPENBLAS_NUM_THREADS': 1},
 }
@@ -193,11 +196,17 @@ def dask_results(config, todo, scheduler, cell_fn=None, note=None):
             note('dask: %d worker(s) at %s, all at code fingerprint %s'
                  % (len(reports), client.scheduler.address, config.code))
         run = uuid.uuid4().hex[:8]
-        futures = {}
-        for c, w, s in todo:
-            key = 'uhlm-cell-%s-%s-%s-%03d-%s' % (config.code, c, w, s, run)
-            futures[client.submit(cell_task, config, c, w, s, cell_fn, key=key, retries=1,
-                                  pure=False)] = (c, w, s)
+        # All cells in one graph (client.map): the scheduler sees a group of len(todo) tasks
+        # at once, so for more than 2 x threads cells it treats them as root tasks and queues
+        # them, handing a worker its next cell only when it is free (worker-saturation 1.0).
+        # Cells submitted one by one were not queued until the group had grown past 2 x
+        # threads: the first ones went straight to the workers, two to a worker, and a killed
+        # worker took a waiting cell's reschedule with it.
+        keys = ['uhlm-cell-%s-%s-%s-%03d-%s' % (config.code, c, w, s, run) for c, w, s in todo]
+        n = len(todo)
+        cells = list(todo)
+        futures = dict(zip(client.map(cell_task, [config] * n, *zip(*cells), [cell_fn] * n,
+                                      key=keys, retries=1, pure=False), cells))
         for future in as_completed(futures):
             cell = futures.pop(future)
             if future.status == 'finished':
