@@ -224,7 +224,8 @@ def main():
                 out = os.path.join(tmp, '%d_%d' % (rnd, index))
                 load_before = _load()
                 # Each sweep in a fresh process, as the CLI runs it: no engine inherits another's
-                # imports, forkserver or warm caches.
+                # imports or warm caches (local:N workers fork from the submitting process, so
+                # they would start with whatever an earlier sweep had imported).
                 row = _run_child(child + ['--child', str((ENGINES + (DEFAULTS,)).index(
                     (name, workers, scheduler))), '--child-out', out])
                 records = [json.load(open(cell_path(out, *c))) for c in cells]
