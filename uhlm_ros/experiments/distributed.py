@@ -2,8 +2,9 @@
 
 Imported only when ``--scheduler`` is given, so the default local pool works without Dask
 installed (``pip install .[dask]`` adds it). ``--scheduler local:N`` starts a ``LocalCluster``
-of N single-threaded worker *processes* (no dashboard); any other value is the address of a
-running scheduler (``dask scheduler`` / ``dask worker tcp://host:8786``, see the README).
+of N single-threaded worker *processes* (no dashboard; the first ones forked from this process,
+so they start with everything imported); any other value is the address of a running scheduler
+(``dask scheduler`` / ``dask worker tcp://host:8786``, see the README).
 
 - Before any cell runs, every connected worker reports its code fingerprint
   (:func:`~uhlm_ros.experiments.sweep.code_fingerprint`); a worker at another fingerprint
@@ -18,6 +19,7 @@ running scheduler (``dask scheduler`` / ``dask worker tcp://host:8786``, see the
 import contextlib
 import logging
 import multiprocessing
+import os
 import traceback
 import uuid
 
@@ -52,11 +54,17 @@ QUIET_WORKERS = {
     'distributed.worker.http.routes': [],
     # The workers' environment as the local pool's, one BLAS thread per worker process, but
     # without MALLOC_TRIM_THRESHOLD_ (Dask's default sets it, which changes how glibc malloc
-    # returns memory and would make a cell's speed differ between the two engines).
+    # returns memory and would make a cell's speed differ between the two engines). The BLAS
+    # variables take effect in a spawned (restarted) worker only: a forked one has numpy's
+    # BLAS loaded already, with this process's thread count, as a local pool worker has.
     'distributed.nanny.pre-spawn-environ': {'OMP_NUM_THREADS': 1, 'MKL_NUM_THREADS': 1,
                                             'OPENBLAS_NUM_THREADS': 1},
 }
 LOCAL_CONFIG = dict(LOCAL_RULES, **QUIET_WORKERS)
+# How a ``local:N`` cluster starts its worker processes: the first ones by fork, a restarted
+# one by spawn (see _connect; 'fork' exists on Linux and macOS, else spawn everywhere).
+FIRST_START = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
+RESTART = 'spawn'
 
 
 class FingerprintMismatch(SweepError):
@@ -123,6 +131,12 @@ def cell_task(config, condition, world, seed, cell_fn=None):
     return compute_cell(config, condition, world, seed, cell_fn)
 
 
+def _restore_environ(saved):
+    for key in set(os.environ) - set(saved):
+        del os.environ[key]
+    os.environ.update(saved)
+
+
 def _connect(scheduler, stack):
     """A client of ``scheduler`` (and its LocalCluster), both closed by ``stack``."""
     try:
@@ -132,17 +146,25 @@ def _connect(scheduler, stack):
         raise SweepError('--scheduler needs Dask: pip install .[dask] (%s)' % exc)
     kind, target = parse_scheduler(scheduler)
     if kind == 'local':
-        # Workers fork from a forkserver that has imported distributed and numpy once (about
-        # 1 s instead of 3 s to start 2 workers here); a restarted worker is spawned. The
-        # settings hold for the cluster's lifetime: a nanny restarting a killed worker gives
-        # it the configuration of that moment.
-        method = ('forkserver' if 'forkserver' in multiprocessing.get_all_start_methods()
-                  else 'spawn')
+        # A Nanny sets its pre-spawn environment (OMP_NUM_THREADS=1, PYTHONHASHSEED, ...) in
+        # this process's os.environ before it starts a worker, and leaves it there: put the
+        # environment back when the cluster is gone, so a later local pool (or anything else
+        # this process starts) does not inherit Dask's settings.
+        stack.callback(_restore_environ, dict(os.environ))
+        # The first workers are forks of this process (issue 11, third round): they start with
+        # distributed, numpy and uhlm_ros already imported, so a cluster's start-up costs
+        # about one import of distributed here (0.25 s of CPU) instead of a forkserver and
+        # workers that import everything again (1 s and more). Only the first workers fork,
+        # while the calling thread waits in LocalCluster(): no other thread of ours writes
+        # then. A worker the nanny restarts later (killed mid-sweep) is spawned: a fork at
+        # that moment could copy a lock another thread holds (the progress bar's stderr).
         stack.enter_context(dask.config.set(dict(LOCAL_CONFIG, **{
-            'distributed.worker.multiprocessing-method': method})))
+            'distributed.worker.multiprocessing-method': FIRST_START})))
         cluster = LocalCluster(n_workers=target, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.CRITICAL)
         stack.callback(cluster.close)
+        stack.enter_context(dask.config.set({
+            'distributed.worker.multiprocessing-method': RESTART}))
         client = Client(cluster)
         stack.callback(client.close)
         return client
@@ -174,11 +196,17 @@ def dask_results(config, todo, scheduler, cell_fn=None, note=None):
             note('dask: %d worker(s) at %s, all at code fingerprint %s'
                  % (len(reports), client.scheduler.address, config.code))
         run = uuid.uuid4().hex[:8]
-        futures = {}
-        for c, w, s in todo:
-            key = 'uhlm-cell-%s-%s-%s-%03d-%s' % (config.code, c, w, s, run)
-            futures[client.submit(cell_task, config, c, w, s, cell_fn, key=key, retries=1,
-                                  pure=False)] = (c, w, s)
+        # All cells in one graph (client.map): the scheduler sees a group of len(todo) tasks
+        # at once, so for more than 2 x threads cells it treats them as root tasks and queues
+        # them, handing a worker its next cell only when it is free (worker-saturation 1.0).
+        # Cells submitted one by one were not queued until the group had grown past 2 x
+        # threads: the first ones went straight to the workers, two to a worker, and a killed
+        # worker took a waiting cell's reschedule with it.
+        keys = ['uhlm-cell-%s-%s-%s-%03d-%s' % (config.code, c, w, s, run) for c, w, s in todo]
+        n = len(todo)
+        cells = list(todo)
+        futures = dict(zip(client.map(cell_task, [config] * n, *zip(*cells), [cell_fn] * n,
+                                      key=keys, retries=1, pure=False), cells))
         for future in as_completed(futures):
             cell = futures.pop(future)
             if future.status == 'finished':
