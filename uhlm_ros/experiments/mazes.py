@@ -85,30 +85,32 @@ def bfs(start, rows, cols, open_edges):
     return dist
 
 
+def _closed_runs(closed):
+    """(first, past the last) index of each run of consecutive True values in ``closed``."""
+    runs, i = [], 0
+    while i < len(closed):
+        if not closed[i]:
+            i += 1
+            continue
+        first = i
+        while i < len(closed) and closed[i]:
+            i += 1
+        runs.append((first, i))
+    return runs
+
+
 def wall_boxes(rows, cols, size, wall, open_edges):
     """Boxes (centre, size) of the closed interior edges, collinear runs merged."""
     boxes = []
     for c in range(cols - 1):           # vertical walls at x = (c + 1) size, runs along r
-        r = 0
-        while r < rows:
-            if ('v', r, c) in open_edges:
-                r += 1
-                continue
-            r0 = r
-            while r < rows and ('v', r, c) not in open_edges:
-                r += 1
-            y0, y1 = r0 * size, r * size
+        closed = [('v', r, c) not in open_edges for r in range(rows)]
+        for r0, r1 in _closed_runs(closed):
+            y0, y1 = r0 * size, r1 * size
             boxes.append(((c + 1) * size, (y0 + y1) / 2.0, wall, y1 - y0))
     for r in range(rows - 1):           # horizontal walls at y = (r + 1) size, runs along c
-        c = 0
-        while c < cols:
-            if ('h', r, c) in open_edges:
-                c += 1
-                continue
-            c0 = c
-            while c < cols and ('h', r, c) not in open_edges:
-                c += 1
-            x0, x1 = c0 * size, c * size
+        closed = [('h', r, c) not in open_edges for c in range(cols)]
+        for c0, c1 in _closed_runs(closed):
+            x0, x1 = c0 * size, c1 * size
             boxes.append(((x0 + x1) / 2.0, (r + 1) * size, x1 - x0, wall))
     return boxes
 
