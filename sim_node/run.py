@@ -136,6 +136,11 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
     node = executor = wake = None
 
     def on_signal(signum, frame):
+        if not stop.is_set():
+            # The last resort, in C (it needs no GIL): a process still alive STOP_DEADLINE_S
+            # after the first signal prints every thread's stack into its log and exits 1,
+            # before uhlm-graph's grace (10 s) runs out and it has to SIGKILL a silent process.
+            faulthandler.dump_traceback_later(STOP_DEADLINE_S, exit=True)
         stop.set()
         if wake is not None:
             wake()
@@ -177,6 +182,19 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
         # thread), which left a node hung after SIGINT (test_nodes_signal_thread.py).
         while worker.is_alive():
             worker.join(0.2)
+            if stop.is_set():
+                # Stopping: the executor gets EXECUTOR_STOP_S to come back from its callback.
+                # One that does not (a callback stuck in rclpy or DDS) must not keep the node
+                # from saving and exiting: its stack goes into the log, and the node stops
+                # without it (the thread is a daemon).
+                worker.join(EXECUTOR_STOP_S)
+                if worker.is_alive():
+                    print('[%s] the executor did not stop within %.0f s of the signal; '
+                          'stopping without it. Its stack:' % (name, EXECUTOR_STOP_S),
+                          file=sys.stderr, flush=True)
+                    faulthandler.dump_traceback(all_threads=True)
+                    sys.stderr.flush()
+                break
         if failure:
             print('[%s] stopped by an unexpected error:\n%s' % (name, failure[0]),
                   file=sys.stderr, flush=True)
@@ -235,6 +253,8 @@ def _init_quietly(args):
 
 
 TEARDOWN_S = 5.0
+EXECUTOR_STOP_S = 3.0      # after a signal: the executor's time to leave its callback
+STOP_DEADLINE_S = 9.0      # after a signal: the whole stop, or stacks and exit 1 (in C)
 
 
 def _teardown_hung(name, code):

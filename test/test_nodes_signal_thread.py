@@ -10,6 +10,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -63,3 +64,49 @@ def test_a_signal_taken_by_a_dds_thread_stops_the_node(name, sig, tmp_path):
                     % (name, sig, tids[0]))
     text = ''.join(out) + rest
     assert proc.returncode == 0 and 'Traceback' not in text, text
+
+
+STUCK_NODE = '''
+import time
+from rclpy.node import Node
+from sim_node.run import run_node
+
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__('stuck_node')
+        self.timer = self.create_timer(0.05, self.tick)
+
+    def tick(self):
+        print('stuck in a callback', flush=True)
+        time.sleep(1000)
+
+
+run_node(Stuck, 'stuck_node')
+'''
+
+
+def test_a_callback_stuck_at_the_signal_does_not_keep_the_node_from_stopping(tmp_path):
+    """The executor is given EXECUTOR_STOP_S to leave its callback; one stuck for good is
+    abandoned (its stack logged) and the node still stops cleanly, well inside uhlm-graph's
+    10 s grace."""
+    script = tmp_path / 'stuck.py'
+    script.write_text(STUCK_NODE)
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    try:
+        for line in proc.stdout:
+            if 'stuck in a callback' in line:
+                break
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        rest, _ = proc.communicate(timeout=30)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, rest
+    assert 'the executor did not stop within 3 s' in rest and ' in tick' in rest, rest
+    assert 'Traceback' not in rest
+    assert took < 9.0, took
