@@ -16,11 +16,16 @@ ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 EXAMPLE = os.path.join(ROOT, 'examples', 'sb3_dqn.py')
 
 
-def _example():
-    spec = importlib.util.spec_from_file_location('sb3_dqn_example', EXAMPLE)
+def _load(path, name):
+    """An example script imported as a module (examples/ is not a package)."""
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def _example():
+    return _load(EXAMPLE, 'sb3_dqn_example')
 
 
 def test_without_sb3_one_line_and_exit_0(tmp_path):
@@ -91,10 +96,7 @@ COMPARE = os.path.join(ROOT, 'examples', 'compare_episodes.py')
 
 
 def _compare():
-    spec = importlib.util.spec_from_file_location('compare_episodes_example', COMPARE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return _load(COMPARE, 'compare_episodes_example')
 
 
 def _experiments_csv(path, condition, successes):

@@ -123,11 +123,11 @@ def test_an_exception_in_the_critic_forgets_the_step(ros_context, spin):
     assert stamp_key(sim.awards[0].header.stamp) == 3 * DT_NS
 
 
-@pytest.mark.parametrize('cls', [ControllerNode, CriticNode])
-def test_an_oversized_scan_is_dropped_and_the_next_one_answered(ros_context, spin, cls):
+def _oversized_first_then_two(ros_context, spin, cls, **oversized):
+    """Observation 1 carries ``oversized``; 2 and 3 are normal: only 2 is answered, 3 paired."""
     executor, sim, node = make(ros_context, cls, award_timeout=0.0)
     _ready(executor, sim, node, spin, goal=(10.0, 0.0))
-    sim.observe(1, (0.0, 0.0, 0.0), ranges=np.full(5000, 2.0), n=5000)
+    sim.observe(1, (0.0, 0.0, 0.0), **oversized)
     sim.observe(2, (0.1, 0.0, 0.0))
     sim.observe(3, (0.2, 0.0, 0.0))
     if cls is ControllerNode:
@@ -136,22 +136,19 @@ def test_an_oversized_scan_is_dropped_and_the_next_one_answered(ros_context, spi
         assert spin(executor, lambda: len(sim.awards) == 1)
         assert stamp_key(sim.awards[0].header.stamp) == 2 * DT_NS
     assert node.pairer.last_key == 3 * DT_NS
+    return executor, node
+
+
+@pytest.mark.parametrize('cls', [ControllerNode, CriticNode])
+def test_an_oversized_scan_is_dropped_and_the_next_one_answered(ros_context, spin, cls):
+    _oversized_first_then_two(ros_context, spin, cls, ranges=np.full(5000, 2.0), n=5000)
 
 
 @pytest.mark.parametrize('cls', [ControllerNode, CriticNode])
 def test_an_oversized_odometry_is_dropped_and_the_next_one_answered(ros_context, spin, cls):
     """A 100 kB frame id (any input longer than MAX_MESSAGE_BYTES) is dropped undecoded."""
-    executor, sim, node = make(ros_context, cls, award_timeout=0.0)
-    _ready(executor, sim, node, spin, goal=(10.0, 0.0))
-    sim.observe(1, (0.0, 0.0, 0.0), child_frame='x' * 100_000)
-    sim.observe(2, (0.1, 0.0, 0.0))
-    sim.observe(3, (0.2, 0.0, 0.0))
-    if cls is ControllerNode:
-        assert spin(executor, lambda: node.steps == 2)
-    else:
-        assert spin(executor, lambda: len(sim.awards) == 1)
-        assert stamp_key(sim.awards[0].header.stamp) == 2 * DT_NS
-    assert node.pairer.last_key == 3 * DT_NS
+    executor, node = _oversized_first_then_two(ros_context, spin, cls,
+                                               child_frame='x' * 100_000)
     spin(executor, lambda: False, timeout=0.3)
     assert node.pairer.last_key == 3 * DT_NS and not node.pairer._odoms
 
