@@ -14,6 +14,7 @@ from uhlm_ros.navigation.actions import TwistLimits
 from uhlm_ros.navigation.agent import AgentConfig, RULE_BASES
 from uhlm_ros.navigation.award import AwardConfig
 from uhlm_ros.navigation.boundary import BoundaryConfig, FOLLOW_SEARCHES, HIT_SIDE_RULES
+from uhlm_ros.navigation.episode_map import MapConfig
 from uhlm_ros.navigation.features import FeatureConfig
 from uhlm_ros.navigation.policy import PolicyConfig
 
@@ -146,8 +147,9 @@ RUNTIME_PARAMS = (
     Param('back_bearing', math.radians(120.0), 'Goal seeking turns 180 degrees beyond this '
           'bearing (rad).', min=0.0, max=math.pi),
     Param('rules', 'boundary', 'Rule base: simple (the paper-literal rules: turn away from a '
-          'blocked front) or boundary (boundary following with a leave rule).',
-          choices=RULE_BASES),
+          'blocked front), boundary (boundary following with a leave rule) or map (the '
+          'boundary rules steering along the shortest path on a map of the episode, unknown '
+          'cells free).', choices=RULE_BASES),
     Param('diagonal_block', 0.5, 'Boundary rules: a front diagonal (+-30 deg) nearer than this '
           'blocks the front (m).', min=0.0, max=100.0),
     Param('follow_distance', 0.6, 'Boundary rules: side distance kept while following (m).',
@@ -186,6 +188,22 @@ RUNTIME_PARAMS = (
     Param('hit_side_rule', 'free', 'Boundary rules: the side at a new hit point: free (the '
           'freer side, else toward the goal) or keep (the side of the last follow).',
           choices=HIT_SIDE_RULES),
+    Param('map_cell', 0.25, 'Map rules: grid cell side (m).', min=0.02, max=2.0),
+    Param('map_inflation', 0.3, 'Map rules: cells within this of a mark are blocked (robot '
+          'radius plus a margin, m).', min=0.0, max=10.0),
+    Param('map_clearance', 0.6, 'Map rules: cells within this of a mark cost more (m; >= '
+          'map_inflation).', min=0.0, max=10.0),
+    Param('map_clearance_cost', 2.0, 'Map rules: extra cost per metre in the clearance zone '
+          '(0: none).', min=0.0, max=100.0),
+    Param('map_join', 1.0, 'Map rules: neighbouring beam end points nearer than this are '
+          'joined by a soft wall, cleared by a later beam through it (m; 0: off).', min=0.0,
+          max=10.0),
+    Param('map_lookahead', 1.0, 'Map rules: the planned bearing is that of the path point '
+          'this far ahead (m).', min=0.01, max=10.0),
+    Param('map_margin', 3.0, 'Map rules: the grid spans the first pose and the goal plus this '
+          'on every side, doubled when no path is found (m).', min=0.1, max=1000.0),
+    Param('map_max_extent', 100.0, 'Map rules: the grid never grows beyond this side (m; no '
+          'path then: the boundary rules).', min=0.2, max=10000.0),
     Param('model_max_bearing', math.radians(75.0), 'Boundary rules: a model step in the band '
           'must keep the goal within this bearing (rad).', min=1e-3, max=math.pi / 2),
     Param('linear_speed', 0.5, 'Forward speed while keeping or turning 30 degrees (m/s).',
@@ -246,13 +264,16 @@ def agent_config(v):
         limits=TwistLimits(v['linear_speed'], v['max_angular'], v['control_period']),
         epsilon=v['epsilon'], rules=v['rules'],
         boundary=BoundaryConfig(*(v[name] for name in BOUNDARY_PARAMS)),
-        model_max_bearing=v['model_max_bearing'])
+        model_max_bearing=v['model_max_bearing'],
+        map=MapConfig(*(v[name] for name in MAP_PARAMS)))
 
 
 BOUNDARY_PARAMS = ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',
                    'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance',
                    'side_open_margin', 'revisit_radius', 'follow_search', 'search_budget',
                    'leave_tabu_radius', 'trail_cell', 'trail_sector', 'hit_side_rule')
+MAP_PARAMS = ('map_cell', 'map_inflation', 'map_clearance', 'map_clearance_cost', 'map_join',
+              'map_lookahead', 'map_margin', 'map_max_extent')
 
 
 def hyper_parameters(v, table=None):

@@ -62,7 +62,7 @@ def build_parser():
     p.add_argument('--repeat', type=int, default=None, help='episodes from new start '
                    'positions, frozen and then unfrozen (default %d, quick %d; 0: skip)'
                    % (DEFAULT['repeat'], QUICK['repeat']))
-    p.add_argument('--rules', choices=('simple', 'boundary'), default='',
+    p.add_argument('--rules', choices=('simple', 'boundary', 'map'), default='',
                    help='force this rule base on every condition (default: each condition\'s '
                         'own, i.e. boundary unless it names simple); --rules simple reruns the '
                         'study of the paper-literal model as it was before issue 8')

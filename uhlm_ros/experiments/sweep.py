@@ -162,6 +162,9 @@ _PRESETS = (
     Condition('mlp_target_action_5', 'mlp_target_action', {'iterations': 5},
               'improved plain MLP: EBP toward the taken action (one-hot) on +1, 5 iterations'),
     Condition('bug2', 'bug2', {}, 'Bug2 (m-line), classical complete algorithm, no learning'),
+    # Issue 8e: the rule base alone steering along the plan of an episode map (rules: map).
+    Condition('rules_map', 'rules', {'rules': 'map'},
+              'rules only, map rule base (shortest path on a map of the episode)'),
     # The paper-literal reproduction: today's simple rules (rules:=simple), bit for bit.
     Condition('rules_simple', 'rules', {'rules': 'simple'},
               'literal: simple rules only (goal seeking in the model zone)'),
@@ -255,8 +258,8 @@ class SweepConfig:
         if len(set(labels)) != len(labels):
             raise ValueError('two worlds share the name %s' % ', '.join(
                 sorted({x for x in labels if labels.count(x) > 1})))
-        if self.rules not in ('', 'simple', 'boundary'):
-            raise ValueError("rules must be simple or boundary, got %r" % (self.rules,))
+        if self.rules not in ('', 'simple', 'boundary', 'map'):
+            raise ValueError("rules must be simple, boundary or map, got %r" % (self.rules,))
         if self.seeds < 1 or self.episodes < 1 or self.repeat < 0:
             raise ValueError('need seeds >= 1, episodes >= 1, repeat >= 0')
 

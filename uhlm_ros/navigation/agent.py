@@ -45,13 +45,14 @@ from uhlm_ros.navigation.actions import (Action, select_action, TURN_ANGLE, Turn
                                          TwistLimits)
 from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, LEFT_SIDE,
                                           RIGHT_SIDE)
+from uhlm_ros.navigation.episode_map import MapConfig
 from uhlm_ros.navigation.features import FeatureConfig, make_features, reduce_scan
 from uhlm_ros.navigation.features import target_geometry, wrap_angle
 from uhlm_ros.navigation.policy import (choose_mode, GOAL_SEEK, goal_seek_action, MANEUVER,
                                         MODEL, PolicyConfig, RULE, rule_action)
 
 STOP = 'stop'
-RULE_BASES = ('simple', 'boundary')
+RULE_BASES = ('simple', 'boundary', 'map')
 # The side a learner's action picks at a hit point (KEEP and BACK: the rule base's choice).
 _SIDE_OF_ACTION = {Action.LEFT: RIGHT_SIDE, Action.RIGHT: LEFT_SIDE}
 _ACTION_OF_SIDE = {RIGHT_SIDE: Action.LEFT, LEFT_SIDE: Action.RIGHT}
@@ -73,6 +74,7 @@ class AgentConfig:
     rules: str = 'boundary'
     boundary: BoundaryConfig = field(default_factory=BoundaryConfig)
     model_max_bearing: float = math.radians(75.0)
+    map: MapConfig = field(default_factory=MapConfig)
 
     def __post_init__(self):
         if self.rules not in RULE_BASES:
@@ -138,6 +140,7 @@ class Agent:
         follower = getattr(self, 'follower', None)
         if follower is not None:
             follower.policy, follower.config = config.policy, config.boundary
+            follower.use_map(config.map if config.rules == 'map' else None)
         configure = getattr(self.learner, 'configure', None)
         if configure is not None:       # bug2 uses the agent's thresholds
             configure(config.policy, config.boundary)
@@ -161,7 +164,10 @@ class Agent:
             action = self.learner.act(sectors.distances, pose, goal)
             linear, angular = self.turn.start(action)
             return Decision(key, RULE, int(action), linear, angular)
-        if self.config.rules == 'boundary':
+        if self.config.rules != 'simple':
+            # rules: map: the goal the rules and the learner see is the episode map's plan
+            goal = self.follower.sense_goal(sectors.distances, range_max, pose, goal)
+            distance, bearing = target_geometry(pose, goal)
             return self._decide_boundary(key, sectors.distances, range_max, pose, goal,
                                          distance, bearing)
         mode = choose_mode(sectors.distances, distance, self.config.policy)

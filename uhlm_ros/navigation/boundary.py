@@ -117,6 +117,7 @@ import math
 import numpy as np
 
 from uhlm_ros.navigation.actions import Action
+from uhlm_ros.navigation.episode_map import EpisodeMap
 from uhlm_ros.navigation.features import target_geometry
 from uhlm_ros.navigation.policy import goal_seek_action, PolicyConfig
 
@@ -303,9 +304,48 @@ class BoundaryFollower:
         self.turns_back = 0       # ... turn-arounds taken this episode
         self._hit_legs = []       # ... the leg reached at each hit point of hit_list
         self.leave_list = []      # every leave point of the episode (leave_tabu_radius)
+        self.mapped = False       # rules: map: this step's goal is the map's plan
+        self.map_fallbacks = 0    # ... steps on the true goal (no path on the map)
+        if self.goal_map is not None:
+            self.goal_map.reset()
 
     leave_hook = None             # opt-in: leave_hook(d, pose, goal, follower) -> bool
     early_clear = None            # the hook's free test in metres (None: leave_clear)
+    goal_map = None               # rules: map: the EpisodeMap whose plan is the goal sense
+
+    # ------------------------------------------------------------------ the goal sense
+    def use_map(self, config):
+        """``rules: map``: sense the goal through an :class:`EpisodeMap` with ``config``
+        (a :class:`~uhlm_ros.navigation.episode_map.MapConfig`); None: the true goal."""
+        if config is None:
+            self.goal_map = None
+        elif self.goal_map is None or self.goal_map.config != config:
+            self.goal_map = EpisodeMap(config)
+
+    def sense_goal(self, d, range_max, pose, goal):
+        """The goal the rules steer for at this step. ``rules: boundary``: ``goal`` itself.
+        ``rules: map``: the episode map's *virtual goal* (the planned distance along the
+        planned bearing, see :mod:`uhlm_ros.navigation.episode_map`), so that go-to-goal,
+        the leave rule and the side at a hit point use the plan; the true goal when the map
+        has no path (the boundary fallback)."""
+        m = self.goal_map
+        if m is None:
+            return goal
+        replans = m.replans
+        virtual = m.sense(d, range_max, pose, goal)
+        if virtual is None:
+            self.map_fallbacks += 1
+            self.mapped = False
+            return goal
+        self.mapped = True
+        if m.replans != replans and self.mode == FOLLOW and self.hit_point is not None:
+            # The map changed: the hit point's planned distance is re-read from the new plan
+            # (the leave rule compares planned distances of one plan).
+            at_hit = m.planned_distance(self.hit_point)
+            if at_hit is not None:
+                self.d_hit = at_hit
+                self.d_min = min(at_hit, target_geometry(pose, virtual)[0])
+        return virtual
 
     # ------------------------------------------------------------------ sensing helpers
     def stuck(self, pose):
@@ -340,6 +380,15 @@ class BoundaryFollower:
         if abs(bearing) > 1e-6 and abs(bearing) < math.pi - 1e-6:
             return RIGHT_SIDE if bearing > 0.0 else LEFT_SIDE
         return RIGHT_SIDE if left >= right else LEFT_SIDE
+
+    @staticmethod
+    def map_side(bearing, tolerance=math.radians(10.0)):
+        """``rules: map``: the side the planned path at ``bearing`` goes round (planned way
+        on the left: turn left, obstacle on the right), 0 when it leads straight on or back
+        (the map does not tell: :meth:`hit_side` decides)."""
+        if tolerance < abs(bearing) < math.pi - tolerance:
+            return RIGHT_SIDE if bearing > 0.0 else LEFT_SIDE
+        return 0
 
     def should_leave(self, d, pose, goal):
         """Leave rule: nearer than at the hit point by ``leave_margin``, goal direction free."""
@@ -387,6 +436,8 @@ class BoundaryFollower:
         self.mode = FOLLOW
         self.side = side
         self.hit_point = (float(pose[0]), float(pose[1]))
+        if self.mapped:
+            self.d_hit = math.inf     # planned distances of different plans do not compare
         self.d_hit = min(self.d_hit, target_geometry(pose, goal)[0])
         self.d_min = self.d_hit
         self._departed = False
@@ -551,6 +602,10 @@ class BoundaryFollower:
         before = self.revisited(pose)
         if before is not None:
             return -before             # Rev-style: the other way than last time here
+        if self.mapped:
+            side = self.map_side(target_geometry(pose, goal)[1])
+            if side:
+                return side            # rules: map: the side the planned path goes round
         if self.carries_on(pose):
             return self.last_side      # hit again just after leaving: carry on as before
         if self.config.hit_side_rule == 'keep' and self.last_side:

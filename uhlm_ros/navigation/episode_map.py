@@ -1,0 +1,463 @@
+"""An occupancy grid of one episode and a planner with the freespace assumption (``rules: map``).
+
+A memoryless boundary follower cannot know which side of an obstacle is the long way; in a
+maze the wrong side costs a whole wall system (docs/results.md, "Issue 8, third round"). The
+roboticist's answer in an unknown static world is *planning with the freespace assumption*
+(Koenig, Tovey and Smirnov 2003; D* Lite navigation, Koenig and Likhachev 2002): map what the
+sensors have shown in this episode, treat every unknown cell as free, steer along the shortest
+path on that map, and replan when the map changes. On a finite grid this is complete: every
+time the robot cannot follow its plan it has learned a new blocked cell, and there are finitely
+many. Nothing here is learned across episodes: :meth:`EpisodeMap.reset` forgets everything.
+
+Pure (numpy only, no rclpy). Conventions: metres, the odom frame of the pose; the 12 sector
+distances of :mod:`uhlm_ros.navigation.features` (sector j centred on body angle
+``-pi + j pi / 6``).
+
+Map
+---
+A grid of ``cell`` metres spanning the box of the episode's first pose and the goal, widened by
+``margin`` on every side (cells outside the grid count as blocked; when the planner finds no
+path the margin is doubled and the grid rebuilt from the stored marks, up to ``max_extent``).
+
+* *Marks* (obstacle cells): the end point of every beam that returned (a sector reading below
+  ``range_max``), a little beyond the reading (``cell / 4``) so that the mark lies in the
+  obstacle. With 12 beams 30 degrees apart the end points on a wall are ``0.52 r`` apart at
+  range ``r``, so a wall seen from afar is a dotted line the planner would thread; two
+  neighbouring beams whose end points are nearer than ``join`` are therefore joined by a
+  *soft* wall segment (a wall between two returns is the likely reading). Soft marks are
+  cleared again by any later beam that passes through them (an opening where the join guessed
+  a wall); beam end points are never cleared (the world is static).
+* *Inflation*: a cell within ``inflation`` of a mark is *lethal* (the robot's centre cannot be
+  there: robot radius plus a margin); a cell within ``clearance`` costs ``1 +
+  clearance_cost`` per metre instead of 1, so the planned path keeps off walls where there is
+  room (the boundary follower's ``follow_distance`` is 0.6 m). Counts per cell (how many marks
+  cover it) make clearing exact.
+* *Unknown is free* (the freespace assumption): a cell no beam has marked costs 1 per metre.
+
+Planner
+-------
+The cost-to-goal field ``D`` over the grid (8-connected, octile step lengths, a step into a cell
+costs its length times that cell's weight) is computed by value iteration from the goal cell:
+``D[a] = min_n (D[n] + |a - n| w[a])``, repeated until nothing changes (numpy on the whole grid
+per sweep, a Bellman-Ford wavefront; exact, about a millisecond per ten sweeps on these grids).
+The *path* from the robot's cell descends ``D``; the planned bearing is the bearing of the path
+point ``lookahead`` metres ahead, the planned distance is the straight distance to that point
+plus its ``D``.
+
+*Replanning trigger*: the field is recomputed only when a cell that became lethal lies on the
+current path (or within the next ``lookahead`` cells of the robot's own descent, which differs
+from the stored path once the boundary follower has taken the robot off it), when a soft mark
+was cleared (a way may have opened), or when the goal moved.
+
+*No path* (the goal cell cut off, the robot boxed in by marks, a pose outside the grid, bad
+input): :meth:`EpisodeMap.sense` returns None and the rule base uses the true goal, i.e. the
+boundary rules of :mod:`uhlm_ros.navigation.boundary` exactly (the fallback). A non-finite
+sector reading is not marked (no mark is better than a wrong one); a non-finite pose or goal is
+refused by the agent before it gets here, and ``sense`` returns None for one as well.
+"""
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+SQRT2 = math.sqrt(2.0)
+# The 8 neighbours (row, column offsets) and their step lengths in cells.
+_NEIGHBOURS = ((0, 1, 1.0), (0, -1, 1.0), (1, 0, 1.0), (-1, 0, 1.0),
+               (1, 1, SQRT2), (1, -1, SQRT2), (-1, 1, SQRT2), (-1, -1, SQRT2))
+_SECTOR_ANGLES = -math.pi + np.arange(12) * (math.pi / 6.0)
+# A field value this large is "unreachable" (finite, so that sums stay finite).
+_FAR = 1e12
+
+
+@dataclass(frozen=True)
+class MapConfig:
+    """Thresholds of the episode map (metres unless stated)."""
+
+    cell: float = 0.25
+    inflation: float = 0.3
+    clearance: float = 0.6
+    clearance_cost: float = 2.0
+    join: float = 1.0
+    lookahead: float = 1.0
+    margin: float = 3.0
+    max_extent: float = 100.0
+
+    def __post_init__(self):
+        for name in ('cell', 'inflation', 'clearance', 'clearance_cost', 'join', 'lookahead',
+                     'margin', 'max_extent'):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
+                raise ValueError('map_%s must be finite and >= 0, got %r' % (name, v))
+        if not 0.02 <= self.cell <= 2.0:
+            raise ValueError('map_cell must be in [0.02, 2] m, got %r' % self.cell)
+        if self.clearance < self.inflation:
+            raise ValueError('map_clearance must be >= map_inflation')
+        if self.margin <= 0.0 or self.lookahead <= 0.0:
+            raise ValueError('map_margin and map_lookahead must be > 0')
+        if self.max_extent < 2.0 * self.margin:
+            raise ValueError('map_max_extent must be >= 2 map_margin')
+
+
+def _disc(radius_cells):
+    """Row and column offsets of the cells whose centres are within ``radius_cells``."""
+    r = int(math.floor(radius_cells))
+    ii, jj = np.mgrid[-r:r + 1, -r:r + 1]
+    keep = ii * ii + jj * jj <= radius_cells * radius_cells + 1e-9
+    return ii[keep], jj[keep]
+
+
+class EpisodeMap:
+    """The occupancy grid and the cost-to-goal field of one episode (see the module docstring)."""
+
+    def __init__(self, config=MapConfig()):
+        self.config = config
+        self.reset()
+
+    # ------------------------------------------------------------------ episode state
+    def reset(self):
+        """A new episode: no grid, no marks, no plan."""
+        self.shape = None
+        self.origin = None
+        self.goal = None
+        self._margin = self.config.margin
+        self._hard_points = []      # beam end points (x, y) of the episode, for rebuilds
+        self._soft_points = set()   # soft marks by cell (rebuilt with the grid: dropped)
+        self.field = None
+        self.path = None            # flat cell indices from the planning cell to the goal
+        self._path_mask = None
+        self.no_path = False
+        self.replans = 0
+        self.stale = False
+
+    # ------------------------------------------------------------------ geometry
+    def _make_grid(self, lo, hi):
+        c = self.config.cell
+        ny = int(math.ceil((hi[1] - lo[1]) / c)) + 2     # +2: a blocked border row each side
+        nx = int(math.ceil((hi[0] - lo[0]) / c)) + 2
+        self.origin = (lo[0] - c, lo[1] - c)
+        self.shape = (ny, nx)
+        self.hard = np.zeros(self.shape, dtype=bool)
+        self.soft = np.zeros(self.shape, dtype=bool)
+        self.lethal_count = np.zeros(self.shape, dtype=np.int32)
+        self.near_count = np.zeros(self.shape, dtype=np.int32)
+        self.border = np.zeros(self.shape, dtype=bool)
+        self.border[0, :] = self.border[-1, :] = self.border[:, 0] = self.border[:, -1] = True
+        self._lethal_disc = _disc(self.config.inflation / c)
+        self._near_disc = _disc(self.config.clearance / c)
+        self.field = None
+        self.path, self._path_mask = None, None
+        flat = np.arange(ny * nx).reshape(self.shape)
+        self._flat = flat
+        self._offsets = np.array([di * nx + dj for di, dj, _ in _NEIGHBOURS])
+        self._lengths = np.array([ln for _, _, ln in _NEIGHBOURS])
+
+    def _build(self, pose, goal):
+        """A grid around the box of ``pose`` and ``goal`` (and every mark so far)."""
+        pts = [(pose[0], pose[1]), (goal[0], goal[1])] + self._hard_points
+        xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+        m = self._margin
+        lo, hi = (min(xs) - m, min(ys) - m), (max(xs) + m, max(ys) + m)
+        if max(hi[0] - lo[0], hi[1] - lo[1]) > self.config.max_extent:
+            # Keep the grid within max_extent: centred on the box of pose and goal only.
+            cx, cy = 0.5 * (pose[0] + goal[0]), 0.5 * (pose[1] + goal[1])
+            h = 0.5 * self.config.max_extent
+            lo, hi = (cx - h, cy - h), (cx + h, cy + h)
+        self._make_grid(lo, hi)
+        if self._hard_points:
+            self._mark(np.array(self._hard_points), hard=True)
+
+    def cell_of(self, x, y):
+        """(row, column) of the point (x, y), or None outside the grid."""
+        if self.shape is None or not (math.isfinite(x) and math.isfinite(y)):
+            return None
+        c = self.config.cell
+        j = int(math.floor((x - self.origin[0]) / c))
+        i = int(math.floor((y - self.origin[1]) / c))
+        if 0 <= i < self.shape[0] and 0 <= j < self.shape[1]:
+            return i, j
+        return None
+
+    def centre(self, i, j):
+        """The point at the centre of cell (i, j)."""
+        c = self.config.cell
+        return self.origin[0] + (j + 0.5) * c, self.origin[1] + (i + 0.5) * c
+
+    def _cells(self, points):
+        """Row and column arrays of ``points`` (N x 2) inside the grid."""
+        c = self.config.cell
+        j = np.floor((points[:, 0] - self.origin[0]) / c).astype(np.int64)
+        i = np.floor((points[:, 1] - self.origin[1]) / c).astype(np.int64)
+        inside = (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
+        return i[inside], j[inside]
+
+    @property
+    def lethal(self):
+        """Cells the robot's centre must not enter (within ``inflation`` of a mark, or the
+        grid's border)."""
+        return (self.lethal_count > 0) | self.border
+
+    # ------------------------------------------------------------------ marking
+    def _cover(self, i, j, disc, counts, sign):
+        """Add ``sign`` to ``counts`` over the disc around each cell (i, j)."""
+        di, dj = disc
+        ii = (i[:, None] + di[None, :]).ravel()
+        jj = (j[:, None] + dj[None, :]).ravel()
+        keep = (ii >= 0) & (ii < self.shape[0]) & (jj >= 0) & (jj < self.shape[1])
+        np.add.at(counts, (ii[keep], jj[keep]), sign)
+        return ii[keep], jj[keep]
+
+    def _mark(self, points, hard):
+        """Mark the cells of ``points``; True when a newly lethal cell is on the path."""
+        i, j = self._cells(points)
+        if i.size == 0:
+            return False
+        flat = np.unique(i * self.shape[1] + j)
+        i, j = flat // self.shape[1], flat % self.shape[1]
+        layer = self.hard if hard else self.soft
+        new = ~(self.hard[i, j] | self.soft[i, j])
+        layer[i, j] = True
+        i, j = i[new], j[new]
+        if i.size == 0:
+            return False
+        ii, jj = self._cover(i, j, self._lethal_disc, self.lethal_count, 1)
+        self._cover(i, j, self._near_disc, self.near_count, 1)
+        if self._path_mask is not None and self._path_mask[ii, jj].any():
+            return True
+        return False
+
+    def _clear_soft(self, i, j):
+        """Clear soft marks at cells (i, j) (a beam passed there); True if any was cleared."""
+        hit = self.soft[i, j] & ~self.hard[i, j]
+        if not hit.any():
+            return False
+        i, j = i[hit], j[hit]
+        flat = np.unique(i * self.shape[1] + j)
+        i, j = flat // self.shape[1], flat % self.shape[1]
+        self.soft[i, j] = False
+        self._cover(i, j, self._lethal_disc, self.lethal_count, -1)
+        self._cover(i, j, self._near_disc, self.near_count, -1)
+        return True
+
+    def observe(self, d, range_max, pose):
+        """Mark what the 12 sector distances ``d`` show from ``pose`` (see the docstring)."""
+        d = np.asarray(d, dtype=float)
+        if d.shape != (12,) or self.shape is None or \
+                not all(math.isfinite(v) for v in pose[:3]) or \
+                not (math.isfinite(range_max) and range_max > 0.0):
+            return
+        c = self.config.cell
+        x, y, yaw = float(pose[0]), float(pose[1]), float(pose[2])
+        angles = yaw + _SECTOR_ANGLES
+        ux, uy = np.cos(angles), np.sin(angles)
+        finite = np.isfinite(d) & (d >= 0.0)
+        hit = finite & (d < range_max - 1e-6)
+        r = np.where(finite, np.minimum(d, range_max), 0.0)
+        # Clear soft marks along each beam, short of its end point by a cell.
+        steps = np.arange(0.5 * c, float(r.max(initial=0.0)), 0.5 * c)
+        if steps.size and self._soft_points:
+            length = np.where(hit, r - c, r)
+            along = steps[None, :] < length[:, None]
+            px = (x + ux[:, None] * steps[None, :])[along]
+            py = (y + uy[:, None] * steps[None, :])[along]
+            ci, cj = self._cells(np.column_stack((px, py)))
+            if ci.size and self._clear_soft(ci, cj):
+                self._soft_points = {p for p in self._soft_points if self.soft[p]}
+                self.stale = True
+        if not hit.any():
+            return
+        reach = r + 0.25 * c
+        ex, ey = x + ux * reach, y + uy * reach
+        ends = np.column_stack((ex[hit], ey[hit]))
+        self._hard_points.extend(map(tuple, ends.tolist()))
+        if self._mark(ends, hard=True):
+            self.stale = True
+        if self.config.join > 0.0:
+            segs = []
+            for k in range(12):
+                n = (k + 1) % 12
+                if hit[k] and hit[n]:
+                    gap = math.hypot(ex[k] - ex[n], ey[k] - ey[n])
+                    if gap < self.config.join:
+                        t = np.linspace(0.0, 1.0, max(2, int(math.ceil(gap / (0.5 * c))) + 1))
+                        segs.append(np.column_stack((ex[k] + t * (ex[n] - ex[k]),
+                                                     ey[k] + t * (ey[n] - ey[k]))))
+            if segs:
+                pts = np.concatenate(segs)
+                if self._mark(pts, hard=False):
+                    self.stale = True
+                si, sj = self._cells(pts)
+                self._soft_points.update(zip(si.tolist(), sj.tolist()))
+
+    # ------------------------------------------------------------------ planning
+    def weights(self):
+        """Cost per metre of entering each cell (inf: lethal)."""
+        w = np.where(self.near_count > 0, 1.0 + self.config.clearance_cost, 1.0)
+        w[self.lethal] = np.inf
+        return w
+
+    def compute_field(self):
+        """The cost-to-goal field (cells; ``_FAR`` where unreachable) by value iteration."""
+        gi, gj = self.goal_cell
+        w = self.weights() * 1.0
+        w[gi, gj] = 1.0                 # the goal cell itself is always a target
+        lethal = ~np.isfinite(w)
+        wf = np.where(lethal, 0.0, w)
+        ny, nx = self.shape
+        D = np.full((ny + 2, nx + 2), _FAR)
+        D[gi + 1, gj + 1] = 0.0
+        core = D[1:-1, 1:-1]
+        shifted = [(D[1 + di:ny + 1 + di, 1 + dj:nx + 1 + dj], ln) for di, dj, ln in _NEIGHBOURS]
+        costs = [wf * ln for _, ln in shifted]
+        best = np.empty((ny, nx))
+        for _ in range(4 * (ny + nx) * 4):
+            best[:] = core
+            for (view, _), cost in zip(shifted, costs):
+                np.minimum(best, view + cost, out=best)
+            best[lethal] = _FAR
+            best[gi, gj] = 0.0
+            np.minimum(best, _FAR, out=best)
+            if np.array_equal(best, core):
+                break
+            core[:] = best
+        self.field = core.copy()
+        self.replans += 1
+        self.stale = False
+
+    def descend(self, i, j, limit):
+        """Up to ``limit`` cells of the path from cell (i, j) down the field (flat indices)."""
+        nx = self.shape[1]
+        F = self.field.ravel()
+        w = self._w.ravel()
+        cur = i * nx + j
+        out = [cur]
+        n_cells = F.size
+        for _ in range(limit):
+            if F[cur] <= 0.0:
+                break
+            nb = cur + self._offsets
+            ok = (nb >= 0) & (nb < n_cells)
+            nb = nb[ok]
+            # columns must not wrap around a row
+            dcol = np.abs((nb % nx) - (cur % nx))
+            nb = nb[dcol <= 1]
+            lens = self._lengths[ok][dcol <= 1]
+            score = F[nb] + lens * np.where(np.isfinite(w[cur]), w[cur], 1.0)
+            k = int(np.argmin(score))
+            if F[nb[k]] >= F[cur]:
+                break
+            cur = int(nb[k])
+            out.append(cur)
+        return out
+
+    def _start_cell(self, i, j):
+        """The robot's cell, or the best reachable cell within 2 cells of it when the robot's
+        own cell is lethal (it stands nearer a mark than ``inflation``); None if none."""
+        if self.field[i, j] < _FAR:
+            return i, j
+        best, where = _FAR, None
+        for di in range(-2, 3):
+            for dj in range(-2, 3):
+                a, b = i + di, j + dj
+                if 0 <= a < self.shape[0] and 0 <= b < self.shape[1] and \
+                        self.field[a, b] < _FAR:
+                    v = self.field[a, b] + math.hypot(di, dj) * 3.0
+                    if v < best:
+                        best, where = v, (a, b)
+        return where
+
+    def sense(self, d, range_max, pose, goal):
+        """Mark the scan, replan when needed, and return the planned goal direction as a
+        *virtual goal* ``(x, y)``: the point at the planned distance along the planned bearing
+        (so that the rule base's distance and bearing to it are the plan's), or None when the
+        map has no path (the caller then uses the true goal: the boundary fallback)."""
+        if not all(math.isfinite(float(v)) for v in (*pose[:3], goal[0], goal[1])):
+            return None
+        goal = (float(goal[0]), float(goal[1]))
+        if self.shape is None:
+            self._build(pose, goal)
+        if self.goal != goal:
+            self.goal = goal
+            if self.cell_of(*goal) is None:
+                self._build(pose, goal)
+            self.stale = True
+        self.observe(d, range_max, pose)
+        here = self.cell_of(pose[0], pose[1])
+        if here is None or self.cell_of(*goal) is None:
+            return None
+        if self.no_path:
+            return None
+        for _ in range(8):
+            if self.field is None or self.stale:
+                self._plan()
+            start = self._start_cell(*here) if self.field is not None else None
+            if start is None:
+                if self._grow(pose, goal):
+                    continue
+                self.no_path = True
+                return None
+            look = max(1, int(math.ceil(self.config.lookahead / self.config.cell)))
+            local = self.descend(start[0], start[1], look)
+            if self._w.ravel()[local[1:]].max(initial=1.0) == np.inf:
+                self.stale = True       # the descent runs into a cell marked since: replan
+                continue
+            break
+        else:
+            return None
+        return self._virtual_goal(pose, local)
+
+    @property
+    def goal_cell(self):
+        return self.cell_of(*self.goal)
+
+    def _plan(self):
+        self.compute_field()
+        self._w = self.weights()
+        gi, gj = self.goal_cell
+        self._w[gi, gj] = 1.0
+        self.path, self._path_mask = None, None
+
+    def _grow(self, pose, goal):
+        """No path on this grid: double the margin and rebuild (True), unless at max_extent."""
+        size = max(self.shape) * self.config.cell
+        if size >= self.config.max_extent:
+            return False
+        self._margin *= 2.0
+        self._soft_points = set()
+        self._build(pose, goal)
+        self.stale = True
+        return True
+
+    def set_path(self, start):
+        """Store the whole path from ``start`` (the replanning trigger checks marks on it)."""
+        cells = self.descend(start[0], start[1], 4 * sum(self.shape))
+        self.path = cells
+        mask = np.zeros(self.shape, dtype=bool)
+        mask.ravel()[cells] = True
+        self._path_mask = mask
+
+    def _virtual_goal(self, pose, local):
+        c = self.config.cell
+        if self.path is None:
+            i, j = divmod(local[0], self.shape[1])
+            self.set_path((i, j))
+        tip = local[-1]
+        ti, tj = divmod(tip, self.shape[1])
+        if self.field[ti, tj] <= 0.0:
+            px, py = self.goal
+        else:
+            px, py = self.centre(ti, tj)
+        dx, dy = px - pose[0], py - pose[1]
+        reach = math.hypot(dx, dy)
+        if reach < 1e-6:
+            return self.goal
+        planned = reach + self.field[ti, tj] * c
+        return (pose[0] + dx / reach * planned, pose[1] + dy / reach * planned)
+
+    def planned_distance(self, point):
+        """The field's cost to the goal (m) from ``point``, or None (no plan, off the grid)."""
+        if self.field is None:
+            return None
+        here = self.cell_of(point[0], point[1])
+        if here is None or self.field[here] >= _FAR:
+            return None
+        return float(self.field[here] * self.config.cell)
