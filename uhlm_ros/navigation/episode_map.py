@@ -100,9 +100,10 @@ class MapConfig:
 
 def _disc(radius_cells):
     """Row and column offsets of the cells whose centres are within ``radius_cells``."""
+    radius_cells += 1e-9                 # 0.3 / 0.1 is 2.9999999999999996
     r = int(math.floor(radius_cells))
     ii, jj = np.mgrid[-r:r + 1, -r:r + 1]
-    keep = ii * ii + jj * jj <= radius_cells * radius_cells + 1e-9
+    keep = ii * ii + jj * jj <= radius_cells * radius_cells
     return ii[keep], jj[keep]
 
 
@@ -225,6 +226,17 @@ class EpisodeMap:
             return True
         return False
 
+    def mark(self, points, pose, goal):
+        """Mark obstacle points ``(x, y)`` directly, as beam end points (for tests and tools;
+        the grid is built around ``pose`` and ``goal`` first if there is none)."""
+        if self.shape is None:
+            self.goal = (float(goal[0]), float(goal[1]))
+            self._build(pose, goal)
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        self._hard_points.extend(map(tuple, pts.tolist()))
+        if self._mark(pts, hard=True):
+            self.stale = True
+
     def _clear_soft(self, i, j):
         """Clear soft marks at cells (i, j) (a beam passed there); True if any was cleared."""
         hit = self.soft[i, j] & ~self.hard[i, j]
@@ -296,30 +308,27 @@ class EpisodeMap:
         return w
 
     def compute_field(self):
-        """The cost-to-goal field (cells; ``_FAR`` where unreachable) by value iteration."""
+        """The cost-to-goal field (cells; ``_FAR`` where unreachable): Bellman-Ford from the
+        goal cell, relaxing only the neighbours of the cells that improved in the last round
+        (a vectorised label-correcting wavefront; exact when nothing improves any more)."""
         gi, gj = self.goal_cell
-        w = self.weights() * 1.0
-        w[gi, gj] = 1.0                 # the goal cell itself is always a target
-        lethal = ~np.isfinite(w)
-        wf = np.where(lethal, 0.0, w)
-        ny, nx = self.shape
-        D = np.full((ny + 2, nx + 2), _FAR)
-        D[gi + 1, gj + 1] = 0.0
-        core = D[1:-1, 1:-1]
-        shifted = [(D[1 + di:ny + 1 + di, 1 + dj:nx + 1 + dj], ln) for di, dj, ln in _NEIGHBOURS]
-        costs = [wf * ln for _, ln in shifted]
-        best = np.empty((ny, nx))
-        for _ in range(4 * (ny + nx) * 4):
-            best[:] = core
-            for (view, _), cost in zip(shifted, costs):
-                np.minimum(best, view + cost, out=best)
-            best[lethal] = _FAR
-            best[gi, gj] = 0.0
-            np.minimum(best, _FAR, out=best)
-            if np.array_equal(best, core):
+        w = self.weights().ravel()
+        goal = gi * self.shape[1] + gj
+        w[goal] = 1.0                   # the goal cell itself is always a target
+        D = np.full(w.size, _FAR)
+        D[goal] = 0.0
+        front = np.array([goal])
+        offsets, lengths = self._offsets, self._lengths
+        while front.size:
+            nb = (front[:, None] + offsets[None, :]).ravel()
+            cand = (D[front][:, None] + lengths[None, :] * w[nb].reshape(-1, 8)).ravel()
+            better = cand < D[nb]
+            if not better.any():
                 break
-            core[:] = best
-        self.field = core.copy()
+            nb, cand = nb[better], cand[better]
+            np.minimum.at(D, nb, cand)
+            front = np.unique(nb)
+        self.field = D.reshape(self.shape)
         self.replans += 1
         self.stale = False
 
@@ -380,10 +389,10 @@ class EpisodeMap:
             if self.cell_of(*goal) is None:
                 self._build(pose, goal)
             self.stale = True
-        self.observe(d, range_max, pose)
         here = self.cell_of(pose[0], pose[1])
         if here is None or self.cell_of(*goal) is None:
-            return None
+            return None               # off the grid (a bad pose): nothing marked, no plan
+        self.observe(d, range_max, pose)
         if self.no_path:
             return None
         for _ in range(8):

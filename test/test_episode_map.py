@@ -1,0 +1,260 @@
+"""The episode map of ``rules: map`` (uhlm_ros/navigation/episode_map.py) on small constructed
+scenes, and the map rule base on a dead end that fools the boundary rules' side choice."""
+import math
+
+import numpy as np
+import pytest
+
+from sim_node.world import parse_world, World
+from uhlm_ros.navigation.agent import Agent, AgentConfig, STOP
+from uhlm_ros.navigation.boundary import BoundaryFollower, LEFT_SIDE, RIGHT_SIDE
+from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
+from uhlm_ros.navigation.features import target_geometry
+from uhlm_ros.navigation.learners import RulesLearner
+from uhlm_ros.navigation.wire import as_float32, through_odometry
+
+RANGE_MAX = 6.0
+
+
+def free_scan():
+    return np.full(12, RANGE_MAX)
+
+
+def planned(m, pose, goal, d=None):
+    """(planned distance, planned bearing) of the map's virtual goal at ``pose``."""
+    virtual = m.sense(free_scan() if d is None else d, RANGE_MAX, pose, goal)
+    assert virtual is not None
+    return target_geometry(pose, virtual)
+
+
+def wall_points(x0, y0, x1, y1, step=0.05):
+    n = int(math.ceil(math.hypot(x1 - x0, y1 - y0) / step)) + 1
+    t = np.linspace(0.0, 1.0, n)
+    return np.column_stack((x0 + t * (x1 - x0), y0 + t * (y1 - y0)))
+
+
+# ------------------------------------------------------------------ marking and inflation
+def test_a_beam_end_point_is_marked_and_inflated():
+    m = EpisodeMap(MapConfig(cell=0.1, inflation=0.3, clearance=0.6, join=0.0))
+    pose, goal = (5.0, 5.0, 0.0), (9.0, 5.0)
+    d = free_scan()
+    d[6] = 2.0                                       # straight ahead: an obstacle at (7, 5)
+    m.sense(d, RANGE_MAX, pose, goal)
+    mark = m.cell_of(7.0 + 0.025, 5.0)
+    assert m.hard[mark] and m.hard.sum() == 1        # one return, one mark
+    lethal = m.lethal
+    i, j = mark                                      # 0.1 m cells: inflation 3, clearance 6
+    assert lethal[i, j + 3] and lethal[i - 3, j] and lethal[i + 2, j - 2]
+    assert not lethal[i, j + 4] and not lethal[i + 3, j + 3]
+    assert m.near_count[i, j + 5] > 0 and m.near_count[i - 6, j] > 0     # clearance zone
+    assert m.near_count[i, j + 7] == 0 and m.near_count[i + 5, j + 5] == 0   # untouched
+    assert not m.hard[m.cell_of(6.0, 5.0)]           # nothing marked along the beam
+    # a sector with no return (range_max) marks nothing: only the one beam above did
+    assert m.hard.sum() == 1
+
+
+def test_neighbouring_returns_are_joined_by_a_soft_wall_a_later_beam_clears():
+    m = EpisodeMap(MapConfig(cell=0.1, join=1.0))
+    goal = (5.0, 9.0)
+    d = free_scan()
+    d[6], d[7] = 1.0, 1.0 / math.cos(math.pi / 6)    # a wall y = 6 seen at 0 and 30 degrees
+    m.sense(d, RANGE_MAX, (5.0, 5.0, math.pi / 2), goal)
+    between = m.cell_of(4.72, 6.02)                  # between the two end points (5, 6) and
+    assert m.soft[between] and not m.hard[between]   # (4.42, 6): joined
+    # a beam from elsewhere passes through the joined stretch: the guess is cleared there
+    d2 = free_scan()
+    m.sense(d2, RANGE_MAX, (4.72, 4.0, math.pi / 2), goal)
+    assert not m.soft[between]
+    assert m.hard[m.cell_of(5.0, 6.025)]             # beam end points are never cleared
+
+
+# ------------------------------------------------------------------ planning
+def test_unknown_cells_are_free_the_plan_is_the_straight_line():
+    m = EpisodeMap()
+    pose, goal = (2.0, 2.0, 0.0), (9.0, 6.0)
+    distance, bearing = planned(m, pose, goal)
+    straight, goal_bearing = target_geometry(pose, goal)
+    # the octile metric of the grid: at most 8 % over the straight line, plus a cell or two
+    assert straight - 0.3 < distance < 1.08 * straight + 0.3
+    assert abs(bearing - goal_bearing) < math.radians(20.0)
+    assert m.hard.sum() == 0 and m.no_path is False
+
+
+def test_the_plan_goes_round_a_known_wall():
+    m = EpisodeMap(MapConfig(cell=0.1))
+    pose, goal = (2.0, 5.0, 0.0), (8.0, 5.0)
+    # a wall across the way from y = 3 to y = 9: the short way round is its south end
+    m.mark(wall_points(5.0, 3.0, 5.0, 9.0), pose, goal)
+    distance, bearing = planned(m, pose, goal)
+    assert bearing < -math.radians(15.0)             # toward the south end (right of heading)
+    via_end = math.hypot(3.0, 2.3) * 2.0             # straight lines round the end, about
+    assert via_end - 0.5 < distance < via_end + 1.5
+    # the stored path never enters a lethal cell and ends at the goal
+    cells = m.path
+    assert not m.lethal.ravel()[cells[1:-1]].any()
+    end = divmod(cells[-1], m.shape[1])
+    assert m.field[end] == 0.0
+
+
+def test_a_wall_first_seen_mid_way_changes_the_planned_bearing():
+    m = EpisodeMap()
+    pose, goal = (2.0, 5.0, 0.0), (10.0, 5.0)
+    before_d, before_b = planned(m, pose, goal)
+    assert abs(before_b) < math.radians(10.0)
+    replans = m.replans
+    # mid-way at (5, 5) heading east: a wall at x = 6 from y = 2 to y = 6.5 (returns on the
+    # sectors ahead and on the right front), open to the north (left)
+    mid = (5.0, 5.0, 0.0)
+    d = free_scan()
+    for k in (2, 3, 4, 5, 6, 7):
+        a = -math.pi + k * math.pi / 6
+        r = 1.0 / math.cos(a) if math.cos(a) > 0.1 else RANGE_MAX
+        if 2.0 <= 5.0 + r * math.sin(a) <= 6.5:
+            d[k] = r
+    after_d, after_b = planned(m, mid, goal, d)
+    assert m.replans > replans                       # the new wall cut the plan: replanned
+    assert after_b > math.radians(20.0)              # round the wall's open (north) end
+    assert after_d > target_geometry(mid, goal)[0] + 0.5
+
+
+def test_no_path_gives_none_and_the_follower_falls_back_to_the_true_goal():
+    cfg = MapConfig(margin=2.0, max_extent=8.0)
+    m = EpisodeMap(cfg)
+    pose, goal = (2.0, 2.0, 0.0), (6.0, 6.0)
+    ring = np.concatenate([wall_points(5.0, 5.0, 7.0, 5.0), wall_points(7.0, 5.0, 7.0, 7.0),
+                           wall_points(7.0, 7.0, 5.0, 7.0), wall_points(5.0, 7.0, 5.0, 5.0)])
+    m.mark(ring, pose, goal)
+    assert m.sense(free_scan(), RANGE_MAX, pose, goal) is None
+    assert m.no_path
+    f = BoundaryFollower()
+    f.use_map(cfg)
+    f.goal_map.mark(ring, pose, goal)
+    assert f.sense_goal(free_scan(), RANGE_MAX, pose, goal) == goal
+    assert f.map_fallbacks == 1 and not f.mapped
+    # the boundary rules then act on the true goal exactly
+    plain = BoundaryFollower()
+    assert f.plan(free_scan(), pose, goal) == plain.plan(free_scan(), pose, goal)
+
+
+def test_the_grid_grows_when_the_way_leaves_it():
+    m = EpisodeMap(MapConfig(cell=0.2, margin=1.0, max_extent=40.0))
+    pose, goal = (2.0, 5.0, 0.0), (4.0, 5.0)
+    m.mark(wall_points(3.0, 1.0, 3.0, 9.0), pose, goal)      # longer than the first grid
+    distance, _ = planned(m, pose, goal)
+    assert distance > 8.0                            # round an end, 4 m away
+    assert max(m.shape) * m.config.cell > 8.0        # the grid grew
+
+
+def test_map_config_refuses_bad_values():
+    for bad in (dict(cell=0.0), dict(cell=math.nan), dict(inflation=-1.0),
+                dict(clearance=0.1, inflation=0.3), dict(margin=0.0), dict(lookahead=0.0),
+                dict(max_extent=1.0, margin=3.0)):
+        with pytest.raises(ValueError):
+            MapConfig(**bad)
+
+
+def test_map_parameters_reach_the_config():
+    from uhlm_ros.params import agent_config, check_values, controller_params
+    values = check_values(controller_params(), {'rules': 'map', 'map_cell': 0.2,
+                                                'map_lookahead': 0.75})
+    cfg = agent_config(values)
+    assert cfg.rules == 'map' and cfg.map.cell == 0.2 and cfg.map.lookahead == 0.75
+    agent = Agent(RulesLearner(), cfg)
+    assert agent.follower.goal_map is not None and agent.follower.goal_map.config == cfg.map
+    agent.config = agent_config(check_values(controller_params(), {}))
+    assert agent.follower.goal_map is None           # boundary: the true goal again
+
+
+# ------------------------------------------------------------------ the map rule base
+def scene(obstacles, start, goal, size=(12.0, 12.0)):
+    return parse_world(dict(size=list(size), robot=dict(radius=0.2, start=list(start)),
+                            goal=dict(position=list(goal), radius=0.5), obstacles=obstacles))
+
+
+def drive(spec, config, steps=240, agent=None):
+    world = World(spec, seed=0)
+    world.reset()
+    agent = agent or Agent(RulesLearner(), config)
+    agent.end_episode()
+    path = [world.pose[:2]]
+    meta = [float(v) for v in as_float32([world.angle_min, world.angle_increment,
+                                          world.range_min, world.range_max])]
+    for k in range(steps):
+        if world.done:
+            break
+        d = agent.decide(k, as_float32(world.scan()), *meta, through_odometry(world.pose),
+                         world.goal)
+        world.step(d.linear, d.angular)
+        path.append(world.pose[:2])
+    return world, np.array(path), agent
+
+
+# A long wall across the room, closed at the east by the arena wall, open at its west end; the
+# goal is behind it a little east of north, so the boundary rules' side at the hit (toward the
+# goal's bearing) sends the robot east into the dead end (test_boundary_search uses it too).
+LONG_WALL = [dict(type='box', center=[7.75, 5.0], size=[8.5, 0.3])]
+
+
+def test_map_rules_get_out_of_a_dead_end_that_fools_the_boundary_side_choice():
+    spec = scene(LONG_WALL, (6.0, 3.0, math.pi / 2), (7.0, 9.0))
+    boundary, b_path, _ = drive(spec, AgentConfig(rules='boundary'))
+    world, path, agent = drive(spec, AgentConfig(rules='map'))
+    assert b_path[:, 0].max() > 9.0                  # the boundary rules went east first
+    assert world.outcome == 'goal'
+    assert world.steps < boundary.steps or boundary.outcome != 'goal'
+    k = int(np.argmax(path[:, 1] > 5.3))             # before it got north of the wall
+    assert path[:k, 0].max() < 9.0                   # ... it never went far east
+    assert agent.follower.goal_map.replans >= 2      # the wall changed the plan
+
+
+def test_the_map_is_reset_at_a_new_episode():
+    spec = scene(LONG_WALL, (6.0, 3.0, math.pi / 2), (7.0, 9.0))
+    world, _, agent = drive(spec, AgentConfig(rules='map'), steps=20)
+    m = agent.follower.goal_map
+    assert m.hard.sum() > 0 and m.replans > 0
+    agent.end_episode()
+    assert m.shape is None and m.replans == 0 and m.field is None and not m._hard_points
+    # the next episode starts on an empty map: its first plan is the straight line
+    meta = (world.angle_min, world.angle_increment, world.range_min, world.range_max)
+    agent.decide(0, np.full(12, np.inf), *meta, (1.0, 1.0, 0.0), (5.0, 1.0))
+    assert m.hard.sum() == 0 and m.replans == 1
+
+
+@pytest.mark.parametrize('ranges', [
+    [math.nan] * 6 + [math.inf] * 6,
+    [math.nan] * 11 + [1.0],
+    [math.inf] * 12,
+    [-math.inf, 1.0] * 6,
+])
+def test_bad_ranges_give_a_safe_action(ranges):
+    agent = Agent(RulesLearner(), AgentConfig(rules='map'))
+    d = agent.decide(0, ranges, -math.pi, math.pi / 6, 0.0, RANGE_MAX, (2.0, 2.0, 0.0),
+                     (8.0, 8.0))
+    assert math.isfinite(d.linear) and math.isfinite(d.angular)
+    m = agent.follower.goal_map
+    if m.shape is not None:
+        assert not np.isnan(m.field).any() if m.field is not None else True
+
+
+def test_a_pose_outside_the_arena_gives_a_safe_action_and_keeps_the_map():
+    agent = Agent(RulesLearner(), AgentConfig(rules='map'))
+    meta = (-math.pi, math.pi / 6, 0.0, RANGE_MAX)
+    scan = [RANGE_MAX] * 12
+    scan[6] = 1.0
+    agent.decide(0, scan, *meta, (2.0, 2.0, 0.0), (8.0, 8.0))
+    m = agent.follower.goal_map
+    marks = m.hard.sum()
+    for k, pose in enumerate([(1e5, 1e5, 0.0), (-3e7, 2.0, 1.0), (1e300, 0.0, 0.0)]):
+        d = agent.decide(k + 1, scan, *meta, pose, (8.0, 8.0))
+        assert d.mode != STOP and math.isfinite(d.linear) and math.isfinite(d.angular)
+        assert agent.follower.mapped is False        # no plan there: the boundary fallback
+    assert m.hard.sum() == marks                     # nothing lost, nothing marked off-grid
+    # back in the arena the plan is used again
+    agent.decide(9, scan, *meta, (2.0, 2.5, 0.0), (8.0, 8.0))
+    assert agent.follower.mapped
+
+
+def test_map_side_at_a_hit_follows_the_plan():
+    assert BoundaryFollower.map_side(math.radians(40.0)) == RIGHT_SIDE     # way on the left
+    assert BoundaryFollower.map_side(-math.radians(40.0)) == LEFT_SIDE
+    assert BoundaryFollower.map_side(0.0) == 0 and BoundaryFollower.map_side(math.pi) == 0
