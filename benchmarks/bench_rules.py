@@ -1,5 +1,5 @@
-"""Headless steps/s with the boundary rule base (``rules:=boundary``) beside today's simple
-rules (``rules:=simple``), printed side by side as ratios.
+"""Headless steps/s with the boundary rule base (``rules:=boundary``) and the map rule base
+(``rules:=map``) beside today's simple rules (``rules:=simple``), printed side by side as ratios.
 
     .venv/bin/python benchmarks/bench_rules.py [--worlds one_obstacle,u_trap] [--episodes 10]
                                                 [--repeats 3]
@@ -10,7 +10,8 @@ alike). Steps/s counts observations handled by the whole headless loop (sim step
 agent) per second of this process's CPU time (``time.process_time``: on a machine shared with
 other jobs, wall time mostly measures the wait for a core). The second table times
 ``Agent.decide`` alone on the same 200 recorded observations, which isolates the rule base.
-Target of issue 8: boundary within 10% of simple (ratio >= 0.90).
+Target of issue 8: boundary within 10% of simple (ratio >= 0.90). The map rule base (issue 8e)
+has no speed target; its columns show what the episode map and its planner cost per step.
 
 A third table (issue 8c) runs the rule base alone with each search option of the third round
 (``follow_search: doubling``, ``hit_side_rule: keep``, ``leave_tabu_radius``, ``trail_cell``)
@@ -68,28 +69,32 @@ def main(argv=None):
                    help='a generated tuning maze (uhlm_ros.experiments.mazes) for table three')
     args = p.parse_args(argv)
     print('headless steps/s, best of %d, %d episodes per run' % (args.repeats, args.episodes))
-    print('  %-14s %-8s %12s %12s %8s' % ('world', 'learner', 'simple', 'boundary', 'ratio'))
+    print('  %-14s %-8s %10s %10s %10s %8s %8s %8s' % (
+        'world', 'learner', 'simple', 'boundary', 'map', 'bnd/smp', 'map/smp', 'map/bnd'))
     worst = None
     for world in args.worlds.split(','):
         for learner in args.learners.split(','):
-            best = {'simple': 0.0, 'boundary': 0.0}
+            best = {'simple': 0.0, 'boundary': 0.0, 'map': 0.0}
             for _ in range(args.repeats):
                 for rules in best:
                     best[rules] = max(best[rules], rate(world, learner, rules, args.episodes))
             ratio = best['boundary'] / best['simple']
             worst = ratio if worst is None else min(worst, ratio)
-            print('  %-14s %-8s %12.0f %12.0f %8.2f' % (world, learner, best['simple'],
-                                                        best['boundary'], ratio))
-    print('worst ratio boundary/simple: %.2f (target >= 0.90)' % worst)
+            print('  %-14s %-8s %10.0f %10.0f %10.0f %8.2f %8.2f %8.2f' % (
+                world, learner, best['simple'], best['boundary'], best['map'], ratio,
+                best['map'] / best['simple'], best['map'] / best['boundary']))
+    print('worst ratio boundary/simple: %.2f (target >= 0.90); map: no target (issue 8e: '
+          'printed beside them)' % worst)
     print('Agent.decide alone (same observations), best of %d:' % args.repeats)
     for world in args.worlds.split(','):
-        best = {'simple': 0.0, 'boundary': 0.0}
+        best = {'simple': 0.0, 'boundary': 0.0, 'map': 0.0}
         for _ in range(args.repeats):
             for rules in best:
                 best[rules] = max(best[rules], decide_rate(world, rules))
-        print('  %-14s %-8s %12.0f %12.0f %8.2f' % (world, 'rules', best['simple'],
-                                                    best['boundary'],
-                                                    best['boundary'] / best['simple']))
+        print('  %-14s %-8s %10.0f %10.0f %10.0f %8.2f %8.2f %8.2f' % (
+            world, 'rules', best['simple'], best['boundary'], best['map'],
+            best['boundary'] / best['simple'], best['map'] / best['simple'],
+            best['map'] / best['boundary']))
     search_options(args)
 
 

@@ -29,6 +29,13 @@ Rule bases (``AgentConfig.rules``):
   the learner's choice (mode ``model``); otherwise the step is a rule step. A learner without a
   model (``rules``) leaves every decision to the rule base: the "rules" condition.
 
+* ``map`` (issue 8e): the boundary follower steering for the plan of an episode map
+  (:mod:`uhlm_ros.navigation.episode_map`; ``BoundaryFollower.sense_goal``): before anything
+  else the goal is replaced by the map's virtual goal (the planned path length along the
+  planned bearing), so the rules, the band test and the learner's 15-vector (features 12 and 13)
+  all see the plan; the model zone is the same as for ``boundary``, with the planned bearing
+  as the learner's goal input. Without a path on the map the true goal is used (``boundary``).
+
 A learner with ``controls_all`` (``bug2``) is not a model-zone learner: it chooses every action
 itself from the sectors, pose and goal (``learner.act``); nothing is learned.
 

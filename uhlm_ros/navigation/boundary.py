@@ -96,6 +96,33 @@ measured on the tuning material only (generated mazes, seeds 0-19 of
     follow of the episode (one hand for the whole episode), :meth:`BoundaryFollower.hit_side`
     only at the first hit.
 
+The goal sense of ``rules: map`` (issue 8e)
+-------------------------------------------
+With ``rules: map`` the follower owns an :class:`~uhlm_ros.navigation.episode_map.EpisodeMap`
+(``goal_map``): an occupancy grid of this episode built from the 12 sectors and the pose,
+unknown cells free, and the shortest path to the goal on it (planning with the freespace
+assumption). :meth:`BoundaryFollower.sense_goal` replaces the goal by the map's *virtual goal*:
+the point at the planned path length along the planned bearing (the bearing of the path point
+``map_lookahead`` ahead). Everything above then runs unchanged on that goal, so that
+
+* go mode heads along the plan (go-to-goal with the planned bearing);
+* the leave rule's "goal direction free" is "the planned direction free", and its distance to
+  the goal is the planned path length; ``d_hit`` is the planned length at the hit point, read
+  again from the new plan whenever the map replans during a follow (lengths of different
+  plans do not compare; at a new hit it is not the minimum over the episode's hits, as the
+  Bug-style argument needs, because the map, not the hit distances, makes this base complete);
+* the side at a new hit point is the side the planned path goes round (:meth:`map_side`: the
+  planned bearing more than 10 degrees to the left: turn left), before the carry-on rule and
+  :meth:`hit_side`, which decide when the plan leads straight on; a revisited hit point still
+  reverses the side (the fallback's completeness).
+
+The follow step, the hit test, the escape and the loop detection stay as they are: the boundary
+follower keeps the robot safe near obstacles, the map tells it which way is short. When the
+map has no path (the goal cut off on the map, a pose off the grid, bad input) ``sense_goal``
+returns the true goal: the step is exactly ``rules: boundary`` (``map_fallbacks`` counts such
+steps). With ``rules: boundary`` and ``rules: simple`` there is no map and ``sense_goal`` is
+the identity: their figures are unchanged bit for bit.
+
 Early leaves (opt-in hook, issue 9c)
 ------------------------------------
 ``BoundaryFollower.leave_hook`` is None by default: the follower is then exactly the rule base

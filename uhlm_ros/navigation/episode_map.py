@@ -37,15 +37,15 @@ path the margin is doubled and the grid rebuilt from the stored marks, up to ``m
 Planner
 -------
 The cost-to-goal field ``D`` over the grid (8-connected, octile step lengths, a step into a cell
-costs its length times that cell's weight) is computed by value iteration from the goal cell:
-``D[a] = min_n (D[n] + |a - n| w[a])``, repeated until nothing changes (numpy on the whole grid
-per sweep, a Bellman-Ford wavefront; exact, about a millisecond per ten sweeps on these grids).
-The *path* from the robot's cell descends ``D``; the planned bearing is the bearing of the path
-point ``lookahead`` metres ahead, the planned distance is the straight distance to that point
-plus its ``D``.
+costs its length times that cell's weight: ``D[a] = min_n (D[n] + |a - n| w[a])``) is computed
+from the goal cell by a vectorised label-correcting wavefront (Bellman-Ford that relaxes only
+the neighbours of the cells that improved in the last round; exact when nothing improves; no
+scipy). The *path* from the robot's cell descends ``D``; the planned bearing is the bearing of
+the path point ``lookahead`` metres ahead, the planned distance is the straight distance to that
+point plus its ``D`` (octile lengths: at most 8 % above the Euclidean length in open space).
 
 *Replanning trigger*: the field is recomputed only when a cell that became lethal lies on the
-current path (or within the next ``lookahead`` cells of the robot's own descent, which differs
+current path (or on the next ``lookahead`` metres of the robot's own descent, which differs
 from the stored path once the boundary follower has taken the robot off it), when a soft mark
 was cleared (a way may have opened), or when the goal moved.
 
@@ -65,6 +65,8 @@ SQRT2 = math.sqrt(2.0)
 _NEIGHBOURS = ((0, 1, 1.0), (0, -1, 1.0), (1, 0, 1.0), (-1, 0, 1.0),
                (1, 1, SQRT2), (1, -1, SQRT2), (-1, 1, SQRT2), (-1, -1, SQRT2))
 _SECTOR_ANGLES = -math.pi + np.arange(12) * (math.pi / 6.0)
+# A grid side never exceeds this many cells (a typo cannot allocate gigabytes).
+MAX_SIDE_CELLS = 2000
 # A field value this large is "unreachable" (finite, so that sums stay finite).
 _FAR = 1e12
 
@@ -96,6 +98,9 @@ class MapConfig:
             raise ValueError('map_margin and map_lookahead must be > 0')
         if self.max_extent < 2.0 * self.margin:
             raise ValueError('map_max_extent must be >= 2 map_margin')
+        if self.max_extent / self.cell > MAX_SIDE_CELLS:
+            raise ValueError('map_max_extent / map_cell must be <= %d (cells on a side), '
+                             'got %.0f' % (MAX_SIDE_CELLS, self.max_extent / self.cell))
 
 
 def _disc(radius_cells):
@@ -284,17 +289,15 @@ class EpisodeMap:
         if self._mark(ends, hard=True):
             self.stale = True
         if self.config.join > 0.0:
-            segs = []
-            for k in range(12):
-                n = (k + 1) % 12
-                if hit[k] and hit[n]:
-                    gap = math.hypot(ex[k] - ex[n], ey[k] - ey[n])
-                    if gap < self.config.join:
-                        t = np.linspace(0.0, 1.0, max(2, int(math.ceil(gap / (0.5 * c))) + 1))
-                        segs.append(np.column_stack((ex[k] + t * (ex[n] - ex[k]),
-                                                     ey[k] + t * (ey[n] - ey[k]))))
-            if segs:
-                pts = np.concatenate(segs)
+            nxt = np.roll(np.arange(12), -1)
+            gap = np.hypot(ex - ex[nxt], ey - ey[nxt])
+            pair = hit & hit[nxt] & (gap < self.config.join)
+            if pair.any():
+                t = np.linspace(0.0, 1.0, int(math.ceil(self.config.join / (0.5 * c))) + 1)
+                k, n = np.flatnonzero(pair), nxt[pair]
+                px = ex[k][:, None] + t[None, :] * (ex[n] - ex[k])[:, None]
+                py = ey[k][:, None] + t[None, :] * (ey[n] - ey[k])[:, None]
+                pts = np.column_stack((px.ravel(), py.ravel()))
                 if self._mark(pts, hard=False):
                     self.stale = True
                 si, sj = self._cells(pts)
@@ -315,33 +318,33 @@ class EpisodeMap:
         w = self.weights().ravel()
         goal = gi * self.shape[1] + gj
         w[goal] = 1.0                   # the goal cell itself is always a target
-        D = np.full(w.size, _FAR)
-        D[goal] = 0.0
+        dist = np.full(w.size, _FAR)
+        dist[goal] = 0.0
         front = np.array([goal])
         offsets, lengths = self._offsets, self._lengths
         while front.size:
             nb = (front[:, None] + offsets[None, :]).ravel()
-            cand = (D[front][:, None] + lengths[None, :] * w[nb].reshape(-1, 8)).ravel()
-            better = cand < D[nb]
+            cand = (dist[front][:, None] + lengths[None, :] * w[nb].reshape(-1, 8)).ravel()
+            better = cand < dist[nb]
             if not better.any():
                 break
             nb, cand = nb[better], cand[better]
-            np.minimum.at(D, nb, cand)
+            np.minimum.at(dist, nb, cand)
             front = np.unique(nb)
-        self.field = D.reshape(self.shape)
+        self.field = dist.reshape(self.shape)
         self.replans += 1
         self.stale = False
 
     def descend(self, i, j, limit):
         """Up to ``limit`` cells of the path from cell (i, j) down the field (flat indices)."""
         nx = self.shape[1]
-        F = self.field.ravel()
+        field = self.field.ravel()
         w = self._w.ravel()
         cur = i * nx + j
         out = [cur]
-        n_cells = F.size
+        n_cells = field.size
         for _ in range(limit):
-            if F[cur] <= 0.0:
+            if field[cur] <= 0.0:
                 break
             nb = cur + self._offsets
             ok = (nb >= 0) & (nb < n_cells)
@@ -350,9 +353,9 @@ class EpisodeMap:
             dcol = np.abs((nb % nx) - (cur % nx))
             nb = nb[dcol <= 1]
             lens = self._lengths[ok][dcol <= 1]
-            score = F[nb] + lens * np.where(np.isfinite(w[cur]), w[cur], 1.0)
+            score = field[nb] + lens * np.where(np.isfinite(w[cur]), w[cur], 1.0)
             k = int(np.argmin(score))
-            if F[nb[k]] >= F[cur]:
+            if field[nb[k]] >= field[cur]:
                 break
             cur = int(nb[k])
             out.append(cur)
