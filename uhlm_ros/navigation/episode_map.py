@@ -64,6 +64,7 @@ SQRT2 = math.sqrt(2.0)
 # The 8 neighbours (row, column offsets) and their step lengths in cells.
 _NEIGHBOURS = ((0, 1, 1.0), (0, -1, 1.0), (1, 0, 1.0), (-1, 0, 1.0),
                (1, 1, SQRT2), (1, -1, SQRT2), (-1, 1, SQRT2), (-1, -1, SQRT2))
+_NEXT_SECTOR = (np.arange(12) + 1) % 12
 _SECTOR_ANGLES = -math.pi + np.arange(12) * (math.pi / 6.0)
 # A grid side never exceeds this many cells (a typo cannot allocate gigabytes).
 MAX_SIDE_CELLS = 2000
@@ -127,7 +128,7 @@ class EpisodeMap:
         self.goal = None
         self._margin = self.config.margin
         self._hard_points = []      # beam end points (x, y) of the episode, for rebuilds
-        self._soft_points = set()   # soft marks by cell (rebuilt with the grid: dropped)
+        self._any_soft = False      # a soft mark exists (rebuilt grids drop them)
         self.field = None
         self.path = None            # flat cell indices from the planning cell to the goal
         self._path_mask = None
@@ -271,14 +272,14 @@ class EpisodeMap:
         r = np.where(finite, np.minimum(d, range_max), 0.0)
         # Clear soft marks along each beam, short of its end point by a cell.
         steps = np.arange(0.5 * c, float(r.max(initial=0.0)), 0.5 * c)
-        if steps.size and self._soft_points:
+        if steps.size and self._any_soft:
             length = np.where(hit, r - c, r)
             along = steps[None, :] < length[:, None]
             px = (x + ux[:, None] * steps[None, :])[along]
             py = (y + uy[:, None] * steps[None, :])[along]
             ci, cj = self._cells(np.column_stack((px, py)))
             if ci.size and self._clear_soft(ci, cj):
-                self._soft_points = {p for p in self._soft_points if self.soft[p]}
+                self._any_soft = bool(self.soft.any())
                 self.stale = True
         if not hit.any():
             return
@@ -289,7 +290,7 @@ class EpisodeMap:
         if self._mark(ends, hard=True):
             self.stale = True
         if self.config.join > 0.0:
-            nxt = np.roll(np.arange(12), -1)
+            nxt = _NEXT_SECTOR
             gap = np.hypot(ex - ex[nxt], ey - ey[nxt])
             pair = hit & hit[nxt] & (gap < self.config.join)
             if pair.any():
@@ -300,8 +301,7 @@ class EpisodeMap:
                 pts = np.column_stack((px.ravel(), py.ravel()))
                 if self._mark(pts, hard=False):
                     self.stale = True
-                si, sj = self._cells(pts)
-                self._soft_points.update(zip(si.tolist(), sj.tolist()))
+                self._any_soft = bool(self.soft.any())
 
     # ------------------------------------------------------------------ planning
     def weights(self):
@@ -434,7 +434,7 @@ class EpisodeMap:
         if size >= self.config.max_extent:
             return False
         self._margin *= 2.0
-        self._soft_points = set()
+        self._any_soft = False
         self._build(pose, goal)
         self.stale = True
         return True
