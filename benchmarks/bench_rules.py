@@ -65,6 +65,8 @@ def main(argv=None):
     p.add_argument('--learners', default='rules,random')
     p.add_argument('--episodes', type=int, default=10)
     p.add_argument('--repeats', type=int, default=3)
+    p.add_argument('--no-options', action='store_true',
+                   help='skip table three (the third round\'s search options)')
     p.add_argument('--maze-seed', type=int, default=3,
                    help='a generated tuning maze (uhlm_ros.experiments.mazes) for table three')
     args = p.parse_args(argv)
@@ -95,7 +97,8 @@ def main(argv=None):
             world, 'rules', best['simple'], best['boundary'], best['map'],
             best['boundary'] / best['simple'], best['map'] / best['simple'],
             best['map'] / best['boundary']))
-    search_options(args)
+    if not args.no_options:
+        search_options(args)
 
 
 SEARCH_OPTIONS = (('doubling', dict(follow_search='doubling', search_budget=24.0)),

@@ -358,14 +358,13 @@ class BoundaryFollower:
         m = self.goal_map
         if m is None:
             return goal
-        replans = m.replans
         virtual = m.sense(d, range_max, pose, goal)
         if virtual is None:
             self.map_fallbacks += 1
             self.mapped = False
             return goal
         self.mapped = True
-        if m.replans != replans and self.mode == FOLLOW and self.hit_point is not None:
+        if m.replanned and self.mode == FOLLOW and self.hit_point is not None:
             # The map changed: the hit point's planned distance is re-read from the new plan
             # (the leave rule compares planned distances of one plan).
             at_hit = m.planned_distance(self.hit_point)

@@ -135,6 +135,10 @@ class EpisodeMap:
         self.no_path = False
         self.replans = 0
         self.stale = False
+        # The last observation and its answer: the same observation asked again (a probe
+        # that is undone and repeated, as the Gymnasium environment does) changes nothing.
+        self._last_key, self._last_answer = None, None
+        self.replanned = False
 
     # ------------------------------------------------------------------ geometry
     def _make_grid(self, lo, hi):
@@ -385,6 +389,17 @@ class EpisodeMap:
         if not all(math.isfinite(float(v)) for v in (*pose[:3], goal[0], goal[1])):
             return None
         goal = (float(goal[0]), float(goal[1]))
+        key = (tuple(np.asarray(d, dtype=float).ravel().tolist()), float(range_max),
+               tuple(float(v) for v in pose[:3]), goal)
+        if key == self._last_key:
+            return self._last_answer      # the same observation again: no second marking
+        self._last_key = key
+        replans = self.replans
+        self._last_answer = self._sense(d, range_max, pose, goal)
+        self.replanned = self.replans != replans       # this observation changed the plan
+        return self._last_answer
+
+    def _sense(self, d, range_max, pose, goal):
         if self.shape is None:
             self._build(pose, goal)
         if self.goal != goal:
