@@ -161,8 +161,10 @@ def test_map_parameters_reach_the_config():
     assert cfg.rules == 'map' and cfg.map.cell == 0.2 and cfg.map.lookahead == 0.75
     agent = Agent(RulesLearner(), cfg)
     assert agent.follower.goal_map is not None and agent.follower.goal_map.config == cfg.map
-    agent.config = agent_config(check_values(controller_params(), {}))
+    agent.config = agent_config(check_values(controller_params(), {'rules': 'boundary'}))
     assert agent.follower.goal_map is None           # boundary: the true goal again
+    # the controller's default since issue 8e is the map rule base
+    assert agent_config(check_values(controller_params(), {})).rules == 'map'
 
 
 # ------------------------------------------------------------------ the map rule base

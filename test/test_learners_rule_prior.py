@@ -123,7 +123,10 @@ class _Notes(FixedChoice):
 
 
 def test_fixed_rule_choices_are_the_rules_condition_exactly():
-    cfg = RunConfig(world='u_trap', episodes=2, seed=1, learner='rules')
+    # the boundary rule base, whose side choice the headroom study varies (the default
+    # became rules: map in issue 8e)
+    cfg = RunConfig(world='u_trap', episodes=2, seed=1, learner='rules',
+                    controller={'rules': 'boundary'})
     rules, _ = run_headless(cfg)
     notes = _Notes()
     fixed, _ = run_headless(cfg, learner=notes)

@@ -333,7 +333,8 @@ def test_parameters_reach_the_boundary_config():
     cfg = agent_config(values)
     assert cfg.rules == 'simple' and cfg.boundary.follow_distance == 0.9
     assert cfg.boundary.side_open_margin == 2.5 and cfg.boundary.loop_departure == 3.0
-    assert agent_config(check_values(controller_params(), {})).rules == 'boundary'
+    # the controller's default since issue 8e is the map rule base (boundary before)
+    assert agent_config(check_values(controller_params(), {})).rules == 'map'
 
 
 # ------------------------------------------------------------------ the tuning mazes

@@ -90,7 +90,9 @@ def test_fixed_never_leave_early_is_the_rules_condition_exactly():
         def leave_early(self, d, pose, goal, follower):
             Never.asked += 1
             return False
-    cfg = RunConfig(world='double_u', episodes=2, seed=0, learner='rules')
+    # the boundary rule base, where the hook is asked (the default became rules: map in 8e)
+    cfg = RunConfig(world='double_u', episodes=2, seed=0, learner='rules',
+                    controller={'rules': 'boundary'})
     rules, _ = run_headless(cfg)
     never, _ = run_headless(cfg, learner=Never(leave='greedy'))   # asked, never leaves
     assert Never.asked > 0

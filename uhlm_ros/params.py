@@ -146,10 +146,10 @@ RUNTIME_PARAMS = (
           'this bearing (rad).', min=0.0, max=math.pi),
     Param('back_bearing', math.radians(120.0), 'Goal seeking turns 180 degrees beyond this '
           'bearing (rad).', min=0.0, max=math.pi),
-    Param('rules', 'boundary', 'Rule base: simple (the paper-literal rules: turn away from a '
+    Param('rules', 'map', 'Rule base: simple (the paper-literal rules: turn away from a '
           'blocked front), boundary (boundary following with a leave rule) or map (the '
           'boundary rules steering along the shortest path on a map of the episode, unknown '
-          'cells free).', choices=RULE_BASES),
+          'cells free; the default since issue 8e).', choices=RULE_BASES),
     Param('diagonal_block', 0.5, 'Boundary rules: a front diagonal (+-30 deg) nearer than this '
           'blocks the front (m).', min=0.0, max=100.0),
     Param('follow_distance', 0.6, 'Boundary rules: side distance kept while following (m).',

@@ -64,8 +64,9 @@ def build_parser():
                    % (DEFAULT['repeat'], QUICK['repeat']))
     p.add_argument('--rules', choices=('simple', 'boundary', 'map'), default='',
                    help='force this rule base on every condition (default: each condition\'s '
-                        'own, i.e. boundary unless it names simple); --rules simple reruns the '
-                        'study of the paper-literal model as it was before issue 8')
+                        'own, i.e. map unless it names simple or boundary); --rules simple '
+                        'reruns the study of the paper-literal model as it was before issue 8, '
+                        '--rules boundary the figures of issue 8 up to its third round')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     return p
 

@@ -104,6 +104,11 @@ class FixedChoice(Learner):
         return out
 
 
+# The study is of the decisions the boundary rule base leaves to a learner (issue 9b/9c), so it
+# names that base: the controller's default became rules: map in issue 8e.
+BOUNDARY_BASE = {'rules': 'boundary'}
+
+
 def policies(hits=HIT_CHOICES, bands=BAND_CHOICES, leaves=None):
     """Every fixed policy: (hit, band) pairs, or (hit, band, leave) triples with ``leaves``."""
     if leaves is None:
@@ -117,7 +122,8 @@ def _is_rule(p):
 
 def run_policy(world, seed, episodes, hit, band, leave='rule'):
     """Per-episode (success, steps, path_ratio) of one fixed policy on one world and seed."""
-    cfg = RunConfig(world=world, episodes=episodes, seed=seed, learner='rules')
+    cfg = RunConfig(world=world, episodes=episodes, seed=seed, learner='rules',
+                    controller=dict(BOUNDARY_BASE))
     rec, _ = run_headless(cfg, learner=FixedChoice(hit, band, leave))
     return [(bool(e.success), int(e.steps), float(e.path_ratio)) for e in rec.episodes]
 
@@ -138,7 +144,8 @@ def leave_chances(world, seed, episodes):
     """Mean follow steps per episode at which the goal direction is free but the leave rule
     waits: the decision points of an early leave."""
     counter = _CountLeaveChances()
-    cfg = RunConfig(world=world, episodes=episodes, seed=seed, learner='rules')
+    cfg = RunConfig(world=world, episodes=episodes, seed=seed, learner='rules',
+                    controller=dict(BOUNDARY_BASE))
     rec, _ = run_headless(cfg, learner=counter)
     return counter.asked / max(1, len(rec.episodes))
 

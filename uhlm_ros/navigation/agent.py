@@ -10,7 +10,8 @@ Rule bases (``AgentConfig.rules``):
 
 * ``simple``: today's rules exactly (:mod:`uhlm_ros.navigation.policy`): the rule zone turns
   away from a blocked front, goal seeking far from everything, the model zone in between.
-* ``boundary`` (default): the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
+* ``boundary`` (``AgentConfig``'s default; the controller's ``rules`` parameter defaults to
+  ``map`` since issue 8e): the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
   *model zone* is where the learner keeps real decisions whose value the critic can measure,
   while the rule base stays complete whatever the learner picks:
 
