@@ -69,6 +69,8 @@ PARAMETERS = {
                     _float(0.0, 1e6)),
     'lockstep_timeout': (2.0, 'lockstep mode: wall s to wait for a command before holding still',
                          _float(1e-3, 3600.0)),
+    'startup_readers': (1, 'lockstep start-up: matched readers each of scan and odom must have '
+                        'before the first observation (at most lockstep_timeout)', _int(1, 1000)),
     'episode_timeout': (120.0, 'sim seconds before an episode ends with timeout',
                         _float(1e-3, 1e9)),
     'stop_on_collision': (False, 'end the episode (outcome collision) at the first contact', {}),
@@ -122,7 +124,8 @@ class SimNode(Node):
         pub = self.create_publisher
         self._scan_pub = pub(LaserScan, 'scan', RELIABLE_10,
                              event_callbacks=quiet(matched=lambda info: self._wake()))
-        self._odom_pub = pub(Odometry, 'odom', RELIABLE_10, event_callbacks=quiet())
+        self._odom_pub = pub(Odometry, 'odom', RELIABLE_10,
+                             event_callbacks=quiet(matched=lambda info: self._wake()))
         self._clock_pub = pub(ClockMsg, '/clock', RELIABLE_10, event_callbacks=quiet())
         self._goal_pub = pub(PoseStamped, 'current_goal', LATCHED_1, event_callbacks=quiet())
         self._episode_pub = pub(DiagnosticArray, 'episode', EPISODE_EVENTS,
@@ -388,7 +391,12 @@ class SimNode(Node):
             self._stale_warned = False
 
     def _connected(self):
-        return (self._scan_pub.get_subscription_count() > 0
+        """The start-up gate: scan and odom each have startup_readers matched readers (a graph
+        sets 2: a reader that matches late would miss the first observations and break the
+        pairing of its run) and cmd_vel a matched writer."""
+        n = self._p('startup_readers')
+        return (self._scan_pub.get_subscription_count() >= n
+                and self._odom_pub.get_subscription_count() >= n
                 and self._cmd_sub.get_publisher_count() > 0)
 
     def _wake(self):

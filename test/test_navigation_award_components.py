@@ -152,3 +152,17 @@ def test_graph_params_record_every_award_component():
     for name in ('visibility', 'no_progress_award', 'step_cost', 'collision_award'):
         assert name in critic
     assert critic['step_cost'] == 0.0 and critic['visibility'] == 'tiebreak'
+
+
+def test_graph_params_set_the_start_up_gates_unless_overridden():
+    """uhlm-graph: the sim waits for both readers of scan and odom, the controller for the
+    critic's award writer; a --set override wins."""
+    from uhlm_ros.graph.cli import build_params, parse_args
+    params = build_params(parse_args([]), '/tmp/m.npz')
+    assert params['sim_node']['ros__parameters']['startup_readers'] == 2
+    assert params['controller_node']['ros__parameters']['startup_award_wait'] == 2.0
+    args = parse_args(['--set', 'sim_node.startup_readers=1',
+                       '--set', 'controller_node.startup_award_wait=0.0'])
+    params = build_params(args, '/tmp/m.npz')
+    assert params['sim_node']['ros__parameters']['startup_readers'] == 1
+    assert params['controller_node']['ros__parameters']['startup_award_wait'] == 0.0

@@ -27,12 +27,13 @@ DT_NS = 500_000_000
 class FakeSim(Node):
     """Publishes what the sim would and records what the learning nodes send back."""
 
-    def __init__(self, context):
+    def __init__(self, context, critic=True):
         super().__init__('fake_sim', context=context)
         self.scan_pub = self.create_publisher(LaserScan, '/scan', 10)
         self.odom_pub = self.create_publisher(Odometry, '/odom', RELIABLE_10)
         self.goal_pub = self.create_publisher(PoseStamped, '/current_goal', LATCHED_1)
-        self.award_pub = self.create_publisher(Vector3Stamped, '/award', RELIABLE_50)
+        self.award_pub = self.create_publisher(Vector3Stamped, '/award', RELIABLE_50) \
+            if critic else None
         self.cmds, self.awards, self.steps = [], [], []
         self.create_subscription(Twist, '/cmd_vel', self.cmds.append, CMD_VEL)
         self.create_subscription(Vector3Stamped, '/award', self.awards.append, RELIABLE_50)
@@ -87,11 +88,11 @@ def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/current_goa
                 node.count_subscribers('/cmd_vel') >= 0, timeout=5.0)
 
 
-def make(ros_context, cls, **params):
+def make(ros_context, cls, critic=True, **params):
     ctx, executor = ros_context
     overrides = [Parameter(k, value=v) for k, v in params.items()]
     node = cls(context=ctx, parameter_overrides=overrides)
-    sim = FakeSim(ctx)
+    sim = FakeSim(ctx, critic=critic)
     executor.add_node(node)
     executor.add_node(sim)
     return executor, sim, node
@@ -167,6 +168,49 @@ def test_controller_waits_for_the_previous_award_before_deciding(ros_context, sp
     sim.award(1, 1)
     assert spin(executor, lambda: len(sim.cmds) == 2)
     assert ctrl.learned_steps == 1
+
+
+def test_start_gate_holds_the_first_observation_until_the_critic_matches(ros_context, spin):
+    """startup_award_wait: no command while the award input has no writer; the critic's
+    matched event releases the held observation (uhlm-graph's start-up gate)."""
+    executor, sim, ctrl = make(ros_context, ControllerNode, critic=False,
+                               startup_award_wait=30.0)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    spin(executor, lambda: False, timeout=0.5)
+    assert sim.cmds == []                  # held: no critic yet
+    sim.observe(2, (5.0, 5.0, 0.0))        # a newer observation replaces the held one
+    spin(executor, lambda: False, timeout=0.2)
+    assert sim.cmds == []
+    critic = Node('late_critic', context=ros_context[0])
+    critic.create_publisher(Vector3Stamped, '/award', RELIABLE_50)
+    executor.add_node(critic)
+    try:
+        assert spin(executor, lambda: len(sim.cmds) == 1, timeout=10.0)
+        spin(executor, lambda: False, timeout=0.2)
+        assert len(sim.cmds) == 1          # one answer, to the newest observation
+        assert [int(r['key']) for r in sim.records('uhlm/decision')] == [2 * DT_NS]
+        sim.observe(3, (5.1, 5.0, 0.0))    # open for good: the next one is answered at once
+        assert spin(executor, lambda: len(sim.cmds) >= 2, timeout=5.0)
+    finally:
+        executor.remove_node(critic)
+        critic.destroy_node()
+
+
+def test_start_gate_gives_up_after_startup_award_wait(ros_context, spin):
+    executor, sim, ctrl = make(ros_context, ControllerNode, critic=False,
+                               startup_award_wait=0.4)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    spin(executor, lambda: False, timeout=0.15)
+    assert sim.cmds == []
+    assert spin(executor, lambda: len(sim.cmds) == 1, timeout=5.0)    # without a critic
+    cmd = sim.cmds[0]
+    assert math.isfinite(cmd.linear.x) and math.isfinite(cmd.angular.z)
 
 
 def test_stale_input_stops_the_robot(ros_context, spin):

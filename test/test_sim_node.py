@@ -86,6 +86,34 @@ def make_graph(ros_context, spin):
         node.destroy_node()
 
 
+def test_start_up_waits_for_startup_readers_of_scan_and_odom(ros_context, spin):
+    """startup_readers 2: one reader of each is not enough; the second starts the episode."""
+    ctx, executor = ros_context
+    sim = SimNode(context=ctx, parameter_overrides=[Parameter('startup_readers', value=2),
+                                                    Parameter('lockstep_timeout', value=30.0)])
+    probe = Probe(ctx)
+    late = Node('late_reader', context=ctx)
+    nodes = [sim, probe, late]
+    for node in (sim, probe):
+        executor.add_node(node)
+    try:
+        assert spin(executor, lambda: sim._scan_pub.get_subscription_count() >= 1
+                    and sim._odom_pub.get_subscription_count() >= 1
+                    and sim._cmd_sub.get_publisher_count() >= 1, 10.0)
+        spin(executor, lambda: False, 1.0)
+        assert probe.scans == [] and probe.odoms == []      # held: one reader each
+        late.create_subscription(LaserScan, '/scan', lambda m: None, qos_profile_sensor_data)
+        spin(executor, lambda: False, 0.5)
+        assert probe.scans == []                            # odom still has one reader
+        late.create_subscription(Odometry, '/odom', lambda m: None, 10)
+        executor.add_node(late)
+        assert spin(executor, lambda: len(probe.scans) >= 1 and len(probe.odoms) >= 1, 10.0)
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+            node.destroy_node()
+
+
 def call(run, node, srv_type, name, request):
     client = node.create_client(srv_type, name)
     assert run(client.service_is_ready, 5.0)

@@ -126,6 +126,9 @@ RUNTIME_PARAMS = (
           'at shutdown).', min=0.0, max=86400.0),
     Param('award_timeout', 1.0, 'Wall seconds to wait for the award of the previous step '
           'before deciding without it (0: never wait).', min=0.0, max=60.0),
+    Param('startup_award_wait', 0.0, 'Wall seconds the first observation may wait for a '
+          'matched award writer (the critic) before it is answered (0: do not wait; '
+          'uhlm-graph sets 2).', min=0.0, max=60.0),
     Param('input_timeout', 0.4, 'Wall seconds after the next observation was due (at once '
           'in lockstep) after which inputs count as stale and the robot is stopped.',
           min=0.01, max=600.0),

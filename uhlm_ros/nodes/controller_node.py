@@ -17,6 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
@@ -93,9 +94,11 @@ class ControllerNode(Node):
                 (Odometry, 'odom', self._on_odom, RELIABLE_10),
                 (PoseStamped, 'current_goal', self._on_goal, LATCHED_1),
                 (Vector3Stamped, 'award', self._on_award, RELIABLE_50)):
+            events = SubscriptionEventCallbacks(matched=lambda info: self._open_gate()) \
+                if topic == 'award' else None
             sub = self.create_subscription(msg_type, topic, guarded(
                 self, bounded_callback(self, callback, msg_type, topic), topic, stop), qos,
-                raw=True)
+                raw=True, event_callbacks=events)
         self.award_sub = sub
         self.create_service(Trigger, '~/save_model', guarded(
             self, self._on_save, 'save_model', default=_failed_response))
@@ -104,6 +107,16 @@ class ControllerNode(Node):
         self._wall_clock = wall
         self._award_timer = self._stale_timer = None
         self._make_timers()
+        # The start-up gate (startup_award_wait): the first observation is held until the award
+        # input has a matched writer, so the critic's first award cannot be lost to a link that
+        # matched a moment after the others (in a graph on a loaded machine that broke the
+        # pairing of the whole run). Opened by the matched event or by this one-shot timer.
+        self._gate_open = v['startup_award_wait'] <= 0.0
+        self._gate_held = None
+        self._gate_timer = self.create_timer(
+            max(v['startup_award_wait'], 1e-3),
+            guarded(self, self._on_gate_timeout, 'start-up wait', stop),
+            clock=wall, autostart=False)
         self.create_timer(1.0, guarded(self, self._publish_diagnostics, 'diagnostics'),
                           clock=wall)
         if v['save_period'] > 0:
@@ -220,9 +233,39 @@ class ControllerNode(Node):
             self._stale_period_ns = period_ns
         self._stale_timer.reset()               # a complete observation: inputs are fresh
 
+    def _open_gate(self):
+        """The award input matched a writer: answer the held first observation now."""
+        if self._gate_open or self.award_sub.get_publisher_count() < 1:
+            return
+        self._release_gate()
+
+    def _on_gate_timeout(self):
+        """startup_award_wait passed without a critic: go on without one."""
+        if not self._gate_open:
+            self.get_logger().warn('no award writer matched within startup_award_wait %.3g s: '
+                                   'deciding without a critic' % self.values['startup_award_wait'])
+            self._release_gate()
+
+    def _release_gate(self):
+        self._gate_open = True
+        self._gate_timer.cancel()
+        held, self._gate_held = self._gate_held, None
+        if held is not None:
+            self._observe(held)
+
     def _observe(self, ready):
         if ready is None:
             return
+        if not self._gate_open:
+            if self.award_sub.get_publisher_count() >= 1:
+                self._gate_open = True
+                self._gate_timer.cancel()
+            else:
+                # A newer observation replaces the held one (the sim sends one per command).
+                if self._gate_held is None:
+                    self._gate_timer.reset()
+                self._gate_held = ready
+                return
         self._arm_stale_watchdog()
         if self.waiting is not None:           # a newer observation overtakes a held one
             self._decide(*self.waiting[:3])
