@@ -6,7 +6,7 @@ import pytest
 
 from uhlm_ros import learners
 from uhlm_ros.learners.docs import heading
-from uhlm_ros.params import CRITIC_PARAMS, learner_params, RUNTIME_PARAMS
+from uhlm_ros.params import CRITIC_NODE_PARAMS, learner_params, RUNTIME_PARAMS
 
 DOCS = os.path.join(os.path.dirname(__file__), '..', 'msg_docs')
 
@@ -26,7 +26,7 @@ def _check_rows(page, text, table):
 
 
 @pytest.mark.parametrize('page,table', [('controller_node.md', RUNTIME_PARAMS),
-                                        ('critic_node.md', CRITIC_PARAMS)])
+                                        ('critic_node.md', CRITIC_NODE_PARAMS)])
 def test_every_parameter_documented_with_its_default(page, table):
     _check_rows(page, _doc(page), table)
 

@@ -160,9 +160,9 @@ def test_graph_params_set_the_start_up_gates_unless_overridden():
     from uhlm_ros.graph.cli import build_params, parse_args
     params = build_params(parse_args([]), '/tmp/m.npz')
     assert params['sim_node']['ros__parameters']['startup_readers'] == 2
-    assert params['controller_node']['ros__parameters']['startup_award_wait'] == 2.0
+    assert params['controller_node']['ros__parameters']['startup_wait'] == 2.0
     args = parse_args(['--set', 'sim_node.startup_readers=1',
-                       '--set', 'controller_node.startup_award_wait=0.0'])
+                       '--set', 'controller_node.startup_wait=0.0'])
     params = build_params(args, '/tmp/m.npz')
     assert params['sim_node']['ros__parameters']['startup_readers'] == 1
-    assert params['controller_node']['ros__parameters']['startup_award_wait'] == 0.0
+    assert params['controller_node']['ros__parameters']['startup_wait'] == 0.0

@@ -171,10 +171,10 @@ def test_controller_waits_for_the_previous_award_before_deciding(ros_context, sp
 
 
 def test_start_gate_holds_the_first_observation_until_the_critic_matches(ros_context, spin):
-    """startup_award_wait: no command while the award input has no writer; the critic's
+    """startup_wait: no command while the award input has no writer; the critic's
     matched event releases the held observation (uhlm-graph's start-up gate)."""
     executor, sim, ctrl = make(ros_context, ControllerNode, critic=False,
-                               startup_award_wait=30.0)
+                               startup_wait=30.0)
     connected(executor, sim, ctrl, spin)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)
@@ -199,9 +199,9 @@ def test_start_gate_holds_the_first_observation_until_the_critic_matches(ros_con
         critic.destroy_node()
 
 
-def test_start_gate_gives_up_after_startup_award_wait(ros_context, spin):
+def test_start_gate_gives_up_after_startup_wait(ros_context, spin):
     executor, sim, ctrl = make(ros_context, ControllerNode, critic=False,
-                               startup_award_wait=0.4)
+                               startup_wait=0.4)
     connected(executor, sim, ctrl, spin)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)
@@ -250,6 +250,36 @@ def test_critic_award_signs(ros_context, spin):
     assert got == [(1 * DT_NS, 1.0), (2 * DT_NS, -1.0), (3 * DT_NS, 1.0)]
     assert sim.awards[2].vector.z == 1.0 and sim.awards[1].vector.z == 0.0
     assert sim.awards[0].vector.y == pytest.approx(0.25)
+
+
+def test_critic_start_gate_holds_its_first_awards_until_its_readers_match(ros_context, spin):
+    """startup_wait: awards judged before award has startup_award_readers readers are held,
+    in order, and all sent once the last reader matches; later ones go out at once."""
+    executor, sim, critic = make(ros_context, CriticNode, startup_wait=30.0,
+                                 startup_award_readers=2)
+    connected(executor, sim, critic, spin)
+    sim.goal(10.0, 0.0)
+    assert spin(executor, lambda: critic.goal is not None)
+    blocked = np.full(12, 1.0)
+    sim.observe(1, (0.0, 0.0, 0.0), blocked)
+    sim.observe(2, (0.25, 0.0, 0.0), blocked)
+    sim.observe(3, (0.0, 0.0, 0.0), blocked)
+    spin(executor, lambda: False, timeout=0.5)
+    assert sim.awards == []                 # one reader (the fake sim) of the two
+    late = []
+    monitor = Node('late_monitor', context=ros_context[0])
+    monitor.create_subscription(Vector3Stamped, '/award', late.append, RELIABLE_50)
+    executor.add_node(monitor)
+    try:
+        assert spin(executor, lambda: len(sim.awards) == 2 and len(late) == 2, timeout=10.0)
+        for heard in (sim.awards, late):
+            assert [(stamp_key(a.header.stamp), a.vector.x) for a in heard] == \
+                [(1 * DT_NS, 1.0), (2 * DT_NS, -1.0)]
+        sim.observe(4, (0.25, 0.0, 0.0), blocked)
+        assert spin(executor, lambda: len(sim.awards) == 3 and len(late) == 3, timeout=5.0)
+    finally:
+        executor.remove_node(monitor)
+        monitor.destroy_node()
 
 
 def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):

@@ -126,9 +126,11 @@ RUNTIME_PARAMS = (
           'at shutdown).', min=0.0, max=86400.0),
     Param('award_timeout', 1.0, 'Wall seconds to wait for the award of the previous step '
           'before deciding without it (0: never wait).', min=0.0, max=60.0),
-    Param('startup_award_wait', 0.0, 'Wall seconds the first observation may wait for a '
-          'matched award writer (the critic) before it is answered (0: do not wait; '
-          'uhlm-graph sets 2).', min=0.0, max=60.0),
+    Param('startup_wait', 0.0, 'Wall seconds the first observation may wait, before it is '
+          'answered, for a matched award writer (the critic) and startup_step_readers matched '
+          'readers of uhlm/steps (0: do not wait; uhlm-graph sets 2).', min=0.0, max=60.0),
+    Param('startup_step_readers', 1, 'Matched readers of uhlm/steps the start-up waits for '
+          '(uhlm-graph\'s monitor).', min=0, max=1000),
     Param('input_timeout', 0.4, 'Wall seconds after the next observation was due (at once '
           'in lockstep) after which inputs count as stale and the robot is stopped.',
           min=0.01, max=600.0),
@@ -295,6 +297,14 @@ CRITIC_PARAMS = (
           'goal event); 0: the paper.', min=-1000.0, max=1000.0),
     Param('collision_award', 0.0, 'Added to the award of a step with a contact (/collision '
           'event); 0: the paper.', min=-1000.0, max=1000.0),
+)
+# critic_node's own parameters besides the award's (CRITIC_PARAMS, recorded with every run).
+CRITIC_NODE_PARAMS = CRITIC_PARAMS + (
+    Param('startup_wait', 0.0, 'Wall seconds the first awards may be held until award has '
+          'startup_award_readers matched readers (0: do not wait; uhlm-graph sets 2).',
+          min=0.0, max=60.0),
+    Param('startup_award_readers', 2, 'Matched readers of award the start-up waits for (the '
+          'controller and uhlm-graph\'s monitor).', min=1, max=1000),
 )
 
 

@@ -106,12 +106,15 @@ def build_params(args, model_file, layout=None):
     for text in args.overrides:
         node, param, value = parse_override(text)
         params[node][param] = value
-    # Start-up gates: the first observation goes out only once scan and odom have both their
-    # readers (critic, controller) and the controller answers it only once its award input has
-    # matched the critic. Without them a link matching late on a loaded machine lost the first
-    # observations or awards of the run (its steps then differ from the headless run's).
+    # Start-up gates, each on the node's own matched counts (the monitor sees only its own
+    # side of a link): the sim's first observation goes out once scan and odom have both their
+    # readers (critic, controller); the controller answers it once its award input has the
+    # critic and uhlm/steps the monitor; the critic holds its first awards until award has the
+    # controller and the monitor. Without them a link matching late on a loaded machine lost
+    # the first observations, awards or records of the run.
     params['sim_node'].setdefault('startup_readers', 2)
-    params['controller_node'].setdefault('startup_award_wait', 2.0)
+    params['controller_node'].setdefault('startup_wait', 2.0)
+    params['critic_node'].setdefault('startup_wait', 2.0)
     # The controller's turn timing follows the sim's control period and angular limit.
     for shared in ('control_period', 'max_angular'):
         if shared in params['sim_node']:

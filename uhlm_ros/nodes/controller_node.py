@@ -77,7 +77,8 @@ class ControllerNode(Node):
 
         pub = self.create_publisher         # quiet(): see sim_node.qos
         self.cmd_pub = pub(Twist, 'cmd_vel', CMD_VEL, event_callbacks=quiet())
-        self.step_pub = pub(DiagnosticArray, 'uhlm/steps', RECORDS, event_callbacks=quiet())
+        self.step_pub = pub(DiagnosticArray, 'uhlm/steps', RECORDS,
+                            event_callbacks=quiet(matched=lambda info: self._open_gate()))
         self.marker_pub = pub(MarkerArray, 'uhlm/cluster_markers', LATCHED_1,
                               event_callbacks=quiet())
         self.diag_pub = pub(DiagnosticArray, '/diagnostics', RELIABLE_10,
@@ -107,14 +108,15 @@ class ControllerNode(Node):
         self._wall_clock = wall
         self._award_timer = self._stale_timer = None
         self._make_timers()
-        # The start-up gate (startup_award_wait): the first observation is held until the award
-        # input has a matched writer, so the critic's first award cannot be lost to a link that
-        # matched a moment after the others (in a graph on a loaded machine that broke the
-        # pairing of the whole run). Opened by the matched event or by this one-shot timer.
-        self._gate_open = v['startup_award_wait'] <= 0.0
+        # The start-up gate (startup_wait): the first observation is held until the award input
+        # has a matched writer and uhlm/steps its readers, so neither the critic's first award
+        # nor the first decision record is lost to a link that matched a moment after the others
+        # (in a graph on a loaded machine that broke the pairing of the whole run). Opened by a
+        # matched event or by this one-shot timer.
+        self._gate_open = v['startup_wait'] <= 0.0
         self._gate_held = None
         self._gate_timer = self.create_timer(
-            max(v['startup_award_wait'], 1e-3),
+            max(v['startup_wait'], 1e-3),
             guarded(self, self._on_gate_timeout, 'start-up wait', stop),
             clock=wall, autostart=False)
         self.create_timer(1.0, guarded(self, self._publish_diagnostics, 'diagnostics'),
@@ -233,17 +235,24 @@ class ControllerNode(Node):
             self._stale_period_ns = period_ns
         self._stale_timer.reset()               # a complete observation: inputs are fresh
 
+    def _gate_ready(self):
+        return (self.award_sub.get_publisher_count() >= 1 and
+                self.step_pub.get_subscription_count() >= self.values['startup_step_readers'])
+
     def _open_gate(self):
-        """The award input matched a writer: answer the held first observation now."""
-        if self._gate_open or self.award_sub.get_publisher_count() < 1:
+        """A matched event: answer the held first observation if the links are all there."""
+        if getattr(self, '_gate_open', True) or not self._gate_ready():
             return
         self._release_gate()
 
     def _on_gate_timeout(self):
-        """startup_award_wait passed without a critic: go on without one."""
+        """startup_wait passed without every link: go on without them."""
         if not self._gate_open:
-            self.get_logger().warn('no award writer matched within startup_award_wait %.3g s: '
-                                   'deciding without a critic' % self.values['startup_award_wait'])
+            self.get_logger().warn(
+                'start-up: after startup_wait %.3g s award has %d writer(s), uhlm/steps %d '
+                'reader(s) (want 1 and %d): deciding anyway'
+                % (self.values['startup_wait'], self.award_sub.get_publisher_count(),
+                   self.step_pub.get_subscription_count(), self.values['startup_step_readers']))
             self._release_gate()
 
     def _release_gate(self):
@@ -257,7 +266,7 @@ class ControllerNode(Node):
         if ready is None:
             return
         if not self._gate_open:
-            if self.award_sub.get_publisher_count() >= 1:
+            if self._gate_ready():
                 self._gate_open = True
                 self._gate_timer.cancel()
             else:

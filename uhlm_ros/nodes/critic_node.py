@@ -12,6 +12,7 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 
@@ -23,7 +24,7 @@ from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback,
                                    ObservationPairer, pose_from_odometry, quiet, RECORDS,
                                    RELIABLE_10, RELIABLE_200, RELIABLE_50, run_node, SENSOR_DEEP)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
-from uhlm_ros.params import award_config, CRITIC_PARAMS
+from uhlm_ros.params import award_config, CRITIC_NODE_PARAMS
 from uhlm_ros.records import Award
 
 
@@ -35,16 +36,25 @@ class CriticNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('critic_node', **kwargs)
-        self._values = declare_all(self, CRITIC_PARAMS)
+        self._values = declare_all(self, CRITIC_NODE_PARAMS)
         self.critic = Critic(award_config(self._values))
-        self.add_on_set_parameters_callback(make_validator(CRITIC_PARAMS, self._rebuild))
+        self.add_on_set_parameters_callback(make_validator(CRITIC_NODE_PARAMS, self._rebuild))
         self.goal = None
         self.pairer = ObservationPairer(max_buffered=PAIR_BUFFER, on_jump=self._on_time_jump)
-        self.pub = self.create_publisher(Vector3Stamped, 'award', RECORDS,
-                                         event_callbacks=quiet())   # see sim_node.qos
+        # The start-up gate (startup_wait): the first awards are held (in order) until award
+        # has startup_award_readers matched readers, so none is lost to a reader that matched
+        # a moment after the others; opened by the matched event or by the one-shot timer.
+        self._gate_open = self._values['startup_wait'] <= 0.0
+        self._held = []
+        self.pub = self.create_publisher(Vector3Stamped, 'award', RECORDS,   # see sim_node.qos
+                                         event_callbacks=quiet(matched=self._on_matched))
         # The components of every published award, same stamp (msg_docs/critic_node.md).
         self.components_pub = self.create_publisher(DiagnosticArray, 'award_components',
                                                     RECORDS, event_callbacks=quiet())
+        self._gate_timer = self.create_timer(
+            max(self._values['startup_wait'], 1e-3),
+            guarded(self, self._on_gate_timeout, 'start-up wait'),
+            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
         # Guarded callbacks (sim_node.run.guarded): an exception is logged, throttled, and
         # answered by forgetting the step being judged (no award is better than a wrong one).
         reset = self.critic.reset
@@ -118,9 +128,42 @@ class CriticNode(Node):
         if award is not None:
             self._publish(self.events.judged(key, award))
 
+    def _on_matched(self, info):
+        if not self._gate_open and \
+                self.pub.get_subscription_count() >= self._values['startup_award_readers']:
+            self._release_gate()
+
+    def _on_gate_timeout(self):
+        if not self._gate_open:
+            self.get_logger().warn(
+                'start-up: after startup_wait %.3g s award has %d reader(s) (want %d): '
+                'publishing anyway' % (self._values['startup_wait'],
+                                       self.pub.get_subscription_count(),
+                                       self._values['startup_award_readers']))
+            self._release_gate()
+
+    def _release_gate(self):
+        self._gate_open = True
+        self._gate_timer.cancel()
+        held, self._held = self._held, []
+        for award in held:
+            self._send(award)
+
     def _publish(self, award):
         if award is None:
             return
+        if not self._gate_open:
+            if self.pub.get_subscription_count() >= self._values['startup_award_readers']:
+                self._release_gate()
+            else:
+                if not self._held:
+                    self._gate_timer.reset()
+                self._held.append(award)
+                del self._held[:-PAIR_BUFFER]       # bounded
+                return
+        self._send(award)
+
+    def _send(self, award):
         msg = Vector3Stamped()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(award.key, 1_000_000_000)
         msg.header.frame_id = 'odom'
@@ -138,7 +181,7 @@ class CriticNode(Node):
 
 def main(args=None):
     """Entry point of `ros2 run uhlm_ros critic_node`."""
-    run_node(CriticNode, 'critic_node', args, parameters=help_rows(CRITIC_PARAMS), doc=__doc__)
+    run_node(CriticNode, 'critic_node', args, parameters=help_rows(CRITIC_NODE_PARAMS), doc=__doc__)
 
 
 if __name__ == '__main__':
