@@ -181,7 +181,8 @@ class CriticNode(Node):
 
 def main(args=None):
     """Entry point of `ros2 run uhlm_ros critic_node`."""
-    run_node(CriticNode, 'critic_node', args, parameters=help_rows(CRITIC_NODE_PARAMS), doc=__doc__)
+    run_node(CriticNode, 'critic_node', args, parameters=help_rows(CRITIC_NODE_PARAMS),
+             doc=__doc__)
 
 
 if __name__ == '__main__':
