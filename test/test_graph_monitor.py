@@ -49,3 +49,42 @@ def test_a_cancel_during_the_settle_is_reported(clock):
 def test_never_ready_gives_what_is_missing_at_the_timeout(clock):
     fake = _FakeMonitor(clock, 1e9)
     assert fake.wait_until_ready(timeout=2.0) == ['scan: 0/1 publishers']
+
+
+class _Key:
+    def __init__(self, key):
+        self.key = key
+
+
+class _SettleMonitor(GraphMonitor):
+    """settle()'s loop alone: every decision record is there (3 and 6 end episodes); the award
+    of step 5, the last judged step of the run, arrives only at clock `award_at` (a loaded
+    critic); spin(s) advances the clock by s."""
+    decisions = awards = None        # plain attributes here, not the base's properties
+
+    def __init__(self, clock, award_at):    # no super(): no rclpy
+        self.clock, self.award_at = clock, award_at
+        self.decisions = [_Key(k) for k in (1, 2, 3, 5, 6)]
+        self.awards = [_Key(1), _Key(2)]
+
+    def ended(self):
+        return [_Key(3), _Key(6)]
+
+    def spin(self, seconds):
+        self.clock[0] += seconds
+        if self.clock[0] >= self.award_at and len(self.awards) == 2:
+            self.awards.append(_Key(5))
+
+
+@pytest.mark.parametrize('late', [0.0, 1.5])
+def test_settle_waits_for_the_award_of_the_last_step(clock, late):
+    fake = _SettleMonitor(clock, 100.0 + late)
+    fake.settle(timeout=5.0)
+    assert [a.key for a in fake.awards] == [1, 2, 5]
+    assert 100.0 + late <= clock[0] <= 100.0 + late + 0.3     # not the whole timeout
+
+
+def test_settle_gives_up_at_its_timeout(clock):
+    fake = _SettleMonitor(clock, 1e9)
+    fake.settle(timeout=2.0)
+    assert 102.0 <= clock[0] <= 102.3

@@ -273,13 +273,17 @@ class GraphMonitor:
         return self.ended()
 
     def settle(self, timeout=5.0):
-        """Wait until the decision record of every episode end has arrived."""
-        keys = [e.key for e in self.ended()]
+        """Wait until the decision record of every episode end has arrived, and the award of
+        the step before it (the critic judges that step from the terminal observation, so on a
+        loaded machine its award can come well after the end event)."""
+        ends = {e.key for e in self.ended()}
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            have = {d.key for d in self.decisions}
-            if all(k in have for k in keys):
-                break
+            keys = sorted(d.key for d in self.decisions)
+            if ends <= set(keys):
+                last = {keys[i - 1] for i, k in enumerate(keys) if k in ends and i > 0}
+                if last <= {a.key for a in self.awards}:
+                    break
             self.spin(0.05)
         self.spin(0.1)
 
