@@ -27,12 +27,13 @@ DT_NS = 500_000_000
 class FakeSim(Node):
     """Publishes what the sim would and records what the learning nodes send back."""
 
-    def __init__(self, context):
+    def __init__(self, context, critic=True):
         super().__init__('fake_sim', context=context)
         self.scan_pub = self.create_publisher(LaserScan, '/scan', 10)
         self.odom_pub = self.create_publisher(Odometry, '/odom', RELIABLE_10)
         self.goal_pub = self.create_publisher(PoseStamped, '/current_goal', LATCHED_1)
-        self.award_pub = self.create_publisher(Vector3Stamped, '/award', RELIABLE_50)
+        self.award_pub = self.create_publisher(Vector3Stamped, '/award', RELIABLE_50) \
+            if critic else None
         self.cmds, self.awards, self.steps = [], [], []
         self.create_subscription(Twist, '/cmd_vel', self.cmds.append, CMD_VEL)
         self.create_subscription(Vector3Stamped, '/award', self.awards.append, RELIABLE_50)
@@ -87,11 +88,11 @@ def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/current_goa
                 node.count_subscribers('/cmd_vel') >= 0, timeout=5.0)
 
 
-def make(ros_context, cls, **params):
+def make(ros_context, cls, critic=True, **params):
     ctx, executor = ros_context
     overrides = [Parameter(k, value=v) for k, v in params.items()]
     node = cls(context=ctx, parameter_overrides=overrides)
-    sim = FakeSim(ctx)
+    sim = FakeSim(ctx, critic=critic)
     executor.add_node(node)
     executor.add_node(sim)
     return executor, sim, node
@@ -169,6 +170,49 @@ def test_controller_waits_for_the_previous_award_before_deciding(ros_context, sp
     assert ctrl.learned_steps == 1
 
 
+def test_start_gate_holds_the_first_observation_until_the_critic_matches(ros_context, spin):
+    """startup_wait: no command while the award input has no writer; the critic's
+    matched event releases the held observation (uhlm-graph's start-up gate)."""
+    executor, sim, ctrl = make(ros_context, ControllerNode, critic=False,
+                               startup_wait=30.0)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    spin(executor, lambda: False, timeout=0.5)
+    assert sim.cmds == []                  # held: no critic yet
+    sim.observe(2, (5.0, 5.0, 0.0))        # a newer observation replaces the held one
+    spin(executor, lambda: False, timeout=0.2)
+    assert sim.cmds == []
+    critic = Node('late_critic', context=ros_context[0])
+    critic.create_publisher(Vector3Stamped, '/award', RELIABLE_50)
+    executor.add_node(critic)
+    try:
+        assert spin(executor, lambda: len(sim.cmds) == 1, timeout=10.0)
+        spin(executor, lambda: False, timeout=0.2)
+        assert len(sim.cmds) == 1          # one answer, to the newest observation
+        assert [int(r['key']) for r in sim.records('uhlm/decision')] == [2 * DT_NS]
+        sim.observe(3, (5.1, 5.0, 0.0))    # open for good: the next one is answered at once
+        assert spin(executor, lambda: len(sim.cmds) >= 2, timeout=5.0)
+    finally:
+        executor.remove_node(critic)
+        critic.destroy_node()
+
+
+def test_start_gate_gives_up_after_startup_wait(ros_context, spin):
+    executor, sim, ctrl = make(ros_context, ControllerNode, critic=False,
+                               startup_wait=0.4)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    spin(executor, lambda: False, timeout=0.15)
+    assert sim.cmds == []
+    assert spin(executor, lambda: len(sim.cmds) == 1, timeout=5.0)    # without a critic
+    cmd = sim.cmds[0]
+    assert math.isfinite(cmd.linear.x) and math.isfinite(cmd.angular.z)
+
+
 def test_stale_input_stops_the_robot(ros_context, spin):
     executor, sim, ctrl = make(ros_context, ControllerNode, input_timeout=0.2)
     connected(executor, sim, ctrl, spin)
@@ -206,6 +250,36 @@ def test_critic_award_signs(ros_context, spin):
     assert got == [(1 * DT_NS, 1.0), (2 * DT_NS, -1.0), (3 * DT_NS, 1.0)]
     assert sim.awards[2].vector.z == 1.0 and sim.awards[1].vector.z == 0.0
     assert sim.awards[0].vector.y == pytest.approx(0.25)
+
+
+def test_critic_start_gate_holds_its_first_awards_until_its_readers_match(ros_context, spin):
+    """startup_wait: awards judged before award has startup_award_readers readers are held,
+    in order, and all sent once the last reader matches; later ones go out at once."""
+    executor, sim, critic = make(ros_context, CriticNode, startup_wait=30.0,
+                                 startup_award_readers=2)
+    connected(executor, sim, critic, spin)
+    sim.goal(10.0, 0.0)
+    assert spin(executor, lambda: critic.goal is not None)
+    blocked = np.full(12, 1.0)
+    sim.observe(1, (0.0, 0.0, 0.0), blocked)
+    sim.observe(2, (0.25, 0.0, 0.0), blocked)
+    sim.observe(3, (0.0, 0.0, 0.0), blocked)
+    spin(executor, lambda: False, timeout=0.5)
+    assert sim.awards == []                 # one reader (the fake sim) of the two
+    late = []
+    monitor = Node('late_monitor', context=ros_context[0])
+    monitor.create_subscription(Vector3Stamped, '/award', late.append, RELIABLE_50)
+    executor.add_node(monitor)
+    try:
+        assert spin(executor, lambda: len(sim.awards) == 2 and len(late) == 2, timeout=10.0)
+        for heard in (sim.awards, late):
+            assert [(stamp_key(a.header.stamp), a.vector.x) for a in heard] == \
+                [(1 * DT_NS, 1.0), (2 * DT_NS, -1.0)]
+        sim.observe(4, (0.25, 0.0, 0.0), blocked)
+        assert spin(executor, lambda: len(sim.awards) == 3 and len(late) == 3, timeout=5.0)
+    finally:
+        executor.remove_node(monitor)
+        monitor.destroy_node()
 
 
 def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
