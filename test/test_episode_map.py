@@ -260,3 +260,46 @@ def test_map_side_at_a_hit_follows_the_plan():
     assert BoundaryFollower.map_side(math.radians(40.0)) == RIGHT_SIDE     # way on the left
     assert BoundaryFollower.map_side(-math.radians(40.0)) == LEFT_SIDE
     assert BoundaryFollower.map_side(0.0) == 0 and BoundaryFollower.map_side(math.pi) == 0
+
+
+# ------------------------------------------------------------------ two planner faults (8e+)
+def test_a_descent_into_a_cell_marked_off_the_stored_path_replans():
+    """The stored path is the one planned from the first pose; a wall marked later beside it
+    (not on it) but across the robot's own descent from elsewhere must trigger a replan, not
+    leave a plan that points through the wall (tuning maze 3: a go / follow cycle)."""
+    m = EpisodeMap(MapConfig(cell=0.1))
+    goal = (8.0, 5.0)
+    planned(m, (2.0, 5.0, 0.0), goal)               # open map: the path is the line y = 5
+    replans = m.replans
+    # a wall x = 5 from y = 5.8 to the grid's edge: off the stored path (the grid spans
+    # y 2..8 here), across the robot's next metre from (4.2, 7)
+    m.mark(wall_points(5.0, 5.8, 5.0, 8.5), (2.0, 5.0, 0.0), goal)
+    assert m.replans == replans and not m.stale      # the stored path does not touch it
+    pose = (4.2, 7.0, 0.0)
+    direct = target_geometry(pose, goal)[1]          # -28 degrees: through the wall
+    _, bearing = planned(m, pose, goal)
+    assert m.replans > replans                       # the descent crossed it: replanned
+    assert bearing < direct - math.radians(15.0)     # round its south end
+    i, j = m.cell_of(pose[0], pose[1])
+    look = int(math.ceil(m.config.lookahead / m.config.cell))
+    assert not m.lethal.ravel()[m.descend(i, j, 4 * look)[1:]].any()
+
+
+def test_the_start_cell_beside_a_wall_is_never_taken_across_it():
+    """The robot stands within the inflation of a thin wall whose marks have a one-cell gap;
+    the best cell within 2 cells is on the far side (nearer the goal): it must not be taken."""
+    m = EpisodeMap(MapConfig(cell=0.25, inflation=0.3, clearance=0.6))
+    goal, first = (3.0, 5.0), (8.0, 5.0, 0.0)
+    m.sense(free_scan(), RANGE_MAX, first, goal)
+    gap_row, col = m.cell_of(5.1, 5.1)
+    wall = [p for p in wall_points(5.1, 2.1, 5.1, 7.9) if m.cell_of(*p)[0] != gap_row]
+    m.mark(wall, first, goal)
+    x, y = m.centre(gap_row + 1, col + 1)            # east of the wall, beside the gap
+    assert m.lethal[gap_row + 1, col + 1]            # the robot's own cell is lethal
+    assert not m.lethal[gap_row, col - 1]            # the far side of the gap is free
+    virtual = m.sense(free_scan(), RANGE_MAX, (x, y, 0.0), goal)
+    assert virtual is not None
+    start = m._start_cell(gap_row + 1, col + 1)
+    assert start[1] > col                            # on the robot's side of the wall
+    angle = math.atan2(virtual[1] - y, virtual[0] - x)
+    assert abs(abs(angle) - math.pi) > math.radians(45.0)    # not west, through the wall

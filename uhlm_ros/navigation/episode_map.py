@@ -367,18 +367,29 @@ class EpisodeMap:
 
     def _start_cell(self, i, j):
         """The robot's cell, or the best reachable cell within 2 cells of it when the robot's
-        own cell is lethal (it stands nearer a mark than ``inflation``); None if none."""
+        own cell is lethal (it stands nearer a mark than ``inflation``); None if none.
+
+        A candidate counts only if it is not marked and no marked cell lies on the straight
+        step to it (both roundings of the step's midpoint): through a gap between two marks
+        of a thin wall the best cell within 2 cells can be on the wall's far side, nearer the
+        goal, and the plan then points through the wall."""
         if self.field[i, j] < _FAR:
             return i, j
+        marked = self.hard | self.soft
         best, where = _FAR, None
         for di in range(-2, 3):
             for dj in range(-2, 3):
                 a, b = i + di, j + dj
-                if 0 <= a < self.shape[0] and 0 <= b < self.shape[1] and \
-                        self.field[a, b] < _FAR:
-                    v = self.field[a, b] + math.hypot(di, dj) * 3.0
-                    if v < best:
-                        best, where = v, (a, b)
+                if not (0 <= a < self.shape[0] and 0 <= b < self.shape[1]) or \
+                        self.field[a, b] >= _FAR or marked[a, b]:
+                    continue
+                between = {(i + math.floor(di / 2.0), j + math.floor(dj / 2.0)),
+                           (i + math.ceil(di / 2.0), j + math.ceil(dj / 2.0))}
+                if any(marked[p, q] for p, q in between):
+                    continue
+                v = self.field[a, b] + math.hypot(di, dj) * 3.0
+                if v < best:
+                    best, where = v, (a, b)
         return where
 
     def sense(self, d, range_max, pose, goal):
@@ -424,8 +435,14 @@ class EpisodeMap:
                 return None
             look = max(1, int(math.ceil(self.config.lookahead / self.config.cell)))
             local = self.descend(start[0], start[1], look)
-            if self._w.ravel()[local[1:]].max(initial=1.0) == np.inf:
-                self.stale = True       # the descent runs into a cell marked since: replan
+            # The descent runs into a cell that is lethal now (marked since the field was
+            # computed and off the stored path, so no replan was triggered; the plan's own
+            # weights, self._w, do not show it): replan. Found on tuning maze 3, where the plan
+            # pointed through a wall and the robot went round a go / follow cycle beside it.
+            gi, gj = self.goal_cell
+            ahead = [c for c in local[1:] if c != gi * self.shape[1] + gj]  # the goal: a target
+            if self.lethal.ravel()[ahead].any():
+                self.stale = True
                 continue
             break
         else:
