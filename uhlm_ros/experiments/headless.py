@@ -81,6 +81,11 @@ class FrozenLearner:
         if note is not None:
             note(kind, default)
 
+    def note_place(self, pose, goal):
+        note = getattr(self.inner, 'note_place', None)
+        if note is not None:
+            note(pose, goal)
+
     def learn(self, x, award, y=None):
         return None
 

@@ -126,6 +126,28 @@ TUNED_MAZE = {
     'qlearning': {'gamma': 0.999},
 }
 
+# Issue 9e: hit-point situations that recur. The learners' conditions of this round pin the
+# boundary rule base (another rule base may become the default), 'rules_boundary' is that rule
+# base without learning. PLACE_MODEL: MAZE_MODEL with ART-2 clustering the *place* of a hit
+# (position relative to the goal over the arena, the wall's and the goal's directions: a
+# departure from the paper's inputs, uhlm.py says where) at a vigilance of one hit region
+# (0.15 on a 12 m arena: on the tuning mazes 5-7 clusters of about 6 visits each on narrows
+# against 15 of 1-2 with the inputs; docs/results.md, "Issue 9e"), and the actor credited by
+# the executed side's return against the other side's tried at the same place.
+BOUNDARY = {'rules': 'boundary'}
+PLACE_MODEL = dict(MAZE_MODEL, situation='place', vigilance=0.15, baseline='other_side',
+                   trials_per_episode=1)
+# TD-FALCON on the maze critic: the published parameters (td_falcon.py) but the reward scale
+# (the maze returns are about +-240, the bounded Q rule needs them in [-1, 1]).
+FALCON_MAZE = {'reward_scale': 240.0}
+# Chosen by `python -m uhlm_ros.experiments.tune --grid place` (tuning material only: 8
+# candidates each; docs/results.md, "Issue 9e"). Filled in from that run.
+TUNED_PLACE = {
+    'uhlm': dict(PLACE_MODEL),
+    'qlearning': {'gamma': 0.999},
+    'td_falcon': dict(FALCON_MAZE),
+}
+
 _PRESETS = (
     Condition('mlp_art_rl_1', 'mlp_art_rl', {'iterations': 1},
               'MLP-ART-RL, 1 EBP iteration (paper)'),
@@ -206,11 +228,22 @@ _PRESETS = (
     # Issue 9d: the side at a hit point where it is worth an episode (mazes), on the maze critic
     # (MAZE); tuned on tuning mazes only (TUNED_MAZE). 'rules_maze' is rules on the same critic
     # (the critic does not act: the same episodes as 'rules').
-    Condition('uhlm_maze', 'uhlm', TUNED_MAZE['uhlm'], 'uhlm choosing the side at hit points, '
-              'maze critic (goal award), rule prior, trials only where outcomes were bad, '
-              'episode returns, tuned on tuning mazes', MAZE),
-    Condition('qlearning_maze', 'qlearning', TUNED_MAZE['qlearning'],
-              'Q-learning, maze critic, tuned on tuning mazes with the same budget', MAZE),
+    Condition('uhlm_maze', 'uhlm', dict(TUNED_MAZE['uhlm'], **BOUNDARY),
+              'uhlm choosing the side at hit points, maze critic (goal award), rule prior, '
+              'trials only where outcomes were bad, episode returns, tuned on tuning mazes',
+              MAZE),
+    # Issue 9e: qlearning_maze re-tuned with uhlm_place and td_falcon_maze (TUNED_PLACE).
+    Condition('qlearning_maze', 'qlearning', dict(TUNED_PLACE['qlearning'], **BOUNDARY),
+              'Q-learning, maze critic, tuned on tuning material with the same budget', MAZE),
+    Condition('rules_boundary', 'rules', dict(BOUNDARY),
+              'rules only, the boundary rule base pinned (the base of the 9e learners)', MAZE),
+    Condition('uhlm_place', 'uhlm', dict(TUNED_PLACE['uhlm'], **BOUNDARY),
+              'uhlm choosing the side at hit points, ART-2 over the place of a hit, credit '
+              'against the other side tried there, maze critic, tuned on tuning material',
+              MAZE),
+    Condition('td_falcon_maze', 'td_falcon', dict(TUNED_PLACE['td_falcon'], **BOUNDARY),
+              'TD-FALCON, maze critic (reward scale), tuned on tuning material with the same '
+              'budget', MAZE),
 )
 CONDITIONS = _Conditions({c.name: c for c in _PRESETS})
 # 'qlearning' keeps its earlier meaning (one-step credit), so its figures do not change.

@@ -41,7 +41,8 @@ class RNNRL(ActorCritic):
                  exploration_decay=0.85, exploration_min=0.0, decisions='all', rule_prior=0.0,
                  try_alternatives=0, value_init='zero', returns='td', trial_when='always',
                  bad_value=0.0, credit_margin=0.0, trials_per_episode=0, goal_weight=1.0,
-                 seed=None):
+                 place_scale=12.0, direction_weight=0.5, baseline='value',
+                 memory_choice=False, seed=None):
         # gamma's default 0.7 is the equal-budget tuning's pick (tune.py)
         self._store_params(locals())
         self._check_params()

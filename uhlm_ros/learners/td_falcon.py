@@ -13,7 +13,8 @@ per field (uncommitted: all ones).
   resonating code: ``q_init``). epsilon-greedy on Q with a per-episode decaying exploration.
 * TD(Q) with the bounded Q rule, on semi-MDP transitions (as ``uhlm``): the awards of the k
   steps of a transition are summed discounted and mapped to [0, 1] by
-  r = (clip(R, -1, 1) + 1) / 2; TDerr = r + discount^k max_a' Q(s', a') - Q(s, a);
+  r = (clip(R / ``reward_scale``, -1, 1) + 1) / 2 (``reward_scale`` 1: the paper's rewards in
+  [-1, 1] as they are; the maze critic's returns of about +-240 need their own scale, issue 9e); TDerr = r + discount^k max_a' Q(s', a') - Q(s, a);
   Q <- Q + ``td_rate`` TDerr (1 - Q) (stays in [0, 1]); then (S, A, (Q, 1 - Q)) is learned by
   the resonating code (or a new one): fast learning ``beta`` = 1 on S and A
   (w <- (1 - beta) w + beta (x ^ w)); the reward template is overwritten,
@@ -62,6 +63,9 @@ class TDFALCON(Learner):
         'exploration_min': ParamDoc('Floor of the exploration probability.', min=0.0,
                                     max=1.0),
         'max_codes': ParamDoc('Cap on the number of codes.', min=1, max=100000),
+        'reward_scale': ParamDoc('Awards are divided by this before the bounded Q rule maps '
+                                 'them from [-1, 1] to [0, 1] (1: as they are).', min=1e-6,
+                                 max=1e6),
         'semi_mdp': ParamDoc('Sum the rule steps\' awards into the transition; false: '
                              'one-step TD between decisions.'),
     }
@@ -69,7 +73,7 @@ class TDFALCON(Learner):
     def __init__(self, alpha=0.1, beta=1.0, gamma_state=0.5, gamma_action=0.5,
                  rho_state=0.9, rho_reward=0.5, td_rate=0.5, discount=0.1, q_init=0.5,
                  exploration=0.5, exploration_decay=0.8, exploration_min=0.0,
-                 max_codes=2000, semi_mdp=True, seed=None):
+                 max_codes=2000, semi_mdp=True, reward_scale=1.0, seed=None):
         self._store_params(locals())
         self._check_params()
         self._init_state()
@@ -85,6 +89,9 @@ class TDFALCON(Learner):
             raise ValueError('alpha must be > 0')
         if int(self.max_codes) < 1:
             raise ValueError('max_codes must be >= 1')
+        if not (math.isfinite(float(self.reward_scale)) and float(self.reward_scale) > 0.0):
+            raise ValueError('reward_scale must be finite and > 0, got %r'
+                             % (self.reward_scale,))
 
     def _init_state(self):
         cap = int(self.max_codes)
@@ -212,7 +219,7 @@ class TDFALCON(Learner):
     def _complete(self, next_max):
         s, a, ret, k = self._pending
         self._pending = None
-        r = (min(max(ret, -1.0), 1.0) + 1.0) / 2.0
+        r = (min(max(ret / float(self.reward_scale), -1.0), 1.0) + 1.0) / 2.0
         q, _ = self._q_values(s)
         boot = 0.0 if next_max is None else float(self.discount) ** k * next_max
         td = r + boot - q[a]

@@ -73,6 +73,42 @@ there; the rule base stays the prior and exploration is spent only where it fail
   Two hit points of a maze with alike sector readings lie at different goal distances and
   bearings; with weight w a difference of 1/w in those inputs is worth a full unit of radius,
   so they fall into different clusters at the same vigilance. 1: the paper's inputs as they are.
+
+Place situations and a side-against-side test (issue 9e; every default reproduces the learner
+above exactly). 9d found that hit-point situations *fragment*: on ``narrows`` 13 clusters of
+1-6 visits each, so few situations are seen often enough to learn. In a static world the right
+side at a hit point depends on where the hit is:
+
+* ``situation='place'``: **a departure from the paper's inputs.** The paper's situations are
+  its inputs, "the laser and the goal direction" (section IV: 12 distances, the distance and
+  direction to the target, the robot's direction); here ART-2 clusters the *place* of a
+  decision instead: the robot's position relative to the goal in the odom frame divided by
+  ``place_scale`` (the arena's size; each coordinate clipped to [-1, 1]), the direction of the
+  wall (the nearest of the 12 sectors, turned into the odom frame) and the goal's direction in
+  the odom frame, the two directions as unit vectors (cos, sin) times ``direction_weight``:
+  ``s = (dx / L, dy / L, w cos(wall), w sin(wall), w cos(goal), w sin(goal))``. With the
+  vigilance of the order of a hit region over the arena (0.1-0.2 on a 12 m arena), one hit
+  region of a maze is one cluster. The agent hands the pose and goal over before ``predict``
+  (``note_place``); without them (a caller that does not) the place is rebuilt from the
+  15-vector (distance x[12] times the features' default scale 10 m, direction yaw x[14] +
+  bearing x[13]: exact within 10 m of the goal, clipped beyond). A non-finite pose or goal is
+  not used (the rebuilt place stands in). The actor's inputs stay the paper's 15-vector.
+* ``baseline='other_side'``: the actor's credit compares the executed action's return with
+  the mean return of the other side(s) *tried in the same cluster* (delta_actor = G - max_b
+  mean G(c, b)), not with the cluster's value V: a long but correct way (the rule's side times
+  out now and then) is not repelled when the other side, tried, did worse; an alternative that
+  reached the goal where the rule's side did not is attracted. Before any other side was tried
+  at the cluster the actor is not credited (nothing to compare with; V is still learned and
+  still triggers the trial, ``trial_when='bad'``). ``'value'``: delta = G - V(c) (the TD
+  error, 9d). The mean returns per cluster and action (``side_sums_``, ``side_counts_``) are
+  the paper's award memory kept per executed action.
+* ``memory_choice``: at a recognised cluster where two or more of the decision's actions were
+  tried, the one with the best mean return is taken when it leads the next by more than
+  ``credit_margin`` (the award memory chooses; elsewhere the actor with its rule prior). The
+  actor sees the 15-vector, which is alike at two hit points with alike readings, so EBP / EBPP
+  for one place moves its choice at the other; the per-place memory does not. A
+  simplification of ours beside the paper's actor (it is the paper's stored award per cluster
+  used to act), off by default.
 """
 import math
 
@@ -84,8 +120,13 @@ from uhlm_ros.learners.base import (check_finite_award, Learner, N_INPUTS, N_OUT
 from uhlm_ros.models import ART2, MLP, StepInfo
 from uhlm_ros.models.common import check_vector
 from uhlm_ros.models.mlp import _gaussian_phi, ebpp_phi
+from uhlm_ros.navigation.features import clip_coordinate
 
-SITUATIONS = ('inputs', 'hidden')
+SITUATIONS = ('inputs', 'hidden', 'place')
+BASELINES = ('value', 'other_side')
+PLACE_WIDTH = 6          # situation='place': (dx, dy, wall cos, sin, goal cos, sin)
+# situation='place' without a noted pose: the features' default target_distance_scale (m)
+FALLBACK_DISTANCE_SCALE = 10.0
 CREDITS = ('sign', 'scaled')
 DECISIONS = ('all', 'hit', 'band')
 VALUE_INITS = ('zero', 'first')
@@ -98,8 +139,10 @@ MAX_OPEN = 1000
 _ALTERNATIVES = {'hit': (1, 2), 'band': (0, 1, 2)}
 
 CRITIC_DOCS = {
-    'situation': ParamDoc('What ART-2 clusters as a situation: the 15-vector inputs or the '
-                          'MLP\'s hidden features.', choices=SITUATIONS),
+    'situation': ParamDoc('What ART-2 clusters as a situation: the 15-vector inputs, the '
+                          'MLP\'s hidden features, or the place (position relative to the '
+                          'goal over place_scale, wall and goal directions; a departure from '
+                          'the paper\'s inputs, issue 9e).', choices=SITUATIONS),
     'vigilance': ParamDoc('ART-2 radius R of a situation cluster (initial r when adaptive).',
                           min=0.0, max=10.0),
     'adaptive_vigilance': ParamDoc('Adapt r with the paper\'s rule (section III.B); false: '
@@ -152,6 +195,20 @@ CRITIC_DOCS = {
                             'the situation vector ART-2 clusters (situation=inputs only; the '
                             'actor sees the inputs unchanged; 1: as they are).', min=0.0,
                             max=100.0),
+    'place_scale': ParamDoc('situation=place: the arena size (m) the position relative to the '
+                            'goal is divided by (each coordinate then clipped to [-1, 1]).',
+                            min=0.1, max=1000.0),
+    'direction_weight': ParamDoc('situation=place: factor on the wall-direction and '
+                                 'goal-direction unit vectors of the place vector.', min=0.0,
+                                 max=100.0),
+    'memory_choice': ParamDoc('At a recognised cluster where two or more of the decision\'s '
+                              'actions were tried, take the one of the best mean return when '
+                              'it leads the next by more than credit_margin (false: the actor '
+                              'always).'),
+    'baseline': ParamDoc('What the actor\'s credit compares a return with: value (the '
+                         'cluster\'s V, the TD error) or other_side (the mean return of the '
+                         'other side(s) tried at the same cluster; no credit before one was '
+                         'tried).', choices=BASELINES),
 }
 ACTOR_DOCS = {
     'hidden': ParamDoc('Hidden layer sizes of the actor.', min=1),
@@ -208,8 +265,12 @@ class ActorCritic(Learner):
             raise ValueError('trials_per_episode must be >= 0')
         if self.trial_when not in TRIAL_WHEN:
             raise ValueError('trial_when must be one of %s' % ', '.join(TRIAL_WHEN))
+        if self.baseline not in BASELINES:
+            raise ValueError('baseline must be one of %s' % ', '.join(BASELINES))
+        if not (math.isfinite(float(self.place_scale)) and float(self.place_scale) > 0.0):
+            raise ValueError('place_scale must be finite and > 0, got %r' % (self.place_scale,))
         for name, low in (('bad_value', -math.inf), ('credit_margin', 0.0),
-                          ('goal_weight', 0.0)):
+                          ('goal_weight', 0.0), ('direction_weight', 0.0)):
             v = float(getattr(self, name))
             if not (math.isfinite(v) and v >= low):
                 raise ValueError('%s must be finite%s, got %r'
@@ -219,7 +280,8 @@ class ActorCritic(Learner):
     def _init_state(self):
         self.rng_ = np.random.default_rng(self.seed)
         self._init_actor()
-        width = N_INPUTS if self.situation == 'inputs' else self._hidden_width()
+        width = {'inputs': N_INPUTS, 'place': PLACE_WIDTH}.get(self.situation) or \
+            self._hidden_width()
         self.art_ = ART2(width, vigilance=float(self.vigilance),
                          max_clusters=int(self.max_clusters))
         self.values_ = np.zeros(int(self.max_clusters))
@@ -227,6 +289,12 @@ class ActorCritic(Learner):
         self.award_counts_ = np.zeros(int(self.max_clusters), dtype=np.int64)
         self.visits_ = np.zeros(int(self.max_clusters), dtype=np.int64)   # completed transitions
         self.tries_ = np.zeros((int(self.max_clusters), N_OUTPUTS), dtype=np.int64)
+        # the mean return per cluster and executed action (baseline='other_side', issue 9e)
+        self.side_sums_ = np.zeros((int(self.max_clusters), N_OUTPUTS))
+        self.side_counts_ = np.zeros((int(self.max_clusters), N_OUTPUTS), dtype=np.int64)
+        self._place = None          # (pose, goal) from the agent's note_place
+        self._last_kind = None      # the decision kind of the last predict
+        self._last_place = None     # (x, place vector) of the last predict
         self._decision = None       # (kind, rule's action) from the agent's note_decision
         self._trialled = None       # (cluster, action) of the count-based trial just asked
         self._trials_now = 0        # count-based trials in this episode
@@ -252,7 +320,9 @@ class ActorCritic(Learner):
                    float(self.exploration) * float(self.exploration_decay) ** self.episodes_)
 
     # -- the critic ----------------------------------------------------------------------------
-    def _situation(self, x, memo):
+    def _situation(self, x, memo, place=None):
+        if self.situation == 'place':
+            return self._place_of(x, place)
         if self.situation != 'inputs':
             return self._hidden_of(x, memo)
         if float(self.goal_weight) == 1.0:
@@ -260,6 +330,25 @@ class ActorCritic(Learner):
         s = np.array(x, dtype=float)
         s[12:14] *= float(self.goal_weight)     # goal distance and bearing (issue 9d)
         return s
+
+    def _place_of(self, x, place):
+        """situation='place' (issue 9e): the place vector of the decision at x. ``place`` is the
+        (pose, goal) the agent noted for this predict; learn() of the same x reuses it."""
+        if place is not None:
+            s = place_vector(x, place[0], place[1], float(self.place_scale),
+                             float(self.direction_weight))
+            if s is not None:
+                self._last_place = (np.array(x, dtype=float), s)
+                return s
+        last = self._last_place
+        if last is not None and np.array_equal(last[0], x):
+            return last[1]
+        return place_from_features(x, float(self.place_scale), float(self.direction_weight))
+
+    def note_place(self, pose, goal):
+        """The agent's pose (x, y, yaw) and goal (x, y) of the decision ``predict`` comes next
+        (situation='place'; a learner of another situation ignores it)."""
+        self._place = (pose, goal) if self.situation == 'place' else None
 
     def _value(self, s, x=None):
         c, d = self.art_._nearest(s)
@@ -299,12 +388,14 @@ class ActorCritic(Learner):
     def predict(self, x):
         x = check_vector('x', x, N_INPUTS)
         kind, default = self._decision or (None, None)
+        place, self._place = self._place, None
         self._decision = None
         self._trialled = None
         if kind is not None and self.decisions != 'all' and kind != self.decisions:
             return None      # not this learner's decision: a rule step (its award is summed)
+        self._last_kind = kind
         y, memo = self._act(x)
-        value = self._value(self._situation(x, memo), x)
+        value = self._value(self._situation(x, memo, place), x)
         if self._pending is not None:
             self._complete(value)
         out = np.array(y, dtype=float)
@@ -317,6 +408,10 @@ class ActorCritic(Learner):
                     out[a] = low
         if default is not None and 0 <= default < N_OUTPUTS:
             out[default] += float(self.rule_prior)
+        if self.memory_choice and kind in _ALTERNATIVES:
+            a = self._memory_choice(kind)
+            if a is not None:
+                out[a] = float(out.max()) + 1e-3
         if self.explore and self.rng_.random() < self.exploration_now():
             a = int(self.rng_.integers(N_OUTPUTS))
             out[a] = float(out.max()) + 1e-3     # the explored action is the argmax
@@ -325,6 +420,21 @@ class ActorCritic(Learner):
             if a is not None:
                 out[a] = float(out.max()) + 1e-3
         return out
+
+    def _memory_choice(self, kind):
+        """memory_choice: the action of the best mean return at the recognised cluster, when it
+        leads the next tried one by more than credit_margin; else None."""
+        _, c, d = self._near if self._near is not None else (None, -1, math.inf)
+        if c < 0 or d > self.r_:
+            return None
+        means = [(float(self.side_sums_[c, a] / self.side_counts_[c, a]), a)
+                 for a in _ALTERNATIVES[kind] if self.side_counts_[c, a] > 0]
+        if len(means) < 2:
+            return None
+        means.sort(reverse=True)
+        if means[0][0] - means[1][0] > float(self.credit_margin):
+            return means[0][1]
+        return None
 
     def _trial(self, kind, default):
         """Count-based exploration at a recognised cluster: an alternative tried fewer times
@@ -368,12 +478,12 @@ class ActorCritic(Learner):
             if award == 0 and self.replay and self.award_counts_[c] > 1:
                 award = float(self.award_sums_[c] / self.award_counts_[c])
         if self.returns == 'episode':
-            self._open.append([x, a, c, award, 1, memo])
+            self._open.append([x, a, c, award, 1, memo, self._last_kind])
             if len(self._open) > MAX_OPEN:
                 self._pending = self._open.pop(0)
                 self._complete(None)
         else:
-            self._pending = [x, a, c, award, 1, memo]
+            self._pending = [x, a, c, award, 1, memo, self._last_kind]
         return StepInfo(branch='created' if created else 'recognized', created=created,
                         cluster=c, cluster_award=int(np.sign(award)), action=a,
                         vigilance=self.r_,
@@ -406,35 +516,55 @@ class ActorCritic(Learner):
 
     def _complete(self, next_value):
         """delta = R + gamma^k V(c') - V(c); V(c) += beta delta; credit the executed unit."""
-        x, a, c, ret, k, memo = self._pending
+        x, a, c, ret, k, memo, kind = self._pending
         self._pending = None
         if c < 0:
             return math.nan
         boot = 0.0 if next_value is None else float(self.gamma) ** k * next_value
+        g = ret + boot
+        other = self._other_side_return(c, a, kind)
+        self.side_sums_[c, a] += g
+        self.side_counts_[c, a] += 1
         first = self.visits_[c] == 0
         self.visits_[c] += 1
         if first and self.value_init == 'first':
             # no baseline yet: V(c) starts at the first return, the actor is not credited
-            self.values_[c] = ret + boot
+            self.values_[c] = g
             self.last_td_ = 0.0
             return 0.0
-        delta = ret + boot - self.values_[c]
+        delta = g - self.values_[c]
         self.values_[c] += float(self.value_rate) * delta
-        scale = 1.0 if self.credit == 'sign' else min(abs(delta), 1.0)
-        if abs(delta) <= float(self.credit_margin):
+        if self.baseline == 'other_side':
+            # issue 9e: the executed side against the other side(s) tried here, not against V
+            credit = 0.0 if other is None else g - other
+        else:
+            credit = delta
+        scale = 1.0 if self.credit == 'sign' else min(abs(credit), 1.0)
+        if abs(credit) <= float(self.credit_margin):
             pass               # within the margin: noise, the actor is not credited (9d)
-        elif delta > 0.0:
+        elif credit > 0.0:
             self._attract(x, a, scale, memo)
-        elif delta < 0.0:
+        elif credit < 0.0:
             self._repel(x, a, scale, memo)
         self.last_td_ = float(delta)
         return float(delta)
+
+    def _other_side_return(self, c, a, kind):
+        """The best mean return of the other actions of this decision tried at cluster c (None:
+        none was tried)."""
+        best = None
+        for b in _ALTERNATIVES.get(kind, range(N_OUTPUTS)):
+            if b != a and self.side_counts_[c, b] > 0:
+                mean = float(self.side_sums_[c, b] / self.side_counts_[c, b])
+                best = mean if best is None else max(best, mean)
+        return best
 
     # -- persistence ---------------------------------------------------------------------------
     def _get_state(self):
         state = {'art.' + k: v for k, v in self.art_._get_state().items()}
         state.update(values=self.values_, award_sums=self.award_sums_,
                      award_counts=self.award_counts_, visits=self.visits_, tries=self.tries_,
+                     side_sums=self.side_sums_, side_counts=self.side_counts_,
                      r=np.array(self.r_),
                      episodes=np.array(self.episodes_))
         state.update({'actor.' + k: v for k, v in self._actor_state().items()})
@@ -442,8 +572,9 @@ class ActorCritic(Learner):
 
     def _set_state(self, state):
         self.art_._set_state({k[4:]: v for k, v in state.items() if k.startswith('art.')})
-        for name in ('values', 'award_sums', 'award_counts', 'visits', 'tries'):
-            if name not in state and name in ('visits', 'tries'):
+        for name in ('values', 'award_sums', 'award_counts', 'visits', 'tries', 'side_sums',
+                     'side_counts'):
+            if name not in state and name in ('visits', 'tries', 'side_sums', 'side_counts'):
                 continue           # a file from before these counts: they start at zero
             arr = np.asarray(state[name])
             if arr.shape != getattr(self, name + '_').shape:
@@ -452,6 +583,7 @@ class ActorCritic(Learner):
         self.r_ = float(state['r'])
         self.episodes_ = int(state['episodes'])
         self._near = None
+        self._last_place = None
         self._set_actor_state({k[6:]: v for k, v in state.items() if k.startswith('actor.')})
 
     # -- the actor (subclasses) ----------------------------------------------------------------
@@ -475,7 +607,8 @@ class UHLM(ActorCritic):
                  exploration_decay=0.85, exploration_min=0.0, decisions='all', rule_prior=0.0,
                  try_alternatives=0, value_init='zero', returns='td', trial_when='always',
                  bad_value=0.0, credit_margin=0.0, trials_per_episode=0, goal_weight=1.0,
-                 seed=None):
+                 place_scale=12.0, direction_weight=0.5, baseline='value',
+                 memory_choice=False, seed=None):
         self._store_params(locals())
         self._check_params()
         self._init_state()
@@ -544,3 +677,45 @@ def _repel_phi(y, variant, k, sigma):
     if variant in ('gaussian', 'gaussian-signed'):
         return float(_gaussian_phi(ya, ya.copy(), k, sigma, variant == 'gaussian-signed')[0])
     return float(ebpp_phi(ya, ya.copy(), variant, k, sigma)[0])
+
+
+def _unit(angle, weight):
+    return weight * math.cos(angle), weight * math.sin(angle)
+
+
+def _place(dx, dy, yaw, goal_dir, x, scale, weight):
+    """(dx / L, dy / L) clipped to [-1, 1], the wall's and the goal's odom-frame directions."""
+    # the wall: the nearest of the 12 sectors (sector j at body angle -pi + j pi / 6)
+    j = int(np.argmin(np.asarray(x[:12], dtype=float)))
+    wall = yaw - math.pi + j * math.pi / 6.0
+    return np.array([min(max(dx / scale, -1.0), 1.0), min(max(dy / scale, -1.0), 1.0),
+                     *_unit(wall, weight), *_unit(goal_dir, weight)])
+
+
+def place_vector(x, pose, goal, scale, weight):
+    """situation='place' from the pose (x, y, yaw) and goal (x, y): the position relative to the
+    goal over ``scale`` (clipped to [-1, 1]), the wall's and the goal's direction in the odom
+    frame as unit vectors times ``weight``. None for a pose or goal that is not finite (or not
+    numbers): the caller falls back to :func:`place_from_features`."""
+    try:
+        px, py, yaw = (float(v) for v in tuple(pose)[:3])
+        gx, gy = (float(v) for v in tuple(goal)[:2])
+    except (TypeError, ValueError):
+        return None
+    if not all(math.isfinite(v) for v in (px, py, yaw, gx, gy)):
+        return None
+    # positions clipped as the features clip them, so the difference stays finite
+    px, py, gx, gy = (clip_coordinate(v) for v in (px, py, gx, gy))
+    dx, dy = px - gx, py - gy
+    return _place(dx, dy, yaw, math.atan2(-dy, -dx), x, scale, weight)
+
+
+def place_from_features(x, scale, weight):
+    """situation='place' rebuilt from the 15-vector alone (no pose noted): distance x[12] times
+    the features' default scale (10 m, so clipped beyond), relative bearing x[13] (the default
+    target_direction) and yaw x[14]."""
+    yaw = float(x[14]) * 2.0 * math.pi - math.pi
+    goal_dir = yaw + float(x[13]) * 2.0 * math.pi - math.pi
+    d = float(x[12]) * FALLBACK_DISTANCE_SCALE
+    return _place(-d * math.cos(goal_dir), -d * math.sin(goal_dir), yaw, goal_dir, x, scale,
+                  weight)

@@ -25,7 +25,8 @@ Rule bases (``AgentConfig.rules``):
      right; RIGHT = the mirror; KEEP or BACK = the rule base's own choice.
 
   The agent calls ``learner.predict(x)`` with the 15-vector at these steps exactly as in the
-  simple rule base, and remembers the record for the award only when the action carried out is
+  simple rule base (a learner with ``note_decision(kind, default)`` hears the decision's kind
+  and the rule's own action first, one with ``note_place(pose, goal)`` the pose and goal), and remembers the record for the award only when the action carried out is
   the learner's choice (mode ``model``); otherwise the step is a rule step. A learner without a
   model (``rules``) leaves every decision to the rule base: the "rules" condition.
 
@@ -175,6 +176,7 @@ class Agent:
             note = getattr(self.learner, 'note_decision', None)
             if note is not None:       # the simple base's model zone: its rule is goal seeking
                 note('band', int(goal_seek_action(bearing, self.config.policy)))
+            self._note_place(pose, goal)
             y = self.learner.predict(x)
             if y is None:      # a learner without a model (rules only) seeks the goal here
                 action = goal_seek_action(bearing, self.config.policy)
@@ -228,10 +230,18 @@ class Agent:
         note = getattr(self.learner, 'note_decision', None)
         if note is not None:
             note(kind, int(default))
+        self._note_place(pose, goal)
         y = self.learner.predict(x)
         if y is None:
             return x, None, None
         return x, y, select_action(y, self.config.epsilon, self.rng)
+
+    def _note_place(self, pose, goal):
+        """A learner with ``note_place(pose, goal)`` (uhlm's place situations, issue 9e) hears
+        where the decision it is asked next is taken."""
+        note = getattr(self.learner, 'note_place', None)
+        if note is not None:
+            note(tuple(pose), tuple(goal))
 
     def _band_allowed(self, action, d, bearing):
         """A band choice the rule base accepts: forward, toward the goal, into a free sector."""
