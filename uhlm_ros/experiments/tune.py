@@ -5,9 +5,11 @@ candidate of a grid (a learner with controller and critic overrides) by its mean
 ``TUNING_SEEDS`` x episodes in the tuning worlds. ``learners`` (default): the same number of
 candidates (``BUDGET``) for ``uhlm``, ``rnn_rl`` and the anchors ``td_falcon`` and
 ``qlearning``, each its defaults plus one-parameter changes, on the progress-only critic;
-``legacy``: the grid that chose ``mlp_art_rl_tuned``; ``detour`` (issue 9b) and ``maze``
+``legacy``: the grid that chose ``mlp_art_rl_tuned``; ``detour`` (issue 9b), ``maze``
 (issue 9d: ``uhlm`` and ``qlearning`` on the maze critic, on the tuning mazes of
-``test/worlds``, run from the repository root). Held-out worlds
+``test/worlds``, run from the repository root) and ``place`` (issue 9e: ``uhlm`` with place
+situations, ``qlearning`` and ``td_falcon`` on the maze critic, on every tuning world including
+the generated tuning mazes of ``--maze-dir``). Held-out worlds
 (:data:`~.sweep.HELD_OUT_WORLDS`) are refused, so nothing tuned here has seen them; the
 sweep evaluates on seeds 0..9, disjoint from the tuning seeds.
 """
@@ -20,8 +22,8 @@ import sys
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
-from uhlm_ros.experiments.sweep import (DETOUR, DETOUR_MODEL, HELD_OUT_WORLDS, MAZE,
-                                        MAZE_MODEL, PROGRESS_ONLY, TUNED)
+from uhlm_ros.experiments.sweep import (DETOUR, DETOUR_MODEL, FALCON_MAZE, HELD_OUT_WORLDS,
+                                        MAZE, MAZE_MODEL, PLACE_MODEL, PROGRESS_ONLY, TUNED)
 from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
@@ -124,6 +126,43 @@ MAZE_GRID = [(name, dict(MAZE_MODEL if name == 'uhlm' else {}, **c), dict(MAZE))
              for name, cands in _MAZE_CANDIDATES.items() for c in cands]
 
 
+# Issue 9e: uhlm_place and both anchors on the maze critic with the boundary rule base pinned,
+# the same budget (8 candidates each), on every tuning world: the shipped tuning worlds, the
+# mazes of test/worlds and the generated tuning mazes seeds 0-19 (``--maze-dir``: the folder
+# ``python -m uhlm_ros.experiments.mazes --seeds 0-19 --out DIR`` wrote); seeds 100-102.
+# uhlm starts from PLACE_MODEL, td_falcon from its published parameters with the maze reward
+# scale (FALCON_MAZE), qlearning from its defaults (the 9d list again).
+_MEM = {'memory_choice': True}
+_PLACE_CANDIDATES = {
+    'uhlm': ({}, dict(_MEM), {'vigilance': 0.1}, {'vigilance': 0.25}, {'baseline': 'value'},
+             dict(_MEM, vigilance=0.25), dict(_MEM, trials_per_episode=0),
+             dict(_MEM, direction_weight=0.25)),
+    'qlearning': _MAZE_CANDIDATES['qlearning'],
+    'td_falcon': ({}, {'discount': 0.9}, {'discount': 0.99}, {'discount': 0.99, 'rho_state': 0.97},
+                  {'discount': 0.99, 'exploration': 0.05}, {'discount': 0.99, 'exploration': 0.0},
+                  {'discount': 0.99, 'rho_state': 0.97, 'exploration_decay': 0.95},
+                  {'discount': 0.99, 'reward_scale': 480.0}),
+}
+assert all(len(c) == BUDGET for c in _PLACE_CANDIDATES.values())
+_PLACE_BASE = {'uhlm': PLACE_MODEL, 'qlearning': {}, 'td_falcon': FALCON_MAZE}
+PLACE_GRID = [(name, dict(_PLACE_BASE[name], rules='boundary', **c), dict(MAZE))
+              for name, cands in _PLACE_CANDIDATES.items() for c in cands]
+TEST_WORLDS = ('bay', 'comb', 'forest', 'gap_wall', 'narrows', 'rooms', 'serpentine', 'spiral',
+               'zigzag')
+
+
+def place_worlds(maze_dir):
+    """The 9e tuning material: shipped tuning worlds, test/worlds, generated seeds 0-19."""
+    from uhlm_ros.experiments.mazes import TUNING_SEEDS as GEN_SEEDS
+    gen = tuple(os.path.join(maze_dir, 'maze_gen_%d.yaml' % k) for k in GEN_SEEDS)
+    missing = [g for g in gen if not os.path.isfile(g)]
+    if missing:
+        raise SystemExit('missing generated tuning mazes (run python -m '
+                         'uhlm_ros.experiments.mazes --seeds 0-19 --out %s): %s'
+                         % (maze_dir, ', '.join(missing[:3])))
+    return tuning_worlds() + tuple('test/worlds/%s.yaml' % n for n in TEST_WORLDS) + gen
+
+
 def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, critic=None):
     """Mean success over worlds x seeds x episodes (learning carried within a seed)."""
     return score_detail(learner, controller, worlds, seeds, episodes, critic)['success']
@@ -137,7 +176,9 @@ def score_detail(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, c
         raise ValueError('refusing to tune on held-out world(s): %s' % ', '.join(bad))
     ok = n = steps = 0
     paths = []
+    per_world = {}
     for w in worlds:
+        w_ok = w_n = 0
         for s in seeds:
             cfg = RunConfig(world=w, episodes=episodes, seed=s, learner=learner,
                             controller=dict(controller), critic=dict(critic or {}))
@@ -147,8 +188,12 @@ def score_detail(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, c
             steps += sum(e.steps for e in rec.episodes)
             paths += [e.path_ratio for e in rec.episodes if e.success]
             n += len(rec.episodes)
+            w_ok += sum(e.success for e in rec.episodes)
+            w_n += len(rec.episodes)
+        per_world[os.path.splitext(os.path.basename(w))[0]] = w_ok / w_n
     return dict(success=ok / n, steps=steps / n,
-                path_ratio=sum(paths) / len(paths) if paths else float('nan'))
+                path_ratio=sum(paths) / len(paths) if paths else float('nan'),
+                per_world=per_world)
 
 
 def _job(args):
@@ -168,16 +213,20 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--out', default='results/tuning.json')
     p.add_argument('--workers', type=int, default=2)
-    p.add_argument('--grid', choices=('learners', 'legacy', 'detour', 'maze'),
+    p.add_argument('--grid', choices=('learners', 'legacy', 'detour', 'maze', 'place'),
                    default='learners')
+    p.add_argument('--maze-dir', default='/tmp/h9e/tune',
+                   help='--grid place: the folder of the generated tuning mazes seeds 0-19')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = p.parse_args(argv)
-    grid = {'learners': LEARNER_GRID, 'detour': DETOUR_GRID, 'maze': MAZE_GRID}.get(args.grid) \
-        or [(lr, c, {}) for lr, c in GRID]
+    grid = {'learners': LEARNER_GRID, 'detour': DETOUR_GRID, 'maze': MAZE_GRID,
+            'place': PLACE_GRID}.get(args.grid) or [(lr, c, {}) for lr, c in GRID]
     if os.path.dirname(args.out):
         os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    worlds = TUNING_MAZES if args.grid == 'maze' else tuning_worlds()
-    seeds = MAZE_SEEDS if args.grid == 'maze' else TUNING_SEEDS
+    worlds = {'maze': TUNING_MAZES, 'place': None}.get(args.grid, tuning_worlds())
+    if args.grid == 'place':
+        worlds = place_worlds(args.maze_dir)
+    seeds = MAZE_SEEDS if args.grid in ('maze', 'place') else TUNING_SEEDS
     results = []
     with multiprocessing.get_context('spawn').Pool(args.workers) as pool, \
             progress(len(grid), desc='candidates', unit='cand',
