@@ -260,6 +260,19 @@ PAIRED = (
     ('uhlm_maze', 'rules', 'success', True), ('uhlm_maze', 'rules', 'steps', False),
     ('uhlm_maze', 'qlearning_maze', 'success', True),
     ('uhlm_maze', 'qlearning_maze', 'steps', False),
+    # issue 9e: place situations against the boundary rule base they stand on and both anchors
+    ('uhlm_place', 'rules_boundary', 'success', True),
+    ('uhlm_place', 'rules_boundary', 'steps', False),
+    ('uhlm_place', 'rules_boundary', 'path_ratio', False),
+    ('uhlm_maze', 'rules_boundary', 'success', True),
+    ('uhlm_maze', 'rules_boundary', 'steps', False),
+    ('uhlm_place', 'uhlm_maze', 'success', True), ('uhlm_place', 'uhlm_maze', 'steps', False),
+    ('uhlm_place', 'qlearning_maze', 'success', True),
+    ('uhlm_place', 'qlearning_maze', 'steps', False),
+    ('uhlm_place', 'td_falcon_maze', 'success', True),
+    ('uhlm_place', 'td_falcon_maze', 'steps', False),
+    ('qlearning_maze', 'rules_boundary', 'success', True),
+    ('td_falcon_maze', 'rules_boundary', 'success', True),
 )
 
 

@@ -26,8 +26,9 @@ Rule bases (``AgentConfig.rules``):
 
   The agent calls ``learner.predict(x)`` with the 15-vector at these steps exactly as in the
   simple rule base (a learner with ``note_decision(kind, default)`` hears the decision's kind
-  and the rule's own action first, one with ``note_place(pose, goal)`` the pose and goal), and remembers the record for the award only when the action carried out is
-  the learner's choice (mode ``model``); otherwise the step is a rule step. A learner without a
+  and the rule's own action first, one with ``note_place(pose, goal)`` the pose and goal),
+  and remembers the record for the award only when the action carried out is the learner's
+  choice (mode ``model``); otherwise the step is a rule step. A learner without a
   model (``rules``) leaves every decision to the rule base: the "rules" condition.
 
 A learner with ``controls_all`` (``bug2``) is not a model-zone learner: it chooses every action
