@@ -117,9 +117,13 @@ def test_maze_condition_and_critic():
     assert c.learner == 'uhlm' and c.critic == sweep.MAZE
     assert c.controller['decisions'] == 'hit' and c.controller['trial_when'] == 'bad'
     assert sweep.MAZE['goal_award'] > 0 and sweep.MAZE['step_cost'] == 1.0
-    learners.make('uhlm', **c.controller)     # a valid parameter set
+    assert c.controller['rules'] == 'boundary'      # the rule base pinned (issue 9e)
+
+    def params(cond):         # the learner's own parameters (rules is the agent's)
+        return {k: v for k, v in cond.controller.items() if k != 'rules'}
+    learners.make('uhlm', **params(c))     # a valid parameter set
     q = sweep.CONDITIONS['qlearning_maze']
-    learners.make('qlearning', **q.controller)
+    learners.make('qlearning', **params(q))
 
 
 def test_save_load_round_trip_keeps_the_maze_state(tmp_path):
