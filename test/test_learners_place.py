@@ -232,3 +232,26 @@ def test_condition_runs(condition):
     assert len(record['phases']['frozen']['episodes']) == 1
     for e in record['phases']['learn']['episodes']:
         assert math.isfinite(e['steps'])
+
+
+@pytest.mark.slow
+def test_uhlm_place_beats_its_frozen_self_on_a_tuning_maze():
+    """test/worlds/rooms (tuning material): the rule base's side at the first wall is wrong for
+    most starts. A fresh uhlm_place frozen is the rule base (the prior holds); learning, it
+    reaches the goal in more of the same 15 episodes (seed 0: 11 against 7)."""
+    import os
+    from uhlm_ros.experiments.headless import (build_learner, FrozenLearner, run_headless,
+                                               RunConfig)
+    world = os.path.join(os.path.dirname(__file__), 'worlds', 'rooms.yaml')
+    cond = sweep.CONDITIONS['uhlm_place']
+
+    def successes(frozen):
+        cfg = RunConfig(world=world, episodes=15, seed=0, learner=cond.learner,
+                        controller=dict(cond.controller), critic=dict(cond.critic))
+        lr = build_learner(cfg)
+        if frozen:
+            lr.explore = False
+            lr = FrozenLearner(lr)
+        rec, _ = run_headless(cfg, learner=lr)
+        return sum(e.success for e in rec.episodes)
+    assert successes(frozen=False) > successes(frozen=True) + 2
