@@ -127,9 +127,9 @@ MAZE_GRID = [(name, dict(MAZE_MODEL if name == 'uhlm' else {}, **c), dict(MAZE))
 
 
 # Issue 9e: uhlm_place and both anchors on the maze critic with the boundary rule base pinned,
-# the same budget (8 candidates each), on every tuning world: the shipped tuning worlds, the
+# the same budget (8 candidates each), on tuning material only: the shipped tuning worlds, the
 # mazes of test/worlds and the generated tuning mazes seeds 0-19 (``--maze-dir``: the folder
-# ``python -m uhlm_ros.experiments.mazes --seeds 0-19 --out DIR`` wrote); seeds 100-102.
+# ``python -m uhlm_ros.experiments.mazes --seeds 0-19 --out DIR`` wrote; the subset below).
 # uhlm starts from PLACE_MODEL, td_falcon from its published parameters with the maze reward
 # scale (FALCON_MAZE), qlearning from its defaults (the 9d list again).
 _MEM = {'memory_choice': True}
@@ -147,20 +147,29 @@ assert all(len(c) == BUDGET for c in _PLACE_CANDIDATES.values())
 _PLACE_BASE = {'uhlm': PLACE_MODEL, 'qlearning': {}, 'td_falcon': FALCON_MAZE}
 PLACE_GRID = [(name, dict(_PLACE_BASE[name], rules='boundary', **c), dict(MAZE))
               for name, cands in _PLACE_CANDIDATES.items() for c in cands]
-TEST_WORLDS = ('bay', 'comb', 'forest', 'gap_wall', 'narrows', 'rooms', 'serpentine', 'spiral',
-               'zigzag')
 
 
-def place_worlds(maze_dir):
-    """The 9e tuning material: shipped tuning worlds, test/worlds, generated seeds 0-19."""
+# Machine time (a shared machine at load 7-13): of that material, the worlds where the rule
+# base misses the goal (the generated tuning mazes where `rules` with the boundary base scored
+# below 1.00 in 10 episodes of seed 100, and 9d's tuning mazes), where a side is worth learning,
+# plus the shipped tuning worlds, where a learner can only lose; 2 seeds.
+PLACE_GEN_SEEDS = (1, 2, 5, 6, 7, 9, 10, 11, 12, 14, 15, 19)
+PLACE_TEST_WORLDS = _MAZE_NAMES
+PLACE_SEEDS = TUNING_SEEDS[:2]
+
+
+def place_worlds(maze_dir, gen_seeds=PLACE_GEN_SEEDS, test_worlds=PLACE_TEST_WORLDS):
+    """The 9e tuning worlds: shipped tuning worlds, test/worlds mazes, generated tuning mazes
+    (seeds 0-19 are the tuning set; ``gen_seeds`` of them)."""
     from uhlm_ros.experiments.mazes import TUNING_SEEDS as GEN_SEEDS
-    gen = tuple(os.path.join(maze_dir, 'maze_gen_%d.yaml' % k) for k in GEN_SEEDS)
+    assert set(gen_seeds) <= set(GEN_SEEDS)
+    gen = tuple(os.path.join(maze_dir, 'maze_gen_%d.yaml' % k) for k in gen_seeds)
     missing = [g for g in gen if not os.path.isfile(g)]
     if missing:
         raise SystemExit('missing generated tuning mazes (run python -m '
                          'uhlm_ros.experiments.mazes --seeds 0-19 --out %s): %s'
                          % (maze_dir, ', '.join(missing[:3])))
-    return tuning_worlds() + tuple('test/worlds/%s.yaml' % n for n in TEST_WORLDS) + gen
+    return tuning_worlds() + tuple('test/worlds/%s.yaml' % n for n in test_worlds) + gen
 
 
 def score(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, critic=None):
@@ -226,7 +235,7 @@ def main(argv=None):
     worlds = {'maze': TUNING_MAZES, 'place': None}.get(args.grid, tuning_worlds())
     if args.grid == 'place':
         worlds = place_worlds(args.maze_dir)
-    seeds = MAZE_SEEDS if args.grid in ('maze', 'place') else TUNING_SEEDS
+    seeds = {'maze': MAZE_SEEDS, 'place': PLACE_SEEDS}.get(args.grid, TUNING_SEEDS)
     results = []
     with multiprocessing.get_context('spawn').Pool(args.workers) as pool, \
             progress(len(grid), desc='candidates', unit='cand',
