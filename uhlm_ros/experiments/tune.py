@@ -244,8 +244,9 @@ def main(argv=None):
             results.append(r)
             bar.set_postfix_str('%s %.3f' % (r['learner'], r['success']), refresh=False)
             bar.update(1)
-    with open(args.out, 'w') as f:
-        json.dump(dict(worlds=worlds, seeds=seeds, results=results), f, indent=1)
+            # every result is kept as it comes (an interrupted run keeps what it computed)
+            with open(args.out, 'w') as f:
+                json.dump(dict(worlds=worlds, seeds=seeds, results=results), f, indent=1)
     for r in sorted(results, key=rank_key):
         print('%.3f  %6.1f steps  %-12s %s %s' % (r['success'], r['steps'], r['learner'],
                                                   r['controller'], r['critic']))
