@@ -140,12 +140,15 @@ PLACE_MODEL = dict(MAZE_MODEL, situation='place', vigilance=0.15, baseline='othe
 # TD-FALCON on the maze critic: the published parameters (td_falcon.py) but the reward scale
 # (the maze returns are about +-240, the bounded Q rule needs them in [-1, 1]).
 FALCON_MAZE = {'reward_scale': 240.0}
-# Chosen by `python -m uhlm_ros.experiments.tune --grid place` (tuning material only: 8
-# candidates each; docs/results.md, "Issue 9e"). Filled in from that run.
+# Chosen by `python -m uhlm_ros.experiments.tune --grid place` (tuning material only: 20
+# tuning worlds, seeds 100-101, 8 candidates each, ranked by success then steps; the rules
+# 0.606; docs/results.md, "Issue 9e", and docs/tuning_place.json): uhlm with the per-place
+# memory choosing and no per-episode trial limit (0.772), qlearning its defaults (0.618),
+# TD-FALCON discount 0.99 (0.649).
 TUNED_PLACE = {
-    'uhlm': dict(PLACE_MODEL),
-    'qlearning': {'gamma': 0.999},
-    'td_falcon': dict(FALCON_MAZE),
+    'uhlm': dict(PLACE_MODEL, memory_choice=True, trials_per_episode=0),
+    'qlearning': {},
+    'td_falcon': dict(FALCON_MAZE, discount=0.99),
 }
 
 _PRESETS = (
