@@ -10,7 +10,8 @@ Rule bases (``AgentConfig.rules``):
 
 * ``simple``: today's rules exactly (:mod:`uhlm_ros.navigation.policy`): the rule zone turns
   away from a blocked front, goal seeking far from everything, the model zone in between.
-* ``boundary`` (default): the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
+* ``boundary`` (``AgentConfig``'s default; the controller's ``rules`` parameter defaults to
+  ``map`` since issue 8e): the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
   *model zone* is where the learner keeps real decisions whose value the critic can measure,
   while the rule base stays complete whatever the learner picks:
 
@@ -31,6 +32,13 @@ Rule bases (``AgentConfig.rules``):
   choice (mode ``model``); otherwise the step is a rule step. A learner without a
   model (``rules``) leaves every decision to the rule base: the "rules" condition.
 
+* ``map`` (issue 8e): the boundary follower steering for the plan of an episode map
+  (:mod:`uhlm_ros.navigation.episode_map`; ``BoundaryFollower.sense_goal``): before anything
+  else the goal is replaced by the map's virtual goal (the planned path length along the
+  planned bearing), so the rules, the band test and the learner's 15-vector (features 12 and 13)
+  all see the plan; the model zone is the same as for ``boundary``, with the planned bearing
+  as the learner's goal input. Without a path on the map the true goal is used (``boundary``).
+
 A learner with ``controls_all`` (``bug2``) is not a model-zone learner: it chooses every action
 itself from the sectors, pose and goal (``learner.act``); nothing is learned.
 
@@ -47,13 +55,14 @@ from uhlm_ros.navigation.actions import (Action, select_action, TURN_ANGLE, Turn
                                          TwistLimits)
 from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, LEFT_SIDE,
                                           RIGHT_SIDE)
+from uhlm_ros.navigation.episode_map import MapConfig
 from uhlm_ros.navigation.features import FeatureConfig, make_features, reduce_scan
 from uhlm_ros.navigation.features import target_geometry, wrap_angle
 from uhlm_ros.navigation.policy import (choose_mode, GOAL_SEEK, goal_seek_action, MANEUVER,
                                         MODEL, PolicyConfig, RULE, rule_action)
 
 STOP = 'stop'
-RULE_BASES = ('simple', 'boundary')
+RULE_BASES = ('simple', 'boundary', 'map')
 # The side a learner's action picks at a hit point (KEEP and BACK: the rule base's choice).
 _SIDE_OF_ACTION = {Action.LEFT: RIGHT_SIDE, Action.RIGHT: LEFT_SIDE}
 _ACTION_OF_SIDE = {RIGHT_SIDE: Action.LEFT, LEFT_SIDE: Action.RIGHT}
@@ -75,6 +84,7 @@ class AgentConfig:
     rules: str = 'boundary'
     boundary: BoundaryConfig = field(default_factory=BoundaryConfig)
     model_max_bearing: float = math.radians(75.0)
+    map: MapConfig = field(default_factory=MapConfig)
 
     def __post_init__(self):
         if self.rules not in RULE_BASES:
@@ -140,6 +150,7 @@ class Agent:
         follower = getattr(self, 'follower', None)
         if follower is not None:
             follower.policy, follower.config = config.policy, config.boundary
+            follower.use_map(config.map if config.rules == 'map' else None)
         configure = getattr(self.learner, 'configure', None)
         if configure is not None:       # bug2 uses the agent's thresholds
             configure(config.policy, config.boundary)
@@ -163,7 +174,10 @@ class Agent:
             action = self.learner.act(sectors.distances, pose, goal)
             linear, angular = self.turn.start(action)
             return Decision(key, RULE, int(action), linear, angular)
-        if self.config.rules == 'boundary':
+        if self.config.rules != 'simple':
+            # rules: map: the goal the rules and the learner see is the episode map's plan
+            goal = self.follower.sense_goal(sectors.distances, range_max, pose, goal)
+            distance, bearing = target_geometry(pose, goal)
             return self._decide_boundary(key, sectors.distances, range_max, pose, goal,
                                          distance, bearing)
         mode = choose_mode(sectors.distances, distance, self.config.policy)

@@ -96,6 +96,33 @@ measured on the tuning material only (generated mazes, seeds 0-19 of
     follow of the episode (one hand for the whole episode), :meth:`BoundaryFollower.hit_side`
     only at the first hit.
 
+The goal sense of ``rules: map`` (issue 8e)
+-------------------------------------------
+With ``rules: map`` the follower owns an :class:`~uhlm_ros.navigation.episode_map.EpisodeMap`
+(``goal_map``): an occupancy grid of this episode built from the 12 sectors and the pose,
+unknown cells free, and the shortest path to the goal on it (planning with the freespace
+assumption). :meth:`BoundaryFollower.sense_goal` replaces the goal by the map's *virtual goal*:
+the point at the planned path length along the planned bearing (the bearing of the path point
+``map_lookahead`` ahead). Everything above then runs unchanged on that goal, so that
+
+* go mode heads along the plan (go-to-goal with the planned bearing);
+* the leave rule's "goal direction free" is "the planned direction free", and its distance to
+  the goal is the planned path length; ``d_hit`` is the planned length at the hit point, read
+  again from the new plan whenever the map replans during a follow (lengths of different
+  plans do not compare; at a new hit it is not the minimum over the episode's hits, as the
+  Bug-style argument needs, because the map, not the hit distances, makes this base complete);
+* the side at a new hit point is the side the planned path goes round (:meth:`map_side`: the
+  planned bearing more than 10 degrees to the left: turn left), before the carry-on rule and
+  :meth:`hit_side`, which decide when the plan leads straight on; a revisited hit point still
+  reverses the side (the fallback's completeness).
+
+The follow step, the hit test, the escape and the loop detection stay as they are: the boundary
+follower keeps the robot safe near obstacles, the map tells it which way is short. When the
+map has no path (the goal cut off on the map, a pose off the grid, bad input) ``sense_goal``
+returns the true goal: the step is exactly ``rules: boundary`` (``map_fallbacks`` counts such
+steps). With ``rules: boundary`` and ``rules: simple`` there is no map and ``sense_goal`` is
+the identity: their figures are unchanged bit for bit.
+
 Early leaves (opt-in hook, issue 9c)
 ------------------------------------
 ``BoundaryFollower.leave_hook`` is None by default: the follower is then exactly the rule base
@@ -117,6 +144,7 @@ import math
 import numpy as np
 
 from uhlm_ros.navigation.actions import Action
+from uhlm_ros.navigation.episode_map import EpisodeMap
 from uhlm_ros.navigation.features import target_geometry
 from uhlm_ros.navigation.policy import goal_seek_action, PolicyConfig
 
@@ -303,9 +331,47 @@ class BoundaryFollower:
         self.turns_back = 0       # ... turn-arounds taken this episode
         self._hit_legs = []       # ... the leg reached at each hit point of hit_list
         self.leave_list = []      # every leave point of the episode (leave_tabu_radius)
+        self.mapped = False       # rules: map: this step's goal is the map's plan
+        self.map_fallbacks = 0    # ... steps on the true goal (no path on the map)
+        if self.goal_map is not None:
+            self.goal_map.reset()
 
     leave_hook = None             # opt-in: leave_hook(d, pose, goal, follower) -> bool
     early_clear = None            # the hook's free test in metres (None: leave_clear)
+    goal_map = None               # rules: map: the EpisodeMap whose plan is the goal sense
+
+    # ------------------------------------------------------------------ the goal sense
+    def use_map(self, config):
+        """``rules: map``: sense the goal through an :class:`EpisodeMap` with ``config``
+        (a :class:`~uhlm_ros.navigation.episode_map.MapConfig`); None: the true goal."""
+        if config is None:
+            self.goal_map = None
+        elif self.goal_map is None or self.goal_map.config != config:
+            self.goal_map = EpisodeMap(config)
+
+    def sense_goal(self, d, range_max, pose, goal):
+        """The goal the rules steer for at this step. ``rules: boundary``: ``goal`` itself.
+        ``rules: map``: the episode map's *virtual goal* (the planned distance along the
+        planned bearing, see :mod:`uhlm_ros.navigation.episode_map`), so that go-to-goal,
+        the leave rule and the side at a hit point use the plan; the true goal when the map
+        has no path (the boundary fallback)."""
+        m = self.goal_map
+        if m is None:
+            return goal
+        virtual = m.sense(d, range_max, pose, goal)
+        if virtual is None:
+            self.map_fallbacks += 1
+            self.mapped = False
+            return goal
+        self.mapped = True
+        if m.replanned and self.mode == FOLLOW and self.hit_point is not None:
+            # The map changed: the hit point's planned distance is re-read from the new plan
+            # (the leave rule compares planned distances of one plan).
+            at_hit = m.planned_distance(self.hit_point)
+            if at_hit is not None:
+                self.d_hit = at_hit
+                self.d_min = min(at_hit, target_geometry(pose, virtual)[0])
+        return virtual
 
     # ------------------------------------------------------------------ sensing helpers
     def stuck(self, pose):
@@ -340,6 +406,15 @@ class BoundaryFollower:
         if abs(bearing) > 1e-6 and abs(bearing) < math.pi - 1e-6:
             return RIGHT_SIDE if bearing > 0.0 else LEFT_SIDE
         return RIGHT_SIDE if left >= right else LEFT_SIDE
+
+    @staticmethod
+    def map_side(bearing, tolerance=math.radians(10.0)):
+        """``rules: map``: the side the planned path at ``bearing`` goes round (planned way
+        on the left: turn left, obstacle on the right), 0 when it leads straight on or back
+        (the map does not tell: :meth:`hit_side` decides)."""
+        if tolerance < abs(bearing) < math.pi - tolerance:
+            return RIGHT_SIDE if bearing > 0.0 else LEFT_SIDE
+        return 0
 
     def should_leave(self, d, pose, goal):
         """Leave rule: nearer than at the hit point by ``leave_margin``, goal direction free."""
@@ -387,6 +462,8 @@ class BoundaryFollower:
         self.mode = FOLLOW
         self.side = side
         self.hit_point = (float(pose[0]), float(pose[1]))
+        if self.mapped:
+            self.d_hit = math.inf     # planned distances of different plans do not compare
         self.d_hit = min(self.d_hit, target_geometry(pose, goal)[0])
         self.d_min = self.d_hit
         self._departed = False
@@ -551,6 +628,10 @@ class BoundaryFollower:
         before = self.revisited(pose)
         if before is not None:
             return -before             # Rev-style: the other way than last time here
+        if self.mapped:
+            side = self.map_side(target_geometry(pose, goal)[1])
+            if side:
+                return side            # rules: map: the side the planned path goes round
         if self.carries_on(pose):
             return self.last_side      # hit again just after leaving: carry on as before
         if self.config.hit_side_rule == 'keep' and self.last_side:
