@@ -4,14 +4,14 @@ import math
 
 import numpy as np
 import pytest
+from test_navigation_boundary import drive as boundary_drive
 
-from sim_node.world import parse_world, World
+from sim_node.world import parse_world
 from uhlm_ros.navigation.agent import Agent, AgentConfig, STOP
 from uhlm_ros.navigation.boundary import BoundaryFollower, LEFT_SIDE, RIGHT_SIDE
 from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
 from uhlm_ros.navigation.features import target_geometry
 from uhlm_ros.navigation.learners import RulesLearner
-from uhlm_ros.navigation.wire import as_float32, through_odometry
 
 RANGE_MAX = 6.0
 
@@ -173,22 +173,9 @@ def scene(obstacles, start, goal, size=(12.0, 12.0)):
                             goal=dict(position=list(goal), radius=0.5), obstacles=obstacles))
 
 
-def drive(spec, config, steps=240, agent=None):
-    world = World(spec, seed=0)
-    world.reset()
-    agent = agent or Agent(RulesLearner(), config)
-    agent.end_episode()
-    path = [world.pose[:2]]
-    meta = [float(v) for v in as_float32([world.angle_min, world.angle_increment,
-                                          world.range_min, world.range_max])]
-    for k in range(steps):
-        if world.done:
-            break
-        d = agent.decide(k, as_float32(world.scan()), *meta, through_odometry(world.pose),
-                         world.goal)
-        world.step(d.linear, d.angular)
-        path.append(world.pose[:2])
-    return world, np.array(path), agent
+def drive(spec, config, steps=240):
+    """One episode of the rule base alone (test_navigation_boundary's driver)."""
+    return boundary_drive(spec, steps=steps, config=config)
 
 
 # A long wall across the room, closed at the east by the arena wall, open at its west end; the

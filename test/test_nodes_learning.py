@@ -170,17 +170,24 @@ def test_controller_waits_for_the_previous_award_before_deciding(ros_context, sp
     assert ctrl.learned_steps == 1
 
 
-def test_start_gate_holds_the_first_observation_until_the_critic_matches(ros_context, spin):
-    """startup_wait: no command while the award input has no writer; the critic's
-    matched event releases the held observation (uhlm-graph's start-up gate)."""
+def _first_observation_without_a_critic(ros_context, spin, startup_wait, hold):
+    """A controller with startup_wait and no award writer, sent one observation: after
+    ``hold`` seconds it has not answered."""
     executor, sim, ctrl = make(ros_context, ControllerNode, critic=False,
-                               startup_wait=30.0)
+                               startup_wait=startup_wait)
     connected(executor, sim, ctrl, spin)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)
     sim.observe(1, (5.0, 5.0, 0.0))
-    spin(executor, lambda: False, timeout=0.5)
+    spin(executor, lambda: False, timeout=hold)
     assert sim.cmds == []                  # held: no critic yet
+    return executor, sim, ctrl
+
+
+def test_start_gate_holds_the_first_observation_until_the_critic_matches(ros_context, spin):
+    """startup_wait: no command while the award input has no writer; the critic's
+    matched event releases the held observation (uhlm-graph's start-up gate)."""
+    executor, sim, ctrl = _first_observation_without_a_critic(ros_context, spin, 30.0, 0.5)
     sim.observe(2, (5.0, 5.0, 0.0))        # a newer observation replaces the held one
     spin(executor, lambda: False, timeout=0.2)
     assert sim.cmds == []
@@ -200,14 +207,7 @@ def test_start_gate_holds_the_first_observation_until_the_critic_matches(ros_con
 
 
 def test_start_gate_gives_up_after_startup_wait(ros_context, spin):
-    executor, sim, ctrl = make(ros_context, ControllerNode, critic=False,
-                               startup_wait=0.4)
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
-    sim.observe(1, (5.0, 5.0, 0.0))
-    spin(executor, lambda: False, timeout=0.15)
-    assert sim.cmds == []
+    executor, sim, ctrl = _first_observation_without_a_critic(ros_context, spin, 0.4, 0.15)
     assert spin(executor, lambda: len(sim.cmds) == 1, timeout=5.0)    # without a critic
     cmd = sim.cmds[0]
     assert math.isfinite(cmd.linear.x) and math.isfinite(cmd.angular.z)
