@@ -13,8 +13,15 @@ import pytest
 from sim_node.dds_env import udp_localhost
 
 # Set at import, before any test imports rclpy. UHLM_TEST_DOMAIN_ID pins it (for parallel agents).
-os.environ['ROS_DOMAIN_ID'] = os.environ.get(
-    'UHLM_TEST_DOMAIN_ID', str(1 + os.getpid() % 100))
+# The graph tests use up to DOMAIN_SPAN ids above it, and Fast DDS refuses ids above 232 with an
+# error about port numbers: refuse a pinned id that would run into that, in one line.
+DOMAIN_SPAN = 6
+_pinned = os.environ.get('UHLM_TEST_DOMAIN_ID', '').strip()
+if _pinned and not (_pinned.isdigit() and int(_pinned) + DOMAIN_SPAN <= 232):
+    raise pytest.UsageError('UHLM_TEST_DOMAIN_ID must be an integer 0..%d (the graph tests use '
+                            'up to %d ids above it; Fast DDS refuses ids above 232), got %r'
+                            % (232 - DOMAIN_SPAN, DOMAIN_SPAN, _pinned))
+os.environ['ROS_DOMAIN_ID'] = _pinned or str(1 + os.getpid() % 100)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ['FASTDDS_BUILTIN_TRANSPORTS'] = 'UDPv4'
 os.environ.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
