@@ -19,11 +19,14 @@ def _x(v=0.5, bearing=0.6):
     return x
 
 
-def _episode(lr, x, outcome, explore=True):
-    """One episode with one hit decision at x; ``outcome(side)`` is the episode's return after
-    it (the awards of the rest of the episode). Returns the side taken."""
+def _episode(lr, x, outcome, explore=True, place=None):
+    """One episode with one hit decision at x (and at ``place`` = (pose, goal) if given);
+    ``outcome(side)`` is the episode's return after it (the awards of the rest of the
+    episode). Returns the side taken."""
     lr.explore = explore
     lr.note_decision('hit', RULE)
+    if place is not None:
+        lr.note_place(*place)
     y = lr.predict(x)
     a = int(np.argmax(y))
     lr.learn(x, 0.0, y)

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from test_learners_maze import _episode as maze_episode
 
 from uhlm_ros import learners
 from uhlm_ros.experiments import sweep
@@ -25,17 +26,7 @@ def _x(v=0.5):
 def _episode(lr, outcome, place=A, x=None, explore=True):
     """One episode with one hit decision at ``place``; ``outcome(side)`` gives the awards of
     the rest of the episode. Returns the side taken."""
-    x = _x() if x is None else x
-    lr.explore = explore
-    lr.note_decision('hit', RULE)
-    lr.note_place(place, GOAL)
-    y = lr.predict(x)
-    a = int(np.argmax(y))
-    lr.learn(x, 0.0, y)
-    for r in outcome(a):
-        lr.award_only(r)
-    lr.end_episode()
-    return a
+    return maze_episode(lr, _x() if x is None else x, outcome, explore, place=(place, GOAL))
 
 
 def _success(n=100):

@@ -201,6 +201,12 @@ class EpisodeMap:
         inside = (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
         return i[inside], j[inside]
 
+    def _lethal_at(self, flat):
+        """True if any of the cells ``flat`` (flat indices) is lethal now (only those cells
+        are read: the whole-grid :attr:`lethal` is not built on every step)."""
+        return bool((self.lethal_count.ravel()[flat] > 0).any() or
+                    self.border.ravel()[flat].any())
+
     @property
     def lethal(self):
         """Cells the robot's centre must not enter (within ``inflation`` of a mark, or the
@@ -375,17 +381,20 @@ class EpisodeMap:
         goal, and the plan then points through the wall."""
         if self.field[i, j] < _FAR:
             return i, j
-        marked = self.hard | self.soft
+
+        def marked(p, q):
+            return self.hard[p, q] or self.soft[p, q]
+
         best, where = _FAR, None
         for di in range(-2, 3):
             for dj in range(-2, 3):
                 a, b = i + di, j + dj
                 if not (0 <= a < self.shape[0] and 0 <= b < self.shape[1]) or \
-                        self.field[a, b] >= _FAR or marked[a, b]:
+                        self.field[a, b] >= _FAR or marked(a, b):
                     continue
                 between = {(i + math.floor(di / 2.0), j + math.floor(dj / 2.0)),
                            (i + math.ceil(di / 2.0), j + math.ceil(dj / 2.0))}
-                if any(marked[p, q] for p, q in between):
+                if any(marked(p, q) for p, q in between):
                     continue
                 v = self.field[a, b] + math.hypot(di, dj) * 3.0
                 if v < best:
@@ -441,7 +450,7 @@ class EpisodeMap:
             # pointed through a wall and the robot went round a go / follow cycle beside it.
             gi, gj = self.goal_cell
             ahead = [c for c in local[1:] if c != gi * self.shape[1] + gj]  # the goal: a target
-            if self.lethal.ravel()[ahead].any():
+            if self._lethal_at(ahead):
                 self.stale = True
                 continue
             break

@@ -1,8 +1,10 @@
-"""Pieces both learning-side nodes use: scan/odom pairing, message conversion; the QoS profiles
-and the main() idiom are the graph's one set in :mod:`sim_node.qos` and :mod:`sim_node.run`
-(re-exported here, so the sim need not import uhlm_ros)."""
+"""Pieces both learning-side nodes use: scan/odom pairing, message conversion, the start-up
+gate; the QoS profiles and the main() idiom are the graph's one set in :mod:`sim_node.qos` and
+:mod:`sim_node.run` (re-exported here, so the sim need not import uhlm_ros)."""
 from collections import OrderedDict
 import math
+
+from rclpy.clock import Clock, ClockType
 
 from sim_node.qos import (CMD_VEL, GOAL_INPUT, LATCHED_1, quiet, RECORDS,  # noqa: F401
                           RELIABLE_10, RELIABLE_200, RELIABLE_50, SENSOR_DEEP)
@@ -132,3 +134,54 @@ class ObservationPairer:
                 del buf[old]
         self.last_key = key
         return (key, msg, partner) if is_scan else (key, partner, msg)
+
+
+class StartGate:
+    """A node's start-up gate: items are held until ``ready()`` (the node's own matched counts)
+    or until ``wait`` wall seconds after the first held item, then passed to ``release`` in
+    order; from then on :meth:`hold` lets everything through. ``wait`` <= 0: always open.
+
+    ``keep``: how many of the newest held items to keep (the controller answers only its newest
+    observation; the critic sends every award). ``describe()``: what the timeout warning says
+    is missing. Call :meth:`matched` from the matched-endpoint events the gate waits for.
+    """
+
+    def __init__(self, node, wait, ready, release, describe, keep=1, safe=None):
+        self.node, self.wait = node, wait
+        self.open = wait <= 0.0
+        self._ready, self._release, self._describe, self._keep = ready, release, describe, keep
+        self._held = []
+        self._timer = node.create_timer(
+            max(wait, 1e-3), guarded(node, self._on_timeout, 'start-up wait', safe),
+            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+
+    def hold(self, item):
+        """False: the gate is open, use ``item`` now. True: the gate took it (and releases it,
+        with what it held before, at once if the links are there now)."""
+        if self.open:
+            return False
+        if not self._held:
+            self._timer.reset()
+        self._held.append(item)
+        del self._held[:-self._keep]
+        if self._ready():
+            self._open()
+        return True
+
+    def matched(self):
+        """A matched-endpoint event: open if the links are all there now."""
+        if not self.open and self._ready():
+            self._open()
+
+    def _on_timeout(self):
+        if not self.open:
+            self.node.get_logger().warn('start-up: after startup_wait %.3g s %s'
+                                        % (self.wait, self._describe()))
+            self._open()
+
+    def _open(self):
+        self.open = True
+        self._timer.cancel()
+        held, self._held = self._held, []
+        for item in held:
+            self._release(item)

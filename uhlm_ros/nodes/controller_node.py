@@ -31,7 +31,7 @@ from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback, CMD_VEL,
                                    goal_from_pose_stamped, guarded, LATCHED_1,
                                    ObservationPairer, pose_from_odometry, quiet, RECORDS,
-                                   RELIABLE_10, RELIABLE_50, run_node)
+                                   RELIABLE_10, RELIABLE_50, run_node, StartGate)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import agent_config, hyper_parameters, learner_params, RUNTIME_PARAMS
 from uhlm_ros.records import Award, Decision, Learned
@@ -78,7 +78,7 @@ class ControllerNode(Node):
         pub = self.create_publisher         # quiet(): see sim_node.qos
         self.cmd_pub = pub(Twist, 'cmd_vel', CMD_VEL, event_callbacks=quiet())
         self.step_pub = pub(DiagnosticArray, 'uhlm/steps', RECORDS,
-                            event_callbacks=quiet(matched=lambda info: self._open_gate()))
+                            event_callbacks=quiet(matched=lambda info: self._gate_matched()))
         self.marker_pub = pub(MarkerArray, 'uhlm/cluster_markers', LATCHED_1,
                               event_callbacks=quiet())
         self.diag_pub = pub(DiagnosticArray, '/diagnostics', RELIABLE_10,
@@ -95,7 +95,7 @@ class ControllerNode(Node):
                 (Odometry, 'odom', self._on_odom, RELIABLE_10),
                 (PoseStamped, 'current_goal', self._on_goal, LATCHED_1),
                 (Vector3Stamped, 'award', self._on_award, RELIABLE_50)):
-            events = SubscriptionEventCallbacks(matched=lambda info: self._open_gate()) \
+            events = SubscriptionEventCallbacks(matched=lambda info: self._gate_matched()) \
                 if topic == 'award' else None
             sub = self.create_subscription(msg_type, topic, guarded(
                 self, bounded_callback(self, callback, msg_type, topic), topic, stop), qos,
@@ -113,12 +113,8 @@ class ControllerNode(Node):
         # nor the first decision record is lost to a link that matched a moment after the others
         # (in a graph on a loaded machine that broke the pairing of the whole run). Opened by a
         # matched event or by this one-shot timer.
-        self._gate_open = v['startup_wait'] <= 0.0
-        self._gate_held = None
-        self._gate_timer = self.create_timer(
-            max(v['startup_wait'], 1e-3),
-            guarded(self, self._on_gate_timeout, 'start-up wait', stop),
-            clock=wall, autostart=False)
+        self.gate = StartGate(self, v['startup_wait'], self._gate_ready, self._observe,
+                              self._gate_missing, keep=1, safe=stop)
         self.create_timer(1.0, guarded(self, self._publish_diagnostics, 'diagnostics'),
                           clock=wall)
         if v['save_period'] > 0:
@@ -239,42 +235,22 @@ class ControllerNode(Node):
         return (self.award_sub.get_publisher_count() >= 1 and
                 self.step_pub.get_subscription_count() >= self.values['startup_step_readers'])
 
-    def _open_gate(self):
-        """A matched event: answer the held first observation if the links are all there."""
-        if getattr(self, '_gate_open', True) or not self._gate_ready():
-            return
-        self._release_gate()
+    def _gate_missing(self):
+        return ('award has %d writer(s), uhlm/steps %d reader(s) (want 1 and %d): deciding '
+                'anyway' % (self.award_sub.get_publisher_count(),
+                            self.step_pub.get_subscription_count(),
+                            self.values['startup_step_readers']))
 
-    def _on_gate_timeout(self):
-        """startup_wait passed without every link: go on without them."""
-        if not self._gate_open:
-            self.get_logger().warn(
-                'start-up: after startup_wait %.3g s award has %d writer(s), uhlm/steps %d '
-                'reader(s) (want 1 and %d): deciding anyway'
-                % (self.values['startup_wait'], self.award_sub.get_publisher_count(),
-                   self.step_pub.get_subscription_count(), self.values['startup_step_readers']))
-            self._release_gate()
-
-    def _release_gate(self):
-        self._gate_open = True
-        self._gate_timer.cancel()
-        held, self._gate_held = self._gate_held, None
-        if held is not None:
-            self._observe(held)
+    def _gate_matched(self):
+        gate = getattr(self, 'gate', None)      # events may come before the gate exists
+        if gate is not None:
+            gate.matched()
 
     def _observe(self, ready):
         if ready is None:
             return
-        if not self._gate_open:
-            if self._gate_ready():
-                self._gate_open = True
-                self._gate_timer.cancel()
-            else:
-                # A newer observation replaces the held one (the sim sends one per command).
-                if self._gate_held is None:
-                    self._gate_timer.reset()
-                self._gate_held = ready
-                return
+        if self.gate.hold(ready):      # held until the links are there (newest only)
+            return
         self._arm_stale_watchdog()
         if self.waiting is not None:           # a newer observation overtakes a held one
             self._decide(*self.waiting[:3])

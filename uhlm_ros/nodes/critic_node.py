@@ -12,7 +12,6 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 
@@ -22,7 +21,8 @@ from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback,
                                    goal_from_pose_stamped, guarded, LATCHED_1,
                                    ObservationPairer, pose_from_odometry, quiet, RECORDS,
-                                   RELIABLE_10, RELIABLE_200, RELIABLE_50, run_node, SENSOR_DEEP)
+                                   RELIABLE_10, RELIABLE_200, RELIABLE_50, run_node, SENSOR_DEEP,
+                                   StartGate)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import award_config, CRITIC_NODE_PARAMS
 from uhlm_ros.records import Award
@@ -44,17 +44,13 @@ class CriticNode(Node):
         # The start-up gate (startup_wait): the first awards are held (in order) until award
         # has startup_award_readers matched readers, so none is lost to a reader that matched
         # a moment after the others; opened by the matched event or by the one-shot timer.
-        self._gate_open = self._values['startup_wait'] <= 0.0
-        self._held = []
         self.pub = self.create_publisher(Vector3Stamped, 'award', RECORDS,   # see sim_node.qos
-                                         event_callbacks=quiet(matched=self._on_matched))
+                                         event_callbacks=quiet(matched=self._gate_matched))
         # The components of every published award, same stamp (msg_docs/critic_node.md).
         self.components_pub = self.create_publisher(DiagnosticArray, 'award_components',
                                                     RECORDS, event_callbacks=quiet())
-        self._gate_timer = self.create_timer(
-            max(self._values['startup_wait'], 1e-3),
-            guarded(self, self._on_gate_timeout, 'start-up wait'),
-            clock=Clock(clock_type=ClockType.STEADY_TIME), autostart=False)
+        self.gate = StartGate(self, self._values['startup_wait'], self._gate_ready, self._send,
+                              self._gate_missing, keep=PAIR_BUFFER)
         # Guarded callbacks (sim_node.run.guarded): an exception is logged, throttled, and
         # answered by forgetting the step being judged (no award is better than a wrong one).
         reset = self.critic.reset
@@ -128,39 +124,21 @@ class CriticNode(Node):
         if award is not None:
             self._publish(self.events.judged(key, award))
 
-    def _on_matched(self, info):
-        if not self._gate_open and \
-                self.pub.get_subscription_count() >= self._values['startup_award_readers']:
-            self._release_gate()
+    def _gate_ready(self):
+        return self.pub.get_subscription_count() >= self._values['startup_award_readers']
 
-    def _on_gate_timeout(self):
-        if not self._gate_open:
-            self.get_logger().warn(
-                'start-up: after startup_wait %.3g s award has %d reader(s) (want %d): '
-                'publishing anyway' % (self._values['startup_wait'],
-                                       self.pub.get_subscription_count(),
-                                       self._values['startup_award_readers']))
-            self._release_gate()
+    def _gate_missing(self):
+        return 'award has %d reader(s) (want %d): publishing anyway' % (
+            self.pub.get_subscription_count(), self._values['startup_award_readers'])
 
-    def _release_gate(self):
-        self._gate_open = True
-        self._gate_timer.cancel()
-        held, self._held = self._held, []
-        for award in held:
-            self._send(award)
+    def _gate_matched(self, info):
+        gate = getattr(self, 'gate', None)      # events may come before the gate exists
+        if gate is not None:
+            gate.matched()
 
     def _publish(self, award):
-        if award is None:
+        if award is None or self.gate.hold(award):     # held in order until award's readers
             return
-        if not self._gate_open:
-            if self.pub.get_subscription_count() >= self._values['startup_award_readers']:
-                self._release_gate()
-            else:
-                if not self._held:
-                    self._gate_timer.reset()
-                self._held.append(award)
-                del self._held[:-PAIR_BUFFER]       # bounded
-                return
         self._send(award)
 
     def _send(self, award):
