@@ -376,8 +376,10 @@ def test_local_cluster_workers_are_quiet(monkeypatch):
         assert list(client.run(_worker_settings).values()) == [quiet]
         assert client.run_on_scheduler(
             lambda dask_scheduler: 'stealing' in dask_scheduler.extensions) is False
-        # The first worker is a fork of this process (it has MARK set), ...
-        assert list(client.run(_marked).values()) == [True]
+        # The first worker is a fork of this process (it has MARK set), unless this process has
+        # imported rclpy (first_start_method: then spawned), ...
+        forked = distributed.first_start_method() == 'fork'
+        assert list(client.run(_marked).values()) == [forked]
         client.restart()              # as the nanny restarts a killed worker
         assert list(client.run(_worker_settings).values()) == [quiet]
         # ... a restarted one is spawned (a fresh interpreter).
@@ -386,3 +388,12 @@ def test_local_cluster_workers_are_quiet(monkeypatch):
     assert dask.config.get('distributed.worker.multiprocessing-method') == 'spawn'
     # The nanny's environment (OMP_NUM_THREADS=1, PYTHONHASHSEED) does not stay in this process.
     assert dict(os.environ) == environ
+
+
+def test_a_process_with_rclpy_spawns_its_first_local_workers(monkeypatch):
+    """A fork of a process running Fast DDS's native threads can hang in the child: local:N
+    forks its first workers only from a process that has not imported rclpy."""
+    monkeypatch.delitem(sys.modules, 'rclpy', raising=False)
+    assert distributed.first_start_method() == distributed.FIRST_START
+    monkeypatch.setitem(sys.modules, 'rclpy', object())
+    assert distributed.first_start_method() == 'spawn'

@@ -20,6 +20,7 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import sys
 import traceback
 import uuid
 
@@ -65,6 +66,15 @@ LOCAL_CONFIG = dict(LOCAL_RULES, **QUIET_WORKERS)
 # one by spawn (see _connect; 'fork' exists on Linux and macOS, else spawn everywhere).
 FIRST_START = 'fork' if 'fork' in multiprocessing.get_all_start_methods() else 'spawn'
 RESTART = 'spawn'
+
+
+def first_start_method():
+    """FIRST_START, but spawn in a process that has imported rclpy: a ROS context runs Fast
+    DDS's native threads, and a fork of a process with threads that hold locks can hang in the
+    child (seen once in CI: a forked worker never reported back to its nanny, in a pytest process
+    that had run in-process ROS tests). ``uhlm-experiments`` never imports rclpy, so its
+    clusters still fork (issue 11's start-up figures)."""
+    return 'spawn' if 'rclpy' in sys.modules else FIRST_START
 
 
 class FingerprintMismatch(SweepError):
@@ -159,7 +169,7 @@ def _connect(scheduler, stack):
         # then. A worker the nanny restarts later (killed mid-sweep) is spawned: a fork at
         # that moment could copy a lock another thread holds (the progress bar's stderr).
         stack.enter_context(dask.config.set(dict(LOCAL_CONFIG, **{
-            'distributed.worker.multiprocessing-method': FIRST_START})))
+            'distributed.worker.multiprocessing-method': first_start_method()})))
         cluster = LocalCluster(n_workers=target, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.CRITICAL)
         stack.callback(cluster.close)

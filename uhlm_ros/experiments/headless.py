@@ -89,6 +89,11 @@ class FrozenLearner:
     def learn(self, x, award, y=None):
         return None
 
+    def prior_marks(self):
+        """The learned map memory is used (read only); ``note_marks`` is not forwarded."""
+        prior = getattr(self.inner, 'prior_marks', None)
+        return None if prior is None else prior()
+
     @property
     def n_clusters(self):
         return self.inner.n_clusters

@@ -273,6 +273,17 @@ PAIRED = (
     ('uhlm_place', 'td_falcon_maze', 'steps', False),
     ('qlearning_maze', 'rules_boundary', 'success', True),
     ('td_falcon_maze', 'rules_boundary', 'success', True),
+    # issue 9f: the map memory against the map rule base, its own ablation and both anchors
+    ('uhlm_memory', 'rules_map', 'success', True),
+    ('uhlm_memory', 'rules_map', 'steps', False),
+    ('uhlm_memory', 'rules_map', 'path_ratio', False),
+    ('uhlm_memory', 'uhlm_map', 'steps', False),
+    ('uhlm_memory', 'qlearning_map', 'steps', False),
+    ('uhlm_memory', 'td_falcon_map', 'steps', False),
+    ('uhlm_memory', 'bug2', 'success', True),
+    ('uhlm_map', 'rules_map', 'steps', False),
+    ('qlearning_map', 'rules_map', 'steps', False),
+    ('td_falcon_map', 'rules_map', 'steps', False),
 )
 
 

@@ -135,6 +135,7 @@ TUNED_MAZE = {
 # against 15 of 1-2 with the inputs; docs/results.md, "Issue 9e"), and the actor credited by
 # the executed side's return against the other side's tried at the same place.
 BOUNDARY = {'rules': 'boundary'}
+MAP = {'rules': 'map'}
 PLACE_MODEL = dict(MAZE_MODEL, situation='place', vigilance=0.15, baseline='other_side',
                    trials_per_episode=1)
 # TD-FALCON on the maze critic: the published parameters (td_falcon.py) but the reward scale
@@ -250,6 +251,23 @@ _PRESETS = (
     Condition('td_falcon_maze', 'td_falcon', dict(TUNED_PLACE['td_falcon'], **BOUNDARY),
               'TD-FALCON, maze critic (reward scale), tuned on tuning material with the same '
               'budget', MAZE),
+    # Issue 9f: the learners on the map rule base (the default since issue 8e), which leaves
+    # the side at a hit point almost no weight (always-left and always-right gave the same
+    # episodes) but repeats each episode's exploration: its map starts empty every episode.
+    # uhlm_memory is uhlm_place (TUNED_PLACE, nothing re-tuned) with map_memory: ART-2 over the
+    # obstacle points of earlier episodes' maps, the next map starting from them (uhlm.py,
+    # "Map memory"; a departure from the paper). uhlm_map is the same learner without the
+    # memory (the ablation: what the actor-critic adds on the map), the anchors keep their
+    # TUNED_PLACE parameters with the map pinned, 'rules_map' is the base without learning.
+    Condition('uhlm_memory', 'uhlm', dict(TUNED_PLACE['uhlm'], map_memory=True, **MAP),
+              'uhlm_place on the map rule base with map_memory (obstacle points of earlier '
+              'episodes start each map)', MAZE),
+    Condition('uhlm_map', 'uhlm', dict(TUNED_PLACE['uhlm'], **MAP),
+              'uhlm_place on the map rule base, no map memory (ablation)', MAZE),
+    Condition('qlearning_map', 'qlearning', dict(TUNED_PLACE['qlearning'], **MAP),
+              'Q-learning, maze critic, TUNED_PLACE parameters, map rule base', MAZE),
+    Condition('td_falcon_map', 'td_falcon', dict(TUNED_PLACE['td_falcon'], **MAP),
+              'TD-FALCON, maze critic, TUNED_PLACE parameters, map rule base', MAZE),
 )
 CONDITIONS = _Conditions({c.name: c for c in _PRESETS})
 # 'qlearning' keeps its earlier meaning (one-step credit), so its figures do not change.

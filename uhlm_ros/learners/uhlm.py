@@ -109,6 +109,25 @@ side at a hit point depends on where the hit is:
   for one place moves its choice at the other; the per-place memory does not. A
   simplification of ours beside the paper's actor (it is the paper's stored award per cluster
   used to act), off by default.
+
+Map memory (issue 9f; off by default, and without ``rules: map`` it is never asked). The map
+rule base (issue 8e) plans every episode on a map that starts empty, so every episode pays its
+first exploration again (tuning mazes: an episode's map kept for the next halves the steps),
+while its side choice leaves the actor almost nothing to decide (always left and always right
+gave the same episodes; ``uhlm_map`` gave ``rules_map``'s episodes exactly):
+
+* ``map_memory``: **a departure from the paper**, whose learner maps situations to actions and
+  keeps no model of the world. At the end of each learning episode the agent hands over the
+  beam end points the episode map marked (``note_marks``); a second ART-2 (the paper's
+  section III.A clusterer: Euclidean winner, radius ``memory_radius``, running-mean centres,
+  at most ``memory_max`` clusters) clusters them by position, so each centre is the mean of the
+  readings of one spot of wall (sensor noise averages out, the count is bounded). Before the
+  next episode the agent starts the map from the centres (``prior_marks``,
+  :meth:`~uhlm_ros.navigation.episode_map.EpisodeMap.set_prior`): a learned model of the world
+  that the map's planner (value iteration on the grid) plans on, as in Dyna (Sutton 1990). The
+  world being static, the centres are obstacles and the map stays complete; the memory is in
+  the odom frame, right while that frame is fixed across episodes (the sim's is). Frozen
+  (``FrozenLearner``) the memory is used and not added to. Saved and loaded with the learner.
 """
 import math
 
@@ -205,6 +224,16 @@ CRITIC_DOCS = {
                               'actions were tried, take the one of the best mean return when '
                               'it leads the next by more than credit_margin (false: the actor '
                               'always).'),
+    'map_memory': ParamDoc('rules: map only: remember, across episodes, the obstacle points '
+                           'the episode map marked (ART-2 over their positions, radius '
+                           'memory_radius) and start every episode\'s map from them (a learned '
+                           'model of the world, Dyna-style; a departure from the paper, issue '
+                           '9f). False: every episode\'s map starts empty (the rule base).'),
+    'memory_radius': ParamDoc('map_memory: ART-2 radius (m) of one remembered obstacle point '
+                              '(points nearer than this to a centre are averaged into it).',
+                              min=0.01, max=1.0),
+    'memory_max': ParamDoc('map_memory: cap on remembered obstacle points (the nearest '
+                           'captures when full).', min=1, max=1000000),
     'baseline': ParamDoc('What the actor\'s credit compares a return with: value (the '
                          'cluster\'s V, the TD error) or other_side (the mean return of the '
                          'other side(s) tried at the same cluster; no credit before one was '
@@ -267,6 +296,11 @@ class ActorCritic(Learner):
             raise ValueError('trial_when must be one of %s' % ', '.join(TRIAL_WHEN))
         if self.baseline not in BASELINES:
             raise ValueError('baseline must be one of %s' % ', '.join(BASELINES))
+        if not (math.isfinite(float(self.memory_radius)) and float(self.memory_radius) > 0.0):
+            raise ValueError('memory_radius must be finite and > 0, got %r'
+                             % (self.memory_radius,))
+        if int(self.memory_max) < 1:
+            raise ValueError('memory_max must be >= 1')
         if not (math.isfinite(float(self.place_scale)) and float(self.place_scale) > 0.0):
             raise ValueError('place_scale must be finite and > 0, got %r' % (self.place_scale,))
         for name, low in (('bad_value', -math.inf), ('credit_margin', 0.0),
@@ -292,6 +326,9 @@ class ActorCritic(Learner):
         # the mean return per cluster and executed action (baseline='other_side', issue 9e)
         self.side_sums_ = np.zeros((int(self.max_clusters), N_OUTPUTS))
         self.side_counts_ = np.zeros((int(self.max_clusters), N_OUTPUTS), dtype=np.int64)
+        # map_memory (issue 9f): the obstacle points of earlier episodes' maps
+        self.memory_ = ART2(2, vigilance=float(self.memory_radius),
+                            max_clusters=int(self.memory_max))
         self._place = None          # (pose, goal) from the agent's note_place
         self._last_kind = None      # the decision kind of the last predict
         self._last_place = None     # (x, place vector) of the last predict
@@ -503,6 +540,32 @@ class ActorCritic(Learner):
             p[3] += float(self.gamma) ** p[4] * award
             p[4] += 1
 
+    # -- map memory (issue 9f) ---------------------------------------------------------------
+    def note_marks(self, points):
+        """The agent's hand-over at the end of an episode (rules: map): the beam end points
+        (N x 2, odom frame) the episode map marked. With ``map_memory`` each is presented to
+        the memory's ART-2 (a new centre beyond ``memory_radius``, else the running mean of the
+        centre's points: sensor noise averages out); rows that are not finite are dropped.
+        Returns the number of points presented."""
+        if not self.map_memory:
+            return 0
+        pts = np.asarray(points, dtype=float)
+        if pts.size == 0:
+            return 0
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            raise ValueError('marks must be N x 2, got shape %s' % (pts.shape,))
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        for p in pts:
+            self.memory_.present(p)
+        return len(pts)
+
+    def prior_marks(self):
+        """The remembered obstacle points (N x 2) the next episode's map starts from, or None
+        (no ``map_memory``, or nothing remembered yet)."""
+        if not self.map_memory or self.memory_.n_clusters_ == 0:
+            return None
+        return self.memory_.cluster_centers_
+
     def end_episode(self):
         if self._pending is not None:
             self._complete(None)
@@ -567,6 +630,7 @@ class ActorCritic(Learner):
                      side_sums=self.side_sums_, side_counts=self.side_counts_,
                      r=np.array(self.r_),
                      episodes=np.array(self.episodes_))
+        state.update({'memory.' + k: v for k, v in self.memory_._get_state().items()})
         state.update({'actor.' + k: v for k, v in self._actor_state().items()})
         return state
 
@@ -580,6 +644,9 @@ class ActorCritic(Learner):
             if arr.shape != getattr(self, name + '_').shape:
                 raise ValueError('%s has shape %s' % (name, arr.shape))
             setattr(self, name + '_', arr.copy())
+        memory = {k[7:]: v for k, v in state.items() if k.startswith('memory.')}
+        if memory:                 # a file from before map_memory: nothing remembered
+            self.memory_._set_state(memory)
         self.r_ = float(state['r'])
         self.episodes_ = int(state['episodes'])
         self._near = None
@@ -608,7 +675,8 @@ class UHLM(ActorCritic):
                  try_alternatives=0, value_init='zero', returns='td', trial_when='always',
                  bad_value=0.0, credit_margin=0.0, trials_per_episode=0, goal_weight=1.0,
                  place_scale=12.0, direction_weight=0.5, baseline='value',
-                 memory_choice=False, seed=None):
+                 memory_choice=False, map_memory=False, memory_radius=0.1,
+                 memory_max=20000, seed=None):
         self._store_params(locals())
         self._check_params()
         self._init_state()

@@ -38,6 +38,10 @@ Rule bases (``AgentConfig.rules``):
   planned bearing), so the rules, the band test and the learner's 15-vector (features 12 and 13)
   all see the plan; the model zone is the same as for ``boundary``, with the planned bearing
   as the learner's goal input. Without a path on the map the true goal is used (``boundary``).
+  A learner with ``note_place`` hears the true goal (issue 9f; the virtual one before). A
+  learner with ``note_marks(points)`` is handed the episode map's own beam end points at the
+  end of each learning episode, and one with ``prior_marks()`` starts each episode's map from
+  the points it returns (uhlm's ``map_memory``, issue 9f).
 
 A learner with ``controls_all`` (``bug2``) is not a model-zone learner: it chooses every action
 itself from the sectors, pose and goal (``learner.act``); nothing is learned.
@@ -137,6 +141,7 @@ class Agent:
         # waits; without one the follower is the rule base exactly.
         self.follower.leave_hook = getattr(learner, 'leave_early', None)
         self.follower.early_clear = getattr(learner, 'early_clear', None)
+        self._true_goal = None
         self.config = self.config         # hand the thresholds to the follower and bug2
 
     @property
@@ -151,6 +156,7 @@ class Agent:
         if follower is not None:
             follower.policy, follower.config = config.policy, config.boundary
             follower.use_map(config.map if config.rules == 'map' else None)
+            self._prime_map()
         configure = getattr(self.learner, 'configure', None)
         if configure is not None:       # bug2 uses the agent's thresholds
             configure(config.policy, config.boundary)
@@ -175,7 +181,9 @@ class Agent:
             linear, angular = self.turn.start(action)
             return Decision(key, RULE, int(action), linear, angular)
         if self.config.rules != 'simple':
-            # rules: map: the goal the rules and the learner see is the episode map's plan
+            # rules: map: the goal the rules and the learner see is the episode map's plan;
+            # a place situation (note_place) is taken relative to the true goal (issue 9f)
+            self._true_goal = (float(goal[0]), float(goal[1]))
             goal = self.follower.sense_goal(sectors.distances, range_max, pose, goal)
             distance, bearing = target_geometry(pose, goal)
             return self._decide_boundary(key, sectors.distances, range_max, pose, goal,
@@ -256,7 +264,11 @@ class Agent:
         where the decision it is asked next is taken."""
         note = getattr(self.learner, 'note_place', None)
         if note is not None:
-            note(tuple(pose), tuple(goal))
+            # the true goal, not the map's virtual goal (which moves with the plan): before
+            # issue 9f the virtual one was handed over; every condition with a place situation
+            # then pinned rules: boundary, where the two are the same
+            true_goal = self._true_goal if self.config.rules == 'map' else None
+            note(tuple(pose), tuple(goal) if true_goal is None else true_goal)
 
     def _band_allowed(self, action, d, bearing):
         """A band choice the rule base accepts: forward, toward the goal, into a free sector."""
@@ -308,10 +320,27 @@ class Agent:
         self._pending.clear()
         self._last_key = None
         self.turn.cancel()
+        goal_map = self.follower.goal_map
+        note = getattr(self.learner, 'note_marks', None)
+        if goal_map is not None and note is not None and self.learner.learns:
+            note(goal_map.episode_marks())     # uhlm's map_memory (issue 9f) learns them
         self.follower.reset()
         end = getattr(self.learner, 'end_episode', None)
         if end is not None:
             end()
+        self._prime_map()
+
+    def _prime_map(self):
+        """rules: map and a learner with ``prior_marks()`` (uhlm's ``map_memory``, issue 9f):
+        the next episode's map starts from the obstacle points the learner remembers. Only
+        between episodes (a map whose episode has started is left alone)."""
+        goal_map = getattr(self.follower, 'goal_map', None)
+        prior = getattr(self.learner, 'prior_marks', None)
+        if goal_map is None or prior is None or goal_map.shape is not None:
+            return
+        points = prior()
+        if points is not None and len(points):
+            goal_map.set_prior(points)
 
     def _remember(self, key, record):
         self._pending[key] = record

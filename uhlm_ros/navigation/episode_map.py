@@ -8,6 +8,13 @@ sensors have shown in this episode, treat every unknown cell as free, steer alon
 path on that map, and replan when the map changes. On a finite grid this is complete: every
 time the robot cannot follow its plan it has learned a new blocked cell, and there are finitely
 many. Nothing here is learned across episodes: :meth:`EpisodeMap.reset` forgets everything.
+A *prior* (:meth:`EpisodeMap.set_prior`, issue 9f) is the one way in for knowledge from
+earlier episodes: obstacle points a learner remembers (``uhlm``'s ``map_memory``), marked as
+beam end points when the grid is built; :meth:`EpisodeMap.episode_marks` hands back what this
+episode itself has seen. The world being static, a prior point is an obstacle and the
+completeness argument above is unchanged (fewer cells are left to learn); the prior is in the
+odom frame, so it is right only while that frame stays fixed across episodes (the sim node's
+odom is the world frame; a real robot's drifting odom would need a localised frame).
 
 Pure (numpy only, no rclpy). Conventions: metres, the odom frame of the pose; the 12 sector
 distances of :mod:`uhlm_ros.navigation.features` (sector j centred on body angle
@@ -128,6 +135,7 @@ class EpisodeMap:
         self.goal = None
         self._margin = self.config.margin
         self._hard_points = []      # beam end points (x, y) of the episode, for rebuilds
+        self._n_prior = 0           # ... of which the first _n_prior are the prior's
         self._any_soft = False      # a soft mark exists (rebuilt grids drop them)
         self.field = None
         self.path = None            # flat cell indices from the planning cell to the goal
@@ -139,6 +147,28 @@ class EpisodeMap:
         # that is undone and repeated, as the Gymnasium environment does) changes nothing.
         self._last_key, self._last_answer = None, None
         self.replanned = False
+
+    def set_prior(self, points):
+        """Start this episode from obstacle ``points`` (N x 2, odom frame) remembered from
+        earlier episodes: they are marked as beam end points when the grid is built. Only
+        before the first observation of an episode (after :meth:`reset`); rows that are not
+        finite are dropped. Returns the number of points taken."""
+        if self.shape is not None:
+            raise ValueError('set_prior: the episode has started (call reset first)')
+        pts = np.asarray(points, dtype=float)
+        if pts.size == 0:
+            pts = pts.reshape(0, 2)
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            raise ValueError('prior points must be N x 2, got shape %s' % (pts.shape,))
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        self._hard_points = list(map(tuple, pts.tolist()))
+        self._n_prior = len(self._hard_points)
+        return self._n_prior
+
+    def episode_marks(self):
+        """The beam end points (N x 2) this episode has marked itself (not the prior's)."""
+        pts = self._hard_points[self._n_prior:]
+        return np.array(pts, dtype=float).reshape(-1, 2)
 
     # ------------------------------------------------------------------ geometry
     def _make_grid(self, lo, hi):
