@@ -214,3 +214,17 @@ def test_memory_shortens_later_episodes_on_a_tuning_maze_and_frozen_keeps_it():
     rec, _ = run_headless(cfg, learner=lr, freeze=True)
     assert lr.memory_.n_clusters_ == n_memory                   # frozen: nothing added
     assert all(e.success for e in rec.episodes)
+
+
+def test_a_frozen_bug2_is_bug2():
+    """FrozenLearner forwards controls_all / act (before 9f a frozen bug2 ran the rule base):
+    bug2 learns nothing, so frozen it takes the same episodes as in its learning phase."""
+    cfg = RunConfig(world='u_trap', episodes=2, seed=0, learner='bug2')
+    learning, _ = run_headless(cfg)
+    frozen, _ = run_headless(cfg, freeze=True)
+    rules, _ = run_headless(RunConfig(world='u_trap', episodes=2, seed=0, learner='rules'))
+
+    def key(rec):
+        return [(e.outcome, e.steps, round(e.path_length, 9)) for e in rec.episodes]
+    assert key(frozen) == key(learning)
+    assert key(frozen) != key(rules)

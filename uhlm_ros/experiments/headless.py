@@ -94,6 +94,27 @@ class FrozenLearner:
         prior = getattr(self.inner, 'prior_marks', None)
         return None if prior is None else prior()
 
+    # A learner that acts at every step (bug2, controls_all) acts frozen as it does learning:
+    # before issue 9f these were not forwarded, so a frozen bug2 ran the rule base instead.
+    @property
+    def controls_all(self):
+        return bool(getattr(self.inner, 'controls_all', False))
+
+    def act(self, sectors, pose, goal):
+        return self.inner.act(sectors, pose, goal)
+
+    def configure(self, policy, config):
+        configure = getattr(self.inner, 'configure', None)
+        if configure is not None:
+            configure(policy, config)
+
+    def end_episode(self):
+        """Only a learner that learns nothing (bug2: its m-line and hit point) is told: it keeps
+        episode state and no learned state (Q-learning would complete an update here)."""
+        end = getattr(self.inner, 'end_episode', None)
+        if end is not None and not getattr(self.inner, 'learns', True):
+            end()
+
     @property
     def n_clusters(self):
         return self.inner.n_clusters

@@ -464,8 +464,7 @@ class ActorCritic(Learner):
         _, c, d = self._near if self._near is not None else (None, -1, math.inf)
         if c < 0 or d > self.r_:
             return None
-        means = [(float(self.side_sums_[c, a] / self.side_counts_[c, a]), a)
-                 for a in _ALTERNATIVES[kind] if self.side_counts_[c, a] > 0]
+        means = self._side_means(c, _ALTERNATIVES[kind])
         if len(means) < 2:
             return None
         means.sort(reverse=True)
@@ -615,12 +614,14 @@ class ActorCritic(Learner):
     def _other_side_return(self, c, a, kind):
         """The best mean return of the other actions of this decision tried at cluster c (None:
         none was tried)."""
-        best = None
-        for b in _ALTERNATIVES.get(kind, range(N_OUTPUTS)):
-            if b != a and self.side_counts_[c, b] > 0:
-                mean = float(self.side_sums_[c, b] / self.side_counts_[c, b])
-                best = mean if best is None else max(best, mean)
-        return best
+        means = self._side_means(c, [b for b in _ALTERNATIVES.get(kind, range(N_OUTPUTS))
+                                     if b != a])
+        return max(m for m, _ in means) if means else None
+
+    def _side_means(self, c, actions):
+        """(mean return, action) at cluster c for each of ``actions`` tried there."""
+        return [(float(self.side_sums_[c, b] / self.side_counts_[c, b]), b)
+                for b in actions if self.side_counts_[c, b] > 0]
 
     # -- persistence ---------------------------------------------------------------------------
     def _get_state(self):
