@@ -425,3 +425,34 @@ def test_critic_pairs_goal_and_collision_events_by_stamp(ros_context, spin):
     assert spin(executor, lambda: len(sim.awards) == 3)
     got = [(stamp_key(a.header.stamp), a.vector.x) for a in sim.awards]
     assert got == [(1 * DT_NS, -1.0), (2 * DT_NS, 1.0), (2 * DT_NS, 10.0)]
+
+
+def test_map_memory_is_shown_as_points_and_grows_at_an_episode_end(ros_context, spin,
+                                                                    tmp_path):
+    """uhlm's map memory (issue 9f) on uhlm/cluster_markers: a loaded memory at start, the
+    episode's marks added at the episode gap."""
+    from uhlm_ros import learners
+    from visualization_msgs.msg import MarkerArray
+    path = str(tmp_path / 'memory.npz')
+    lr = learners.make('uhlm', map_memory=True)
+    lr.note_marks(np.array([[1.0, 1.0], [1.0, 2.0], [1.0, 3.0]]))
+    lr.save(path)
+    executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, learner='uhlm',
+                               award_timeout=0.0, map_memory=True)
+    shown = []
+    sim.create_subscription(MarkerArray, '/uhlm/cluster_markers', shown.append, LATCHED_1)
+
+    def memory():
+        marks = [m for a in shown[-1:] for m in a.markers if m.ns == 'uhlm_map_memory']
+        return len(marks[0].points) if marks else 0
+    assert spin(executor, lambda: memory() == 3)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(8.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    walls = np.full(12, 3.0)              # every beam returns at 3 m: 12 marks per step
+    for k in (1, 2):
+        sim.observe(k, (5.0, 5.0, 0.0), ranges=walls)
+        assert spin(executor, lambda: len(sim.cmds) == k)
+    sim.observe(5, (5.0, 5.0, 0.0), ranges=walls)      # a gap: the episode has ended
+    assert spin(executor, lambda: memory() >= 3 + 12)
+    assert ctrl.learner.memory_.n_clusters_ == memory()

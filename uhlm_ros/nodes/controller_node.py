@@ -14,7 +14,7 @@ import os
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, Twist, Vector3Stamped
+from geometry_msgs.msg import Point, PoseStamped, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -39,6 +39,7 @@ from uhlm_ros.records import Award, Decision, Learned
 
 STALE_GAPS = 3              # observation intervals the stale watchdog looks back on
 MAX_EXPECTED_GAP_S = 5.0    # an interval longer than this is a pause, not the step rate
+MEMORY_NS = 'uhlm_map_memory'   # uhlm/cluster_markers: the map memory's POINTS marker
 
 
 def _kv(**values):
@@ -83,6 +84,7 @@ class ControllerNode(Node):
                               event_callbacks=quiet())
         self.diag_pub = pub(DiagnosticArray, '/diagnostics', RELIABLE_10,
                             event_callbacks=quiet())
+        self._publish_memory()      # a loaded learner's map memory (uhlm map_memory)
         # Every callback is guarded (sim_node.run.guarded): an exception is logged, throttled,
         # and answered by stopping the robot; the node goes on.
         stop = self._safe_stop
@@ -262,6 +264,7 @@ class ControllerNode(Node):
             self.agent.end_episode()
             self.prev_key = None
             episode_ended = True
+            self._publish_memory()
         else:
             episode_ended = False
         self.last_obs_key = key
@@ -382,6 +385,27 @@ class ControllerNode(Node):
                                                       if info.cluster_award >= 0
                                                       else (1.0, 0.2, 0.2, 1.0))
         self.markers.markers.append(m)
+        self.marker_pub.publish(self.markers)
+
+    def _publish_memory(self):
+        """uhlm's map memory (issue 9f), when it holds points: one POINTS marker (namespace
+        ``uhlm_map_memory``, id 0) in uhlm/cluster_markers, replaced at every episode end."""
+        prior = getattr(self.learner, 'prior_marks', None)
+        points = prior() if prior is not None else None
+        if points is None or not len(points):
+            return
+        m = Marker()
+        m.header.frame_id = 'odom'
+        m.header.stamp = self.get_clock().now().to_msg()
+        m.ns = MEMORY_NS
+        m.id = 0
+        m.type = Marker.POINTS
+        m.action = Marker.ADD
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = 0.08
+        m.color.r, m.color.g, m.color.b, m.color.a = 0.3, 0.5, 1.0, 1.0
+        m.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in points]
+        self.markers.markers = [k for k in self.markers.markers if k.ns != MEMORY_NS] + [m]
         self.marker_pub.publish(self.markers)
 
     def _publish_diagnostics(self):
