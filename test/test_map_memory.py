@@ -61,8 +61,9 @@ def test_a_prior_wall_changes_the_first_plan():
     assert math.hypot(*around) > math.hypot(*straight) + 3.0
 
 
-def test_memory_averages_noisy_points_into_one_centre_per_radius():
-    lr = learners.make('uhlm', seed=0, map_memory=True, memory_radius=0.1)
+@pytest.mark.parametrize('name', ['uhlm', 'rnn_rl'])
+def test_memory_averages_noisy_points_into_one_centre_per_radius(name):
+    lr = learners.make(name, seed=0, map_memory=True, memory_radius=0.1)
     rng = np.random.default_rng(1)
     true = np.array([[2.0, 1.0], [4.0, -1.0]])
     pts = np.repeat(true, 200, axis=0) + rng.normal(0.0, 0.01, size=(400, 2))
@@ -88,17 +89,23 @@ def test_memory_parameters_are_checked(name):
             learners.make(name, **bad)
 
 
-def test_save_load_keeps_the_memory_and_an_old_file_loads_empty(tmp_path):
-    lr = learners.make('uhlm', seed=0, map_memory=True)
+@pytest.mark.parametrize('name', ['uhlm', 'rnn_rl'])
+def test_save_load_keeps_the_memory_and_an_old_file_loads_empty(tmp_path, name):
+    lr = learners.make(name, seed=0, map_memory=True)
     lr.note_marks(np.array([[1.0, 2.0], [3.0, 4.0]]))
     lr.save(tmp_path / 'm.npz')
     back = learners.load(tmp_path / 'm.npz')
     np.testing.assert_array_equal(back.prior_marks(), lr.prior_marks())
     # a file written before map_memory has no memory arrays: it loads with an empty memory
     state = {k: v for k, v in lr._get_state().items() if not k.startswith('memory.')}
-    old = learners.make('uhlm', seed=0, map_memory=True)
+    old = learners.make(name, seed=0, map_memory=True)
     old._set_state(state)
     assert old.prior_marks() is None
+    # a file whose memory holds a NaN is refused, naming itself
+    lr.memory_._centers[0, 0] = math.nan
+    lr.save(tmp_path / 'bad.npz')
+    with pytest.raises(ValueError, match='bad.npz'):
+        learners.load(tmp_path / 'bad.npz')
 
 
 class _Recorder:

@@ -647,6 +647,8 @@ class ActorCritic(Learner):
             setattr(self, name + '_', arr.copy())
         memory = {k[7:]: v for k, v in state.items() if k.startswith('memory.')}
         if memory:                 # a file from before map_memory: nothing remembered
+            if not np.isfinite(np.asarray(memory.get('centers', []), dtype=float)).all():
+                raise ValueError('map memory centres are not finite')
             self.memory_._set_state(memory)
         self.r_ = float(state['r'])
         self.episodes_ = int(state['episodes'])
