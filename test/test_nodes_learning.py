@@ -427,8 +427,7 @@ def test_critic_pairs_goal_and_collision_events_by_stamp(ros_context, spin):
     assert got == [(1 * DT_NS, -1.0), (2 * DT_NS, 1.0), (2 * DT_NS, 10.0)]
 
 
-def test_map_memory_is_shown_as_points_and_grows_at_an_episode_end(ros_context, spin,
-                                                                    tmp_path):
+def test_map_memory_is_shown_as_points_and_grows_at_an_episode_end(ros_context, spin, tmp_path):
     """uhlm's map memory (issue 9f) on uhlm/cluster_markers: a loaded memory at start, the
     episode's marks added at the episode gap."""
     from uhlm_ros import learners

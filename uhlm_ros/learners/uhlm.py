@@ -378,7 +378,7 @@ class ActorCritic(Learner):
                 self._last_place = (np.array(x, dtype=float), s)
                 return s
         last = self._last_place
-        if last is not None and np.array_equal(last[0], x):
+        if last is not None and _same(last[0], x):
             return last[1]
         return place_from_features(x, float(self.place_scale), float(self.direction_weight))
 
@@ -397,7 +397,7 @@ class ActorCritic(Learner):
         art = self.art_
         near, self._near = self._near, None
         if near is not None and near[0] is not None and x is not None and \
-                self.situation == 'inputs' and np.array_equal(near[0], x):
+                self.situation == 'inputs' and _same(near[0], x):
             c, d = near[1], near[2]
         else:
             c, d = art._nearest(s)
@@ -584,7 +584,7 @@ class ActorCritic(Learner):
             return math.nan
         boot = 0.0 if next_value is None else float(self.gamma) ** k * next_value
         g = ret + boot
-        other = self._other_side_return(c, a, kind)
+        other = self._other_side_return(c, a, kind) if self.baseline == 'other_side' else None
         self.side_sums_[c, a] += g
         self.side_counts_[c, a] += 1
         first = self.visits_[c] == 0
@@ -740,6 +740,11 @@ class UHLM(ActorCritic):
 
     def _set_actor_state(self, state):
         self.mlp_._set_state(state)
+
+
+def _same(a, b):
+    """a == b for two checked 1-D vectors (the hot path's cheaper np.array_equal)."""
+    return a is b or (a.shape == b.shape and bool((a == b).all()))
 
 
 def _repel_phi(y, variant, k, sigma):
