@@ -6,15 +6,13 @@ import os
 
 import numpy as np
 import pytest
-from test_navigation_boundary import box, scene
+from test_navigation_boundary import box, drive, scene
 
-from sim_node.world import World
 from uhlm_ros import learners
 from uhlm_ros.experiments import sweep
 from uhlm_ros.experiments.headless import FrozenLearner, run_headless, RunConfig
 from uhlm_ros.navigation.agent import Agent, AgentConfig
 from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
-from uhlm_ros.navigation.wire import as_float32, through_odometry
 
 GOAL = (6.0, 0.0)
 WORLDS = os.path.join(os.path.dirname(__file__), 'worlds')
@@ -135,51 +133,43 @@ class _Recorder:
         return self.prior
 
 
-def _run(agent, steps, goal=(9.0, 6.0)):
-    """Drive ``agent`` in a 12 m arena with a wall across the way for ``steps`` steps."""
-    world = World(scene([box(5.0, 6.0, 0.4, 5.0)], (2.0, 6.0, 0.0), goal), seed=0)
-    world.reset()
-    meta = [float(v) for v in as_float32([world.angle_min, world.angle_increment,
-                                          world.range_min, world.range_max])]
-    for k in range(steps):
-        if world.done:
-            break
-        d = agent.decide(k, as_float32(world.scan()), *meta, through_odometry(world.pose),
-                         world.goal)
-        world.step(d.linear, d.angular)
-    return world
+def _run(learner, rules, steps):
+    """Drive ``learner`` in a 12 m arena with a wall across the way (test_navigation_boundary's
+    driver, which starts with an end_episode); return (world, agent)."""
+    spec = scene([box(5.0, 6.0, 0.4, 5.0)], (2.0, 6.0, 0.0), (9.0, 6.0))
+    world, _, agent = drive(spec, learner, steps, AgentConfig(rules=rules))
+    return world, agent
 
 
 def test_agent_hands_the_marks_over_and_primes_the_next_map():
     prior = np.array([[3.0, 2.0], [3.0, 2.25]])
     lr = _Recorder(prior)
-    agent = Agent(lr, AgentConfig(rules='map'), seed=0)
-    assert agent.follower.goal_map._n_prior == 2         # primed before the first episode
-    _run(agent, 5)
+    assert Agent(lr, AgentConfig(rules='map')).follower.goal_map._n_prior == 2   # at once
+    _, agent = _run(lr, 'map', 5)
+    assert [len(m) for m in lr.marks] == [0]      # the driver's first end_episode: no marks
+    assert agent.follower.goal_map._n_prior == 2
     own = agent.follower.goal_map.episode_marks()
     assert len(own) > 0
     agent.end_episode()
-    assert len(lr.marks) == 1
-    np.testing.assert_array_equal(lr.marks[0], own)       # the episode's own, not the prior
+    assert len(lr.marks) == 2
+    np.testing.assert_array_equal(lr.marks[1], own)       # the episode's own, not the prior
     assert agent.follower.goal_map._n_prior == 2          # the next episode starts from it
     # a frozen learner uses the memory but is not handed the marks
-    agent = Agent(FrozenLearner(lr), AgentConfig(rules='map'), seed=0)
+    _, agent = _run(FrozenLearner(lr), 'map', 5)
     assert agent.follower.goal_map._n_prior == 2
-    _run(agent, 5)
     agent.end_episode()
-    assert len(lr.marks) == 1
+    assert len(lr.marks) == 2
     # the boundary rule base has no map: nothing is handed over
-    agent = Agent(lr, AgentConfig(rules='boundary'), seed=0)
-    _run(agent, 5)
+    _, agent = _run(lr, 'boundary', 5)
     agent.end_episode()
-    assert len(lr.marks) == 1
+    assert len(lr.marks) == 2
 
 
 def test_place_situations_hear_the_true_goal_on_the_map():
     """Before 9f note_place got the map's virtual goal (a point that moves with the plan)."""
     for rules in ('map', 'boundary'):
         lr = _Recorder()
-        world = _run(Agent(lr, AgentConfig(rules=rules), seed=0), 60)
+        world, _ = _run(lr, rules, 60)
         assert lr.places, rules                 # model-zone decisions were asked
         goal = tuple(float(v) for v in world.goal)
         assert all(g == pytest.approx(goal) for g in lr.places), (rules, lr.places[:3])
