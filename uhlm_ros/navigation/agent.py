@@ -180,10 +180,11 @@ class Agent:
             action = self.learner.act(sectors.distances, pose, goal)
             linear, angular = self.turn.start(action)
             return Decision(key, RULE, int(action), linear, angular)
+        # a place situation (note_place) is taken relative to the true goal, also where the
+        # rules see the map's plan instead (issue 9f; the virtual goal before)
+        self._true_goal = (float(goal[0]), float(goal[1]))
         if self.config.rules != 'simple':
-            # rules: map: the goal the rules and the learner see is the episode map's plan;
-            # a place situation (note_place) is taken relative to the true goal (issue 9f)
-            self._true_goal = (float(goal[0]), float(goal[1]))
+            # rules: map: the goal the rules and the learner see is the episode map's plan
             goal = self.follower.sense_goal(sectors.distances, range_max, pose, goal)
             distance, bearing = target_geometry(pose, goal)
             return self._decide_boundary(key, sectors.distances, range_max, pose, goal,
@@ -199,7 +200,7 @@ class Agent:
             note = getattr(self.learner, 'note_decision', None)
             if note is not None:       # the simple base's model zone: its rule is goal seeking
                 note('band', int(goal_seek_action(bearing, self.config.policy)))
-            self._note_place(pose, goal)
+            self._note_place(pose)
             y = self.learner.predict(x)
             if y is None:      # a learner without a model (rules only) seeks the goal here
                 action = goal_seek_action(bearing, self.config.policy)
@@ -253,22 +254,18 @@ class Agent:
         note = getattr(self.learner, 'note_decision', None)
         if note is not None:
             note(kind, int(default))
-        self._note_place(pose, goal)
+        self._note_place(pose)
         y = self.learner.predict(x)
         if y is None:
             return x, None, None
         return x, y, select_action(y, self.config.epsilon, self.rng)
 
-    def _note_place(self, pose, goal):
+    def _note_place(self, pose):
         """A learner with ``note_place(pose, goal)`` (uhlm's place situations, issue 9e) hears
-        where the decision it is asked next is taken."""
+        where the decision it is asked next is taken, and the true goal of the observation."""
         note = getattr(self.learner, 'note_place', None)
         if note is not None:
-            # the true goal, not the map's virtual goal (which moves with the plan): before
-            # issue 9f the virtual one was handed over; every condition with a place situation
-            # then pinned rules: boundary, where the two are the same
-            true_goal = self._true_goal if self.config.rules == 'map' else None
-            note(tuple(pose), tuple(goal) if true_goal is None else true_goal)
+            note(tuple(pose), self._true_goal)
 
     def _band_allowed(self, action, d, bearing):
         """A band choice the rule base accepts: forward, toward the goal, into a free sector."""

@@ -369,16 +369,19 @@ class ControllerNode(Node):
         if record.created:
             self._add_marker(learned, learned.info)
 
-    def _add_marker(self, learned, info):
+    @staticmethod
+    def _marker(ns, marker_id, kind):
+        """A Marker in the odom frame, action ADD, identity orientation."""
         m = Marker()
         m.header.frame_id = 'odom'
-        m.header.stamp.sec, m.header.stamp.nanosec = divmod(learned.key, 1_000_000_000)
-        m.ns = 'uhlm_clusters'
-        m.id = int(info.cluster)
-        m.type = Marker.SPHERE
-        m.action = Marker.ADD
-        m.pose.position.x, m.pose.position.y = learned.pose[0], learned.pose[1]
+        m.ns, m.id, m.type, m.action = ns, int(marker_id), kind, Marker.ADD
         m.pose.orientation.w = 1.0
+        return m
+
+    def _add_marker(self, learned, info):
+        m = self._marker('uhlm_clusters', info.cluster, Marker.SPHERE)
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(learned.key, 1_000_000_000)
+        m.pose.position.x, m.pose.position.y = learned.pose[0], learned.pose[1]
         m.scale.x = m.scale.y = m.scale.z = 0.3
         # The paper's yellow points; punished clusters in red.
         m.color.r, m.color.g, m.color.b, m.color.a = ((1.0, 0.9, 0.0, 1.0)
@@ -394,14 +397,8 @@ class ControllerNode(Node):
         points = prior() if prior is not None else None
         if points is None or not len(points):
             return
-        m = Marker()
-        m.header.frame_id = 'odom'
+        m = self._marker(MEMORY_NS, 0, Marker.POINTS)
         m.header.stamp = self.get_clock().now().to_msg()
-        m.ns = MEMORY_NS
-        m.id = 0
-        m.type = Marker.POINTS
-        m.action = Marker.ADD
-        m.pose.orientation.w = 1.0
         m.scale.x = m.scale.y = 0.08
         m.color.r, m.color.g, m.color.b, m.color.a = 0.3, 0.5, 1.0, 1.0
         m.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in points]
