@@ -20,8 +20,8 @@ import time
 import numpy as np
 
 from uhlm_ros import learners
-from uhlm_ros.experiments import sweep
 from uhlm_ros.experiments.headless import run_headless, RunConfig
+from uhlm_ros.experiments.registry import CONDITIONS
 from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -29,9 +29,9 @@ DEFAULT_WORLDS = (os.path.join(HERE, '..', 'test', 'worlds', 'rooms.yaml'), 'maz
 
 
 def rate(world, condition, episodes, seed=0):
-    cond = sweep.CONDITIONS[condition]
+    cond = CONDITIONS[condition]
     cfg = RunConfig(world=world, episodes=episodes, seed=seed, learner=cond.learner,
-                    controller=dict(cond.controller), critic=dict(cond.critic))
+                    controller=cond.controller(), critic=dict(cond.critic))
     t0 = time.process_time()
     rec, lr = run_headless(cfg)
     return sum(e.steps for e in rec.episodes) / (time.process_time() - t0), rec, lr

@@ -10,13 +10,8 @@ alike). Steps/s counts observations handled by the whole headless loop (sim step
 agent) per second of this process's CPU time (``time.process_time``: on a machine shared with
 other jobs, wall time mostly measures the wait for a core). The second table times
 ``Agent.decide`` alone on the same 200 recorded observations, which isolates the rule base.
-Target of issue 8: boundary within 10% of simple (ratio >= 0.90). The map rule base (issue 8e)
-has no speed target; its columns show what the episode map and its planner cost per step.
-
-A third table (issue 8c) runs the rule base alone with each search option of the third round
-(``follow_search: doubling``, ``hit_side_rule: keep``, ``leave_tabu_radius``, ``trail_cell``)
-beside the default boundary rule base on the same worlds and seeds, and on a generated maze
-(``--maze-seed``): the third round's rules against the second round's, target ratio >= 0.90.
+Target: boundary within 10% of simple (ratio >= 0.90). The map rule base has no speed target;
+its columns show what the episode map and its planner cost per step.
 """
 import argparse
 import math
@@ -65,10 +60,6 @@ def main(argv=None):
     p.add_argument('--learners', default='rules,random')
     p.add_argument('--episodes', type=int, default=10)
     p.add_argument('--repeats', type=int, default=3)
-    p.add_argument('--no-options', action='store_true',
-                   help='skip table three (the third round\'s search options)')
-    p.add_argument('--maze-seed', type=int, default=3,
-                   help='a generated tuning maze (uhlm_ros.experiments.mazes) for table three')
     args = p.parse_args(argv)
     print('headless steps/s, best of %d, %d episodes per run' % (args.repeats, args.episodes))
     print('  %-14s %-8s %10s %10s %10s %8s %8s %8s' % (
@@ -97,40 +88,6 @@ def main(argv=None):
             world, 'rules', best['simple'], best['boundary'], best['map'],
             best['boundary'] / best['simple'], best['map'] / best['simple'],
             best['map'] / best['boundary']))
-    if not args.no_options:
-        search_options(args)
-
-
-SEARCH_OPTIONS = (('doubling', dict(follow_search='doubling', search_budget=24.0)),
-                  ('keep_side', dict(hit_side_rule='keep')),
-                  ('tabu+trail', dict(leave_tabu_radius=1.0, trail_cell=1.0)))
-
-
-def search_options(args):
-    """Rule base alone: each third-round search option against the default, side by side."""
-    import tempfile
-    from uhlm_ros.experiments import mazes
-    with tempfile.TemporaryDirectory() as tmp:
-        worlds = args.worlds.split(',') + [mazes.write(args.maze_seed, tmp)]
-        print('rule base alone, search options against the default (loop), steps/s, best of '
-              '%d:' % args.repeats)
-        head = ('world', 'option', 'default', 'option', 'ratio')
-        print('  %-14s %-10s %12s %12s %8s' % head)
-        worst = None
-        for world in worlds:
-            label = world if '/' not in world else 'maze_gen_%d' % args.maze_seed
-            for name, options in SEARCH_OPTIONS:
-                best = {'default': 0.0, 'option': 0.0}
-                for _ in range(args.repeats):
-                    best['default'] = max(best['default'], rate(
-                        world, 'rules', 'boundary', args.episodes))
-                    best['option'] = max(best['option'], rate(
-                        world, 'rules', 'boundary', args.episodes, **options))
-                ratio = best['option'] / best['default']
-                worst = ratio if worst is None else min(worst, ratio)
-                row = (label, name, best['default'], best['option'], ratio)
-                print('  %-14s %-10s %12.0f %12.0f %8.2f' % row)
-        print('worst ratio option/default: %.2f (target >= 0.90)' % worst)
 
 
 if __name__ == '__main__':

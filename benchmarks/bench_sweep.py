@@ -45,8 +45,9 @@ import tempfile
 import threading
 import time
 
+from uhlm_ros.experiments.cells import cell_path, run_cell, SweepConfig
 from uhlm_ros.experiments.report import write_report
-from uhlm_ros.experiments.sweep import cell_path, run_cell, run_sweep, SweepConfig
+from uhlm_ros.experiments.sweep import run_sweep
 
 ENGINES = (('local pool, --workers 1', 1, None), ('local pool, --workers 2', 2, None),
            ('Dask, --scheduler local:2', 2, 'local:2'))
@@ -183,7 +184,7 @@ def _summary_without_wall_time(out):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    p.add_argument('--conditions', default='mlp_art_rl_1,qlearning')
+    p.add_argument('--conditions', default='mlp_art_rl_1,qlearning_simple')
     p.add_argument('--worlds', default='one_obstacle,multi_obstacle')
     p.add_argument('--seeds', type=int, default=None, help='default 10 (quick: 4)')
     p.add_argument('--episodes', type=int, default=20)

@@ -21,7 +21,7 @@ import gymnasium as gym
 import yaml
 
 from uhlm_ros.experiments.aggregate import EPISODE_COLUMNS
-from uhlm_ros.experiments.sweep import REPEAT_SEED_OFFSET
+from uhlm_ros.experiments.cells import REPEAT_SEED_OFFSET
 import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
 
 

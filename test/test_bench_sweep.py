@@ -1,10 +1,10 @@
-"""benchmarks/bench_sweep.py: the split of worker time it prints (issue 11) adds up."""
+"""benchmarks/bench_sweep.py: the split of worker time it prints adds up."""
 import importlib.util
 import os
 
 import pytest
 
-from uhlm_ros.experiments.sweep import SweepConfig
+from uhlm_ros.experiments.cells import SweepConfig
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -44,8 +44,8 @@ def test_run_engine_figures_add_up(tmp_path, workers, scheduler):
     if scheduler:
         pytest.importorskip('distributed')
     bench = _bench()
-    config = SweepConfig(conditions=('rules',), worlds=('one_obstacle',), seeds=2, episodes=1,
-                         repeat=0)
+    config = SweepConfig(conditions=('rules_simple',), worlds=('one_obstacle',), seeds=2,
+                         episodes=1, repeat=0)
     row = bench.run_engine(config, str(tmp_path), workers, scheduler)
     assert row['cells'] == 2 and row['compute'] > 0 and row['startup'] >= 0
     assert _total(row) == pytest.approx(workers * row['wall'], abs=1e-6)

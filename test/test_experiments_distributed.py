@@ -14,18 +14,19 @@ import sys
 import pytest
 
 from uhlm_ros.experiments import cli, distributed
+from uhlm_ros.experiments.cells import (cell_path, code_fingerprint, run_cell, SweepConfig,
+                                        SweepError, SweepFailed)
 from uhlm_ros.experiments.distributed import cell_task, FingerprintMismatch, parse_scheduler
-from uhlm_ros.experiments.sweep import (cell_path, code_fingerprint, run_cell, run_sweep,
-                                        SweepConfig, SweepError, SweepFailed)
+from uhlm_ros.experiments.sweep import run_sweep
 
 pytest.importorskip('distributed')     # the [dask] extra (make test installs it)
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(180)]
-TARGET = ('rules', 'one_obstacle', 1)
+TARGET = ('rules_map', 'one_obstacle', 1)
 
 
 def _config(**kw):
-    args = dict(conditions=('rules', 'random'), worlds=('one_obstacle',), seeds=2, episodes=2,
-                repeat=1)
+    args = dict(conditions=('rules_map', 'random_simple'), worlds=('one_obstacle',), seeds=2,
+                episodes=2, repeat=1)
     args.update(kw)
     return SweepConfig(**args)
 
@@ -97,12 +98,12 @@ def _csv_rows(path, drop_metric=None, drop_column=None):
 
 
 def test_dask_sweep_end_to_end_same_results_as_local_pool(tmp_path):
-    args = ['--conditions', 'rules,mlp_art_rl_1', '--worlds', 'one_obstacle', '--seeds', '2',
+    args = ['--conditions', 'rules_map,mlp_art_rl_1', '--worlds', 'one_obstacle', '--seeds', '2',
             '--episodes', '2', '--repeat', '1', '--no-progress']
     local, dask = str(tmp_path / 'local'), str(tmp_path / 'dask')
     assert cli.main(args + ['--workers', '1', '--out', local]) == 0
     assert cli.main(args + ['--scheduler', 'local:2', '--out', dask]) == 0
-    for cell in (('rules', 'one_obstacle', 0), ('mlp_art_rl_1', 'one_obstacle', 1)):
+    for cell in (('rules_map', 'one_obstacle', 0), ('mlp_art_rl_1', 'one_obstacle', 1)):
         a = json.load(open(cell_path(local, *cell)))
         b = json.load(open(cell_path(dask, *cell)))
         assert b['phases']['learn']['episodes'], cell
@@ -114,7 +115,7 @@ def test_dask_sweep_end_to_end_same_results_as_local_pool(tmp_path):
         _csv_rows(os.path.join(dask, 'episodes.csv'), drop_column='wall_time')
     # A rerun on Dask computes nothing.
     records, computed = run_sweep(SweepConfig(
-        conditions=('rules', 'mlp_art_rl_1'), worlds=('one_obstacle',), seeds=2, episodes=2,
+        conditions=('rules_map', 'mlp_art_rl_1'), worlds=('one_obstacle',), seeds=2, episodes=2,
         repeat=1), dask, progress=False, scheduler='local:1')
     assert computed == 0 and len(records) == 4
 
@@ -140,10 +141,10 @@ def test_failing_cell_is_retried_once_then_reported(tmp_path, scheduler, workers
                   cell_fn=functools.partial(always_fails, log))
     failures = info.value.failures
     assert [cell for cell, _ in failures] == [TARGET]
-    assert 'ValueError: injected failure in rules/one_obstacle/1' in failures[0][1]
+    assert 'ValueError: injected failure in rules_map/one_obstacle/1' in failures[0][1]
     assert 'always_fails' in failures[0][1]           # the traceback names the frame
-    assert 'rules/one_obstacle/seed 1' in str(info.value)
-    assert os.path.getsize(os.path.join(log, 'attempts__rules__one_obstacle__1')) == 2
+    assert 'rules_map/one_obstacle/seed 1' in str(info.value)
+    assert os.path.getsize(os.path.join(log, 'attempts__rules_map__one_obstacle__1')) == 2
     stored = _stored(out, config)
     assert not stored.pop(TARGET) and all(stored.values())     # every other cell landed
     # A cell failing only once lands; the rerun computes only the missing cell.
@@ -165,7 +166,7 @@ def test_killed_worker_loses_only_its_cell_and_a_rerun_resumes(tmp_path):
     assert failed == [TARGET]
     assert 'KilledWorker' in info.value.failures[0][1]
     # killed once, rescheduled once on a restarted worker, killed again
-    assert os.path.getsize(os.path.join(log, 'attempts__rules__one_obstacle__1')) == 2
+    assert os.path.getsize(os.path.join(log, 'attempts__rules_map__one_obstacle__1')) == 2
     stored = _stored(out, config)
     assert not stored.pop(TARGET) and all(stored.values())
     before = {c: os.path.getmtime(cell_path(out, *c)) for c in stored}
@@ -217,12 +218,12 @@ def test_fingerprint_mismatch_is_refused_before_any_cell_runs(tmp_path):
     assert 'but worker tcp://' in message and 'install the same uhlm_ros code' in message
     assert not os.listdir(os.path.join(out, 'cells'))
     with pytest.raises(FingerprintMismatch, match='refused'):
-        cell_task(config, 'rules', 'one_obstacle', 0)      # a worker joining later refuses
+        cell_task(config, 'rules_map', 'one_obstacle', 0)      # a worker joining later refuses
     assert isinstance(info.value, SweepError)
 
 
 def test_cli_reports_setup_errors_and_failed_cells(tmp_path, capsys, monkeypatch):
-    base = ['--conditions', 'rules', '--worlds', 'one_obstacle', '--seeds', '1', '--out',
+    base = ['--conditions', 'rules_map', '--worlds', 'one_obstacle', '--seeds', '1', '--out',
             str(tmp_path), '--no-progress']
     assert cli.main(base + ['--scheduler', 'local:0']) == 2
     assert 'N >= 1' in capsys.readouterr().err
@@ -235,7 +236,7 @@ def test_cli_reports_setup_errors_and_failed_cells(tmp_path, capsys, monkeypatch
     monkeypatch.setattr(cli, 'run_sweep', fail)
     assert cli.main(base) == 1
     err = capsys.readouterr().err
-    assert 'cell rules/one_obstacle/seed 1 failed twice:\nTraceback...\nValueError: boom' in err
+    assert 'cell rules_map/one_obstacle/seed 1 failed twice:\nTraceback...\nValueError: boom' in err
     assert 'rerun of the same command computes only the missing ones' in err
     assert not os.path.exists(os.path.join(str(tmp_path), 'report.md'))
 
@@ -252,7 +253,7 @@ def test_default_path_needs_no_dask(tmp_path):
     """The local pool runs a cell with dask unimportable (as if the extra were not installed)."""
     code = ('import sys; sys.modules["dask"] = sys.modules["distributed"] = None\n'
             'from uhlm_ros.experiments import cli\n'
-            'rc = cli.main(["--conditions", "rules", "--worlds", "one_obstacle", "--seeds", "1",'
+            'rc = cli.main(["--conditions", "rules_map", "--worlds", "one_obstacle", "--seeds", "1",'
             ' "--episodes", "1", "--repeat", "0", "--workers", "1", "--no-progress",'
             ' "--out", sys.argv[1]])\n'
             'assert rc == 0, rc\n'
@@ -266,20 +267,20 @@ def test_default_path_needs_no_dask(tmp_path):
 
 @pytest.mark.parametrize('scheduler', [None, 'local:1'])
 def test_progress_is_the_same_tqdm_bar_on_both_paths(tmp_path, capsys, scheduler):
-    config = _config(conditions=('rules',), seeds=2)
+    config = _config(conditions=('rules_map',), seeds=2)
     run_sweep(config, str(tmp_path), workers=1, scheduler=scheduler)
     err = capsys.readouterr().err
-    assert 'cells: 100%' in err and '2/2' in err and 'rules/one_obstacle/seed' in err
+    assert 'cells: 100%' in err and '2/2' in err and 'rules_map/one_obstacle/seed' in err
     run_sweep(config, str(tmp_path), workers=1, scheduler=scheduler)
     assert '2 of 2 cells already stored, not recomputed' in capsys.readouterr().err
 
 
 def test_tuning_progress_uses_the_same_bar(tmp_path, capsys, monkeypatch):
     from uhlm_ros.experiments import tune
-    monkeypatch.setattr(tune, 'GRID', [('random', {})])
+    monkeypatch.setattr(tune, 'LEARNER_GRID', [('random', {}, {})])
     monkeypatch.setattr(tune, 'tuning_worlds', lambda: ('one_obstacle',))
     assert tune.main(['--out', str(tmp_path / 't.json'), '--workers', '1',
-                      '--grid', 'legacy']) == 0
+                      '--grid', 'learners']) == 0
     captured = capsys.readouterr()
     assert 'candidates: 100%' in captured.err and '1/1' in captured.err
     assert 'random' in captured.out
@@ -308,10 +309,10 @@ def test_sweep_on_a_cluster_started_with_the_dask_cli(tmp_path):
                   '--no-dashboard']
         procs.append(subprocess.Popen(worker, cwd=str(tmp_path), **quiet))
         out = str(tmp_path / 'out')
-        args = ['--conditions', 'rules', '--worlds', 'one_obstacle', '--episodes', '1',
+        args = ['--conditions', 'rules_map', '--worlds', 'one_obstacle', '--episodes', '1',
                 '--repeat', '0', '--scheduler', address, '--out', out, '--no-progress']
         assert cli.main(args + ['--seeds', '2']) == 0
-        assert all(_stored(out, _config(conditions=('rules',), episodes=1, repeat=0)).values())
+        assert all(_stored(out, _config(conditions=('rules_map',), episodes=1, repeat=0)).values())
         # A second machine with other code: a copy of uhlm_ros with one changed line.
         other = tmp_path / 'other'
         shutil.copytree(uhlm_ros.__path__[0], str(other / 'uhlm_ros'),
@@ -326,11 +327,11 @@ def test_sweep_on_a_cluster_started_with_the_dask_cli(tmp_path):
         with Client(address, timeout='20s') as client:
             client.wait_for_workers(2, timeout=60)
         with pytest.raises(FingerprintMismatch) as refused:
-            run_sweep(_config(conditions=('rules',), seeds=3, episodes=1, repeat=0), out,
+            run_sweep(_config(conditions=('rules_map',), seeds=3, episodes=1, repeat=0), out,
                       progress=False, scheduler=address)
         message = str(refused.value)
         assert message.count('tcp://') == 1 and str(other / 'uhlm_ros') in message
-        assert not os.path.exists(cell_path(out, 'rules', 'one_obstacle', 2))
+        assert not os.path.exists(cell_path(out, 'rules_map', 'one_obstacle', 2))
     finally:
         for proc in reversed(procs):
             proc.terminate()

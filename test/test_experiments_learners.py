@@ -89,35 +89,11 @@ def test_rules_never_learns_and_random_is_seeded_floor():
     assert not a.learns
 
 
-def test_literal_plain_mlp_learns_nothing_target_action_does():
+def test_literal_plain_mlp_learns_nothing():
     x = _x(0.3)
     plain = make_learner('mlp', seed=0, iterations=50)
     before = plain.predict(x).copy()
     plain.learn(x, 1, before)                  # EBP toward its own output: phi = 0
     assert np.allclose(plain.predict(x), before, atol=1e-12)
-    ta = make_learner('mlp_target_action', seed=0, iterations=50)
-    y = ta.predict(x).copy()
-    a = int(np.argmax(y))
-    ta.learn(x, 1, y)
-    after = ta.predict(x)
-    assert after[a] > y[a] and np.all(np.delete(after, a) < np.delete(y, a))
-    same = ta.predict(x).copy()
-    ta.learn(x, -1, same)                      # no punishment in a plain MLP
-    assert np.array_equal(ta.predict(x), same)
-
-
-def test_current_award_variant_trains_by_the_current_award():
-    x = _x(0.3)
-    literal = make_learner('mlp_art_rl', seed=0)
-    variant = make_learner('mlp_art_rl_current_award', seed=0)
-    for learner in (literal, variant):
-        y = learner.predict(x)
-        assert learner.learn(x, 1, y).created
-    li = literal.learn(x, -1, literal.predict(x))
-    vi = variant.learn(x, -1, variant.predict(x))
-    assert li.trained == 'ebp' and li.cluster_award == 1            # the stored award wins
-    assert vi.trained == 'ebpp' and vi.cluster_award == -1          # the current award wins
-    assert list(variant.model.cluster_awards_) == [-1]
-    assert list(literal.model.cluster_awards_) == [1]
-    # award 0: the stored award decides, as in the literal model
-    assert variant.learn(x, 0, variant.predict(x)).trained == 'ebpp'
+    plain.learn(x, -1, before)                 # no punishment in a plain MLP
+    assert np.allclose(plain.predict(x), before, atol=1e-12)

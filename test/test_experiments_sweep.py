@@ -6,9 +6,10 @@ import os
 import pytest
 
 from uhlm_ros.experiments import cli
-from uhlm_ros.experiments.sweep import cell_path, run_sweep, SweepConfig
+from uhlm_ros.experiments.cells import cell_path, SweepConfig
+from uhlm_ros.experiments.sweep import run_sweep
 
-CONDITIONS = 'mlp_art_rl_1,qlearning,rules'
+CONDITIONS = 'mlp_art_rl_1,qlearning_simple,rules_simple'
 WORLDS = 'one_obstacle,u_trap'
 
 
@@ -49,7 +50,7 @@ def test_resumable_and_signature_checked(sweep_dir):
                          seeds=1, episodes=3, repeat=1)
     records, computed = run_sweep(config, sweep_dir, workers=1, progress=False)
     assert computed == 0 and len(records) == 6
-    path = cell_path(sweep_dir, 'rules', 'u_trap', 0)
+    path = cell_path(sweep_dir, 'rules_simple', 'u_trap', 0)
     before = json.load(open(path))
     os.remove(path)
     records, computed = run_sweep(config, sweep_dir, workers=1, progress=False)
@@ -61,11 +62,11 @@ def test_resumable_and_signature_checked(sweep_dir):
     assert strip == [{k: v for k, v in e.items() if k != 'wall_time'}
                      for e in after['phases']['learn']['episodes']]
     assert config.code and len(config.code) == 12
-    changed = SweepConfig(conditions=('rules',), worlds=('one_obstacle',), seeds=1, episodes=3,
-                          repeat=1, code='0' * 12)
+    changed = SweepConfig(conditions=('rules_simple',), worlds=('one_obstacle',), seeds=1,
+                          episodes=3, repeat=1, code='0' * 12)
     _, computed = run_sweep(changed, sweep_dir, workers=1, progress=False)
     assert computed == 1                      # cells of other code are not reused
-    other = SweepConfig(conditions=('rules',), worlds=('u_trap',), seeds=1, episodes=2,
+    other = SweepConfig(conditions=('rules_simple',), worlds=('u_trap',), seeds=1, episodes=2,
                         repeat=0)
     _, computed = run_sweep(other, sweep_dir, workers=1, progress=False)
     assert computed == 1                      # another protocol is not mistaken for this one
@@ -80,7 +81,7 @@ def test_cli_rejects_bad_arguments(capsys):
 
 
 def test_tuning_refuses_held_out_worlds():
-    from uhlm_ros.experiments.sweep import HELD_OUT_WORLDS
+    from uhlm_ros.experiments.registry import HELD_OUT_WORLDS
     from uhlm_ros.experiments.tune import score, TUNING_SEEDS, tuning_worlds
     assert not set(tuning_worlds()) & set(HELD_OUT_WORLDS)
     assert len(HELD_OUT_WORLDS) >= 2 and min(TUNING_SEEDS) >= 10    # sweep seeds are 0..9
@@ -95,11 +96,11 @@ def test_the_code_fingerprint_covers_every_module_a_headless_run_loads():
     import subprocess
     import sys
 
-    from uhlm_ros.experiments.sweep import fingerprint_paths
+    from uhlm_ros.experiments.cells import fingerprint_paths
     probe = ("import json, sys\n"
-             "from uhlm_ros.experiments.sweep import run_cell, SweepConfig\n"
-             "run_cell(SweepConfig(conditions=('uhlm', 'rules'), worlds=('u_trap',), seeds=1,"
-             " episodes=1, repeat=1), 'uhlm', 'u_trap', 0)\n"
+             "from uhlm_ros.experiments.cells import run_cell, SweepConfig\n"
+             "run_cell(SweepConfig(conditions=('uhlm_memory', 'rules_map'), worlds=('u_trap',),"
+             " seeds=1, episodes=2, repeat=1), 'uhlm_memory', 'u_trap', 0)\n"
              "print(json.dumps({n: getattr(m, '__file__', None) for n, m in sys.modules.items()"
              " if n.split('.')[0] in ('uhlm_ros', 'sim_node')}))\n")
     out = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,

@@ -6,9 +6,9 @@ import pytest
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments import cli
+from uhlm_ros.experiments.cells import cell_path, SweepConfig, world_label
 from uhlm_ros.experiments.headless import run_headless, RunConfig
-from uhlm_ros.experiments.sweep import (cell_path, CONDITIONS, HELD_OUT_WORLDS, SweepConfig,
-                                        world_label)
+from uhlm_ros.experiments.registry import CONDITIONS, HELD_OUT_WORLDS
 from uhlm_ros.experiments.tune import score
 
 HERE = os.path.dirname(__file__)
@@ -17,11 +17,11 @@ BAY = os.path.join(HERE, 'worlds', 'bay.yaml')
 
 def test_custom_world_path_runs_end_to_end(tmp_path):
     out = str(tmp_path / 'sweep')
-    rc = cli.main(['--conditions', 'rules,bug2', '--worlds', BAY + ',one_obstacle',
+    rc = cli.main(['--conditions', 'rules_map,bug2', '--worlds', BAY + ',one_obstacle',
                    '--seeds', '1', '--episodes', '1', '--repeat', '0', '--workers', '1',
                    '--out', out, '--no-progress'])
     assert rc == 0
-    with open(cell_path(out, 'rules', BAY, 0)) as f:
+    with open(cell_path(out, 'rules_map', BAY, 0)) as f:
         record = json.load(f)
     assert record['world'] == 'bay' and 'world_file' in record['signature']
     assert record['critic']['goal_award'] == 0.0
@@ -35,13 +35,13 @@ def test_invalid_world_file_exits_2_before_computing(tmp_path, capsys):
     bad.write_text('size: [10.0, 10.0]\nrobot: {radius: -0.2, start: [1.0, 1.0, 0.0]}\n'
                    'goal: {position: [8.0, 8.0]}\n')
     out = tmp_path / 'out'
-    rc = cli.main(['--conditions', 'rules', '--worlds', 'one_obstacle,' + str(bad),
+    rc = cli.main(['--conditions', 'rules_map', '--worlds', 'one_obstacle,' + str(bad),
                    '--seeds', '1', '--episodes', '1', '--out', str(out), '--no-progress'])
     assert rc == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and 'broken.yaml' in err[0] and 'radius' in err[0]
     assert not out.exists()                           # nothing was computed
-    rc = cli.main(['--conditions', 'rules', '--worlds', str(tmp_path / 'missing.yaml'),
+    rc = cli.main(['--conditions', 'rules_map', '--worlds', str(tmp_path / 'missing.yaml'),
                    '--out', str(out), '--no-progress'])
     assert rc == 2 and 'missing.yaml' in capsys.readouterr().err and not out.exists()
 
@@ -63,14 +63,14 @@ def test_world_labels_must_be_unique(tmp_path):
     other = tmp_path / 'one_obstacle.yaml'
     other.write_text(open(BAY).read())
     with pytest.raises(ValueError, match='share the name'):
-        SweepConfig(conditions=('rules',), worlds=('one_obstacle', str(other)), seeds=1)
+        SweepConfig(conditions=('rules_map',), worlds=('one_obstacle', str(other)), seeds=1)
     assert world_label(str(other)) == 'one_obstacle'
 
 
-# Recorded with the code before issue 8 (commit f002f37, today's rules), seed 1, 3 episodes:
-# [outcome, steps, path length, collisions, awards +, awards -, clusters]. rules:=simple must
-# reproduce them bit for bit (the literal conditions of docs/results.md).
-BEFORE_ISSUE_8 = {
+# Recorded with the code before the boundary rule base existed (commit f002f37), seed 1, 3
+# episodes: [outcome, steps, path length, collisions, awards +, awards -, clusters].
+# rules:=simple must reproduce them (the paper study of docs/results.md).
+LITERAL_FIGURES = {
     ('mlp_art_rl', 'one_obstacle', (('iterations', 1),)): [
         ['timeout', 240, 59.219776942, 4, 165, 74, 1],
         ['timeout', 240, 59.993146343, 0, 120, 120, 12],
@@ -85,35 +85,19 @@ BEFORE_ISSUE_8 = {
 }
 
 
-@pytest.mark.parametrize('learner,world,controller', sorted(BEFORE_ISSUE_8))
-def test_simple_rules_reproduce_the_figures_before_issue_8(learner, world, controller):
+@pytest.mark.parametrize('learner,world,controller', sorted(LITERAL_FIGURES))
+def test_simple_rules_reproduce_the_literal_figures(learner, world, controller):
     cfg = RunConfig(world=world, episodes=3, seed=1, learner=learner,
                     controller=dict(controller, rules='simple'))
     rec, _ = run_headless(cfg)
     got = [[e.outcome, e.steps, round(e.path_length, 9), e.collisions, e.awards_pos,
             e.awards_neg, e.clusters_total] for e in rec.episodes]
-    assert got == BEFORE_ISSUE_8[(learner, world, controller)]
+    assert got == LITERAL_FIGURES[(learner, world, controller)]
 
 
-def test_literal_conditions_use_the_simple_rules():
-    for name, cond in CONDITIONS.items():
-        if name.endswith('_simple'):
-            assert cond.controller.get('rules') == 'simple', name
+def test_the_paper_study_pins_the_simple_rules():
+    from uhlm_ros.experiments.registry import STUDIES
+    for name in STUDIES['paper'].conditions:
+        assert CONDITIONS[name].rules == 'simple', name
+        assert CONDITIONS[name].controller()['rules'] == 'simple', name
     assert CONDITIONS['bug2'].learner == 'bug2'
-
-
-def test_forced_simple_rules_equal_the_simple_conditions():
-    from uhlm_ros.experiments.sweep import run_cell
-    forced = SweepConfig(conditions=('rules',), worlds=('u_trap',), seeds=1, episodes=2,
-                         repeat=0, rules='simple')
-    plain = SweepConfig(conditions=('rules_simple', 'rules'), worlds=('u_trap',), seeds=1,
-                        episodes=2, repeat=0)
-    a = run_cell(forced, 'rules', 'u_trap', 0)['phases']['learn']['episodes']
-    b = run_cell(plain, 'rules_simple', 'u_trap', 0)['phases']['learn']['episodes']
-    c = run_cell(plain, 'rules', 'u_trap', 0)['phases']['learn']['episodes']
-    strip = [(e['outcome'], e['steps'], e['path_length']) for e in a]
-    assert strip == [(e['outcome'], e['steps'], e['path_length']) for e in b]
-    assert strip != [(e['outcome'], e['steps'], e['path_length']) for e in c]
-    assert forced.signature('rules')['controller'] == {'rules': 'simple'}
-    with pytest.raises(ValueError):
-        SweepConfig(conditions=('rules',), worlds=('u_trap',), rules='clever')

@@ -17,7 +17,7 @@ KEYS = ('outcome', 'steps', 'path_length', 'straight_line', 'collisions', 'turns
 # base's own action before predict): decisions, try_alternatives and rule_prior read it.
 @pytest.mark.parametrize('learner,controller,hyper', [
     ('mlp_art_rl', {}, {}), ('qlearning', {}, {}), ('random', {}, {}), ('rules', {}, {}),
-    ('mlp_art_rl_current_award', dict(epsilon=0.2), {}),
+    ('mlp_art_rl', dict(epsilon=0.2), {}),
     ('mlp_art_rl', dict(rules='simple'), {}),
     ('rnn_rl', {}, {}), ('uhlm', {}, dict(decisions='hit')),
     ('uhlm', {}, dict(try_alternatives=1)),

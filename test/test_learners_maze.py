@@ -1,11 +1,10 @@
-"""The actor-critics' maze options of issue 9d: trials of the other side only where a situation's
-outcomes were bad, a credit margin, the goal weight of the situation vector; the uhlm_maze
-condition and the maze critic."""
+"""The actor-critics' maze options: trials of the other side only where a situation's outcomes
+were bad, a credit margin, the goal weight of the situation vector; the maze critic."""
 import numpy as np
 import pytest
 
 from uhlm_ros import learners
-from uhlm_ros.experiments import sweep
+from uhlm_ros.experiments.registry import CONDITIONS, MAZE_CRITIC
 
 RULE, OTHER = 2, 1       # at a hit: RIGHT is the rule's side here, LEFT the other one
 MAZE = dict(decisions='hit', rule_prior=0.3, try_alternatives=1, value_init='first',
@@ -111,22 +110,15 @@ def test_defaults_are_the_earlier_learner():
     p = lr.get_params()
     assert (p['trial_when'], p['bad_value'], p['credit_margin'], p['goal_weight']) == \
         ('always', 0.0, 0.0, 1.0)
-    assert sweep.CONDITIONS['uhlm_detour'].controller == sweep.TUNED_DETOUR['uhlm']
-    assert 'trial_when' not in sweep.CONDITIONS['uhlm_detour'].controller
 
 
-def test_maze_condition_and_critic():
-    c = sweep.CONDITIONS['uhlm_maze']
-    assert c.learner == 'uhlm' and c.critic == sweep.MAZE
-    assert c.controller['decisions'] == 'hit' and c.controller['trial_when'] == 'bad'
-    assert sweep.MAZE['goal_award'] > 0 and sweep.MAZE['step_cost'] == 1.0
-    assert c.controller['rules'] == 'boundary'      # the rule base pinned (issue 9e)
-
-    def params(cond):         # the learner's own parameters (rules is the agent's)
-        return {k: v for k, v in cond.controller.items() if k != 'rules'}
-    learners.make('uhlm', **params(c))     # a valid parameter set
-    q = sweep.CONDITIONS['qlearning_maze']
-    learners.make('qlearning', **params(q))
+def test_maze_conditions_and_critic():
+    c = CONDITIONS['uhlm_map']
+    assert c.learner == 'uhlm' and c.critic == MAZE_CRITIC and c.rules == 'map'
+    assert c.params['decisions'] == 'hit' and c.params['trial_when'] == 'bad'
+    assert MAZE_CRITIC['goal_award'] > 0 and MAZE_CRITIC['step_cost'] == 1.0
+    learners.make('uhlm', **c.params)     # a valid parameter set of the learner itself
+    learners.make('qlearning', **CONDITIONS['qlearning_map'].params)
 
 
 def test_save_load_round_trip_keeps_the_maze_state(tmp_path):
@@ -181,7 +173,7 @@ def test_one_trial_per_episode():
 def test_a_fresh_maze_learner_follows_the_rule_at_every_hit():
     rng = np.random.default_rng(0)
     for seed in range(100, 110):
-        lr = learners.make('uhlm', seed=seed, **sweep.MAZE_MODEL)
+        lr = learners.make('uhlm', seed=seed, **MAZE)
         lr.explore = False
         for _ in range(100):
             rule = int(rng.integers(1, 3))
@@ -190,7 +182,7 @@ def test_a_fresh_maze_learner_follows_the_rule_at_every_hit():
     # the 9b prior (0.1) does not hold the fresh actor: it overrides the rule somewhere
     overrides = 0
     for seed in range(100, 110):
-        lr = learners.make('uhlm', seed=seed, **dict(sweep.MAZE_MODEL, rule_prior=0.1))
+        lr = learners.make('uhlm', seed=seed, **dict(MAZE, rule_prior=0.1))
         for _ in range(100):
             rule = int(rng.integers(1, 3))
             lr.note_decision('hit', rule)

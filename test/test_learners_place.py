@@ -1,5 +1,5 @@
-"""Issue 9e: place situations (ART-2 over where a hit is), the side-against-side credit
-(baseline='other_side'), TD-FALCON's reward scale and the conditions of this round."""
+"""Place situations (ART-2 over where a hit is), the side-against-side credit
+(baseline='other_side') and TD-FALCON's reward scale."""
 import math
 
 import numpy as np
@@ -7,12 +7,13 @@ import pytest
 from test_learners_maze import _episode as maze_episode
 
 from uhlm_ros import learners
-from uhlm_ros.experiments import sweep
+from uhlm_ros.experiments.registry import MAZE_CRITIC, UHLM_PLACE
+from uhlm_ros.experiments.tune import PLACE_MODEL
 from uhlm_ros.learners.uhlm import place_from_features, place_vector
 from uhlm_ros.navigation.features import FeatureConfig, make_features
 
 RULE, OTHER = 2, 1       # at a hit: RIGHT is the rule's side here, LEFT the other one
-PLACE = dict(sweep.PLACE_MODEL)
+PLACE = dict(PLACE_MODEL)
 A, B = (3.0, 9.0, 0.0), (9.0, 3.0, math.pi / 2)     # two hit places of a 12 m arena
 GOAL = (11.0, 11.0)
 
@@ -182,7 +183,7 @@ def test_place_parameters_are_checked(name):
             learners.make(name, **bad)
 
 
-def test_defaults_reproduce_9d():
+def test_defaults_are_the_inputs_learner():
     p = learners.make('uhlm').get_params()
     assert (p['situation'], p['baseline']) == ('inputs', 'value')
     lr = learners.make('uhlm', seed=0)
@@ -204,21 +205,12 @@ def test_td_falcon_reward_scale():
         learners.make('td_falcon', reward_scale=0.0)
 
 
-def test_9e_conditions_pin_the_boundary_rule_base():
-    for name in ('rules_boundary', 'uhlm_place', 'qlearning_maze', 'td_falcon_maze',
-                 'uhlm_maze'):
-        c = sweep.CONDITIONS[name]
-        assert c.controller['rules'] == 'boundary' and c.critic == sweep.MAZE, name
-    assert sweep.CONDITIONS['rules_boundary'].learner == 'rules'
-    assert sweep.CONDITIONS['uhlm_place'].controller['situation'] == 'place'
-    assert sweep.CONDITIONS['td_falcon_maze'].learner == 'td_falcon'
-
-
-@pytest.mark.parametrize('condition', ['td_falcon_maze', 'uhlm_place'])
+@pytest.mark.parametrize('condition', ['td_falcon_map', 'uhlm_map'])
 def test_condition_runs(condition):
-    config = sweep.SweepConfig(conditions=(condition,), worlds=('one_obstacle',), seeds=1,
-                               episodes=2, repeat=1)
-    record = sweep.run_cell(config, condition, 'one_obstacle', 0, trajectories=False)
+    from uhlm_ros.experiments.cells import run_cell, SweepConfig
+    config = SweepConfig(conditions=(condition,), worlds=('one_obstacle',), seeds=1,
+                         episodes=2, repeat=1)
+    record = run_cell(config, condition, 'one_obstacle', 0, trajectories=False)
     assert len(record['phases']['learn']['episodes']) == 2
     assert len(record['phases']['frozen']['episodes']) == 1
     for e in record['phases']['learn']['episodes']:
@@ -227,19 +219,20 @@ def test_condition_runs(condition):
 
 @pytest.mark.slow
 def test_uhlm_place_beats_its_frozen_self_on_a_tuning_maze():
-    """test/worlds/rooms (tuning material): the rule base's side at the first wall is wrong for
-    most starts. A fresh uhlm_place frozen is the rule base (the prior holds); learning, it
-    reaches the goal in more of the same 15 episodes (seed 2: 13 against 6; seed 1: 10 against
-    9, seed 0: the same episodes, so the gain is not every seed's)."""
+    """test/worlds/rooms (tuning material), the boundary rule base: the rule base's side at the
+    first wall is wrong for most starts. A fresh place learner frozen is the rule base (the
+    prior holds); learning, it reaches the goal in more of the same 15 episodes (seed 2: 13
+    against 6; seed 1: 10 against 9, seed 0: the same episodes, so the gain is not every
+    seed's)."""
     import os
     from uhlm_ros.experiments.headless import (build_learner, FrozenLearner, run_headless,
                                                RunConfig)
     world = os.path.join(os.path.dirname(__file__), 'worlds', 'rooms.yaml')
-    cond = sweep.CONDITIONS['uhlm_place']
 
     def successes(frozen):
-        cfg = RunConfig(world=world, episodes=15, seed=2, learner=cond.learner,
-                        controller=dict(cond.controller), critic=dict(cond.critic))
+        cfg = RunConfig(world=world, episodes=15, seed=2, learner='uhlm',
+                        controller=dict(UHLM_PLACE, rules='boundary'),
+                        critic=dict(MAZE_CRITIC))
         lr = build_learner(cfg)
         if frozen:
             lr.explore = False

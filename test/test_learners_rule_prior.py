@@ -1,12 +1,11 @@
-"""The actor-critics' model-zone options of issue 9b: which decisions they take, the rule prior,
+"""The actor-critics' model-zone options: which decisions they take, the rule prior,
 count-based trials of the alternatives, the first return as a new cluster's value; the agent's
-note of the decision and the rule's own action; the headroom tool's fixed policies."""
+note of the decision and the rule's own action."""
 import numpy as np
 import pytest
 
 from uhlm_ros import learners
 from uhlm_ros.experiments.headless import run_headless, RunConfig
-from uhlm_ros.experiments.headroom import FixedChoice, headroom, run_policy
 from uhlm_ros.navigation.actions import Action
 
 
@@ -112,19 +111,25 @@ def test_new_parameters_are_checked(name):
             learners.make(name, **bad)
 
 
-class _Notes(FixedChoice):
+class _Notes(learners.Learner):
+    """Takes the rule base's own action at every decision and writes the notes down."""
+
+    learns = False
+
     def __init__(self):
-        super().__init__('rule', 'rule')
         self.notes = []
 
     def note_decision(self, kind, default):
         self.notes.append((kind, default))
-        super().note_decision(kind, default)
+
+    def predict(self, x):
+        y = np.zeros(4)
+        y[int(self.notes[-1][1])] = 1.0
+        return y
 
 
 def test_fixed_rule_choices_are_the_rules_condition_exactly():
-    # the boundary rule base, whose side choice the headroom study varies (the default
-    # became rules: map in issue 8e)
+    # the boundary rule base, where the side at a hit point is the rules' to choose
     cfg = RunConfig(world='u_trap', episodes=2, seed=1, learner='rules',
                     controller={'rules': 'boundary'})
     rules, _ = run_headless(cfg)
@@ -135,23 +140,6 @@ def test_fixed_rule_choices_are_the_rules_condition_exactly():
     kinds = {k for k, _ in notes.notes}
     assert kinds == {'hit', 'band'}
     assert all(d in (Action.LEFT, Action.RIGHT) for k, d in notes.notes if k == 'hit')
-    # the other side at every hit point changes the episode
-    left = run_policy('u_trap', 1, 2, 'left', 'rule')
-    right = run_policy('u_trap', 1, 2, 'right', 'rule')
-    assert [r[1] for r in left] != [r[1] for r in right]
-
-
-def test_headroom_oracle_is_the_per_seed_best():
-    pols = [('rule', 'rule'), ('left', 'rule')]
-    res = {('w', 0, 'rule', 'rule'): [(True, 100, 2.0)],
-           ('w', 0, 'left', 'rule'): [(True, 90, 1.8)],
-           ('w', 1, 'rule', 'rule'): [(True, 80, 1.5)],
-           ('w', 1, 'left', 'rule'): [(True, 95, 1.9)]}
-    out = headroom(res, ['w'], 2, pols)['w']
-    assert out['rule']['steps'] == 90.0
-    assert out['oracle']['steps'] == 85.0
-    assert out['oracle']['rule_is_best'] == 1
-    assert out['best']['policy'] == 'rule/rule'       # 90 vs 92.5 over the world
 
 
 def test_episode_returns_credit_every_later_award_by_hand():
@@ -190,22 +178,35 @@ def test_a_hit_just_after_a_leave_is_not_the_learners():
     assert agent.follower.side == LEFT_SIDE
 
 
-def test_detour_tuning_ranks_by_success_then_steps_and_has_equal_budgets():
+@pytest.mark.parametrize('grid,critic,names', [
+    ('LEARNER_GRID', {'visibility': 'off'}, {'uhlm', 'rnn_rl', 'qlearning', 'td_falcon'}),
+    ('PLACE_GRID', {'visibility': 'off', 'step_cost': 1.0, 'goal_award': 240.0},
+     {'uhlm', 'qlearning', 'td_falcon'})])
+def test_tuning_ranks_by_success_then_steps_and_has_equal_budgets(grid, critic, names):
     from uhlm_ros.experiments import tune
     rows = [dict(success=0.9, steps=100.0), dict(success=1.0, steps=130.0),
             dict(success=1.0, steps=120.0)]
     assert [r['steps'] for r in sorted(rows, key=tune.rank_key)] == [120.0, 130.0, 100.0]
     counts = {}
-    for name, _, critic in tune.DETOUR_GRID:
+    for name, _, cr in getattr(tune, grid):
         counts[name] = counts.get(name, 0) + 1
-        assert critic == {'visibility': 'off', 'step_cost': 1.0}
+        assert cr == critic
     assert set(counts.values()) == {tune.BUDGET}
-    assert {'uhlm', 'rnn_rl', 'qlearning', 'td_falcon'} == set(counts)
+    assert names == set(counts)
+
+
+def test_the_learning_study_parameters_are_a_candidate_of_the_place_grid():
+    from uhlm_ros.experiments import tune
+    from uhlm_ros.experiments.registry import CONDITIONS
+    grid = [(n, {k: v for k, v in c.items() if k != 'rules'}) for n, c, _ in tune.PLACE_GRID]
+    for name in ('uhlm_map', 'qlearning_map', 'td_falcon_map'):
+        cond = CONDITIONS[name]
+        assert (cond.learner, cond.params) in grid, name
 
 
 @pytest.mark.parametrize('name', ['uhlm', 'rnn_rl'])
 def test_defaults_ignore_the_note(name):
-    """With their defaults the actor-critics act and learn as if no note came (issue 9)."""
+    """With their defaults the actor-critics act and learn as if no note came."""
     a = learners.make(name, seed=5)
     b = learners.make(name, seed=5)
     rng = np.random.default_rng(0)

@@ -6,8 +6,7 @@ from uhlm_ros.navigation.agent import Agent
 from uhlm_ros.navigation.learners import load_learner, make_learner, QLearner
 
 
-@pytest.mark.parametrize('name', ['mlp_art_rl', 'mlp_rl', 'mlp', 'mlp_art_rl_current_award',
-                                  'mlp_target_action'])
+@pytest.mark.parametrize('name', ['mlp_art_rl', 'mlp_rl', 'mlp'])
 def test_model_learners_round_trip_as_themselves(tmp_path, name):
     rng = np.random.default_rng(0)
     learner = make_learner(name, seed=1)

@@ -13,7 +13,7 @@ from uhlm_ros import learners
 from uhlm_ros.navigation.actions import TwistLimits
 from uhlm_ros.navigation.agent import AgentConfig, RULE_BASES
 from uhlm_ros.navigation.award import AwardConfig
-from uhlm_ros.navigation.boundary import BoundaryConfig, FOLLOW_SEARCHES, HIT_SIDE_RULES
+from uhlm_ros.navigation.boundary import BoundaryConfig
 from uhlm_ros.navigation.episode_map import MapConfig
 from uhlm_ros.navigation.features import FeatureConfig
 from uhlm_ros.navigation.policy import PolicyConfig
@@ -154,7 +154,7 @@ RUNTIME_PARAMS = (
     Param('rules', 'map', 'Rule base: simple (the paper-literal rules: turn away from a '
           'blocked front), boundary (boundary following with a leave rule) or map (the '
           'boundary rules steering along the shortest path on a map of the episode, unknown '
-          'cells free; the default since issue 8e).', choices=RULE_BASES),
+          'cells free; the default).', choices=RULE_BASES),
     Param('diagonal_block', 0.5, 'Boundary rules: a front diagonal (+-30 deg) nearer than this '
           'blocks the front (m).', min=0.0, max=100.0),
     Param('follow_distance', 0.6, 'Boundary rules: side distance kept while following (m).',
@@ -175,24 +175,6 @@ RUNTIME_PARAMS = (
           '120 deg sum this much more is the freer side (m).', min=0.0, max=1000.0),
     Param('revisit_radius', 1.0, 'Boundary rules: a hit within this of an earlier hit point '
           'follows the other side than there (m; 0: off).', min=0.0, max=100.0),
-    Param('follow_search', 'loop', 'Boundary rules: how a follow searches the boundary: loop '
-          '(one side until a loop, then the other; the first two rounds) or doubling (the '
-          'cow-path search: turn back after search_budget m, then 2x, 4x, ...).',
-          choices=FOLLOW_SEARCHES),
-    Param('search_budget', 4.0, 'Boundary rules, follow_search doubling: metres followed '
-          'on the first side before turning back (then doubled at every turn).',
-          min=0.1, max=1000.0),
-    Param('leave_tabu_radius', 0.0, 'Boundary rules: the DistBug range leave is not taken '
-          'within this of an earlier leave point of the episode (m; 0: off).',
-          min=0.0, max=100.0),
-    Param('trail_cell', 0.0, 'Boundary rules: cell side of the loop test on the follow\'s '
-          'trail (m; 0: loop_radius, as in the second round).', min=0.0, max=100.0),
-    Param('trail_sector', math.pi / 4.0, 'Boundary rules: heading bin of the loop test on the '
-          'follow\'s trail (rad; pi/4: octants, as in the second round).', min=1e-3,
-          max=2.0 * math.pi),
-    Param('hit_side_rule', 'free', 'Boundary rules: the side at a new hit point: free (the '
-          'freer side, else toward the goal) or keep (the side of the last follow).',
-          choices=HIT_SIDE_RULES),
     Param('map_cell', 0.25, 'Map rules: grid cell side (m).', min=0.02, max=2.0),
     Param('map_inflation', 0.3, 'Map rules: cells within this of a mark are blocked (robot '
           'radius plus a margin, m).', min=0.0, max=10.0),
@@ -275,8 +257,7 @@ def agent_config(v):
 
 BOUNDARY_PARAMS = ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',
                    'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance',
-                   'side_open_margin', 'revisit_radius', 'follow_search', 'search_budget',
-                   'leave_tabu_radius', 'trail_cell', 'trail_sector', 'hit_side_rule')
+                   'side_open_margin', 'revisit_radius')
 MAP_PARAMS = ('map_cell', 'map_inflation', 'map_clearance', 'map_clearance_cost', 'map_join',
               'map_lookahead', 'map_margin', 'map_max_extent')
 

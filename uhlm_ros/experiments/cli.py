@@ -1,16 +1,19 @@
-"""``uhlm-experiments``: run the sweep of issue 5 and write its report folder.
+"""``uhlm-experiments``: run one study of the experiment registry and write its report folder.
 
 Examples::
 
-    uhlm-experiments --quick --out /tmp/uhlm_quick      # CI-sized, about 1-2 minutes
-    uhlm-experiments --out results/default              # default sweep, about 5-15 minutes
-    uhlm-experiments --conditions mlp_art_rl_1,qlearning --worlds one_obstacle --seeds 3
+    uhlm-experiments --list                              # the studies and their conditions
+    uhlm-experiments                                     # the headline study (learning)
+    uhlm-experiments --quick                             # the same, CI-sized
+    uhlm-experiments --study paper --out results/paper   # the paper's literal model
+    uhlm-experiments --study learning --worlds maze --seeds 3
     uhlm-experiments --scheduler local:2 --quick         # the same cells on a Dask LocalCluster
-    uhlm-experiments --scheduler tcp://host:8786         # on a running Dask cluster
 
-A rerun with the same ``--out`` reuses every finished cell (one JSON file per cell in
-``OUT/cells``) and recomputes only missing ones; the report is rewritten each time. A cell that
-fails twice is reported with its traceback (exit status 1, no report); the others are stored.
+Before it starts, the sweep times one episode of each condition in each world and prints how
+long the cells still to compute will take. A rerun with the same ``--out`` reuses every
+finished cell (one JSON file per cell in ``OUT/cells``) and recomputes only missing ones; the
+report is rewritten each time. A cell that fails twice is reported with its traceback (exit
+status 1, no report); the others are stored.
 """
 import argparse
 import os
@@ -18,13 +21,13 @@ import shlex
 import sys
 import time
 
-from sim_node.world import list_worlds
+from uhlm_ros.experiments.cells import cell_name, SweepConfig, SweepError, SweepFailed
+from uhlm_ros.experiments.registry import (CONDITIONS, DEFAULT_STUDY, describe,
+                                           HELD_OUT_WORLDS, STUDIES)
 from uhlm_ros.experiments.report import write_report
-from uhlm_ros.experiments.sweep import (cell_name, CONDITIONS, DEFAULT_CONDITIONS,
-                                        HELD_OUT_WORLDS, run_sweep, SweepConfig, SweepError,
-                                        SweepFailed)
+from uhlm_ros.experiments.sweep import estimate, run_sweep
 
-QUICK = dict(seeds=2, episodes=10, repeat=2)
+QUICK = dict(seeds=2, episodes=5, repeat=2)
 DEFAULT = dict(seeds=10, episodes=20, repeat=5)
 
 
@@ -35,26 +38,30 @@ def _csv(value):
 def build_parser():
     p = argparse.ArgumentParser(
         prog='uhlm-experiments',
-        description='Sweep conditions x worlds x seeds headless (no ROS), in parallel and '
-                    'resumable, and write a report folder (report.md, CSV tables, PNG plots).',
-        epilog='Conditions: %s. Worlds: %s (held out of tuning: %s).' % (
-            ', '.join(CONDITIONS), ', '.join(list_worlds()), ', '.join(HELD_OUT_WORLDS)))
+        description='Run one study of the experiment registry headless (no ROS): its '
+                    'conditions x worlds x seeds, in parallel and resumable, and write a '
+                    'report folder (report.md, CSV tables, PNG plots).',
+        epilog='Studies: %s (default %s). Held out of all tuning: %s. --list prints every '
+               'condition.' % (', '.join(STUDIES), DEFAULT_STUDY, ', '.join(HELD_OUT_WORLDS)))
+    p.add_argument('--list', action='store_true', help='print the registry and exit')
+    p.add_argument('--study', default=DEFAULT_STUDY, choices=tuple(STUDIES),
+                   help='the study to run (default %(default)s)')
     p.add_argument('--quick', action='store_true',
-                   help='CI-sized sweep: %(seeds)d seeds x %(episodes)d episodes, '
-                        '%(repeat)d repeat episodes (about 1-2 minutes on 2 cores)' % QUICK)
+                   help='CI-sized: %(seeds)d seeds x %(episodes)d episodes, %(repeat)d repeat '
+                        'episodes' % QUICK)
     p.add_argument('--out', default=None,
-                   help='results folder (default: results/quick or results/default)')
+                   help='results folder (default: results/STUDY or results/STUDY-quick)')
     p.add_argument('--workers', type=int, default=2,
                    help='parallel local processes (default 2; ignored with --scheduler)')
     p.add_argument('--scheduler', default=None, metavar='ADDRESS',
                    help='run the cells on Dask (needs the [dask] extra): local:N starts a '
                         'LocalCluster of N worker processes, tcp://host:8786 uses a running '
                         'scheduler (default: the local process pool)')
-    p.add_argument('--conditions', type=_csv, default=DEFAULT_CONDITIONS,
-                   help='comma-separated conditions (default: all)')
-    p.add_argument('--worlds', type=_csv, default=(),
+    p.add_argument('--conditions', type=_csv, default=None,
+                   help='comma-separated conditions (default: the study\'s)')
+    p.add_argument('--worlds', type=_csv, default=None,
                    help='comma-separated worlds: shipped names or paths to world files '
-                        '(default: all shipped)')
+                        '(default: the study\'s)')
     p.add_argument('--seeds', type=int, default=None, help='seeds per condition and world '
                    '(default %d, quick %d)' % (DEFAULT['seeds'], QUICK['seeds']))
     p.add_argument('--episodes', type=int, default=None, help='learning episodes per seed '
@@ -62,48 +69,60 @@ def build_parser():
     p.add_argument('--repeat', type=int, default=None, help='episodes from new start '
                    'positions, frozen and then unfrozen (default %d, quick %d; 0: skip)'
                    % (DEFAULT['repeat'], QUICK['repeat']))
-    p.add_argument('--rules', choices=('simple', 'boundary', 'map'), default='',
-                   help='force this rule base on every condition (default: each condition\'s '
-                        'own, i.e. map unless it names simple or boundary); --rules simple '
-                        'reruns the study of the paper-literal model as it was before issue 8, '
-                        '--rules boundary the figures of issue 8 up to its third round')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     return p
 
 
+def _fail(message):
+    print('uhlm-experiments: %s' % message, file=sys.stderr)
+    return 2
+
+
 def main(argv=None):
     args = build_parser().parse_args(argv)
+    if args.list:
+        print(describe())
+        return 0
     base = QUICK if args.quick else DEFAULT
+    study = STUDIES[args.study]
     if args.workers < 1:
-        print('uhlm-experiments: --workers must be >= 1', file=sys.stderr)
-        return 2
+        return _fail('--workers must be >= 1')
     if args.scheduler is not None:
         from uhlm_ros.experiments.distributed import parse_scheduler   # no Dask import
         try:
             parse_scheduler(args.scheduler)
         except ValueError as exc:
-            print('uhlm-experiments: %s' % exc, file=sys.stderr)
-            return 2
+            return _fail(exc)
+    unknown = [c for c in args.conditions or () if c not in CONDITIONS]
+    if unknown:
+        return _fail('unknown condition(s) %s; --list shows the registry' % ', '.join(unknown))
     try:
         config = SweepConfig(
-            conditions=tuple(args.conditions), worlds=tuple(args.worlds),
+            conditions=tuple(args.conditions or study.conditions),
+            worlds=tuple(args.worlds or study.worlds),
             seeds=base['seeds'] if args.seeds is None else args.seeds,
             episodes=base['episodes'] if args.episodes is None else args.episodes,
-            repeat=base['repeat'] if args.repeat is None else args.repeat,
-            rules=args.rules)
+            repeat=base['repeat'] if args.repeat is None else args.repeat)
     except ValueError as exc:
-        print('uhlm-experiments: %s' % exc, file=sys.stderr)
-        return 2
-    out = args.out or os.path.join('results', 'quick' if args.quick else 'default')
+        return _fail(exc)
+    out = args.out or os.path.join('results', study.name + ('-quick' if args.quick else ''))
     command = 'uhlm-experiments ' + ' '.join(shlex.quote(a) for a in (
         argv if argv is not None else sys.argv[1:]))
     t0 = time.time()
+    workers = args.workers
+    if args.scheduler:              # local:N: N workers; a running cluster: counted as one
+        workers = int(args.scheduler.split(':', 1)[1]) if args.scheduler.startswith(
+            'local:') else 1
+    seconds, todo = estimate(config, out, workers=workers)
+    print('%s: %d of %d cells to compute, about %s on %d worker%s (from one timed episode per '
+          'condition and world)' % (study.name if args.conditions is None else 'sweep', todo,
+                                    len(config.cells()), _duration(seconds), workers,
+                                    '' if workers == 1 else 's'), flush=True)
     try:
         records, computed = run_sweep(config, out, workers=args.workers,
                                       progress=not args.no_progress, scheduler=args.scheduler)
     except SweepError as exc:
-        print('uhlm-experiments: %s' % exc, file=sys.stderr)
-        return 2
+        return _fail(exc)
     except SweepFailed as exc:
         for cell, text in exc.failures:
             print('cell %s failed twice:\n%s' % (cell_name(*cell), text.rstrip()),
@@ -115,6 +134,12 @@ def main(argv=None):
     print('report: %s (%d cells, %d computed now, %.0f s)'
           % (path, len(records), computed, time.time() - t0))
     return 0
+
+
+def _duration(seconds):
+    if seconds < 90:
+        return '%.0f s' % seconds
+    return '%.0f min' % (seconds / 60.0)
 
 
 if __name__ == '__main__':

@@ -7,7 +7,7 @@ so they start with everything imported); any other value is the address of a run
 (``dask scheduler`` / ``dask worker tcp://host:8786``, see the README).
 
 - Before any cell runs, every connected worker reports its code fingerprint
-  (:func:`~uhlm_ros.experiments.sweep.code_fingerprint`); a worker at another fingerprint
+  (:func:`~uhlm_ros.experiments.cells.code_fingerprint`); a worker at another fingerprint
   refuses the sweep with a clear message. A worker joining later is checked by the cell task
   itself, which refuses to compute a cell under another fingerprint.
 - A cell that raises is retried once (Dask ``retries=1``); a cell whose worker dies is
@@ -24,7 +24,7 @@ import sys
 import traceback
 import uuid
 
-from uhlm_ros.experiments.sweep import code_fingerprint, compute_cell, SweepError
+from uhlm_ros.experiments.cells import code_fingerprint, compute_cell, SweepError
 
 LOCAL_PREFIX = 'local:'
 CONNECT_TIMEOUT = '20s'
@@ -38,7 +38,7 @@ LOCAL_RULES = {
     'distributed.scheduler.worker-saturation': 1.0,
 }
 QUIET_WORKERS = {
-    # Quiet workers (issue 11, second round). A worker's background threads share the cores
+    # Quiet workers. A worker's background threads share the cores
     # and the GIL with the cell it computes: by default the statistical profiler samples every
     # 10 ms, the event-loop tick runs every 20 ms and the memory and system monitors every
     # 100 and 500 ms. Together they cost 1.3-2 s of CPU per 40 bench_sweep cells here (4-7 %
@@ -73,7 +73,7 @@ def first_start_method():
     DDS's native threads, and a fork of a process with threads that hold locks can hang in the
     child (seen once in CI: a forked worker never reported back to its nanny, in a pytest process
     that had run in-process ROS tests). ``uhlm-experiments`` never imports rclpy, so its
-    clusters still fork (issue 11's start-up figures)."""
+    clusters still fork (the start-up figures of docs/distributed.md)."""
     return 'spawn' if 'rclpy' in sys.modules else FIRST_START
 
 
@@ -161,7 +161,7 @@ def _connect(scheduler, stack):
         # environment back when the cluster is gone, so a later local pool (or anything else
         # this process starts) does not inherit Dask's settings.
         stack.callback(_restore_environ, dict(os.environ))
-        # The first workers are forks of this process (issue 11, third round): they start with
+        # The first workers are forks of this process: they start with
         # distributed, numpy and uhlm_ros already imported, so a cluster's start-up costs
         # about one import of distributed here (0.25 s of CPU) instead of a forkserver and
         # workers that import everything again (1 s and more). Only the first workers fork,

@@ -239,8 +239,8 @@ def select(names=None, graph=False):
         known = {c.name for c in CELLS}
         unknown = [n for n in names if n not in known]
         if unknown:
-            raise ValueError('unknown cell(s) %s; known: %s' % (', '.join(unknown),
-                                                               ', '.join(sorted(known))))
+            raise ValueError('unknown cell(s) %s; known: %s'
+                             % (', '.join(unknown), ', '.join(sorted(known))))
         cells = [c for c in CELLS if c.name in names]
     return cells
 

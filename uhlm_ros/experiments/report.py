@@ -9,12 +9,14 @@ from uhlm_ros.experiments.aggregate import (EPISODE_COLUMNS, episode_rows, ident
                                             METRIC_LABELS, METRICS, paired_table,
                                             repeat_summary, run_means, sample_efficiency,
                                             summarise)
+from uhlm_ros.experiments.cells import world_label
 from uhlm_ros.experiments.plots import WORLD_FILES, write_plots
+from uhlm_ros.experiments.registry import CONDITIONS, HELD_OUT_WORLDS, study_of
 from uhlm_ros.experiments.stats import fmt_ci
-from uhlm_ros.experiments.sweep import CONDITIONS, HELD_OUT_WORLDS, world_label
 
-GRID_CONDITIONS = ('mlp_art_rl_1', 'mlp_art_rl_current_award_1', 'mlp_art_rl_tuned', 'mlp_1',
-                   'qlearning', 'random', 'rules')
+# The conditions of the trajectory grid plot, when swept (else the first four).
+GRID_CONDITIONS = ('mlp_art_rl_1', 'mlp_1', 'qlearning_simple', 'rules_simple', 'rules_map',
+                   'uhlm_memory', 'uhlm_map', 'bug2')
 DIGITS = {'success': 2, 'steps': 0, 'path_ratio': 2, 'collisions': 1, 'turns_per_m': 2,
           'clusters_created': 2, 'wall_time': 3}
 
@@ -142,14 +144,15 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
     L.append('Condition labels: ' + '; '.join('`%s` %s' % (c, CONDITIONS[c].label)
                                               for c in conditions) + '.')
     L.append('')
-    L.append('## Claims of the paper, checked on these runs')
-    L.append('')
-    L.extend(_claims(per_group, rep, conditions, groups))
-    pairs = [(c, 'mlp_1_small_zone' if c.endswith('_small_zone') else 'mlp_1')
-             for c in conditions if CONDITIONS[c].learner not in ('rules', 'random', 'qlearning')
-             and c not in ('mlp_1', 'mlp_1_small_zone')]
-    pairs = [(c, ref) for c, ref in pairs if ref in conditions
-             and CONDITIONS[c].controller.get('epsilon', 0.0) == 0.0]
+    claims = _claims(per_group, rep, conditions, groups)
+    if claims:
+        L.append('## Claims of the paper, checked on these runs')
+        L.append('')
+        L.extend(claims)
+    pairs = [(c, 'mlp_1') for c in conditions if c != 'mlp_1' and 'mlp_1' in conditions
+             and CONDITIONS[c].rules == CONDITIONS['mlp_1'].rules
+             and CONDITIONS[c].learner not in ('rules', 'random', 'qlearning', 'bug2')
+             and CONDITIONS[c].params.get('epsilon', 0.0) == 0.0]
     if pairs:
         L.append('')
         L.append('## Does learning change what the robot does?')
@@ -221,7 +224,7 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
                     _cell(d['clusters_needed_frozen'], 'clusters_created'),
                     _cell(d['clusters_new_unfrozen'], 'clusters_created'),
                     d['no_new_cluster'], d['n']))
-    L.extend(paired_section(means, conditions, worlds))
+    L.extend(paired_section(means, conditions, worlds, study_of(conditions)))
     L.append('')
     L.append('## Files')
     L.append('')
@@ -238,56 +241,7 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
     return path
 
 
-# (a, b, metric, higher is better): paired over the shared seeds, per world.
-PAIRED = (
-    ('uhlm_tuned', 'rules', 'success', True), ('uhlm_tuned', 'rules', 'steps', False),
-    ('uhlm_tuned', 'rules', 'path_ratio', False),
-    ('uhlm_progress', 'rules', 'success', True), ('uhlm_progress', 'rules', 'steps', False),
-    ('uhlm_progress', 'rules', 'path_ratio', False),
-    ('uhlm_progress', 'qlearning_progress', 'success', True),
-    ('uhlm_progress', 'td_falcon_progress', 'success', True),
-    ('rnn_rl_progress', 'rules', 'success', True),
-    ('qlearning_progress', 'rules', 'success', True),
-    ('td_falcon_progress', 'rules', 'success', True),
-    ('uhlm_tuned', 'mlp_art_rl_1', 'success', True),
-    # issue 9b: the side choice on the detour critic against its own rule base and the anchors
-    ('uhlm_detour', 'rules', 'success', True), ('uhlm_detour', 'rules', 'steps', False),
-    ('uhlm_detour', 'rules', 'path_ratio', False),
-    ('rnn_rl_detour', 'rules', 'steps', False), ('rnn_rl_detour', 'rules', 'path_ratio', False),
-    ('uhlm_detour', 'qlearning_detour', 'steps', False),
-    ('uhlm_detour', 'td_falcon_detour', 'steps', False),
-    # issue 9d: the side at recognised hit points on the maze critic
-    ('uhlm_maze', 'rules', 'success', True), ('uhlm_maze', 'rules', 'steps', False),
-    ('uhlm_maze', 'qlearning_maze', 'success', True),
-    ('uhlm_maze', 'qlearning_maze', 'steps', False),
-    # issue 9e: place situations against the boundary rule base they stand on and both anchors
-    ('uhlm_place', 'rules_boundary', 'success', True),
-    ('uhlm_place', 'rules_boundary', 'steps', False),
-    ('uhlm_place', 'rules_boundary', 'path_ratio', False),
-    ('uhlm_maze', 'rules_boundary', 'success', True),
-    ('uhlm_maze', 'rules_boundary', 'steps', False),
-    ('uhlm_place', 'uhlm_maze', 'success', True), ('uhlm_place', 'uhlm_maze', 'steps', False),
-    ('uhlm_place', 'qlearning_maze', 'success', True),
-    ('uhlm_place', 'qlearning_maze', 'steps', False),
-    ('uhlm_place', 'td_falcon_maze', 'success', True),
-    ('uhlm_place', 'td_falcon_maze', 'steps', False),
-    ('qlearning_maze', 'rules_boundary', 'success', True),
-    ('td_falcon_maze', 'rules_boundary', 'success', True),
-    # issue 9f: the map memory against the map rule base, its own ablation and both anchors
-    ('uhlm_memory', 'rules_map', 'success', True),
-    ('uhlm_memory', 'rules_map', 'steps', False),
-    ('uhlm_memory', 'rules_map', 'path_ratio', False),
-    ('uhlm_memory', 'uhlm_map', 'steps', False),
-    ('uhlm_memory', 'qlearning_map', 'steps', False),
-    ('uhlm_memory', 'td_falcon_map', 'steps', False),
-    ('uhlm_memory', 'bug2', 'success', True),
-    ('uhlm_map', 'rules_map', 'steps', False),
-    ('qlearning_map', 'rules_map', 'steps', False),
-    ('td_falcon_map', 'rules_map', 'steps', False),
-)
-
-
-def paired_section(means, conditions, worlds, pairs=PAIRED):
+def paired_section(means, conditions, worlds, pairs):
     """Markdown lines: paired comparisons a - b per world (t interval, Wilcoxon p)."""
     rows = []
     for a, b, metric, hib in pairs:
@@ -316,12 +270,13 @@ def _claims(summary, rep, conditions, groups):
     gs = [g for g in ('tuning', 'held-out') if g in groups] or ['all']
 
     def line(claim, pairs):
-        out.append('- **%s**' % claim)
+        pairs = [p for p in pairs if p[0] in conditions and p[1] in conditions]
+        if pairs:
+            out.append('- **%s**' % claim)
         for a, b, m, hib in pairs:
-            if a in conditions and b in conditions:
-                for g in gs:
-                    verdict, text = compare(summary, a, b, m, g, hib)
-                    out.append('  - %s, %s worlds: %s (%s)' % (m, g, verdict, text))
+            for g in gs:
+                verdict, text = compare(summary, a, b, m, g, hib)
+                out.append('  - %s, %s worlds: %s (%s)' % (m, g, verdict, text))
 
     line('MLP-ART-RL is better than a plain MLP at 1 or 5 EBP iterations (more successes, '
          'less chaotic: fewer turns per metre)',
@@ -334,21 +289,11 @@ def _claims(summary, rep, conditions, groups):
          [('mlp_art_rl_1', 'mlp_50', 'success', True),
           ('mlp_art_rl_1', 'mlp_50', 'wall_time', False)])
     line('MLP-ART-RL learns at all: better than the random floor and than no learning (rules)',
-         [('mlp_art_rl_1', 'random', 'success', True),
-          ('mlp_art_rl_1', 'rules', 'success', True)])
+         [('mlp_art_rl_1', 'random_simple', 'success', True),
+          ('mlp_art_rl_1', 'rules_simple', 'success', True)])
     line('Versus classical RL (tabular Q-learning on a discretised state)',
-         [('mlp_art_rl_1', 'qlearning', 'success', True)])
-    line('Improved variant versus the literal model',
-         [('mlp_art_rl_current_award_1', 'mlp_art_rl_1', 'success', True),
-          ('mlp_art_rl_current_award_5', 'mlp_art_rl_5', 'success', True),
-          ('mlp_art_rl_current_award_eps_1', 'mlp_art_rl_eps_1', 'success', True),
-          ('mlp_art_rl_current_award_eps_1', 'random', 'success', True),
-          ('mlp_art_rl_tuned', 'mlp_art_rl_1', 'success', True),
-          ('mlp_art_rl_tuned', 'random_small_zone', 'success', True),
-          ('mlp_art_rl_tuned', 'rules', 'success', True),
-          ('mlp_art_rl_1_small_zone', 'mlp_1_small_zone', 'success', True)])
-    for c in ('mlp_art_rl_1', 'mlp_art_rl_5', 'mlp_art_rl_current_award_1',
-              'mlp_art_rl_tuned'):
+         [('mlp_art_rl_1', 'qlearning_simple', 'success', True)])
+    for c in ('mlp_art_rl_1', 'mlp_art_rl_5'):
         ds = [d for (cc, _), d in rep.items() if cc == c]
         if not ds:
             continue
@@ -364,6 +309,8 @@ def _claims(summary, rep, conditions, groups):
                    'episodes of the same number (from the old start positions)' % (
                        c, none, n, 'holds' if n and none > n / 2 else 'does not hold',
                        round(new), round(first), round(last)))
+    if not out:
+        return out
     out.append('')
     out.append('"holds"/"does not hold" require the two 95% intervals to be disjoint; '
                'otherwise "inconclusive". These verdicts are computed from the runs above, '

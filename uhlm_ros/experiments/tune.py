@@ -1,20 +1,23 @@
-"""Tuning on the tuning worlds only, with seeds the sweep never uses.
+"""Tuning on tuning material only, with seeds the sweeps never use, at an equal budget.
 
-``python -m uhlm_ros.experiments.tune [--grid learners|legacy] [--out FILE]`` scores every
-candidate of a grid (a learner with controller and critic overrides) by its mean success over
-``TUNING_SEEDS`` x episodes in the tuning worlds. ``learners`` (default): the same number of
-candidates (``BUDGET``) for ``uhlm``, ``rnn_rl`` and the anchors ``td_falcon`` and
-``qlearning``, each its defaults plus one-parameter changes, on the progress-only critic;
-``legacy``: the grid that chose ``mlp_art_rl_tuned``; ``detour`` (issue 9b), ``maze``
-(issue 9d: ``uhlm`` and ``qlearning`` on the maze critic, on the tuning mazes of
-``test/worlds``, run from the repository root) and ``place`` (issue 9e: ``uhlm`` with place
-situations, ``qlearning`` and ``td_falcon`` on the maze critic, on every tuning world including
-the generated tuning mazes of ``--maze-dir``). Held-out worlds
-(:data:`~.sweep.HELD_OUT_WORLDS`) are refused, so nothing tuned here has seen them; the
-sweep evaluates on seeds 0..9, disjoint from the tuning seeds.
+``python -m uhlm_ros.experiments.tune --grid learners|place [--out FILE]`` scores every
+candidate of a grid (a learner with controller and critic overrides) by its mean success, then
+its steps per episode, over tuning seeds x episodes on tuning worlds. Every learner of a grid
+gets the same number of candidates (``BUDGET``): its base plus one-parameter changes.
+
+* ``learners``: ``uhlm``, ``rnn_rl`` and the anchors ``td_falcon`` and ``qlearning`` on the
+  tuning shipped worlds, the critic without the visibility tie-break. It chose ``rnn_rl``'s
+  default ``gamma`` 0.7 (docs/tuning_learners.json).
+* ``place``: ``uhlm`` (the side at a hit point, place situations), ``qlearning`` and
+  ``td_falcon`` on the maze critic with the boundary rule base, on the shipped tuning worlds,
+  the mazes of ``test/worlds`` and generated tuning mazes (``--maze-dir``). It chose the
+  parameters of the learning study (:data:`~.registry.UHLM_PLACE`,
+  :data:`~.registry.TD_FALCON_PLACE`; qlearning its defaults; docs/tuning_place.json).
+
+Held-out worlds (:data:`~.registry.HELD_OUT_WORLDS`) are refused, so nothing tuned here has
+seen them; the sweeps evaluate on seeds 0..9, disjoint from the tuning seeds.
 """
 import argparse
-import itertools
 import json
 import multiprocessing
 import os
@@ -22,8 +25,8 @@ import sys
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
-from uhlm_ros.experiments.sweep import (DETOUR, DETOUR_MODEL, FALCON_MAZE, HELD_OUT_WORLDS,
-                                        MAZE, MAZE_MODEL, PLACE_MODEL, PROGRESS_ONLY, TUNED)
+from uhlm_ros.experiments.registry import (HELD_OUT_WORLDS, MAZE_CRITIC, TD_FALCON_PLACE,
+                                           UHLM_PLACE)
 from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
@@ -44,20 +47,6 @@ def tuning_worlds():
     return tuple(w for w in list_worlds() if w not in HELD_OUT_WORLDS)
 
 
-def _grid():
-    grid = [('mlp_art_rl', {}), ('rules', {}), ('random', {})]
-    for eps, jitter, rate in itertools.product((0.05, 0.1, 0.2), (0.5, 3.0), (0.5, 2.0)):
-        grid.append(('mlp_art_rl_current_award',
-                     {'epsilon': eps, 'jitter': jitter, 'rate': rate}))
-    for target_far, obstacle_far in itertools.product((1.0, 2.0, 3.0), (1.2, 1.8)):
-        policy = {'target_far': target_far, 'obstacle_far': obstacle_far}
-        grid.append(('rules', dict(policy)))
-        grid.append(('mlp_art_rl', dict(policy)))
-        grid.append(('mlp_art_rl_current_award', dict(policy, epsilon=0.1)))
-    return grid
-
-
-GRID = _grid()
 BUDGET = 8
 _CANDIDATES = {
     'uhlm': ({}, {'iterations': 5}, {'vigilance': 0.6}, {'adaptive_vigilance': True},
@@ -73,71 +62,27 @@ _CANDIDATES = {
                   {'exploration': 0.2}, {'bearing_bins': 12}, {'semi_mdp': False}),
 }
 assert all(len(c) == BUDGET for c in _CANDIDATES.values())
-LEARNER_GRID = [(name, dict(c), dict(PROGRESS_ONLY)) for name, cands in _CANDIDATES.items()
+LEARNER_GRID = [(name, dict(c), {'visibility': 'off'}) for name, cands in _CANDIDATES.items()
                 for c in cands]
-# Issue 9b: the same budget on the detour critic (DETOUR: progress plus a step cost), ranked by
-# success then steps. uhlm and rnn_rl start from the side-choice settings (DETOUR_MODEL), the
-# anchors from their earlier picks; each list is its base plus one-parameter changes.
-_DETOUR_CANDIDATES = {
-    'uhlm': ({}, {'returns': 'episode'}, {'decisions': 'band'},
-             {'decisions': 'band', 'returns': 'episode'}, {'decisions': 'all'},
-             {'try_alternatives': 0}, {'gamma': 0.95}, {'rule_prior': 0.3}),
-    'rnn_rl': ({}, {'returns': 'episode'}, {'decisions': 'band'},
-               {'decisions': 'band', 'returns': 'episode'}, {'decisions': 'all'},
-               {'try_alternatives': 0}, {'gamma': 0.95}, {'rule_prior': 0.3}),
-    'td_falcon': (dict(TUNED['td_falcon']), dict(TUNED['td_falcon'], discount=0.99),
-                  dict(TUNED['td_falcon'], exploration=0.05),
-                  dict(TUNED['td_falcon'], exploration=0.0), {'rho_state': 0.99},
-                  dict(TUNED['td_falcon'], td_rate=0.8),
-                  dict(TUNED['td_falcon'], discount=0.99, exploration=0.05),
-                  dict(TUNED['td_falcon'], discount=0.5)),
-    'qlearning': ({}, {'gamma': 0.99}, {'gamma': 0.99, 'exploration': 0.02},
-                  {'exploration': 0.0}, {'gamma': 0.99, 'alpha': 0.5},
-                  {'gamma': 0.99, 'exploration': 0.0}, {'bearing_bins': 12},
-                  {'gamma': 0.7}),
-}
-assert all(len(c) == BUDGET for c in _DETOUR_CANDIDATES.values())
-DETOUR_GRID = [(name, dict(DETOUR_MODEL if name in ('uhlm', 'rnn_rl') else {}, **c),
-                dict(DETOUR)) for name, cands in _DETOUR_CANDIDATES.items() for c in cands]
 
-
-# Issue 9d: the same budget (8 candidates each) on the maze critic, on the tuning mazes of
-# test/worlds (paths relative to the repository) where the rules miss the goal in 27-77 % of the
-# episodes; 3 tuning seeds (machine time). uhlm starts from MAZE_MODEL; its first six candidates
-# were run before the rule prior was raised to 0.3 and keep the 9b prior 0.1 (docs/results.md,
-# "Issue 9d"); qlearning starts from its defaults.
+# The place grid. uhlm starts from its place settings without the memory choice and with one
+# trial per episode; td_falcon from its published parameters with the maze reward scale;
+# qlearning from its defaults. The tuning material: the shipped tuning worlds, the mazes of
+# test/worlds and generated tuning mazes seeds 0-19 (``--maze-dir``: the folder ``python -m
+# uhlm_ros.experiments.mazes --seeds 0-19 --out DIR`` wrote; the subset below).
+PLACE_MODEL = dict(UHLM_PLACE, memory_choice=False, trials_per_episode=1)
+FALCON_MAZE = {'reward_scale': TD_FALCON_PLACE['reward_scale']}
 _MAZE_NAMES = ('narrows', 'spiral', 'rooms', 'zigzag', 'serpentine')
-TUNING_MAZES = tuple('test/worlds/%s.yaml' % n for n in _MAZE_NAMES)
-MAZE_SEEDS = TUNING_SEEDS[:3]
-_P01 = {'rule_prior': 0.1}
-_TPE = {'trials_per_episode': 1}
-_MAZE_CANDIDATES = {
-    'uhlm': (dict(_P01), dict(_P01, **_TPE), dict(_P01, goal_weight=1.0, **_TPE),
-             dict(_P01, credit_margin=0.0, **_TPE), dict(_P01, try_alternatives=2, **_TPE),
-             dict(_P01, vigilance=0.5, **_TPE), dict(_TPE), dict(_TPE, vigilance=0.5)),
-    'qlearning': ({}, {'exploration': 0.0}, {'gamma': 0.999},
-                  {'exploration': 0.0, 'gamma': 0.999},
-                  {'exploration': 0.0, 'gamma': 0.999, 'alpha': 0.5},
-                  {'exploration': 0.02, 'gamma': 0.99}, {'gamma': 0.999, 'bearing_bins': 12},
-                  {'gamma': 0.99}),
-}
-assert all(len(c) == BUDGET for c in _MAZE_CANDIDATES.values())
-MAZE_GRID = [(name, dict(MAZE_MODEL if name == 'uhlm' else {}, **c), dict(MAZE))
-             for name, cands in _MAZE_CANDIDATES.items() for c in cands]
-
-
-# Issue 9e: uhlm_place and both anchors on the maze critic with the boundary rule base pinned,
-# the same budget (8 candidates each), on tuning material only: the shipped tuning worlds, the
-# mazes of test/worlds and the generated tuning mazes seeds 0-19 (``--maze-dir``: the folder
-# ``python -m uhlm_ros.experiments.mazes --seeds 0-19 --out DIR`` wrote; the subset below).
-# uhlm starts from PLACE_MODEL, td_falcon from its published parameters with the maze reward
-# scale (FALCON_MAZE), qlearning from its defaults (the 9d list again).
 _MEM = {'memory_choice': True}
 _PLACE_CANDIDATES = {
     'uhlm': ({}, dict(_MEM), {'vigilance': 0.1}, {'vigilance': 0.25}, {'baseline': 'value'},
              dict(_MEM, vigilance=0.25), dict(_MEM, trials_per_episode=0),
              dict(_MEM, direction_weight=0.25)),
-    'qlearning': _MAZE_CANDIDATES['qlearning'],
+    'qlearning': ({}, {'exploration': 0.0}, {'gamma': 0.999},
+                  {'exploration': 0.0, 'gamma': 0.999},
+                  {'exploration': 0.0, 'gamma': 0.999, 'alpha': 0.5},
+                  {'exploration': 0.02, 'gamma': 0.99}, {'gamma': 0.999, 'bearing_bins': 12},
+                  {'gamma': 0.99}),
     'td_falcon': ({}, {'discount': 0.9}, {'discount': 0.99}, {'discount': 0.99, 'rho_state': 0.97},
                   {'discount': 0.99, 'exploration': 0.05}, {'discount': 0.99, 'exploration': 0.0},
                   {'discount': 0.99, 'rho_state': 0.97, 'exploration_decay': 0.95},
@@ -145,22 +90,22 @@ _PLACE_CANDIDATES = {
 }
 assert all(len(c) == BUDGET for c in _PLACE_CANDIDATES.values())
 _PLACE_BASE = {'uhlm': PLACE_MODEL, 'qlearning': {}, 'td_falcon': FALCON_MAZE}
-PLACE_GRID = [(name, dict(_PLACE_BASE[name], rules='boundary', **c), dict(MAZE))
+PLACE_GRID = [(name, dict(_PLACE_BASE[name], rules='boundary', **c), dict(MAZE_CRITIC))
               for name, cands in _PLACE_CANDIDATES.items() for c in cands]
 
 
 # Machine time (a shared machine at load 7-13): of that material, the worlds where the rule
 # base misses the goal (the generated tuning mazes where `rules` with the boundary base scored
-# below 1.00 in 10 episodes of seed 100, and 9d's tuning mazes), where a side is worth learning,
-# plus the shipped tuning worlds, where a learner can only lose; 2 seeds.
+# below 1.00 in 10 episodes of seed 100, and the test/worlds mazes), where a side is worth
+# learning, plus the shipped tuning worlds, where a learner can only lose; 2 seeds.
 PLACE_GEN_SEEDS = (1, 2, 5, 6, 7, 9, 10, 11, 12, 14, 15, 19)
 PLACE_TEST_WORLDS = _MAZE_NAMES
 PLACE_SEEDS = TUNING_SEEDS[:2]
 
 
 def place_worlds(maze_dir, gen_seeds=PLACE_GEN_SEEDS, test_worlds=PLACE_TEST_WORLDS):
-    """The 9e tuning worlds: shipped tuning worlds, test/worlds mazes, generated tuning mazes
-    (seeds 0-19 are the tuning set; ``gen_seeds`` of them)."""
+    """The place grid's tuning worlds: shipped tuning worlds, test/worlds mazes, generated
+    tuning mazes (seeds 0-19 are the tuning set; ``gen_seeds`` of them)."""
     from uhlm_ros.experiments.mazes import TUNING_SEEDS as GEN_SEEDS
     assert set(gen_seeds) <= set(GEN_SEEDS)
     gen = tuple(os.path.join(maze_dir, 'maze_gen_%d.yaml' % k) for k in gen_seeds)
@@ -213,8 +158,8 @@ def _job(args):
 
 
 def rank_key(result):
-    """Candidates rank by success, then by fewer steps per episode (the detour grid's aim:
-    on the tuning worlds every candidate may succeed)."""
+    """Candidates rank by success, then by fewer steps per episode (on the tuning worlds every
+    candidate may succeed)."""
     return (-result['success'], result.get('steps', 0.0))
 
 
@@ -222,20 +167,16 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--out', default='results/tuning.json')
     p.add_argument('--workers', type=int, default=2)
-    p.add_argument('--grid', choices=('learners', 'legacy', 'detour', 'maze', 'place'),
-                   default='learners')
-    p.add_argument('--maze-dir', default='/tmp/h9e/tune',
+    p.add_argument('--grid', choices=('learners', 'place'), default='learners')
+    p.add_argument('--maze-dir', default='results/tuning-mazes',
                    help='--grid place: the folder of the generated tuning mazes seeds 0-19')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = p.parse_args(argv)
-    grid = {'learners': LEARNER_GRID, 'detour': DETOUR_GRID, 'maze': MAZE_GRID,
-            'place': PLACE_GRID}.get(args.grid) or [(lr, c, {}) for lr, c in GRID]
+    grid = {'learners': LEARNER_GRID, 'place': PLACE_GRID}[args.grid]
     if os.path.dirname(args.out):
         os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    worlds = {'maze': TUNING_MAZES, 'place': None}.get(args.grid, tuning_worlds())
-    if args.grid == 'place':
-        worlds = place_worlds(args.maze_dir)
-    seeds = {'maze': MAZE_SEEDS, 'place': PLACE_SEEDS}.get(args.grid, TUNING_SEEDS)
+    worlds = place_worlds(args.maze_dir) if args.grid == 'place' else tuning_worlds()
+    seeds = PLACE_SEEDS if args.grid == 'place' else TUNING_SEEDS
     results = []
     with multiprocessing.get_context('spawn').Pool(args.workers) as pool, \
             progress(len(grid), desc='candidates', unit='cand',

@@ -9,16 +9,16 @@ adding a learner is one module (plus its tests), even one defined in a test file
 =====================  =================================================================
 name                   what it is
 =====================  =================================================================
-``uhlm``               MLP-ART-RL as an actor-critic (the default; see learners/uhlm.py)
+``uhlm``               MLP-ART-RL as an actor-critic (see learners/uhlm.py)
 ``mlp_art_rl``         the paper's literal MLP-ART-RL (section III.B pseudo-code)
 ``mlp_rl``             MLP-RL: EBP/EBPP with the memory of the last awarded output
 ``mlp``                the paper's comparison: MLP without ART, memory and punishment
 ``rnn_rl``             the paper's RNN-RL: an Elman network, EBPP through truncated time
+                       (the controller's default learner)
 ``td_falcon``          TD-FALCON (Tan, Lu & Xiao 2008): fusion ART with TD(Q) values
 ``qlearning``          tabular Q-learning on a discretised 15-vector
 ``rules``              no learning: the goal-seeking rule acts in the model zone too
 ``random``             no learning: a seeded random action in the model zone (a floor)
-``mlp_art_rl_current_award``, ``mlp_target_action``: earlier improved variants
 =====================  =================================================================
 """
 import importlib
@@ -28,8 +28,8 @@ from uhlm_ros.learners.base import (Learner, LearnerFileError, ParamDoc, read_ar
 
 _REGISTRY = {}
 # Modules holding the built-in learners, imported on first use of the registry.
-BUILTIN_MODULES = ('uhlm', 'mlp_art_rl', 'mlp_rl', 'mlp', 'current_award', 'target_action',
-                   'rnn_rl', 'td_falcon', 'qlearning', 'rules', 'random_action', 'bug2')
+BUILTIN_MODULES = ('uhlm', 'mlp_art_rl', 'mlp_rl', 'mlp', 'rnn_rl', 'td_falcon', 'qlearning',
+                   'rules', 'random_action', 'bug2')
 _LOADED = []
 
 
@@ -109,8 +109,8 @@ def make(name, seed=None, ignore_unknown=False, **params):
 def load(path, name=None):
     """Restore a learner from a file its ``save`` wrote; LearnerFileError naming the file.
 
-    ``name`` picks among learners that share one saved state (the earlier variants save their
-    paper model's state); otherwise the file says which learner it holds.
+    ``name`` picks among learners that share one saved state (a model file of the paper's
+    models); otherwise the file says which learner it holds.
     """
     from uhlm_ros.learners.base import LEARNER_FORMAT, LEARNER_FORMAT_VERSION
     _load_builtins()

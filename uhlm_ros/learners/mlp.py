@@ -2,7 +2,7 @@
 
 EBP toward the awarded output on +1, nothing otherwise. The paper never gives the target; the
 output itself gives a zero update, so this learner learns nothing by construction (kept to
-reproduce that finding; ``mlp_target_action`` is the variant that does learn).
+reproduce that finding).
 """
 from uhlm_ros.learners import register
 from uhlm_ros.learners.paper import MLP_DOCS, ModelLearner

@@ -62,42 +62,16 @@ the learner's decision (see :mod:`uhlm_ros.navigation.agent`).
 
 Tuning: the thresholds and the rules above were settled on the tuning worlds
 (``one_obstacle``, ``multi_obstacle``, ``corridor``) and on scenes that exist only in the tests
-(``test/worlds``: a bay, a wall with an off-axis gap, a forest of posts, a serpentine, and the
-tuning mazes of the second round: a spiral, four rooms with one door each, a comb of dead-end
-bays, four zig-zag corridors), never on the held-out worlds.
+(``test/worlds``: a bay, a wall with an off-axis gap, a forest of posts, a serpentine, and
+tuning mazes: a spiral, four rooms with one door each, a comb of dead-end bays, four zig-zag
+corridors), never on the held-out worlds. Search options tried on generated tuning mazes (a
+doubling search along the boundary, a tabu radius for leaves, other trail cells, keeping one
+hand per episode) beat none of these rules and were removed (docs/history.md).
 
 Every threshold is a controller parameter (``uhlm_ros/params.py``, ``msg_docs``).
 
-Search options of the third round (issue 8c), all off by default
------------------------------------------------------------------
-The defaults reproduce the second round's rule base bit for bit; each option was designed and
-measured on the tuning material only (generated mazes, seeds 0-19 of
-:mod:`uhlm_ros.experiments.mazes`, and ``test/worlds``) and none beat the default there
-(docs/results.md, "Issue 8, third round"), so none is on.
-
-``follow_search: doubling`` (the cow-path search, competitive ratio 9 on a line)
-    A follow keeps its side for ``search_budget`` metres of travel (leg 0); if no leave has
-    happened by then it turns 180 degrees and follows the other side for twice that (the
-    first half brings it back past the hit point), then 4 times on the first side, and so on:
-    leg k ends after ``search_budget 2^k`` metres. An opening at distance D along the boundary
-    is found after at most about 9 D of travel, whichever side was taken first. A loop during
-    a leg has gone round the whole boundary: it leaves at once (go mode, hit distance
-    forgotten), as the second loop does in the default search. The turn-around point is the
-    loop test's new reference; the hit list keeps the side followed last at the hit point, and
-    a hit at a revisited hit point starts at the next leg there.
-``leave_tabu_radius`` (0: off)
-    The DistBug range leave is not taken within this distance of an earlier leave point of
-    the episode.
-``trail_cell``, ``trail_sector``
-    Cell side (0: ``loop_radius``) and heading bin (default 45 degrees) of the loop test on the
-    follow's trail.
-``hit_side_rule: keep``
-    At a new hit point (not revisited, not just after a leave) take the side of the last
-    follow of the episode (one hand for the whole episode), :meth:`BoundaryFollower.hit_side`
-    only at the first hit.
-
-The goal sense of ``rules: map`` (issue 8e)
--------------------------------------------
+The goal sense of ``rules: map``
+--------------------------------
 With ``rules: map`` the follower owns an :class:`~uhlm_ros.navigation.episode_map.EpisodeMap`
 (``goal_map``): an occupancy grid of this episode built from the 12 sectors and the pose,
 unknown cells free, and the shortest path to the goal on it (planning with the freespace
@@ -122,21 +96,6 @@ map has no path (the goal cut off on the map, a pose off the grid, bad input) ``
 returns the true goal: the step is exactly ``rules: boundary`` (``map_fallbacks`` counts such
 steps). With ``rules: boundary`` and ``rules: simple`` there is no map and ``sense_goal`` is
 the identity: their figures are unchanged bit for bit.
-
-Early leaves (opt-in hook, issue 9c)
-------------------------------------
-``BoundaryFollower.leave_hook`` is None by default: the follower is then exactly the rule base
-above. A callable ``leave_hook(d, pose, goal, follower) -> bool`` is asked at a follow step
-where the goal direction is free (the goal's sector reads at least ``min(distance to goal,
-leave_clear)``, the leave rule's own test; ``early_clear`` replaces ``leave_clear`` when
-set) but the rule does not leave; True leaves now (reason
-``'early leave'``), the hit distance is kept (``d_hit`` only decreases). Completeness: once an
-early leave has been taken in the episode, a hit at a revisited hit point (within
-``revisit_radius`` of an earlier one) or a detected loop disables early leaves for the rest of
-the episode (``early_ok``), so the follower falls back to its complete rule. Until then the
-hit points are pairwise farther apart than ``revisit_radius`` (a bounded world holds finitely
-many), so the early leaves cannot go on forever. Simplification: the follower has no identity
-of an obstacle, so "disable for that obstacle" is "disable for the rest of the episode".
 """
 from dataclasses import dataclass
 import math
@@ -154,12 +113,8 @@ FOLLOW = 'follow'
 LEFT_SIDE = 1
 RIGHT_SIDE = -1
 AHEAD = 6
-# How a follow searches the boundary (``follow_search``): 'loop' (the first two rounds: one
-# side until a loop, then the other) or 'doubling' (the cow-path search, see the docstring).
-FOLLOW_SEARCHES = ('loop', 'doubling')
-# The side at a new hit point (``hit_side_rule``): 'free' (hit_side: the freer side, else
-# toward the goal) or 'keep' (the side of the last follow of the episode, hit_side at the first).
-HIT_SIDE_RULES = ('free', 'keep')
+# The heading bin of the loop test on the follow's trail (octants).
+TRAIL_SECTOR = math.pi / 4.0
 _HEADING_SECTOR = {Action.KEEP: 6, Action.LEFT: 7, Action.RIGHT: 5, Action.BACK: 0}
 
 
@@ -177,34 +132,16 @@ class BoundaryConfig:
     stuck_distance: float = 0.02
     side_open_margin: float = 1.0
     revisit_radius: float = 1.0
-    follow_search: str = 'loop'
-    search_budget: float = 4.0
-    leave_tabu_radius: float = 0.0
-    trail_cell: float = 0.0
-    trail_sector: float = math.pi / 4.0
-    hit_side_rule: str = 'free'
 
     def __post_init__(self):
         for name in ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',
                      'leave_clear', 'loop_radius', 'loop_departure', 'stuck_distance',
-                     'side_open_margin', 'revisit_radius', 'leave_tabu_radius', 'trail_cell',
-                     'trail_sector'):
+                     'side_open_margin', 'revisit_radius'):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError('%s must be finite and >= 0, got %r' % (name, v))
-        if self.follow_search not in FOLLOW_SEARCHES:
-            raise ValueError('follow_search must be one of %s, got %r'
-                             % ('|'.join(FOLLOW_SEARCHES), self.follow_search))
-        if self.hit_side_rule not in HIT_SIDE_RULES:
-            raise ValueError('hit_side_rule must be one of %s, got %r'
-                             % ('|'.join(HIT_SIDE_RULES), self.hit_side_rule))
-        b = self.search_budget
-        if not (isinstance(b, (int, float)) and math.isfinite(b) and b > 0.0):
-            raise ValueError('search_budget must be finite and > 0, got %r' % (b,))
         if self.follow_band >= self.follow_distance:
             raise ValueError('follow_band must be < follow_distance')
-        if not 0.0 < self.trail_sector <= 2.0 * math.pi:
-            raise ValueError('trail_sector must be in (0, 2 pi], got %r' % self.trail_sector)
         if self.loop_departure <= self.loop_radius:
             raise ValueError('loop_departure must be > loop_radius')
 
@@ -324,20 +261,11 @@ class BoundaryFollower:
         self.hit_list = []        # every hit point of the episode: (x, y, side followed)
         self._trail = {}          # follow mode: (cell, heading octant) -> distance travelled
         self._travel = 0.0
-        self.early_leaves = 0     # early leaves taken this episode (leave_hook)
-        self.early_ok = True      # False once an early leave led back (see module docstring)
-        self.leg = 0              # doubling search: legs of this follow (budget b 2^leg)
-        self.leg_travel = 0.0     # ... metres travelled in the current leg
-        self.turns_back = 0       # ... turn-arounds taken this episode
-        self._hit_legs = []       # ... the leg reached at each hit point of hit_list
-        self.leave_list = []      # every leave point of the episode (leave_tabu_radius)
         self.mapped = False       # rules: map: this step's goal is the map's plan
         self.map_fallbacks = 0    # ... steps on the true goal (no path on the map)
         if self.goal_map is not None:
             self.goal_map.reset()
 
-    leave_hook = None             # opt-in: leave_hook(d, pose, goal, follower) -> bool
-    early_clear = None            # the hook's free test in metres (None: leave_clear)
     goal_map = None               # rules: map: the EpisodeMap whose plan is the goal sense
 
     # ------------------------------------------------------------------ the goal sense
@@ -424,41 +352,15 @@ class BoundaryFollower:
         away = self.hit_point is not None and math.hypot(
             pose[0] - self.hit_point[0], pose[1] - self.hit_point[1]) > self.config.loop_radius
         if away and reading >= self.config.leave_clear and \
-                distance - free_run < self.d_min - self.config.leave_margin and \
-                not self._tabu(pose):
+                distance - free_run < self.d_min - self.config.leave_margin:
             return True           # DistBug: the free run toward the goal ends nearer than ever
         if distance >= self.d_hit - self.config.leave_margin:
             return False
         return bool(reading >= min(distance, self.config.leave_clear))
 
-    def _tabu(self, pose):
-        """True within ``leave_tabu_radius`` of an earlier leave point of this episode: the
-        range leave is not taken there again (it led back to this boundary once already)."""
-        r = self.config.leave_tabu_radius
-        return r > 0.0 and any(math.hypot(pose[0] - x, pose[1] - y) < r
-                               for x, y in self.leave_list)
-
-    def goal_free(self, d, pose, goal):
-        """The leave rule's free test alone: the goal's sector reads at least ``min(distance,
-        leave_clear)`` (where an early leave may be taken; ``early_clear`` replaces
-        ``leave_clear`` when set)."""
-        distance, bearing = target_geometry(pose, goal)
-        clear = self.config.leave_clear if self.early_clear is None else self.early_clear
-        return bool(d[goal_sector(bearing)] >= min(distance, clear))
-
-    def _led_back(self):
-        """An early leave of this episode led back (a revisited hit point, a loop): no more."""
-        if self.early_leaves:
-            self.early_ok = False
-
     # ------------------------------------------------------------------ transitions
     def start_follow(self, side, pose, goal):
         """Enter follow mode at a hit point with the obstacle on ``side``."""
-        if self.doubling:
-            # at a revisited hit point the search goes on where it stopped there (next leg)
-            k = self._revisited_index(pose)
-            self.leg = 0 if k is None else self._hit_legs[k] + 1
-            self.leg_travel = 0.0
         self.mode = FOLLOW
         self.side = side
         self.hit_point = (float(pose[0]), float(pose[1]))
@@ -470,34 +372,10 @@ class BoundaryFollower:
         self._trail, self._travel = {}, 0.0
         self.hits += 1
         self.hit_list.append((self.hit_point[0], self.hit_point[1], side))
-        if self.doubling:
-            self._hit_legs.append(self.leg)
-
-    @property
-    def doubling(self):
-        """True with ``follow_search: doubling`` (the cow-path search along a boundary)."""
-        return self.config.follow_search == 'doubling'
-
-    def turn_back(self, pose):
-        """Doubling search: the leg's budget is spent without a leave; follow the other side
-        for twice the budget (the hit list remembers the side followed last there)."""
-        self.side = -self.side
-        self.leg += 1
-        self.leg_travel = 0.0
-        self.turns_back += 1
-        self.hit_point = (float(pose[0]), float(pose[1]))     # the loop test's reference
-        self._departed = False
-        self._trail, self._travel = {}, 0.0
-        if self.hit_list:
-            x, y, _ = self.hit_list[-1]
-            self.hit_list[-1] = (x, y, self.side)
-            self._hit_legs[-1] = self.leg
 
     def leave(self, pose=None):
         if pose is not None:
             self.last_leave, self.last_side = (float(pose[0]), float(pose[1])), self.side
-            if self.config.leave_tabu_radius > 0.0:
-                self.leave_list.append(self.last_leave)
         self.mode = GO
         self.side = 0
         self.hit_point = None
@@ -514,7 +392,7 @@ class BoundaryFollower:
         if not (back or self._on_trail(pose)):
             return ''
         self.loops += 1
-        if self.loops == 1 and not self.doubling:
+        if self.loops == 1:
             self.side = -self.side
             self.hit_point = (float(pose[0]), float(pose[1]))
             self._departed = False
@@ -529,7 +407,7 @@ class BoundaryFollower:
         """True when the robot is where it was earlier in this follow, heading the same way
         (the same ``loop_radius`` cell and 45-degree octant), more than twice
         ``loop_departure`` of travel ago: a loop even when it misses the hit point."""
-        cell = self.config.trail_cell or self.config.loop_radius
+        cell = self.config.loop_radius
         if cell <= 0.0:
             return False
         if self._last is not None:
@@ -537,7 +415,7 @@ class BoundaryFollower:
             self._travel += math.hypot(pose[0] - prev[0], pose[1] - prev[1])
         yaw = pose[2] if len(pose) > 2 else 0.0
         key = (math.floor(pose[0] / cell), math.floor(pose[1] / cell),
-               math.floor(((yaw + math.pi) % (2.0 * math.pi)) / self.config.trail_sector))
+               math.floor(((yaw + math.pi) % (2.0 * math.pi)) / TRAIL_SECTOR))
         seen = self._trail.get(key)
         if seen is not None and self._travel - seen > 2.0 * self.config.loop_departure:
             return True
@@ -553,15 +431,6 @@ class BoundaryFollower:
                 return side
         return None
 
-    def _revisited_index(self, pose):
-        """Index in ``hit_list`` of the latest hit point within ``revisit_radius``, or None."""
-        r = self.config.revisit_radius
-        for k in range(len(self.hit_list) - 1, -1, -1):
-            x, y, _ = self.hit_list[k]
-            if math.hypot(pose[0] - x, pose[1] - y) < r:
-                return k
-        return None
-
     # ------------------------------------------------------------------ one step
     def plan(self, d, pose, goal):
         """What the rule base does now, before any learner: (kind, action, reason).
@@ -575,12 +444,7 @@ class BoundaryFollower:
         distance, bearing = target_geometry(pose, goal)
         if self.mode == FOLLOW:
             self.d_min = min(self.d_min, distance)
-            if self.doubling and self._last is not None:
-                prev = self._last[0]
-                self.leg_travel += math.hypot(pose[0] - prev[0], pose[1] - prev[1])
             loop = self.check_loop(pose)
-            if loop:
-                self._led_back()
             if loop == 'switch':
                 return 'follow', Action.BACK, 'loop: switch side'
             if loop == 'leave':
@@ -588,23 +452,11 @@ class BoundaryFollower:
             if not stuck and self.should_leave(d, pose, goal):
                 self.leave(pose)
                 return 'go', safe_goal_action(d, bearing, self.policy), 'leave'
-            if self.leave_hook is not None and self.early_ok and not stuck and \
-                    self.goal_free(d, pose, goal) and self.leave_hook(d, pose, goal, self):
-                self.early_leaves += 1
-                self.leave(pose)
-                return 'go', safe_goal_action(d, bearing, self.policy), 'early leave'
-            if self.doubling and \
-                    self.leg_travel > self.config.search_budget * 2.0 ** self.leg:
-                self.turn_back(pose)
-                return 'follow', self.escape(d) if self.backed else Action.BACK, \
-                    'search: turn back'
             action = follow_action(d, self.side, self.policy, self.config, stuck)
             if action == Action.BACK and self.backed:
                 return 'follow', self.escape(d), 'escape'
             return 'follow', action, ''
         if front_blocked(d, self.policy, self.config, stuck):
-            if self.early_leaves and self.revisited(pose) is not None:
-                self._led_back()
             return 'hit', None, 'hit'
         return 'go', safe_goal_action(d, bearing, self.policy), ''
 
@@ -634,8 +486,6 @@ class BoundaryFollower:
                 return side            # rules: map: the side the planned path goes round
         if self.carries_on(pose):
             return self.last_side      # hit again just after leaving: carry on as before
-        if self.config.hit_side_rule == 'keep' and self.last_side:
-            return self.last_side      # one hand for the whole episode
         return self.hit_side(np.asarray(d, dtype=float), target_geometry(pose, goal)[1])
 
     def act_hit(self, d, pose, goal, side=None):

@@ -1,0 +1,209 @@
+"""The experiment registry: every condition the project measures, as data, grouped by study.
+
+A *condition* is a learner with controller overrides (ROS parameter names), a rule base named
+explicitly, critic overrides, the study it belongs to and a one-line label. A *study* is a set
+of conditions with the worlds it is judged on and the paired comparisons its report prints.
+
+=============  ==================================================================================
+study          what it answers
+=============  ==================================================================================
+``paper``      the paper's literal model and its comparisons (``rules: simple``, the paper's
+               hybrid): does MLP-ART-RL learn, and beat a plain MLP, MLP-RL and Q-learning?
+``navigation`` the rule bases alone and Bug2: which gets the robot to the goal
+``learning``   the headline: the current learners and their anchors on the current rule base
+               (``rules: map``), and the map memory against its ablation
+=============  ==================================================================================
+
+``uhlm-experiments --list`` prints this registry; ``--study NAME`` runs one study. A variant
+that loses is deleted from here, with a line in ``docs/history.md``.
+"""
+from dataclasses import dataclass, field
+
+from uhlm_ros import learners
+from uhlm_ros.navigation.agent import RULE_BASES
+from uhlm_ros.params import check_values, controller_params, CRITIC_PARAMS
+
+# Worlds no tuning has seen: a learner is judged on these.
+HELD_OUT_WORLDS = ('u_trap', 'cluttered', 'double_u', 'maze')
+ALL_SHIPPED = ('cluttered', 'corridor', 'double_u', 'maze', 'multi_obstacle', 'one_obstacle',
+               'u_trap')
+
+# The critic of the learning study: progress without the visibility tie-break, a step cost of
+# 1 and a goal award of one episode's worth of steps (120 s / 0.5 s). A decision's return then
+# counts the steps to the goal, and a timeout costs what it should. The paper's award (the
+# critic's defaults) stays the critic of the other studies.
+MAZE_CRITIC = {'visibility': 'off', 'step_cost': 1.0, 'goal_award': 240.0}
+# The learners' parameters in the learning study, chosen by ``python -m
+# uhlm_ros.experiments.tune --grid place`` on tuning material only (docs/tuning_place.json,
+# 8 candidates each) and not re-tuned for the map. uhlm: the side at a hit point against the
+# rule as a prior, ART-2 over the place of a hit, Monte Carlo returns credited against the other
+# side tried at the same place, the per-place award memory choosing (learners/uhlm.py).
+UHLM_PLACE = dict(decisions='hit', rule_prior=0.3, try_alternatives=1, value_init='first',
+                  gamma=0.999, replay=False, exploration=0.0, iterations=5, returns='episode',
+                  trial_when='bad', bad_value=0.0, credit_margin=40.0, goal_weight=3.0,
+                  situation='place', vigilance=0.15, baseline='other_side',
+                  memory_choice=True, trials_per_episode=0)
+# TD-FALCON: the published parameters with the reward scale of the maze critic's returns
+# (about +-240; its bounded Q rule needs [-1, 1]) and the tuned discount.
+TD_FALCON_PLACE = {'reward_scale': 240.0, 'discount': 0.99}
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One measured configuration. ``params`` are controller overrides other than the rule
+    base (run-time parameters and the learner's own); ``critic`` the critic's."""
+
+    name: str
+    study: str
+    learner: str
+    rules: str
+    label: str
+    params: dict = field(default_factory=dict)
+    critic: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        check_condition(self)
+
+    def controller(self):
+        """The controller overrides: ``params`` with the rule base."""
+        return dict(self.params, rules=self.rules)
+
+
+@dataclass(frozen=True)
+class Study:
+    """A set of conditions, the worlds it is judged on and its paired comparisons (a, b,
+    metric, higher is better)."""
+
+    name: str
+    label: str
+    conditions: tuple
+    worlds: tuple
+    pairs: tuple = ()
+
+
+def check_condition(cond):
+    """ValueError, in one line naming the condition, for an unknown learner, rule base, study
+    or parameter, or a value its table refuses."""
+    if cond.rules not in RULE_BASES:
+        raise ValueError('condition %s: rules must be one of %s, got %r'
+                         % (cond.name, ', '.join(RULE_BASES), cond.rules))
+    if 'rules' in cond.params:
+        raise ValueError('condition %s: the rule base goes in rules, not params' % cond.name)
+    if cond.learner not in learners.names():
+        raise ValueError('condition %s: unknown learner %r' % (cond.name, cond.learner))
+    try:
+        check_values(controller_params(cond.learner), cond.controller())
+        check_values(CRITIC_PARAMS, cond.critic)
+    except ValueError as exc:
+        raise ValueError('condition %s (learner %s): %s' % (cond.name, cond.learner, exc)) \
+            from None
+
+
+_SIMPLE = 'simple'
+_CONDITIONS = (
+    # -- paper: the literal model on the paper's hybrid (rules near obstacles, goal seeking far
+    # from everything, the model in between), the paper's award
+    Condition('mlp_art_rl_1', 'paper', 'mlp_art_rl', _SIMPLE,
+              'MLP-ART-RL, 1 EBP iteration (the paper)', {'iterations': 1}),
+    Condition('mlp_art_rl_5', 'paper', 'mlp_art_rl', _SIMPLE,
+              'MLP-ART-RL, 5 EBP iterations (the paper)', {'iterations': 5}),
+    Condition('mlp_1', 'paper', 'mlp', _SIMPLE,
+              'plain MLP, 1 iteration (the paper\'s comparison)', {'iterations': 1}),
+    Condition('mlp_5', 'paper', 'mlp', _SIMPLE, 'plain MLP, 5 iterations', {'iterations': 5}),
+    Condition('mlp_50', 'paper', 'mlp', _SIMPLE, 'plain MLP, 50 iterations',
+              {'iterations': 50}),
+    Condition('mlp_rl', 'paper', 'mlp_rl', _SIMPLE,
+              'MLP-RL: EBP/EBPP with the memory of the last award, no ART', {'iterations': 1}),
+    Condition('qlearning_simple', 'paper', 'qlearning', _SIMPLE,
+              'tabular Q-learning on a discretised 15-vector, one-step credit (classical RL)',
+              {'semi_mdp': False}),
+    Condition('random_simple', 'paper', 'random', _SIMPLE,
+              'a seeded random action in the model zone (the floor)'),
+    Condition('rules_simple', 'paper', 'rules', _SIMPLE,
+              'no learning: goal seeking in the model zone too'),
+    # -- navigation: the rule bases alone, and the classical complete algorithm
+    Condition('rules_boundary', 'navigation', 'rules', 'boundary',
+              'boundary following with a leave rule, no learning'),
+    Condition('rules_map', 'navigation', 'rules', 'map',
+              'boundary rules steering along the shortest path on a map of the episode'),
+    Condition('bug2', 'navigation', 'bug2', 'map', 'Bug2 (m-line), no learning'),
+    # -- learning: the learners on the map rule base, on the maze critic; nothing re-tuned for
+    # the map, so every learner had the same tuning budget
+    Condition('uhlm_memory', 'learning', 'uhlm', 'map',
+              'uhlm with the map memory: each episode\'s map starts from the obstacle points '
+              'of earlier episodes (a departure from the paper)',
+              dict(UHLM_PLACE, map_memory=True), MAZE_CRITIC),
+    Condition('uhlm_map', 'learning', 'uhlm', 'map',
+              'the same uhlm without the map memory (the ablation)', dict(UHLM_PLACE),
+              MAZE_CRITIC),
+    Condition('qlearning_map', 'learning', 'qlearning', 'map',
+              'tabular Q-learning anchor (semi-MDP credit)', {}, MAZE_CRITIC),
+    Condition('td_falcon_map', 'learning', 'td_falcon', 'map',
+              'TD-FALCON anchor (fusion ART with TD values)', dict(TD_FALCON_PLACE),
+              MAZE_CRITIC),
+    Condition('rnn_rl_map', 'learning', 'rnn_rl', 'map',
+              'RNN-RL, the default learner, as make run runs it (its defaults, the paper\'s '
+              'award)'),
+)
+CONDITIONS = {c.name: c for c in _CONDITIONS}
+
+STUDIES = {s.name: s for s in (
+    Study('paper', 'the paper\'s literal model and its comparisons (rules: simple)',
+          tuple(c.name for c in _CONDITIONS if c.study == 'paper'), ALL_SHIPPED,
+          (('mlp_art_rl_1', 'mlp_1', 'success', True),
+           ('mlp_art_rl_1', 'rules_simple', 'success', True),
+           ('mlp_art_rl_1', 'random_simple', 'success', True),
+           ('mlp_art_rl_1', 'qlearning_simple', 'success', True))),
+    Study('navigation', 'the rule bases alone and Bug2',
+          ('rules_simple', 'rules_boundary', 'rules_map', 'bug2'), ALL_SHIPPED,
+          (('rules_map', 'rules_boundary', 'success', True),
+           ('rules_map', 'rules_boundary', 'steps', False),
+           ('rules_map', 'bug2', 'success', True))),
+    Study('learning', 'the learners on the map rule base, and the map memory against its '
+          'ablation (the headline)',
+          ('rules_map', 'uhlm_memory', 'uhlm_map', 'qlearning_map', 'td_falcon_map',
+           'rnn_rl_map', 'bug2'), HELD_OUT_WORLDS,
+          (('uhlm_memory', 'rules_map', 'success', True),
+           ('uhlm_memory', 'rules_map', 'steps', False),
+           ('uhlm_memory', 'rules_map', 'path_ratio', False),
+           ('uhlm_memory', 'uhlm_map', 'steps', False),
+           ('uhlm_memory', 'qlearning_map', 'steps', False),
+           ('uhlm_memory', 'td_falcon_map', 'steps', False),
+           ('uhlm_memory', 'bug2', 'success', True),
+           ('uhlm_map', 'rules_map', 'steps', False),
+           ('qlearning_map', 'rules_map', 'steps', False),
+           ('td_falcon_map', 'rules_map', 'steps', False),
+           ('rnn_rl_map', 'rules_map', 'steps', False))),
+)}
+DEFAULT_STUDY = 'learning'
+
+
+def study_of(conditions):
+    """The pairs of every study whose conditions are swept (a sweep may mix studies)."""
+    pairs = []
+    for s in STUDIES.values():
+        pairs += [p for p in s.pairs if p[0] in conditions and p[1] in conditions
+                  and p not in pairs]
+    return tuple(pairs)
+
+
+def describe():
+    """The registry as text: each study, its worlds, its conditions with their settings."""
+    lines = []
+    for s in STUDIES.values():
+        lines.append('%s%s: %s' % (s.name, ' (default)' if s.name == DEFAULT_STUDY else '',
+                                   s.label))
+        lines.append('  worlds: %s' % ', '.join(s.worlds))
+        for name in s.conditions:
+            c = CONDITIONS[name]
+            extra = ', '.join('%s=%s' % kv for kv in sorted(c.params.items()))
+            critic = ', '.join('%s=%s' % kv for kv in sorted(c.critic.items()))
+            lines.append('  %-16s %s, rules %s%s%s' % (
+                name, c.learner, c.rules, '; ' + extra if extra else '',
+                '; critic ' + critic if critic else ''))
+            lines.append('  %-16s %s' % ('', c.label))
+    return '\n'.join(lines)
+
+
+__all__ = ['CONDITIONS', 'Condition', 'DEFAULT_STUDY', 'HELD_OUT_WORLDS', 'MAZE_CRITIC',
+           'STUDIES', 'Study', 'check_condition', 'describe', 'study_of']
