@@ -1,6 +1,6 @@
 """The DDS environment of every process of the graph: localhost only, UDPv4 only, no /dev/shm.
 
-Why Fast DDS mapped /dev/shm under ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` (issue 12, measured with
+Why Fast DDS mapped /dev/shm under ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` (measured with
 Fast DDS 2.14.5 / rmw_fastrtps of Jazzy): with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``,
 rmw_fastrtps sets the participant's transports itself, which overrides both that variable and
 any default XML profile, and its localhost set includes the shared-memory transport

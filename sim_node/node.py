@@ -134,7 +134,7 @@ class SimNode(Node):
                                   event_callbacks=quiet())
         # Every callback is guarded (sim_node.run.guarded): an unexpected exception is logged
         # (throttled) and answered by _safe_hold, services answer success false; the node goes
-        # on (issue 12 item 2).
+        # on.
         hold = self._safe_hold
         self._cmd_sub = self.create_subscription(
             Twist, 'cmd_vel', guarded(self, self._on_cmd_vel, 'cmd_vel', hold), CMD_VEL,

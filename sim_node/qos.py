@@ -15,7 +15,7 @@ RELIABLE_200 = QoSProfile(depth=200, history=HistoryPolicy.KEEP_LAST,
 # The critic is not in the lockstep loop and may fall behind it for a moment: sensor-data QoS
 # (best effort, compatible with any publisher) with a queue deep enough to catch up. 50, not
 # 200: the reader's history holds what it queues at the largest size seen, so oversized scans
-# (refused by size, unread) cost at most 50 of them (issue 12 item 9; benchmarks/
+# (refused by size, unread) cost at most 50 of them (benchmarks/
 # bench_hardening.py --only soak).
 SENSOR_DEEP = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.BEST_EFFORT)

@@ -37,7 +37,7 @@ class EpisodeEvent:
     def values(self):
         """[(key, text), ...] as published (the key is the message stamp, not a value)."""
         return [('episode', str(self.episode)), ('event', self.event),
-                ('steps', str(self.steps)), ('sim_time', '%.9f' % self.sim_time),
+                ('steps', str(self.steps)), ('sim_time', '%.*f' % (9, self.sim_time)),
                 ('collisions', str(self.collisions)), ('path_length', repr(self.path_length)),
                 ('x', repr(self.x)), ('y', repr(self.y)), ('yaw', repr(self.yaw)),
                 ('world', self.world), ('episodes_ended', str(self.episodes_ended))]

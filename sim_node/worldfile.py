@@ -3,7 +3,7 @@
 Pure Python (PyYAML only): no pymunk, no rclpy. Every validation error is a `WorldError` whose
 message names the file and the field, e.g. ``one_obstacle.yaml: obstacles[1].radius: must be > 0``.
 
-Hardened against hostile files (issue 12; limits below, rules in docs/hardening.md): the reader
+Hardened against hostile files (limits below, rules in docs/hardening.md): the reader
 reads at most MAX_FILE_BYTES + 1 bytes for real (devices and pipes too) within READ_TIMEOUT; the
 YAML layer composes values from libyaml's events itself, without recursion, refusing anchors and
 aliases (no alias is ever expanded), non-core tags, several documents, duplicate or collection
@@ -50,7 +50,7 @@ COORD_MARGIN = 100.0
 # The robot disc at the nominal start must be at least this far (m) from every obstacle and wall.
 START_CLEARANCE = 1e-3
 
-# Limits of the reader and the YAML layer (hostile files, issue 12). Each refusal is a one-line
+# Limits of the reader and the YAML layer (hostile files). Each refusal is a one-line
 # WorldError within a fraction of a second and a few MB (benchmarks/bench_worldfile.py).
 # Bytes read at most: the reader reads limit + 1 bytes for real (devices and pipes report no
 # size), never trusting st_size.

@@ -56,7 +56,7 @@ class Param:
 
     def check(self, value):
         """A reason why ``value`` is refused, or '' when it is fine (lists: every item)."""
-        if not _same_type(self.default, value):   # issue 12: a wrong type is refused, not used
+        if not _same_type(self.default, value):   # a wrong type is refused, not used
             return '%s must be %s, got %s' % (self.name, _type_label(self.default),
                                               type(value).__name__)
         if isinstance(self.default, (list, tuple)):

@@ -62,7 +62,7 @@ class Decision:
 
     def values(self):
         """[(key, text), ...]: floats as repr, so decoding gives the very same number; a
-        non-finite float as '' (wire.record_float, issue 12), decoded as NaN."""
+        non-finite float as '' (wire.record_float), decoded as NaN."""
         return [('key', str(self.key)), ('mode', self.mode), ('action', str(self.action)),
                 ('linear', record_float(self.linear)), ('angular', record_float(self.angular)),
                 ('x', record_float(self.x)), ('y', record_float(self.y)),
@@ -157,7 +157,7 @@ class Award:
     def from_vector(cls, key, x, y, z):
         """Decode; ValueError when x is not finite (a bad award is never learned).
 
-        Any finite total of the critic's components is an award (issue 8); an integral value
+        Any finite total of the critic's components is an award; an integral value
         decodes as an int, so the paper's +1/-1/0 stay exactly what they were."""
         x = float(x)
         if not math.isfinite(x):

@@ -208,7 +208,7 @@ def _write_csv(path, names, rows):
     with open(path, 'w', newline='') as f:
         writer = csv.DictWriter(f, fieldnames=names, extrasaction='ignore')
         writer.writeheader()
-        for row in rows:      # a non-finite float as an empty cell, never 'nan' (issue 12)
+        for row in rows:      # a non-finite float as an empty cell, never 'nan'
             writer.writerow({k: record_float(v) if isinstance(v, float) else v
                              for k, v in row.items()})
 

@@ -1,4 +1,4 @@
-"""Generated mazes: seeded grid mazes written as world files of the shipped schema (issue 8c).
+"""Generated mazes: seeded grid mazes written as world files of the shipped schema.
 
     python -m uhlm_ros.experiments.mazes --seed K [--cells R C] [--cell-size S] [--loops N]
                                          --out DIR
@@ -14,7 +14,7 @@ start is the centre of a corner cell (chosen by the seed), the goal the centre o
 farthest from it along the maze (a breadth-first search over the open edges), ties broken by
 the seed. Everything is a function of the arguments: the same seed writes the same file.
 
-Sets (docs/results.md, "Issue 8, third round"): seeds 0-19 are the **tuning set** the rule
+Sets (docs/results.md): seeds 0-19 are the **tuning set** the rule
 base is designed on; seeds 1000-1019 are the **generated held-out set**, measured only at the
 end. The defaults (4 x 4 cells of 3 m: a 12 m x 12 m arena, corridors 2.7 m wide between
 walls, one loop) are of the order of the shipped held-out ``maze``.

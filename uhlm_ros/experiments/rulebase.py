@@ -1,11 +1,11 @@
-"""The figures of issue 8 from a sweep folder: the rule base alone and Bug2, per world.
+"""The navigation study's figures from a sweep folder: the rule bases alone and Bug2, per world.
 
-``python -m uhlm_ros.experiments.rulebase OUT [--conditions rules,bug2] [--phase learn]``
+``python -m uhlm_ros.experiments.rulebase OUT [--conditions rules_map,bug2] [--phase learn]``
 reads ``OUT/cells/*.json`` (written by ``uhlm-experiments``) and prints, per condition and
 world: success rate over every episode of the phase (with a 95 % Wilson interval), the median
 path / straight line over the successes, contacts per metre (collision steps over metres
 driven, all episodes) and the number of episodes. A last row per condition pools every world.
-The targets of issue 8 (``rules``: success >= 0.95 in every world, median path / straight
+The rule base's targets (``rules_*``: success >= 0.95 in every world, median path / straight
 <= 1.5) are checked and printed as met / not met; nothing is computed here but counting.
 """
 import argparse
@@ -60,14 +60,14 @@ def table(out_dir, conditions, phase='learn'):
             lines.append('| `%s` | %s | %.3f [%.3f, %.3f] | %.2f | %.3f | %d |' % (
                 c, w, f['success'], f['low'], f['high'], f['median_ratio'],
                 f['contacts_per_m'], f['episodes']))
-            if c == 'rules':
+            if c.startswith('rules'):
                 verdicts.append(('rules success >= 0.95 in %s' % w, f['success'] >= 0.95))
         if pooled:
             f = figures(pooled)
             lines.append('| `%s` | **all** | %.3f [%.3f, %.3f] | %.2f | %.3f | %d |' % (
                 c, f['success'], f['low'], f['high'], f['median_ratio'], f['contacts_per_m'],
                 f['episodes']))
-            if c == 'rules':
+            if c.startswith('rules'):
                 verdicts.append(('rules median path / straight <= 1.5, all worlds pooled',
                                  f['median_ratio'] <= 1.5))
     return lines, verdicts
@@ -76,7 +76,7 @@ def table(out_dir, conditions, phase='learn'):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('out', help='a sweep folder (uhlm-experiments --out)')
-    p.add_argument('--conditions', default='rules,bug2')
+    p.add_argument('--conditions', default='rules_boundary,rules_map,bug2')
     p.add_argument('--phase', default='learn', choices=('learn', 'frozen', 'unfrozen'))
     args = p.parse_args(argv)
     if not os.path.isdir(os.path.join(args.out, 'cells')):

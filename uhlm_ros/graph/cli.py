@@ -97,7 +97,7 @@ def build_params(args, model_file, layout=None):
         'sim_node': {'world': args.world, 'seed': args.seed, 'mode': args.mode,
                      'real_time_factor': float(args.rtf), 'paused': True,
                      'max_episodes': args.episodes},
-        # Every award component's parameter written out (issue 8), so params.yaml records the
+        # Every award component's parameter written out, so params.yaml records the
         # award the run was judged by, not only the overrides.
         'critic_node': dict({p.name: p.default for p in CRITIC_PARAMS}, use_sim_time=True),
         'controller_node': {'use_sim_time': True, 'learner': args.learner, 'seed': args.seed,
@@ -317,7 +317,7 @@ def print_summary(rec, summary, out_dir):
     print('\n%-8s %-9s %6s %9s %7s %10s %9s' % ('episode', 'outcome', 'steps', 'path (m)',
                                                 'ratio', 'collisions', 'clusters'))
     for e in rec.episodes:
-        print('%-8d %-9s %6d %9.2f %7.2f %10d %9d' % (
+        print('%-8d %-9s %6d %9.2f %7.2f %10d %9i' % (
             e.episode, e.outcome, e.steps, e.path_length,
             e.path_ratio if math.isfinite(e.path_ratio) else float('nan'), e.collisions,
             e.clusters_total))

@@ -253,7 +253,7 @@ class Critic:
         apart (an episode boundary, a lost message): the earlier one is not judged.
         """
         if not all(math.isfinite(v) for v in (pose[0], pose[1], goal[0], goal[1])):
-            self._prev = None   # issue 12: a non-finite pose or goal is not judged, nor the next
+            self._prev = None   # a non-finite pose or goal is not judged, nor the next
             return None
         prev, self._prev = self._prev, (key, tuple(pose))
         if prev is None:

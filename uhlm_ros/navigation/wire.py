@@ -4,7 +4,7 @@ The headless runner passes its observations through these same functions so that
 exactly what the controller sees over DDS (LaserScan ranges are float32; the yaw travels as a
 quaternion), which is what makes the headless/ROS parity test hold bit for bit.
 
-Bounded arithmetic (issue 12): a quaternion that is not of unit norm is normalised first (a
+Bounded arithmetic: a quaternion that is not of unit norm is normalised first (a
 zero or non-finite one gives NaN, which the nodes refuse as a non-finite pose); a ``scan_time``
 outside [MIN_SCAN_TIME, MAX_SCAN_TIME] counts as unknown; records (``/uhlm/steps`` values, CSV
 cells) carry a non-finite float as the empty string, never as 'nan' or 'inf'.

@@ -23,7 +23,7 @@ def bounded_scan_callback(node, callback):
 
     rclpy would turn a 100,000-range scan into Python objects before any check of ours; taking
     the CDR bytes and checking their length first keeps the memory and the time per oversized
-    message flat (issue 12 item 9). Scans within the limit are deserialised and handed on.
+    message flat. Scans within the limit are deserialised and handed on.
     """
     from sensor_msgs.msg import LaserScan
 
@@ -42,7 +42,7 @@ def bounded_scan_callback(node, callback):
 # Every other message the learning nodes take (odometry, goal, award, episode event, contact)
 # is a few hundred bytes plus its strings (frame ids, the episode record's values): anything
 # longer is hostile and refused before it is deserialised, so neither rclpy nor a pairing
-# buffer holds it (issue 12 item 9: a 400 kB frame id in 200-deep odometry cost 144 MB).
+# buffer holds it (a 400 kB frame id in 200-deep odometry cost 144 MB).
 MAX_MESSAGE_BYTES = 64 * 1024
 
 

@@ -57,7 +57,7 @@ class CriticNode(Node):
         self.create_subscription(LaserScan, 'scan', guarded(     # raw: sized before decoding
             self, bounded_scan_callback(self, self._on_scan), 'scan', reset),
             SENSOR_DEEP, raw=True)
-        # Terminal / contact award components (issue 8): the rule is in EventPairer.
+        # Terminal / contact award components: the rule is in EventPairer.
         self.events = EventPairer(self.critic.config)
         # Raw as well: a message longer than MAX_MESSAGE_BYTES is dropped before it is
         # deserialised (common.bounded_callback). Odometry is as deep as the scans (50): the
