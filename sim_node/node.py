@@ -15,8 +15,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, Twist
 from nav_msgs.msg import Odometry
 import numpy as np
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -25,62 +24,21 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_srvs.srv import SetBool, Trigger
 
+from sim_node.params import MODES, SIM_PARAMS, WORLD_KEYS
 from sim_node.qos import CMD_VEL, EPISODE_EVENTS, GOAL_INPUT, LATCHED_1, quiet, RELIABLE_10
 from sim_node.records import EpisodeEvent, STATUS_NAME
 from sim_node.run import declare, guarded, one_line, run_node
-from sim_node.world import CONTROL_PERIOD, load_world, World, WorldError
+from sim_node.world import load_world, World, WorldError
 
 ODOM_FRAME = 'odom'
 BASE_FRAME = 'base_link'
-MODES = ('lockstep', 'realtime')
 WARN_THROTTLE = 5.0  # wall s between repeated warnings of one kind
-INT_MAX = 2 ** 31 - 1
 
 
-def _float(lo, hi):
-    return {'floating_point_range': [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]}
-
-
-def _int(lo, hi):
-    return {'integer_range': [IntegerRange(from_value=lo, to_value=hi, step=1)]}
-
-
-# name -> (default, description, range or constraints). Types follow the defaults.
-PARAMETERS = {
-    'world': ('one_obstacle', 'shipped world name (sim_node/worlds) or path to a world YAML',
-              {'additional_constraints': 'a shipped name or a readable .yaml path'}),
-    'seed': (0, 'seed of start jitter and sensor noise', _int(0, INT_MAX)),
-    'n_beams': (12, 'range beams evenly around the body, beam i at -pi + i*2pi/n',
-                _int(1, 4096)),
-    'range_max': (6.0, 'maximum range (m); no return within it reads +inf', _float(1e-3, 1e4)),
-    'range_min': (0.0, 'minimum range (m); a true range below it reads -inf', _float(0.0, 1e4)),
-    'noise_std': (0.0, 'std dev (m) of seeded Gaussian range noise', _float(0.0, 10.0)),
-    'control_period': (CONTROL_PERIOD, 'sim seconds per control step', _float(1e-3, 60.0)),
-    'substeps': (10, 'collision-checked sub-steps per control period', _int(1, 1000)),
-    'mode': ('lockstep', 'lockstep (wait for each command) or realtime (steady timer)',
-             {'additional_constraints': 'lockstep | realtime'}),
-    'real_time_factor': (1.0, 'realtime mode: sim seconds per wall second',
-                         _float(1e-2, 1000.0)),
-    'max_linear': (1.0, 'linear velocity limit (m/s); commands are clamped',
-                   _float(1e-3, 1000.0)),
-    'max_angular': (2.0 * math.pi, 'angular velocity limit (rad/s); commands are clamped',
-                    _float(1e-3, 1000.0)),
-    'cmd_timeout': (1.0, 'realtime mode: a command older than this (sim s) stops the robot',
-                    _float(0.0, 1e6)),
-    'lockstep_timeout': (2.0, 'lockstep mode: wall s to wait for a command before holding still',
-                         _float(1e-3, 3600.0)),
-    'startup_readers': (1, 'lockstep start-up: matched readers each of scan and odom must have '
-                        'before the first observation (at most lockstep_timeout)', _int(1, 1000)),
-    'episode_timeout': (120.0, 'sim seconds before an episode ends with timeout',
-                        _float(1e-3, 1e9)),
-    'stop_on_collision': (False, 'end the episode (outcome collision) at the first contact', {}),
-    'paused': (False, 'stop stepping (services and parameters still work)', {}),
-    'max_episodes': (0, 'after this many episodes end, publish finished and pause (0: no limit)',
-                     _int(0, INT_MAX)),
-}
-WORLD_PARAMS = ('world', 'seed', 'n_beams', 'range_max', 'range_min', 'noise_std',
-                'control_period', 'substeps', 'max_linear', 'max_angular', 'episode_timeout',
-                'stop_on_collision')
+# The table (default, description, range) lives in sim_node.params, shared with the Gymnasium
+# environment and the headless runner.
+PARAMETERS = {p.name: p for p in SIM_PARAMS}
+WORLD_PARAMS = ('world', 'seed') + WORLD_KEYS
 
 
 def yaw_to_quaternion(yaw):
@@ -97,12 +55,7 @@ def build_world(values):
     if values['mode'] not in MODES:
         raise ValueError('mode must be lockstep or realtime, got %r' % values['mode'])
     spec = load_world(values['world'])
-    return World(spec, seed=values['seed'], n_beams=values['n_beams'],
-                 range_max=values['range_max'], range_min=values['range_min'],
-                 noise_std=values['noise_std'], control_period=values['control_period'],
-                 substeps=values['substeps'], max_linear=values['max_linear'],
-                 max_angular=values['max_angular'], episode_timeout=values['episode_timeout'],
-                 stop_on_collision=values['stop_on_collision'])
+    return World(spec, seed=values['seed'], **{k: values[k] for k in WORLD_KEYS})
 
 
 class SimNode(Node):
@@ -116,8 +69,8 @@ class SimNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('sim_node', **kwargs)
-        for name, (default, description, extra) in PARAMETERS.items():
-            declare(self, name, default, ParameterDescriptor(description=description, **extra))
+        for p in SIM_PARAMS:
+            declare(self, p.name, p.default, p.descriptor())
         values = self._values()
         self._world = build_world(values)  # an invalid start-up value raises here
 
@@ -573,8 +526,7 @@ def _failed_response(request, response):
 
 def parameter_rows():
     """(name, default, description) of every parameter, for --help."""
-    return [(name, default, description)
-            for name, (default, description, _) in PARAMETERS.items()]
+    return [(p.name, p.default, p.description) for p in SIM_PARAMS]
 
 
 def main(args=None):

@@ -155,15 +155,15 @@ def test_map_config_refuses_bad_values():
 
 def test_map_parameters_reach_the_config():
     from uhlm_ros.params import agent_config, check_values, controller_params
-    values = check_values(controller_params(), {'rules': 'map', 'map_cell': 0.2,
-                                                'map_lookahead': 0.75})
+    values = check_values(controller_params(), {'rules': 'map', 'map.cell': 0.2,
+                                                'map.lookahead': 0.75})
     cfg = agent_config(values)
     assert cfg.rules == 'map' and cfg.map.cell == 0.2 and cfg.map.lookahead == 0.75
     agent = Agent(RulesLearner(), cfg)
     assert agent.follower.goal_map is not None and agent.follower.goal_map.config == cfg.map
     agent.config = agent_config(check_values(controller_params(), {'rules': 'boundary'}))
     assert agent.follower.goal_map is None           # boundary: the true goal again
-    # the controller's default since issue 8e is the map rule base
+    # the controller's default is the map rule base
     assert agent_config(check_values(controller_params(), {})).rules == 'map'
 
 

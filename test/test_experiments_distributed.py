@@ -236,7 +236,8 @@ def test_cli_reports_setup_errors_and_failed_cells(tmp_path, capsys, monkeypatch
     monkeypatch.setattr(cli, 'run_sweep', fail)
     assert cli.main(base) == 1
     err = capsys.readouterr().err
-    assert 'cell rules_map/one_obstacle/seed 1 failed twice:\nTraceback...\nValueError: boom' in err
+    assert ('cell rules_map/one_obstacle/seed 1 failed twice:\nTraceback...\nValueError: boom'
+            in err)
     assert 'rerun of the same command computes only the missing ones' in err
     assert not os.path.exists(os.path.join(str(tmp_path), 'report.md'))
 
@@ -253,9 +254,9 @@ def test_default_path_needs_no_dask(tmp_path):
     """The local pool runs a cell with dask unimportable (as if the extra were not installed)."""
     code = ('import sys; sys.modules["dask"] = sys.modules["distributed"] = None\n'
             'from uhlm_ros.experiments import cli\n'
-            'rc = cli.main(["--conditions", "rules_map", "--worlds", "one_obstacle", "--seeds", "1",'
-            ' "--episodes", "1", "--repeat", "0", "--workers", "1", "--no-progress",'
-            ' "--out", sys.argv[1]])\n'
+            'rc = cli.main(["--conditions", "rules_map", "--worlds", "one_obstacle",'
+            ' "--seeds", "1", "--episodes", "1", "--repeat", "0", "--workers", "1",'
+            ' "--no-progress", "--out", sys.argv[1]])\n'
             'assert rc == 0, rc\n'
             'rc = cli.main(["--scheduler", "local:1", "--out", sys.argv[1], "--no-progress"])\n'
             'assert rc == 2, rc\n')

@@ -328,13 +328,26 @@ def test_a_new_config_reaches_the_follower_and_bug2():
 
 def test_parameters_reach_the_boundary_config():
     from uhlm_ros.params import agent_config, check_values, controller_params
-    values = check_values(controller_params(), {'follow_distance': 0.9, 'side_open_margin': 2.5,
-                                                'loop_departure': 3.0, 'rules': 'simple'})
+    values = check_values(controller_params(), {'boundary.follow_distance': 0.9,
+                                                'boundary.side_open_margin': 2.5,
+                                                'boundary.loop_departure': 3.0,
+                                                'rules': 'simple'})
     cfg = agent_config(values)
     assert cfg.rules == 'simple' and cfg.boundary.follow_distance == 0.9
     assert cfg.boundary.side_open_margin == 2.5 and cfg.boundary.loop_departure == 3.0
-    # the controller's default since issue 8e is the map rule base (boundary before)
+    # the controller's default is the map rule base
     assert agent_config(check_values(controller_params(), {})).rules == 'map'
+
+
+def test_the_flat_names_are_aliases_for_one_release():
+    import pytest
+    from uhlm_ros.params import agent_config, check_values, controller_params
+    with pytest.warns(DeprecationWarning, match='follow_distance is now boundary.follow_distance'):
+        values = check_values(controller_params(), {'follow_distance': 0.9})
+    assert agent_config(values).boundary.follow_distance == 0.9
+    with pytest.raises(ValueError, match='given twice'):
+        check_values(controller_params(), {'follow_distance': 0.9,
+                                           'boundary.follow_distance': 0.8})
 
 
 # ------------------------------------------------------------------ the tuning mazes

@@ -18,7 +18,7 @@ def _text():
 
 @pytest.mark.parametrize('name', sorted(PARAMETERS))
 def test_parameter_documented_with_default(name):
-    default = PARAMETERS[name][0]
+    default = PARAMETERS[name].default
     row = re.search(r'^\| `%s` \|[^\n]*' % re.escape(name), _text(), re.M)
     assert row, name
     shown = '%.6g' % default if isinstance(default, float) else str(default)

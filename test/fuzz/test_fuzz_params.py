@@ -8,7 +8,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 import pytest
 
-from uhlm_ros.params import (_same_type, agent_config, award_config, check_values,
+from sim_node.params import _same_type
+from uhlm_ros.params import (agent_config, award_config, check_values,
                              controller_params, CRITIC_PARAMS, defaults)
 from .fuzz_common import any_values, fuzz, hostile_floats
 

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from sim_node.params import spec
 from sim_node.timing import CONTROL_PERIOD
 
 
@@ -55,7 +56,10 @@ def select_action(outputs, epsilon=0.0, rng=None):
 class TwistLimits:
     """Speeds used to carry out actions (m/s, rad/s) and the control period (s)."""
 
-    linear_speed: float = 0.5
+    linear_speed: float = spec(0.5, 'Forward speed while keeping or turning 30 degrees (m/s).',
+                               min=1e-3, max=10.0)
+    # the sim's max_angular and control_period (sim_node.params.SimConfig): the controller must
+    # carry out a turn as the sim limits it
     max_angular: float = 2.0 * math.pi
     control_period: float = CONTROL_PERIOD
 

@@ -48,6 +48,7 @@ import math
 
 import numpy as np
 
+from sim_node.params import spec
 from uhlm_ros.navigation.features import target_geometry, wrap_angle
 
 VISIBILITY_RULES = ('tiebreak', 'or', 'off')
@@ -57,14 +58,23 @@ VISIBILITY_RULES = ('tiebreak', 'or', 'off')
 class AwardConfig:
     """Parameters of the award rule."""
 
-    visibility: str = 'tiebreak'
-    progress_epsilon: float = 1e-3
-    visible_margin: float = 0.5
-    max_step_distance: float = 2.0
-    no_progress_award: float = 0.0
-    step_cost: float = 0.0
-    goal_award: float = 0.0
-    collision_award: float = 0.0
+    visibility: str = spec('tiebreak', 'How target visibility enters the award (see '
+                           'msg_docs).', choices=VISIBILITY_RULES)
+    progress_epsilon: float = spec(1e-3, 'Distance change (m) below which a step counts as no '
+                                   'move.', min=0.0, max=1.0)
+    visible_margin: float = spec(0.5, 'A beam reaching within this of the target sees it (m).',
+                                 min=0.0, max=10.0)
+    max_step_distance: float = spec(2.0, 'A jump longer than this (m) is a reset, not judged.',
+                                    min=0.0, max=100.0)
+    no_progress_award: float = spec(0.0, 'Added to the award of a step with no measurable move '
+                                    '(e.g. a turn in place); 0: the paper.', min=-100.0,
+                                    max=100.0)
+    step_cost: float = spec(0.0, 'Subtracted from the award of every judged step; 0: the '
+                            'paper.', min=-100.0, max=100.0)
+    goal_award: float = spec(0.0, 'Added to the award of the step that reached the goal '
+                             '(/episode goal event); 0: the paper.', min=-1000.0, max=1000.0)
+    collision_award: float = spec(0.0, 'Added to the award of a step with a contact '
+                                  '(/collision event); 0: the paper.', min=-1000.0, max=1000.0)
 
     def __post_init__(self):
         if self.visibility not in VISIBILITY_RULES:

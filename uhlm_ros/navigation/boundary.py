@@ -102,6 +102,7 @@ import math
 
 import numpy as np
 
+from sim_node.params import spec
 from uhlm_ros.navigation.actions import Action
 from uhlm_ros.navigation.episode_map import EpisodeMap
 from uhlm_ros.navigation.features import target_geometry
@@ -122,16 +123,27 @@ _HEADING_SECTOR = {Action.KEEP: 6, Action.LEFT: 7, Action.RIGHT: 5, Action.BACK:
 class BoundaryConfig:
     """Thresholds of the boundary follower (metres from the robot centre, steps)."""
 
-    diagonal_block: float = 0.5
-    follow_distance: float = 0.6
-    follow_band: float = 0.2
-    leave_margin: float = 0.3
-    leave_clear: float = 1.5
-    loop_radius: float = 0.5
-    loop_departure: float = 2.5
-    stuck_distance: float = 0.02
-    side_open_margin: float = 1.0
-    revisit_radius: float = 1.0
+    diagonal_block: float = spec(0.5, 'A front diagonal (+-30 deg) nearer than this blocks '
+                                 'the front (m).', min=0.0, max=100.0)
+    follow_distance: float = spec(0.6, 'Side distance kept while following (m).', min=0.01,
+                                  max=100.0)
+    follow_band: float = spec(0.2, 'Tolerance around follow_distance (m).', min=0.0,
+                              max=100.0)
+    leave_margin: float = spec(0.3, 'Leave only nearer the goal than at the hit point by this '
+                               '(m).', min=0.0, max=100.0)
+    leave_clear: float = spec(1.5, 'The goal direction is free when its sector reads at least '
+                              'min(goal distance, this) (m).', min=0.0, max=100.0)
+    loop_radius: float = spec(0.5, 'Back within this of the hit point is a loop (m).', min=0.0,
+                              max=100.0)
+    loop_departure: float = spec(2.5, 'A loop needs this far from the hit point first (m).',
+                                 min=0.0, max=1000.0)
+    stuck_distance: float = spec(0.02, 'A forward step moving less than this is blocked (m).',
+                                 min=0.0, max=10.0)
+    side_open_margin: float = spec(1.0, 'At a hit, a side whose beams at 60, 90 and 120 deg '
+                                   'sum this much more is the freer side (m).', min=0.0,
+                                   max=1000.0)
+    revisit_radius: float = spec(1.0, 'A hit within this of an earlier hit point follows the '
+                                 'other side than there (m; 0: off).', min=0.0, max=100.0)
 
     def __post_init__(self):
         for name in ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',

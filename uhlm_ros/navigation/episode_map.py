@@ -67,6 +67,7 @@ import math
 
 import numpy as np
 
+from sim_node.params import spec
 SQRT2 = math.sqrt(2.0)
 # The 8 neighbours (row, column offsets) and their step lengths in cells.
 _NEIGHBOURS = ((0, 1, 1.0), (0, -1, 1.0), (1, 0, 1.0), (-1, 0, 1.0),
@@ -83,14 +84,22 @@ _FAR = 1e12
 class MapConfig:
     """Thresholds of the episode map (metres unless stated)."""
 
-    cell: float = 0.25
-    inflation: float = 0.3
-    clearance: float = 0.6
-    clearance_cost: float = 2.0
-    join: float = 1.0
-    lookahead: float = 1.0
-    margin: float = 3.0
-    max_extent: float = 100.0
+    cell: float = spec(0.25, 'Grid cell side (m).', min=0.02, max=2.0)
+    inflation: float = spec(0.3, 'Cells within this of a mark are blocked (robot radius plus a '
+                            'margin, m).', min=0.0, max=10.0)
+    clearance: float = spec(0.6, 'Cells within this of a mark cost more (m; >= inflation).',
+                            min=0.0, max=10.0)
+    clearance_cost: float = spec(2.0, 'Extra cost per metre in the clearance zone (0: none).',
+                                 min=0.0, max=100.0)
+    join: float = spec(1.0, 'Neighbouring beam end points nearer than this are joined by a soft '
+                       'wall, cleared by a later beam through it (m; 0: off).', min=0.0,
+                       max=10.0)
+    lookahead: float = spec(1.0, 'The planned bearing is that of the path point this far ahead '
+                            '(m).', min=0.01, max=10.0)
+    margin: float = spec(3.0, 'The grid spans the first pose and the goal plus this on every '
+                         'side, doubled when no path is found (m).', min=0.1, max=1000.0)
+    max_extent: float = spec(100.0, 'The grid never grows beyond this side (m; no path then: '
+                             'the boundary rules).', min=0.2, max=10000.0)
 
     def __post_init__(self):
         for name in ('cell', 'inflation', 'clearance', 'clearance_cost', 'join', 'lookahead',

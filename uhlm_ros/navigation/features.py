@@ -38,6 +38,8 @@ import math
 
 import numpy as np
 
+from sim_node.params import spec
+
 N_SECTORS = 12
 N_FEATURES = N_SECTORS + 3
 TWO_PI = 2.0 * math.pi
@@ -99,8 +101,11 @@ def reduce_scan(ranges, angle_min, angle_increment, range_min, range_max, n_sect
 class FeatureConfig:
     """How the 15-vector is normalised (see the module docstring)."""
 
-    target_distance_scale: float = 10.0
-    target_direction: str = 'relative'
+    target_distance_scale: float = spec(10.0, 'Target distance (m) that maps to feature 1.0.',
+                                        min=1e-3, max=1e4)
+    target_direction: str = spec('relative', 'Direction-to-target feature: relative to the '
+                                 'heading or in the odom frame.',
+                                 choices=('relative', 'absolute'))
 
     def __post_init__(self):
         if not (math.isfinite(self.target_distance_scale) and self.target_distance_scale > 0):

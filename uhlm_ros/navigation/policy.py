@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from sim_node.params import spec
 from uhlm_ros.navigation.actions import Action
 
 RULE = 'rule'
@@ -41,11 +42,16 @@ _HEADING_SECTOR = {Action.KEEP: 6, Action.LEFT: 7, Action.RIGHT: 5, Action.BACK:
 class PolicyConfig:
     """Thresholds of the hybrid policy (metres, radians)."""
 
-    obstacle_near: float = 0.7
-    obstacle_far: float = 1.8
-    target_far: float = 2.0
-    heading_tolerance: float = math.radians(15.0)
-    back_bearing: float = math.radians(120.0)
+    obstacle_near: float = spec(0.7, 'Rules act when an obstacle in the front half is nearer '
+                                '(m).', min=0.0, max=100.0)
+    obstacle_far: float = spec(1.8, 'Goal seeking needs the front half clear to this distance '
+                               '(m).', min=0.0, max=100.0)
+    target_far: float = spec(2.0, 'Goal seeking needs the target farther than this (m).',
+                             min=0.0, max=1000.0)
+    heading_tolerance: float = spec(math.radians(15.0), 'Goal seeking keeps its direction '
+                                    'within this bearing (rad).', min=0.0, max=math.pi)
+    back_bearing: float = spec(math.radians(120.0), 'Goal seeking turns 180 degrees beyond '
+                               'this bearing (rad).', min=0.0, max=math.pi)
 
     def __post_init__(self):
         for name in ('obstacle_near', 'obstacle_far', 'target_far', 'heading_tolerance',
