@@ -106,20 +106,29 @@ def test_literal_gaussian_pushes_all_outputs_down():
 
 
 def test_literal_init_is_degenerate_and_jitter_breaks_it():
+    # The paper's literal 1/n init gives every hidden unit the same weights, so they stay the same
+    # unit through training. Stated as it holds in floating point: a BLAS kernel may round the
+    # columns of one product differently (SIMD lanes, remainder columns), so literal columns agree
+    # within 1e-12, not bit for bit; jitter puts them measurably apart (> 1e-6).
     rng = np.random.default_rng(0)
     xs = rng.uniform(0, 1, (20, 4))
     ds = rng.uniform(0, 1, (20, 2))
     for init in ('literal', 'jitter'):
         net = MLP(4, 2, hidden=(5,), init=init, rate=0.5, seed=4)
         if init == 'literal':
+            # straight from the constructor, no product yet: exactly 1/n
             assert np.all(net.weights_[0] == 0.25) and np.all(net.weights_[1] == 0.2)
         for x, d in zip(xs, ds):
             net.ebp(x, d)
         w0 = net.weights_[0]
-        same = all(np.array_equal(w0[:, 0], w0[:, j]) for j in range(1, 5))
-        assert same == (init == 'literal')
+        column_spread = np.abs(w0 - w0[:, :1]).max()
         h = 1 / (1 + np.exp(-(xs @ w0 + net.biases_[0])))
-        assert (np.ptp(h, axis=1).max() == 0.0) == (init == 'literal')
+        unit_spread = np.ptp(h, axis=1).max()
+        assert np.ptp(w0) > 1e-3            # training moved the weights off 1/n
+        if init == 'literal':
+            assert column_spread < 1e-12 and unit_spread < 1e-12
+        else:
+            assert column_spread > 1e-6 and unit_spread > 1e-6
 
 
 def test_presynaptic_literal_by_hand():
@@ -160,15 +169,19 @@ def test_predict_and_train_dispatch():
     base = MLP(3, 2, seed=9)
     w = [p.copy() for p in _params(base)]
     y = base.predict(x)
+    # predict and award 0 write nothing: the parameters stay the very same numbers (exact)
     assert all(np.array_equal(p, q) for p, q in zip(w, _params(base)))
-    np.testing.assert_array_equal(base.predict(np.array([x, x]))[1], y)
+    # the batch goes through a matrix product, the single input through a vector product: the
+    # same numbers up to the BLAS kernels' rounding
+    np.testing.assert_allclose(base.predict(np.array([x, x]))[1], y, rtol=1e-12, atol=0)
     assert base.train(x, d, 0) is None
     assert all(np.array_equal(p, q) for p, q in zip(w, _params(base)))
     for award, method in ((1, 'ebp'), (-1, 'ebpp')):
         a, b = MLP(3, 2, seed=9), MLP(3, 2, seed=9)
         assert a.train(x, d, award) == method
         getattr(b, method)(x, d)
-        assert all(np.array_equal(p, q) for p, q in zip(_params(a), _params(b)))
+        for p, q in zip(_params(a), _params(b)):
+            np.testing.assert_allclose(p, q, rtol=1e-12, atol=1e-15)
 
 
 def test_seed_reproducible_and_generator_accepted():
