@@ -16,6 +16,7 @@ def weights(model):
 
 
 def same(a, b):
+    """The very same numbers: for parameters that no step touched."""
     return all(np.array_equal(p, q) for p, q in zip(a, b))
 
 
@@ -43,7 +44,8 @@ def test_created_stores_output_and_award_without_training(award):
     info = m.learn(X, award)
     assert info.branch == 'created' and info.created and info.cluster == 0
     assert info.cluster_award == award and info.trained is None
-    np.testing.assert_array_equal(m.cluster_centers_, [y])
+    # learn computes the output again (the same BLAS products as predict): equal up to rounding
+    np.testing.assert_allclose(m.cluster_centers_, [y], rtol=1e-12, atol=0)
     np.testing.assert_array_equal(m.cluster_awards_, [award])
     assert m.vigilance_ == 0.02 and same(w, weights(m))      # new cluster not trained on
 

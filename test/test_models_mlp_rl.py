@@ -14,7 +14,13 @@ def params(model):
 
 
 def same(a, b):
+    """The very same numbers: for parameters that no step touched."""
     return all(np.array_equal(p, q) for p, q in zip(a, b))
+
+
+def close(a, b):
+    """The same up to rounding: two nets trained through the same BLAS products."""
+    return all(np.allclose(p, q, rtol=1e-12, atol=1e-15) for p, q in zip(a, b))
 
 
 def twin(**kwargs):
@@ -28,12 +34,12 @@ def test_award_then_memory_steps_then_idle():
     info = m.learn(X1, 1, y=y)
     ref.ebp(X1, y)
     assert info.branch == 'award' and info.trained == 'ebp' and info.memory_left == 2
-    np.testing.assert_array_equal(m.memory_target_, y)
+    np.testing.assert_array_equal(m.memory_target_, y)        # a copy of the y handed in
     for left in (1, 0):
         info = m.learn(X2, 0)                           # memory: same target, new input
         ref.ebp(X2, y)
         assert info.branch == 'memory' and info.trained == 'ebp' and info.memory_left == left
-    assert same([*ref.weights_, *ref.biases_], params(m))
+    assert close([*ref.weights_, *ref.biases_], params(m))
     before = params(m)
     info = m.learn(X2, 0)
     assert info.branch == 'idle' and info.trained is None and same(before, params(m))
@@ -49,7 +55,7 @@ def test_punishment_repels_and_new_award_replaces_memory():
     assert np.linalg.norm(m.predict(X1) - danger) > 0
     info = m.learn(X2, 0)
     ref.ebpp(X2, danger)
-    assert info.trained == 'ebpp' and same([*ref.weights_, *ref.biases_], params(m))
+    assert info.trained == 'ebpp' and close([*ref.weights_, *ref.biases_], params(m))
     y = m.predict(X2)
     info = m.learn(X2, 1, y=y)
     assert info.branch == 'award' and info.trained == 'ebp' and info.memory_left == 3
@@ -76,7 +82,7 @@ def test_plain_learner_trains_only_on_positive_award():
     info = m.learn(X1, 1, y=target)
     ref.ebp(X1, target)
     assert info.branch == 'ebp' and info.trained == 'ebp'
-    assert same([*ref.weights_, *ref.biases_], params(m))
+    assert close([*ref.weights_, *ref.biases_], params(m))
     # EBP toward the output the network itself produced is a no-op (phi = 0 when d == y)
     before = params(m)
     m.learn(X2, 1)

@@ -1,4 +1,10 @@
-"""Save/load: exact round trips for every model kind, clear errors, atomic saves."""
+"""Save/load: exact round trips for every model kind, clear errors, atomic saves.
+
+The saved arrays come back as the very same numbers (compared exactly). What the loaded model
+computes from them goes through BLAS products, so it is compared up to rounding (_close).
+"""
+import dataclasses
+import math
 import os
 
 import numpy as np
@@ -6,12 +12,43 @@ import pytest
 
 from uhlm_ros.models import state as state_mod
 from uhlm_ros.models.art2 import ART2
+from uhlm_ros.models.common import StepInfo
 from uhlm_ros.models.mlp import MLP, PlainMLPLearner
 from uhlm_ros.models.mlp_art2 import MLPART2
 from uhlm_ros.models.mlp_art_rl import MLPARTRL
 from uhlm_ros.models.mlp_rl import MLPRL
 from uhlm_ros.models.state import FORMAT_VERSION, load_model, ModelFileError
 from uhlm_ros.models.teacher import SOMTeacher
+
+
+def _close(a, b):
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15)
+
+
+def _parameters(model):
+    net = model if isinstance(model, MLP) else model.mlp_
+    return net.weights_ + net.biases_
+
+
+def _assert_same_parameters(a, b):
+    pa, pb = _parameters(a), _parameters(b)
+    assert len(pa) == len(pb)
+    for p, q in zip(pa, pb):
+        np.testing.assert_array_equal(p, q)
+
+
+def _assert_same_step(a, b):
+    """Two step reports: the same branch, cluster and counts; float fields up to rounding."""
+    if not isinstance(a, StepInfo):
+        assert a == b
+        return
+    for field in dataclasses.fields(StepInfo):
+        x, y = getattr(a, field.name), getattr(b, field.name)
+        if isinstance(x, float):
+            both_nan = math.isnan(x) and math.isnan(y)
+            assert both_nan or x == pytest.approx(y, rel=1e-12, abs=1e-15), field.name
+        else:
+            assert x == y, field.name
 
 
 def _steps(seed, n=40):
@@ -34,11 +71,12 @@ def test_mlp_art_rl_round_trip_is_exact(tmp_path):
     np.testing.assert_array_equal(loaded.cluster_awards_, m.cluster_awards_)
     np.testing.assert_array_equal(loaded.cluster_centers_, m.cluster_centers_)
     np.testing.assert_array_equal(loaded.art_.counts_, m.art_.counts_)
+    _assert_same_parameters(loaded, m)
     for x, a, y in _steps(1):
-        np.testing.assert_array_equal(loaded.predict(x), m.predict(x))
-        assert loaded.learn(x, a, y=y) == m.learn(x, a, y=y)
-        assert loaded.learn(x, a) == m.learn(x, a)
-        np.testing.assert_array_equal(loaded.predict(x), m.predict(x))
+        _close(loaded.predict(x), m.predict(x))
+        _assert_same_step(loaded.learn(x, a, y=y), m.learn(x, a, y=y))
+        _assert_same_step(loaded.learn(x, a), m.learn(x, a))
+        _close(loaded.predict(x), m.predict(x))
     np.testing.assert_array_equal(loaded.art_.counts_, m.art_.counts_)
 
 
@@ -51,7 +89,8 @@ def test_rng_state_round_trips(tmp_path):
         back = load_model(tmp_path / 'mlp.npz')
         assert type(back.rng_.bit_generator) is type(net.rng_.bit_generator)
         np.testing.assert_array_equal(back.rng_.random(5), net.rng_.random(5))
-        np.testing.assert_array_equal(back.forward([0.1, 0.2, 0.3]), net.forward([0.1, 0.2, 0.3]))
+        _assert_same_parameters(back, net)
+        _close(back.forward([0.1, 0.2, 0.3]), net.forward([0.1, 0.2, 0.3]))
 
 
 @pytest.mark.parametrize('make', [
@@ -79,13 +118,17 @@ def test_every_kind_round_trips(tmp_path, make):
     a.save(tmp_path / 'm.npz')
     back = load_model(tmp_path / 'm.npz')
     assert type(back) is type(a)
+    _assert_same_parameters(back, a)
     for x, award in zip(xs[15:], awards[15:]):
         state = rng.bit_generator.state
         r1 = step(a, x, award)
         rng.bit_generator.state = state
         r2 = step(back, x, award)
-        assert r1 == r2 if not isinstance(a, MLPART2) else r1.cluster == r2.cluster
-        np.testing.assert_array_equal(a.predict(x), back.predict(x))
+        if isinstance(a, MLPART2):
+            assert r1.cluster == r2.cluster
+        else:
+            _assert_same_step(r1, r2)
+        _close(a.predict(x), back.predict(x))
     del b
 
 
@@ -163,5 +206,5 @@ def test_failed_save_leaves_old_file(tmp_path, monkeypatch):
     assert path.read_bytes() == before
     assert sorted(os.listdir(tmp_path)) == ['model.npz']      # no temp file left behind
     other.save(path)
-    np.testing.assert_array_equal(load_model(path).predict(np.ones(15)),
-                                  other.predict(np.ones(15)))
+    _assert_same_parameters(load_model(path), other)
+    _close(load_model(path).predict(np.ones(15)), other.predict(np.ones(15)))

@@ -313,6 +313,7 @@ def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
                                                                        value='mlp_art_rl')])
     executor.add_node(again)
     assert again.learner.n_clusters == clusters
+    # loaded from the file, not recomputed: the very same numbers
     np.testing.assert_array_equal(np.array(again.learner.model.cluster_centers_), centers)
 
 
