@@ -1,6 +1,8 @@
 # One command runs the main job, one runs the tests; each builds the venv first when needed.
-#   make run    the whole ROS 2 graph on the default world (sim, critic, controller)
-#   make test   the test suite
+#   make run     the whole ROS 2 graph on the default world (sim, critic, controller)
+#   make test    the test suite (what CI runs); each clean-shutdown case is tried 4 times
+#   make stress  the repeated clean-shutdown tests (marker `repeats`: SIGINT and SIGTERM to each
+#                node and to uhlm-graph) at the full count, STRESS_TRIES=20 tries of each case
 VENV    ?= .venv
 PYTHON  ?= python3
 PY      := $(VENV)/bin/python
@@ -14,13 +16,19 @@ RUN_ARGS ?=
 TEST_ARGS ?=
 EXP_ARGS ?=
 
-.PHONY: run test install demo bench experiments clean fuzz
+STRESS_TRIES ?= 20
+STRESS_ARGS ?=
+
+.PHONY: run test stress install demo bench experiments clean fuzz
 
 run: $(PKG)
 	$(VENV)/bin/uhlm-graph $(RUN_ARGS)
 
 test: $(PKG)
 	$(PY) -m pytest $(TEST_ARGS)
+
+stress: $(PKG)
+	UHLM_SHUTDOWN_TRIES=$(STRESS_TRIES) $(PY) -m pytest -p no:cacheprovider -m repeats $(STRESS_ARGS)
 
 demo: $(PKG)
 	$(VENV)/bin/uhlm-demo

@@ -28,6 +28,11 @@ os.environ.pop('FASTRTPS_DEFAULT_PROFILES_FILE', None)
 udp_localhost(os.environ)     # LOCALHOST would map /dev/shm anyway: see sim_node.dds_env
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
+# Tries of each clean-shutdown case (every node and signal, and uhlm-graph per signal). The
+# default is one round of the node tests' thread pool (4) and two of the graph test's (2
+# workers); `make stress` runs the same tests (marker `repeats`) with UHLM_SHUTDOWN_TRIES=20.
+SHUTDOWN_TRIES = int(os.environ.get('UHLM_SHUTDOWN_TRIES', '4'))
+
 
 def package_prefix():
     """The install prefix of uhlm_ros that `ros2 run` would use, in either layout.

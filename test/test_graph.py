@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from conftest import executable
+from conftest import executable, SHUTDOWN_TRIES
 from uhlm_ros.experiments.headless import run_headless, RunConfig
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
@@ -289,7 +289,7 @@ def _interrupt_graph(tmp_path, sig, i, domain):
         lines.append(line)
         if 'episodes:' in line:
             break
-    clock.sleep(0.1 * (i % 7))
+    clock.sleep(0.1 * (3 * i % 7))    # 0 to 0.6 s: a few tries already spread over the range
     proc.send_signal(getattr(signals, sig))
     rest, _ = proc.communicate(timeout=90)
     text = ''.join(lines) + rest
@@ -301,13 +301,14 @@ def _interrupt_graph(tmp_path, sig, i, domain):
     return proc.returncode, text, summary
 
 
+@pytest.mark.repeats
 @pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
 def test_repeated_signals_stop_the_graph_cleanly(tmp_path, sig):
-    """uhlm-graph, signalled 20 times while episodes run: exit 0, no traceback anywhere, the
-    model saved, every node exited 0."""
+    """uhlm-graph, signalled SHUTDOWN_TRIES times (4; `make stress`: 20) while episodes run:
+    exit 0, no traceback anywhere, the model saved, every node exited 0."""
     from concurrent.futures import ThreadPoolExecutor
     (tmp_path / 'tiny.yaml').write_text(TINY)
-    tries = int(os.environ.get('UHLM_SHUTDOWN_TRIES', '20'))
+    tries = SHUTDOWN_TRIES
     # One domain per worker thread, not per try: with `i % 2`, tries 6 and 8 could overlap on
     # one domain, and try 8's monitor then followed try 6's nodes while its own still imported.
     import queue

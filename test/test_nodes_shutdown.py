@@ -1,8 +1,9 @@
 """Node executables as a user starts them: --help, one-line refusals of bad start-up parameters,
-and clean shutdown on SIGINT / SIGTERM, repeated (issue 10: 20 of 20 tries each, exit 0, no
-traceback, the model saved).
+and clean shutdown on SIGINT / SIGTERM, repeated (every try: exit 0, no traceback, the model
+saved).
 
-UHLM_SHUTDOWN_TRIES (default 20) sets the repetitions; the tries run a few at a time.
+UHLM_SHUTDOWN_TRIES sets the repetitions (conftest.SHUTDOWN_TRIES: 4 in `make test`, 20 in
+`make stress`); the tries run a few at a time.
 """
 from concurrent.futures import ThreadPoolExecutor
 import os
@@ -13,12 +14,12 @@ import time
 
 import pytest
 
-from conftest import executable
+from conftest import executable, SHUTDOWN_TRIES
 
 pytestmark = [pytest.mark.multiprocess]
 
 NODES = ('sim_node', 'critic_node', 'controller_node')
-TRIES = int(os.environ.get('UHLM_SHUTDOWN_TRIES', '20'))
+TRIES = SHUTDOWN_TRIES
 PARALLEL = 4
 
 
@@ -109,6 +110,7 @@ def _one_try(name, sig, tmp, i):
 
 
 @pytest.mark.slow
+@pytest.mark.repeats
 @pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
 @pytest.mark.parametrize('name', NODES)
 def test_repeated_signals_always_stop_a_node_cleanly(name, sig, tmp_path):
