@@ -48,7 +48,7 @@ bench: $(PKG)
 
 install: $(PKG)
 
-# Fuzz suite, long profile (issue 12): FUZZ_EXAMPLES examples per entry point from FUZZ_SEED
+# Fuzz suite, long profile: FUZZ_EXAMPLES examples per entry point from FUZZ_SEED
 # (printed; `make fuzz FUZZ_SEED=N` replays a run). The normal `make test` runs the quick,
 # derandomized profile of the same suite.
 ifndef FUZZ_SEED

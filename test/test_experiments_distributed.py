@@ -279,6 +279,7 @@ def test_progress_is_the_same_tqdm_bar_on_both_paths(tmp_path, capsys, scheduler
 def test_tuning_progress_uses_the_same_bar(tmp_path, capsys, monkeypatch):
     from uhlm_ros.experiments import tune
     monkeypatch.setattr(tune, 'LEARNER_GRID', [('random', {}, {})])
+    monkeypatch.setattr(tune, 'TUNING_SEEDS', (100,))
     monkeypatch.setattr(tune, 'tuning_worlds', lambda: ('one_obstacle',))
     assert tune.main(['--out', str(tmp_path / 't.json'), '--workers', '1',
                       '--grid', 'learners']) == 0

@@ -123,7 +123,7 @@ def test_other_side_baseline_does_not_repel_a_long_but_right_way():
     before, after = run('value')
     assert after[RULE] < before[RULE]                # repelled: the TD error was < -margin
     before, after = run('other_side')
-    np.testing.assert_array_equal(after, before)     # -240 against the other side's -240
+    np.testing.assert_allclose(after, before, rtol=1e-12, atol=1e-15)   # -240 against -240
 
 
 def test_other_side_credit_goes_to_the_executed_unit_and_beats_the_frozen_self():

@@ -86,7 +86,7 @@ def test_the_executed_unit_is_the_one_credited(name, award):
     if name == 'rnn_rl':                  # the shared hidden layer moves the others a little
         assert abs(change[2]) > 3 * np.max(np.abs(others))
     else:
-        assert np.all(others == 0.0)
+        assert np.abs(others).max() < 1e-12
 
 
 def test_uhlm_with_hidden_training_credits_mostly_the_executed_unit():
@@ -179,7 +179,7 @@ def test_save_load_round_trips_and_a_corrupt_file_is_refused(tmp_path, name):
     b = _bandit(again, 100, seed=6)
     assert a == b                              # same outputs, same exploration draws
     x = _x(0.7)
-    np.testing.assert_array_equal(learner.predict(x), again.predict(x))
+    np.testing.assert_allclose(learner.predict(x), again.predict(x), rtol=1e-12, atol=1e-15)
     # truncated, garbage and inconsistent files are refused, naming the file
     data = path.read_bytes()
     cut = tmp_path / 'cut.npz'

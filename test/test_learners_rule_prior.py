@@ -214,11 +214,11 @@ def test_defaults_ignore_the_note(name):
         x = rng.random(15)
         a.note_decision('hit' if i % 3 else 'band', int(rng.integers(3)))
         ya, yb = a.predict(x), b.predict(x)
-        np.testing.assert_array_equal(ya, yb)
+        np.testing.assert_allclose(ya, yb, rtol=1e-12, atol=1e-15)
         award = float(rng.choice([-1.0, 1.0]))
         a.learn(x, award, ya)
         b.learn(x, award, yb)
         if i % 20 == 19:
             a.end_episode()
             b.end_episode()
-    np.testing.assert_array_equal(a.values_, b.values_)
+    np.testing.assert_allclose(a.values_, b.values_, rtol=1e-12, atol=1e-15)

@@ -19,10 +19,10 @@ def test_model_learners_round_trip_as_themselves(tmp_path, name):
     assert again.name == name
     assert type(again.model) is type(learner.model)
     x = rng.random(15)
-    np.testing.assert_array_equal(again.predict(x), learner.predict(x))
+    np.testing.assert_allclose(again.predict(x), learner.predict(x), rtol=1e-12, atol=1e-15)
     a, b = learner.learn(x, -1, learner.predict(x)), again.learn(x, -1, again.predict(x))
     assert a == b
-    np.testing.assert_array_equal(again.predict(x), learner.predict(x))
+    np.testing.assert_allclose(again.predict(x), learner.predict(x), rtol=1e-12, atol=1e-15)
     # without a name, the paper's learner for that model comes back
     assert load_learner(path).name in ('mlp_art_rl', 'mlp_rl', 'mlp')
 

@@ -1,4 +1,4 @@
-"""Hypothesis profiles of the fuzz suite (issue 12).
+"""Hypothesis profiles of the fuzz suite.
 
 * ``quick`` (default; the normal test command and CI): a few dozen derandomized examples per
   entry point, so every run tries the same cases (reproducible without a seed) in seconds.
