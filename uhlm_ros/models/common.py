@@ -1,5 +1,6 @@
 """Shared helpers of the model library: argument checks, seeding, the per-step report."""
 from dataclasses import dataclass
+import inspect
 import math
 
 import numpy as np
@@ -131,3 +132,11 @@ def unnest(prefix, state):
     """The arrays stored under ``prefix.``, with the prefix removed."""
     head = prefix + '.'
     return {key[len(head):]: value for key, value in state.items() if key.startswith(head)}
+
+
+def store_params(model, given):
+    """scikit-learn style: keep every constructor argument of ``model`` as given (``given``:
+    the constructor's ``locals()``); checks happen where the fitted state is built."""
+    for name in inspect.signature(type(model).__init__).parameters:
+        if name != 'self':
+            setattr(model, name, given[name])

@@ -31,7 +31,7 @@ import numpy as np
 
 from uhlm_ros.models.common import (
     check_award, check_batch, check_choice, check_positive_int, check_real, check_vector,
-    make_rng, nest, StepInfo, unnest)
+    make_rng, nest, StepInfo, store_params, unnest)
 from uhlm_ros.models.state import model_kind, save_model
 
 EBPP_VARIANTS = ('gaussian-signed', 'gaussian', 'reciprocal', 'reciprocal-clipped')
@@ -261,6 +261,15 @@ class MLP:
         save_model(self, path)
 
 
+def mlp_of(model, ebpp=False):
+    """The MLP of a paper model from its stored parameters (the EBPP ones with ``ebpp``)."""
+    extra = dict(ebpp_variant=model.ebpp, k=model.k, sigma=model.sigma, clip=model.clip) \
+        if ebpp else {}
+    return MLP(model.n_inputs, model.n_outputs, hidden=model.hidden, rate=model.rate,
+               iterations=model.iterations, init=model.init, jitter=model.jitter,
+               presynaptic=model.presynaptic, bias=model.bias, seed=model.seed, **extra)
+
+
 @model_kind
 class PlainMLPLearner:
     """The paper's comparison: 'MLP without ART, memory and punishment'.
@@ -273,18 +282,8 @@ class PlainMLPLearner:
 
     def __init__(self, n_inputs, n_outputs, hidden=(10,), rate=0.5, iterations=1,
                  init='jitter', jitter=0.5, presynaptic='output', bias=True, seed=None):
-        self.n_inputs = n_inputs
-        self.n_outputs = n_outputs
-        self.hidden = hidden
-        self.rate = rate
-        self.iterations = iterations
-        self.init = init
-        self.jitter = jitter
-        self.presynaptic = presynaptic
-        self.bias = bias
-        self.seed = seed
-        self.mlp_ = MLP(n_inputs, n_outputs, hidden=hidden, rate=rate, iterations=iterations,
-                        init=init, jitter=jitter, presynaptic=presynaptic, bias=bias, seed=seed)
+        store_params(self, locals())
+        self.mlp_ = mlp_of(self)
 
     def predict(self, x):
         """MLP output for x; no state change."""

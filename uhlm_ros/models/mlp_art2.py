@@ -10,8 +10,9 @@ import copy
 import numpy as np
 
 from uhlm_ros.models.art2 import ART2
-from uhlm_ros.models.common import check_batch, check_positive_int, check_vector, nest, unnest
-from uhlm_ros.models.mlp import MLP
+from uhlm_ros.models.common import (check_batch, check_positive_int, check_vector, nest,
+                                    store_params, unnest)
+from uhlm_ros.models.mlp import mlp_of
 from uhlm_ros.models.state import model_kind, save_model
 from uhlm_ros.models.teacher import Teacher
 
@@ -27,22 +28,9 @@ class MLPART2:
                  teacher=None, seed=None):
         if teacher is not None and not isinstance(teacher, Teacher):
             raise ValueError('teacher must implement uhlm_ros.models.teacher.Teacher')
-        self.n_inputs = n_inputs
-        self.n_outputs = n_outputs
-        self.hidden = hidden
-        self.vigilance = vigilance
-        self.rate = rate
-        self.iterations = iterations
-        self.init = init
-        self.jitter = jitter
-        self.presynaptic = presynaptic
-        self.bias = bias
-        self.max_clusters = max_clusters
-        self.teacher = teacher
-        self.seed = seed
+        store_params(self, locals())
         # III.A step 1: MLP weights 1/n (+ jitter by default), no ART-2 output neuron yet
-        self.mlp_ = MLP(n_inputs, n_outputs, hidden=hidden, rate=rate, iterations=iterations,
-                        init=init, jitter=jitter, presynaptic=presynaptic, bias=bias, seed=seed)
+        self.mlp_ = mlp_of(self)
         if teacher is None:
             self.teacher_ = ART2(self.mlp_.n_outputs, vigilance=vigilance,
                                  max_clusters=max_clusters)

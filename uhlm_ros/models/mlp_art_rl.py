@@ -40,8 +40,9 @@ import numpy as np
 
 from uhlm_ros.models.art2 import ART2
 from uhlm_ros.models.common import (
-    check_award, check_positive_int, check_real, check_vector, nest, StepInfo, unnest)
-from uhlm_ros.models.mlp import MLP
+    check_award, check_positive_int, check_real, check_vector, nest, StepInfo, store_params,
+    unnest)
+from uhlm_ros.models.mlp import mlp_of
 from uhlm_ros.models.state import model_kind, save_model
 
 BRANCHES = ('idle-empty', 'created', 'r-prev-created', 'r-no-award', 'r-cap', 'recognized')
@@ -57,27 +58,11 @@ class MLPARTRL:
                  iterations=1, ebpp='gaussian-signed', k=1.0, sigma=0.2, clip=0.05,
                  init='jitter', jitter=0.5, presynaptic='output', bias=True,
                  max_clusters=None, seed=None):
-        self.n_inputs = n_inputs
-        self.n_outputs = n_outputs
-        self.hidden = hidden
+        store_params(self, locals())
         self.vigilance = check_real('vigilance', vigilance, minimum=0.0)
-        self.rate = rate
-        self.iterations = iterations
-        self.ebpp = ebpp
-        self.k = k
-        self.sigma = sigma
-        self.clip = clip
-        self.init = init
-        self.jitter = jitter
-        self.presynaptic = presynaptic
-        self.bias = bias
         if max_clusters is not None:
-            max_clusters = check_positive_int('max_clusters', max_clusters)
-        self.max_clusters = max_clusters
-        self.seed = seed
-        self.mlp_ = MLP(n_inputs, n_outputs, hidden=hidden, rate=rate, iterations=iterations,
-                        init=init, jitter=jitter, ebpp_variant=ebpp, k=k, sigma=sigma, clip=clip,
-                        presynaptic=presynaptic, bias=bias, seed=seed)
+            self.max_clusters = max_clusters = check_positive_int('max_clusters', max_clusters)
+        self.mlp_ = mlp_of(self, ebpp=True)
         self.art_ = ART2(self.mlp_.n_outputs, vigilance=self.vigilance,
                          max_clusters=max_clusters)
         self._awards = []

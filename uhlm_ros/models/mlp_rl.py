@@ -13,8 +13,8 @@ output (for instance the output of the previous step, or one changed by explorat
 import numpy as np
 
 from uhlm_ros.models.common import (check_award, check_positive_int, check_vector, nest,
-                                    StepInfo, unnest)
-from uhlm_ros.models.mlp import MLP
+                                    StepInfo, store_params, unnest)
+from uhlm_ros.models.mlp import mlp_of
 from uhlm_ros.models.state import model_kind, save_model
 
 
@@ -27,24 +27,9 @@ class MLPRL:
     def __init__(self, n_inputs=15, n_outputs=4, hidden=(10,), rate=0.5, iterations=1,
                  memory_steps=5, ebpp='gaussian-signed', k=1.0, sigma=0.2, clip=0.05,
                  init='jitter', jitter=0.5, presynaptic='output', bias=True, seed=None):
+        store_params(self, locals())
         self.memory_steps = check_positive_int('memory_steps', memory_steps, minimum=0)
-        self.n_inputs = n_inputs
-        self.n_outputs = n_outputs
-        self.hidden = hidden
-        self.rate = rate
-        self.iterations = iterations
-        self.ebpp = ebpp
-        self.k = k
-        self.sigma = sigma
-        self.clip = clip
-        self.init = init
-        self.jitter = jitter
-        self.presynaptic = presynaptic
-        self.bias = bias
-        self.seed = seed
-        self.mlp_ = MLP(n_inputs, n_outputs, hidden=hidden, rate=rate, iterations=iterations,
-                        init=init, jitter=jitter, ebpp_variant=ebpp, k=k, sigma=sigma, clip=clip,
-                        presynaptic=presynaptic, bias=bias, seed=seed)
+        self.mlp_ = mlp_of(self, ebpp=True)
         self.memory_target_ = None
         self.memory_award_ = 0
         self.memory_left_ = 0
