@@ -1,4 +1,4 @@
-"""Cost of refusing hostile world files: wall time and peak RSS growth per file (issue 12).
+"""Cost of refusing hostile world files: wall time and peak RSS growth per file.
 
     .venv/bin/python benchmarks/bench_worldfile.py [--repeat 3]
 
@@ -19,26 +19,16 @@ import tempfile
 
 TARGET_S = 1.0
 TARGET_MB = 50.0
-HEAD = ('size: [20.0, 20.0]\nrobot: {radius: 0.2, start: [2.0, 2.0, 0.0]}\n'
-        'goal: {position: [18.0, 18.0], radius: 0.5}\n')
-
-
-def _laughs(where):
-    lines = ['a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
-    for i in range(8):
-        prev, cur = chr(ord('a') + i), chr(ord('b') + i)
-        lines.append('%s: &%s [%s]' % (cur, cur, ', '.join(['*' + prev] * 9)))
-    lines.append('name: *i' if where == 'name' else
-                 'obstacles: [{type: *i, center: [1.0, 1.0], radius: 1.0}]')
-    return HEAD + '\n'.join(lines) + '\n'
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'test'))
+from fuzz.fuzz_common import billion_laughs, WORLD_HEAD as HEAD  # noqa: E402  (the tests' files)
 
 
 def cases():
     """{name: file text}: the issue's hostile files, the worst cases under the limits, and
     valid worlds for reference."""
     return {
-        'billion laughs in name': _laughs('name'),
-        'billion laughs in type': _laughs('type'),
+        'billion laughs in name': billion_laughs('name'),
+        'billion laughs in type': billion_laughs('type'),
         '50,000-deep flow nesting': '[' * 50000 + ']' * 50000,
         '50,000-deep block nesting': '- ' * 50000 + '1\n',
         '100,000-point polygon': HEAD + 'obstacles:\n  - {type: polygon, points: [%s]}\n'

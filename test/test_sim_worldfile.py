@@ -9,6 +9,7 @@ import threading
 import time
 import tracemalloc
 
+from fuzz.fuzz_common import billion_laughs, WORLD_HEAD as HEAD
 import numpy as np
 import pytest
 import yaml
@@ -244,24 +245,7 @@ def test_plot_trajectories_writes_png(tmp_path):
         plot_trajectories(spec, [np.zeros((3, 4))], str(tmp_path / 'bad.png'))
 
 
-# ------------------------------------------------------------------ hostile files (issue 12)
-HEAD = ('size: [20.0, 20.0]\nrobot: {radius: 0.2, start: [2.0, 2.0, 0.0]}\n'
-        'goal: {position: [18.0, 18.0], radius: 0.5}\n')
-
-
-def billion_laughs(where):
-    """The classic alias bomb: 9 ** 9 'lol's once expanded; `where` is 'name' or 'type'."""
-    lines = ['a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
-    for i in range(8):
-        prev, cur = chr(ord('a') + i), chr(ord('b') + i)
-        lines.append('%s: &%s [%s]' % (cur, cur, ', '.join(['*' + prev] * 9)))
-    if where == 'name':
-        lines.append('name: *i')
-    else:
-        lines.append('obstacles: [{type: *i, center: [1.0, 1.0], radius: 1.0}]')
-    return HEAD + '\n'.join(lines) + '\n'
-
-
+# ------------------------------------------------------------------ hostile files
 HOSTILE = {
     'laughs_name': (billion_laughs('name'), 'anchors (&a) are not allowed'),
     'laughs_type': (billion_laughs('type'), 'anchors (&a) are not allowed'),
