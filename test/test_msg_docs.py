@@ -5,7 +5,7 @@ import re
 import pytest
 
 from uhlm_ros import learners
-from uhlm_ros.learners.docs import heading
+from uhlm_ros.nodes.docs import heading
 from uhlm_ros.params import CRITIC_NODE_PARAMS, learner_params, RUNTIME_PARAMS
 
 DOCS = os.path.join(os.path.dirname(__file__), '..', 'msg_docs')

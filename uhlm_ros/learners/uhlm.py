@@ -137,9 +137,8 @@ from uhlm_ros.learners import register
 from uhlm_ros.learners.base import (check_finite_award, Learner, N_INPUTS, N_OUTPUTS,
                                     ParamDoc)
 from uhlm_ros.models import ART2, MLP, StepInfo
-from uhlm_ros.models.common import check_vector
+from uhlm_ros.models.common import check_vector, clip_coordinate
 from uhlm_ros.models.mlp import _gaussian_phi, ebpp_phi
-from uhlm_ros.navigation.features import clip_coordinate
 
 SITUATIONS = ('inputs', 'hidden', 'place')
 BASELINES = ('value', 'other_side')

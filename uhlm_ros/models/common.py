@@ -5,6 +5,9 @@ import math
 import numpy as np
 
 AWARDS = (-1, 0, 1)
+# Positions (m) are clipped to +-MAX_COORDINATE (1e6 m, a thousand times the largest world)
+# before any difference is taken, so distances stay finite for any finite input.
+MAX_COORDINATE = 1e6
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,11 @@ def make_rng(seed):
             raise ValueError('seed must be a non-negative int, None or a numpy Generator')
         return np.random.default_rng(seed)
     raise ValueError('seed must be an int, None or a numpy.random.Generator, got %r' % (seed,))
+
+
+def clip_coordinate(value):
+    """A position coordinate (m) clipped to [-MAX_COORDINATE, MAX_COORDINATE]; NaN stays NaN."""
+    return min(max(float(value), -MAX_COORDINATE), MAX_COORDINATE)
 
 
 def check_positive_int(name, value, minimum=1):

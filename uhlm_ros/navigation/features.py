@@ -38,16 +38,13 @@ import math
 
 import numpy as np
 
+# Positions (m) are clipped to +-MAX_COORDINATE before any arithmetic (see the module docstring);
+# the clip is shared with the learners' place situations, so it lives with the models.
+from uhlm_ros.models.common import clip_coordinate, MAX_COORDINATE  # noqa: F401
+
 N_SECTORS = 12
 N_FEATURES = N_SECTORS + 3
 TWO_PI = 2.0 * math.pi
-# Positions (m) are clipped to +-MAX_COORDINATE before any arithmetic (see the module docstring).
-MAX_COORDINATE = 1e6
-
-
-def clip_coordinate(value):
-    """A position coordinate (m) clipped to [-MAX_COORDINATE, MAX_COORDINATE]; NaN stays NaN."""
-    return min(max(float(value), -MAX_COORDINATE), MAX_COORDINATE)
 
 
 def wrap_angle(angle):

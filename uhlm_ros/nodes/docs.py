@@ -1,9 +1,12 @@
 """The learner sections of msg_docs/controller_node.md, generated from the registry.
 
-``python -m uhlm_ros.learners.docs`` prints them; ``test/test_msg_docs.py`` checks the page holds
-every learner's every parameter with its default under that learner's heading.
+``python -m uhlm_ros.nodes.docs`` prints them (each learner's ROS parameter table as the
+controller node declares it, :func:`uhlm_ros.params.learner_params`); ``test/test_msg_docs.py``
+checks the page holds every learner's every parameter with its default under that learner's
+heading. Pure: no rclpy.
 """
 from uhlm_ros import learners
+from uhlm_ros.params import learner_params
 
 
 def _type(value):
@@ -29,7 +32,6 @@ def heading(name):
 
 def section(name):
     """Markdown heading, label and parameter table of learner ``name``."""
-    from uhlm_ros.params import learner_params
     cls = learners.get(name)
     doc = (cls.__module__ and __import__(cls.__module__, fromlist=['_']).__doc__ or '')
     first = doc.strip().split('\n\n')[0].replace('\n', ' ') if doc else cls.label
