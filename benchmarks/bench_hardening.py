@@ -29,7 +29,7 @@ RSS_GROWTH_TARGET = 50 * SOAK_RANGES * 4 / 1e6
 def learner_with(n_clusters, seed=0):
     """An mlp_art_rl learner holding exactly ``n_clusters`` clusters (random inputs)."""
     from uhlm_ros.navigation.features import N_FEATURES
-    from uhlm_ros.navigation.learners import make_learner
+    from uhlm_ros.learners import make as make_learner
     learner = make_learner('mlp_art_rl', seed=seed, ignore_unknown=True, vigilance=1e-6)
     rng = np.random.default_rng(seed)
     for i in range(20 * n_clusters):          # bounded: an award rule change cannot hang it
@@ -43,7 +43,7 @@ def learner_with(n_clusters, seed=0):
 
 
 def bench_save(args):
-    from uhlm_ros.navigation.learners import load_learner
+    from uhlm_ros.learners import load as load_learner
     print('one model save (mlp_art_rl, atomic: temp file + fsync + rename), %d saves each'
           % args.saves)
     print('  %-10s %12s %12s %12s %22s' % ('clusters', 'median ms', 'max ms', 'load ms',

@@ -26,8 +26,8 @@ import numpy as np
 
 from sim_node.world import World
 from uhlm_ros.experiments.headless import run_headless, RunConfig
+from uhlm_ros.learners import make as make_learner
 from uhlm_ros.navigation.agent import Agent, AgentConfig
-from uhlm_ros.navigation.learners import make_learner
 
 
 def rate(world, learner, rules, episodes, seed=0, **controller):

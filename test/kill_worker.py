@@ -9,9 +9,9 @@ import time
 
 import numpy as np
 
+from uhlm_ros.learners import load as load_learner, make as make_learner
 from uhlm_ros.models.state import clean_temporaries
 from uhlm_ros.navigation.features import N_FEATURES
-from uhlm_ros.navigation.learners import load_learner, make_learner
 
 
 def main():

@@ -7,11 +7,11 @@ import pytest
 from test_navigation_boundary import drive as boundary_drive
 
 from sim_node.world import parse_world
+from uhlm_ros.learners.rules import RulesLearner
 from uhlm_ros.navigation.agent import Agent, AgentConfig, STOP
 from uhlm_ros.navigation.boundary import BoundaryFollower, LEFT_SIDE, RIGHT_SIDE
 from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
 from uhlm_ros.navigation.features import target_geometry
-from uhlm_ros.navigation.learners import RulesLearner
 
 RANGE_MAX = 6.0
 

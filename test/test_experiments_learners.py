@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from uhlm_ros.experiments.headless import run_headless, RunConfig
+from uhlm_ros.learners import make as make_learner
+from uhlm_ros.learners.qlearning import QLearner
 from uhlm_ros.navigation.actions import select_action
-from uhlm_ros.navigation.learners import make_learner, QLearner
 
 
 def _x(bearing=0.5, obstacle=1.0, distance=0.5):

@@ -16,6 +16,7 @@ from uhlm_ros.experiments.headless import run_headless, RunConfig
 import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
 from uhlm_ros.gym import OptionError
 from uhlm_ros.gym.env import ENV_OPTIONS, NODE_ONLY, SIM_OPTIONS
+from uhlm_ros.learners.base import Learner
 
 ROOT = os.path.join(os.path.dirname(__file__), '..')
 # The runner with the model zone everywhere, as control='agent' (with the simple rule base:
@@ -23,7 +24,7 @@ ROOT = os.path.join(os.path.dirname(__file__), '..')
 EVERYWHERE = dict(obstacle_near=0.0, obstacle_far=0.0, target_far=1000.0, rules='simple')
 
 
-class Scripted:
+class Scripted(Learner):
     """A learner that answers each model-zone call with the next action of a fixed list."""
 
     name = 'scripted'

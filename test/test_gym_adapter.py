@@ -8,6 +8,8 @@ import pytest
 from uhlm_ros.experiments.headless import run_headless, RunConfig
 import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
 from uhlm_ros.gym.adapter import build_learner, run_learner
+from uhlm_ros.learners.base import Learner
+from uhlm_ros.learners.wrappers import LearnerWrapper
 
 KEYS = ('outcome', 'steps', 'path_length', 'straight_line', 'collisions', 'turns',
         'awards_pos', 'awards_neg', 'clusters_created', 'clusters_total')
@@ -74,7 +76,7 @@ def test_bug2_with_agent_control_equals_headless_runner(world):
     assert sum(r['turns'] for r in rows) > 0
 
 
-class Recording:
+class Recording(Learner):
     """A learning learner that records what reaches it."""
 
     name = 'recording'
@@ -114,13 +116,11 @@ def test_every_judged_award_reaches_the_learner_once():
     assert learner.calls.count('learn') <= learner.calls.count('predict')
 
 
-class Noting:
+class Noting(LearnerWrapper):
     """Wraps a learner and logs every note_decision and predict that reaches it."""
 
     def __init__(self, inner):
-        self.inner = inner
-        self.name = inner.name
-        self.learns = inner.learns
+        super().__init__(inner)
         self.log = []
 
     def note_decision(self, kind, default):
@@ -144,14 +144,6 @@ class Noting:
     def end_episode(self):
         self.log.append(('end',))
         self.inner.end_episode()
-
-    @property
-    def n_clusters(self):
-        return self.inner.n_clusters
-
-    @property
-    def vigilance_(self):
-        return self.inner.vigilance_
 
 
 @pytest.mark.parametrize('rules', ['boundary', 'simple'])

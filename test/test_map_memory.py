@@ -11,6 +11,7 @@ from test_navigation_boundary import box, drive, scene
 from uhlm_ros import learners
 from uhlm_ros.experiments import sweep
 from uhlm_ros.experiments.headless import FrozenLearner, run_headless, RunConfig
+from uhlm_ros.learners.base import Learner
 from uhlm_ros.navigation.agent import Agent, AgentConfig
 from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
 
@@ -106,7 +107,7 @@ def test_save_load_keeps_the_memory_and_an_old_file_loads_empty(tmp_path, name):
         learners.load(tmp_path / 'bad.npz')
 
 
-class _Recorder:
+class _Recorder(Learner):
     """A model-zone learner that records the hooks the agent calls."""
 
     name = 'recorder'

@@ -4,13 +4,14 @@ import math
 import numpy as np
 import pytest
 
+from uhlm_ros.learners.base import Learner
 from uhlm_ros.navigation.agent import Agent, AgentConfig, STOP
 from uhlm_ros.navigation.policy import GOAL_SEEK, MODEL, RULE
 
 META = (-math.pi, math.pi / 6, 0.0, 6.0)
 
 
-class FakeLearner:
+class FakeLearner(Learner):
     """Outputs prefer one action; records every learning call."""
 
     learns = True

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from uhlm_ros.experiments.headless import run_headless, RunConfig
+from uhlm_ros.learners import make as make_learner
 from uhlm_ros.navigation.award import (Award, AwardConfig, COMPONENTS, Critic, EventPairer,
                                        step_components)
-from uhlm_ros.navigation.learners import make_learner
 from uhlm_ros.params import award_config, check_values, CRITIC_PARAMS
 
 GOAL = (10.0, 0.0)

@@ -7,12 +7,14 @@ import numpy as np
 import pytest
 
 from sim_node.world import parse_world, World
+from uhlm_ros.learners import make as make_learner
+from uhlm_ros.learners.base import Learner
+from uhlm_ros.learners.rules import RulesLearner
 from uhlm_ros.navigation.actions import Action
 from uhlm_ros.navigation.agent import Agent, AgentConfig
 from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, FOLLOW,
                                           follow_action, GO, LEFT_SIDE, RIGHT_SIDE)
 from uhlm_ros.navigation.bug2 import Bug2Learner
-from uhlm_ros.navigation.learners import make_learner, RulesLearner
 from uhlm_ros.navigation.policy import MODEL, PolicyConfig, RULE
 from uhlm_ros.navigation.wire import as_float32, through_odometry
 
@@ -222,7 +224,7 @@ def test_enclosed_goal_makes_the_follower_loop():
 
 
 # ------------------------------------------------------------------ the model zone
-class Prefer:
+class Prefer(Learner):
     learns = True
     n_clusters = 0
     vigilance = 0.0

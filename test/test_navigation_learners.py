@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
+from uhlm_ros.learners import load as load_learner, make as make_learner
+from uhlm_ros.learners.qlearning import QLearner
 from uhlm_ros.navigation.agent import Agent
-from uhlm_ros.navigation.learners import load_learner, make_learner, QLearner
 
 
 @pytest.mark.parametrize('name', ['mlp_art_rl', 'mlp_rl', 'mlp', 'mlp_art_rl_current_award',

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from conftest import executable
+from uhlm_ros.learners import load as load_learner
 from uhlm_ros.models.state import temporary_pattern
-from uhlm_ros.navigation.learners import load_learner
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
 TRIES = int(os.environ.get('UHLM_KILL_TRIES', '24'))
@@ -80,8 +80,8 @@ def test_kills_of_the_save_loop_lose_at_most_the_work_since_the_last_save(tmp_pa
 
 
 def _big_model(path):
+    from uhlm_ros.learners import make as make_learner
     from uhlm_ros.navigation.features import N_FEATURES
-    from uhlm_ros.navigation.learners import make_learner
     learner = make_learner('mlp_art_rl', seed=0, ignore_unknown=True, vigilance=1e-6)
     rng = np.random.default_rng(0)
     for i in range(20000):

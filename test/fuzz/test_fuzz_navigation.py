@@ -12,11 +12,11 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
+from uhlm_ros.learners import make as make_learner
 from uhlm_ros.navigation.agent import Agent, STOP
 from uhlm_ros.navigation.award import AwardConfig, Critic, target_visible
 from uhlm_ros.navigation.features import (FeatureConfig, make_features, N_FEATURES, N_SECTORS,
                                           reduce_scan, target_geometry)
-from uhlm_ros.navigation.learners import make_learner
 from uhlm_ros.navigation.wire import (max_step_gap, quaternion_to_yaw, record_float,
                                       through_odometry)
 from uhlm_ros.params import agent_config, controller_params, defaults, hyper_parameters

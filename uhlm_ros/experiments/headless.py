@@ -17,9 +17,12 @@ from dataclasses import dataclass, field
 import time
 
 from sim_node.world import load_world, World
+from uhlm_ros import learners
+# FrozenLearner is the learners' own (learners.wrappers); run_headless freezes with it, and the
+# sweep's probe imports it from here.
+from uhlm_ros.learners.wrappers import FrozenLearner
 from uhlm_ros.navigation.agent import Agent
 from uhlm_ros.navigation.award import Critic, EventPairer, target_visible
-from uhlm_ros.navigation.learners import make_learner
 from uhlm_ros.navigation.wire import as_float32, through_odometry
 from uhlm_ros.params import (agent_config, award_config, check_values, controller_params,
                              CRITIC_PARAMS, DEFAULT_LEARNER, hyper_parameters)
@@ -64,71 +67,11 @@ class RunConfig:
         return check_values(CRITIC_PARAMS, self.critic)
 
 
-class FrozenLearner:
-    """A learner that acts like ``learner`` but learns nothing (the paper's 'learned robot')."""
-
-    learns = False
-
-    def __init__(self, learner):
-        self.inner = learner
-        self.name = learner.name
-
-    def predict(self, x):
-        return self.inner.predict(x)
-
-    def note_decision(self, kind, default):
-        note = getattr(self.inner, 'note_decision', None)
-        if note is not None:
-            note(kind, default)
-
-    def note_place(self, pose, goal):
-        note = getattr(self.inner, 'note_place', None)
-        if note is not None:
-            note(pose, goal)
-
-    def learn(self, x, award, y=None):
-        return None
-
-    def prior_marks(self):
-        """The learned map memory is used (read only); ``note_marks`` is not forwarded."""
-        prior = getattr(self.inner, 'prior_marks', None)
-        return None if prior is None else prior()
-
-    # A learner that acts at every step (bug2, controls_all) acts frozen as it does learning:
-    # before issue 9f these were not forwarded, so a frozen bug2 ran the rule base instead.
-    @property
-    def controls_all(self):
-        return bool(getattr(self.inner, 'controls_all', False))
-
-    def act(self, sectors, pose, goal):
-        return self.inner.act(sectors, pose, goal)
-
-    def configure(self, policy, config):
-        configure = getattr(self.inner, 'configure', None)
-        if configure is not None:
-            configure(policy, config)
-
-    def end_episode(self):
-        """Only a learner that learns nothing (bug2: its m-line and hit point) is told: it keeps
-        episode state and no learned state (Q-learning would complete an update here)."""
-        end = getattr(self.inner, 'end_episode', None)
-        if end is not None and not getattr(self.inner, 'learns', True):
-            end()
-
-    @property
-    def n_clusters(self):
-        return self.inner.n_clusters
-
-    @property
-    def vigilance_(self):
-        return self.inner.vigilance_
-
-
 def build_learner(config):
     """The learner a controller node with this run's parameters would build."""
     values = config.controller_values()
-    return make_learner(values['learner'], seed=values['seed'], ignore_unknown=True,
-                        **hyper_parameters(values))
+    return learners.make(values['learner'], seed=values['seed'], ignore_unknown=True,
+                         **hyper_parameters(values))
 
 
 def key_of(sim_time):

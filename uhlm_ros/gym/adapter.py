@@ -53,14 +53,13 @@ class LearnerAgent:
 
     def act(self, obs, info, env=None):
         """The action for a model-zone observation (the Agent's choice for its learner). A
-        learner without outputs abstains (``env.abstain()``): the Agent's own rule acts. A
-        learner with ``note_decision`` first hears which decision this is and the rule base's
-        own action for it (``info['decision_kind']``, ``info['rule_action']``), as the Agent
-        tells it before ``predict``."""
+        learner without outputs abstains (``env.abstain()``): the Agent's own rule acts. The
+        learner first hears which decision this is and the rule base's own action for it
+        (``info['decision_kind']``, ``info['rule_action']``), as the Agent tells it before
+        ``predict``."""
         kind = info.get('decision_kind')
-        note = getattr(self.learner, 'note_decision', None)
-        if kind is not None and note is not None:
-            note(kind, int(info['rule_action']))
+        if kind is not None:
+            self.learner.note_decision(kind, int(info['rule_action']))
         y = self.learner.predict(obs)
         if y is None:
             self._record = None
@@ -74,7 +73,7 @@ class LearnerAgent:
     def learn(self, info):
         """Teach the award of the last decision's own period (if it was judged), then hand the
         awards of the periods after it (rules, goal seeking, a turn's later periods) to the
-        learner's ``award_only`` where it has one, in the Agent's order."""
+        learner's ``award_only``, in the Agent's order."""
         record, self._record = self._record, None
         award = info['award']
         step = None
@@ -82,7 +81,7 @@ class LearnerAgent:
             if record is not None and info['accepted']:
                 x, y = record
                 step = self.learner.learn(x, _award(award['decision']), y)
-                if getattr(step, 'created', False):
+                if step is not None and step.created:
                     self.created += 1
             else:
                 self._award_only(award['decision'])
@@ -93,9 +92,7 @@ class LearnerAgent:
     def _award_only(self, value):
         """An award of a step without a record (what Agent.apply_award does with it)."""
         if self.learner.learns:
-            only = getattr(self.learner, 'award_only', None)
-            if only is not None:
-                only(_award(value))
+            self.learner.award_only(_award(value))
 
     def drop(self):
         """Forget the last decision (its award can never come)."""
@@ -103,9 +100,7 @@ class LearnerAgent:
 
     def end_episode(self):
         self._record = None
-        end = getattr(self.learner, 'end_episode', None)
-        if end is not None:
-            end()
+        self.learner.end_episode()
 
 
 def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
@@ -117,16 +112,15 @@ def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
                          "action='discrete'")
     if episodes < 1:
         raise ValueError('episodes must be >= 1')
-    controls_all = bool(getattr(learner, 'controls_all', False))
+    controls_all = bool(learner.controls_all)
     if controls_all:
         # bug2 chooses every action from the sectors, pose and goal (the Agent's controls_all
         # path): the environment's control='agent' hands it every decision.
         if base.options['control'] != 'agent':
             raise ValueError("%s chooses every action itself (not a model-zone learner): run "
-                             "it with control='agent'" % getattr(learner, 'name', learner))
-        configure = getattr(learner, 'configure', None)
-        if configure is not None:      # the controller's thresholds, as the Agent gives them
-            configure(base.controller_config.policy, base.controller_config.boundary)
+                             "it with control='agent'" % learner.name)
+        # the controller's thresholds, as the Agent gives them
+        learner.configure(base.controller_config.policy, base.controller_config.boundary)
     agent = LearnerAgent(learner, base.agent_config.policy, epsilon=epsilon, seed=seed)
     rows = []
     for e in range(episodes):

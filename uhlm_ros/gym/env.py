@@ -35,6 +35,7 @@ import numpy as np
 from sim_node.timing import CONTROL_PERIOD
 from sim_node.world import load_world, World
 from sim_node.worldfile import WorldError
+from uhlm_ros.learners.base import Learner
 from uhlm_ros.navigation.actions import N_ACTIONS
 from uhlm_ros.navigation.agent import Agent, MODEL
 from uhlm_ros.navigation.award import COMPONENTS, Critic, EventPairer, target_visible
@@ -97,17 +98,15 @@ class OptionError(ValueError):
 ABSTAIN = object()   # the learner's answer "no outputs" (a learner without a model)
 
 
-class _External:
+class _External(Learner):
     """The Agent's learner while the environment runs: it records the features the Agent feeds
     its learner and answers with the Gymnasium agent's action as one-hot outputs (neutral
     outputs while the environment only probes whether the Agent asks). It learns nothing, so
-    the Agent keeps no record."""
+    the Agent keeps no record; the rest of the learner interface is the base's no-ops."""
 
     name = 'gym'
     learns = False
-    n_clusters = 0
     vigilance = math.nan
-    vigilance_ = math.nan
 
     def __init__(self):
         self.asked = None
@@ -129,9 +128,6 @@ class _External:
         y = np.zeros(N_ACTIONS)
         y[self.answer] = 1.0
         return y
-
-    def learn(self, x, award, y=None):
-        return None
 
 
 def _state_of(agent):

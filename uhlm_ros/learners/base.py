@@ -80,17 +80,25 @@ def sign_award(award):
 
 
 class Learner:
-    """Base of every registered learner: what acts (and learns) in the model zone.
+    """Base of every registered learner, and the whole interface its callers use.
 
-    Subclasses set ``PARAMS`` ({parameter: ParamDoc}), implement ``predict(x)`` (4 outputs whose
-    argmax is the action, or None to leave the step to the rules) and ``learn(x, award, y)``
-    returning a :class:`StepInfo` (or None for a learner that learns nothing), and for saving
-    ``_get_state``/``_set_state`` (dict of arrays).
+    The agent (:class:`~uhlm_ros.navigation.agent.Agent`), the Gymnasium adapter, the controller
+    node and the headless runner call these methods and read these properties on any learner,
+    and never probe for them: each default below is a documented no-op, so a subclass defines
+    only what it does. A learner that chooses actions in the model zone implements ``predict``
+    and (if it learns) ``learn``; ``PARAMS`` ({parameter: ParamDoc}) describes its constructor's
+    parameters, and ``_get_state``/``_set_state`` (dict of arrays) its saved state. A wrapper
+    (:mod:`uhlm_ros.learners.wrappers`) gets the interface by inheritance.
+
+    One model-zone decision, as the agent calls it: ``note_decision`` and ``note_place`` (what
+    and where), ``predict`` (the outputs), later ``learn`` with the award of that step (only
+    when the learner ``learns`` and its choice was carried out); the awards of the rule steps
+    in between go to ``award_only``; ``end_episode`` once after each episode.
     """
 
     name = None          # set by uhlm_ros.learners.register
     label = ''
-    learns = True
+    learns = True        # False: nothing is learned, so the agent keeps no records for learn()
     PARAMS = {}
 
     # -- parameters ----------------------------------------------------------------------------
@@ -140,29 +148,76 @@ class Learner:
     def _init_state(self):
         """Build the fitted state (subclasses)."""
 
-    # -- operation -----------------------------------------------------------------------------
+    # -- a model-zone decision -----------------------------------------------------------------
+    def note_decision(self, kind, default):
+        """Before ``predict``: which decision this is (``'hit'``: the side at a hit point,
+        ``'band'``: early steering in the band of the boundary rule bases) and the rule base's
+        own action for it. Default: ignored."""
+
+    def note_place(self, pose, goal):
+        """Before ``predict``: the pose (x, y, yaw) the decision is taken at and the
+        observation's true goal (x, y), also where the rules steer for a map's plan. Default:
+        ignored."""
+
     def predict(self, x):
+        """Outputs (4 values whose argmax is the action: KEEP, LEFT, RIGHT, BACK) for the
+        15-vector ``x``, or None to leave the step to the rules. Default: None (no model)."""
         return None
 
     def learn(self, x, award, y=None):
+        """The award of the decision at ``x`` whose outputs were ``y`` (only for a learner that
+        ``learns``, and only when its choice was carried out); a :class:`StepInfo` or None.
+        Default: nothing learned (None)."""
         return None
 
     def award_only(self, award):
         """The award of a step the learner did not decide (a rule step between two model steps);
-        a learner with semi-MDP credit (``uhlm``) sums it into the running transition."""
+        a learner with semi-MDP credit (``uhlm``) sums it into the running transition. Called
+        only for a learner that ``learns``. Default: ignored."""
 
     @property
     def wants_rule_awards(self):
         """True when ``award_only`` does something (a learner that overrides it, with semi-MDP
-        credit on): the controller must then wait for a rule step's award too."""
+        credit on when it has a ``semi_mdp`` parameter): the controller must then wait for a
+        rule step's award too."""
         return (type(self).award_only is not Learner.award_only
                 and bool(getattr(self, 'semi_mdp', True)))
 
     def end_episode(self):
-        """The episode ended: complete any waiting transition as terminal."""
+        """The episode ended: complete any waiting transition as terminal (Q-learning), decay
+        exploration, forget episode state (bug2's m-line). Default: nothing."""
 
+    # -- a learner that acts at every step -----------------------------------------------------
+    @property
+    def controls_all(self):
+        """True for a learner that is not a model-zone learner but chooses every action itself
+        (``bug2``): the agent then hands every decision to ``act``. Default: False."""
+        return False
+
+    def act(self, sectors, pose, goal):
+        """The action (0-3) of a ``controls_all`` learner from the 12 sector distances, the pose
+        and the goal. A model-zone learner is never asked: the default refuses."""
+        raise NotImplementedError('%s chooses no action outside the model zone (controls_all '
+                                  'is False)' % (self.name,))
+
+    def configure(self, policy, boundary_config):
+        """The agent's rule thresholds (its PolicyConfig and BoundaryConfig), at start and at
+        every parameter change; a ``controls_all`` learner (``bug2``) acts with them. Default:
+        ignored."""
+
+    # -- the map hand-over (rules: map) --------------------------------------------------------
+    def note_marks(self, points):
+        """At the end of a learning episode on ``rules: map``: the beam end points (N x 2, odom
+        frame) the episode map marked. Default: ignored."""
+
+    def prior_marks(self):
+        """Obstacle points (N x 2) the next episode's map starts from, or None. Default: None."""
+        return None
+
+    # -- what the controller shows ---------------------------------------------------------------
     @property
     def n_clusters(self):
+        """Situation clusters learned so far (0 for learners without clusters)."""
         return 0
 
     @property

@@ -72,10 +72,6 @@ _SIDE_OF_ACTION = {Action.LEFT: RIGHT_SIDE, Action.RIGHT: LEFT_SIDE}
 _ACTION_OF_SIDE = {RIGHT_SIDE: Action.LEFT, LEFT_SIDE: Action.RIGHT}
 
 
-def _ignore(award):
-    return None
-
-
 @dataclass(frozen=True)
 class AgentConfig:
     """Everything the agent needs besides the learner."""
@@ -130,19 +126,14 @@ class Agent:
 
     def __init__(self, learner, config=None, seed=None):
         self.learner = learner
-        self.config = config if config is not None else AgentConfig()
+        config = config if config is not None else AgentConfig()
         self.rng = np.random.default_rng(seed)
-        self.turn = TurnExecutor(self.config.limits)
+        self.turn = TurnExecutor(config.limits)
         self._pending = OrderedDict()
         self._last_key = None      # the last observation decided (its award may be wanted)
-        self.follower = BoundaryFollower(self.config.policy, self.config.boundary)
-        # Opt-in early leaves (issue 9c): a learner with ``leave_early(d, pose, goal,
-        # follower) -> bool`` is asked where the goal direction is free but the leave rule
-        # waits; without one the follower is the rule base exactly.
-        self.follower.leave_hook = getattr(learner, 'leave_early', None)
-        self.follower.early_clear = getattr(learner, 'early_clear', None)
+        self.follower = BoundaryFollower(config.policy, config.boundary)
         self._true_goal = None
-        self.config = self.config         # hand the thresholds to the follower and bug2
+        self.config = config              # hands the thresholds to the follower and the learner
 
     @property
     def config(self):
@@ -152,14 +143,11 @@ class Agent:
     @config.setter
     def config(self, config):
         self._config = config
-        follower = getattr(self, 'follower', None)
-        if follower is not None:
-            follower.policy, follower.config = config.policy, config.boundary
-            follower.use_map(config.map if config.rules == 'map' else None)
-            self._prime_map()
-        configure = getattr(self.learner, 'configure', None)
-        if configure is not None:       # bug2 uses the agent's thresholds
-            configure(config.policy, config.boundary)
+        follower = self.follower
+        follower.policy, follower.config = config.policy, config.boundary
+        follower.use_map(config.map if config.rules == 'map' else None)
+        self._prime_map()
+        self.learner.configure(config.policy, config.boundary)    # bug2 acts with them
 
     def decide(self, key, ranges, angle_min, angle_increment, range_min, range_max, pose, goal):
         """Command for the observation ``key``. Never raises for bad sensor data: it stops."""
@@ -176,7 +164,7 @@ class Agent:
             linear, angular = self.turn.next()
             return Decision(key, MANEUVER, -1, linear, angular)
         distance, bearing = target_geometry(pose, goal)
-        if getattr(self.learner, 'controls_all', False):
+        if self.learner.controls_all:
             action = self.learner.act(sectors.distances, pose, goal)
             linear, angular = self.turn.start(action)
             return Decision(key, RULE, int(action), linear, angular)
@@ -197,10 +185,10 @@ class Agent:
             action = goal_seek_action(bearing, self.config.policy)
         else:
             x = make_features(sectors.distances, range_max, pose, goal, self.config.features)
-            note = getattr(self.learner, 'note_decision', None)
-            if note is not None:       # the simple base's model zone: its rule is goal seeking
-                note('band', int(goal_seek_action(bearing, self.config.policy)))
-            self._note_place(pose)
+            # the simple base's model zone: its rule is goal seeking
+            self.learner.note_decision('band', int(goal_seek_action(bearing,
+                                                                    self.config.policy)))
+            self.learner.note_place(tuple(pose), self._true_goal)
             y = self.learner.predict(x)
             if y is None:      # a learner without a model (rules only) seeks the goal here
                 action = goal_seek_action(bearing, self.config.policy)
@@ -247,25 +235,16 @@ class Agent:
         return Decision(key, mode, int(action), linear, angular, outputs, reason)
 
     def _consult(self, d, range_max, pose, goal, kind, default):
-        """Ask the learner: (features, outputs or None, chosen action or None). A learner with
-        ``note_decision(kind, default)`` hears first which decision this is (``'hit'``: the side,
-        ``'band'``: early steering) and the rule base's own action for it."""
+        """Ask the learner: (features, outputs or None, chosen action or None). The learner
+        hears first which decision this is (``'hit'``: the side, ``'band'``: early steering)
+        and the rule base's own action for it, then where it is taken and the true goal."""
         x = make_features(d, range_max, pose, goal, self.config.features)
-        note = getattr(self.learner, 'note_decision', None)
-        if note is not None:
-            note(kind, int(default))
-        self._note_place(pose)
+        self.learner.note_decision(kind, int(default))
+        self.learner.note_place(tuple(pose), self._true_goal)
         y = self.learner.predict(x)
         if y is None:
             return x, None, None
         return x, y, select_action(y, self.config.epsilon, self.rng)
-
-    def _note_place(self, pose):
-        """A learner with ``note_place(pose, goal)`` (uhlm's place situations, issue 9e) hears
-        where the decision it is asked next is taken, and the true goal of the observation."""
-        note = getattr(self.learner, 'note_place', None)
-        if note is not None:
-            note(tuple(pose), self._true_goal)
 
     def _band_allowed(self, action, d, bearing):
         """A band choice the rule base accepts: forward, toward the goal, into a free sector."""
@@ -288,7 +267,7 @@ class Agent:
         if key in self._pending:
             return True
         return (key is not None and key == self._last_key and self.learner.learns
-                and bool(getattr(self.learner, 'wants_rule_awards', False)))
+                and bool(self.learner.wants_rule_awards))
 
     def apply_award(self, key, award):
         """Learn from the award of step ``key``; None when that step has nothing to learn."""
@@ -303,7 +282,7 @@ class Agent:
             self._last_key = None          # its award has come: nothing more to wait for
         if record is None:
             if self.learner.learns:     # a rule step's award: part of the learner's transition
-                getattr(self.learner, 'award_only', _ignore)(award)
+                self.learner.award_only(award)
             return None
         if award == int(award):
             award = int(award)     # the paper's -1/0/+1 stay integers
@@ -318,24 +297,20 @@ class Agent:
         self._last_key = None
         self.turn.cancel()
         goal_map = self.follower.goal_map
-        note = getattr(self.learner, 'note_marks', None)
-        if goal_map is not None and note is not None and self.learner.learns:
-            note(goal_map.episode_marks())     # uhlm's map_memory (issue 9f) learns them
+        if goal_map is not None and self.learner.learns:
+            self.learner.note_marks(goal_map.episode_marks())   # uhlm's map_memory learns them
         self.follower.reset()
-        end = getattr(self.learner, 'end_episode', None)
-        if end is not None:
-            end()
+        self.learner.end_episode()
         self._prime_map()
 
     def _prime_map(self):
         """rules: map and a learner with ``prior_marks()`` (uhlm's ``map_memory``, issue 9f):
         the next episode's map starts from the obstacle points the learner remembers. Only
         between episodes (a map whose episode has started is left alone)."""
-        goal_map = getattr(self.follower, 'goal_map', None)
-        prior = getattr(self.learner, 'prior_marks', None)
-        if goal_map is None or prior is None or goal_map.shape is not None:
+        goal_map = self.follower.goal_map
+        if goal_map is None or goal_map.shape is not None:
             return
-        points = prior()
+        points = self.learner.prior_marks()
         if points is not None and len(points):
             goal_map.set_prior(points)
 

@@ -24,9 +24,9 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uhlm_ros import learners
 from uhlm_ros.models.state import clean_temporaries
 from uhlm_ros.navigation.agent import Agent, STOP
-from uhlm_ros.navigation.learners import load_learner, make_learner
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback, CMD_VEL,
                                    goal_from_pose_stamped, guarded, LATCHED_1,
@@ -145,15 +145,15 @@ class ControllerNode(Node):
         if path:
             self._check_model_file(path)
         if path and os.path.exists(path):
-            learner = load_learner(path, v['learner'])   # a bad file raises, naming itself
+            learner = learners.load(path, v['learner'])   # a bad file raises, naming itself
             if learner.name != v['learner']:
                 self.get_logger().warn('%s holds a %s learner; using it instead of %s'
                                        % (path, learner.name, v['learner']))
             self.get_logger().info('resumed %s from %s (%d clusters)'
                                    % (learner.name, path, learner.n_clusters))
             return learner
-        return make_learner(v['learner'], seed=v['seed'], ignore_unknown=True,
-                            **hyper_parameters(v, self.model_table))
+        return learners.make(v['learner'], seed=v['seed'], ignore_unknown=True,
+                             **hyper_parameters(v, self.model_table))
 
     def _rebuild(self, changes):
         values = dict(self.values, **changes)
@@ -393,8 +393,7 @@ class ControllerNode(Node):
     def _publish_memory(self):
         """uhlm's map memory (issue 9f), when it holds points: one POINTS marker (namespace
         ``uhlm_map_memory``, id 0) in uhlm/cluster_markers, replaced at every episode end."""
-        prior = getattr(self.learner, 'prior_marks', None)
-        points = prior() if prior is not None else None
+        points = self.learner.prior_marks()
         if points is None or not len(points):
             return
         m = self._marker(MEMORY_NS, 0, Marker.POINTS)
