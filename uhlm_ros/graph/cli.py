@@ -17,9 +17,9 @@ import time
 
 import yaml
 
+from uhlm_ros import learners
 from uhlm_ros.graph.supervision import (choose_domain_id, GraphLayout, node_environment,
                                         NodeProcesses, NODES, shm_entries, shm_open_by)
-from uhlm_ros.navigation.learners import LEARNERS
 from uhlm_ros.params import CRITIC_PARAMS, DEFAULT_LEARNER
 from uhlm_ros.progress import progress
 from uhlm_ros.runlog import RunRecorder
@@ -34,7 +34,7 @@ def parse_args(argv=None):
     p.add_argument('--episodes', type=int, default=10, help='episodes to run')
     p.add_argument('--seed', type=int, default=0,
                    help='seed of the world (start jitter, noise) and of the controller')
-    p.add_argument('--learner', default=DEFAULT_LEARNER, choices=LEARNERS,
+    p.add_argument('--learner', default=DEFAULT_LEARNER, choices=learners.names(),
                    help='what acts in the model zone')
     p.add_argument('--load-model', metavar='NPZ',
                    help='start from this learned state (copied into the run; never modified)')
