@@ -1,6 +1,6 @@
-"""What uhlm's map memory (issue 9f) costs: headless steps/s of ``uhlm_memory`` beside the same
-learner without it (``uhlm_map``), printed side by side as ratios, and the per-episode
-hand-over (``note_marks``) and map priming timed alone.
+"""What the map memory costs: headless steps/s of ``uhlm_memory`` beside the same learner
+without it (``uhlm_map``), printed side by side as ratios, and the per-episode hand-over
+(``MapMemory.learn``) and map priming timed alone.
 
     .venv/bin/python benchmarks/bench_memory.py [--worlds test/worlds/rooms.yaml,maze]
                                                 [--episodes 10] [--repeats 3]
@@ -9,8 +9,8 @@ Each row runs both conditions on the same world, seed and episodes, interleaved 
 times (the best rate of each is kept, so a busy shared machine penalises both alike); steps/s
 counts observations handled by the whole headless loop per second of this process's CPU time.
 The memory shortens episodes (fewer steps to plan), so a ratio near 1 means its own cost is
-small beside the map's planning per step. No target: the issue's speed figure is a uhlm step
-(``benchmarks/bench_learners.py``), which the memory does not touch (it works between
+small beside the map's planning per step. No target: the speed figure that matters is a uhlm
+step (``benchmarks/bench_learners.py``), which the memory does not touch (it works between
 episodes).
 """
 import argparse
@@ -19,10 +19,10 @@ import time
 
 import numpy as np
 
-from uhlm_ros import learners
 from uhlm_ros.experiments import sweep
-from uhlm_ros.experiments.headless import run_headless, RunConfig
+from uhlm_ros.experiments.headless import map_memory_of, run_headless, RunConfig
 from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
+from uhlm_ros.navigation.map_memory import MapMemory
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 DEFAULT_WORLDS = (os.path.join(HERE, '..', 'test', 'worlds', 'rooms.yaml'), 'maze')
@@ -37,17 +37,17 @@ def rate(world, condition, episodes, seed=0):
     return sum(e.steps for e in rec.episodes) / (time.process_time() - t0), rec, lr
 
 
-def handover(lr, episode_points, repeats):
-    """Seconds per episode-end hand-over of ``episode_points`` to a copy of ``lr``'s memory, and
-    per priming of a fresh map from the memory (set_prior + the first plan)."""
+def handover(memory, episode_points, repeats):
+    """Seconds per episode-end hand-over of ``episode_points`` to a copy of ``memory``, and per
+    priming of a fresh map from the memory (set_prior + the first plan)."""
     best_note, best_prime = float('inf'), float('inf')
     for _ in range(repeats):
-        copy = learners.make('uhlm', **lr.get_params())
-        copy._set_state(lr._get_state())
+        copy = MapMemory(memory.radius, memory.max_points)
+        copy.art_._set_state(memory.art_._get_state())
         t0 = time.process_time()
-        copy.note_marks(episode_points)
+        copy.learn(episode_points)
         best_note = min(best_note, time.process_time() - t0)
-        prior = lr.prior_marks()
+        prior = memory.points()
         m = EpisodeMap(MapConfig())
         t0 = time.process_time()
         m.set_prior(prior)
@@ -75,15 +75,16 @@ def main(argv=None):
                 if r > best.get(cond, (0.0,))[0]:
                     best[cond] = (r, rec, lr)
         (r0, rec0, _), (r1, rec1, lr1) = best['uhlm_map'], best['uhlm_memory']
-        pts = lr1.prior_marks()
+        memory = map_memory_of(lr1)
+        pts = memory.points()
         # one episode's worth of marks: as many points as the memory holds, jittered by 1 cm
         sample = pts + np.random.default_rng(0).normal(0.0, 0.01, size=pts.shape)
-        note, prime = handover(lr1, sample, args.repeats)
+        note, prime = handover(memory, sample, args.repeats)
         name = os.path.splitext(os.path.basename(world))[0]
         print('  %-12s %12.0f %12.0f %8.2f %10d %10d %10d %10.1f' % (
             name, r0, r1, r1 / r0, sum(e.steps for e in rec0.episodes),
             sum(e.steps for e in rec1.episodes), len(pts), 1e3 * (note + prime)))
-        print('  %-12s note_marks of %d points: %.1f ms; set_prior + first plan: %.1f ms'
+        print('  %-12s learn of %d points: %.1f ms; set_prior + first plan: %.1f ms'
               % ('', len(sample), 1e3 * note, 1e3 * prime))
 
 

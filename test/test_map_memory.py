@@ -1,6 +1,7 @@
-"""Issue 9f: uhlm's map memory (obstacle points of earlier episodes start each episode's map),
-the episode map's prior, the agent's hand-over between episodes and the true goal for place
-situations on the map rule base."""
+"""The map memory (obstacle points of earlier episodes start each episode's map): the agent's
+own, beside the episode map, with the map's prior, the hand-over between episodes, its file
+with the run's state, and the true goal for place situations on the map rule base."""
+import json
 import math
 import os
 
@@ -10,10 +11,13 @@ from test_navigation_boundary import box, drive, scene
 
 from uhlm_ros import learners
 from uhlm_ros.experiments import sweep
-from uhlm_ros.experiments.headless import FrozenLearner, run_headless, RunConfig
+from uhlm_ros.experiments.headless import (FrozenLearner, map_memory_of, run_headless,
+                                           RunConfig)
 from uhlm_ros.learners.base import Learner
 from uhlm_ros.navigation.agent import Agent, AgentConfig
 from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
+from uhlm_ros.navigation.map_memory import MapMemory, memory_arrays, read_memory
+from uhlm_ros.params import agent_config, check_values, controller_params
 
 GOAL = (6.0, 0.0)
 WORLDS = os.path.join(os.path.dirname(__file__), 'worlds')
@@ -60,123 +64,206 @@ def test_a_prior_wall_changes_the_first_plan():
     assert math.hypot(*around) > math.hypot(*straight) + 3.0
 
 
-@pytest.mark.parametrize('name', ['uhlm', 'rnn_rl'])
-def test_memory_averages_noisy_points_into_one_centre_per_radius(name):
-    lr = learners.make(name, seed=0, map_memory=True, memory_radius=0.1)
+def test_memory_averages_noisy_points_into_one_centre_per_radius():
+    memory = MapMemory(radius=0.1)
     rng = np.random.default_rng(1)
     true = np.array([[2.0, 1.0], [4.0, -1.0]])
     pts = np.repeat(true, 200, axis=0) + rng.normal(0.0, 0.01, size=(400, 2))
-    assert lr.note_marks(pts) == 400
-    centres = lr.prior_marks()
-    assert centres.shape == (2, 2)
+    assert memory.learn(pts) == 400
+    centres = memory.points()
+    assert centres.shape == (2, 2) and memory.n_points_ == 2
     np.testing.assert_allclose(np.sort(centres, axis=0), np.sort(true, axis=0), atol=0.005)
     # non-finite rows are dropped, a wrong shape is refused
-    assert lr.note_marks(np.array([[math.nan, 0.0], [2.0, 1.0]])) == 1
+    assert memory.learn(np.array([[math.nan, 0.0], [2.0, 1.0]])) == 1
     with pytest.raises(ValueError):
-        lr.note_marks(np.zeros((2, 3)))
+        memory.learn(np.zeros((2, 3)))
+    assert MapMemory().points() is None and MapMemory().learn([]) == 0
 
 
-def test_without_map_memory_nothing_is_remembered():
-    lr = learners.make('uhlm', seed=0)
-    assert lr.note_marks(np.ones((5, 2))) == 0 and lr.prior_marks() is None
-
-
-@pytest.mark.parametrize('name', ['uhlm', 'rnn_rl'])
-def test_memory_parameters_are_checked(name):
-    for bad in (dict(memory_radius=0.0), dict(memory_radius=math.nan), dict(memory_max=0)):
+def test_memory_parameters_are_checked_and_are_the_controllers():
+    for bad in (dict(radius=0.0), dict(radius=math.nan), dict(max_points=0),
+                dict(max_points=1.5)):
         with pytest.raises(ValueError):
-            learners.make(name, **bad)
+            MapMemory(**bad)
+    with pytest.raises(ValueError, match='memory_radius'):
+        AgentConfig(memory_radius=-1.0)
+    # controller parameters, for every learner, with the defaults and ranges they had
+    for learner in ('uhlm', 'rnn_rl', 'rules', 'qlearning'):
+        table = {p.name: p for p in controller_params(learner)}
+        assert (table['map_memory'].default, table['memory_radius'].default,
+                table['memory_max'].default) == (False, 0.1, 20000)
+        assert table['map_memory'].read_only
+        values = check_values(controller_params(learner), {'map_memory': True})
+        cfg = agent_config(values)
+        assert cfg.map_memory and (cfg.memory_radius, cfg.memory_max) == (0.1, 20000)
+        with pytest.raises(ValueError, match='memory_radius'):
+            check_values(controller_params(learner), {'memory_radius': 0.0})
+    # no learner takes them any more
+    for name in ('uhlm', 'rnn_rl'):
+        with pytest.raises(ValueError, match='takes no parameter'):
+            learners.make(name, map_memory=True)
+        assert 'map_memory' not in learners.parameters(name)
+
+
+@pytest.mark.parametrize('name', ['uhlm', 'rnn_rl', 'mlp_art_rl'])
+def test_the_run_state_file_keeps_the_memory_beside_the_learner(tmp_path, name):
+    lr = learners.make(name, seed=0)
+    memory = MapMemory()
+    memory.learn(np.array([[1.0, 2.0], [3.0, 4.0]]))
+    path = tmp_path / 'm.npz'
+    lr.save(path, memory_arrays(memory))
+    back = learners.load(path, name)
+    assert back.name == name
+    again = MapMemory()
+    assert read_memory(path, again) == 2
+    np.testing.assert_array_equal(again.points(), memory.points())
+    np.testing.assert_array_equal(again.art_.counts_, memory.art_.counts_)
+    # the learner's own file knows nothing of the map: saved without it, no memory
+    lr.save(tmp_path / 'plain.npz')
+    empty = MapMemory()
+    assert read_memory(tmp_path / 'plain.npz', empty) == 0 and empty.points() is None
+    assert memory_arrays(MapMemory()) == {}
+    with pytest.raises(ValueError, match='clash'):
+        lr.save(tmp_path / 'x.npz', {'__learner__': np.array('other')})
+
+
+def _old_file(path, name, centres):
+    """A file as the learner wrote it while it held the memory: the memory among its learned
+    state (learned.memory.*) and map_memory / memory_radius / memory_max among its
+    parameters."""
+    lr = learners.make(name, seed=0)
+    lr.save(path)
+    arrays = dict(np.load(path, allow_pickle=False))
+    params = json.loads(str(arrays['__params__']))
+    params.update(map_memory=True, memory_radius=0.1, memory_max=20000)
+    arrays['__params__'] = np.array(json.dumps(params))
+    arrays['learned.memory.centers'] = np.asarray(centres, dtype=float).reshape(-1, 2)
+    arrays['learned.memory.counts'] = np.ones(len(arrays['learned.memory.centers']),
+                                              dtype=np.int64)
+    np.savez(path, **arrays)
+    return lr
 
 
 @pytest.mark.parametrize('name', ['uhlm', 'rnn_rl'])
-def test_save_load_keeps_the_memory_and_an_old_file_loads_empty(tmp_path, name):
-    lr = learners.make(name, seed=0, map_memory=True)
-    lr.note_marks(np.array([[1.0, 2.0], [3.0, 4.0]]))
-    lr.save(tmp_path / 'm.npz')
-    back = learners.load(tmp_path / 'm.npz')
-    np.testing.assert_array_equal(back.prior_marks(), lr.prior_marks())
-    # a file written before map_memory has no memory arrays: it loads with an empty memory
-    state = {k: v for k, v in lr._get_state().items() if not k.startswith('memory.')}
-    old = learners.make(name, seed=0, map_memory=True)
-    old._set_state(state)
-    assert old.prior_marks() is None
-    # a file whose memory holds a NaN is refused, naming itself
-    lr.memory_._centers[0, 0] = math.nan
-    lr.save(tmp_path / 'bad.npz')
-    with pytest.raises(ValueError, match='bad.npz'):
-        learners.load(tmp_path / 'bad.npz')
+def test_a_file_from_when_the_learner_held_the_memory_still_loads_it(tmp_path, name):
+    path = tmp_path / 'old.npz'
+    lr = _old_file(path, name, [[1.0, 2.0], [3.0, 4.0]])
+    back = learners.load(path)
+    assert back.name == name and back.get_params() == lr.get_params()
+    memory = MapMemory()
+    assert read_memory(path, memory) == 2
+    np.testing.assert_array_equal(memory.points(), [[1.0, 2.0], [3.0, 4.0]])
+    # one from before the memory existed at all: an empty memory
+    empty = tmp_path / 'empty.npz'
+    _old_file(empty, name, np.zeros((0, 2)))
+    assert read_memory(empty, MapMemory()) == 0
+
+
+def test_a_memory_that_is_not_finite_is_refused_naming_the_file(tmp_path):
+    _old_file(tmp_path / 'bad.npz', 'uhlm', [[math.nan, 1.0]])
+    with pytest.raises(ValueError, match='bad.npz.*not finite'):
+        read_memory(tmp_path / 'bad.npz', MapMemory())
+    lr = learners.make('uhlm', seed=0)
+    lr.save(tmp_path / 'bad2.npz', {'map_memory.centers': np.array([[1.0, math.inf]]),
+                                    'map_memory.counts': np.array([1])})
+    with pytest.raises(ValueError, match='bad2.npz.*not finite'):
+        read_memory(tmp_path / 'bad2.npz', MapMemory())
+    lr.save(tmp_path / 'odd.npz', {'map_memory.centers': np.zeros((2, 2))})
+    with pytest.raises(ValueError, match='odd.npz'):
+        read_memory(tmp_path / 'odd.npz', MapMemory())
 
 
 class _Recorder(Learner):
-    """A model-zone learner that records the hooks the agent calls."""
+    """A model-zone learner that records the places the agent tells it."""
 
     name = 'recorder'
-    learns = True
-    n_clusters = 0
-    vigilance_ = 0.0
 
-    def __init__(self, prior=None):
-        self.places, self.marks, self.prior = [], [], prior
+    def __init__(self):
+        self.places = []
 
     def predict(self, x):
         return np.array([0.5, 0.4, 0.4, 0.1])
 
-    def learn(self, x, award, y=None):
-        return None
-
     def note_place(self, pose, goal):
         self.places.append(goal)
 
-    def note_marks(self, points):
-        self.marks.append(np.array(points))
 
-    def prior_marks(self):
-        return self.prior
-
-
-def _run(learner, rules, steps):
+def _run(learner, rules, steps, memory=None, map_memory=True):
     """Drive ``learner`` in a 12 m arena with a wall across the way (test_navigation_boundary's
     driver, which starts with an end_episode); return (world, agent)."""
     spec = scene([box(5.0, 6.0, 0.4, 5.0)], (2.0, 6.0, 0.0), (9.0, 6.0))
-    world, _, agent = drive(spec, learner, steps, AgentConfig(rules=rules))
+    world, _, agent = drive(spec, learner, steps, AgentConfig(rules=rules, map_memory=map_memory),
+                            memory)
     return world, agent
+
+
+def _memory(points):
+    memory = MapMemory()
+    memory.learn(points)
+    return memory
 
 
 def test_agent_hands_the_marks_over_and_primes_the_next_map():
     prior = np.array([[3.0, 2.0], [3.0, 2.25]])
-    lr = _Recorder(prior)
-    assert Agent(lr, AgentConfig(rules='map')).follower.goal_map._n_prior == 2   # at once
-    _, agent = _run(lr, 'map', 5)
-    assert [len(m) for m in lr.marks] == [0]      # the driver's first end_episode: no marks
+    memory = _memory(prior)
+    cfg = AgentConfig(rules='map', map_memory=True)
+    assert Agent(_Recorder(), cfg, memory=memory).follower.goal_map._n_prior == 2   # at once
+    _, agent = _run(_Recorder(), 'map', 5, memory)
+    assert agent.memory is memory and memory.n_points_ == 2   # the first end_episode: no marks
     assert agent.follower.goal_map._n_prior == 2
     own = agent.follower.goal_map.episode_marks()
     assert len(own) > 0
     agent.end_episode()
-    assert len(lr.marks) == 2
-    np.testing.assert_array_equal(lr.marks[1], own)       # the episode's own, not the prior
-    assert agent.follower.goal_map._n_prior == 2          # the next episode starts from it
-    # a frozen learner uses the memory but is not handed the marks
-    _, agent = _run(FrozenLearner(lr), 'map', 5)
-    assert agent.follower.goal_map._n_prior == 2
+    assert memory.n_points_ > 2                               # the episode's own marks
+    assert agent.follower.goal_map._n_prior == memory.n_points_   # the next map starts from it
+    assert agent.memory_points().shape == (memory.n_points_, 2)
+    n = memory.n_points_
+    # a frozen learner's run uses the memory but adds nothing to it
+    _, agent = _run(FrozenLearner(_Recorder()), 'map', 5, memory)
+    assert agent.follower.goal_map._n_prior == n
     agent.end_episode()
-    assert len(lr.marks) == 2
-    # the boundary rule base has no map: nothing is handed over
-    _, agent = _run(lr, 'boundary', 5)
+    assert memory.n_points_ == n
+    # map_memory off: neither used nor added to; the boundary rule base has no map
+    _, agent = _run(_Recorder(), 'map', 5, memory, map_memory=False)
+    assert agent.follower.goal_map._n_prior == 0 and agent.memory_points() is None
     agent.end_episode()
-    assert len(lr.marks) == 2
+    _, agent = _run(_Recorder(), 'boundary', 5, memory)
+    agent.end_episode()
+    assert memory.n_points_ == n and agent.follower.goal_map is None
+
+
+def test_every_learner_on_the_map_rule_base_can_use_the_memory():
+    """The switch is the controller's: a learner that learns nothing (rules) gets a memory too,
+    carried over to its next run with the learner; frozen, that run adds nothing."""
+    cfg = RunConfig(world='maze', episodes=2, seed=0, learner='rules',
+                    controller={'rules': 'map', 'map_memory': True})
+    rec, lr = run_headless(cfg)
+    memory = map_memory_of(lr)
+    n = memory.n_points_
+    assert n > 0
+    plain, _ = run_headless(RunConfig(world='maze', episodes=2, seed=0, learner='rules',
+                                      controller={'rules': 'map'}))
+    assert rec.episodes[0].steps == plain.episodes[0].steps     # the first: nothing remembered
+    assert rec.episodes[1].steps != plain.episodes[1].steps
+    run_headless(cfg, learner=lr, freeze=True)
+    assert map_memory_of(lr) is memory and memory.n_points_ == n
+    run_headless(cfg, learner=lr)
+    assert map_memory_of(lr) is memory and memory.n_points_ > n
+    assert map_memory_of(learners.make('rules')) is None
 
 
 def test_place_situations_hear_the_true_goal_on_the_map():
-    """Before 9f note_place got the map's virtual goal (a point that moves with the plan)."""
+    """note_place gets the observation's true goal, not the map's virtual goal (a point that
+    moves with the plan)."""
     for rules in ('map', 'boundary'):
         lr = _Recorder()
-        world, _ = _run(lr, rules, 60)
+        world, _ = _run(lr, rules, 60, map_memory=False)
         assert lr.places, rules                 # model-zone decisions were asked
         goal = tuple(float(v) for v in world.goal)
         assert all(g == pytest.approx(goal) for g in lr.places), (rules, lr.places[:3])
 
 
-def test_9f_conditions_pin_the_map_rule_base():
+def test_memory_conditions_pin_the_map_rule_base():
     for name in ('uhlm_memory', 'uhlm_map', 'qlearning_map', 'td_falcon_map'):
         c = sweep.CONDITIONS[name]
         assert c.controller['rules'] == 'map' and c.critic == sweep.MAZE, name
@@ -203,19 +290,19 @@ def test_memory_shortens_later_episodes_on_a_tuning_maze_and_frozen_keeps_it():
     assert sum(steps['uhlm_memory'][1:]) < 0.85 * sum(steps['rules_map'][1:]), steps
     assert all(e.success for e in runs['uhlm_memory'][0].episodes)
     lr = runs['uhlm_memory'][1]
-    n_memory = lr.memory_.n_clusters_
+    n_memory = map_memory_of(lr).n_points_
     assert n_memory > 0
     cond = sweep.CONDITIONS['uhlm_memory']
     cfg = RunConfig(world=world, episodes=2, seed=0 + sweep.REPEAT_SEED_OFFSET,
                     learner=cond.learner, controller=dict(cond.controller),
                     critic=dict(cond.critic))
     rec, _ = run_headless(cfg, learner=lr, freeze=True)
-    assert lr.memory_.n_clusters_ == n_memory                   # frozen: nothing added
+    assert map_memory_of(lr).n_points_ == n_memory              # frozen: nothing added
     assert all(e.success for e in rec.episodes)
 
 
 def test_a_frozen_bug2_is_bug2():
-    """FrozenLearner forwards controls_all / act (before 9f a frozen bug2 ran the rule base):
+    """FrozenLearner forwards controls_all / act (without them a frozen bug2 runs the rules):
     bug2 learns nothing, so frozen it takes the same episodes as in its learning phase."""
     cfg = RunConfig(world='u_trap', episodes=2, seed=0, learner='bug2')
     learning, _ = run_headless(cfg)

@@ -24,11 +24,13 @@ def scene(obstacles, start, goal, size=(12.0, 12.0)):
                             goal=dict(position=list(goal), radius=0.5), obstacles=obstacles))
 
 
-def drive(spec, learner=None, steps=240, config=None):
-    """Run one episode with the agent; return (world, trajectory, agent)."""
+def drive(spec, learner=None, steps=240, config=None, memory=None):
+    """Run one episode with the agent (``memory``: its map memory); return (world, trajectory,
+    agent)."""
     world = World(spec, seed=0)
     world.reset()
-    agent = Agent(learner if learner is not None else RulesLearner(), config or AgentConfig())
+    agent = Agent(learner if learner is not None else RulesLearner(), config or AgentConfig(),
+                  memory=memory)
     agent.end_episode()
     path = [world.pose[:2]]
     meta = [float(v) for v in as_float32([world.angle_min, world.angle_increment,
@@ -335,7 +337,7 @@ def test_parameters_reach_the_boundary_config():
     cfg = agent_config(values)
     assert cfg.rules == 'simple' and cfg.boundary.follow_distance == 0.9
     assert cfg.boundary.side_open_margin == 2.5 and cfg.boundary.loop_departure == 3.0
-    # the controller's default since issue 8e is the map rule base (boundary before)
+    # the controller's default is the map rule base
     assert agent_config(check_values(controller_params(), {})).rules == 'map'
 
 

@@ -428,14 +428,15 @@ def test_critic_pairs_goal_and_collision_events_by_stamp(ros_context, spin):
 
 
 def test_map_memory_is_shown_as_points_and_grows_at_an_episode_end(ros_context, spin, tmp_path):
-    """uhlm's map memory (issue 9f) on uhlm/cluster_markers: a loaded memory at start, the
-    episode's marks added at the episode gap."""
+    """The map memory on uhlm/cluster_markers: a loaded memory at start, the episode's marks
+    added at the episode gap, and saved beside the learner's state."""
     from uhlm_ros import learners
+    from uhlm_ros.navigation.map_memory import MapMemory, memory_arrays, read_memory
     from visualization_msgs.msg import MarkerArray
     path = str(tmp_path / 'memory.npz')
-    lr = learners.make('uhlm', map_memory=True)
-    lr.note_marks(np.array([[1.0, 1.0], [1.0, 2.0], [1.0, 3.0]]))
-    lr.save(path)
+    start = MapMemory()
+    start.learn(np.array([[1.0, 1.0], [1.0, 2.0], [1.0, 3.0]]))
+    learners.make('uhlm').save(path, memory_arrays(start))
     executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, learner='uhlm',
                                award_timeout=0.0, map_memory=True)
     shown = []
@@ -454,4 +455,7 @@ def test_map_memory_is_shown_as_points_and_grows_at_an_episode_end(ros_context, 
         assert spin(executor, lambda: len(sim.cmds) == k)
     sim.observe(5, (5.0, 5.0, 0.0), ranges=walls)      # a gap: the episode has ended
     assert spin(executor, lambda: memory() >= 3 + 12)
-    assert ctrl.learner.memory_.n_clusters_ == memory()
+    assert ctrl.agent.memory.n_points_ == memory()
+    assert ctrl.save_model()[0]
+    saved = MapMemory()
+    assert read_memory(path, saved) == memory()

@@ -209,6 +209,16 @@ RUNTIME_PARAMS = (
           'on every side, doubled when no path is found (m).', min=0.1, max=1000.0),
     Param('map_max_extent', 100.0, 'Map rules: the grid never grows beyond this side (m; no '
           'path then: the boundary rules).', min=0.2, max=10000.0),
+    Param('map_memory', False, 'Map rules: remember, across episodes, the obstacle points the '
+          'episode map marked (ART-2 over their positions, radius memory_radius) and start '
+          'every episode\'s map from them (a learned model of the world, Dyna-style; a '
+          'departure from the paper); saved with the learned state. False: every episode\'s '
+          'map starts empty (the rule base).', read_only=True),
+    Param('memory_radius', 0.1, 'map_memory: ART-2 radius (m) of one remembered obstacle point '
+          '(points nearer than this to a centre are averaged into it).', min=0.01, max=1.0,
+          read_only=True),
+    Param('memory_max', 20000, 'map_memory: cap on remembered obstacle points (the nearest '
+          'captures when full).', min=1, max=1000000, read_only=True),
     Param('model_max_bearing', math.radians(75.0), 'Boundary rules: a model step in the band '
           'must keep the goal within this bearing (rad).', min=1e-3, max=math.pi / 2),
     Param('linear_speed', 0.5, 'Forward speed while keeping or turning 30 degrees (m/s).',
@@ -270,7 +280,9 @@ def agent_config(v):
         epsilon=v['epsilon'], rules=v['rules'],
         boundary=BoundaryConfig(*(v[name] for name in BOUNDARY_PARAMS)),
         model_max_bearing=v['model_max_bearing'],
-        map=MapConfig(*(v[name] for name in MAP_PARAMS)))
+        map=MapConfig(*(v[name] for name in MAP_PARAMS)),
+        map_memory=v['map_memory'], memory_radius=v['memory_radius'],
+        memory_max=v['memory_max'])
 
 
 BOUNDARY_PARAMS = ('diagonal_block', 'follow_distance', 'follow_band', 'leave_margin',

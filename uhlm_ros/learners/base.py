@@ -10,7 +10,9 @@ File format of :meth:`Learner.save` (np.savez, no pickle, every entry a plain ar
   __learner__  registered name, e.g. 'uhlm'
   __params__   the parameters as JSON
   __rng__      JSON of the bit-generator state ('' if none)
-  <name>       learned arrays (``_get_state``)
+  <name>       learned arrays (``_get_state``), each under ``learned.``
+  <other>      optional: further parts of the run's state saved beside the learner (``extra``;
+               the agent's map memory, ``map_memory.*``); the learner reads none of them
 The file is written to a temporary file in the target's folder and ``os.replace``d, so a failed
 save leaves the previous file intact. A file that is not one of ours, truncated, of another
 version or inconsistent with its parameters raises :class:`LearnerFileError` (a ValueError)
@@ -100,6 +102,8 @@ class Learner:
     label = ''
     learns = True        # False: nothing is learned, so the agent keeps no records for learn()
     PARAMS = {}
+    # Parameters an older file of this learner may hold that now belong elsewhere: ignored on load.
+    _MOVED_PARAMS = ()
 
     # -- parameters ----------------------------------------------------------------------------
     @classmethod
@@ -205,14 +209,19 @@ class Learner:
         every parameter change; a ``controls_all`` learner (``bug2``) acts with them. Default:
         ignored."""
 
-    # -- the map hand-over (rules: map) --------------------------------------------------------
-    def note_marks(self, points):
-        """At the end of a learning episode on ``rules: map``: the beam end points (N x 2, odom
-        frame) the episode map marked. Default: ignored."""
+    # -- wrapping ------------------------------------------------------------------------------
+    @property
+    def frozen(self):
+        """True for a learner that must leave every learned state of the run as it is, the
+        agent's map memory included (:class:`~uhlm_ros.learners.wrappers.FrozenLearner`; a
+        learner that merely ``learns`` nothing is not frozen). Default: False."""
+        return False
 
-    def prior_marks(self):
-        """Obstacle points (N x 2) the next episode's map starts from, or None. Default: None."""
-        return None
+    @property
+    def unwrapped(self):
+        """The learner at the bottom of any wrappers (this one for a learner that wraps none):
+        what a run's other state, such as the map memory, is kept with."""
+        return self
 
     # -- what the controller shows ---------------------------------------------------------------
     @property
@@ -235,10 +244,13 @@ class Learner:
     def _rng(self):
         return getattr(self, 'rng_', None)
 
-    def save(self, path):
-        """Write parameters and learned state to ``path`` (.npz) atomically."""
+    def save(self, path, extra=None):
+        """Write parameters and learned state to ``path`` (.npz) atomically. ``extra``
+        ({entry: array}) is stored beside them: another part of the run's state (the agent's
+        map memory), under names that are not the learner's (no ``__`` or ``learned.``)."""
         path = os.fspath(path)
         arrays = {'learned.' + k: np.asarray(v) for k, v in self._get_state().items()}
+        arrays.update(check_extra(extra))
         rng = self._rng()
         arrays['__rng__'] = np.array(json.dumps(rng.bit_generator.state, default=encode_json)
                                      if rng is not None else '')
@@ -253,6 +265,8 @@ class Learner:
         """A learner of this class from the arrays of a file written by ``save``."""
         try:
             params = json.loads(str(arrays['__params__']))
+            for moved in cls._MOVED_PARAMS:
+                params.pop(moved, None)
             sig = cls.param_defaults()
             for k, v in params.items():
                 if isinstance(sig.get(k), tuple) and isinstance(v, list):
@@ -270,6 +284,16 @@ class Learner:
             raise LearnerFileError(path, 'inconsistent %s learner: %s' % (cls.name, exc)) \
                 from None
         return learner
+
+
+def check_extra(extra):
+    """The ``extra`` entries of a save as arrays; ValueError for a name of the file's own."""
+    out = {}
+    for k, v in (extra or {}).items():
+        if not isinstance(k, str) or not k or k.startswith('__') or k.startswith('learned.'):
+            raise ValueError('extra entry %r would clash with the learner\'s own' % (k,))
+        out[k] = np.asarray(v)
+    return out
 
 
 def read_arrays(path):

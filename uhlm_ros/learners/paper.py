@@ -6,7 +6,9 @@ written before the registry still load. The paper's models see ``sign(award)``.
 """
 import math
 
-from uhlm_ros.learners.base import Learner, N_INPUTS, N_OUTPUTS, ParamDoc, sign_award
+from uhlm_ros.learners.base import (check_extra, Learner, N_INPUTS, N_OUTPUTS, ParamDoc,
+                                    sign_award)
+from uhlm_ros.models.state import save_model
 
 MLP_DOCS = {
     'hidden': ParamDoc('Hidden layer sizes of the MLP.', min=1),
@@ -70,8 +72,9 @@ class ModelLearner(Learner):
     def vigilance_(self):
         return float(getattr(self.model_, 'vigilance_', math.nan))
 
-    def save(self, path):
-        self.model_.save(path)
+    def save(self, path, extra=None):
+        """The model's own file (:mod:`uhlm_ros.models.state`), ``extra`` entries beside it."""
+        save_model(self.model_, path, check_extra(extra))
 
 
 def load_model_learner(path, name=None):

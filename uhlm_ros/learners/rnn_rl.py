@@ -42,8 +42,7 @@ class RNNRL(ActorCritic):
                  try_alternatives=0, value_init='zero', returns='td', trial_when='always',
                  bad_value=0.0, credit_margin=0.0, trials_per_episode=0, goal_weight=1.0,
                  place_scale=12.0, direction_weight=0.5, baseline='value',
-                 memory_choice=False, map_memory=False, memory_radius=0.1,
-                 memory_max=20000, seed=None):
+                 memory_choice=False, seed=None):
         # gamma's default 0.7 is the equal-budget tuning's pick (tune.py)
         self._store_params(locals())
         self._check_params()

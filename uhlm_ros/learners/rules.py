@@ -12,5 +12,5 @@ class RulesLearner(Learner):
     def __init__(self):
         pass
 
-    def save(self, path):
+    def save(self, path, extra=None):
         """Nothing is learned, so nothing is saved."""

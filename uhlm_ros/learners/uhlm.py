@@ -1,4 +1,4 @@
-"""``uhlm``: MLP-ART-RL as an actor-critic, keeping the paper's parts (the default learner).
+"""``uhlm``: MLP-ART-RL as an actor-critic, keeping the paper's parts.
 
 The paper (section III.B) says "We use in this paper last kind of RL", the actor-critic. Here:
 
@@ -32,7 +32,7 @@ The paper (section III.B) says "We use in this paper last kind of RL", the actor
 
 Awards are real numbers (the critic's components); nothing here assumes +-1.
 
-Model-zone options (issue 9b; every default reproduces the learner above exactly). The paper
+Model-zone options (every default reproduces the learner above exactly). The paper
 says "this proposed model was used at enough distance between robot and any obstacle and the
 simple rules were used near the obstacles"; it says nothing about exploration or about how the
 model and the rules share a decision, so these are choices of ours:
@@ -52,7 +52,7 @@ model and the rules share a decision, so these are choices of ours:
 * ``returns='episode'``: a decision is credited with the discounted return to the end of the
   episode (Monte Carlo, every later award, no bootstrap) instead of the semi-MDP TD(0) target.
 
-Maze options (issue 9d; every default reproduces the learner above exactly). In a maze a wrong
+Maze options (every default reproduces the learner above exactly). In a maze a wrong
 side at a hit point costs a dead end or a loop, i.e. the episode, so the side is worth learning
 there; the rule base stays the prior and exploration is spent only where it failed:
 
@@ -63,8 +63,8 @@ there; the rule base stays the prior and exploration is spent only where it fail
   award memory ("the award stored for the cluster") is what decides where to look.
 * ``credit_margin``: the actor (EBP / EBPP of the executed unit, chosen by the sign of delta, as
   before) is credited only when ``|delta| > credit_margin``: a return that differs from the
-  cluster's value by a few steps of noise does not repel the rule's side (issue 9b's failure:
-  noise around delta = 0 crossed the prior margin), a dead end or a missed goal does.
+  cluster's value by a few steps of noise does not repel the rule's side (without the margin,
+  noise around delta = 0 crosses the prior margin), a dead end or a missed goal does.
 * ``trials_per_episode``: at most that many count-based trials in one episode (0: no limit).
   Every decision of an episode shares the episode's outcome under Monte Carlo returns; with one
   trial per episode a changed outcome is the trial's (one perturbation at a time).
@@ -74,8 +74,8 @@ there; the rule base stays the prior and exploration is spent only where it fail
   bearings; with weight w a difference of 1/w in those inputs is worth a full unit of radius,
   so they fall into different clusters at the same vigilance. 1: the paper's inputs as they are.
 
-Place situations and a side-against-side test (issue 9e; every default reproduces the learner
-above exactly). 9d found that hit-point situations *fragment*: on ``narrows`` 13 clusters of
+Place situations and a side-against-side test (every default reproduces the learner above
+exactly). Hit-point situations of the 15-vector *fragment*: on ``narrows`` 13 clusters of
 1-6 visits each, so few situations are seen often enough to learn. In a static world the right
 side at a hit point depends on where the hit is:
 
@@ -100,7 +100,7 @@ side at a hit point depends on where the hit is:
   reached the goal where the rule's side did not is attracted. Before any other side was tried
   at the cluster the actor is not credited (nothing to compare with; V is still learned and
   still triggers the trial, ``trial_when='bad'``). ``'value'``: delta = G - V(c) (the TD
-  error, 9d). The mean returns per cluster and action (``side_sums_``, ``side_counts_``) are
+  error). The mean returns per cluster and action (``side_sums_``, ``side_counts_``) are
   the paper's award memory kept per executed action.
 * ``memory_choice``: at a recognised cluster where two or more of the decision's actions were
   tried, the one with the best mean return is taken when it leads the next by more than
@@ -110,24 +110,9 @@ side at a hit point depends on where the hit is:
   simplification of ours beside the paper's actor (it is the paper's stored award per cluster
   used to act), off by default.
 
-Map memory (issue 9f; off by default, and without ``rules: map`` it is never asked). The map
-rule base (issue 8e) plans every episode on a map that starts empty, so every episode pays its
-first exploration again (tuning mazes: an episode's map kept for the next halves the steps),
-while its side choice leaves the actor almost nothing to decide (always left and always right
-gave the same episodes; ``uhlm_map`` gave ``rules_map``'s episodes exactly):
-
-* ``map_memory``: **a departure from the paper**, whose learner maps situations to actions and
-  keeps no model of the world. At the end of each learning episode the agent hands over the
-  beam end points the episode map marked (``note_marks``); a second ART-2 (the paper's
-  section III.A clusterer: Euclidean winner, radius ``memory_radius``, running-mean centres,
-  at most ``memory_max`` clusters) clusters them by position, so each centre is the mean of the
-  readings of one spot of wall (sensor noise averages out, the count is bounded). Before the
-  next episode the agent starts the map from the centres (``prior_marks``,
-  :meth:`~uhlm_ros.navigation.episode_map.EpisodeMap.set_prior`): a learned model of the world
-  that the map's planner (value iteration on the grid) plans on, as in Dyna (Sutton 1990). The
-  world being static, the centres are obstacles and the map stays complete; the memory is in
-  the odom frame, right while that frame is fixed across episodes (the sim's is). Frozen
-  (``FrozenLearner``) the memory is used and not added to. Saved and loaded with the learner.
+The map memory (obstacle points remembered across episodes for ``rules: map``) is not the
+learner's: it is a model of the world the agent keeps beside the episode map
+(:mod:`uhlm_ros.navigation.map_memory`). The learner chooses actions.
 """
 import math
 
@@ -160,7 +145,7 @@ CRITIC_DOCS = {
     'situation': ParamDoc('What ART-2 clusters as a situation: the 15-vector inputs, the '
                           'MLP\'s hidden features, or the place (position relative to the '
                           'goal over place_scale, wall and goal directions; a departure from '
-                          'the paper\'s inputs, issue 9e).', choices=SITUATIONS),
+                          'the paper\'s inputs).', choices=SITUATIONS),
     'vigilance': ParamDoc('ART-2 radius R of a situation cluster (initial r when adaptive).',
                           min=0.0, max=10.0),
     'adaptive_vigilance': ParamDoc('Adapt r with the paper\'s rule (section III.B); false: '
@@ -223,16 +208,6 @@ CRITIC_DOCS = {
                               'actions were tried, take the one of the best mean return when '
                               'it leads the next by more than credit_margin (false: the actor '
                               'always).'),
-    'map_memory': ParamDoc('rules: map only: remember, across episodes, the obstacle points '
-                           'the episode map marked (ART-2 over their positions, radius '
-                           'memory_radius) and start every episode\'s map from them (a learned '
-                           'model of the world, Dyna-style; a departure from the paper, issue '
-                           '9f). False: every episode\'s map starts empty (the rule base).'),
-    'memory_radius': ParamDoc('map_memory: ART-2 radius (m) of one remembered obstacle point '
-                              '(points nearer than this to a centre are averaged into it).',
-                              min=0.01, max=1.0),
-    'memory_max': ParamDoc('map_memory: cap on remembered obstacle points (the nearest '
-                           'captures when full).', min=1, max=1000000),
     'baseline': ParamDoc('What the actor\'s credit compares a return with: value (the '
                          'cluster\'s V, the TD error) or other_side (the mean return of the '
                          'other side(s) tried at the same cluster; no credit before one was '
@@ -266,6 +241,10 @@ ACTOR_DOCS = {
 class ActorCritic(Learner):
     """The critic, the credit rule and exploration; subclasses give the actor."""
 
+    # the map memory's switch and sizes are the controller's (navigation.map_memory); a file
+    # that holds them among this learner's parameters still loads
+    _MOVED_PARAMS = ('map_memory', 'memory_radius', 'memory_max')
+
     def _check_params(self):
         if self.situation not in SITUATIONS:
             raise ValueError('situation must be one of %s' % ', '.join(SITUATIONS))
@@ -295,11 +274,6 @@ class ActorCritic(Learner):
             raise ValueError('trial_when must be one of %s' % ', '.join(TRIAL_WHEN))
         if self.baseline not in BASELINES:
             raise ValueError('baseline must be one of %s' % ', '.join(BASELINES))
-        if not (math.isfinite(float(self.memory_radius)) and float(self.memory_radius) > 0.0):
-            raise ValueError('memory_radius must be finite and > 0, got %r'
-                             % (self.memory_radius,))
-        if int(self.memory_max) < 1:
-            raise ValueError('memory_max must be >= 1')
         if not (math.isfinite(float(self.place_scale)) and float(self.place_scale) > 0.0):
             raise ValueError('place_scale must be finite and > 0, got %r' % (self.place_scale,))
         for name, low in (('bad_value', -math.inf), ('credit_margin', 0.0),
@@ -322,12 +296,9 @@ class ActorCritic(Learner):
         self.award_counts_ = np.zeros(int(self.max_clusters), dtype=np.int64)
         self.visits_ = np.zeros(int(self.max_clusters), dtype=np.int64)   # completed transitions
         self.tries_ = np.zeros((int(self.max_clusters), N_OUTPUTS), dtype=np.int64)
-        # the mean return per cluster and executed action (baseline='other_side', issue 9e)
+        # the mean return per cluster and executed action (baseline='other_side')
         self.side_sums_ = np.zeros((int(self.max_clusters), N_OUTPUTS))
         self.side_counts_ = np.zeros((int(self.max_clusters), N_OUTPUTS), dtype=np.int64)
-        # map_memory (issue 9f): the obstacle points of earlier episodes' maps
-        self.memory_ = ART2(2, vigilance=float(self.memory_radius),
-                            max_clusters=int(self.memory_max))
         self._place = None          # (pose, goal) from the agent's note_place
         self._last_kind = None      # the decision kind of the last predict
         self._last_place = None     # (x, place vector) of the last predict
@@ -364,11 +335,11 @@ class ActorCritic(Learner):
         if float(self.goal_weight) == 1.0:
             return x
         s = np.array(x, dtype=float)
-        s[12:14] *= float(self.goal_weight)     # goal distance and bearing (issue 9d)
+        s[12:14] *= float(self.goal_weight)     # goal distance and bearing
         return s
 
     def _place_of(self, x, place):
-        """situation='place' (issue 9e): the place vector of the decision at x. ``place`` is the
+        """situation='place': the place vector of the decision at x. ``place`` is the
         (pose, goal) the agent noted for this predict; learn() of the same x reuses it."""
         if place is not None:
             s = place_vector(x, place[0], place[1], float(self.place_scale),
@@ -538,32 +509,6 @@ class ActorCritic(Learner):
             p[3] += float(self.gamma) ** p[4] * award
             p[4] += 1
 
-    # -- map memory (issue 9f) ---------------------------------------------------------------
-    def note_marks(self, points):
-        """The agent's hand-over at the end of an episode (rules: map): the beam end points
-        (N x 2, odom frame) the episode map marked. With ``map_memory`` each is presented to
-        the memory's ART-2 (a new centre beyond ``memory_radius``, else the running mean of the
-        centre's points: sensor noise averages out); rows that are not finite are dropped.
-        Returns the number of points presented."""
-        if not self.map_memory:
-            return 0
-        pts = np.asarray(points, dtype=float)
-        if pts.size == 0:
-            return 0
-        if pts.ndim != 2 or pts.shape[1] != 2:
-            raise ValueError('marks must be N x 2, got shape %s' % (pts.shape,))
-        pts = pts[np.isfinite(pts).all(axis=1)]
-        for p in pts:
-            self.memory_.present(p)
-        return len(pts)
-
-    def prior_marks(self):
-        """The remembered obstacle points (N x 2) the next episode's map starts from, or None
-        (no ``map_memory``, or nothing remembered yet)."""
-        if not self.map_memory or self.memory_.n_clusters_ == 0:
-            return None
-        return self.memory_.cluster_centers_
-
     def end_episode(self):
         if self._pending is not None:
             self._complete(None)
@@ -596,13 +541,13 @@ class ActorCritic(Learner):
         delta = g - self.values_[c]
         self.values_[c] += float(self.value_rate) * delta
         if self.baseline == 'other_side':
-            # issue 9e: the executed side against the other side(s) tried here, not against V
+            # the executed side against the other side(s) tried here, not against V
             credit = 0.0 if other is None else g - other
         else:
             credit = delta
         scale = 1.0 if self.credit == 'sign' else min(abs(credit), 1.0)
         if abs(credit) <= float(self.credit_margin):
-            pass               # within the margin: noise, the actor is not credited (9d)
+            pass               # within the margin: noise, the actor is not credited
         elif credit > 0.0:
             self._attract(x, a, scale, memo)
         elif credit < 0.0:
@@ -630,7 +575,6 @@ class ActorCritic(Learner):
                      side_sums=self.side_sums_, side_counts=self.side_counts_,
                      r=np.array(self.r_),
                      episodes=np.array(self.episodes_))
-        state.update({'memory.' + k: v for k, v in self.memory_._get_state().items()})
         state.update({'actor.' + k: v for k, v in self._actor_state().items()})
         return state
 
@@ -644,11 +588,6 @@ class ActorCritic(Learner):
             if arr.shape != getattr(self, name + '_').shape:
                 raise ValueError('%s has shape %s' % (name, arr.shape))
             setattr(self, name + '_', arr.copy())
-        memory = {k[7:]: v for k, v in state.items() if k.startswith('memory.')}
-        if memory:                 # a file from before map_memory: nothing remembered
-            if not np.isfinite(np.asarray(memory.get('centers', []), dtype=float)).all():
-                raise ValueError('map memory centres are not finite')
-            self.memory_._set_state(memory)
         self.r_ = float(state['r'])
         self.episodes_ = int(state['episodes'])
         self._near = None
@@ -677,8 +616,7 @@ class UHLM(ActorCritic):
                  try_alternatives=0, value_init='zero', returns='td', trial_when='always',
                  bad_value=0.0, credit_margin=0.0, trials_per_episode=0, goal_weight=1.0,
                  place_scale=12.0, direction_weight=0.5, baseline='value',
-                 memory_choice=False, map_memory=False, memory_radius=0.1,
-                 memory_max=20000, seed=None):
+                 memory_choice=False, seed=None):
         self._store_params(locals())
         self._check_params()
         self._init_state()

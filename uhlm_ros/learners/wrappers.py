@@ -47,8 +47,8 @@ class LearnerWrapper(Learner):
     def reset(self):
         self.inner.reset()
 
-    def save(self, path):
-        self.inner.save(path)
+    def save(self, path, extra=None):
+        self.inner.save(path, extra)
 
     # -- a model-zone decision -----------------------------------------------------------------
     def note_decision(self, kind, default):
@@ -84,12 +84,14 @@ class LearnerWrapper(Learner):
     def configure(self, policy, boundary_config):
         self.inner.configure(policy, boundary_config)
 
-    # -- the map hand-over ---------------------------------------------------------------------
-    def note_marks(self, points):
-        self.inner.note_marks(points)
+    # -- wrapping ------------------------------------------------------------------------------
+    @property
+    def frozen(self):
+        return self.inner.frozen
 
-    def prior_marks(self):
-        return self.inner.prior_marks()
+    @property
+    def unwrapped(self):
+        return self.inner.unwrapped
 
     # -- what the controller shows ---------------------------------------------------------------
     @property
@@ -107,14 +109,14 @@ class FrozenLearner(LearnerWrapper):
     Changed from ``inner``: it ``learns`` nothing (the agent keeps no records), ``learn`` and
     ``award_only`` do nothing and no rule step's award is waited for; ``end_episode`` reaches
     only a learner that learns nothing anyway (bug2 forgets its m-line and hit point; Q-learning
-    would complete an update there); the map hand-over ``note_marks`` is not forwarded (a
-    learned map memory is used, read only, not added to). Everything else (``INHERITS``) acts as
-    ``inner`` does, a learner that acts at every step (bug2) included.
+    would complete an update there); it is ``frozen``, so the agent's map memory is used, read
+    only, and not added to. Everything else (``INHERITS``) acts as ``inner`` does, a learner
+    that acts at every step (bug2) included.
     """
 
     INHERITS = ('PARAMS', 'act', 'configure', 'controls_all', 'from_arrays', 'get_params',
                 'label', 'n_clusters', 'name', 'note_decision', 'note_place', 'param_defaults',
-                'predict', 'prior_marks', 'reset', 'save', 'set_params', 'vigilance_')
+                'predict', 'reset', 'save', 'set_params', 'unwrapped', 'vigilance_')
 
     @property
     def learns(self):
@@ -134,8 +136,9 @@ class FrozenLearner(LearnerWrapper):
         if not self.inner.learns:
             self.inner.end_episode()
 
-    def note_marks(self, points):
-        """The map memory is used and not added to."""
+    @property
+    def frozen(self):
+        return True
 
 
 __all__ = ['FrozenLearner', 'LearnerWrapper']

@@ -139,8 +139,11 @@ def atomic_write(path, write):
         raise
 
 
-def save_model(model, path):
-    """Write `model` to `path` atomically (temp file in the same directory + os.replace)."""
+def save_model(model, path, extra=None):
+    """Write `model` to `path` atomically (temp file in the same directory + os.replace).
+
+    ``extra`` ({entry: array}, names of their own) is stored beside the model's entries: another
+    part of a run's state, which load_model leaves alone."""
     path = os.fspath(path)
     arrays = _to_arrays(model)
     rng = _rng_of(model)
@@ -151,6 +154,10 @@ def save_model(model, path):
     teacher = getattr(model, 'teacher_', None)
     if teacher is not None:
         arrays.update(_to_arrays(teacher, 'teacher.'))
+    clash = sorted(set(extra or {}) & set(arrays))
+    if clash:
+        raise ValueError('extra entries %s would clash with the model\'s own' % ', '.join(clash))
+    arrays.update({k: np.asarray(v) for k, v in (extra or {}).items()})
     atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
 

@@ -11,7 +11,7 @@ Rule bases (``AgentConfig.rules``):
 * ``simple``: today's rules exactly (:mod:`uhlm_ros.navigation.policy`): the rule zone turns
   away from a blocked front, goal seeking far from everything, the model zone in between.
 * ``boundary`` (``AgentConfig``'s default; the controller's ``rules`` parameter defaults to
-  ``map`` since issue 8e): the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
+  ``map``): the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
   *model zone* is where the learner keeps real decisions whose value the critic can measure,
   while the rule base stays complete whatever the learner picks:
 
@@ -26,25 +26,26 @@ Rule bases (``AgentConfig.rules``):
      right; RIGHT = the mirror; KEEP or BACK = the rule base's own choice.
 
   The agent calls ``learner.predict(x)`` with the 15-vector at these steps exactly as in the
-  simple rule base (a learner with ``note_decision(kind, default)`` hears the decision's kind
-  and the rule's own action first, one with ``note_place(pose, goal)`` the pose and goal),
-  and remembers the record for the award only when the action carried out is the learner's
+  simple rule base (the learner hears first the decision's kind and the rule's own action,
+  ``note_decision(kind, default)``, and the pose and goal, ``note_place(pose, goal)``), and
+  remembers the record for the award only when the action carried out is the learner's
   choice (mode ``model``); otherwise the step is a rule step. A learner without a
   model (``rules``) leaves every decision to the rule base: the "rules" condition.
 
-* ``map`` (issue 8e): the boundary follower steering for the plan of an episode map
+* ``map``: the boundary follower steering for the plan of an episode map
   (:mod:`uhlm_ros.navigation.episode_map`; ``BoundaryFollower.sense_goal``): before anything
   else the goal is replaced by the map's virtual goal (the planned path length along the
   planned bearing), so the rules, the band test and the learner's 15-vector (features 12 and 13)
   all see the plan; the model zone is the same as for ``boundary``, with the planned bearing
   as the learner's goal input. Without a path on the map the true goal is used (``boundary``).
-  A learner with ``note_place`` hears the true goal (issue 9f; the virtual one before). A
-  learner with ``note_marks(points)`` is handed the episode map's own beam end points at the
-  end of each learning episode, and one with ``prior_marks()`` starts each episode's map from
-  the points it returns (uhlm's ``map_memory``, issue 9f).
+  ``note_place`` hands the learner the true goal. With ``map_memory`` the agent keeps a map
+  memory beside the episode map (:mod:`uhlm_ros.navigation.map_memory`): at the end of each
+  episode of a run that is not frozen it is handed the episode map's own beam end points, and
+  each new episode's map starts from the points it remembers.
 
-A learner with ``controls_all`` (``bug2``) is not a model-zone learner: it chooses every action
-itself from the sectors, pose and goal (``learner.act``); nothing is learned.
+The learner is called through the interface of :class:`~uhlm_ros.learners.base.Learner`
+alone. A learner with ``controls_all`` (``bug2``) is not a model-zone learner: it chooses every
+action itself from the sectors, pose and goal (``learner.act``); nothing is learned.
 
 Order inside one step, identical in the ROS graph (lockstep) and the headless runner:
 observation k arrives -> the critic judges step k-1 -> ``apply_award(k-1)`` -> ``decide(k)``.
@@ -62,6 +63,7 @@ from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, LEFT
 from uhlm_ros.navigation.episode_map import MapConfig
 from uhlm_ros.navigation.features import FeatureConfig, make_features, reduce_scan
 from uhlm_ros.navigation.features import target_geometry, wrap_angle
+from uhlm_ros.navigation.map_memory import check_memory, MapMemory
 from uhlm_ros.navigation.policy import (choose_mode, GOAL_SEEK, goal_seek_action, MANEUVER,
                                         MODEL, PolicyConfig, RULE, rule_action)
 
@@ -85,6 +87,9 @@ class AgentConfig:
     boundary: BoundaryConfig = field(default_factory=BoundaryConfig)
     model_max_bearing: float = math.radians(75.0)
     map: MapConfig = field(default_factory=MapConfig)
+    map_memory: bool = False       # rules: map: each episode's map starts from the memory
+    memory_radius: float = 0.1
+    memory_max: int = 20000
 
     def __post_init__(self):
         if self.rules not in RULE_BASES:
@@ -96,6 +101,7 @@ class AgentConfig:
             raise ValueError('epsilon must be in [0, 1], got %r' % (self.epsilon,))
         if self.max_pending < 1:
             raise ValueError('max_pending must be >= 1')
+        check_memory(self.memory_radius, self.memory_max)
 
 
 @dataclass(frozen=True)
@@ -122,11 +128,15 @@ class Learned:
 
 
 class Agent:
-    """Hybrid controller around one learner (see :mod:`uhlm_ros.navigation.learners`)."""
+    """Hybrid controller around one learner (:class:`~uhlm_ros.learners.base.Learner`) and, on
+    ``rules: map``, the episode map and its map memory."""
 
-    def __init__(self, learner, config=None, seed=None):
+    def __init__(self, learner, config=None, seed=None, memory=None):
         self.learner = learner
         config = config if config is not None else AgentConfig()
+        # the map memory (rules: map, map_memory): given to carry a run's state over, else new
+        self.memory = memory if memory is not None else MapMemory(config.memory_radius,
+                                                                  config.memory_max)
         self.rng = np.random.default_rng(seed)
         self.turn = TurnExecutor(config.limits)
         self._pending = OrderedDict()
@@ -137,7 +147,8 @@ class Agent:
 
     @property
     def config(self):
-        """The AgentConfig; setting it (a parameter change) reaches the follower and bug2."""
+        """The AgentConfig; setting it (a parameter change) reaches the follower and the learner
+        (bug2 acts with the thresholds)."""
         return self._config
 
     @config.setter
@@ -169,7 +180,7 @@ class Agent:
             linear, angular = self.turn.start(action)
             return Decision(key, RULE, int(action), linear, angular)
         # a place situation (note_place) is taken relative to the true goal, also where the
-        # rules see the map's plan instead (issue 9f; the virtual goal before)
+        # rules see the map's plan instead
         self._true_goal = (float(goal[0]), float(goal[1]))
         if self.config.rules != 'simple':
             # rules: map: the goal the rules and the learner see is the episode map's plan
@@ -297,22 +308,27 @@ class Agent:
         self._last_key = None
         self.turn.cancel()
         goal_map = self.follower.goal_map
-        if goal_map is not None and self.learner.learns:
-            self.learner.note_marks(goal_map.episode_marks())   # uhlm's map_memory learns them
+        if goal_map is not None and self.config.map_memory and not self.learner.frozen:
+            self.memory.learn(goal_map.episode_marks())     # a frozen run adds nothing
         self.follower.reset()
         self.learner.end_episode()
         self._prime_map()
 
     def _prime_map(self):
-        """rules: map and a learner with ``prior_marks()`` (uhlm's ``map_memory``, issue 9f):
-        the next episode's map starts from the obstacle points the learner remembers. Only
-        between episodes (a map whose episode has started is left alone)."""
+        """rules: map with ``map_memory``: the next episode's map starts from the obstacle points
+        the map memory holds. Only between episodes (a map whose episode has started is left
+        alone)."""
         goal_map = self.follower.goal_map
         if goal_map is None or goal_map.shape is not None:
             return
-        points = self.learner.prior_marks()
+        points = self.memory_points()
         if points is not None and len(points):
             goal_map.set_prior(points)
+
+    def memory_points(self):
+        """The obstacle points (N x 2) the map memory holds when ``map_memory`` is on, else
+        None (off, or nothing remembered yet): what each new episode's map starts from."""
+        return self.memory.points() if self.config.map_memory else None
 
     def _remember(self, key, record):
         self._pending[key] = record

@@ -68,7 +68,7 @@ class Bug2Learner:
     def learn(self, x, award, y=None):
         return None
 
-    def save(self, path):
+    def save(self, path, extra=None):
         """Nothing is learned, so nothing is saved."""
 
     def m_line_distance(self, pose, goal):

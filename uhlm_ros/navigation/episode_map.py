@@ -1,20 +1,20 @@
 """An occupancy grid of one episode and a planner with the freespace assumption (``rules: map``).
 
-A memoryless boundary follower cannot know which side of an obstacle is the long way; in a
-maze the wrong side costs a whole wall system (docs/results.md, "Issue 8, third round"). The
-roboticist's answer in an unknown static world is *planning with the freespace assumption*
-(Koenig, Tovey and Smirnov 2003; D* Lite navigation, Koenig and Likhachev 2002): map what the
-sensors have shown in this episode, treat every unknown cell as free, steer along the shortest
-path on that map, and replan when the map changes. On a finite grid this is complete: every
-time the robot cannot follow its plan it has learned a new blocked cell, and there are finitely
-many. Nothing here is learned across episodes: :meth:`EpisodeMap.reset` forgets everything.
-A *prior* (:meth:`EpisodeMap.set_prior`, issue 9f) is the one way in for knowledge from
-earlier episodes: obstacle points a learner remembers (``uhlm``'s ``map_memory``), marked as
-beam end points when the grid is built; :meth:`EpisodeMap.episode_marks` hands back what this
-episode itself has seen. The world being static, a prior point is an obstacle and the
-completeness argument above is unchanged (fewer cells are left to learn); the prior is in the
-odom frame, so it is right only while that frame stays fixed across episodes (the sim node's
-odom is the world frame; a real robot's drifting odom would need a localised frame).
+A memoryless boundary follower cannot know which side of an obstacle is the long way; in a maze the
+wrong side costs a whole wall system. The roboticist's answer in an unknown static world is
+*planning with the freespace assumption* (Koenig, Tovey and Smirnov 2003; D* Lite navigation,
+Koenig and Likhachev 2002): map what the sensors have shown in this episode, treat every unknown
+cell as free, steer along the shortest path on that map, and replan when the map changes. On a
+finite grid this is complete: every time the robot cannot follow its plan it has learned a new
+blocked cell, and there are finitely many. Nothing here is learned across episodes:
+:meth:`EpisodeMap.reset` forgets everything. A *prior* (:meth:`EpisodeMap.set_prior`) is the one
+way in for knowledge from earlier episodes: the obstacle points the map memory remembers
+(:mod:`uhlm_ros.navigation.map_memory`, ``map_memory``), marked as beam end points when the grid is
+built; :meth:`EpisodeMap.episode_marks` hands back what this episode itself has seen. The world
+being static, a prior point is an obstacle and the completeness argument above is unchanged (fewer
+cells are left to learn); the prior is in the odom frame, so it is right only while that frame
+stays fixed across episodes (the sim node's odom is the world frame; a real robot's drifting odom
+would need a localised frame).
 
 Pure (numpy only, no rclpy). Conventions: metres, the odom frame of the pose; the 12 sector
 distances of :mod:`uhlm_ros.navigation.features` (sector j centred on body angle

@@ -27,6 +27,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from uhlm_ros import learners
 from uhlm_ros.models.state import clean_temporaries
 from uhlm_ros.navigation.agent import Agent, STOP
+from uhlm_ros.navigation.map_memory import MapMemory, memory_arrays, read_memory
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback, CMD_VEL,
                                    goal_from_pose_stamped, guarded, LATCHED_1,
@@ -62,7 +63,8 @@ class ControllerNode(Node):
         self.table = RUNTIME_PARAMS + self.model_table
         v = self.values
         self.learner = self._make_or_load_learner(v)
-        self.agent = Agent(self.learner, agent_config(v), seed=v['seed'])
+        self.agent = Agent(self.learner, agent_config(v), seed=v['seed'],
+                           memory=self._load_memory(v))
         self.add_on_set_parameters_callback(make_validator(self.table, self._rebuild))
 
         self.goal = None
@@ -84,7 +86,7 @@ class ControllerNode(Node):
                               event_callbacks=quiet())
         self.diag_pub = pub(DiagnosticArray, '/diagnostics', RELIABLE_10,
                             event_callbacks=quiet())
-        self._publish_memory()      # a loaded learner's map memory (uhlm map_memory)
+        self._publish_memory()      # a loaded map memory (map_memory)
         # Every callback is guarded (sim_node.run.guarded): an exception is logged, throttled,
         # and answered by stopping the robot; the node goes on.
         stop = self._safe_stop
@@ -154,6 +156,17 @@ class ControllerNode(Node):
             return learner
         return learners.make(v['learner'], seed=v['seed'], ignore_unknown=True,
                              **hyper_parameters(v, self.model_table))
+
+    def _load_memory(self, v):
+        """The map memory the run starts from: model_file's when it holds one (a bad one raises,
+        naming the file), else an empty one."""
+        memory = MapMemory(v['memory_radius'], v['memory_max'])
+        path = v['model_file']
+        if path and os.path.exists(path) and read_memory(path, memory):
+            self.get_logger().info('resumed a map memory of %d obstacle points from %s%s' % (
+                memory.n_points_, path, '' if v['map_memory'] else
+                ' (map_memory is false: no map starts from it)'))
+        return memory
 
     def _rebuild(self, changes):
         values = dict(self.values, **changes)
@@ -276,7 +289,7 @@ class ControllerNode(Node):
 
     def _on_award(self, msg):
         v = msg.vector
-        try:     # any finite total of the critic's components is an award (issue 8)
+        try:     # any finite total of the critic's components is an award
             award = Award.from_vector(stamp_key(msg.header.stamp), v.x, v.y, v.z)
         except ValueError as exc:
             self.get_logger().warn('ignoring %s' % exc, throttle_duration_sec=5.0)
@@ -391,9 +404,9 @@ class ControllerNode(Node):
         self.marker_pub.publish(self.markers)
 
     def _publish_memory(self):
-        """uhlm's map memory (issue 9f), when it holds points: one POINTS marker (namespace
+        """The map memory (``map_memory``), when it holds points: one POINTS marker (namespace
         ``uhlm_map_memory``, id 0) in uhlm/cluster_markers, replaced at every episode end."""
-        points = self.learner.prior_marks()
+        points = self.agent.memory_points()
         if points is None or not len(points):
             return
         m = self._marker(MEMORY_NS, 0, Marker.POINTS)
@@ -420,14 +433,15 @@ class ControllerNode(Node):
 
     # -- state ---------------------------------------------------------------------------------
     def save_model(self):
-        """Save the learned state atomically to model_file; return (ok, message)."""
+        """Save the run's learned state (the learner's, with the map memory beside it)
+        atomically to model_file; return (ok, message)."""
         path = self.values['model_file']
         if not path:
             return False, 'model_file is empty: nothing saved'
         if not self.learner.learns:
             return False, 'learner %s learns nothing: nothing saved' % self.learner.name
         try:
-            self.learner.save(path)
+            self.learner.save(path, memory_arrays(self.agent.memory))
         except (OSError, ValueError) as exc:
             self.get_logger().error('saving %s failed: %s' % (path, exc))
             return False, str(exc)
