@@ -1,4 +1,4 @@
-"""Hardening figures of the nodes (issue 12): the cost of one model save at 100 and 1,000
+"""Hardening figures of the nodes: the cost of one model save at 100 and 1,000
 clusters, the stale-input stop latency, and the critic's RSS over a soak of oversized scans.
 
     .venv/bin/python benchmarks/bench_hardening.py [--only save,stale,soak] [--trials 10]
@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 SAVE_PERIOD = 5.0            # s, the default save_period
-STALE_TARGET = 0.5           # s, issue 12 item 7
+STALE_TARGET = 0.5           # s, the stale-input stop latency target
 SOAK_RANGES = 100_000        # ranges per oversized scan
 # The critic's scan reader keeps at most SENSOR_DEEP.depth (50) samples, at the largest size
 # seen: growth beyond that bound (50 x 0.4 MB) would be a leak.

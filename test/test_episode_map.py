@@ -163,7 +163,7 @@ def test_map_parameters_reach_the_config():
     assert agent.follower.goal_map is not None and agent.follower.goal_map.config == cfg.map
     agent.config = agent_config(check_values(controller_params(), {'rules': 'boundary'}))
     assert agent.follower.goal_map is None           # boundary: the true goal again
-    # the controller's default since issue 8e is the map rule base
+    # the controller's default is the map rule base
     assert agent_config(check_values(controller_params(), {})).rules == 'map'
 
 
@@ -249,7 +249,7 @@ def test_map_side_at_a_hit_follows_the_plan():
     assert BoundaryFollower.map_side(0.0) == 0 and BoundaryFollower.map_side(math.pi) == 0
 
 
-# ------------------------------------------------------------------ two planner faults (8e+)
+# ------------------------------------------------------------------ two planner faults
 def test_a_descent_into_a_cell_marked_off_the_stored_path_replans():
     """The stored path is the one planned from the first pose; a wall marked later beside it
     (not on it) but across the robot's own descent from elsewhere must trigger a replan, not

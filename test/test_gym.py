@@ -31,7 +31,7 @@ class Scripted(Learner):
     learns = False
     n_clusters = 0
     vigilance = math.nan
-    vigilance_ = math.nan        # the learner registry's name (issue 9)
+    vigilance_ = math.nan        # the learner registry's name
 
     def __init__(self, actions):
         self.actions = iter(actions)
@@ -388,8 +388,8 @@ def test_the_probe_guess_changes_nothing(control):
                 trace += [obs, reward, info['periods'], info['accepted']]
                 done = terminated or truncated
         runs.append(trace)
-    # > 150 (was > 200): a hit just after a leave or at a revisited hit point keeps the rule's
-    # side without asking the learner (issue 9b), and the second-round boundary rules hit less
+    # > 150: a hit just after a leave or at a revisited hit point keeps the rule's side
+    # without asking the learner, and the boundary rules hit less often
     assert len(runs[0]) == len(runs[1]) > 150
     assert all(np.array_equal(a, b) for a, b in zip(*runs))
 
@@ -406,7 +406,7 @@ def test_reward_is_the_sum_of_the_award_components():
 
 @pytest.mark.parametrize('control', ['agent', 'hybrid'])
 def test_award_components_equal_the_runner(control):
-    """Issue 8's award components (a cost per step, none for no move, goal and collision
+    """The award components (a cost per step, none for no move, goal and collision
     events): the rewards are the runner's awards and info carries the components' sums."""
     critic = dict(no_progress_award=-1.0, step_cost=0.05, goal_award=10.0,
                   collision_award=-5.0)

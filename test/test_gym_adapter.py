@@ -83,7 +83,7 @@ class Recording(Learner):
     learns = True
     n_clusters = 0
     vigilance = math.nan
-    vigilance_ = math.nan        # the learner registry's name (issue 9)
+    vigilance_ = math.nan        # the learner registry's name
 
     def __init__(self):
         self.learned, self.only, self.calls = [], [], []

@@ -1,4 +1,4 @@
-"""Issue 12 item 6: SIGKILL at any moment loses at most the work since the last save and leaves
+"""SIGKILL at any moment loses at most the work since the last save and leaves
 a loadable model file; leftovers of a save cut short are removed at the next start.
 
 UHLM_KILL_TRIES (default 24) sets the number of kills of the save loop; a few more kills hit a

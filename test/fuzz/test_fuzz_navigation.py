@@ -1,4 +1,4 @@
-"""Fuzz the pure entry points every learning node calls (issue 12).
+"""Fuzz the pure entry points every learning node calls.
 
 Each property: the call raises nothing but its documented refusal (ValueError where the
 docstring says so, nothing at all where it says "never raises"), returns no non-finite number

@@ -97,7 +97,7 @@ def build_params(args, model_file, layout=None):
         'sim_node': {'world': args.world, 'seed': args.seed, 'mode': args.mode,
                      'real_time_factor': float(args.rtf), 'paused': True,
                      'max_episodes': args.episodes},
-        # Every award component's parameter written out (issue 8), so params.yaml records the
+        # Every award component's parameter written out, so params.yaml records the
         # award the run was judged by, not only the overrides.
         'critic_node': dict({p.name: p.default for p in CRITIC_PARAMS}, use_sim_time=True),
         'controller_node': {'use_sim_time': True, 'learner': args.learner, 'seed': args.seed,

@@ -179,7 +179,7 @@ def _options(kwargs):
                 ENV_ID, ', '.join(given), 'ies' if len(given) == 1 else 'y'))
     if values['action'] == 'twist':
         if values['control'] == 'hybrid':
-            # The rule base keeps state about the actions carried out (issue 8's boundary
+            # The rule base keeps state about the actions carried out (the boundary
             # follower): a free twist in its model zone has no meaning there.
             raise OptionError("%s: action='twist' needs control='agent' (the hybrid's rules "
                               "work with the four actions)" % ENV_ID)

@@ -20,7 +20,7 @@ to measure) counts as ``range_min``; NaN (measurement error) and finite readings
 reported as ``range_max`` and is not counted in ``n_valid``; callers treat a scan with no valid
 reading at all as bad input (the controller then stops the robot).
 
-Bounded arithmetic (issue 12): no input makes a NaN or an infinity by overflow.
+Bounded arithmetic: no input makes a NaN or an infinity by overflow.
 
 * Pose and goal positions are clipped to ``+-MAX_COORDINATE`` (1e6 m, a thousand times the
   largest world) before any difference is taken, so distances stay finite: a goal at
