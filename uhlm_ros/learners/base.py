@@ -315,5 +315,5 @@ def _jsonable(value):
     return value
 
 
-__all__ = ['Learner', 'LearnerFileError', 'ParamDoc', 'StepInfo', 'check_finite_award',
-           'sign_award', 'read_arrays', 'N_INPUTS', 'N_OUTPUTS']
+__all__ = ['Learner', 'LearnerFileError', 'ParamDoc', 'StepInfo', 'check_extra',
+           'check_finite_award', 'sign_award', 'read_arrays', 'N_INPUTS', 'N_OUTPUTS']
