@@ -1,4 +1,4 @@
-"""Hardening figures of the nodes (issue 12): the cost of one model save at 100 and 1,000
+"""Hardening figures of the nodes: the cost of one model save at 100 and 1,000
 clusters, the stale-input stop latency, and the critic's RSS over a soak of oversized scans.
 
     .venv/bin/python benchmarks/bench_hardening.py [--only save,stale,soak] [--trials 10]
@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 SAVE_PERIOD = 5.0            # s, the default save_period
-STALE_TARGET = 0.5           # s, issue 12 item 7
+STALE_TARGET = 0.5           # s, the stale-input stop latency target
 SOAK_RANGES = 100_000        # ranges per oversized scan
 # The critic's scan reader keeps at most SENSOR_DEEP.depth (50) samples, at the largest size
 # seen: growth beyond that bound (50 x 0.4 MB) would be a leak.
@@ -29,7 +29,7 @@ RSS_GROWTH_TARGET = 50 * SOAK_RANGES * 4 / 1e6
 def learner_with(n_clusters, seed=0):
     """An mlp_art_rl learner holding exactly ``n_clusters`` clusters (random inputs)."""
     from uhlm_ros.navigation.features import N_FEATURES
-    from uhlm_ros.navigation.learners import make_learner
+    from uhlm_ros.learners import make as make_learner
     learner = make_learner('mlp_art_rl', seed=seed, ignore_unknown=True, vigilance=1e-6)
     rng = np.random.default_rng(seed)
     for i in range(20 * n_clusters):          # bounded: an award rule change cannot hang it
@@ -43,7 +43,7 @@ def learner_with(n_clusters, seed=0):
 
 
 def bench_save(args):
-    from uhlm_ros.navigation.learners import load_learner
+    from uhlm_ros.learners import load as load_learner
     print('one model save (mlp_art_rl, atomic: temp file + fsync + rename), %d saves each'
           % args.saves)
     print('  %-10s %12s %12s %12s %22s' % ('clusters', 'median ms', 'max ms', 'load ms',

@@ -7,11 +7,11 @@ import pytest
 from test_navigation_boundary import drive as boundary_drive
 
 from sim_node.world import parse_world
+from uhlm_ros.learners.rules import RulesLearner
 from uhlm_ros.navigation.agent import Agent, AgentConfig, STOP
 from uhlm_ros.navigation.boundary import BoundaryFollower, LEFT_SIDE, RIGHT_SIDE
 from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
 from uhlm_ros.navigation.features import target_geometry
-from uhlm_ros.navigation.learners import RulesLearner
 
 RANGE_MAX = 6.0
 
@@ -249,7 +249,7 @@ def test_map_side_at_a_hit_follows_the_plan():
     assert BoundaryFollower.map_side(0.0) == 0 and BoundaryFollower.map_side(math.pi) == 0
 
 
-# ------------------------------------------------------------------ two planner faults (8e+)
+# ------------------------------------------------------------------ two planner faults
 def test_a_descent_into_a_cell_marked_off_the_stored_path_replans():
     """The stored path is the one planned from the first pose; a wall marked later beside it
     (not on it) but across the robot's own descent from elsewhere must trigger a replan, not

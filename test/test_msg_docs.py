@@ -5,7 +5,7 @@ import re
 import pytest
 
 from uhlm_ros import learners
-from uhlm_ros.learners.docs import heading
+from uhlm_ros.nodes.docs import heading, node_tables, section
 from uhlm_ros.params import CRITIC_NODE_PARAMS, learner_params, RUNTIME_PARAMS
 
 DOCS = os.path.join(os.path.dirname(__file__), '..', 'msg_docs')
@@ -55,3 +55,19 @@ def test_every_topic_documented(page, topics):
     text = _doc(page)
     for topic in topics:
         assert '`%s`' % topic in text, '%s: %s missing' % (page, topic)
+
+
+@pytest.mark.parametrize('page', ['controller_node.md', 'critic_node.md'])
+def test_the_node_tables_are_the_generated_ones(page):
+    """msg_docs holds each parameter row exactly as the node declares it (name, type, default,
+    range, description): ``python -m uhlm_ros.nodes.docs`` regenerates them."""
+    text = _doc(page)
+    for line in node_tables()[page].splitlines():
+        assert line in text, '%s: not as generated: %s' % (page, line)
+
+
+@pytest.mark.parametrize('name', BUILTIN)
+def test_every_learner_section_is_the_generated_one(name):
+    text = _doc('controller_node.md')
+    for line in section(name).splitlines():
+        assert line in text, 'controller_node.md (%s): not as generated: %s' % (name, line)

@@ -1,4 +1,4 @@
-"""Issue 12 item 6: SIGKILL at any moment loses at most the work since the last save and leaves
+"""SIGKILL at any moment loses at most the work since the last save and leaves
 a loadable model file; leftovers of a save cut short are removed at the next start.
 
 UHLM_KILL_TRIES (default 24) sets the number of kills of the save loop; a few more kills hit a
@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from conftest import executable
+from uhlm_ros.learners import load as load_learner
 from uhlm_ros.models.state import temporary_pattern
-from uhlm_ros.navigation.learners import load_learner
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
 TRIES = int(os.environ.get('UHLM_KILL_TRIES', '24'))
@@ -80,8 +80,8 @@ def test_kills_of_the_save_loop_lose_at_most_the_work_since_the_last_save(tmp_pa
 
 
 def _big_model(path):
+    from uhlm_ros.learners import make as make_learner
     from uhlm_ros.navigation.features import N_FEATURES
-    from uhlm_ros.navigation.learners import make_learner
     learner = make_learner('mlp_art_rl', seed=0, ignore_unknown=True, vigilance=1e-6)
     rng = np.random.default_rng(0)
     for i in range(20000):

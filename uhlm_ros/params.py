@@ -73,7 +73,9 @@ RUNTIME_PARAMS = (
 )
 # The flat names of the grouped parameters, read for one release.
 ALIASES = dict({p.name[len(BOUNDARY):]: p.name for p in table(BoundaryConfig, BOUNDARY)},
-               **{'map_' + p.name[len(MAP):]: p.name for p in table(MapConfig, MAP)})
+               **{'map_' + p.name[len(MAP):]: p.name for p in table(MapConfig, MAP)
+                  if not p.name.startswith(MAP + 'memory_')},
+               memory_radius=MAP + 'memory_radius', memory_max=MAP + 'memory_max')
 
 MAX_LAYER = 1024     # neurons per hidden layer (the paper uses tens)
 MAX_LAYERS = 8       # hidden layers

@@ -28,7 +28,7 @@ SCHEMA = 2
 # What a cell's result depends on: their hash is part of a cell's signature, so a stored cell
 # is recomputed after any change to them (test_experiments_sweep checks that every module a
 # headless run loads is here). The navigation, models and learners packages count whole.
-CODE_MODULES = ('sim_node.world', 'sim_node.worldfile', 'sim_node.geometry',
+CODE_MODULES = ('sim_node.world', 'sim_node.worldfile', 'sim_node.geometry', 'sim_node.params',
                 'sim_node.timing', 'uhlm_ros.experiments.headless',
                 'uhlm_ros.experiments.cells', 'uhlm_ros.experiments.registry',
                 'uhlm_ros.navigation', 'uhlm_ros.params',

@@ -132,7 +132,7 @@ _CONDITIONS = (
     Condition('uhlm_memory', 'learning', 'uhlm', 'map',
               'uhlm with the map memory: each episode\'s map starts from the obstacle points '
               'of earlier episodes (a departure from the paper)',
-              dict(UHLM_PLACE, map_memory=True), MAZE_CRITIC),
+              dict(UHLM_PLACE, **{'map.memory': True}), MAZE_CRITIC),
     Condition('uhlm_map', 'learning', 'uhlm', 'map',
               'the same uhlm without the map memory (the ablation)', dict(UHLM_PLACE),
               MAZE_CRITIC),

@@ -33,6 +33,7 @@ PLACE = dict(decisions='hit', rule_prior=0.3, try_alternatives=1, value_init='fi
              situation='place', vigilance=0.15, baseline='other_side', memory_choice=True,
              trials_per_episode=0)
 MAZE_CRITIC = {'visibility': 'off', 'step_cost': 1.0, 'goal_award': 240.0}
+MEMORY = {'map.memory': True}
 
 
 @dataclass(frozen=True)
@@ -73,9 +74,9 @@ def _cells():
         Cell('bug2_u_trap', 'u_trap', 'bug2', 0, dict(mapped)),
         Cell('bug2_cluttered', 'cluttered', 'bug2', 1, dict(mapped)),
         # the learners on the current rule base, the anchors, the map memory
-        Cell('uhlm_memory_maze', 'maze', 'uhlm', 0, dict(PLACE, map_memory=True, **mapped),
+        Cell('uhlm_memory_maze', 'maze', 'uhlm', 0, dict(PLACE, **MEMORY, **mapped),
              maze),
-        Cell('uhlm_memory_u_trap', 'u_trap', 'uhlm', 1, dict(PLACE, map_memory=True, **mapped),
+        Cell('uhlm_memory_u_trap', 'u_trap', 'uhlm', 1, dict(PLACE, **MEMORY, **mapped),
              maze),
         Cell('uhlm_map_maze', 'maze', 'uhlm', 0, dict(PLACE, **mapped), maze),
         Cell('uhlm_place_boundary', 'double_u', 'uhlm', 3, dict(PLACE, **boundary), maze),
@@ -83,7 +84,7 @@ def _cells():
         Cell('uhlm_default_boundary', 'multi_obstacle', 'uhlm', 1, dict(boundary)),
         Cell('rnn_rl_default', 'one_obstacle', 'rnn_rl', 0, {}),
         Cell('rnn_rl_boundary', 'cluttered', 'rnn_rl', 2, dict(boundary)),
-        Cell('rnn_rl_memory', 'maze', 'rnn_rl', 1, dict(mapped, map_memory=True), maze),
+        Cell('rnn_rl_memory', 'maze', 'rnn_rl', 1, dict(mapped, **MEMORY), maze),
         Cell('qlearning_map', 'maze', 'qlearning', 0, dict(mapped), maze),
         Cell('td_falcon_map', 'maze', 'td_falcon', 0,
              dict(mapped, reward_scale=240.0, discount=0.99), maze),

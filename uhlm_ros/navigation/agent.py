@@ -11,7 +11,7 @@ Rule bases (``AgentConfig.rules``):
 * ``simple``: today's rules exactly (:mod:`uhlm_ros.navigation.policy`): the rule zone turns
   away from a blocked front, goal seeking far from everything, the model zone in between.
 * ``boundary`` (``AgentConfig``'s default; the controller's ``rules`` parameter defaults to
-  ``map`` since issue 8e): the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
+  ``map``): the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
   *model zone* is where the learner keeps real decisions whose value the critic can measure,
   while the rule base stays complete whatever the learner picks:
 
@@ -26,25 +26,26 @@ Rule bases (``AgentConfig.rules``):
      right; RIGHT = the mirror; KEEP or BACK = the rule base's own choice.
 
   The agent calls ``learner.predict(x)`` with the 15-vector at these steps exactly as in the
-  simple rule base (a learner with ``note_decision(kind, default)`` hears the decision's kind
-  and the rule's own action first, one with ``note_place(pose, goal)`` the pose and goal),
-  and remembers the record for the award only when the action carried out is the learner's
+  simple rule base (the learner hears first the decision's kind and the rule's own action,
+  ``note_decision(kind, default)``, and the pose and goal, ``note_place(pose, goal)``), and
+  remembers the record for the award only when the action carried out is the learner's
   choice (mode ``model``); otherwise the step is a rule step. A learner without a
   model (``rules``) leaves every decision to the rule base: the "rules" condition.
 
-* ``map`` (issue 8e): the boundary follower steering for the plan of an episode map
+* ``map``: the boundary follower steering for the plan of an episode map
   (:mod:`uhlm_ros.navigation.episode_map`; ``BoundaryFollower.sense_goal``): before anything
   else the goal is replaced by the map's virtual goal (the planned path length along the
   planned bearing), so the rules, the band test and the learner's 15-vector (features 12 and 13)
   all see the plan; the model zone is the same as for ``boundary``, with the planned bearing
   as the learner's goal input. Without a path on the map the true goal is used (``boundary``).
-  A learner with ``note_place`` hears the true goal (issue 9f; the virtual one before). A
-  learner with ``note_marks(points)`` is handed the episode map's own beam end points at the
-  end of each learning episode, and one with ``prior_marks()`` starts each episode's map from
-  the points it returns (uhlm's ``map_memory``, issue 9f).
+  ``note_place`` hands the learner the true goal. With ``map_memory`` the agent keeps a map
+  memory beside the episode map (:mod:`uhlm_ros.navigation.map_memory`): at the end of each
+  episode of a run that is not frozen it is handed the episode map's own beam end points, and
+  each new episode's map starts from the points it remembers.
 
-A learner with ``controls_all`` (``bug2``) is not a model-zone learner: it chooses every action
-itself from the sectors, pose and goal (``learner.act``); nothing is learned.
+The learner is called through the interface of :class:`~uhlm_ros.learners.base.Learner`
+alone. A learner with ``controls_all`` (``bug2``) is not a model-zone learner: it chooses every
+action itself from the sectors, pose and goal (``learner.act``); nothing is learned.
 
 Order inside one step, identical in the ROS graph (lockstep) and the headless runner:
 observation k arrives -> the critic judges step k-1 -> ``apply_award(k-1)`` -> ``decide(k)``.
@@ -62,6 +63,7 @@ from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, LEFT
 from uhlm_ros.navigation.episode_map import MapConfig
 from uhlm_ros.navigation.features import FeatureConfig, make_features, reduce_scan
 from uhlm_ros.navigation.features import target_geometry, wrap_angle
+from uhlm_ros.navigation.map_memory import MapMemory
 from uhlm_ros.navigation.policy import (choose_mode, GOAL_SEEK, goal_seek_action, MANEUVER,
                                         MODEL, PolicyConfig, RULE, rule_action)
 
@@ -70,10 +72,6 @@ RULE_BASES = ('simple', 'boundary', 'map')
 # The side a learner's action picks at a hit point (KEEP and BACK: the rule base's choice).
 _SIDE_OF_ACTION = {Action.LEFT: RIGHT_SIDE, Action.RIGHT: LEFT_SIDE}
 _ACTION_OF_SIDE = {RIGHT_SIDE: Action.LEFT, LEFT_SIDE: Action.RIGHT}
-
-
-def _ignore(award):
-    return None
 
 
 @dataclass(frozen=True)
@@ -126,40 +124,37 @@ class Learned:
 
 
 class Agent:
-    """Hybrid controller around one learner (see :mod:`uhlm_ros.navigation.learners`)."""
+    """Hybrid controller around one learner (:class:`~uhlm_ros.learners.base.Learner`) and, on
+    ``rules: map``, the episode map and its map memory."""
 
-    def __init__(self, learner, config=None, seed=None):
+    def __init__(self, learner, config=None, seed=None, memory=None):
         self.learner = learner
-        self.config = config if config is not None else AgentConfig()
+        config = config if config is not None else AgentConfig()
+        # the map memory (rules: map, map_memory): given to carry a run's state over, else new
+        self.memory = memory if memory is not None else MapMemory(config.map.memory_radius,
+                                                                  config.map.memory_max)
         self.rng = np.random.default_rng(seed)
-        self.turn = TurnExecutor(self.config.limits)
+        self.turn = TurnExecutor(config.limits)
         self._pending = OrderedDict()
         self._last_key = None      # the last observation decided (its award may be wanted)
-        self.follower = BoundaryFollower(self.config.policy, self.config.boundary)
-        # Opt-in early leaves (issue 9c): a learner with ``leave_early(d, pose, goal,
-        # follower) -> bool`` is asked where the goal direction is free but the leave rule
-        # waits; without one the follower is the rule base exactly.
-        self.follower.leave_hook = getattr(learner, 'leave_early', None)
-        self.follower.early_clear = getattr(learner, 'early_clear', None)
+        self.follower = BoundaryFollower(config.policy, config.boundary)
         self._true_goal = None
-        self.config = self.config         # hand the thresholds to the follower and bug2
+        self.config = config              # hands the thresholds to the follower and the learner
 
     @property
     def config(self):
-        """The AgentConfig; setting it (a parameter change) reaches the follower and bug2."""
+        """The AgentConfig; setting it (a parameter change) reaches the follower and the learner
+        (bug2 acts with the thresholds)."""
         return self._config
 
     @config.setter
     def config(self, config):
         self._config = config
-        follower = getattr(self, 'follower', None)
-        if follower is not None:
-            follower.policy, follower.config = config.policy, config.boundary
-            follower.use_map(config.map if config.rules == 'map' else None)
-            self._prime_map()
-        configure = getattr(self.learner, 'configure', None)
-        if configure is not None:       # bug2 uses the agent's thresholds
-            configure(config.policy, config.boundary)
+        follower = self.follower
+        follower.policy, follower.config = config.policy, config.boundary
+        follower.use_map(config.map if config.rules == 'map' else None)
+        self._prime_map()
+        self.learner.configure(config.policy, config.boundary)    # bug2 acts with them
 
     def decide(self, key, ranges, angle_min, angle_increment, range_min, range_max, pose, goal):
         """Command for the observation ``key``. Never raises for bad sensor data: it stops."""
@@ -176,12 +171,12 @@ class Agent:
             linear, angular = self.turn.next()
             return Decision(key, MANEUVER, -1, linear, angular)
         distance, bearing = target_geometry(pose, goal)
-        if getattr(self.learner, 'controls_all', False):
+        if self.learner.controls_all:
             action = self.learner.act(sectors.distances, pose, goal)
             linear, angular = self.turn.start(action)
             return Decision(key, RULE, int(action), linear, angular)
         # a place situation (note_place) is taken relative to the true goal, also where the
-        # rules see the map's plan instead (issue 9f; the virtual goal before)
+        # rules see the map's plan instead
         self._true_goal = (float(goal[0]), float(goal[1]))
         if self.config.rules != 'simple':
             # rules: map: the goal the rules and the learner see is the episode map's plan
@@ -197,10 +192,10 @@ class Agent:
             action = goal_seek_action(bearing, self.config.policy)
         else:
             x = make_features(sectors.distances, range_max, pose, goal, self.config.features)
-            note = getattr(self.learner, 'note_decision', None)
-            if note is not None:       # the simple base's model zone: its rule is goal seeking
-                note('band', int(goal_seek_action(bearing, self.config.policy)))
-            self._note_place(pose)
+            # the simple base's model zone: its rule is goal seeking
+            self.learner.note_decision('band', int(goal_seek_action(bearing,
+                                                                    self.config.policy)))
+            self.learner.note_place(tuple(pose), self._true_goal)
             y = self.learner.predict(x)
             if y is None:      # a learner without a model (rules only) seeks the goal here
                 action = goal_seek_action(bearing, self.config.policy)
@@ -247,25 +242,16 @@ class Agent:
         return Decision(key, mode, int(action), linear, angular, outputs, reason)
 
     def _consult(self, d, range_max, pose, goal, kind, default):
-        """Ask the learner: (features, outputs or None, chosen action or None). A learner with
-        ``note_decision(kind, default)`` hears first which decision this is (``'hit'``: the side,
-        ``'band'``: early steering) and the rule base's own action for it."""
+        """Ask the learner: (features, outputs or None, chosen action or None). The learner
+        hears first which decision this is (``'hit'``: the side, ``'band'``: early steering)
+        and the rule base's own action for it, then where it is taken and the true goal."""
         x = make_features(d, range_max, pose, goal, self.config.features)
-        note = getattr(self.learner, 'note_decision', None)
-        if note is not None:
-            note(kind, int(default))
-        self._note_place(pose)
+        self.learner.note_decision(kind, int(default))
+        self.learner.note_place(tuple(pose), self._true_goal)
         y = self.learner.predict(x)
         if y is None:
             return x, None, None
         return x, y, select_action(y, self.config.epsilon, self.rng)
-
-    def _note_place(self, pose):
-        """A learner with ``note_place(pose, goal)`` (uhlm's place situations, issue 9e) hears
-        where the decision it is asked next is taken, and the true goal of the observation."""
-        note = getattr(self.learner, 'note_place', None)
-        if note is not None:
-            note(tuple(pose), self._true_goal)
 
     def _band_allowed(self, action, d, bearing):
         """A band choice the rule base accepts: forward, toward the goal, into a free sector."""
@@ -288,7 +274,7 @@ class Agent:
         if key in self._pending:
             return True
         return (key is not None and key == self._last_key and self.learner.learns
-                and bool(getattr(self.learner, 'wants_rule_awards', False)))
+                and bool(self.learner.wants_rule_awards))
 
     def apply_award(self, key, award):
         """Learn from the award of step ``key``; None when that step has nothing to learn."""
@@ -303,7 +289,7 @@ class Agent:
             self._last_key = None          # its award has come: nothing more to wait for
         if record is None:
             if self.learner.learns:     # a rule step's award: part of the learner's transition
-                getattr(self.learner, 'award_only', _ignore)(award)
+                self.learner.award_only(award)
             return None
         if award == int(award):
             award = int(award)     # the paper's -1/0/+1 stay integers
@@ -318,26 +304,27 @@ class Agent:
         self._last_key = None
         self.turn.cancel()
         goal_map = self.follower.goal_map
-        note = getattr(self.learner, 'note_marks', None)
-        if goal_map is not None and note is not None and self.learner.learns:
-            note(goal_map.episode_marks())     # uhlm's map_memory (issue 9f) learns them
+        if goal_map is not None and self.config.map.memory and not self.learner.frozen:
+            self.memory.learn(goal_map.episode_marks())     # a frozen run adds nothing
         self.follower.reset()
-        end = getattr(self.learner, 'end_episode', None)
-        if end is not None:
-            end()
+        self.learner.end_episode()
         self._prime_map()
 
     def _prime_map(self):
-        """rules: map and a learner with ``prior_marks()`` (uhlm's ``map_memory``, issue 9f):
-        the next episode's map starts from the obstacle points the learner remembers. Only
-        between episodes (a map whose episode has started is left alone)."""
-        goal_map = getattr(self.follower, 'goal_map', None)
-        prior = getattr(self.learner, 'prior_marks', None)
-        if goal_map is None or prior is None or goal_map.shape is not None:
+        """rules: map with ``map_memory``: the next episode's map starts from the obstacle points
+        the map memory holds. Only between episodes (a map whose episode has started is left
+        alone)."""
+        goal_map = self.follower.goal_map
+        if goal_map is None or goal_map.shape is not None:
             return
-        points = prior()
+        points = self.memory_points()
         if points is not None and len(points):
             goal_map.set_prior(points)
+
+    def memory_points(self):
+        """The obstacle points (N x 2) the map memory holds when ``map_memory`` is on, else
+        None (off, or nothing remembered yet): what each new episode's map starts from."""
+        return self.memory.points() if self.config.map.memory else None
 
     def _remember(self, key, record):
         self._pending[key] = record

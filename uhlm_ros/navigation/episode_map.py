@@ -1,20 +1,20 @@
 """An occupancy grid of one episode and a planner with the freespace assumption (``rules: map``).
 
-A memoryless boundary follower cannot know which side of an obstacle is the long way; in a
-maze the wrong side costs a whole wall system (docs/results.md, "Issue 8, third round"). The
-roboticist's answer in an unknown static world is *planning with the freespace assumption*
-(Koenig, Tovey and Smirnov 2003; D* Lite navigation, Koenig and Likhachev 2002): map what the
-sensors have shown in this episode, treat every unknown cell as free, steer along the shortest
-path on that map, and replan when the map changes. On a finite grid this is complete: every
-time the robot cannot follow its plan it has learned a new blocked cell, and there are finitely
-many. Nothing here is learned across episodes: :meth:`EpisodeMap.reset` forgets everything.
-A *prior* (:meth:`EpisodeMap.set_prior`, issue 9f) is the one way in for knowledge from
-earlier episodes: obstacle points a learner remembers (``uhlm``'s ``map_memory``), marked as
-beam end points when the grid is built; :meth:`EpisodeMap.episode_marks` hands back what this
-episode itself has seen. The world being static, a prior point is an obstacle and the
-completeness argument above is unchanged (fewer cells are left to learn); the prior is in the
-odom frame, so it is right only while that frame stays fixed across episodes (the sim node's
-odom is the world frame; a real robot's drifting odom would need a localised frame).
+A memoryless boundary follower cannot know which side of an obstacle is the long way; in a maze the
+wrong side costs a whole wall system. The roboticist's answer in an unknown static world is
+*planning with the freespace assumption* (Koenig, Tovey and Smirnov 2003; D* Lite navigation,
+Koenig and Likhachev 2002): map what the sensors have shown in this episode, treat every unknown
+cell as free, steer along the shortest path on that map, and replan when the map changes. On a
+finite grid this is complete: every time the robot cannot follow its plan it has learned a new
+blocked cell, and there are finitely many. Nothing here is learned across episodes:
+:meth:`EpisodeMap.reset` forgets everything. A *prior* (:meth:`EpisodeMap.set_prior`) is the one
+way in for knowledge from earlier episodes: the obstacle points the map memory remembers
+(:mod:`uhlm_ros.navigation.map_memory`, ``map_memory``), marked as beam end points when the grid is
+built; :meth:`EpisodeMap.episode_marks` hands back what this episode itself has seen. The world
+being static, a prior point is an obstacle and the completeness argument above is unchanged (fewer
+cells are left to learn); the prior is in the odom frame, so it is right only while that frame
+stays fixed across episodes (the sim node's odom is the world frame; a real robot's drifting odom
+would need a localised frame).
 
 Pure (numpy only, no rclpy). Conventions: metres, the odom frame of the pose; the 12 sector
 distances of :mod:`uhlm_ros.navigation.features` (sector j centred on body angle
@@ -68,6 +68,7 @@ import math
 import numpy as np
 
 from sim_node.params import spec
+from uhlm_ros.navigation.map_memory import check_memory
 SQRT2 = math.sqrt(2.0)
 # The 8 neighbours (row, column offsets) and their step lengths in cells.
 _NEIGHBOURS = ((0, 1, 1.0), (0, -1, 1.0), (1, 0, 1.0), (-1, 0, 1.0),
@@ -100,24 +101,37 @@ class MapConfig:
                          'side, doubled when no path is found (m).', min=0.1, max=1000.0)
     max_extent: float = spec(100.0, 'The grid never grows beyond this side (m; no path then: '
                              'the boundary rules).', min=0.2, max=10000.0)
+    # The map memory (navigation.map_memory): a model of the world the map keeps.
+    memory: bool = spec(False, 'Remember, across episodes, the obstacle points the episode map '
+                        'marked (ART-2 over their positions, radius memory_radius) and start '
+                        'every episode\'s map from them (a learned model of the world, '
+                        'Dyna-style; a departure from the paper); saved with the learned state. '
+                        'False: every episode\'s map starts empty (the rule base).',
+                        read_only=True)
+    memory_radius: float = spec(0.1, 'ART-2 radius (m) of one remembered obstacle point (points '
+                                'nearer than this to a centre are averaged into it).',
+                                min=0.01, max=1.0, read_only=True)
+    memory_max: int = spec(20000, 'Cap on remembered obstacle points (the nearest captures '
+                           'when full).', min=1, max=1000000, read_only=True)
 
     def __post_init__(self):
         for name in ('cell', 'inflation', 'clearance', 'clearance_cost', 'join', 'lookahead',
                      'margin', 'max_extent'):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-                raise ValueError('map_%s must be finite and >= 0, got %r' % (name, v))
+                raise ValueError('map.%s must be finite and >= 0, got %r' % (name, v))
         if not 0.02 <= self.cell <= 2.0:
-            raise ValueError('map_cell must be in [0.02, 2] m, got %r' % self.cell)
+            raise ValueError('map.cell must be in [0.02, 2] m, got %r' % self.cell)
         if self.clearance < self.inflation:
-            raise ValueError('map_clearance must be >= map_inflation')
+            raise ValueError('map.clearance must be >= map.inflation')
         if self.margin <= 0.0 or self.lookahead <= 0.0:
-            raise ValueError('map_margin and map_lookahead must be > 0')
+            raise ValueError('map.margin and map.lookahead must be > 0')
         if self.max_extent < 2.0 * self.margin:
-            raise ValueError('map_max_extent must be >= 2 map_margin')
+            raise ValueError('map.max_extent must be >= 2 map.margin')
         if self.max_extent / self.cell > MAX_SIDE_CELLS:
-            raise ValueError('map_max_extent / map_cell must be <= %d (cells on a side), '
+            raise ValueError('map.max_extent / map.cell must be <= %d (cells on a side), '
                              'got %.0f' % (MAX_SIDE_CELLS, self.max_extent / self.cell))
+        check_memory(self.memory_radius, self.memory_max)
 
 
 def _disc(radius_cells):

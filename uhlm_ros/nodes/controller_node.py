@@ -24,16 +24,19 @@ from sensor_msgs.msg import LaserScan
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from uhlm_ros import learners
 from uhlm_ros.models.state import clean_temporaries
 from uhlm_ros.navigation.agent import Agent, STOP
-from uhlm_ros.navigation.learners import load_learner, make_learner
+from uhlm_ros.navigation.map_memory import MapMemory, memory_arrays, read_memory
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback, CMD_VEL,
                                    goal_from_pose_stamped, guarded, LATCHED_1,
                                    ObservationPairer, pose_from_odometry, quiet, RECORDS,
                                    RELIABLE_10, RELIABLE_50, run_node, StartGate)
-from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
-from uhlm_ros.params import agent_config, hyper_parameters, learner_params, RUNTIME_PARAMS
+from uhlm_ros.nodes.params import (apply_aliases, declare_all, help_rows, make_validator,
+                                   unknown_overrides)
+from uhlm_ros.params import (agent_config, ALIASES, hyper_parameters, learner_params,
+                             RUNTIME_PARAMS)
 from uhlm_ros.records import Award, Decision, Learned
 
 
@@ -55,14 +58,17 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('controller_node', **kwargs)
+        apply_aliases(self, ALIASES)
         self.values = declare_all(self, RUNTIME_PARAMS)
         # Only the chosen learner's parameters (from the registry, with its defaults).
         self.model_table = learner_params(self.values['learner'])
         self.values.update(declare_all(self, self.model_table))
+        self._warn_unknown(unknown_overrides(self))
         self.table = RUNTIME_PARAMS + self.model_table
         v = self.values
         self.learner = self._make_or_load_learner(v)
-        self.agent = Agent(self.learner, agent_config(v), seed=v['seed'])
+        self.agent = Agent(self.learner, agent_config(v), seed=v['seed'],
+                           memory=self._load_memory(v))
         self.add_on_set_parameters_callback(make_validator(self.table, self._rebuild))
 
         self.goal = None
@@ -84,7 +90,7 @@ class ControllerNode(Node):
                               event_callbacks=quiet())
         self.diag_pub = pub(DiagnosticArray, '/diagnostics', RELIABLE_10,
                             event_callbacks=quiet())
-        self._publish_memory()      # a loaded learner's map memory (uhlm map_memory)
+        self._publish_memory()      # a loaded map memory (map_memory)
         # Every callback is guarded (sim_node.run.guarded): an exception is logged, throttled,
         # and answered by stopping the robot; the node goes on.
         stop = self._safe_stop
@@ -145,15 +151,40 @@ class ControllerNode(Node):
         if path:
             self._check_model_file(path)
         if path and os.path.exists(path):
-            learner = load_learner(path, v['learner'])   # a bad file raises, naming itself
+            learner = learners.load(path, v['learner'])   # a bad file raises, naming itself
             if learner.name != v['learner']:
                 self.get_logger().warn('%s holds a %s learner; using it instead of %s'
                                        % (path, learner.name, v['learner']))
             self.get_logger().info('resumed %s from %s (%d clusters)'
                                    % (learner.name, path, learner.n_clusters))
             return learner
-        return make_learner(v['learner'], seed=v['seed'], ignore_unknown=True,
-                            **hyper_parameters(v, self.model_table))
+        return learners.make(v['learner'], seed=v['seed'], ignore_unknown=True,
+                             **hyper_parameters(v, self.model_table))
+
+    def _warn_unknown(self, names):
+        """One line per start-up value no table of this node has: a parameter of another
+        learner names the learners that take it (it has no effect on this one)."""
+        learner = self.values['learner']
+        for name in names:
+            takers = [n for n in learners.names() if name in learners.parameters(n)]
+            if takers:
+                self.get_logger().warning(
+                    'parameter %s is not one of learner %s\'s, ignored (learners that take it: '
+                    '%s)' % (name, learner, ', '.join(takers)))
+            else:
+                self.get_logger().warning('parameter %s is not a parameter of controller_node, '
+                                          'ignored' % name)
+
+    def _load_memory(self, v):
+        """The map memory the run starts from: model_file's when it holds one (a bad one raises,
+        naming the file), else an empty one."""
+        memory = MapMemory(v['map.memory_radius'], v['map.memory_max'])
+        path = v['model_file']
+        if path and os.path.exists(path) and read_memory(path, memory):
+            self.get_logger().info('resumed a map memory of %d obstacle points from %s%s' % (
+                memory.n_points_, path, '' if v['map.memory'] else
+                ' (map.memory is false: no map starts from it)'))
+        return memory
 
     def _rebuild(self, changes):
         values = dict(self.values, **changes)
@@ -276,7 +307,7 @@ class ControllerNode(Node):
 
     def _on_award(self, msg):
         v = msg.vector
-        try:     # any finite total of the critic's components is an award (issue 8)
+        try:     # any finite total of the critic's components is an award
             award = Award.from_vector(stamp_key(msg.header.stamp), v.x, v.y, v.z)
         except ValueError as exc:
             self.get_logger().warn('ignoring %s' % exc, throttle_duration_sec=5.0)
@@ -391,10 +422,9 @@ class ControllerNode(Node):
         self.marker_pub.publish(self.markers)
 
     def _publish_memory(self):
-        """uhlm's map memory (issue 9f), when it holds points: one POINTS marker (namespace
+        """The map memory (``map_memory``), when it holds points: one POINTS marker (namespace
         ``uhlm_map_memory``, id 0) in uhlm/cluster_markers, replaced at every episode end."""
-        prior = getattr(self.learner, 'prior_marks', None)
-        points = prior() if prior is not None else None
+        points = self.agent.memory_points()
         if points is None or not len(points):
             return
         m = self._marker(MEMORY_NS, 0, Marker.POINTS)
@@ -421,14 +451,15 @@ class ControllerNode(Node):
 
     # -- state ---------------------------------------------------------------------------------
     def save_model(self):
-        """Save the learned state atomically to model_file; return (ok, message)."""
+        """Save the run's learned state (the learner's, with the map memory beside it)
+        atomically to model_file; return (ok, message)."""
         path = self.values['model_file']
         if not path:
             return False, 'model_file is empty: nothing saved'
         if not self.learner.learns:
             return False, 'learner %s learns nothing: nothing saved' % self.learner.name
         try:
-            self.learner.save(path)
+            self.learner.save(path, memory_arrays(self.agent.memory))
         except (OSError, ValueError) as exc:
             self.get_logger().error('saving %s failed: %s' % (path, exc))
             return False, str(exc)

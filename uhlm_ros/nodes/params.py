@@ -1,7 +1,33 @@
 """Declaring and validating the tables of :mod:`uhlm_ros.params` on a node."""
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.parameter import Parameter
 
 from sim_node.run import declare, one_line
+
+
+def _overrides(node):
+    """The start-up values (-p, params files) rclpy holds for ``node``, by name."""
+    return getattr(node, '_parameter_overrides', None) or {}
+
+
+def apply_aliases(node, aliases):
+    """Start-up values given under an earlier name (``aliases``: {old: new}) become the new
+    name's, with a one-line warning each; both names given is refused (ValueError)."""
+    overrides = _overrides(node)
+    for old, new in aliases.items():
+        if old not in overrides:
+            continue
+        if new in overrides:
+            raise ValueError('parameter %s is given twice (as %s and %s)' % (new, old, new))
+        overrides[new] = Parameter(new, value=overrides.pop(old).value)
+        node.get_logger().warning('parameter %s is now %s (the old name is read for one '
+                                  'release)' % (old, new))
+
+
+def unknown_overrides(node):
+    """Names given at start-up that ``node`` never declared (they have no effect)."""
+    return sorted(name for name in _overrides(node)
+                  if not node.has_parameter(name) and not name.startswith('qos_overrides.'))
 
 
 def declare_all(node, table):

@@ -1,0 +1,88 @@
+"""The parameter tables of msg_docs, generated from the tables the nodes declare.
+
+``python -m uhlm_ros.nodes.docs`` prints the controller's run-time table
+(:data:`uhlm_ros.params.RUNTIME_PARAMS`), the critic's (:data:`uhlm_ros.params.CRITIC_NODE_PARAMS`)
+and each learner's section (its table as the controller declares it,
+:func:`uhlm_ros.params.learner_params`); ``test/test_msg_docs.py`` checks the pages hold every
+row exactly as generated. Pure: no rclpy.
+"""
+from uhlm_ros import learners
+from uhlm_ros.params import CRITIC_NODE_PARAMS, learner_params, RUNTIME_PARAMS
+
+
+def _type(value):
+    if isinstance(value, bool):
+        return 'bool'
+    if isinstance(value, int):
+        return 'integer'
+    if isinstance(value, float):
+        return 'double'
+    if isinstance(value, (list, tuple)):
+        inner = _type(value[0]) if value else 'double'
+        return inner + ' array'
+    return 'string'
+
+
+def _fmt(value):
+    return '%.6g' % value if isinstance(value, float) else str(value)
+
+
+def heading(name):
+    return '### learner `%s`' % name
+
+
+def section(name):
+    """Markdown heading, label and parameter table of learner ``name``."""
+    cls = learners.get(name)
+    doc = (cls.__module__ and __import__(cls.__module__, fromlist=['_']).__doc__ or '')
+    first = doc.strip().split('\n\n')[0].replace('\n', ' ') if doc else cls.label
+    lines = [heading(name), '', first, '']
+    table = learner_params(name)
+    if not table:
+        lines.append('No parameters.')
+        return '\n'.join(lines) + '\n'
+    lines += table_lines(table)
+    return '\n'.join(lines) + '\n'
+
+
+HEADER = ['| name | type | default | range / choices | meaning |', '|---|---|---|---|---|']
+
+
+def row(p):
+    """The markdown row of parameter ``p``."""
+    choices = p.all_choices()
+    if p.choices_from is not None:
+        rng = 'a registered learner: ' + ', '.join('`%s`' % c for c in choices)
+    elif choices:
+        rng = ', '.join('`%s`' % c for c in choices)
+    elif isinstance(p.default, list):
+        rng = '%s .. %s each, at most %s items' % (
+            '' if p.min is None else p.min, '' if p.max is None else p.max, p.max_items)
+    elif p.min is not None or p.max is not None:
+        rng = '%s .. %s' % ('' if p.min is None else p.min, '' if p.max is None else p.max)
+    else:
+        rng = p.constraint
+    return '| `%s` | %s%s | `%s` | %s | %s |' % (
+        p.name, _type(p.default), ', read-only' if p.read_only else '', _fmt(p.default), rng,
+        p.description.replace('|', '\\|'))
+
+
+def table_lines(rows):
+    """The markdown table of ``rows``: header and one row each."""
+    return HEADER + [row(p) for p in rows]
+
+
+def node_tables():
+    """{page: markdown table} of the node tables (controller run-time, critic)."""
+    return {'controller_node.md': '\n'.join(table_lines(RUNTIME_PARAMS)),
+            'critic_node.md': '\n'.join(table_lines(CRITIC_NODE_PARAMS))}
+
+
+def all_sections():
+    return '\n'.join(section(n) for n in learners.names())
+
+
+if __name__ == '__main__':
+    for page, text in node_tables().items():
+        print('%s\n\n%s\n' % (page, text))
+    print(all_sections())
