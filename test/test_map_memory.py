@@ -10,9 +10,10 @@ import pytest
 from test_navigation_boundary import box, drive, scene
 
 from uhlm_ros import learners
-from uhlm_ros.experiments import sweep
+from uhlm_ros.experiments.cells import REPEAT_SEED_OFFSET
 from uhlm_ros.experiments.headless import (FrozenLearner, map_memory_of, run_headless,
                                            RunConfig)
+from uhlm_ros.experiments.registry import CONDITIONS, MAZE_CRITIC
 from uhlm_ros.learners.base import Learner
 from uhlm_ros.navigation.agent import Agent, AgentConfig
 from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
@@ -86,18 +87,22 @@ def test_memory_parameters_are_checked_and_are_the_controllers():
         with pytest.raises(ValueError):
             MapMemory(**bad)
     with pytest.raises(ValueError, match='memory_radius'):
-        AgentConfig(memory_radius=-1.0)
-    # controller parameters, for every learner, with the defaults and ranges they had
+        MapConfig(memory_radius=-1.0)
+    # the map's parameters, for every learner, with the defaults and ranges they had
     for learner in ('uhlm', 'rnn_rl', 'rules', 'qlearning'):
         table = {p.name: p for p in controller_params(learner)}
-        assert (table['map_memory'].default, table['memory_radius'].default,
-                table['memory_max'].default) == (False, 0.1, 20000)
-        assert table['map_memory'].read_only
-        values = check_values(controller_params(learner), {'map_memory': True})
+        assert (table['map.memory'].default, table['map.memory_radius'].default,
+                table['map.memory_max'].default) == (False, 0.1, 20000)
+        assert table['map.memory'].read_only
+        values = check_values(controller_params(learner), {'map.memory': True})
         cfg = agent_config(values)
-        assert cfg.map_memory and (cfg.memory_radius, cfg.memory_max) == (0.1, 20000)
+        assert cfg.map.memory and (cfg.map.memory_radius, cfg.map.memory_max) == (0.1, 20000)
         with pytest.raises(ValueError, match='memory_radius'):
-            check_values(controller_params(learner), {'memory_radius': 0.0})
+            check_values(controller_params(learner), {'map.memory_radius': 0.0})
+        # the earlier names are read for one release
+        with pytest.warns(DeprecationWarning, match='map_memory is now map.memory'):
+            assert agent_config(check_values(controller_params(learner),
+                                             {'map_memory': True})).map.memory
     # no learner takes them any more
     for name in ('uhlm', 'rnn_rl'):
         with pytest.raises(ValueError, match='takes no parameter'):
@@ -192,8 +197,8 @@ def _run(learner, rules, steps, memory=None, map_memory=True):
     """Drive ``learner`` in a 12 m arena with a wall across the way (test_navigation_boundary's
     driver, which starts with an end_episode); return (world, agent)."""
     spec = scene([box(5.0, 6.0, 0.4, 5.0)], (2.0, 6.0, 0.0), (9.0, 6.0))
-    world, _, agent = drive(spec, learner, steps, AgentConfig(rules=rules, map_memory=map_memory),
-                            memory)
+    world, _, agent = drive(spec, learner, steps,
+                            AgentConfig(rules=rules, map=MapConfig(memory=map_memory)), memory)
     return world, agent
 
 
@@ -206,7 +211,7 @@ def _memory(points):
 def test_agent_hands_the_marks_over_and_primes_the_next_map():
     prior = np.array([[3.0, 2.0], [3.0, 2.25]])
     memory = _memory(prior)
-    cfg = AgentConfig(rules='map', map_memory=True)
+    cfg = AgentConfig(rules='map', map=MapConfig(memory=True))
     assert Agent(_Recorder(), cfg, memory=memory).follower.goal_map._n_prior == 2   # at once
     _, agent = _run(_Recorder(), 'map', 5, memory)
     assert agent.memory is memory and memory.n_points_ == 2   # the first end_episode: no marks
@@ -236,7 +241,7 @@ def test_every_learner_on_the_map_rule_base_can_use_the_memory():
     """The switch is the controller's: a learner that learns nothing (rules) gets a memory too,
     carried over to its next run with the learner; frozen, that run adds nothing."""
     cfg = RunConfig(world='maze', episodes=2, seed=0, learner='rules',
-                    controller={'rules': 'map', 'map_memory': True})
+                    controller={'rules': 'map', 'map.memory': True})
     rec, lr = run_headless(cfg)
     memory = map_memory_of(lr)
     n = memory.n_points_
@@ -265,11 +270,11 @@ def test_place_situations_hear_the_true_goal_on_the_map():
 
 def test_memory_conditions_pin_the_map_rule_base():
     for name in ('uhlm_memory', 'uhlm_map', 'qlearning_map', 'td_falcon_map'):
-        c = sweep.CONDITIONS[name]
-        assert c.controller['rules'] == 'map' and c.critic == sweep.MAZE, name
-    mem, abl = sweep.CONDITIONS['uhlm_memory'].controller, sweep.CONDITIONS['uhlm_map'].controller
-    assert mem['map_memory'] is True and 'map_memory' not in abl
-    assert {k: v for k, v in mem.items() if k != 'map_memory'} == abl
+        c = CONDITIONS[name]
+        assert c.rules == 'map' and c.critic == MAZE_CRITIC, name
+    mem, abl = CONDITIONS['uhlm_memory'].controller(), CONDITIONS['uhlm_map'].controller()
+    assert mem['map.memory'] is True and 'map.memory' not in abl
+    assert {k: v for k, v in mem.items() if k != 'map.memory'} == abl
 
 
 def test_memory_shortens_later_episodes_on_a_tuning_maze_and_frozen_keeps_it():
@@ -280,9 +285,9 @@ def test_memory_shortens_later_episodes_on_a_tuning_maze_and_frozen_keeps_it():
     world = os.path.join(WORLDS, 'rooms.yaml')
     runs = {}
     for name in ('rules_map', 'uhlm_memory'):
-        cond = sweep.CONDITIONS[name]
+        cond = CONDITIONS[name]
         cfg = RunConfig(world=world, episodes=4, seed=0, learner=cond.learner,
-                        controller=dict(cond.controller), critic=dict(cond.critic))
+                        controller=cond.controller(), critic=dict(cond.critic))
         rec, lr = run_headless(cfg)
         runs[name] = (rec, lr)
     steps = {n: [e.steps for e in r.episodes] for n, (r, _) in runs.items()}
@@ -292,9 +297,9 @@ def test_memory_shortens_later_episodes_on_a_tuning_maze_and_frozen_keeps_it():
     lr = runs['uhlm_memory'][1]
     n_memory = map_memory_of(lr).n_points_
     assert n_memory > 0
-    cond = sweep.CONDITIONS['uhlm_memory']
-    cfg = RunConfig(world=world, episodes=2, seed=0 + sweep.REPEAT_SEED_OFFSET,
-                    learner=cond.learner, controller=dict(cond.controller),
+    cond = CONDITIONS['uhlm_memory']
+    cfg = RunConfig(world=world, episodes=2, seed=0 + REPEAT_SEED_OFFSET,
+                    learner=cond.learner, controller=cond.controller(),
                     critic=dict(cond.critic))
     rec, _ = run_headless(cfg, learner=lr, freeze=True)
     assert map_memory_of(lr).n_points_ == n_memory              # frozen: nothing added

@@ -102,8 +102,8 @@ ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
                'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis'}
 NO_KEY = {'pymunk'}
 OPTIONAL = {'dask', 'distributed', 'gymnasium'}
-OWN = {'uhlm_ros', 'sim_node'} | {f[:-3] for f in os.listdir(os.path.dirname(__file__))
-                                  if f.endswith('.py')}        # conftest, test_*
+OWN = {'uhlm_ros', 'sim_node', 'fuzz'} | {f[:-3] for f in os.listdir(os.path.dirname(__file__))
+                                          if f.endswith('.py')}        # conftest, test_*
 # What the tests run without importing: pytest.ini's `timeout` (pytest-timeout), test_lint.py.
 TEST_TOOLS = {'python3-pytest-timeout', 'python3-flake8', 'python3-flake8-import-order'}
 

@@ -51,8 +51,8 @@ HEADER = ['| name | type | default | range / choices | meaning |', '|---|---|---
 def row(p):
     """The markdown row of parameter ``p``."""
     choices = p.all_choices()
-    if p.choices_from is not None:
-        rng = 'a registered learner: ' + ', '.join('`%s`' % c for c in choices)
+    if p.choices_from is not None:      # the built-in learners (not those a test registers)
+        rng = 'a registered learner: ' + ', '.join('`%s`' % c for c in builtin())
     elif choices:
         rng = ', '.join('`%s`' % c for c in choices)
     elif isinstance(p.default, list):
@@ -78,8 +78,14 @@ def node_tables():
             'critic_node.md': '\n'.join(table_lines(CRITIC_NODE_PARAMS))}
 
 
+def builtin():
+    """The learners this package registers, in registry order."""
+    return [n for n in learners.names()
+            if learners.get(n).__module__.startswith('uhlm_ros.learners.')]
+
+
 def all_sections():
-    return '\n'.join(section(n) for n in learners.names())
+    return '\n'.join(section(n) for n in builtin())
 
 
 if __name__ == '__main__':
