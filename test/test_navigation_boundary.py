@@ -53,43 +53,40 @@ def sectors(default=6.0, **by_index):
 
 
 # ------------------------------------------------------------------ the follow step
-def test_follow_step_keeps_turns_toward_and_away():
-    p, c = PolicyConfig(), BoundaryConfig()
+def boxed_in():
+    """Ahead and the left (the side away from a right wall) blocked."""
+    return sectors(s3=0.6, s4=0.6, s5=0.4, s6=0.4, s7=0.4, s8=0.4, s9=0.5)
+
+
+@pytest.mark.parametrize('scan,side,expected', [
     # a wall on the right at the follow distance: keep
-    wall_right = sectors(s3=0.6, s4=0.69, s2=0.69, s5=1.2)
-    assert follow_action(wall_right, RIGHT_SIDE, p, c) == Action.KEEP
+    (sectors(s3=0.6, s4=0.69, s2=0.69, s5=1.2), RIGHT_SIDE, Action.KEEP),
     # too close: turn away (left); too far: turn toward (right)
-    assert follow_action(sectors(s3=0.3, s4=0.35, s5=0.6), RIGHT_SIDE, p, c) == Action.LEFT
-    assert follow_action(sectors(s3=1.5, s4=1.7, s2=1.7, s5=3.0), RIGHT_SIDE, p, c) == \
-        Action.RIGHT
+    (sectors(s3=0.3, s4=0.35, s5=0.6), RIGHT_SIDE, Action.LEFT),
+    (sectors(s3=1.5, s4=1.7, s2=1.7, s5=3.0), RIGHT_SIDE, Action.RIGHT),
     # too far but already heading toward the wall (60-degree beam half the 120-degree one): keep
-    assert follow_action(sectors(s3=1.5, s4=1.2, s2=2.4, s5=3.0), RIGHT_SIDE, p, c) == \
-        Action.KEEP
+    (sectors(s3=1.5, s4=1.2, s2=2.4, s5=3.0), RIGHT_SIDE, Action.KEEP),
     # the mirror image with the wall on the left
-    assert follow_action(sectors(s9=0.6, s8=0.69, s10=0.69, s7=1.2), LEFT_SIDE, p, c) == \
-        Action.KEEP
-    assert follow_action(sectors(s9=1.5, s8=1.7, s10=1.7, s7=3.0), LEFT_SIDE, p, c) == \
-        Action.LEFT
+    (sectors(s9=0.6, s8=0.69, s10=0.69, s7=1.2), LEFT_SIDE, Action.KEEP),
+    (sectors(s9=1.5, s8=1.7, s10=1.7, s7=3.0), LEFT_SIDE, Action.LEFT),
     # in the band: closing in on its near half turns back to parallel, drifting off on its far
     # half too; parallel in the band keeps
-    assert follow_action(sectors(s9=0.5, s8=0.5, s10=1.0, s7=1.0), LEFT_SIDE, p, c) == \
-        Action.RIGHT
-    assert follow_action(sectors(s9=0.7, s8=1.4, s10=0.7, s7=3.0), LEFT_SIDE, p, c) == \
-        Action.LEFT
-    assert follow_action(sectors(s9=0.7, s8=0.81, s10=0.81, s7=1.4), LEFT_SIDE, p, c) == \
-        Action.KEEP
+    (sectors(s9=0.5, s8=0.5, s10=1.0, s7=1.0), LEFT_SIDE, Action.RIGHT),
+    (sectors(s9=0.7, s8=1.4, s10=0.7, s7=3.0), LEFT_SIDE, Action.LEFT),
+    (sectors(s9=0.7, s8=0.81, s10=0.81, s7=1.4), LEFT_SIDE, Action.KEEP),
     # an inside corner: a wall ahead too: turn away from the followed side
-    corner = sectors(s3=0.6, s4=0.69, s5=0.8, s6=0.5)
-    assert follow_action(corner, RIGHT_SIDE, p, c) == Action.LEFT
+    (sectors(s3=0.6, s4=0.69, s5=0.8, s6=0.5), RIGHT_SIDE, Action.LEFT),
     # boxed in (ahead and the away side blocked): the 180-degree escape
-    boxed = sectors(s3=0.6, s4=0.6, s5=0.4, s6=0.4, s7=0.4, s8=0.4, s9=0.5)
-    assert follow_action(boxed, RIGHT_SIDE, p, c) == Action.BACK
+    (boxed_in(), RIGHT_SIDE, Action.BACK),
+])
+def test_follow_step_keeps_turns_toward_and_away(scan, side, expected):
+    assert follow_action(scan, side, PolicyConfig(), BoundaryConfig()) == expected
 
 
 def test_no_second_180_in_a_row():
     f = BoundaryFollower()
     f.start_follow(RIGHT_SIDE, (5.0, 5.0, 0.0), (9.0, 5.0))
-    boxed = sectors(s3=0.6, s4=0.6, s5=0.4, s6=0.4, s7=0.4, s8=0.4, s9=0.5)
+    boxed = boxed_in()
     kind, action, _ = f.plan(boxed, (5.0, 5.0, 0.0), (9.0, 5.0))
     assert action == Action.BACK
     f.note_command((5.0, 5.0, 0.0), action)
