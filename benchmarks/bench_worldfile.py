@@ -20,32 +20,35 @@ import tempfile
 TARGET_S = 1.0
 TARGET_MB = 50.0
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'test'))
-from fuzz.fuzz_common import billion_laughs, WORLD_HEAD as HEAD  # noqa: E402  (the tests' files)
+from fuzz.fuzz_common import hostile_world_texts, WORLD_HEAD as HEAD  # noqa: E402  (the tests')
 
 
 def cases():
-    """{name: file text}: the issue's hostile files, the worst cases under the limits, and
+    """{name: file text}: the hostile files of the tests, the worst cases under the limits, and
     valid worlds for reference."""
+    hostile = hostile_world_texts()
     return {
-        'billion laughs in name': billion_laughs('name'),
-        'billion laughs in type': billion_laughs('type'),
-        '50,000-deep flow nesting': '[' * 50000 + ']' * 50000,
-        '50,000-deep block nesting': '- ' * 50000 + '1\n',
-        '100,000-point polygon': HEAD + 'obstacles:\n  - {type: polygon, points: [%s]}\n'
-        % ','.join('[%d,%d]' % (i % 9, i % 7) for i in range(100000)),
+        'billion laughs in name': hostile['laughs_name'],
+        'billion laughs in type': hostile['laughs_type'],
+        '50,000-deep flow nesting': hostile['deep_flow'],
+        '50,000-deep block nesting': hostile['deep_block'],
+        '100,000-point polygon': hostile['polygon_100k'],
         '200,001 nodes (limit)': HEAD + 'obstacles: [%s]\n'
         % ','.join('[%s]' % ','.join('0' * 10000) for _ in range(25)),
         '1 MB + 1 comment': HEAD + '#' * (1 << 20),
-        '10,001 circles': HEAD + 'obstacles:\n' + ''.join(
-            '  - {type: circle, center: [%.3f, 10.0], radius: 0.001}\n' % (5 + i * 1e-3)
-            for i in range(10001)),
-        'valid: 10,000 circles': HEAD + 'obstacles:\n' + ''.join(
-            '  - {type: circle, center: [%.3f, 10.0], radius: 0.001}\n' % (5 + i * 1e-3)
-            for i in range(10000)),
+        '10,001 circles': HEAD + _circles(10001),
+        'valid: 10,000 circles': HEAD + _circles(10000),
         'valid: 10,000 triangles': HEAD + _triangles(10000),
         '10,000 triangles, bad start': HEAD.replace('[2.0, 2.0, 0.0]', '[14.9995, 10.002, 0]')
         + _triangles(10000),
     }
+
+
+def _circles(n):
+    """``n`` tiny circles in a row from x = 5 m, 1 mm apart."""
+    return 'obstacles:\n' + ''.join(
+        '  - {type: circle, center: [%.3f, 10.0], radius: 0.001}\n' % (5 + i * 1e-3)
+        for i in range(n))
 
 
 def _triangles(n):

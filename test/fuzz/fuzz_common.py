@@ -151,7 +151,7 @@ def billion_laughs(where='name'):
 
 
 def hostile_world_texts():
-    """{name: text} of world files the issue's campaign used (each must be refused)."""
+    """{name: text} of hostile world files (each must be refused)."""
     return {
         'laughs_name': billion_laughs('name'),
         'laughs_type': billion_laughs('type'),
