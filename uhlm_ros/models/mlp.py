@@ -37,6 +37,9 @@ from uhlm_ros.models.state import model_kind, save_model
 EBPP_VARIANTS = ('gaussian-signed', 'gaussian', 'reciprocal', 'reciprocal-clipped')
 INITS = ('jitter', 'literal')
 PRESYNAPTIC = ('output', 'literal')
+# the MLP's constructor arguments that a paper model keeps as its own (the EBPP ones aside)
+MLP_ARGS = ('n_inputs', 'n_outputs', 'hidden', 'rate', 'iterations', 'init', 'jitter',
+            'presynaptic', 'bias', 'seed')
 
 
 def ebp_phi(y, d):
@@ -265,13 +268,27 @@ def mlp_of(model, ebpp=False):
     """The MLP of a paper model from its stored parameters (the EBPP ones with ``ebpp``)."""
     extra = dict(ebpp_variant=model.ebpp, k=model.k, sigma=model.sigma, clip=model.clip) \
         if ebpp else {}
-    return MLP(model.n_inputs, model.n_outputs, hidden=model.hidden, rate=model.rate,
-               iterations=model.iterations, init=model.init, jitter=model.jitter,
-               presynaptic=model.presynaptic, bias=model.bias, seed=model.seed, **extra)
+    return MLP(**{name: getattr(model, name) for name in MLP_ARGS}, **extra)
+
+
+def mlp_args(mlp):
+    """The MLP_ARGS of ``mlp.get_params()`` (JSON-friendly), in that order."""
+    params = mlp.get_params()
+    return {key: params[key] for key in MLP_ARGS}
+
+
+class MLPState:
+    """Mixin: the learned state of a paper model is that of its MLP (``mlp_``) alone."""
+
+    def _get_state(self):
+        return nest('mlp', self.mlp_._get_state())
+
+    def _set_state(self, state):
+        self.mlp_._set_state(unnest('mlp', state))
 
 
 @model_kind
-class PlainMLPLearner:
+class PlainMLPLearner(MLPState):
     """The paper's comparison: 'MLP without ART, memory and punishment'.
 
     learn(x, award, y): on award +1, EBP toward the output y actually produced for x (default:
@@ -301,16 +318,7 @@ class PlainMLPLearner:
 
     def get_params(self):
         """Constructor arguments (JSON-friendly)."""
-        params = self.mlp_.get_params()
-        return {key: params[key] for key in (
-            'n_inputs', 'n_outputs', 'hidden', 'rate', 'iterations', 'init', 'jitter',
-            'presynaptic', 'bias', 'seed')}
-
-    def _get_state(self):
-        return nest('mlp', self.mlp_._get_state())
-
-    def _set_state(self, state):
-        self.mlp_._set_state(unnest('mlp', state))
+        return mlp_args(self.mlp_)
 
     def save(self, path):
         """Write the model atomically to one versioned .npz file."""

@@ -10,15 +10,14 @@ import copy
 import numpy as np
 
 from uhlm_ros.models.art2 import ART2
-from uhlm_ros.models.common import (check_batch, check_positive_int, check_vector, nest,
-                                    store_params, unnest)
-from uhlm_ros.models.mlp import mlp_of
+from uhlm_ros.models.common import check_batch, check_positive_int, check_vector, store_params
+from uhlm_ros.models.mlp import mlp_args, mlp_of, MLPState
 from uhlm_ros.models.state import model_kind, save_model
 from uhlm_ros.models.teacher import Teacher
 
 
 @model_kind
-class MLPART2:
+class MLPART2(MLPState):
     """MLP whose outputs are clustered by a teacher that also provides its EBP targets."""
 
     _kind = 'MLPART2'
@@ -80,19 +79,10 @@ class MLPART2:
 
     def get_params(self):
         """Constructor arguments (the teacher is stored separately in model files)."""
-        params = self.mlp_.get_params()
-        params = {key: params[key] for key in (
-            'n_inputs', 'n_outputs', 'hidden', 'rate', 'iterations', 'init', 'jitter',
-            'presynaptic', 'bias', 'seed')}
+        params = mlp_args(self.mlp_)
         params.update(vigilance=float(self.vigilance), max_clusters=self.max_clusters,
                       teacher=True)
         return params
-
-    def _get_state(self):
-        return nest('mlp', self.mlp_._get_state())
-
-    def _set_state(self, state):
-        self.mlp_._set_state(unnest('mlp', state))
 
     def save(self, path):
         """Write the model and its teacher atomically to one versioned .npz file."""
