@@ -41,6 +41,7 @@ Determinism: the same spec, seed, parameters and sequence of calls give bit-iden
 """
 from dataclasses import dataclass
 import math
+import operator
 from typing import Optional, Tuple
 
 import numpy as np
@@ -115,6 +116,11 @@ def _check_int(name, value, low, high):
 def _wrap(angle):
     """Angle wrapped to [-pi, pi]."""
     return math.remainder(angle, 2.0 * math.pi)
+
+
+def _reading(attr, doc=None):
+    """A read-only property that returns the attribute ``attr``."""
+    return property(operator.attrgetter(attr), doc=doc)
 
 
 class World:
@@ -215,16 +221,10 @@ class World:
         """(x, y, yaw) of the robot centre."""
         return (self._x, self._y, self._yaw)
 
-    @property
-    def velocity(self):
-        """(linear, angular) actually achieved in the last step (linear = signed path / period;
-        0 when blocked by an obstacle)."""
-        return self._velocity
-
-    @property
-    def command(self):
-        """(linear, angular) applied in the last step after sanitising and clamping."""
-        return self._command
+    velocity = _reading('_velocity', '(linear, angular) actually achieved in the last step '
+                        '(linear = signed path / period; 0 when blocked by an obstacle).')
+    command = _reading('_command',
+                       '(linear, angular) applied in the last step after sanitising and clamping.')
 
     @property
     def time(self):
@@ -236,48 +236,20 @@ class World:
         """Sim time (s) since the current episode started."""
         return self._steps * self.control_period
 
-    @property
-    def episode(self):
-        """Current episode number (0 for the first; -1 before the first reset())."""
-        return self._episode
-
-    @property
-    def steps(self):
-        """Steps taken in the current episode."""
-        return self._steps
-
-    @property
-    def collisions(self):
-        """Steps with a collision in the current episode."""
-        return self._collisions
-
-    @property
-    def path_length(self):
-        """Distance (m) travelled by the robot centre in the current episode."""
-        return self._path_length
-
-    @property
-    def done(self):
-        """True when the current episode has ended (or none has started): call reset()."""
-        return self._done
-
-    @property
-    def outcome(self):
-        """None while running, else 'goal', 'timeout' or 'collision' for the ended episode."""
-        return self._outcome
-
-    @property
-    def last_contact(self):
-        """(x, y) of the first contact point of the last step, or None."""
-        return self._last_contact
-
-    @property
-    def goal(self):
-        return self._goal
-
-    @property
-    def goal_radius(self):
-        return self._goal_radius
+    episode = _reading('_episode', 'Current episode number (0 for the first; -1 before the first '
+                       'reset()).')
+    steps = _reading('_steps', 'Steps taken in the current episode.')
+    collisions = _reading('_collisions', 'Steps with a collision in the current episode.')
+    path_length = _reading('_path_length',
+                           'Distance (m) travelled by the robot centre in the current episode.')
+    done = _reading('_done', 'True when the current episode has ended (or none has started): '
+                    'call reset().')
+    outcome = _reading('_outcome', "None while running, else 'goal', 'timeout' or 'collision' "
+                       'for the ended episode.')
+    last_contact = _reading('_last_contact',
+                            '(x, y) of the first contact point of the last step, or None.')
+    goal = _reading('_goal')
+    goal_radius = _reading('_goal_radius')
 
     # ---------------------------------------------------------------- episodes
     def reset(self):
