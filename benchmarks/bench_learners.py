@@ -9,10 +9,9 @@ transition). Clusters are pre-populated; for `uhlm`/`rnn_rl` the vigilance is la
 that no timed step creates one. `mlp_art_rl` is timed as in bench_mlp_art_rl.py.
 """
 import os
-import statistics
 import sys
-import time
 
+from bench_mlp_art_rl import median_step_us  # the sibling script (its folder is on the path)
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..'))
@@ -60,16 +59,7 @@ def bench(name, n_clusters, steps=2000, repeats=3, seed=0):
     learner = make(name, n_clusters)
     xs = rng.uniform(0.0, 1.0, (steps, 15))
     awards = rng.choice([-1.0, 0.0, 1.0], steps)
-    medians = []
-    for _ in range(repeats):
-        times = []
-        for x, award in zip(xs, awards):
-            t0 = time.perf_counter()
-            y = learner.predict(x)
-            learner.learn(x, award, y)
-            times.append(time.perf_counter() - t0)
-        medians.append(statistics.median(times) * 1e6)
-    return min(medians)
+    return median_step_us(learner, xs, awards, repeats)
 
 
 def main(names=('uhlm', 'mlp_art_rl', 'rnn_rl', 'td_falcon', 'qlearning')):

@@ -30,16 +30,23 @@ def bench(n_clusters, steps=3000, repeats=5, seed=0):
     model._r = 10.0                          # every step is captured: no new cluster
     xs = rng.uniform(0.0, 1.0, (steps, 15))
     awards = rng.choice([-1, 0, 1], steps)
+    best = median_step_us(model, xs, awards, repeats)
+    assert model.n_clusters_ == n_clusters
+    return best
+
+
+def median_step_us(model, xs, awards, repeats):
+    """Median microseconds of one ``predict(x)`` + ``learn(x, award, y)`` over the pairs of
+    ``xs`` and ``awards``, the best of ``repeats`` passes."""
     medians = []
     for _ in range(repeats):
         times = []
         for x, award in zip(xs, awards):
             t0 = time.perf_counter()
             y = model.predict(x)
-            model.learn(x, award, y=y)
+            model.learn(x, award, y)
             times.append(time.perf_counter() - t0)
         medians.append(statistics.median(times) * 1e6)
-    assert model.n_clusters_ == n_clusters
     return min(medians)
 
 
