@@ -80,40 +80,41 @@ def summarise(means, conditions, groups):
     return out
 
 
+def _learning_rows(rows, conditions, worlds):
+    """{(condition, world): the learning-phase rows of that pair, in order} for every pair."""
+    return {(c, w): [row for row in rows if row['phase'] == 'learn' and row['condition'] == c
+                     and row['world'] == w]
+            for c in conditions for w in worlds}
+
+
 def learning_curves(rows, conditions, worlds):
     """{(condition, world): [(episode, p, low, high, n), ...]}: success vs learning episode,
     with a Wilson interval over the seeds."""
     out = {}
-    for c in conditions:
-        for w in worlds:
-            by_ep = {}
-            for row in rows:
-                if row['phase'] == 'learn' and row['condition'] == c and row['world'] == w:
-                    by_ep.setdefault(int(row['episode']), []).append(bool(row['success']))
-            out[(c, w)] = [(ep + 1,) + wilson_ci(sum(v), len(v)) + (len(v),)
-                           for ep, v in sorted(by_ep.items())]
+    for cell, learning in _learning_rows(rows, conditions, worlds).items():
+        by_ep = {}
+        for row in learning:
+            by_ep.setdefault(int(row['episode']), []).append(bool(row['success']))
+        out[cell] = [(ep + 1,) + wilson_ci(sum(v), len(v)) + (len(v),)
+                     for ep, v in sorted(by_ep.items())]
     return out
 
 
 def sample_efficiency(rows, conditions, worlds, window=10, rate=0.9):
     """{(condition, world): dict(per_seed, median, reached, n, horizon)}."""
     out = {}
-    for c in conditions:
-        for w in worlds:
-            seqs = {}
-            for row in rows:
-                if row['phase'] == 'learn' and row['condition'] == c and row['world'] == w:
-                    seqs.setdefault(row['seed'], []).append((int(row['episode']),
-                                                             bool(row['success'])))
-            per_seed = {}
-            horizon = 0
-            for seed, seq in sorted(seqs.items()):
-                seq.sort()
-                horizon = max(horizon, len(seq))
-                per_seed[seed] = episodes_to_criterion([s for _, s in seq], window, rate)
-            med, reached, n = censored_median(list(per_seed.values()), horizon)
-            out[(c, w)] = dict(per_seed=per_seed, median=med, reached=reached, n=n,
-                               horizon=horizon)
+    for cell, learning in _learning_rows(rows, conditions, worlds).items():
+        seqs = {}
+        for row in learning:
+            seqs.setdefault(row['seed'], []).append((int(row['episode']), bool(row['success'])))
+        per_seed = {}
+        horizon = 0
+        for seed, seq in sorted(seqs.items()):
+            seq.sort()
+            horizon = max(horizon, len(seq))
+            per_seed[seed] = episodes_to_criterion([s for _, s in seq], window, rate)
+        med, reached, n = censored_median(list(per_seed.values()), horizon)
+        out[cell] = dict(per_seed=per_seed, median=med, reached=reached, n=n, horizon=horizon)
     return out
 
 
