@@ -38,6 +38,14 @@ from uhlm_ros.runlog import RunRecorder
 SETTLE = 0.5
 
 
+def _heard(attr, doc):
+    """A read-only property: the list ``attr`` once every record received so far is taken."""
+    def get(self):
+        self._take()
+        return getattr(self, attr)
+    return property(get, doc=doc)
+
+
 class GraphMonitor:
     """Readiness, control and the run record of one graph (sim, critic, controller)."""
 
@@ -138,29 +146,11 @@ class GraphMonitor:
                     if comps is not None:
                         self._components.append((stamp_key(msg.header.stamp), comps))
 
-    @property
-    def decisions(self):
-        """Every :class:`~uhlm_ros.records.Decision` heard so far."""
-        self._take()
-        return self._decisions
-
-    @property
-    def learned(self):
-        """Every :class:`~uhlm_ros.records.Learned` heard so far."""
-        self._take()
-        return self._learned
-
-    @property
-    def components(self):
-        """Every (stamp key, {component: value}) of the critic's award_components heard."""
-        self._take()
-        return self._components
-
-    @property
-    def awards(self):
-        """Every :class:`~uhlm_ros.records.Award` heard so far."""
-        self._take()
-        return self._awards
+    decisions = _heard('_decisions', 'Every :class:`~uhlm_ros.records.Decision` heard so far.')
+    learned = _heard('_learned', 'Every :class:`~uhlm_ros.records.Learned` heard so far.')
+    components = _heard('_components', "Every (stamp key, {component: value}) of the critic's "
+                        'award_components heard.')
+    awards = _heard('_awards', 'Every :class:`~uhlm_ros.records.Award` heard so far.')
 
     def _on_goal(self, msg):
         self.goal = (msg.pose.position.x, msg.pose.position.y)
@@ -174,12 +164,15 @@ class GraphMonitor:
         """Wait up to ``seconds`` for work, then take everything that is ready."""
         self.executor.spin_once(timeout_sec=seconds)
         for _ in range(1000):
-            before = len(self._raw_steps) + len(self._raw_awards) + len(self.events) + \
-                len(self._raw_components)
+            before = self._arrived()
             self.executor.spin_once(timeout_sec=0.0)
-            if len(self._raw_steps) + len(self._raw_awards) + len(self.events) + \
-                    len(self._raw_components) == before:
+            if self._arrived() == before:
                 break
+
+    def _arrived(self):
+        """How many messages the callbacks have kept (a spin that adds none found no work)."""
+        return len(self._raw_steps) + len(self._raw_awards) + len(self.events) + \
+            len(self._raw_components)
 
     def missing(self):
         """What the loop still lacks: a list of 'topic: have/need' strings ([] when ready)."""
