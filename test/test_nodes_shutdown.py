@@ -57,26 +57,28 @@ def test_help_lists_the_parameters_and_exits_0(name):
      'model_file: folder /nonexistent/dir does not exist'),
 ])
 def test_a_bad_start_up_parameter_is_one_line_and_exit_2(name, param, expect):
-    args = [a for p in param.split() for a in ('-p', p)]
-    proc = subprocess.run([_exe(name), '--ros-args'] + args, capture_output=True,
-                          text=True, timeout=60)
-    assert proc.returncode == 2, proc.stdout + proc.stderr
-    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and 'Traceback' not in proc.stderr + proc.stdout, proc.stderr
-    assert lines[0].startswith('[%s] cannot start: ' % name) and expect in lines[0], lines
+    line = _refusal(name, [a for p in param.split() for a in ('-p', p)])
+    assert expect in line, line
 
 
 @pytest.mark.parametrize('name', NODES)
 def test_ros_args_rcl_cannot_parse_are_one_line_and_exit_2(name):
     """rcl logs its own '[ERROR] [rcl]: Failed to parse global arguments' before rclpy.init
     raises (a YAML mapping as a value; found by the long -p fuzz): still one line."""
-    proc = subprocess.run([_exe(name), '--ros-args', '-p', 'seed:={a: 1}'], capture_output=True,
+    line = _refusal(name, ['-p', 'seed:={a: 1}'])
+    assert "Couldn't parse parameter override rule" in line, line
+
+
+def _refusal(name, ros_args):
+    """Start ``name`` with ``ros_args``: it must refuse to start (exit 2, no traceback, one
+    stderr line '[name] cannot start: ...'); return that line."""
+    proc = subprocess.run([_exe(name), '--ros-args'] + ros_args, capture_output=True,
                           text=True, timeout=60)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and 'Traceback' not in proc.stderr + proc.stdout, lines
+    assert len(lines) == 1 and 'Traceback' not in proc.stderr + proc.stdout, proc.stderr
     assert lines[0].startswith('[%s] cannot start: ' % name), lines
-    assert "Couldn't parse parameter override rule" in lines[0], lines
+    return lines[0]
 
 
 def _one_try(name, sig, tmp, i):
