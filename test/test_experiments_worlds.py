@@ -100,4 +100,4 @@ def test_the_paper_study_pins_the_simple_rules():
     for name in STUDIES['paper'].conditions:
         assert CONDITIONS[name].rules == 'simple', name
         assert CONDITIONS[name].controller()['rules'] == 'simple', name
-    assert CONDITIONS['bug2'].learner == 'bug2'
+    assert CONDITIONS['bug2'].rules == 'bug2'

@@ -56,21 +56,16 @@ def test_adapter_refuses_spaces_learners_cannot_read():
         run_learner(env, build_learner('rules'), 1)
 
 
-def test_adapter_refuses_a_learner_that_controls_everything_in_the_hybrid():
-    env = gym.make('UHLMNav-v0', control='hybrid')
-    with pytest.raises(ValueError, match="bug2 chooses every action itself.*control='agent'"):
-        run_learner(env, build_learner('bug2'), 1)
-
-
 @pytest.mark.parametrize('world', ['one_obstacle', 'u_trap'])
-def test_bug2_with_agent_control_equals_headless_runner(world):
-    """bug2 acts at every step: with control='agent' the adapter hands it the sectors, pose and
-    goal of every decision and the episodes are the headless runner's."""
-    config = RunConfig(world=world, episodes=2, seed=2, learner='bug2',
-                       sim=dict(episode_timeout=60.0))
+def test_bug2_rule_base_equals_headless_runner(world):
+    """rules='bug2' decides every step and never asks the learner: through the gym's hybrid
+    each episode runs inside reset(), with the headless runner's episodes."""
+    config = RunConfig(world=world, episodes=2, seed=2, learner='rules',
+                       controller={'rules': 'bug2'}, sim=dict(episode_timeout=60.0))
     rec, _ = run_headless(config)
-    env = gym.make('UHLMNav-v0', world=world, episode_timeout=60.0)
-    rows, _ = run_learner(env, build_learner('bug2', seed=2), 2, seed=2)
+    env = gym.make('UHLMNav-v0', world=world, episode_timeout=60.0, control='hybrid',
+                   rules='bug2')
+    rows, _ = run_learner(env, build_learner('rules', seed=2), 2, seed=2)
     assert [[r[k] for k in KEYS] for r in rows] == \
         [[getattr(e, k) for k in KEYS] for e in rec.episodes]
     assert sum(r['turns'] for r in rows) > 0

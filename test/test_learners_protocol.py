@@ -105,13 +105,12 @@ def test_each_wrapper_overrides_or_deliberately_inherits_every_part(cls):
 # What each part is called with when a test goes through a wrapper (a part added to the
 # protocol needs a row here too).
 CALLS = {
-    'act': (np.full(12, 6.0), (0.0, 0.0, 0.0), (1.0, 0.0)), 'award_only': (1.0,),
-    'configure': ('policy', 'boundary'), 'end_episode': (), 'get_params': (False,),
+    'award_only': (1.0,), 'end_episode': (), 'get_params': (False,),
     'learn': (np.zeros(15), 1, np.zeros(4)), 'note_decision': ('hit', 1),
     'note_place': ((0.0, 0.0, 0.0), (1.0, 0.0)), 'predict': (np.zeros(15),), 'reset': (),
     'save': ('file.npz', {'map_memory.centers': np.zeros((1, 2))}), 'set_params': (),
 }
-ATTRIBUTES = ('controls_all', 'frozen', 'label', 'learns', 'n_clusters', 'name', 'unwrapped',
+ATTRIBUTES = ('frozen', 'label', 'learns', 'n_clusters', 'name', 'unwrapped',
               'vigilance_', 'wants_rule_awards')
 
 
@@ -154,7 +153,7 @@ def test_the_wrapper_forwards_each_part_to_inner(part):
     assert heard[0][1] == CALLS.get(part, ())
     if part == 'set_params':
         assert isinstance(got, LearnerWrapper)          # set_params returns the wrapper
-    elif part in ATTRIBUTES or part in ('act', 'get_params', 'learn', 'predict'):
+    elif part in ATTRIBUTES or part in ('get_params', 'learn', 'predict'):
         assert got == part                              # the inner's answer comes back
 
 
@@ -207,10 +206,7 @@ def test_the_base_defaults_are_documented_no_ops():
     assert lr.predict(np.zeros(15)) is None and lr.learn(np.zeros(15), 1) is None
     assert lr.note_decision('hit', 1) is None and lr.note_place((0, 0, 0), (1, 0)) is None
     assert lr.award_only(1.0) is None and lr.end_episode() is None
-    assert lr.configure(None, None) is None
-    assert lr.controls_all is False and lr.wants_rule_awards is False
+    assert lr.wants_rule_awards is False
     assert lr.frozen is False and lr.unwrapped is lr
     assert FrozenLearner(LearnerWrapper(lr)).unwrapped is lr
     assert lr.n_clusters == 0 and math.isnan(lr.vigilance_)
-    with pytest.raises(NotImplementedError):
-        lr.act(np.full(12, 6.0), (0.0, 0.0, 0.0), (1.0, 0.0))

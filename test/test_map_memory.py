@@ -307,9 +307,10 @@ def test_memory_shortens_later_episodes_on_a_tuning_maze_and_frozen_keeps_it():
 
 
 def test_a_frozen_bug2_is_bug2():
-    """FrozenLearner forwards controls_all / act (without them a frozen bug2 runs the rules):
-    bug2 learns nothing, so frozen it takes the same episodes as in its learning phase."""
-    cfg = RunConfig(world='u_trap', episodes=2, seed=0, learner='bug2')
+    """Bug2 is a rule base: a frozen run takes the same episodes as its learning phase, and not
+    the map rule base's."""
+    cfg = RunConfig(world='u_trap', episodes=2, seed=0, learner='rules',
+                    controller={'rules': 'bug2'})
     learning, _ = run_headless(cfg)
     frozen, _ = run_headless(cfg, freeze=True)
     rules, _ = run_headless(RunConfig(world='u_trap', episodes=2, seed=0, learner='rules'))

@@ -14,7 +14,7 @@ from uhlm_ros.navigation.actions import Action
 from uhlm_ros.navigation.agent import Agent, AgentConfig
 from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, FOLLOW,
                                           follow_action, GO, LEFT_SIDE, RIGHT_SIDE)
-from uhlm_ros.navigation.bug2 import Bug2Learner
+from uhlm_ros.navigation.bug2 import Bug2, Bug2Config
 from uhlm_ros.navigation.policy import MODEL, PolicyConfig, RULE
 from uhlm_ros.navigation.wire import as_float32, through_odometry
 
@@ -286,22 +286,24 @@ def test_rules_learner_is_the_rule_base_alone():
 
 # ------------------------------------------------------------------ bug2
 def test_bug2_m_line_and_u():
-    b = Bug2Learner()
+    b = Bug2()
     b.start = (0.0, 0.0)
     assert b.m_line_distance((5.0, 1.0), (10.0, 0.0)) == pytest.approx(1.0)
     assert b.m_line_distance((12.0, 0.0), (10.0, 0.0)) == pytest.approx(2.0)
     u = [box(6.0, 6.0, 0.3, 4.0), box(7.5, 8.0, 3.3, 0.3), box(7.5, 4.0, 3.3, 0.3)]
     spec = scene(u, (2.0, 6.0, 0.0), (7.5, 6.0))
-    world, path, agent = drive(spec, learner=make_learner('bug2'))
+    world, path, agent = drive(spec, config=AgentConfig(rules='bug2'))
     assert world.outcome == 'goal'
-    assert not make_learner('bug2').learns
+    with pytest.raises(ValueError, match='m_line_tolerance'):
+        Bug2Config(m_line_tolerance=-1.0)
 
 
 def test_bug2_resets_its_m_line_each_episode():
-    b = make_learner('bug2')
+    agent = Agent(RulesLearner(), AgentConfig(rules='bug2'))
+    b = agent.bug2
     b.act(np.full(12, 6.0), (1.0, 1.0, 0.0), (5.0, 1.0))
     assert b.start == (1.0, 1.0)
-    b.end_episode()
+    agent.end_episode()
     assert b.start is None and b.mode == GO
 
 
@@ -322,9 +324,9 @@ def test_a_new_config_reaches_the_follower_and_bug2():
                                boundary=BoundaryConfig(follow_distance=0.8))
     assert agent.follower.policy.obstacle_near == 0.9
     assert agent.follower.config.follow_distance == 0.8
-    bug = make_learner('bug2')
-    agent = Agent(bug, AgentConfig(policy=PolicyConfig(obstacle_near=0.8)))
-    assert bug.policy.obstacle_near == 0.8
+    agent = Agent(RulesLearner(), AgentConfig(
+        rules='bug2', policy=PolicyConfig(obstacle_near=0.8), bug2=Bug2Config(0.3)))
+    assert agent.bug2.policy.obstacle_near == 0.8 and agent.bug2.m_line_tolerance == 0.3
 
 
 def test_parameters_reach_the_boundary_config():

@@ -22,12 +22,14 @@ from uhlm_ros.navigation.actions import TwistLimits
 from uhlm_ros.navigation.agent import AgentConfig, RULE_BASES
 from uhlm_ros.navigation.award import AwardConfig
 from uhlm_ros.navigation.boundary import BoundaryConfig
+from uhlm_ros.navigation.bug2 import Bug2Config
 from uhlm_ros.navigation.episode_map import MapConfig
 from uhlm_ros.navigation.features import FeatureConfig
 from uhlm_ros.navigation.policy import PolicyConfig
 
 BOUNDARY = 'boundary.'
 MAP = 'map.'
+BUG2 = 'bug2.'
 _SIM_ROWS = {p.name: p for p in table(SimConfig)}
 
 # The controller's default learner: the best learner on the tuning worlds and tuning seeds
@@ -60,8 +62,9 @@ RUNTIME_PARAMS = (
     Param('rules', 'map', 'Rule base: simple (the paper-literal rules: turn away from a '
           'blocked front), boundary (boundary following with a leave rule) or map (the '
           'boundary rules steering along the shortest path on a map of the episode, unknown '
-          'cells free; the default).', choices=RULE_BASES),
-) + table(BoundaryConfig, BOUNDARY) + table(MapConfig, MAP) + (
+          'cells free; the default) or bug2 (the textbook Bug2, no model zone).',
+          choices=RULE_BASES),
+) + table(BoundaryConfig, BOUNDARY) + table(MapConfig, MAP) + table(Bug2Config, BUG2) + (
     Param('model_max_bearing', math.radians(75.0), 'Boundary rules: a model step in the band '
           'must keep the goal within this bearing (rad).', min=1e-3, max=math.pi / 2),
 ) + table(TwistLimits) + (
@@ -147,7 +150,8 @@ def agent_config(v):
         features=values_of(FeatureConfig, v), policy=values_of(PolicyConfig, v),
         limits=TwistLimits(v['linear_speed'], v['max_angular'], v['control_period']),
         epsilon=v['epsilon'], rules=v['rules'], boundary=values_of(BoundaryConfig, v, BOUNDARY),
-        model_max_bearing=v['model_max_bearing'], map=values_of(MapConfig, v, MAP))
+        model_max_bearing=v['model_max_bearing'], map=values_of(MapConfig, v, MAP),
+        bug2=values_of(Bug2Config, v, BUG2))
 
 
 def hyper_parameters(v, table=None):

@@ -197,10 +197,11 @@ def write_plots(out_dir, records, rows_summary, curves, conditions, worlds, grou
         rows_summary, conditions, groups, os.path.join(out_dir, 'metric_bars.png')))
     files['trajectories_grid'] = os.path.basename(plot_trajectory_grid(
         records, grid_conditions, worlds, os.path.join(out_dir, 'trajectories_grid.png')))
-    # Fig. 3/4-style paths: the first grid condition, the tuned variant, and the rule base and
+    # Fig. 3/4-style paths: the first grid condition, and the rule bases, the map memory and
     # Bug2 when swept.
-    paper = list(grid_conditions[:1]) + [c for c in ('mlp_art_rl_tuned', 'rules', 'bug2')
-                                         if c in conditions and c not in grid_conditions[:1]]
+    paper = list(grid_conditions[:1]) + [
+        c for c in ('rules_simple', 'rules_map', 'uhlm_memory', 'bug2')
+        if c in conditions and c not in grid_conditions[:1]]
     for c in paper:
         for w in worlds:
             for r in records:

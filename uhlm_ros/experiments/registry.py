@@ -126,7 +126,7 @@ _CONDITIONS = (
               'boundary following with a leave rule, no learning'),
     Condition('rules_map', 'navigation', 'rules', 'map',
               'boundary rules steering along the shortest path on a map of the episode'),
-    Condition('bug2', 'navigation', 'bug2', 'map', 'Bug2 (m-line), no learning'),
+    Condition('bug2', 'navigation', 'rules', 'bug2', 'Bug2 (m-line), no learning'),
     # -- learning: the learners on the map rule base, on the maze critic; nothing re-tuned for
     # the map, so every learner had the same tuning budget
     Condition('uhlm_memory', 'learning', 'uhlm', 'map',

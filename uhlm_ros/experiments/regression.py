@@ -71,8 +71,8 @@ def _cells():
         Cell('rules_map_maze', 'maze', 'rules', 0, dict(mapped)),
         Cell('rules_map_double_u', 'double_u', 'rules', 2, dict(mapped)),
         Cell('rules_map_corridor', 'corridor', 'rules', 1, dict(mapped)),
-        Cell('bug2_u_trap', 'u_trap', 'bug2', 0, dict(mapped)),
-        Cell('bug2_cluttered', 'cluttered', 'bug2', 1, dict(mapped)),
+        Cell('bug2_u_trap', 'u_trap', 'rules', 0, {'rules': 'bug2'}),
+        Cell('bug2_cluttered', 'cluttered', 'rules', 1, {'rules': 'bug2'}),
         # the learners on the current rule base, the anchors, the map memory
         Cell('uhlm_memory_maze', 'maze', 'uhlm', 0, dict(PLACE, **MEMORY, **mapped),
              maze),

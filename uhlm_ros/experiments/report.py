@@ -151,7 +151,7 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
         L.extend(claims)
     pairs = [(c, 'mlp_1') for c in conditions if c != 'mlp_1' and 'mlp_1' in conditions
              and CONDITIONS[c].rules == CONDITIONS['mlp_1'].rules
-             and CONDITIONS[c].learner not in ('rules', 'random', 'qlearning', 'bug2')
+             and CONDITIONS[c].learner not in ('rules', 'random', 'qlearning')
              and CONDITIONS[c].params.get('epsilon', 0.0) == 0.0]
     if pairs:
         L.append('')

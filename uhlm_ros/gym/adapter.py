@@ -7,9 +7,8 @@ select_action`), and when the step returns it teaches the learner the award of t
 own period (``info['award']['decision']``) when the action was carried out
 (``info['accepted']``; a rule base may refuse a learner's choice), the same record and award the
 Agent pairs by stamp.
-A learner without a model (``rules``) seeks the goal there, as the Agent does. A learner that
-chooses every action itself (``controls_all``: ``bug2``) runs with ``control='agent'`` and is
-handed the sectors, pose and goal of every decision, as the Agent hands them. At the terminal
+A learner without a model (``rules``) seeks the goal there, as the Agent does (Bug2 is a rule
+base, ``rules='bug2'`` with ``control='hybrid'``: it never asks the learner). At the terminal
 observation the learner is still asked when it lies in the model zone (a Q-learner completes
 its update from it), and its answer is dropped, as the headless runner does.
 
@@ -112,15 +111,6 @@ def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
                          "action='discrete'")
     if episodes < 1:
         raise ValueError('episodes must be >= 1')
-    controls_all = bool(learner.controls_all)
-    if controls_all:
-        # bug2 chooses every action from the sectors, pose and goal (the Agent's controls_all
-        # path): the environment's control='agent' hands it every decision.
-        if base.options['control'] != 'agent':
-            raise ValueError("%s chooses every action itself (not a model-zone learner): run "
-                             "it with control='agent'" % learner.name)
-        # the controller's thresholds, as the Agent gives them
-        learner.configure(base.controller_config.policy, base.controller_config.boundary)
     agent = LearnerAgent(learner, base.agent_config.policy, epsilon=epsilon, seed=seed)
     rows = []
     for e in range(episodes):
@@ -129,13 +119,10 @@ def run_learner(env, learner, episodes, seed=None, epsilon=0.0, progress=None):
         agent.created = 0
         agent.learn(info)            # awards of rule periods before the first decision
         while info['outcome'] is None:    # (an episode can end inside reset)
-            if controls_all:
-                action = int(learner.act(base.sectors(), info['pose'], info['goal']))
-            else:
-                action = agent.act(obs, info, base)
+            action = agent.act(obs, info, base)
             obs, _, _, _, info = env.step(action)
             agent.learn(info)
-        if info['model_zone'] and not controls_all:
+        if info['model_zone']:
             agent.act(obs, info)             # asked at the terminal observation; dropped
             agent.drop()
         agent.end_episode()          # once per episode, after it, as the headless runner

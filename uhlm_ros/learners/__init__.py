@@ -29,7 +29,7 @@ from uhlm_ros.learners.base import (Learner, LearnerFileError, ParamDoc, read_ar
 _REGISTRY = {}
 # Modules holding the built-in learners, imported on first use of the registry.
 BUILTIN_MODULES = ('uhlm', 'mlp_art_rl', 'mlp_rl', 'mlp', 'rnn_rl', 'td_falcon', 'qlearning',
-                   'rules', 'random_action', 'bug2')
+                   'rules', 'random_action')
 _LOADED = []
 
 

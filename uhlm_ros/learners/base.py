@@ -189,25 +189,7 @@ class Learner:
 
     def end_episode(self):
         """The episode ended: complete any waiting transition as terminal (Q-learning), decay
-        exploration, forget episode state (bug2's m-line). Default: nothing."""
-
-    # -- a learner that acts at every step -----------------------------------------------------
-    @property
-    def controls_all(self):
-        """True for a learner that is not a model-zone learner but chooses every action itself
-        (``bug2``): the agent then hands every decision to ``act``. Default: False."""
-        return False
-
-    def act(self, sectors, pose, goal):
-        """The action (0-3) of a ``controls_all`` learner from the 12 sector distances, the pose
-        and the goal. A model-zone learner is never asked: the default refuses."""
-        raise NotImplementedError('%s chooses no action outside the model zone (controls_all '
-                                  'is False)' % (self.name,))
-
-    def configure(self, policy, boundary_config):
-        """The agent's rule thresholds (its PolicyConfig and BoundaryConfig), at start and at
-        every parameter change; a ``controls_all`` learner (``bug2``) acts with them. Default:
-        ignored."""
+        exploration, forget episode state. Default: nothing."""
 
     # -- wrapping ------------------------------------------------------------------------------
     @property

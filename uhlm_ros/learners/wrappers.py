@@ -73,17 +73,6 @@ class LearnerWrapper(Learner):
     def end_episode(self):
         self.inner.end_episode()
 
-    # -- a learner that acts at every step -----------------------------------------------------
-    @property
-    def controls_all(self):
-        return self.inner.controls_all
-
-    def act(self, sectors, pose, goal):
-        return self.inner.act(sectors, pose, goal)
-
-    def configure(self, policy, boundary_config):
-        self.inner.configure(policy, boundary_config)
-
     # -- wrapping ------------------------------------------------------------------------------
     @property
     def frozen(self):
@@ -108,15 +97,14 @@ class FrozenLearner(LearnerWrapper):
 
     Changed from ``inner``: it ``learns`` nothing (the agent keeps no records), ``learn`` and
     ``award_only`` do nothing and no rule step's award is waited for; ``end_episode`` reaches
-    only a learner that learns nothing anyway (bug2 forgets its m-line and hit point; Q-learning
-    would complete an update there); it is ``frozen``, so the agent's map memory is used, read
-    only, and not added to. Everything else (``INHERITS``) acts as ``inner`` does, a learner
-    that acts at every step (bug2) included.
+    only a learner that learns nothing anyway (Q-learning would complete an update there); it is
+    ``frozen``, so the agent's map memory is used, read only, and not added to. Everything else
+    (``INHERITS``) acts as ``inner`` does.
     """
 
-    INHERITS = ('PARAMS', 'act', 'configure', 'controls_all', 'from_arrays', 'get_params',
-                'label', 'n_clusters', 'name', 'note_decision', 'note_place', 'param_defaults',
-                'predict', 'reset', 'save', 'set_params', 'unwrapped', 'vigilance_')
+    INHERITS = ('PARAMS', 'from_arrays', 'get_params', 'label', 'n_clusters', 'name',
+                'note_decision', 'note_place', 'param_defaults', 'predict', 'reset', 'save',
+                'set_params', 'unwrapped', 'vigilance_')
 
     @property
     def learns(self):

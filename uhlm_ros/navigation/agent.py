@@ -38,14 +38,15 @@ Rule bases (``AgentConfig.rules``):
   planned bearing), so the rules, the band test and the learner's 15-vector (features 12 and 13)
   all see the plan; the model zone is the same as for ``boundary``, with the planned bearing
   as the learner's goal input. Without a path on the map the true goal is used (``boundary``).
-  ``note_place`` hands the learner the true goal. With ``map_memory`` the agent keeps a map
+  ``note_place`` hands the learner the true goal. With ``map.memory`` the agent keeps a map
   memory beside the episode map (:mod:`uhlm_ros.navigation.map_memory`): at the end of each
   episode of a run that is not frozen it is handed the episode map's own beam end points, and
   each new episode's map starts from the points it remembers.
+* ``bug2``: the textbook Bug2 (:mod:`uhlm_ros.navigation.bug2`) decides every step from the
+  sectors, pose and goal; there is no model zone and the learner is never asked.
 
 The learner is called through the interface of :class:`~uhlm_ros.learners.base.Learner`
-alone. A learner with ``controls_all`` (``bug2``) is not a model-zone learner: it chooses every
-action itself from the sectors, pose and goal (``learner.act``); nothing is learned.
+alone.
 
 Order inside one step, identical in the ROS graph (lockstep) and the headless runner:
 observation k arrives -> the critic judges step k-1 -> ``apply_award(k-1)`` -> ``decide(k)``.
@@ -60,6 +61,7 @@ from uhlm_ros.navigation.actions import (Action, select_action, TURN_ANGLE, Turn
                                          TwistLimits)
 from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, LEFT_SIDE,
                                           RIGHT_SIDE)
+from uhlm_ros.navigation.bug2 import Bug2, Bug2Config
 from uhlm_ros.navigation.episode_map import MapConfig
 from uhlm_ros.navigation.features import FeatureConfig, make_features, reduce_scan
 from uhlm_ros.navigation.features import target_geometry, wrap_angle
@@ -68,7 +70,7 @@ from uhlm_ros.navigation.policy import (choose_mode, GOAL_SEEK, goal_seek_action
                                         MODEL, PolicyConfig, RULE, rule_action)
 
 STOP = 'stop'
-RULE_BASES = ('simple', 'boundary', 'map')
+RULE_BASES = ('simple', 'boundary', 'map', 'bug2')
 # The side a learner's action picks at a hit point (KEEP and BACK: the rule base's choice).
 _SIDE_OF_ACTION = {Action.LEFT: RIGHT_SIDE, Action.RIGHT: LEFT_SIDE}
 _ACTION_OF_SIDE = {RIGHT_SIDE: Action.LEFT, LEFT_SIDE: Action.RIGHT}
@@ -87,6 +89,7 @@ class AgentConfig:
     boundary: BoundaryConfig = field(default_factory=BoundaryConfig)
     model_max_bearing: float = math.radians(75.0)
     map: MapConfig = field(default_factory=MapConfig)
+    bug2: Bug2Config = field(default_factory=Bug2Config)
 
     def __post_init__(self):
         if self.rules not in RULE_BASES:
@@ -138,13 +141,14 @@ class Agent:
         self._pending = OrderedDict()
         self._last_key = None      # the last observation decided (its award may be wanted)
         self.follower = BoundaryFollower(config.policy, config.boundary)
+        self.bug2 = Bug2(config.bug2, config.policy, config.boundary)
         self._true_goal = None
         self.config = config              # hands the thresholds to the follower and the learner
 
     @property
     def config(self):
-        """The AgentConfig; setting it (a parameter change) reaches the follower and the learner
-        (bug2 acts with the thresholds)."""
+        """The AgentConfig; setting it (a parameter change) reaches the boundary follower, the
+        episode map and Bug2."""
         return self._config
 
     @config.setter
@@ -154,7 +158,7 @@ class Agent:
         follower.policy, follower.config = config.policy, config.boundary
         follower.use_map(config.map if config.rules == 'map' else None)
         self._prime_map()
-        self.learner.configure(config.policy, config.boundary)    # bug2 acts with them
+        self.bug2.configure(config.bug2, config.policy, config.boundary)
 
     def decide(self, key, ranges, angle_min, angle_increment, range_min, range_max, pose, goal):
         """Command for the observation ``key``. Never raises for bad sensor data: it stops."""
@@ -171,8 +175,9 @@ class Agent:
             linear, angular = self.turn.next()
             return Decision(key, MANEUVER, -1, linear, angular)
         distance, bearing = target_geometry(pose, goal)
-        if self.learner.controls_all:
-            action = self.learner.act(sectors.distances, pose, goal)
+        if self.config.rules == 'bug2':
+            # Bug2 decides every step: no model zone, no learner asked
+            action = self.bug2.act(sectors.distances, pose, goal)
             linear, angular = self.turn.start(action)
             return Decision(key, RULE, int(action), linear, angular)
         # a place situation (note_place) is taken relative to the true goal, also where the
@@ -307,6 +312,7 @@ class Agent:
         if goal_map is not None and self.config.map.memory and not self.learner.frozen:
             self.memory.learn(goal_map.episode_marks())     # a frozen run adds nothing
         self.follower.reset()
+        self.bug2.reset()
         self.learner.end_episode()
         self._prime_map()
 

@@ -1,4 +1,4 @@
-"""``bug2``: the textbook Bug2 algorithm (Lumelsky and Stepanov) as a condition, no learning.
+"""``rules: bug2``: the textbook Bug2 algorithm (Lumelsky and Stepanov) as a rule base.
 
 The classical complete algorithm a roboticist compares a learning robot with, on the same
 sensors (12 sectors, pose, goal) and the same four actions as the hybrid:
@@ -18,14 +18,15 @@ sensors (12 sectors, pose, goal) and the same four actions as the hybrid:
   unreachable for Bug2, which keeps following (the textbook stops; stopping here would only
   wait for the timeout).
 
-Unlike a model-zone learner, Bug2 acts at every step (``controls_all``): the agent hands it the
-sectors, pose and goal and carries out its action. ``predict`` returns None (no model) so the
-rest of the interface is the one every learner has.
+Bug2 decides every step itself: with ``rules: bug2`` the agent hands it the sectors, pose and
+goal and carries out its action; no learner is asked (Bug2 has no model zone).
 """
+from dataclasses import dataclass
 import math
 
 import numpy as np
 
+from sim_node.params import spec
 from uhlm_ros.navigation.boundary import (BoundaryConfig, FOLLOW, follow_action,
                                           front_blocked, GO, goal_sector, RIGHT_SIDE,
                                           safe_goal_action)
@@ -33,43 +34,38 @@ from uhlm_ros.navigation.features import target_geometry
 from uhlm_ros.navigation.policy import PolicyConfig
 
 
-class Bug2Learner:
+@dataclass(frozen=True)
+class Bug2Config:
+    """Bug2's own threshold (the others are the boundary rule base's)."""
+
+    m_line_tolerance: float = spec(0.2, 'Distance (m) to the m-line that counts as on it (must '
+                                   'exceed half a step, 0.125 m).', min=0.13, max=10.0)
+
+    def __post_init__(self):
+        if not (math.isfinite(self.m_line_tolerance) and self.m_line_tolerance > 0.0):
+            raise ValueError('bug2.m_line_tolerance must be finite and > 0')
+
+
+class Bug2:
     """Bug2 with the hybrid's sensors and actions (see the module docstring)."""
 
-    name = 'bug2'
-    learns = False
-    controls_all = True
-    n_clusters = 0
-    vigilance = math.nan
+    def __init__(self, config=Bug2Config(), policy=PolicyConfig(), boundary=BoundaryConfig()):
+        self.configure(config, policy, boundary)
+        self.reset()
 
-    def __init__(self, m_line_tolerance=0.2, policy=PolicyConfig(), config=BoundaryConfig()):
-        if not (math.isfinite(m_line_tolerance) and m_line_tolerance > 0.0):
-            raise ValueError('m_line_tolerance must be finite and > 0')
-        self.m_line_tolerance = float(m_line_tolerance)
-        self.configure(policy, config)
-        self.end_episode()
-
-    def configure(self, policy, config):
+    def configure(self, config, policy, boundary):
         """Use the agent's thresholds (obstacle_near and the boundary follower's)."""
+        self.m_line_tolerance = float(config.m_line_tolerance)
         self.policy = policy
-        self.config = config
+        self.config = boundary
 
-    def end_episode(self):
+    def reset(self):
         """Forget the m-line and the hit point (a new episode starts)."""
         self.start = None
         self.mode = GO
         self.hit_point = None
         self.d_hit = math.inf
         self._last = None
-
-    def predict(self, x):
-        return None
-
-    def learn(self, x, award, y=None):
-        return None
-
-    def save(self, path, extra=None):
-        """Nothing is learned, so nothing is saved."""
 
     def m_line_distance(self, pose, goal):
         """Distance (m) from ``pose`` to the segment start-goal."""

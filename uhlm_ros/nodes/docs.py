@@ -1,11 +1,15 @@
 """The parameter tables of msg_docs, generated from the tables the nodes declare.
 
-``python -m uhlm_ros.nodes.docs`` prints the controller's run-time table
+``python -m uhlm_ros.nodes.docs`` prints (``--write msg_docs``: rewrites) the controller's
+run-time table
 (:data:`uhlm_ros.params.RUNTIME_PARAMS`), the critic's (:data:`uhlm_ros.params.CRITIC_NODE_PARAMS`)
 and each learner's section (its table as the controller declares it,
 :func:`uhlm_ros.params.learner_params`); ``test/test_msg_docs.py`` checks the pages hold every
 row exactly as generated. Pure: no rclpy.
 """
+import os
+import sys
+
 from uhlm_ros import learners
 from uhlm_ros.params import CRITIC_NODE_PARAMS, learner_params, RUNTIME_PARAMS
 
@@ -88,7 +92,40 @@ def all_sections():
     return '\n'.join(section(n) for n in builtin())
 
 
+def _replace_table(text, anchor, table):
+    """``text`` with the markdown table after ``anchor`` replaced by ``table``."""
+    start = text.index('| name | type |', text.index(anchor))
+    end = start
+    for line in text[start:].split('\n'):
+        if not line.startswith('|'):
+            break
+        end += len(line) + 1
+    return text[:start] + table + '\n' + text[end:]
+
+
+def write_pages(folder):
+    """Rewrite the generated parts of controller_node.md and critic_node.md in ``folder``: the
+    node tables and the learner sections (everything from the first learner heading to the
+    next ``## `` section)."""
+    tables = node_tables()
+    for page, anchor in (('controller_node.md', 'Run-time parameters'),
+                         ('critic_node.md', '## Parameters')):
+        path = os.path.join(folder, page)
+        with open(path) as f:
+            text = _replace_table(f.read(), anchor, tables[page])
+        if page == 'controller_node.md':
+            start = text.index('### learner `')
+            end = text.find('\n## ', start)
+            text = text[:start] + all_sections().rstrip('\n') + '\n' + \
+                (text[end:] if end >= 0 else '')
+        with open(path, 'w') as f:
+            f.write(text)
+
+
 if __name__ == '__main__':
-    for page, text in node_tables().items():
-        print('%s\n\n%s\n' % (page, text))
-    print(all_sections())
+    if sys.argv[1:2] == ['--write']:     # python -m uhlm_ros.nodes.docs --write msg_docs
+        write_pages(sys.argv[2] if len(sys.argv) > 2 else 'msg_docs')
+    else:
+        for page, text in node_tables().items():
+            print('%s\n\n%s\n' % (page, text))
+        print(all_sections())
