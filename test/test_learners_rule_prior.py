@@ -160,18 +160,18 @@ def test_episode_returns_credit_every_later_award_by_hand():
 
 def test_a_hit_just_after_a_leave_is_not_the_learners():
     import math
-    from uhlm_ros.navigation.agent import Agent, MODEL
+    from uhlm_ros.navigation.agent import Agent, AgentConfig, MODEL
     from uhlm_ros.navigation.boundary import LEFT_SIDE
     ranges = [3.0] * 12
     ranges[6] = 0.5                        # blocked ahead: a hit
     scan = (ranges, -math.pi, math.pi / 6, 0.05, 5.0)
     pose, goal = (0.0, 0.0, 0.0), (5.0, 0.3)
     notes = _Notes()
-    agent = Agent(notes)
+    agent = Agent(notes, AgentConfig(rules='boundary'))
     agent.decide(1, *scan, pose, goal)
     assert [k for k, _ in notes.notes] == ['hit']
     notes2 = _Notes()
-    agent = Agent(notes2)
+    agent = Agent(notes2, AgentConfig(rules='boundary'))
     agent.follower.last_leave, agent.follower.last_side = (0.2, 0.0), LEFT_SIDE
     d = agent.decide(1, *scan, pose, goal)
     assert notes2.notes == [] and d.mode != MODEL

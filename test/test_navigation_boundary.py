@@ -24,6 +24,10 @@ def scene(obstacles, start, goal, size=(12.0, 12.0)):
                             goal=dict(position=list(goal), radius=0.5), obstacles=obstacles))
 
 
+# The boundary rule base itself (AgentConfig's default is the map rule base).
+BOUNDARY = AgentConfig(rules='boundary')
+
+
 def drive(spec, learner=None, steps=240, config=None, memory=None):
     """Run one episode with the agent (``memory``: its map memory); return (world, trajectory,
     agent)."""
@@ -216,7 +220,7 @@ def test_enclosed_goal_makes_the_follower_loop():
     ring = [box(8.0, 6.0, 0.3, 3.3), box(11.0, 6.0, 0.3, 3.3), box(9.5, 7.5, 3.3, 0.3),
             box(9.5, 4.5, 3.3, 0.3)]
     spec = scene(ring, (2.0, 6.0, 0.0), (9.5, 6.0), size=(14.0, 12.0))
-    world, path, agent = drive(spec, steps=240)
+    world, path, agent = drive(spec, steps=240, config=AgentConfig(rules='boundary'))
     assert world.outcome == 'timeout'
     assert np.all(np.isfinite(path))
     assert agent.follower.hits >= 2 or agent.follower.loops >= 1
@@ -265,14 +269,14 @@ def test_keep_at_a_hit_point_leaves_the_side_to_the_rules():
 
 def test_band_choice_is_carried_out_when_safe_and_refused_otherwise():
     band = sectors(s6=1.2, s7=3.0, s5=3.0)             # an obstacle ahead between near and far
-    agent = Agent(Prefer(Action.LEFT))
+    agent = Agent(Prefer(Action.LEFT), BOUNDARY)
     d = agent.decide('a', band, *META, (5.0, 5.0, 0.0), (12.0, 5.0))
     assert d.mode == MODEL and d.action == Action.LEFT and agent.expects_award('a')
-    back = Agent(Prefer(Action.BACK))                  # never a 180 in the band
+    back = Agent(Prefer(Action.BACK), BOUNDARY)                  # never a 180 in the band
     d = back.decide('b', band, *META, (5.0, 5.0, 0.0), (12.0, 5.0))
     assert d.mode == RULE and d.action == Action.KEEP and not back.expects_award('b')
     # a turn that would put the goal beyond model_max_bearing is refused
-    right = Agent(Prefer(Action.RIGHT))
+    right = Agent(Prefer(Action.RIGHT), BOUNDARY)
     d = right.decide('c', band, *META, (5.0, 5.0, 0.0), (5.0, 12.0))   # goal at +90 deg
     assert d.mode == RULE and d.action != Action.RIGHT
 

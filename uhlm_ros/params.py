@@ -12,14 +12,13 @@ The rule base's and the map's parameters are grouped under prefixes, as Nav2's p
 ``map_cell``) are read as aliases for one release (:data:`ALIASES`, :func:`resolve_aliases`).
 """
 from dataclasses import replace
-import math
 import warnings
 
 from sim_node.params import (check_values as _check_values, defaults, Param, SimConfig, table,
                              values_of)
 from uhlm_ros import learners
 from uhlm_ros.navigation.actions import TwistLimits
-from uhlm_ros.navigation.agent import AgentConfig, RULE_BASES
+from uhlm_ros.navigation.agent import AgentConfig
 from uhlm_ros.navigation.award import AwardConfig
 from uhlm_ros.navigation.boundary import BoundaryConfig
 from uhlm_ros.navigation.bug2 import Bug2Config
@@ -31,6 +30,13 @@ BOUNDARY = 'boundary.'
 MAP = 'map.'
 BUG2 = 'bug2.'
 _SIM_ROWS = {p.name: p for p in table(SimConfig)}
+
+
+def _agent_rows(*names):
+    """The rows of AgentConfig's own fields ``names``, in that order."""
+    rows = {p.name: p for p in table(AgentConfig)}
+    return tuple(rows[n] for n in names)
+
 
 # The controller's default learner: the best learner on the tuning worlds and tuning seeds
 # (docs/results.md, "Shipped defaults"): the paper's RNN-RL with its tuned gamma. The paper's
@@ -56,18 +62,9 @@ RUNTIME_PARAMS = (
     Param('input_timeout', 0.4, 'Wall seconds after the next observation was due (at once '
           'in lockstep) after which inputs count as stale and the robot is stopped.',
           min=0.01, max=600.0),
-    Param('epsilon', 0.0, 'Probability of a seeded random action in the model zone.',
-          min=0.0, max=1.0),
-) + table(FeatureConfig) + table(PolicyConfig) + (
-    Param('rules', 'map', 'Rule base: simple (the paper-literal rules: turn away from a '
-          'blocked front), boundary (boundary following with a leave rule) or map (the '
-          'boundary rules steering along the shortest path on a map of the episode, unknown '
-          'cells free; the default) or bug2 (the textbook Bug2, no model zone).',
-          choices=RULE_BASES),
-) + table(BoundaryConfig, BOUNDARY) + table(MapConfig, MAP) + table(Bug2Config, BUG2) + (
-    Param('model_max_bearing', math.radians(75.0), 'Boundary rules: a model step in the band '
-          'must keep the goal within this bearing (rad).', min=1e-3, max=math.pi / 2),
-) + table(TwistLimits) + (
+) + _agent_rows('epsilon') + table(FeatureConfig) + table(PolicyConfig) + _agent_rows('rules') \
+    + table(BoundaryConfig, BOUNDARY) + table(MapConfig, MAP) + table(Bug2Config, BUG2) \
+    + _agent_rows('model_max_bearing') + table(TwistLimits) + (
     # the sim's rows (one default and range): a turn is carried out as the sim limits it
     replace(_SIM_ROWS['max_angular'], description='Angular speed limit (rad/s); slower turns '
             'span several control periods. Must match the sim.'),

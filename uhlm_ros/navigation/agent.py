@@ -57,6 +57,7 @@ import math
 
 import numpy as np
 
+from sim_node.params import spec
 from uhlm_ros.navigation.actions import (Action, select_action, TURN_ANGLE, TurnExecutor,
                                          TwistLimits)
 from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, LEFT_SIDE,
@@ -83,11 +84,18 @@ class AgentConfig:
     features: FeatureConfig = field(default_factory=FeatureConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     limits: TwistLimits = field(default_factory=TwistLimits)
-    epsilon: float = 0.0
+    epsilon: float = spec(0.0, 'Probability of a seeded random action in the model zone.',
+                          min=0.0, max=1.0)
     max_pending: int = 256
-    rules: str = 'boundary'
+    rules: str = spec('map', 'Rule base: simple (the paper-literal rules: turn away from a '
+                      'blocked front), boundary (boundary following with a leave rule), map (the '
+                      'boundary rules steering along the shortest path on a map of the episode, '
+                      'unknown cells free; the default) or bug2 (the textbook Bug2, no model '
+                      'zone).', choices=RULE_BASES)
     boundary: BoundaryConfig = field(default_factory=BoundaryConfig)
-    model_max_bearing: float = math.radians(75.0)
+    model_max_bearing: float = spec(math.radians(75.0), 'Boundary rules: a model step in the '
+                                    'band must keep the goal within this bearing (rad).',
+                                    min=1e-3, max=math.pi / 2)
     map: MapConfig = field(default_factory=MapConfig)
     bug2: Bug2Config = field(default_factory=Bug2Config)
 
