@@ -317,7 +317,7 @@ def print_summary(rec, summary, out_dir):
     print('\n%-8s %-9s %6s %9s %7s %10s %9s' % ('episode', 'outcome', 'steps', 'path (m)',
                                                 'ratio', 'collisions', 'clusters'))
     for e in rec.episodes:
-        print('%-8d %-9s %6d %9.2f %7.2f %10d %9i' % (
+        print('%-8i %-9s %6d %9.2f %7.2f %10d %9i' % (
             e.episode, e.outcome, e.steps, e.path_length,
             e.path_ratio if math.isfinite(e.path_ratio) else float('nan'), e.collisions,
             e.clusters_total))

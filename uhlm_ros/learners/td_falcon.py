@@ -14,8 +14,8 @@ per field (uncommitted: all ones).
 * TD(Q) with the bounded Q rule, on semi-MDP transitions (as ``uhlm``): the awards of the k
   steps of a transition are summed discounted and mapped to [0, 1] by
   r = (clip(R / ``reward_scale``, -1, 1) + 1) / 2 (``reward_scale`` 1: the paper's rewards in
-  [-1, 1] as they are; the maze critic's returns of about +-240 need their own scale, issue
-  9e); TDerr = r + discount^k max_a' Q(s', a') - Q(s, a);
+  [-1, 1] as they are; the maze critic's returns of about +-240 need their own scale);
+  TDerr = r + discount^k max_a' Q(s', a') - Q(s, a);
   Q <- Q + ``td_rate`` TDerr (1 - Q) (stays in [0, 1]); then (S, A, (Q, 1 - Q)) is learned by
   the resonating code (or a new one): fast learning ``beta`` = 1 on S and A
   (w <- (1 - beta) w + beta (x ^ w)); the reward template is overwritten,
