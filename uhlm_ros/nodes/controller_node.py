@@ -53,6 +53,20 @@ def _pairs(pairs):
     return [KeyValue(key=k, value=v) for k, v in pairs]
 
 
+def unknown_parameter_warnings(names, learner):
+    """One line per start-up value no table of the controller has (it has no effect): a
+    parameter of another learner names the learners that take it."""
+    lines = []
+    for name in names:
+        takers = [n for n in learners.names() if name in learners.parameters(n)]
+        if takers:
+            lines.append('parameter %s is not one of learner %s\'s, ignored (learners that take '
+                         'it: %s)' % (name, learner, ', '.join(takers)))
+        else:
+            lines.append('parameter %s is not a parameter of controller_node, ignored' % name)
+    return lines
+
+
 class ControllerNode(Node):
     """Thin rclpy adapter around the shared Agent."""
 
@@ -162,18 +176,8 @@ class ControllerNode(Node):
                              **hyper_parameters(v, self.model_table))
 
     def _warn_unknown(self, names):
-        """One line per start-up value no table of this node has: a parameter of another
-        learner names the learners that take it (it has no effect on this one)."""
-        learner = self.values['learner']
-        for name in names:
-            takers = [n for n in learners.names() if name in learners.parameters(n)]
-            if takers:
-                self.get_logger().warning(
-                    'parameter %s is not one of learner %s\'s, ignored (learners that take it: '
-                    '%s)' % (name, learner, ', '.join(takers)))
-            else:
-                self.get_logger().warning('parameter %s is not a parameter of controller_node, '
-                                          'ignored' % name)
+        for line in unknown_parameter_warnings(names, self.values['learner']):
+            self.get_logger().warning(line)
 
     def _load_memory(self, v):
         """The map memory the run starts from: model_file's when it holds one (a bad one raises,
