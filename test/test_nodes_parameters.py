@@ -45,3 +45,32 @@ def test_a_bad_value_under_an_alias_is_refused_under_the_new_name(ros_context):
     with pytest.raises(ValueError, match='boundary.follow_distance'):
         ControllerNode(context=ctx, parameter_overrides=[
             Parameter('follow_distance', value=-5.0)])
+
+
+def test_a_learner_that_learns_nothing_saves_and_resumes_the_map_memory(ros_context, tmp_path):
+    """The map memory is the run's state whatever the learner: with ``rules`` and map.memory on,
+    the controller's file holds the memory beside the (empty) learner and a restart resumes
+    it."""
+    import numpy as np
+    ctx, _ = ros_context
+    path = str(tmp_path / 'model.npz')
+    params = [Parameter('learner', value='rules'), Parameter('map.memory', value=True),
+              Parameter('model_file', value=path)]
+    node = ControllerNode(context=ctx, parameter_overrides=params)
+    try:
+        node.agent.memory.learn(np.array([[1.0, 2.0], [4.0, 4.0]]))
+        ok, message = node.save_model()
+        assert ok, message
+    finally:
+        node.destroy_node()
+    again = ControllerNode(context=ctx, parameter_overrides=params)
+    try:
+        assert again.agent.memory.n_points_ == 2
+        np.testing.assert_allclose(again.agent.memory_points(), [[1.0, 2.0], [4.0, 4.0]])
+    finally:
+        again.destroy_node()
+    node = ControllerNode(context=ctx, parameter_overrides=[Parameter('learner', value='rules')])
+    try:
+        assert node.save_model()[0] is False       # no file, memory off: nothing to save
+    finally:
+        node.destroy_node()

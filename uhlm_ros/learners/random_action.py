@@ -20,6 +20,3 @@ class RandomLearner(Learner):
 
     def predict(self, x):
         return self.rng_.random(N_OUTPUTS)
-
-    def save(self, path, extra=None):
-        """Nothing is learned, so nothing is saved."""

@@ -11,6 +11,3 @@ class RulesLearner(Learner):
 
     def __init__(self):
         pass
-
-    def save(self, path, extra=None):
-        """Nothing is learned, so nothing is saved."""

@@ -10,8 +10,7 @@ Rule bases (``AgentConfig.rules``):
 
 * ``simple``: today's rules exactly (:mod:`uhlm_ros.navigation.policy`): the rule zone turns
   away from a blocked front, goal seeking far from everything, the model zone in between.
-* ``boundary`` (``AgentConfig``'s default; the controller's ``rules`` parameter defaults to
-  ``map``): the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
+* ``boundary``: the boundary follower of :mod:`uhlm_ros.navigation.boundary`. Its
   *model zone* is where the learner keeps real decisions whose value the critic can measure,
   while the rule base stays complete whatever the learner picks:
 
@@ -32,7 +31,7 @@ Rule bases (``AgentConfig.rules``):
   choice (mode ``model``); otherwise the step is a rule step. A learner without a
   model (``rules``) leaves every decision to the rule base: the "rules" condition.
 
-* ``map``: the boundary follower steering for the plan of an episode map
+* ``map`` (the default): the boundary follower steering for the plan of an episode map
   (:mod:`uhlm_ros.navigation.episode_map`; ``BoundaryFollower.sense_goal``): before anything
   else the goal is replaced by the map's virtual goal (the planned path length along the
   planned bearing), so the rules, the band test and the learner's 15-vector (features 12 and 13)
@@ -141,7 +140,7 @@ class Agent:
     def __init__(self, learner, config=None, seed=None, memory=None):
         self.learner = learner
         config = config if config is not None else AgentConfig()
-        # the map memory (rules: map, map_memory): given to carry a run's state over, else new
+        # the map memory (rules: map, map.memory): given to carry a run's state over, else new
         self.memory = memory if memory is not None else MapMemory(config.map.memory_radius,
                                                                   config.map.memory_max)
         self.rng = np.random.default_rng(seed)
@@ -325,7 +324,7 @@ class Agent:
         self._prime_map()
 
     def _prime_map(self):
-        """rules: map with ``map_memory``: the next episode's map starts from the obstacle points
+        """rules: map with ``map.memory``: the next episode's map starts from the obstacle points
         the map memory holds. Only between episodes (a map whose episode has started is left
         alone)."""
         goal_map = self.follower.goal_map
@@ -336,7 +335,7 @@ class Agent:
             goal_map.set_prior(points)
 
     def memory_points(self):
-        """The obstacle points (N x 2) the map memory holds when ``map_memory`` is on, else
+        """The obstacle points (N x 2) the map memory holds when ``map.memory`` is on, else
         None (off, or nothing remembered yet): what each new episode's map starts from."""
         return self.memory.points() if self.config.map.memory else None
 

@@ -9,7 +9,7 @@ finite grid this is complete: every time the robot cannot follow its plan it has
 blocked cell, and there are finitely many. Nothing here is learned across episodes:
 :meth:`EpisodeMap.reset` forgets everything. A *prior* (:meth:`EpisodeMap.set_prior`) is the one
 way in for knowledge from earlier episodes: the obstacle points the map memory remembers
-(:mod:`uhlm_ros.navigation.map_memory`, ``map_memory``), marked as beam end points when the grid is
+(:mod:`uhlm_ros.navigation.map_memory`, ``map.memory``), marked as beam end points when the grid is
 built; :meth:`EpisodeMap.episode_marks` hands back what this episode itself has seen. The world
 being static, a prior point is an obstacle and the completeness argument above is unchanged (fewer
 cells are left to learn); the prior is in the odom frame, so it is right only while that frame

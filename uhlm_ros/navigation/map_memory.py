@@ -2,7 +2,7 @@
 
 The map rule base (``rules: map``, :mod:`uhlm_ros.navigation.episode_map`) plans every episode
 on a map that starts empty, so every episode pays its first exploration again. With
-``map_memory`` on (a departure from the paper, whose learner maps situations to actions and
+``map.memory`` on (a departure from the paper, whose learner maps situations to actions and
 keeps no model of the world), the agent hands the memory, at the end of each episode of a run
 that is not frozen, the beam end points the episode map marked (:meth:`MapMemory.learn`). An
 ART-2 (the paper's section III.A clusterer: Euclidean winner, radius ``radius``, running-mean

@@ -426,7 +426,7 @@ class ControllerNode(Node):
         self.marker_pub.publish(self.markers)
 
     def _publish_memory(self):
-        """The map memory (``map_memory``), when it holds points: one POINTS marker (namespace
+        """The map memory (``map.memory``), when it holds points: one POINTS marker (namespace
         ``uhlm_map_memory``, id 0) in uhlm/cluster_markers, replaced at every episode end."""
         points = self.agent.memory_points()
         if points is None or not len(points):
@@ -460,8 +460,9 @@ class ControllerNode(Node):
         path = self.values['model_file']
         if not path:
             return False, 'model_file is empty: nothing saved'
-        if not self.learner.learns:
-            return False, 'learner %s learns nothing: nothing saved' % self.learner.name
+        if not self.learner.learns and not self.agent.config.map.memory:
+            return False, 'learner %s learns nothing and map.memory is off: nothing saved' \
+                % self.learner.name
         try:
             self.learner.save(path, memory_arrays(self.agent.memory))
         except (OSError, ValueError) as exc:
