@@ -170,6 +170,15 @@ def hyper_parameters(v, table=None):
     return hyper
 
 
+def make_learner(values, table=None):
+    """The learner the controller builds from its parameter values: ``values['learner']``
+    seeded with ``values['seed']``, its constructor arguments from :func:`hyper_parameters`
+    (values of other learners' parameters are ignored). The controller node, the headless
+    runner and the Gymnasium adapter all build learners here."""
+    return learners.make(values['learner'], seed=values['seed'], ignore_unknown=True,
+                         **hyper_parameters(values, table))
+
+
 CRITIC_PARAMS = table(AwardConfig)
 # critic_node's own parameters besides the award's (CRITIC_PARAMS, recorded with every run).
 CRITIC_NODE_PARAMS = CRITIC_PARAMS + (
@@ -193,4 +202,5 @@ def controller_params(learner=None):
 
 __all__ = ['agent_config', 'ALIASES', 'award_config', 'check_values', 'controller_params',
            'CRITIC_NODE_PARAMS', 'CRITIC_PARAMS', 'DEFAULT_LEARNER', 'defaults',
-           'hyper_parameters', 'learner_params', 'Param', 'resolve_aliases', 'RUNTIME_PARAMS']
+           'hyper_parameters', 'learner_params', 'make_learner', 'Param', 'resolve_aliases',
+           'RUNTIME_PARAMS']

@@ -18,7 +18,6 @@ import time
 import weakref
 
 from sim_node.world import load_world, World
-from uhlm_ros import learners
 # FrozenLearner is the learners' own (learners.wrappers); run_headless freezes with it, and the
 # sweep's probe imports it from here.
 from uhlm_ros.learners.wrappers import FrozenLearner
@@ -26,7 +25,7 @@ from uhlm_ros.navigation.agent import Agent
 from uhlm_ros.navigation.award import Critic, EventPairer, target_visible
 from uhlm_ros.navigation.wire import as_float32, through_odometry
 from uhlm_ros.params import (agent_config, award_config, check_values, controller_params,
-                             CRITIC_PARAMS, DEFAULT_LEARNER, hyper_parameters)
+                             CRITIC_PARAMS, DEFAULT_LEARNER, make_learner)
 from uhlm_ros.records import Decision, Learned
 from uhlm_ros.runlog import RunRecorder
 
@@ -75,9 +74,7 @@ class RunConfig:
 
 def build_learner(config):
     """The learner a controller node with this run's parameters would build."""
-    values = config.controller_values()
-    return learners.make(values['learner'], seed=values['seed'], ignore_unknown=True,
-                         **hyper_parameters(values))
+    return make_learner(config.controller_values())
 
 
 def map_memory_of(learner):

@@ -22,6 +22,7 @@ import numpy as np
 
 from uhlm_ros.navigation.actions import select_action
 from uhlm_ros.navigation.policy import goal_seek_action
+from uhlm_ros.params import check_values, controller_params, make_learner
 
 
 def _award(value):
@@ -31,11 +32,10 @@ def _award(value):
 
 
 def build_learner(name, seed=0, **controller):
-    """The learner ``name`` as the headless runner (and so the controller node) builds it, with
-    controller parameter overrides. The one place the adapter depends on how learners are made.
-    """
-    from uhlm_ros.experiments.headless import build_learner as headless_build, RunConfig
-    return headless_build(RunConfig(learner=name, seed=seed, controller=dict(controller)))
+    """The learner ``name`` as the controller node (and so the headless runner) builds it, with
+    controller parameter overrides (:func:`uhlm_ros.params.make_learner`)."""
+    values = dict(controller, learner=name, seed=seed)
+    return make_learner(check_values(controller_params(name), values))
 
 
 class LearnerAgent:

@@ -35,7 +35,7 @@ from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback, CMD_
                                    RELIABLE_10, RELIABLE_50, run_node, StartGate)
 from uhlm_ros.nodes.params import (apply_aliases, declare_all, help_rows, make_validator,
                                    unknown_overrides)
-from uhlm_ros.params import (agent_config, ALIASES, hyper_parameters, learner_params,
+from uhlm_ros.params import (agent_config, ALIASES, learner_params, make_learner,
                              RUNTIME_PARAMS)
 from uhlm_ros.records import Award, Decision, Learned
 
@@ -158,8 +158,7 @@ class ControllerNode(Node):
             self.get_logger().info('resumed %s from %s (%d clusters)'
                                    % (learner.name, path, learner.n_clusters))
             return learner
-        return learners.make(v['learner'], seed=v['seed'], ignore_unknown=True,
-                             **hyper_parameters(v, self.model_table))
+        return make_learner(v, self.model_table)
 
     def _warn_unknown(self, names):
         """One line per start-up value no table of this node has: a parameter of another
