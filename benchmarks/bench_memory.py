@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from uhlm_ros.experiments.headless import map_memory_of, run_headless, RunConfig
+from uhlm_ros.experiments.headless import run_headless, RunConfig
 from uhlm_ros.experiments.registry import CONDITIONS
 from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
 from uhlm_ros.navigation.map_memory import MapMemory
@@ -74,8 +74,8 @@ def main(argv=None):
                 r, rec, lr = rate(world, cond, args.episodes)
                 if r > best.get(cond, (0.0,))[0]:
                     best[cond] = (r, rec, lr)
-        (r0, rec0, _), (r1, rec1, lr1) = best['uhlm_map'], best['uhlm_memory']
-        memory = map_memory_of(lr1)
+        (r0, rec0, _), (r1, rec1, _) = best['uhlm_map'], best['uhlm_memory']
+        memory = rec1.memory
         pts = memory.points()
         # one episode's worth of marks: as many points as the memory holds, jittered by 1 cm
         sample = pts + np.random.default_rng(0).normal(0.0, 0.01, size=pts.shape)

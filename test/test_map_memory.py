@@ -1,6 +1,7 @@
 """The map memory (obstacle points of earlier episodes start each episode's map): the agent's
 own, beside the episode map, with the map's prior, the hand-over between episodes, its file
 with the run's state, and the true goal for place situations on the map rule base."""
+from dataclasses import replace
 import json
 import math
 import os
@@ -11,8 +12,7 @@ from test_navigation_boundary import box, drive, scene
 
 from uhlm_ros import learners
 from uhlm_ros.experiments.cells import REPEAT_SEED_OFFSET
-from uhlm_ros.experiments.headless import (FrozenLearner, map_memory_of, run_headless,
-                                           RunConfig)
+from uhlm_ros.experiments.headless import FrozenLearner, run_headless, RunConfig
 from uhlm_ros.experiments.registry import CONDITIONS, MAZE_CRITIC
 from uhlm_ros.learners.base import Learner
 from uhlm_ros.navigation.agent import Agent, AgentConfig
@@ -238,23 +238,26 @@ def test_agent_hands_the_marks_over_and_primes_the_next_map():
 
 
 def test_every_learner_on_the_map_rule_base_can_use_the_memory():
-    """The switch is the controller's: a learner that learns nothing (rules) gets a memory too,
-    carried over to its next run with the learner; frozen, that run adds nothing."""
+    """The switch is the controller's: a learner that learns nothing (rules) gets a memory too.
+    A run hands the memory it ended with (``recorder.memory``) to the next run that is given it
+    (``memory=``); frozen, that run adds nothing; a run given none starts with an empty one."""
     cfg = RunConfig(world='maze', episodes=2, seed=0, learner='rules',
                     controller={'rules': 'map', 'map.memory': True})
     rec, lr = run_headless(cfg)
-    memory = map_memory_of(lr)
+    memory = rec.memory
     n = memory.n_points_
     assert n > 0
     plain, _ = run_headless(RunConfig(world='maze', episodes=2, seed=0, learner='rules',
                                       controller={'rules': 'map'}))
     assert rec.episodes[0].steps == plain.episodes[0].steps     # the first: nothing remembered
     assert rec.episodes[1].steps != plain.episodes[1].steps
-    run_headless(cfg, learner=lr, freeze=True)
-    assert map_memory_of(lr) is memory and memory.n_points_ == n
-    run_headless(cfg, learner=lr)
-    assert map_memory_of(lr) is memory and memory.n_points_ > n
-    assert map_memory_of(learners.make('rules')) is None
+    frozen, _ = run_headless(cfg, learner=lr, memory=memory, freeze=True)
+    assert frozen.memory is memory and memory.n_points_ == n
+    again, _ = run_headless(cfg, learner=lr, memory=memory)
+    assert again.memory is memory and memory.n_points_ > n
+    fresh, _ = run_headless(replace(cfg, episodes=1), learner=lr)
+    assert fresh.memory is not memory
+    assert fresh.episodes[0].steps == plain.episodes[0].steps
 
 
 def test_place_situations_hear_the_true_goal_on_the_map():
@@ -294,15 +297,16 @@ def test_memory_shortens_later_episodes_on_a_tuning_maze_and_frozen_keeps_it():
     assert steps['uhlm_memory'][0] == steps['rules_map'][0]     # the first episode: no memory
     assert sum(steps['uhlm_memory'][1:]) < 0.85 * sum(steps['rules_map'][1:]), steps
     assert all(e.success for e in runs['uhlm_memory'][0].episodes)
-    lr = runs['uhlm_memory'][1]
-    n_memory = map_memory_of(lr).n_points_
+    learned, lr = runs['uhlm_memory']
+    n_memory = learned.memory.n_points_
     assert n_memory > 0
     cond = CONDITIONS['uhlm_memory']
     cfg = RunConfig(world=world, episodes=2, seed=0 + REPEAT_SEED_OFFSET,
                     learner=cond.learner, controller=cond.controller(),
                     critic=dict(cond.critic))
-    rec, _ = run_headless(cfg, learner=lr, freeze=True)
-    assert map_memory_of(lr).n_points_ == n_memory              # frozen: nothing added
+    rec, _ = run_headless(cfg, learner=lr, memory=learned.memory, freeze=True)
+    assert rec.memory is learned.memory
+    assert learned.memory.n_points_ == n_memory                 # frozen: nothing added
     assert all(e.success for e in rec.episodes)
 
 

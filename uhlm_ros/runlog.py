@@ -64,6 +64,9 @@ class RunRecorder:
         self._starts = {}          # episode -> (x, y)
         self.award_components = {}  # component -> sum over the run's awards
         self.award_parameters = {}  # the critic's parameters (every component's setting)
+        # The map memory the run ended with (a model of the world, not a record: the headless
+        # runner sets it, for its caller to hand to a next run; not written to the folder).
+        self.memory = None
 
     def decision(self, key, episode, step, time, pose, mode, action, linear, angular,
                  clusters, vigilance):

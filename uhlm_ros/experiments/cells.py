@@ -196,17 +196,19 @@ def run_cell(config, condition, world, seed, trajectories=None):
         new = RunConfig(world=world, episodes=config.repeat, seed=seed + REPEAT_SEED_OFFSET,
                         learner=cond.learner, controller=config.controller(condition),
                         critic=dict(cond.critic))
+        # both phases start from the map memory the learning phase ended with (frozen, a run
+        # adds nothing to it)
         probe = _ProbeFrozen(learner)
         explore = getattr(learner, 'explore', None)
         if explore is not None:
             learner.explore = False       # the frozen Q-learner acts greedily
-        frozen_rec, _ = run_headless(new, learner=probe)
+        frozen_rec, _ = run_headless(new, learner=probe, memory=learn_rec.memory)
         if explore is not None:
             learner.explore = explore
         frozen = _rows(frozen_rec, 'frozen', keep)
         frozen['clusters_needed'] = probe.needed
         record['phases']['frozen'] = frozen
-        unfrozen_rec, _ = run_headless(new, learner=learner)
+        unfrozen_rec, _ = run_headless(new, learner=learner, memory=learn_rec.memory)
         record['phases']['unfrozen'] = _rows(unfrozen_rec, 'unfrozen', keep)
     record['clusters_after_learning'] = int(learner.n_clusters)
     record['wall_time'] = time.perf_counter() - t0

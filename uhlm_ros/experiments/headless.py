@@ -15,7 +15,6 @@ the controller learns from that award, then decides step k):
 """
 from dataclasses import dataclass, field
 import time
-import weakref
 
 from sim_node.world import load_world, World
 # FrozenLearner is the learners' own (learners.wrappers); run_headless freezes with it, and the
@@ -28,11 +27,6 @@ from uhlm_ros.params import (agent_config, award_config, check_values, controlle
                              CRITIC_PARAMS, DEFAULT_LEARNER, make_learner)
 from uhlm_ros.records import Decision, Learned
 from uhlm_ros.runlog import RunRecorder
-
-# The map memory each learner's last run ended with (``map_memory``): the part of a run's state
-# the agent owns rather than the learner, carried over with the learner to its next run.
-# Weak keys: a learner no longer referenced takes its memory with it.
-_MEMORIES = weakref.WeakKeyDictionary()
 
 # World keyword arguments, named like the sim node's parameters.
 SIM_KEYS = ('n_beams', 'range_max', 'range_min', 'noise_std', 'control_period', 'substeps',
@@ -77,37 +71,32 @@ def build_learner(config):
     return make_learner(config.controller_values())
 
 
-def map_memory_of(learner):
-    """The map memory the last run of ``learner`` (or of what it wraps) ended with, or None
-    before any run."""
-    return _MEMORIES.get(learner.unwrapped)
-
-
 def key_of(sim_time):
     """Stamp key (ns) of an observation at ``sim_time`` seconds."""
     return int(round(sim_time * 1e9))
 
 
-def run_headless(config, learner=None, recorder=None, progress=None, freeze=False):
+def run_headless(config, learner=None, memory=None, recorder=None, progress=None,
+                 freeze=False):
     """Run ``config.episodes`` episodes; return (recorder, learner).
 
-    ``learner`` carries learning over from an earlier run (default: a fresh one), the map
-    memory that run ended with included (:func:`map_memory_of`); ``freeze`` keeps both from
-    learning; ``progress(episode_row)`` is called per episode.
+    ``learner`` carries learning over from an earlier run (default: a fresh one); ``memory``
+    the map memory an earlier run ended with (its ``recorder.memory``; default: an empty one).
+    The memory is used and grown in place, and ``recorder.memory`` is the one this run ended
+    with. ``freeze`` keeps both from learning; ``progress(episode_row)`` is called per episode.
     """
     spec = load_world(config.world)
     world = World(spec, seed=config.seed, **config.sim)
     values = config.controller_values()
     learner = learner if learner is not None else build_learner(config)
     acting = FrozenLearner(learner) if freeze else learner
-    agent = Agent(acting, agent_config(values), seed=config.seed,
-                  memory=map_memory_of(learner))
-    _MEMORIES[learner.unwrapped] = agent.memory
+    agent = Agent(acting, agent_config(values), seed=config.seed, memory=memory)
     critic_cfg = award_config(config.critic_values())
     critic = Critic(critic_cfg)
     pairer = EventPairer(critic_cfg)
     recorder = recorder if recorder is not None else RunRecorder()
     recorder.award_parameters = dict(config.critic_values())
+    recorder.memory = agent.memory
     # LaserScan metadata travels as float32 too.
     angle_min, angle_inc, range_min, range_max = (float(v) for v in as_float32(
         [world.angle_min, world.angle_increment, world.range_min, world.range_max]))

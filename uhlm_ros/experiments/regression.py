@@ -138,7 +138,7 @@ def run_headless_cell(cell):
         new = RunConfig(world=cell.world, episodes=cell.frozen,
                         seed=cell.seed + REPEAT_SEED_OFFSET, learner=cell.learner,
                         controller=dict(cell.controller), critic=dict(cell.critic))
-        frozen, _ = run_headless(new, learner=learner, freeze=True)
+        frozen, _ = run_headless(new, learner=learner, memory=rec.memory, freeze=True)
         out += [('frozen', d) for d in _recorder_digests(frozen)]
     return out
 
