@@ -1,17 +1,12 @@
 """Episodes in-process, with no DDS: the same world, features, rules, award rule and learners as
 the ROS graph, called in the same order as the lockstep graph calls them.
 
-Per observation k (the sim node publishes scan and odom of step k; the critic judges step k-1;
-the controller learns from that award, then decides step k):
-
-1. ranges and pose pass through :mod:`uhlm_ros.navigation.wire` (float32 ranges, yaw through a
-   quaternion), exactly what the nodes receive over DDS;
-2. the :class:`~uhlm_ros.navigation.award.Critic` judges step k-1 from observation k;
-   (:class:`~uhlm_ros.navigation.award.EventPairer` adds the goal and collision components
-   of the events stamped k, fed before the observation as the sim publishes them);
-3. the :class:`~uhlm_ros.navigation.agent.Agent` learns from that award, then decides step k;
-4. the world steps with the command. At the terminal observation the episode's last award is
-   still learned, no command is applied and the next episode starts.
+Each observation runs one :meth:`~uhlm_ros.navigation.loop.ControlLoop.run_step` (observe,
+judge step k-1, learn from that award, decide step k, step the world: the order and the
+stamps live in :mod:`uhlm_ros.navigation.loop`, which the Gymnasium environment shares); the
+runner writes what each step did to its :class:`~uhlm_ros.runlog.RunRecorder`. At the terminal
+observation the episode's last award is still learned, no command is applied and the next
+episode starts.
 """
 from dataclasses import dataclass, field
 import time
@@ -21,8 +16,7 @@ from sim_node.world import load_world, World
 # sweep's probe imports it from here.
 from uhlm_ros.learners.wrappers import FrozenLearner
 from uhlm_ros.navigation.agent import Agent
-from uhlm_ros.navigation.award import Critic, EventPairer, target_visible
-from uhlm_ros.navigation.wire import as_float32, through_odometry
+from uhlm_ros.navigation.loop import ControlLoop
 from uhlm_ros.params import (agent_config, award_config, check_values, controller_params,
                              CRITIC_PARAMS, DEFAULT_LEARNER, make_learner)
 from uhlm_ros.records import Decision, Learned
@@ -71,11 +65,6 @@ def build_learner(config):
     return make_learner(config.controller_values())
 
 
-def key_of(sim_time):
-    """Stamp key (ns) of an observation at ``sim_time`` seconds."""
-    return int(round(sim_time * 1e9))
-
-
 def run_headless(config, learner=None, memory=None, recorder=None, progress=None,
                  freeze=False):
     """Run ``config.episodes`` episodes; return (recorder, learner).
@@ -91,64 +80,33 @@ def run_headless(config, learner=None, memory=None, recorder=None, progress=None
     learner = learner if learner is not None else build_learner(config)
     acting = FrozenLearner(learner) if freeze else learner
     agent = Agent(acting, agent_config(values), seed=config.seed, memory=memory)
-    critic_cfg = award_config(config.critic_values())
-    critic = Critic(critic_cfg)
-    pairer = EventPairer(critic_cfg)
+    loop = ControlLoop(world, agent, award_config(config.critic_values()))
     recorder = recorder if recorder is not None else RunRecorder()
     recorder.award_parameters = dict(config.critic_values())
     recorder.memory = agent.memory
-    # LaserScan metadata travels as float32 too.
-    angle_min, angle_inc, range_min, range_max = (float(v) for v in as_float32(
-        [world.angle_min, world.angle_increment, world.range_min, world.range_max]))
-    offset = 0                 # the sim node's gap of one extra period between episodes
-    last_key = None
-    period_ns = key_of(world.control_period)
     for _ in range(config.episodes):
         wall0 = time.perf_counter()
-        world.reset()
-        if last_key is not None:
-            offset += max(0, last_key + 2 * period_ns - (key_of(world.time) + offset))
-        critic.reset()
-        collided = False
+        loop.begin_episode()
         while True:
-            key = key_of(world.time) + offset
-            pose = through_odometry(world.pose)
-            ranges = as_float32(world.scan())
-            goal = world.goal
-            visible = target_visible(ranges, angle_min, angle_inc, pose, goal,
-                                     critic_cfg.visible_margin)
-            # The sim's order: /collision and the /episode end event, then the observation.
-            if collided:
-                pairer.event(key, 'collision')
-            if world.done and world.outcome == 'goal':
-                pairer.event(key, 'goal')
-            award = critic.observe(key, pose, goal, visible)
+            step = loop.run_step()
+            obs, award, d = step.observation, step.observation.award, step.decision
             if award is not None:
-                award = pairer.judged(key, award)
                 recorder.award(award.key, award.value, award.components)
-                learned = agent.apply_award(award.key, award.value)
-                if learned is not None:
-                    recorder.add_learned(Learned.from_step(learned, learner.n_clusters))
-            # The controller answers every observation, the terminal one too (it cannot know
-            # in-band that it is terminal); the sim discards that answer.
-            clusters, vigilance = learner.n_clusters, learner.vigilance_
-            d = agent.decide(key, ranges, angle_min, angle_inc, range_min, range_max, pose,
-                             goal)
-            record = Decision(key, d.mode, d.action, d.linear, d.angular, *pose, clusters,
-                              vigilance)
-            if world.done:
-                recorder.add_decision(record.as_terminal(), world.episode, world.steps)
-                last_key = key
+                if step.learned is not None:
+                    recorder.add_learned(Learned.from_step(step.learned, step.clusters))
+            record = Decision(obs.key, d.mode, d.action, d.linear, d.angular, *obs.pose,
+                              step.clusters, step.vigilance)
+            # the terminal observation's answer is recorded as such: the sim discards it
+            recorder.add_decision(record.as_terminal() if obs.done else record, obs.episode,
+                                  obs.step)
+            if obs.done:
                 break
-            recorder.add_decision(record, world.episode, world.steps)
-            collided = world.step(d.linear, d.angular).collided
-        # Once per episode, after its terminal observation: what the gap in the stamps makes the
-        # controller node do at the next episode's first observation (forget the records no
-        # award can reach, tell the learner: Q-learning completes its last update, the
-        # actor-critics decay their exploration). Not before the first episode, as in the node.
-        agent.end_episode()
+        # Once per episode, after its terminal observation (not before the first episode, as
+        # in the node): Q-learning completes its last update, the actor-critics decay their
+        # exploration.
+        loop.end_episode()
         recorder.episode_end(world.episode, world.outcome, world.steps, world.episode_time,
-                             world.path_length, world.collisions, goal,
+                             world.path_length, world.collisions, obs.goal,
                              wall_time=time.perf_counter() - wall0,
                              clusters_total=learner.n_clusters)
         if progress is not None:
