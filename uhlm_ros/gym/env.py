@@ -1,12 +1,13 @@
 """``UHLMNav-v0``: the project's world, features, actions and critic as a Gymnasium environment.
 
-One control period runs exactly the headless runner's sequence
-(:mod:`uhlm_ros.experiments.headless`) with the same objects: the observation of step k passes
-through :mod:`uhlm_ros.navigation.wire`; the :class:`~uhlm_ros.navigation.award.Critic` judges
-step k-1 from it; the :class:`~uhlm_ros.navigation.agent.Agent` decides step k; the
+One control period runs the headless runner's steps with the same code
+(:class:`~uhlm_ros.navigation.loop.ControlLoop`): the observation of step k passes through
+:mod:`uhlm_ros.navigation.wire`; the :class:`~uhlm_ros.navigation.award.Critic` judges step k-1
+from it; the :class:`~uhlm_ros.navigation.agent.Agent` decides step k; the
 :class:`~sim_node.world.World` steps with the command. The Gymnasium agent takes the place of
-the learner: wherever the Agent would ask its learner (the model zone), the environment hands
-the observation out and carries out the action it gets back through the Agent's own
+the learner (it learns outside, so the loop's learning step is not run here): wherever the Agent
+would ask its learner (the model zone), the environment hands the observation out and carries
+out the action it gets back through the Agent's own
 :class:`~uhlm_ros.navigation.actions.TurnExecutor` (the paper's four actions and their Twist).
 
 * ``control='agent'`` (default): the model zone covers everything (no rules, no goal seeking):
@@ -38,11 +39,11 @@ from sim_node.worldfile import WorldError
 from uhlm_ros.learners.base import Learner
 from uhlm_ros.navigation.actions import N_ACTIONS
 from uhlm_ros.navigation.agent import Agent, MODEL
-from uhlm_ros.navigation.award import COMPONENTS, Critic, EventPairer, target_visible
+from uhlm_ros.navigation.award import COMPONENTS
 from uhlm_ros.navigation.features import make_features, N_FEATURES, reduce_scan
 from uhlm_ros.navigation.features import target_geometry
+from uhlm_ros.navigation.loop import ControlLoop
 from uhlm_ros.navigation.policy import PolicyConfig
-from uhlm_ros.navigation.wire import as_float32, through_odometry
 from uhlm_ros.params import (agent_config, award_config, check_values, CRITIC_PARAMS, Param,
                              RUNTIME_PARAMS)
 
@@ -236,7 +237,7 @@ class UHLMNavEnv(gymnasium.Env):
         self.world = None
         self._learner = _External()
         self.agent = None
-        self.critic = None
+        self.loop = None              # the world, critic, pairer and Agent, stepped in order
         self._pending = None          # the observation waiting for the Gymnasium agent
         self._probe = None            # (guessed action, the Agent's decision, its state after)
         self._guess = 0               # the last discrete answer (an action or ABSTAIN)
@@ -278,16 +279,10 @@ class UHLMNavEnv(gymnasium.Env):
             world_seed = seed if seed is not None else int(self.np_random.integers(2 ** 31))
             self.world = World(self.spec_world, seed=int(world_seed), **self._sim)
             self.agent = Agent(self._learner, self.agent_config, seed=int(world_seed))
-            self.critic = Critic(self.award_config)
-            self.pairer = EventPairer(self.award_config)
-            w = self.world
-            # LaserScan metadata travels as float32 too.
-            self._scan_meta = tuple(float(x) for x in as_float32(
-                [w.angle_min, w.angle_increment, w.range_min, w.range_max]))
-        self.world.reset()
+            self.loop = ControlLoop(self.world, self.agent, self.award_config)
+        self.loop.begin_episode()
         # What the gap in the stamps makes the nodes do: forget the last episode's records.
-        self.agent.end_episode()
-        self.critic.reset()
+        self.loop.end_episode()
         self._wall0 = time.perf_counter()
         self._start = self.world.pose
         self._turns = 0
@@ -338,7 +333,7 @@ class UHLMNavEnv(gymnasium.Env):
         learner = self._learner
         learner.answer, learner.asked = action, None
         try:
-            d = self.agent.decide(*self._pending)
+            d = self.loop.decide(self._pending)
         finally:
             learner.answer = None
         if learner.asked is None:       # the probe said it would ask: a broken promise
@@ -352,8 +347,7 @@ class UHLMNavEnv(gymnasium.Env):
         instead of the 15-vector: bug2 through the adapter)."""
         if self._pending is None:
             raise RuntimeError('%s: no observation waits for an action' % ENV_ID)
-        _, ranges, angle_min, angle_inc, range_min, range_max, _, _ = self._pending
-        return reduce_scan(ranges, angle_min, angle_inc, range_min, range_max).distances
+        return reduce_scan(self._pending.ranges, *self.loop.scan_meta).distances
 
     def abstain(self):
         """Make the next ``step`` answer the Agent as a learner without a model would (no
@@ -379,12 +373,9 @@ class UHLMNavEnv(gymnasium.Env):
     def _run(self, action):
         """Carry out ``action`` (None at reset) and the periods after it until the Gymnasium
         agent has to decide again or the episode ends."""
-        world, agent = self.world, self.agent
-        angle_min, angle_inc, range_min, range_max = self._scan_meta
-        award_cfg = self.award_config
+        loop, world, agent = self.loop, self.world, self.agent
         awards, progress, visible = [], 0.0, False
         components = dict.fromkeys(COMPONENTS, 0.0)
-        contact = False      # the period before this observation touched something
         first = None
         periods = 0
         invalid = False
@@ -400,27 +391,16 @@ class UHLMNavEnv(gymnasium.Env):
             else:
                 linear, angular = self._twist(action)
                 accepted = True
-            result = world.step(linear, angular)
+            result = loop.act(linear, angular)
             invalid, collided = result.invalid_command, result.collided
-            contact = result.collided
             periods = 1
             self._trail.append(world.pose[:2])
         while True:
-            key = int(round(world.time * 1e9))
-            pose = through_odometry(world.pose)
-            ranges = as_float32(world.scan())
-            goal = world.goal
-            seen = target_visible(ranges, angle_min, angle_inc, pose, goal,
-                                  award_cfg.visible_margin)
-            # The sim's order: /collision and the /episode goal event, then the observation;
-            # the pairer adds their award components to the award judged from it.
-            if contact:
-                self.pairer.event(key, 'collision')
-            if world.done and world.outcome == 'goal':
-                self.pairer.event(key, 'goal')
-            award = self.critic.observe(key, pose, goal, seen)
+            # The observation, and the award of the period before it (the events' components
+            # added by the loop's pairer, in the sim's order).
+            observation = loop.observe()
+            award = observation.award
             if award is not None:
-                award = self.pairer.judged(key, award)
                 for name, v in award.components.items():
                     components[name] += float(v)
                 awards.append(award.value)
@@ -441,13 +421,12 @@ class UHLMNavEnv(gymnasium.Env):
             learner.asked = learner.noted = None
             learner.answer = self._guess if self._speculate else None
             state = _state_of(agent)
-            obs_args = (key, ranges, angle_min, angle_inc, range_min, range_max, pose, goal)
             try:
-                d = agent.decide(*obs_args)
+                d = loop.decide(observation)
             finally:
                 learner.answer = None
             asked = learner.asked is not None
-            if world.done:
+            if observation.done:
                 break
             if asked:
                 guess = self._guess if self._speculate else None
@@ -456,16 +435,16 @@ class UHLMNavEnv(gymnasium.Env):
                 break
             if d.action in TURNS:
                 self._turns += 1
-            result = world.step(d.linear, d.angular)
+            result = loop.act(d.linear, d.angular)
             invalid |= result.invalid_command
             collided |= result.collided
-            contact = result.collided
             periods += 1
             self._trail.append(world.pose[:2])
-        self._pending = None if world.done else obs_args
+        self._pending = None if world.done else observation
         x = self._learner.asked if asked else None
         noted = self._learner.noted if asked else None
-        obs = self._observation(ranges, pose, goal, x)
+        pose, goal = observation.pose, observation.goal
+        obs = self._observation(observation.ranges, pose, goal, x)
         reward = float(sum(awards))
         # rest: the awards of the periods after the decision's own (rule, goal-seeking and
         # maneuver periods), in order; the Agent gives them to a learner's award_only.
@@ -484,8 +463,8 @@ class UHLMNavEnv(gymnasium.Env):
     def _observation(self, ranges, pose, goal, x):
         if self.options['observation'] == 'features':
             if x is None:
-                angle_min, angle_inc, range_min, range_max = self._scan_meta
-                sectors = reduce_scan(ranges, angle_min, angle_inc, range_min, range_max)
+                range_max = self.loop.scan_meta[3]
+                sectors = reduce_scan(ranges, *self.loop.scan_meta)
                 x = make_features(sectors.distances, range_max, pose, goal,
                                   self.agent_config.features)
             return np.asarray(x, dtype=np.float64)
