@@ -74,6 +74,24 @@ def goal_from_pose_stamped(msg):
     return (x, y) if math.isfinite(x) and math.isfinite(y) else None
 
 
+def finite_goal(node, msg):
+    """(x, y) of a geometry_msgs/PoseStamped; None, after a throttled warning of ``node``, when
+    it is not finite (the nodes ignore such a goal)."""
+    goal = goal_from_pose_stamped(msg)
+    if goal is None:
+        node.get_logger().warn('ignoring a goal that is not finite', throttle_duration_sec=5.0)
+    return goal
+
+
+def warn_time_jump(node, last_key, key, state):
+    """A throttled warning of ``node``: the stamps jumped from ``last_key`` to ``key`` (ns), so
+    ``state`` starts over."""
+    node.get_logger().warn(
+        'stamps jumped %s from %.3f s to %.3f s: %s reset'
+        % ('back' if key < last_key else 'ahead', last_key * 1e-9, key * 1e-9, state),
+        throttle_duration_sec=5.0)
+
+
 # A stamp this far before the last observation paired is not a late message but a clock that
 # went back (the sim restarted, sim time starts again at 0); this far after it, a clock that
 # jumped ahead. Either resets the pairing state (like tf2's and Nav2's "jump back in time").

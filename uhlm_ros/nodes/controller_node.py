@@ -30,9 +30,9 @@ from uhlm_ros.navigation.agent import Agent, STOP
 from uhlm_ros.navigation.map_memory import MapMemory, memory_arrays, read_memory
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
 from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback, CMD_VEL,
-                                   goal_from_pose_stamped, guarded, LATCHED_1,
-                                   ObservationPairer, pose_from_odometry, quiet, RECORDS,
-                                   RELIABLE_10, RELIABLE_50, run_node, StartGate)
+                                   finite_goal, guarded, LATCHED_1, ObservationPairer,
+                                   pose_from_odometry, quiet, RECORDS, RELIABLE_10, RELIABLE_50,
+                                   run_node, StartGate, warn_time_jump)
 from uhlm_ros.nodes.params import (apply_aliases, declare_all, help_rows, make_validator,
                                    unknown_overrides)
 from uhlm_ros.params import (agent_config, ALIASES, learner_params, make_learner,
@@ -213,18 +213,13 @@ class ControllerNode(Node):
 
     # -- inputs ------------------------------------------------------------------------------
     def _on_goal(self, msg):
-        goal = goal_from_pose_stamped(msg)
-        if goal is None:
-            self.get_logger().warn('ignoring a goal that is not finite', throttle_duration_sec=5.0)
-            return
-        self.goal = goal
+        goal = finite_goal(self, msg)
+        if goal is not None:
+            self.goal = goal
 
     def _on_time_jump(self, last_key, key):
         """The stamps jumped (sim restarted, clock reset): start over from this observation."""
-        self.get_logger().warn(
-            'stamps jumped %s from %.3f s to %.3f s: pairing and episode state reset'
-            % ('back' if key < last_key else 'ahead', last_key * 1e-9, key * 1e-9),
-            throttle_duration_sec=5.0)
+        warn_time_jump(self, last_key, key, 'pairing and episode state')
         self.waiting = None
         self._award_timer.cancel()
         self.agent.end_episode()         # no award can reach the records of the old time base

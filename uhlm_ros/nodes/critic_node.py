@@ -18,11 +18,10 @@ from sensor_msgs.msg import LaserScan
 from uhlm_ros.navigation.award import (COMPONENTS_STATUS, components_values, Critic,
                                        EventPairer, target_visible)
 from uhlm_ros.navigation.wire import max_step_gap, stamp_key
-from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback,
-                                   goal_from_pose_stamped, guarded, LATCHED_1,
-                                   ObservationPairer, pose_from_odometry, quiet, RECORDS,
-                                   RELIABLE_10, RELIABLE_200, RELIABLE_50, run_node, SENSOR_DEEP,
-                                   StartGate)
+from uhlm_ros.nodes.common import (bounded_callback, bounded_scan_callback, finite_goal,
+                                   guarded, LATCHED_1, ObservationPairer, pose_from_odometry,
+                                   quiet, RECORDS, RELIABLE_10, RELIABLE_200, RELIABLE_50,
+                                   run_node, SENSOR_DEEP, StartGate, warn_time_jump)
 from uhlm_ros.nodes.params import declare_all, help_rows, make_validator
 from uhlm_ros.params import award_config, CRITIC_NODE_PARAMS
 from uhlm_ros.records import Award
@@ -86,19 +85,15 @@ class CriticNode(Node):
         self._publish(self.events.event(stamp_key(msg.header.stamp), 'collision'))
 
     def _on_goal(self, msg):
-        goal = goal_from_pose_stamped(msg)
+        goal = finite_goal(self, msg)
         if goal is None:
-            self.get_logger().warn('ignoring a goal that is not finite', throttle_duration_sec=5.0)
             return
         if goal != self.goal:
             self.critic.reset()        # progress toward another target is not comparable
         self.goal = goal
 
     def _on_time_jump(self, last_key, key):
-        self.get_logger().warn(
-            'stamps jumped %s from %.3f s to %.3f s: pairing and critic state reset'
-            % ('back' if key < last_key else 'ahead', last_key * 1e-9, key * 1e-9),
-            throttle_duration_sec=5.0)
+        warn_time_jump(self, last_key, key, 'pairing and critic state')
         self.critic.reset()
         self.events = EventPairer(self.critic.config)   # its keys belong to the old time base
 
