@@ -2,7 +2,8 @@
 
 A learner is a subclass of :class:`~uhlm_ros.learners.base.Learner` registered once under a
 name with :func:`register` (a class decorator). Its constructor's keyword arguments are its
-parameters (scikit-learn style); ``PARAMS`` describes them. The controller node, the headless
+parameters (scikit-learn style); ``PARAMS`` describes them, and the fields of its parts'
+configs (``PARTS``) are parameters too, under flat names. The controller node, the headless
 runner, the sweep's conditions, ``uhlm-graph --learner`` and msg_docs all read this registry:
 adding a learner is one module (plus its tests), even one defined in a test file.
 
@@ -82,11 +83,12 @@ def parameters(name):
     """{parameter: (default, ParamDoc)} of learner ``name``."""
     cls = get(name)
     defaults = cls.param_defaults()
+    docs = cls._param_docs()
     out = {}
     for p, default in defaults.items():
         if p == 'seed':
             continue
-        doc = cls.PARAMS.get(p)
+        doc = docs.get(p)
         if doc is None:
             raise ValueError('learner %s: parameter %s has no ParamDoc' % (name, p))
         out[p] = (default, doc)
@@ -103,7 +105,7 @@ def make(name, seed=None, ignore_unknown=False, **params):
     kwargs = {k: v for k, v in params.items() if k in known}
     if 'seed' in known:
         kwargs['seed'] = seed
-    return cls(**kwargs)
+    return cls(**cls._arguments_of(kwargs))
 
 
 def load(path, name=None):

@@ -4,6 +4,16 @@ scikit-learn conventions: the constructor's keyword arguments are the parameters
 given (and checked by ``_check_params``); ``get_params``/``set_params`` read and write them;
 fitted (learned) state has a trailing underscore; randomness comes from ``seed``.
 
+A learner built from parts (``uhlm``, ``rnn_rl``) names them in ``PARTS`` ({constructor
+argument: config dataclass}): each such argument takes a frozen config whose fields are declared
+with :func:`sim_node.params.spec`. Its parameters stay *flat*: every part's fields are
+parameters under their own names (``gamma``, not ``critic.gamma``), with the default of the
+constructor's default config and the description and range of the field's spec.
+``get_params`` flattens, ``set_params``, :func:`uhlm_ros.learners.make` and
+:meth:`Learner.from_arrays` split flat names back into the parts, and the saved ``__params__``
+are flat, so a file written before the parts existed loads unchanged. A flat name belongs to
+exactly one part or constructor argument (checked when the class is defined).
+
 File format of :meth:`Learner.save` (np.savez, no pickle, every entry a plain array):
   __format__   'uhlm_ros.learner'
   __version__  LEARNER_FORMAT_VERSION
@@ -18,6 +28,7 @@ save leaves the previous file intact. A file that is not one of ours, truncated,
 version or inconsistent with its parameters raises :class:`LearnerFileError` (a ValueError)
 naming the file.
 """
+import dataclasses
 import inspect
 import json
 import math
@@ -102,37 +113,126 @@ class Learner:
     label = ''
     learns = True        # False: nothing is learned, so the agent keeps no records for learn()
     PARAMS = {}
+    # {constructor argument: config dataclass}: the parts whose fields are flat parameters.
+    PARTS = {}
     # Parameters an older file of this learner may hold that now belong elsewhere: ignored on load.
     _MOVED_PARAMS = ()
 
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.PARTS and '__init__' in vars(cls):
+            cls._owners()            # a flat name of two parts (or arguments) fails here
+
     # -- parameters ----------------------------------------------------------------------------
     @classmethod
-    def _param_names(cls):
+    def _arguments(cls):
+        """The constructor's keyword arguments (a part's config is one of them)."""
         return tuple(p for p in inspect.signature(cls.__init__).parameters if p != 'self')
 
     @classmethod
+    def _owners(cls):
+        """{flat parameter: the part (constructor argument) holding it, None for an argument
+        of the constructor's own}, in constructor order; TypeError for a name given twice."""
+        arguments = cls._arguments()
+        missing = sorted(set(cls.PARTS) - set(arguments))
+        if missing:
+            raise TypeError('%s: part %s is not a constructor argument'
+                            % (cls.__name__, ', '.join(missing)))
+        owners = {}
+        for arg in arguments:
+            part = arg if arg in cls.PARTS else None
+            for name in (spec_names(cls.PARTS[arg]) if part else (arg,)):
+                if name in owners or (name in cls.PARTS and name != part):
+                    raise TypeError('%s: parameter %s is declared twice (its flat name must '
+                                    'be unique)' % (cls.__name__, name))
+                owners[name] = part
+        return owners
+
+    @classmethod
+    def _param_names(cls):
+        """The flat parameter names, in constructor order (a part's fields in its place)."""
+        return tuple(cls._owners())
+
+    @classmethod
+    def _part_default(cls, part):
+        """The constructor's default config of ``part`` (the config class's own when none)."""
+        default = inspect.signature(cls.__init__).parameters[part].default
+        return cls.PARTS[part]() if default in (None, inspect.Parameter.empty) else default
+
+    @classmethod
     def param_defaults(cls):
-        """{parameter: default} from the constructor signature."""
+        """{parameter: default} from the constructor signature (flat: a part's fields with
+        the values of the constructor's default config)."""
         sig = inspect.signature(cls.__init__).parameters
-        return {p: sig[p].default for p in cls._param_names()}
+        out = {}
+        for arg in cls._arguments():
+            if arg in cls.PARTS:
+                out.update(spec_values(cls._part_default(arg)))
+            else:
+                out[arg] = sig[arg].default
+        return out
+
+    @classmethod
+    def _param_docs(cls):
+        """{parameter: ParamDoc}: ``PARAMS`` and the spec of every part's fields."""
+        docs = dict(cls.PARAMS)
+        for config in cls.PARTS.values():
+            for f in dataclasses.fields(config):
+                meta = f.metadata.get('param')
+                if meta is not None:
+                    docs[f.name] = ParamDoc(**{k: meta[k] for k in _PARAMDOC_KEYS if k in meta})
+        return docs
+
+    @classmethod
+    def _arguments_of(cls, params):
+        """Constructor keyword arguments from flat ``params``: a part's fields become its
+        config (the constructor's default config with them replaced, checked there); other
+        names pass as they are (the constructor refuses an unknown one)."""
+        owners = cls._owners()
+        kwargs, parts = {}, {}
+        for k, v in params.items():
+            part = owners.get(k)
+            if part is None:
+                kwargs[k] = v
+            else:
+                parts.setdefault(part, {})[k] = v
+        for part, values in parts.items():
+            kwargs[part] = dataclasses.replace(cls._part_default(part), **values)
+        return kwargs
 
     def _store_params(self, given):
         """Keep every constructor argument as given (``given``: the constructor's ``locals()``),
         scikit-learn style: checks happen where the fitted state is built."""
-        for p in self._param_names():
+        for p in self._arguments():
             setattr(self, p, given[p])
 
     def get_params(self, deep=False):
-        """The parameters as given to the constructor (or to ``set_params``)."""
-        return {p: getattr(self, p) for p in self._param_names()}
+        """The parameters as given to the constructor (or to ``set_params``), flat."""
+        out = {}
+        for arg in self._arguments():
+            if arg in self.PARTS:
+                out.update(spec_values(getattr(self, arg)))
+            else:
+                out[arg] = getattr(self, arg)
+        return out
+
+    def _param(self, name, default=None):
+        """The value of flat parameter ``name`` (``default`` for a learner without it)."""
+        for part in self.PARTS:
+            config = getattr(self, part, None)
+            if name in spec_names(type(config)):
+                return getattr(config, name)
+        return getattr(self, name, default)
 
     def set_params(self, **params):
         """Change parameters (checked); learned state is kept (``reset`` rebuilds it)."""
-        unknown = set(params) - set(self._param_names())
+        owners = self._owners()
+        unknown = set(params) - set(owners)
         if unknown:
             raise ValueError('%s takes no parameter %s' % (self.name, ', '.join(sorted(unknown))))
-        old = self.get_params()
-        for k, v in params.items():
+        new = self._arguments_of(params)     # a part's config checks its fields here
+        old = {p: getattr(self, p) for p in new}
+        for k, v in new.items():
             setattr(self, k, v)
         try:
             self._check_params()
@@ -185,7 +285,7 @@ class Learner:
         credit on when it has a ``semi_mdp`` parameter): the controller must then wait for a
         rule step's award too."""
         return (type(self).award_only is not Learner.award_only
-                and bool(getattr(self, 'semi_mdp', True)))
+                and bool(self._param('semi_mdp', True)))
 
     def end_episode(self):
         """The episode ended: complete any waiting transition as terminal (Q-learning), decay
@@ -271,7 +371,7 @@ class Learner:
             for k, v in params.items():
                 if isinstance(sig.get(k), tuple) and isinstance(v, list):
                     params[k] = tuple(v)
-            learner = cls(**params)
+            learner = cls(**cls._arguments_of(params))
             learner._set_state({k[len('learned.'):]: v for k, v in arrays.items()
                                 if k.startswith('learned.')})
             rng_json = str(arrays['__rng__'])
@@ -284,6 +384,22 @@ class Learner:
             raise LearnerFileError(path, 'inconsistent %s learner: %s' % (cls.name, exc)) \
                 from None
         return learner
+
+
+_PARAMDOC_KEYS = ('description', 'min', 'max', 'choices', 'none_as')
+
+
+def spec_names(config):
+    """The names of the :func:`~sim_node.params.spec` fields of config class ``config`` (none
+    for anything that is not a dataclass)."""
+    if not dataclasses.is_dataclass(config):
+        return ()
+    return tuple(f.name for f in dataclasses.fields(config) if 'param' in f.metadata)
+
+
+def spec_values(config):
+    """{field: value} of the :func:`~sim_node.params.spec` fields of a config instance."""
+    return {name: getattr(config, name) for name in spec_names(type(config))}
 
 
 def check_extra(extra):

@@ -13,12 +13,12 @@ from uhlm_ros.learners.base import Learner
 class LearnerWrapper(Learner):
     """A learner that is ``inner`` in every respect: each part of the interface is forwarded.
 
-    Not forwarded (``INHERITS``): ``PARAMS`` and the class-level constructors
+    Not forwarded (``INHERITS``): ``PARAMS``, ``PARTS`` and the class-level constructors
     ``param_defaults`` / ``from_arrays``, which describe and build a learner of one registered
     class, not the wrapped instance.
     """
 
-    INHERITS = ('PARAMS', 'from_arrays', 'param_defaults')
+    INHERITS = ('PARAMS', 'PARTS', 'from_arrays', 'param_defaults')
 
     def __init__(self, inner):
         self.inner = inner
@@ -114,7 +114,7 @@ class FrozenLearner(LearnerWrapper):
     that acts at every step (bug2) included.
     """
 
-    INHERITS = ('PARAMS', 'act', 'configure', 'controls_all', 'from_arrays', 'get_params',
+    INHERITS = ('PARAMS', 'PARTS', 'act', 'configure', 'controls_all', 'from_arrays', 'get_params',
                 'label', 'n_clusters', 'name', 'note_decision', 'note_place', 'param_defaults',
                 'predict', 'reset', 'save', 'set_params', 'unwrapped', 'vigilance_')
 
