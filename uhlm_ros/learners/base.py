@@ -86,6 +86,32 @@ def epsilon_greedy_outputs(q, explore, rng):
     return out
 
 
+def exploration_probability(initial, decay, floor, episodes):
+    """A decaying exploration schedule: ``initial * decay ** episodes``, never below ``floor``."""
+    return max(float(floor), float(initial) * float(decay) ** episodes)
+
+
+def check_one_of(name, value, choices):
+    """ValueError unless ``value`` is one of ``choices``."""
+    if value not in choices:
+        raise ValueError('%s must be one of %s' % (name, ', '.join(choices)))
+
+
+def check_unit_interval(name, value):
+    """ValueError unless ``value`` is in [0, 1]."""
+    v = float(value)
+    if not 0.0 <= v <= 1.0:
+        raise ValueError('%s must be in [0, 1], got %r' % (name, v))
+
+
+def check_finite(name, value, low=-math.inf):
+    """ValueError unless ``value`` is finite (and at least ``low``)."""
+    v = float(value)
+    if not (math.isfinite(v) and v >= low):
+        raise ValueError('%s must be finite%s, got %r'
+                         % (name, '' if low == -math.inf else ' and >= %g' % low, v))
+
+
 def sign_award(award):
     """The paper's models see sign(award) in {-1, 0, +1} (the critic may give real values)."""
     value = check_finite_award(award)
@@ -432,4 +458,6 @@ def _jsonable(value):
 
 
 __all__ = ['Learner', 'LearnerFileError', 'ParamDoc', 'StepInfo', 'check_extra',
-           'check_finite_award', 'sign_award', 'read_arrays', 'N_INPUTS', 'N_OUTPUTS']
+           'check_finite', 'check_finite_award', 'check_one_of', 'check_unit_interval',
+           'epsilon_greedy_outputs', 'exploration_probability', 'sign_award', 'spec_names',
+           'spec_values', 'read_arrays', 'N_INPUTS', 'N_OUTPUTS']

@@ -19,10 +19,11 @@ import numpy as np
 from uhlm_ros.learners import register
 from uhlm_ros.learners.base import (check_finite_award, epsilon_greedy_outputs, Learner,
                                     N_OUTPUTS, ParamDoc, StepInfo)
+from uhlm_ros.learners.semi_mdp import OneTransition, Transition
 
 
 @register('qlearning', 'classical tabular Q-learning on a discretised state (an anchor)')
-class QLearner(Learner):
+class QLearner(OneTransition, Learner):
     """Tabular Q-learning, seeded epsilon-greedy."""
 
     PARAMS = {
@@ -59,7 +60,7 @@ class QLearner(Learner):
         self.q_ = np.zeros(self.shape_ + (N_OUTPUTS,))
         self.rng_ = np.random.default_rng(self.seed)
         self.updates_ = 0
-        self._pending = None          # [state, action, discounted award sum, k]
+        self._pending = None          # the open Transition (state: the discrete state)
 
     def state(self, x):
         """Discrete state (a tuple index into the Q table) of a 15-vector."""
@@ -75,9 +76,12 @@ class QLearner(Learner):
         distance = int(np.searchsorted(self._dist, float(x[12]), side='right'))
         return tuple(bins) + (bearing, distance)
 
+    def _discount(self):
+        return self.gamma
+
     def _complete(self, next_state):
-        s, a, r, k = self._pending
-        self._pending = None
+        t, self._pending = self._pending, None
+        s, a, r, k = t.state, t.action, t.ret, t.steps
         target = r if next_state is None else \
             r + self.gamma ** k * float(np.max(self.q_[next_state]))
         # Q-learning (semi-MDP): Q(s, a) += alpha (R + gamma^k max Q(s') - Q(s, a))
@@ -95,23 +99,9 @@ class QLearner(Learner):
 
     def learn(self, x, award, y=None):
         award = check_finite_award(award)
-        if y is None:
-            raise ValueError('qlearning needs the outputs y of the judged step')
-        if self._pending is not None:       # two judged steps with no predict between
-            self._complete(None)
-        a = int(np.argmax(y))
-        self._pending = [self.state(x), a, award, 1]
+        a = self._judged(y)
+        self._pending = Transition(self.state(x), a, award)
         return StepInfo(branch='q', action=a)
-
-    def award_only(self, award):
-        if self._pending is not None and self.semi_mdp:
-            self._pending[2] += self.gamma ** self._pending[3] * check_finite_award(award)
-            self._pending[3] += 1
-
-    def end_episode(self):
-        """Complete a waiting update as terminal (no next state)."""
-        if self._pending is not None:
-            self._complete(None)
 
     def _get_state(self):
         return {'q': self.q_, 'updates': np.array(self.updates_)}

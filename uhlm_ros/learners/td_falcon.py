@@ -14,8 +14,8 @@ per field (uncommitted: all ones).
 * TD(Q) with the bounded Q rule, on semi-MDP transitions (as ``uhlm``): the awards of the k
   steps of a transition are summed discounted and mapped to [0, 1] by
   r = (clip(R / ``reward_scale``, -1, 1) + 1) / 2 (``reward_scale`` 1: the paper's rewards in
-  [-1, 1] as they are; the maze critic's returns of about +-240 need their own scale, issue
-  9e); TDerr = r + discount^k max_a' Q(s', a') - Q(s, a);
+  [-1, 1] as they are; the maze critic's returns of about +-240 need their own scale);
+  TDerr = r + discount^k max_a' Q(s', a') - Q(s, a);
   Q <- Q + ``td_rate`` TDerr (1 - Q) (stays in [0, 1]); then (S, A, (Q, 1 - Q)) is learned by
   the resonating code (or a new one): fast learning ``beta`` = 1 on S and A
   (w <- (1 - beta) w + beta (x ^ w)); the reward template is overwritten,
@@ -32,14 +32,16 @@ import math
 import numpy as np
 
 from uhlm_ros.learners import register
-from uhlm_ros.learners.base import (check_finite_award, epsilon_greedy_outputs, Learner,
+from uhlm_ros.learners.base import (check_finite_award, check_unit_interval,
+                                    epsilon_greedy_outputs, exploration_probability, Learner,
                                     N_INPUTS, N_OUTPUTS, ParamDoc, StepInfo)
+from uhlm_ros.learners.semi_mdp import OneTransition, Transition
 from uhlm_ros.models.common import check_vector
 
 
 @register('td_falcon', 'TD-FALCON (Tan, Lu & Xiao 2008): fusion ART with TD(Q) values '
           '(an anchor)')
-class TDFALCON(Learner):
+class TDFALCON(OneTransition, Learner):
     """Fusion ART over state, action and reward fields with bounded TD(Q) values."""
 
     PARAMS = {
@@ -83,9 +85,7 @@ class TDFALCON(Learner):
         for name in ('beta', 'gamma_state', 'gamma_action', 'rho_state', 'rho_reward',
                      'td_rate', 'discount', 'q_init', 'exploration', 'exploration_decay',
                      'exploration_min'):
-            v = float(getattr(self, name))
-            if not 0.0 <= v <= 1.0:
-                raise ValueError('%s must be in [0, 1], got %r' % (name, v))
+            check_unit_interval(name, getattr(self, name))
         if not float(self.alpha) > 0.0:
             raise ValueError('alpha must be > 0')
         if int(self.max_codes) < 1:
@@ -103,15 +103,15 @@ class TDFALCON(Learner):
         self.n_codes_ = 0
         self.episodes_ = 0
         self.explore = True
-        self._pending = None          # [state vector, action, award sum, k]
+        self._pending = None          # the open Transition (state: the coded state vector)
 
     @property
     def n_clusters(self):
         return self.n_codes_
 
     def exploration_now(self):
-        return max(float(self.exploration_min),
-                   float(self.exploration) * float(self.exploration_decay) ** self.episodes_)
+        return exploration_probability(self.exploration, self.exploration_decay,
+                                       self.exploration_min, self.episodes_)
 
     # -- fusion ART ----------------------------------------------------------------------------
     @staticmethod
@@ -198,28 +198,20 @@ class TDFALCON(Learner):
     def learn(self, x, award, y=None):
         award = check_finite_award(award)
         x = check_vector('x', x, N_INPUTS)
-        if y is None:
-            raise ValueError('td_falcon needs the outputs y of the judged step')
-        if self._pending is not None:
-            self._complete(None)
-        a = int(np.argmax(y))
-        self._pending = [self._code(x), a, award, 1]
+        a = self._judged(y)
+        self._pending = Transition(self._code(x), a, award)
         return StepInfo(branch='q', action=a)
 
-    def award_only(self, award):
-        if self._pending is not None and self.semi_mdp:
-            p = self._pending
-            p[2] += float(self.discount) ** p[3] * check_finite_award(award)
-            p[3] += 1
-
     def end_episode(self):
-        if self._pending is not None:
-            self._complete(None)
+        super().end_episode()
         self.episodes_ += 1
 
+    def _discount(self):
+        return self.discount
+
     def _complete(self, next_max):
-        s, a, ret, k = self._pending
-        self._pending = None
+        t, self._pending = self._pending, None
+        s, a, ret, k = t.state, t.action, t.ret, t.steps
         r = (min(max(ret / float(self.reward_scale), -1.0), 1.0) + 1.0) / 2.0
         q, _ = self._q_values(s)
         boot = 0.0 if next_max is None else float(self.discount) ** k * next_max
