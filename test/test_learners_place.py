@@ -9,7 +9,7 @@ from test_learners_maze import _episode as maze_episode
 from uhlm_ros import learners
 from uhlm_ros.experiments.registry import MAZE_CRITIC, UHLM_PLACE
 from uhlm_ros.experiments.tune import PLACE_MODEL
-from uhlm_ros.learners.uhlm import place_from_features, place_vector
+from uhlm_ros.learners.situation import place_from_features, place_vector
 from uhlm_ros.navigation.features import FeatureConfig, make_features
 
 RULE, OTHER = 2, 1       # at a hit: RIGHT is the rule's side here, LEFT the other one
@@ -188,7 +188,7 @@ def test_defaults_are_the_inputs_learner():
     assert (p['situation'], p['baseline']) == ('inputs', 'value')
     lr = learners.make('uhlm', seed=0)
     lr.note_place(A, GOAL)              # ignored by an inputs learner
-    assert lr._place is None
+    assert lr.encoding_.take_place() is None
 
 
 def test_td_falcon_reward_scale():

@@ -210,10 +210,11 @@ class Learner:
         return docs
 
     @classmethod
-    def _arguments_of(cls, params):
+    def _arguments_of(cls, params, configs=None):
         """Constructor keyword arguments from flat ``params``: a part's fields become its
-        config (the constructor's default config with them replaced, checked there); other
-        names pass as they are (the constructor refuses an unknown one)."""
+        config (``configs[part]``, by default the constructor's default config, with them
+        replaced, checked there); other names pass as they are (the constructor refuses an
+        unknown one)."""
         owners = cls._owners()
         kwargs, parts = {}, {}
         for k, v in params.items():
@@ -223,7 +224,8 @@ class Learner:
             else:
                 parts.setdefault(part, {})[k] = v
         for part, values in parts.items():
-            kwargs[part] = dataclasses.replace(cls._part_default(part), **values)
+            base = cls._part_default(part) if configs is None else configs[part]
+            kwargs[part] = dataclasses.replace(base, **values)
         return kwargs
 
     def _store_params(self, given):
@@ -256,7 +258,8 @@ class Learner:
         unknown = set(params) - set(owners)
         if unknown:
             raise ValueError('%s takes no parameter %s' % (self.name, ', '.join(sorted(unknown))))
-        new = self._arguments_of(params)     # a part's config checks its fields here
+        # a part's config (the current one, changed) checks its fields here
+        new = self._arguments_of(params, {p: getattr(self, p) for p in self.PARTS})
         old = {p: getattr(self, p) for p in new}
         for k, v in new.items():
             setattr(self, k, v)

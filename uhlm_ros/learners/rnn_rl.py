@@ -12,67 +12,67 @@ steps; rule steps between them do not pass through it). It is cleared at each ep
 ``predict`` advances the context: it is called once per decision (the agent's contract).
 """
 import collections
+from dataclasses import dataclass
 
 import numpy as np
 
+from sim_node.params import spec
 from uhlm_ros.learners import register
-from uhlm_ros.learners.base import N_INPUTS, N_OUTPUTS, ParamDoc
-from uhlm_ros.learners.uhlm import _repel_phi, ACTOR_DOCS, ActorCritic, CRITIC_DOCS
+from uhlm_ros.learners.actor_critic import ActorCritic, check_ebp, ebp_spec, EBPActor
+from uhlm_ros.learners.base import N_INPUTS, N_OUTPUTS
+from uhlm_ros.learners.credit import CreditConfig
+from uhlm_ros.learners.critic import CriticConfig
+from uhlm_ros.learners.exploration import ExplorationConfig
+from uhlm_ros.learners.situation import SituationConfig
 from uhlm_ros.models.mlp import _sigmoid_
 
 
-@register('rnn_rl', 'the paper\'s RNN-RL: an Elman actor, EBP/EBPP through truncated time, '
-          'the uhlm critic')
-class RNNRL(ActorCritic):
-    """Elman actor + the ART-2 situation critic of ``uhlm``."""
+@dataclass(frozen=True)
+class ElmanActorConfig:
+    """The Elman actor of ``rnn_rl``."""
 
-    PARAMS = dict({k: ACTOR_DOCS[k] for k in ('rate', 'iterations', 'ebpp', 'k', 'sigma',
-                                              'target', 'jitter')},
-                  n_hidden=ParamDoc('Hidden (and context) units of the Elman network.', min=1,
-                                    max=1000),
-                  bptt=ParamDoc('Decisions the error is back-propagated through (truncated '
-                                'time, 1 = no recurrence in training).', min=1, max=100),
-                  **CRITIC_DOCS)
+    n_hidden: int = spec(10, 'Hidden (and context) units of the Elman network.', min=1,
+                         max=1000)
+    bptt: int = spec(3, 'Decisions the error is back-propagated through (truncated time, '
+                     '1 = no recurrence in training).', min=1, max=100)
+    rate: float = ebp_spec('rate', 0.5)
+    iterations: int = ebp_spec('iterations', 1)
+    ebpp: str = ebp_spec('ebpp', 'gaussian-signed')
+    k: float = ebp_spec('k', 1.0)
+    sigma: float = ebp_spec('sigma', 0.2)
+    target: float = ebp_spec('target', 0.9)
+    jitter: float = ebp_spec('jitter', 0.5)
 
-    def __init__(self, n_hidden=10, bptt=3, rate=0.5, iterations=1, ebpp='gaussian-signed',
-                 k=1.0, sigma=0.2, target=0.9, jitter=0.5, situation='inputs', vigilance=0.3,
-                 adaptive_vigilance=False, max_clusters=100, gamma=0.7, value_rate=0.3,
-                 replay=True, semi_mdp=True, credit='sign', exploration=0.2,
-                 exploration_decay=0.85, exploration_min=0.0, decisions='all', rule_prior=0.0,
-                 try_alternatives=0, value_init='zero', returns='td', trial_when='always',
-                 bad_value=0.0, credit_margin=0.0, trials_per_episode=0, goal_weight=1.0,
-                 place_scale=12.0, direction_weight=0.5, baseline='value',
-                 memory_choice=False, seed=None):
-        # gamma's default 0.7 is the equal-budget tuning's pick (tune.py)
-        self._store_params(locals())
-        self._check_params()
-        self._init_state()
-
-    def _check_params(self):
-        super()._check_params()
+    def __post_init__(self):
         if int(self.n_hidden) < 1 or int(self.bptt) < 1 or int(self.iterations) < 1:
             raise ValueError('n_hidden, bptt and iterations must be >= 1')
+        check_ebp(self)
 
-    # -- the Elman actor -----------------------------------------------------------------------
-    def _init_actor(self):
-        h = int(self.n_hidden)
+
+class ElmanActor(EBPActor):
+    """An Elman network: 15 inputs, a sigmoid hidden layer whose previous activations come back
+    as a context input, 4 sigmoid outputs; EBP/EBPP through the last ``bptt`` decisions."""
+
+    def __init__(self, config, rng):
+        super().__init__(config)
+        h = int(config.n_hidden)
 
         def init(n_in, n_out):
             # III.A step 1: w = 1/n, with the seeded jitter of the MLP
-            return (1.0 + self.rng_.uniform(-self.jitter, self.jitter, (n_in, n_out))) / n_in
+            return (1.0 + rng.uniform(-config.jitter, config.jitter, (n_in, n_out))) / n_in
         self.w_in_ = init(N_INPUTS, h)
         self.w_ctx_ = init(h, h)
         self.b_h_ = np.zeros(h)
         self.w_out_ = init(h, N_OUTPUTS)
         self.b_out_ = np.zeros(N_OUTPUTS)
-        self._end_actor_episode()
+        self.end_episode()
 
-    def _end_actor_episode(self):
-        self._context = np.zeros(int(self.n_hidden))
-        self._history = collections.deque(maxlen=int(self.bptt))   # (x, context before x)
+    def end_episode(self):
+        self._context = np.zeros(int(self.config.n_hidden))
+        self._history = collections.deque(maxlen=int(self.config.bptt))  # (x, context before x)
 
-    def _hidden_width(self):
-        return int(self.n_hidden)
+    def hidden_width(self):
+        return int(self.config.n_hidden)
 
     def _step(self, x, context):
         z = np.dot(x, self.w_in_)
@@ -81,26 +81,26 @@ class RNNRL(ActorCritic):
         h = _sigmoid_(z)
         return h, _sigmoid_(np.dot(h, self.w_out_) + self.b_out_)
 
-    def _act(self, x, commit=True):
+    def act(self, x, commit=True):
         h, y = self._step(x, self._context)
         if commit:
             self._history.append((x, self._context))
             self._context = h
         return y, h
 
-    def _memo(self, x):
+    def memo(self, x):
         window = list(self._history)
         if not window or not np.array_equal(window[-1][0], x):
-            window = [(x, np.zeros(int(self.n_hidden)))]   # not the last decision: no past
+            window = [(x, np.zeros(int(self.config.n_hidden)))]   # not the last decision
         return window
 
-    def _hidden_of(self, x, memo):
-        if isinstance(memo, np.ndarray):     # from _act: the hidden state just computed
+    def hidden_of(self, x, memo):
+        if isinstance(memo, np.ndarray):     # from act: the hidden state just computed
             return memo
         context = memo[-1][1] if memo else self._context
         return self._step(x, context)[0]
 
-    def _train(self, window, a, phi_of, scale):
+    def _train(self, x, a, phi_of, scale, window):
         """One EBP/EBPP step through the window (truncated BPTT), phi only on unit a."""
         hs = [window[0][1]]
         for x, _ in window:
@@ -122,31 +122,38 @@ class RNNRL(ActorCritic):
             g_b += delta
             delta = prev * (1.0 - prev) * np.dot(self.w_ctx_, delta)
         # III.B: delta_w = a r phi x (a = +1 EBP, -1 EBPP), through time
-        step = scale * float(self.rate)
+        step = scale * float(self.config.rate)
         self.w_out_ += step * g_out
         self.b_out_ += step * phi
         self.w_in_ += step * g_in
         self.w_ctx_ += step * g_ctx
         self.b_h_ += step * g_b
 
-    def _attract(self, x, a, scale, memo):
-        target = float(self.target)
-        for _ in range(int(self.iterations)):
-            self._train(memo, a, lambda ya: ya * (1.0 - ya) * (target - ya), scale)
-
-    def _repel(self, x, a, scale, memo):
-        for _ in range(int(self.iterations)):
-            self._train(memo, a, lambda ya: _repel_phi(ya, self.ebpp, self.k, self.sigma),
-                        -scale)
-
-    def _actor_state(self):
+    def get_state(self):
         return {'w_in': self.w_in_, 'w_ctx': self.w_ctx_, 'b_h': self.b_h_,
                 'w_out': self.w_out_, 'b_out': self.b_out_}
 
-    def _set_actor_state(self, state):
+    def set_state(self, state):
         for name, value in state.items():
             old = getattr(self, name + '_')
             value = np.array(value, dtype=float)
             if value.shape != old.shape:
                 raise ValueError('%s has shape %s, expected %s' % (name, value.shape, old.shape))
             setattr(self, name + '_', value)
+
+
+@register('rnn_rl', 'the paper\'s RNN-RL: an Elman actor, EBP/EBPP through truncated time, '
+          'the uhlm critic')
+class RNNRL(ActorCritic):
+    """Elman actor + the ART-2 situation critic of ``uhlm``."""
+
+    ACTOR = ElmanActor
+    PARTS = dict(actor=ElmanActorConfig, **ActorCritic.PARTS)
+
+    # gamma's default 0.7 is the equal-budget tuning's pick (tune.py)
+    def __init__(self, actor=ElmanActorConfig(), encoding=SituationConfig(),
+                 critic=CriticConfig(gamma=0.7), credit_rule=CreditConfig(),
+                 explorer=ExplorationConfig(), seed=None):
+        self._store_params(locals())
+        self._check_params()
+        self._init_state()
