@@ -17,6 +17,7 @@ argument           config                          job
 Their fields are the learner's flat parameters (``PARTS``, :mod:`uhlm_ros.learners.base`).
 :mod:`uhlm_ros.learners.uhlm` describes the model, its paper basis and its departures.
 """
+from dataclasses import dataclass
 import math
 
 import numpy as np
@@ -32,36 +33,40 @@ from uhlm_ros.learners.situation import SituationConfig, SituationEncoder
 from uhlm_ros.models.common import check_positive_int, check_real, check_vector
 from uhlm_ros.models.mlp import _gaussian_phi, ebpp_phi, EBPP_VARIANTS
 
-# The fields every EBP/EBPP actor has: description and range (each actor gives its default).
-_EBP_FIELDS = {
-    'rate': ('EBP/EBPP learning rate r of the actor.', dict(min=0.0, max=100.0)),
-    'iterations': ('EBP/EBPP iterations per credited step (the paper: 1 or 5).',
-                   dict(min=1, max=100)),
-    'ebpp': ('EBPP phi variant (see the models README).', dict(choices=EBPP_VARIANTS)),
-    'k': ('EBPP timidity k.', dict(min=1e-9, max=100.0)),
-    'sigma': ('EBPP sensitivity sigma (Gaussian variants).', dict(min=1e-9, max=100.0)),
-    'target': ('EBP target of the executed unit on a positive TD error.',
-               dict(min=0.5, max=1.0)),
-    'jitter': ('Size of the seeded jitter added to the initial weights 1/n.',
-               dict(min=0.0, max=10.0)),
-}
+
+@dataclass(frozen=True)
+class EBPActorConfig:
+    """The fields every EBP/EBPP actor has, with the defaults of ``rnn_rl``'s Elman actor; an
+    actor's config extends it and gives its own defaults with :func:`ebp_spec`."""
+
+    rate: float = spec(0.5, 'EBP/EBPP learning rate r of the actor.', min=0.0, max=100.0)
+    iterations: int = spec(1, 'EBP/EBPP iterations per credited step (the paper: 1 or 5).',
+                           min=1, max=100)
+    ebpp: str = spec('gaussian-signed', 'EBPP phi variant (see the models README).',
+                     choices=EBPP_VARIANTS)
+    k: float = spec(1.0, 'EBPP timidity k.', min=1e-9, max=100.0)
+    sigma: float = spec(0.2, 'EBPP sensitivity sigma (Gaussian variants).', min=1e-9,
+                        max=100.0)
+    target: float = spec(0.9, 'EBP target of the executed unit on a positive TD error.',
+                         min=0.5, max=1.0)
+    jitter: float = spec(0.5, 'Size of the seeded jitter added to the initial weights 1/n.',
+                         min=0.0, max=10.0)
+
+    def __post_init__(self):
+        check_real('rate', self.rate, minimum=0.0)
+        check_positive_int('iterations', self.iterations)
+        check_one_of('ebpp', self.ebpp, EBPP_VARIANTS)
+        check_real('k', self.k, minimum=0.0, strict=True)
+        check_real('sigma', self.sigma, minimum=0.0, strict=True)
+        check_real('target', self.target)
+        check_real('jitter', self.jitter, minimum=0.0)
 
 
 def ebp_spec(name, default):
-    """The spec field of EBP/EBPP actor parameter ``name`` with this actor's ``default``."""
-    description, ranges = _EBP_FIELDS[name]
-    return spec(default, description, **ranges)
-
-
-def check_ebp(config):
-    """ValueError naming an EBP/EBPP actor field the actor cannot train with."""
-    check_real('rate', config.rate, minimum=0.0)
-    check_positive_int('iterations', config.iterations)
-    check_one_of('ebpp', config.ebpp, EBPP_VARIANTS)
-    check_real('k', config.k, minimum=0.0, strict=True)
-    check_real('sigma', config.sigma, minimum=0.0, strict=True)
-    check_real('target', config.target)
-    check_real('jitter', config.jitter, minimum=0.0)
+    """Field ``name`` of :class:`EBPActorConfig` with another ``default`` (its description and
+    range kept)."""
+    meta = dict(EBPActorConfig.__dataclass_fields__[name].metadata['param'])
+    return spec(default, meta.pop('description'), **meta)
 
 
 def repel_phi(y, variant, k, sigma):

@@ -18,7 +18,7 @@ import numpy as np
 
 from sim_node.params import spec
 from uhlm_ros.learners import register
-from uhlm_ros.learners.actor_critic import ActorCritic, check_ebp, ebp_spec, EBPActor
+from uhlm_ros.learners.actor_critic import ActorCritic, EBPActor, EBPActorConfig
 from uhlm_ros.learners.base import N_INPUTS, N_OUTPUTS
 from uhlm_ros.learners.credit import CreditConfig
 from uhlm_ros.learners.critic import CriticConfig
@@ -28,25 +28,18 @@ from uhlm_ros.models.mlp import _sigmoid_
 
 
 @dataclass(frozen=True)
-class ElmanActorConfig:
-    """The Elman actor of ``rnn_rl``."""
+class ElmanActorConfig(EBPActorConfig):
+    """The Elman actor of ``rnn_rl`` (the EBP/EBPP fields with their own defaults)."""
 
     n_hidden: int = spec(10, 'Hidden (and context) units of the Elman network.', min=1,
                          max=1000)
     bptt: int = spec(3, 'Decisions the error is back-propagated through (truncated time, '
                      '1 = no recurrence in training).', min=1, max=100)
-    rate: float = ebp_spec('rate', 0.5)
-    iterations: int = ebp_spec('iterations', 1)
-    ebpp: str = ebp_spec('ebpp', 'gaussian-signed')
-    k: float = ebp_spec('k', 1.0)
-    sigma: float = ebp_spec('sigma', 0.2)
-    target: float = ebp_spec('target', 0.9)
-    jitter: float = ebp_spec('jitter', 0.5)
 
     def __post_init__(self):
         if int(self.n_hidden) < 1 or int(self.bptt) < 1 or int(self.iterations) < 1:
             raise ValueError('n_hidden, bptt and iterations must be >= 1')
-        check_ebp(self)
+        super().__post_init__()
 
 
 class ElmanActor(EBPActor):

@@ -120,8 +120,8 @@ import numpy as np
 
 from sim_node.params import spec
 from uhlm_ros.learners import register
-from uhlm_ros.learners.actor_critic import (ActorCritic, check_ebp, ebp_spec, EBPActor,
-                                            learned_attribute)
+from uhlm_ros.learners.actor_critic import (ActorCritic, ebp_spec, EBPActor,
+                                            EBPActorConfig, learned_attribute)
 from uhlm_ros.learners.base import N_INPUTS, N_OUTPUTS
 from uhlm_ros.learners.credit import CreditConfig
 from uhlm_ros.learners.critic import CriticConfig
@@ -132,17 +132,14 @@ from uhlm_ros.models.common import check_positive_int, check_real
 
 
 @dataclass(frozen=True)
-class MLPActorConfig:
+class MLPActorConfig(EBPActorConfig):
     """The MLP actor of ``uhlm``."""
 
-    hidden: tuple = spec((10,), 'Hidden layer sizes of the actor.', min=1)
     rate: float = ebp_spec('rate', 2.0)
-    iterations: int = ebp_spec('iterations', 1)
-    ebpp: str = ebp_spec('ebpp', 'gaussian-signed')
     k: float = ebp_spec('k', 0.2)
-    sigma: float = ebp_spec('sigma', 0.2)
     target: float = ebp_spec('target', 1.0)
     jitter: float = ebp_spec('jitter', 2.0)
+    hidden: tuple = spec((10,), 'Hidden layer sizes of the actor.', min=1)
     init_gain: float = spec(3.0, 'Factor on the initial input-layer weights (1 + u) / n (1: the '
                             'paper\'s III.A step 1; larger: features that depend on the '
                             'inputs).', min=1e-3, max=1000.0)
@@ -154,7 +151,7 @@ class MLPActorConfig:
     def __post_init__(self):
         for h in tuple(self.hidden):
             check_positive_int('hidden layer width', h)
-        check_ebp(self)
+        super().__post_init__()
         check_real('init_gain', self.init_gain, minimum=0.0, strict=True)
 
 
