@@ -126,7 +126,8 @@ class Learner:
     and never probe for them: each default below is a documented no-op, so a subclass defines
     only what it does. A learner that chooses actions in the model zone implements ``predict``
     and (if it learns) ``learn``; ``PARAMS`` ({parameter: ParamDoc}) describes its constructor's
-    parameters, and ``_get_state``/``_set_state`` (dict of arrays) its saved state. A wrapper
+    parameters (``PARTS``: the configs whose fields are parameters too, module docstring), and
+    ``_get_state``/``_set_state`` (dict of arrays) its saved state. A wrapper
     (:mod:`uhlm_ros.learners.wrappers`) gets the interface by inheritance.
 
     One model-zone decision, as the agent calls it: ``note_decision`` and ``note_place`` (what

@@ -1,15 +1,22 @@
 """``rnn_rl``: the paper's RNN-RL, an Elman network trained by EBP/EBPP through truncated time.
 
-The actor is an Elman network (15 inputs, one sigmoid hidden layer whose previous activations
-come back as a context input, 4 sigmoid outputs); the critic, the semi-MDP TD credit, the award
-memory and the exploration schedule are those of ``uhlm`` (:mod:`uhlm_ros.learners.uhlm`): the
-sign of the TD error chooses EBP toward ``target`` or EBPP (danger vector = the output itself)
-on the executed action's output unit only, and the error is back-propagated through the last
-``bptt`` decisions (truncated back-propagation through time) with the weights as they are.
+The paper (section III.B): "Particular case is learning to predict of events in time. In this
+case MLP may be replaced by recurrent neural network (model RNN-RL) dealing with sequences of
+patterns, e.g. Elman model [17] with EBP through time."
 
-The context is the hidden state of the previous *decision* (model steps are the network's time
-steps; rule steps between them do not pass through it). It is cleared at each episode's end.
-``predict`` advances the context: it is called once per decision (the agent's contract).
+The actor (``actor``: :class:`ElmanActorConfig`) is an Elman network: 15 inputs, one sigmoid
+hidden layer of ``n_hidden`` units whose previous activations come back as a context input, 4
+sigmoid outputs. The context is the hidden state of the previous *decision* (model steps are
+the network's time steps; rule steps between them do not pass through it), cleared at each
+episode's end; ``predict`` advances it (it is called once per decision, the agent's contract).
+As in ``uhlm``, the sign of the credit chooses EBP toward ``target`` or EBPP (danger vector =
+the output itself) on the executed action's output unit only. *Departure* from "EBP through
+time": the error is back-propagated through the last ``bptt`` decisions only (truncated), with
+the weights as they are.
+
+The situation encoding, the critic, the credit rule and exploration are the parts of ``uhlm``,
+with the same configs, options and departures (:mod:`uhlm_ros.learners.uhlm`); only the
+discount's default differs (``gamma`` 0.7, the equal-budget tuning's pick).
 """
 import collections
 from dataclasses import dataclass
@@ -138,12 +145,16 @@ class ElmanActor(EBPActor):
 @register('rnn_rl', 'the paper\'s RNN-RL: an Elman actor, EBP/EBPP through truncated time, '
           'the uhlm critic')
 class RNNRL(ActorCritic):
-    """Elman actor + the ART-2 situation critic of ``uhlm``."""
+    """The Elman actor and the parts of ``uhlm`` (module docstring).
+
+    ``actor``: :class:`ElmanActorConfig`; ``encoding``, ``critic``, ``credit_rule`` and
+    ``explorer``: the configs of the shared parts; ``seed``: the Generator of the initial
+    weights and of exploration.
+    """
 
     ACTOR = ElmanActor
     PARTS = dict(actor=ElmanActorConfig, **ActorCritic.PARTS)
 
-    # gamma's default 0.7 is the equal-budget tuning's pick (tune.py)
     def __init__(self, actor=ElmanActorConfig(), encoding=SituationConfig(),
                  critic=CriticConfig(gamma=0.7), credit_rule=CreditConfig(),
                  explorer=ExplorationConfig(), seed=None):

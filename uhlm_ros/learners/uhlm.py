@@ -1,118 +1,143 @@
 """``uhlm``: MLP-ART-RL as an actor-critic, keeping the paper's parts.
 
-The paper (section III.B) says "We use in this paper last kind of RL", the actor-critic. Here:
+The paper (section III.B): "Well known are especially Q-learning algorithm and actor-critic
+architectures [16]. We use in this paper last kind of RL." ``uhlm`` is that actor-critic: an
+actor and four parts, each with one job and its own config
+(:mod:`uhlm_ros.learners.actor_critic`). Their fields are the learner's parameters under flat
+names (``learners.make('uhlm', gamma=0.99, situation='place')``); each default gives the
+learner below with its options off. Awards are real numbers (the critic node's components);
+nothing assumes +-1. A *departure* is named next to the paper's sentence it departs from.
 
-* **Actor**: the paper's MLP (15 inputs, sigmoid units) trained by EBP (attraction) and EBPP
-  (repulsion), either phi variant (``ebpp``), ``iterations`` 1 or 5. Its outputs choose the
-  action (argmax), with an exploration schedule: a seeded random action with probability
-  ``exploration * exploration_decay ** episode`` (never below ``exploration_min``) while learning.
-* **Critic**: ART-2 (section III.A: Euclidean winner, radius = vigilance, running-mean centres)
-  clusters *situations*: the 15-vector inputs (``situation='inputs'``) or the MLP's hidden
-  features (``'hidden'``). With ``adaptive_vigilance`` the paper's rule adapts the radius
-  (r = d when the step brings no award, or when the previous step created a cluster with the
-  same award; a cluster is created only for an awarded step), else the radius is fixed and a
-  full ART-2 (``max_clusters``) lets the nearest cluster capture. Each cluster keeps an
-  **award memory** (the mean award seen in it, the paper's stored award) and a **TD(0) value V**.
-* **Credit**: "outputs of MLP must be obtained in previous step": ``learn(x, award, y)`` gets
-  the judged decision's record and opens a transition (cluster c, executed action a = argmax y).
-  Model steps are not consecutive (rule steps happen between them), so the interval between two
-  decisions is one semi-MDP transition: the awards of the k steps in it are summed discounted,
-  ``R = sum_i gamma^i r_i`` (``award_only`` brings the rule steps' awards), and the next
-  decision (``predict``) completes it with the bootstrap ``gamma^k V(c')``:
-  ``delta = R + gamma^k V(c') - V(c)``, ``V(c) += value_rate * delta`` (TD(0));
-  ``end_episode`` completes it with V(terminal) = 0. A side choice at a hit point therefore gets
-  credit for the whole detour.
-* **Actor update**: the sign of delta chooses attraction or repulsion of the *executed action's
-  output unit only*: delta > 0: EBP toward d = y with d_a = ``target`` (the other units' error
-  is zero); delta < 0: EBPP on unit a with the danger vector d = y (phi masked to unit a), which
-  lowers y_a. With ``credit='scaled'`` the learning rate is multiplied by min(|delta|, 1)
-  (``'sign'``: the paper's fixed rate).
-* **Replay**: on an award-free step (award 0, e.g. a turn in place) the cluster's stored award
-  stands in for the missing one (``replay``), the paper's use of the award memory.
+Actor (``actor``: :class:`MLPActorConfig`)
+    "Model 1 may be viewed as the model for producing the actions like response to any
+    situation described by input vector got from sensors"; "Actions of robot were provided by
+    4 outputs of MLP" (section IV). An MLP of 15 inputs, ``hidden`` sigmoid layers and 4
+    outputs; the argmax of the outputs is the action.
 
-Awards are real numbers (the critic's components); nothing here assumes +-1.
+    * "In MLP let the weights of connections equal to 1/n" (III.A step 1). *Departure*: the
+      weights are (1 + u) / n with seeded u ~ U(-``jitter``, ``jitter``), the input layer's
+      times ``init_gain``, and the actor sees centred inputs 2x - 1 (``centre_inputs``): with
+      1/n the outputs hardly depend on the input. ``jitter=0``, ``init_gain=1`` and
+      ``centre_inputs=False`` give the paper's initial weights and inputs. *Departure*: every
+      unit has a bias (initialised to 0, trained like a weight); the paper mentions none.
+    * "Positive award causes the interpretation of output of model 1 as attractive output
+      vector ... and the punishment is corresponding with repulsive output vector": EBP,
+      phi_j = y_j (1 - y_j) (d_j - y_j), attracts; EBPP (a phi of III.B, ``ebpp``, ``k``,
+      ``sigma``) repels; rate ``rate``, ``iterations`` steps per credit ("e.g. for 1 or 5",
+      section IV). *Departure*: only the executed action's output unit is trained (the other
+      units' phi is zero), toward d_a = ``target`` or away from the danger vector d = y ("After
+      action of model 2 the output vector of MLP becomes target vector (positive or
+      negative)"), which lowers y_a. ``train_hidden=False``: the output layer only.
 
-Model-zone options (every default reproduces the learner above exactly). The paper
-says "this proposed model was used at enough distance between robot and any obstacle and the
-simple rules were used near the obstacles"; it says nothing about exploration or about how the
-model and the rules share a decision, so these are choices of ours:
+Situation encoding (``encoding``: :class:`~uhlm_ros.learners.situation.SituationConfig`)
+    What the critic's ART-2 clusters. In MLP-ART-RL ART-2 clusters the MLP's outputs: "Create
+    new cluster (output neuron) for ART-2 with center equal target output vector of MLP".
+    *Departure*: it clusters situations, one per decision:
 
-* ``decisions``: the agent names each decision before ``predict`` (``note_decision``: ``hit``,
-  the side at a hit point, or ``band``, early steering) with the rule base's own action;
-  ``'hit'`` or ``'band'`` answers only that kind (``predict`` returns None for the other, a rule
-  step whose award still enters the running transition), and then only that decision's
-  actions compete (at a hit the two sides, in the band keep / left / right);
-* ``rule_prior``: a margin added to the rule's own action's output: a fresh actor (outputs
-  within about 0.03 of each other) follows the rules until credit moves it by more;
-* ``try_alternatives``: count-based exploration instead of (or beside) the random schedule:
-  at a recognised situation cluster where the rule's action was taken that many times, each
-  alternative is tried once (counted when asked, so a choice the agent refuses is not retried);
-* ``value_init='first'``: a new cluster's V is its first return and the actor is not credited
-  on that transition (no baseline yet; with V = 0 and a step cost every first action looks bad);
-* ``returns='episode'``: a decision is credited with the discounted return to the end of the
-  episode (Monte Carlo, every later award, no bootstrap) instead of the semi-MDP TD(0) target.
+    * ``situation='inputs'``: the 15-vector, "information from 12 distance sensors around
+      body, the distance from target, the direction to target and the direction of robot"
+      (section IV), the goal distance and bearing (x[12], x[13]) times ``goal_weight`` (1: as
+      they are; the actor's inputs stay unchanged);
+    * ``'hidden'``: the MLP's last hidden layer, the "secondary feature space" of III.A ("MLP
+      provides conversion of primary feature space to secondary feature space with lower
+      dimension");
+    * ``'place'``, *a departure from* "the input vector of MLP have length 15 and consists of
+      information from 12 distance sensors around body, the distance from target, the
+      direction to target and the direction of robot": ART-2 clusters where the decision is
+      taken, ``s = (dx / L, dy / L, w cos(wall), w sin(wall), w cos(goal), w sin(goal))``: the
+      position relative to the goal in the odom frame over ``place_scale`` L (each coordinate
+      clipped to [-1, 1]), the direction of the nearest of the 12 sectors and the goal's
+      direction in the odom frame, as unit vectors times ``direction_weight`` w. In a static
+      world the right side at a hit point depends on where the hit is, and hit points
+      clustered by their readings fragment into many clusters of few visits each. The agent
+      notes the pose and the true goal before ``predict`` (``note_place``); without them (or
+      with one that is not finite) the place is rebuilt from the 15-vector (distance x[12]
+      times the features' default scale 10 m, direction yaw x[14] + bearing x[13]: exact
+      within 10 m of the goal, clipped beyond). The actor's inputs stay the 15-vector.
 
-Maze options (every default reproduces the learner above exactly). In a maze a wrong
-side at a hit point costs a dead end or a loop, i.e. the episode, so the side is worth learning
-there; the rule base stays the prior and exploration is spent only where it failed:
+Critic (``critic``: :class:`~uhlm_ros.learners.critic.CriticConfig`)
+    "The model 2 is critic producing positive or negative award (the punishment) with respect
+    to output of model 1." ART-2 as in III.A: "the algorithm selects the output neuron-winner
+    with minimal distance. If the distance for the neuron-winner is more than defined a
+    vigilance threshold or radius of cluster R, the new cluster is created", else
+    "w_im = w_im + (y_i - w_im) / (1 + N_m)".
 
-* ``trial_when='bad'``: the count-based trial of the other side happens only at a recognised
-  cluster whose value V is below ``bad_value`` (award units): a situation whose outcomes were
-  bad. With the maze critic (a goal award, ``sweep.MAZE``) a V below 0 means the returns seen
-  from there mostly missed the goal; where the rules are right nothing is tried. The paper's
-  award memory ("the award stored for the cluster") is what decides where to look.
-* ``credit_margin``: the actor (EBP / EBPP of the executed unit, chosen by the sign of delta, as
-  before) is credited only when ``|delta| > credit_margin``: a return that differs from the
-  cluster's value by a few steps of noise does not repel the rule's side (without the margin,
-  noise around delta = 0 crosses the prior margin), a dead end or a missed goal does.
-* ``trials_per_episode``: at most that many count-based trials in one episode (0: no limit).
-  Every decision of an episode shares the episode's outcome under Monte Carlo returns; with one
-  trial per episode a changed outcome is the trial's (one perturbation at a time).
-* ``goal_weight``: the factor on the goal distance and bearing inputs (x[12], x[13]) in the
-  *situation* vector ART-2 clusters (``situation='inputs'``; the actor's inputs are unchanged).
-  Two hit points of a maze with alike sector readings lie at different goal distances and
-  bearings; with weight w a difference of 1/w in those inputs is worth a full unit of radius,
-  so they fall into different clusters at the same vigilance. 1: the paper's inputs as they are.
+    * The radius is ``vigilance``. ``adaptive_vigilance``: the MLP-ART-RL rule, "If in
+      previous step new cluster was created with same award Then r = minimal value of outputs
+      of ART-2 Else If award or punishment is detected Then ... Create new cluster ... Else
+      r = minimal value of outputs of ART-2". *Departure* (the default): the radius stays
+      fixed, and once ``max_clusters`` exist the nearest cluster captures.
+    * Award memory: "Create new record in memory ... Store target output vector and award in
+      new record"; "Search recognized cluster (record) in memory and read the award". On an
+      award-free step (award 0) the cluster's stored award stands in for the missing one
+      (``replay``). *Departure*: the stored award is the mean of every award seen in the
+      cluster, not the award of the step that created it; the mean return of each action
+      executed there is kept too (``side_sums_``, ``side_counts_``).
+    * *Departure* from "Search recognized cluster (record) in memory and read the award. If
+      award is positive Then Train MLP with EBP Else Train MLP with EBPP": each cluster learns
+      a value V from the returns of the decisions taken in it, and V, not the stored award,
+      judges the actor (Credit below). ``returns='td'``: TD(0) on semi-MDP transitions,
+      ``delta = R + gamma^k V(c') - V(c)``, ``V(c) += value_rate delta``; ``'episode'``: the
+      discounted return to the end of the episode (Monte Carlo: every later award, no
+      bootstrap). A new cluster's V is 0, or its first return (``value_init='first'``; the
+      actor is then not credited on that transition: no baseline yet).
+    * Transitions: "it is needed to introduce any delay between calculation of output of MLP
+      and detection of award or punishment or outputs of MLP must be obtained in previous
+      step". ``learn(x, award, y)`` gets the judged decision's record and opens a transition
+      (cluster c, executed action a = argmax y). The model decides only away from obstacles
+      ("this proposed model was used at enough distance between robot and any obstacle and the
+      simple rules were used near the obstacles", section IV), so two decisions are k >= 1
+      steps apart: one semi-MDP transition. Its awards are summed discounted,
+      ``R = sum_i gamma^i r_i`` (``award_only`` brings the rule steps' awards;
+      ``semi_mdp=False``: one-step TD between decisions), and the next decision (``predict``)
+      completes it with the bootstrap ``gamma^k V(c')``, ``end_episode`` with V = 0. A side
+      choice at a hit point so gets credit for the whole detour.
 
-Place situations and a side-against-side test (every default reproduces the learner above
-exactly). Hit-point situations of the 15-vector *fragment*: on ``narrows`` 13 clusters of
-1-6 visits each, so few situations are seen often enough to learn. In a static world the right
-side at a hit point depends on where the hit is:
+Credit (``credit_rule``: :class:`~uhlm_ros.learners.credit.CreditConfig`)
+    "If award is positive Then Train MLP with EBP Else Train MLP with EBPP", with "a is value
+    of award, 1 or -1" in ``Delta w_ij = a r phi_j x'_i``.
 
-* ``situation='place'``: **a departure from the paper's inputs.** The paper's situations are
-  its inputs, "the laser and the goal direction" (section IV: 12 distances, the distance and
-  direction to the target, the robot's direction); here ART-2 clusters the *place* of a
-  decision instead: the robot's position relative to the goal in the odom frame divided by
-  ``place_scale`` (the arena's size; each coordinate clipped to [-1, 1]), the direction of the
-  wall (the nearest of the 12 sectors, turned into the odom frame) and the goal's direction in
-  the odom frame, the two directions as unit vectors (cos, sin) times ``direction_weight``:
-  ``s = (dx / L, dy / L, w cos(wall), w sin(wall), w cos(goal), w sin(goal))``. With the
-  vigilance of the order of a hit region over the arena (0.1-0.2 on a 12 m arena), one hit
-  region of a maze is one cluster. The agent hands the pose and goal over before ``predict``
-  (``note_place``); without them (a caller that does not) the place is rebuilt from the
-  15-vector (distance x[12] times the features' default scale 10 m, direction yaw x[14] +
-  bearing x[13]: exact within 10 m of the goal, clipped beyond). A non-finite pose or goal is
-  not used (the rebuilt place stands in). The actor's inputs stay the paper's 15-vector.
-* ``baseline='other_side'``: the actor's credit compares the executed action's return with
-  the mean return of the other side(s) *tried in the same cluster* (delta_actor = G - max_b
-  mean G(c, b)), not with the cluster's value V: a long but correct way (the rule's side times
-  out now and then) is not repelled when the other side, tried, did worse; an alternative that
-  reached the goal where the rule's side did not is attracted. Before any other side was tried
-  at the cluster the actor is not credited (nothing to compare with; V is still learned and
-  still triggers the trial, ``trial_when='bad'``). ``'value'``: delta = G - V(c) (the TD
-  error). The mean returns per cluster and action (``side_sums_``, ``side_counts_``) are
-  the paper's award memory kept per executed action.
-* ``memory_choice``: at a recognised cluster where two or more of the decision's actions were
-  tried, the one with the best mean return is taken when it leads the next by more than
-  ``credit_margin`` (the award memory chooses; elsewhere the actor with its rule prior). The
-  actor sees the 15-vector, which is alike at two hit points with alike readings, so EBP / EBPP
-  for one place moves its choice at the other; the per-place memory does not. A
-  simplification of ours beside the paper's actor (it is the paper's stored award per cluster
-  used to act), off by default.
+    * *Departure*: the sign of the credit chooses EBP (credit > 0) or EBPP (credit < 0) of the
+      executed unit. The credit is the TD error delta (``baseline='value'``), or the return
+      against the best mean return of the other side(s) executed at the same cluster
+      (``'other_side'``: a long but right way is not repelled when the other side, tried, did
+      worse; before another side was tried there, no credit).
+    * ``credit='sign'``: a = +-1, the paper's fixed rate; ``'scaled'``: the rate times
+      min(|credit|, 1).
+    * ``credit_margin``: the actor is credited only when |credit| exceeds it, so a few steps of
+      noise do not repel the rule's side (0: every non-zero credit, the paper's sign rule).
+
+Exploration (``explorer``: :class:`~uhlm_ros.learners.exploration.ExplorationConfig`)
+    The paper says nothing about exploration, nor about how the model and the rules share a
+    decision beyond "this proposed model was used at enough distance between robot and any
+    obstacle and the simple rules were used near the obstacles"; each option is a choice of
+    ours:
+
+    * a seeded random action with probability ``exploration * exploration_decay ** episode``
+      (at least ``exploration_min``) while learning (``explore``);
+    * ``decisions``: the agent names each decision before ``predict`` (``note_decision``:
+      ``'hit'``, the side at a hit point, or ``'band'``, early steering, with the rule base's
+      own action). ``'hit'`` or ``'band'`` takes only that kind (``predict`` returns None for
+      the others: rule steps whose awards still enter the running transition), and only that
+      decision's actions compete;
+    * ``rule_prior``: a margin added to the rule's own action's output, so a fresh actor
+      (outputs within about 0.03 of each other) follows the rules until credit moves it by
+      more;
+    * ``try_alternatives``: count-based trials: at a recognised cluster where the rule's
+      action was taken that many times, each alternative is tried once (counted when asked, so
+      a choice the agent refuses is not retried); ``trial_when='bad'``: only where V is below
+      ``bad_value``, a situation whose outcomes were bad; at most ``trials_per_episode`` per
+      episode (0: no limit), so an episode's outcome judges one change;
+    * ``memory_choice``: at a recognised cluster where two or more of the decision's actions
+      were tried, the one of the best mean return is taken when it leads the next by more than
+      ``credit_margin``. *A simplification of ours beside the paper's actor*: the paper's
+      stored award per cluster, used to act. The actor sees the 15-vector, alike at two hit
+      points with alike readings, so EBP or EBPP for one place moves its choice at the other;
+      the per-place memory does not.
 
 The map memory (obstacle points remembered across episodes for ``rules: map``) is not the
 learner's: it is a model of the world the agent keeps beside the episode map
-(:mod:`uhlm_ros.navigation.map_memory`). The learner chooses actions.
+(:mod:`uhlm_ros.navigation.map_memory`).
 """
 from dataclasses import dataclass
 
@@ -205,7 +230,12 @@ class MLPActor(EBPActor):
 @register('uhlm', 'MLP-ART-RL as an actor-critic: ART-2 situations with TD values, the TD '
           'error\'s sign chooses EBP or EBPP of the executed unit')
 class UHLM(ActorCritic):
-    """MLP actor + the ART-2 situation critic (module docstring)."""
+    """The MLP actor and the shared parts (module docstring).
+
+    ``actor``: :class:`MLPActorConfig`; ``encoding``, ``critic``, ``credit_rule`` and
+    ``explorer``: the configs of the situation encoding, the critic, the credit rule and the
+    exploration; ``seed``: the Generator of the initial weights and of exploration.
+    """
 
     ACTOR = MLPActor
     PARTS = dict(actor=MLPActorConfig, **ActorCritic.PARTS)
