@@ -1,11 +1,14 @@
 """The actor-critic learners' frame: an actor composed with the shared parts.
 
 An :class:`ActorCritic` is an actor (``ACTOR``, trained by EBP and EBPP on its executed output
-unit: :class:`EBPActor`) and four parts, each with one job and its own config:
+unit: :class:`EBPActor`) and four parts shared by every actor-critic learner, each with one job
+and its own config:
 
 =================  ==============================  ===========================================
 argument           config                          job
 =================  ==============================  ===========================================
+``actor``          the learner's actor config      chooses the action (argmax of its outputs)
+                   (an :class:`EBPActorConfig`)
 ``encoding``       :class:`SituationConfig`        what a situation is (the vector ART-2 sees)
 ``critic``         :class:`CriticConfig`           situation clusters, award memory, values,
                                                    semi-MDP transitions
@@ -114,7 +117,9 @@ def learned_attribute(part, name):
 
 class ActorCritic(Learner):
     """An actor (``ACTOR``, built from the ``actor`` config and the seeded Generator) and the
-    parts of the module table; a subclass gives the constructor, with its defaults."""
+    parts of the module table. A subclass names its actor class and config (``ACTOR``,
+    ``PARTS['actor']``) and gives the constructor, whose defaults are its parameters' defaults.
+    """
 
     ACTOR = None
     PARTS = {'encoding': SituationConfig, 'critic': CriticConfig, 'credit_rule': CreditConfig,

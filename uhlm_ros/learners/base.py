@@ -184,7 +184,9 @@ class Learner:
     def _part_default(cls, part):
         """The constructor's default config of ``part`` (the config class's own when none)."""
         default = inspect.signature(cls.__init__).parameters[part].default
-        return cls.PARTS[part]() if default in (None, inspect.Parameter.empty) else default
+        if default is None or default is inspect.Parameter.empty:
+            return cls.PARTS[part]()
+        return default
 
     @classmethod
     def param_defaults(cls):
