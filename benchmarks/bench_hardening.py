@@ -18,6 +18,8 @@ import time
 
 import numpy as np
 
+from uhlm_ros.graph.supervision import stop_process
+
 SAVE_PERIOD = 5.0            # s, the default save_period
 STALE_TARGET = 0.5           # s, the stale-input stop latency target
 SOAK_RANGES = 100_000        # ranges per oversized scan
@@ -211,12 +213,7 @@ def bench_soak(args):
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
     before = marks['after warm-up']
     print('critic_node RSS over %d %s, %.0f msg/s sent'
           % (args.soak, 'scans of %d ranges (+ odometry)' % SOAK_RANGES

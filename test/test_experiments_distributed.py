@@ -18,6 +18,7 @@ from uhlm_ros.experiments.cells import (cell_path, code_fingerprint, run_cell, S
                                         SweepError, SweepFailed)
 from uhlm_ros.experiments.distributed import cell_task, FingerprintMismatch, parse_scheduler
 from uhlm_ros.experiments.sweep import run_sweep
+from uhlm_ros.graph.supervision import stop_process
 
 pytest.importorskip('distributed')     # the [dask] extra (make test installs it)
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(180)]
@@ -336,12 +337,7 @@ def test_sweep_on_a_cluster_started_with_the_dask_cli(tmp_path):
         assert not os.path.exists(cell_path(out, 'rules_map', 'one_obstacle', 2))
     finally:
         for proc in reversed(procs):
-            proc.terminate()
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            stop_process(proc)
 
 
 def _worker_settings():

@@ -29,9 +29,6 @@ class Scripted(Learner):
 
     name = 'scripted'
     learns = False
-    n_clusters = 0
-    vigilance = math.nan
-    vigilance_ = math.nan        # the learner registry's name
 
     def __init__(self, actions):
         self.actions = iter(actions)

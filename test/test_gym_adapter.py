@@ -76,9 +76,6 @@ class Recording(Learner):
 
     name = 'recording'
     learns = True
-    n_clusters = 0
-    vigilance = math.nan
-    vigilance_ = math.nan        # the learner registry's name
 
     def __init__(self):
         self.learned, self.only, self.calls = [], [], []

@@ -70,18 +70,12 @@ def test_a_minimal_learner_runs_through_the_gym_as_headless():
 
 @pytest.mark.ros
 def test_a_minimal_learner_runs_in_the_controller_node(ros_context, spin):
-    from test_nodes_learning import connected, make
+    from test_nodes_learning import make, observe_steps
     from uhlm_ros.nodes.controller_node import ControllerNode
     executor, sim, ctrl = make(ros_context, ControllerNode, learner='test_minimal',
                                rules='simple', award_timeout=0.0)
     assert isinstance(ctrl.learner, Minimal)
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
-    for k in (1, 2, 3):
-        sim.observe(k, (5.0 + 0.1 * k, 5.0, 0.0))
-        assert spin(executor, lambda: len(sim.cmds) == k)
-        sim.award(k, 1)
+    observe_steps(executor, sim, ctrl, spin, 3, award=1)
     assert spin(executor, lambda: len(sim.records('uhlm/learned')) == 3)
     assert [r['mode'] for r in sim.records('uhlm/decision')] == ['model'] * 3
     assert ctrl.learner.asked_ == 3 and ctrl.learner.taught_ == 3

@@ -88,6 +88,19 @@ def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/current_goa
                 node.count_subscribers('/cmd_vel') >= 0, timeout=5.0)
 
 
+def observe_steps(executor, sim, ctrl, spin, steps, award=None):
+    """Observations 1..steps on a line at y = 5 (the goal at (6, 5)), each answered by a
+    command; with ``award`` the critic's award of each step follows its command."""
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    for k in range(1, steps + 1):
+        sim.observe(k, (5.0 + 0.1 * k, 5.0, 0.0))
+        assert spin(executor, lambda: len(sim.cmds) == k)
+        if award is not None:
+            sim.award(k, award)
+
+
 def make(ros_context, cls, critic=True, **params):
     ctx, executor = ros_context
     overrides = [Parameter(k, value=v) for k, v in params.items()]
@@ -373,12 +386,7 @@ def test_a_late_reader_of_the_records_gets_a_recent_one_not_the_oldest(ros_conte
     joins after steps 1-3 first gets step 4's record, not step 1's from a latched history."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.0)
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
-    for k in (1, 2, 3):
-        sim.observe(k, (5.0 + 0.1 * k, 5.0, 0.0))
-        assert spin(executor, lambda: len(sim.cmds) == k)
+    observe_steps(executor, sim, ctrl, spin, 3)
     late = []
     # like `ros2 topic echo`: the reader asks for all the durability the writer offers
     reader = sim.create_subscription(

@@ -103,6 +103,16 @@ class GraphLayout:
         return need
 
 
+def stop_process(proc, timeout=20.0):
+    """SIGTERM a child process and wait up to ``timeout`` s; SIGKILL it if it does not stop."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 def choose_domain_id(domain_id=None):
     """The given id, else $ROS_DOMAIN_ID, else one derived from the pid and the time."""
     if domain_id is not None:

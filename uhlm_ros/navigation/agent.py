@@ -57,6 +57,7 @@ import math
 import numpy as np
 
 from sim_node.params import spec
+from uhlm_ros.learners.base import check_finite_award
 from uhlm_ros.navigation.actions import (Action, select_action, TURN_ANGLE, TurnExecutor,
                                          TwistLimits)
 from uhlm_ros.navigation.boundary import (BoundaryConfig, BoundaryFollower, LEFT_SIDE,
@@ -290,12 +291,7 @@ class Agent:
 
     def apply_award(self, key, award):
         """Learn from the award of step ``key``; None when that step has nothing to learn."""
-        try:
-            award = float(award)
-        except (TypeError, ValueError):
-            raise ValueError('award must be a finite number, got %r' % (award,)) from None
-        if not math.isfinite(award):
-            raise ValueError('award must be finite, got %r' % (award,))
+        award = check_finite_award(award)
         record = self._pending.pop(key, None)
         if key == self._last_key:
             self._last_key = None          # its award has come: nothing more to wait for
