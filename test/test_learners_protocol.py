@@ -100,11 +100,12 @@ def test_each_wrapper_overrides_or_deliberately_inherits_every_part(cls):
 # protocol needs a row here too).
 CALLS = {
     'award_only': (1.0,), 'end_episode': (), 'get_params': (False,),
+    'needs_new_cluster': (np.zeros(15), 1, np.zeros(4)),
     'learn': (np.zeros(15), 1, np.zeros(4)), 'note_decision': ('hit', 1),
     'note_place': ((0.0, 0.0, 0.0), (1.0, 0.0)), 'predict': (np.zeros(15),), 'reset': (),
     'save': ('file.npz', {'map_memory.centers': np.zeros((1, 2))}), 'set_params': (),
 }
-ATTRIBUTES = ('frozen', 'label', 'learns', 'n_clusters', 'name', 'unwrapped',
+ATTRIBUTES = ('explore', 'frozen', 'label', 'learns', 'n_clusters', 'name', 'unwrapped',
               'vigilance_', 'wants_rule_awards')
 
 

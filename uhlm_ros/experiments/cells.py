@@ -153,12 +153,8 @@ class _ProbeFrozen(FrozenLearner):
         self.needed = 0
 
     def learn(self, x, award, y=None):
-        model = getattr(self.inner, 'model', None)
-        art = getattr(model, 'art_', None)
-        if art is not None and award != 0 and y is not None:
-            _, dist = art._nearest(y)
-            if dist > model.vigilance_:
-                self.needed += 1
+        if self.inner.needs_new_cluster(x, award, y):
+            self.needed += 1
         return None
 
 
@@ -199,12 +195,9 @@ def run_cell(config, condition, world, seed, trajectories=None):
         # both phases start from the map memory the learning phase ended with (frozen, a run
         # adds nothing to it)
         probe = _ProbeFrozen(learner)
-        explore = getattr(learner, 'explore', None)
-        if explore is not None:
-            learner.explore = False       # the frozen Q-learner acts greedily
+        explore, learner.explore = learner.explore, False      # frozen: greedy
         frozen_rec, _ = run_headless(new, learner=probe, memory=learn_rec.memory)
-        if explore is not None:
-            learner.explore = explore
+        learner.explore = explore
         frozen = _rows(frozen_rec, 'frozen', keep)
         frozen['clusters_needed'] = probe.needed
         record['phases']['frozen'] = frozen

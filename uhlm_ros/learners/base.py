@@ -337,6 +337,18 @@ class Learner:
         what a run's other state, such as the map memory, is kept with."""
         return self
 
+    # -- a frozen run ---------------------------------------------------------------------------
+    #: True while the learner may explore; a sweep's frozen phase sets it False, so a learner
+    #: that explores (a random schedule, epsilon-greedy values) acts greedily. Default: True
+    #: (a learner that does not explore ignores it).
+    explore = True
+
+    def needs_new_cluster(self, x, award, y):
+        """True when learning from this judged step (features ``x``, outputs ``y``, ``award``)
+        would create a cluster (no learned one recognises it): a frozen run counts these
+        steps, the clusters it would have needed. Default: False (no clusters)."""
+        return False
+
     # -- what the controller shows ---------------------------------------------------------------
     @property
     def n_clusters(self):

@@ -64,6 +64,15 @@ class ModelLearner(Learner):
     def learn(self, x, award, y=None):
         return self.model_.learn(x, sign_award(award), y=y)
 
+    def needs_new_cluster(self, x, award, y):
+        """MLP-ART-RL: an awarded step whose output no ART-2 cluster recognises (distance to
+        the nearest centre above the vigilance r). The other paper models have no clusters."""
+        art = getattr(self.model_, 'art_', None)       # only MLP-ART-RL's model has one
+        if art is None or award == 0 or y is None:
+            return False
+        _, dist = art._nearest(y)
+        return bool(dist > self.model_.vigilance_)
+
     @property
     def n_clusters(self):
         return int(getattr(self.model_, 'n_clusters_', 0))

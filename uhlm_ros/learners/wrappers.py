@@ -82,6 +82,18 @@ class LearnerWrapper(Learner):
     def unwrapped(self):
         return self.inner.unwrapped
 
+    # -- a frozen run ---------------------------------------------------------------------------
+    @property
+    def explore(self):
+        return self.inner.explore
+
+    @explore.setter
+    def explore(self, value):
+        self.inner.explore = value
+
+    def needs_new_cluster(self, x, award, y):
+        return self.inner.needs_new_cluster(x, award, y)
+
     # -- what the controller shows ---------------------------------------------------------------
     @property
     def n_clusters(self):
@@ -102,9 +114,10 @@ class FrozenLearner(LearnerWrapper):
     (``INHERITS``) acts as ``inner`` does.
     """
 
-    INHERITS = ('PARAMS', 'PARTS', 'from_arrays', 'get_params', 'label', 'n_clusters', 'name',
-                'note_decision', 'note_place', 'param_defaults', 'predict', 'reset', 'save',
-                'set_params', 'unwrapped', 'vigilance_')
+    INHERITS = ('PARAMS', 'PARTS', 'explore', 'from_arrays', 'get_params', 'label',
+                'n_clusters', 'name', 'needs_new_cluster', 'note_decision', 'note_place',
+                'param_defaults', 'predict', 'reset', 'save', 'set_params', 'unwrapped',
+                'vigilance_')
 
     @property
     def learns(self):
