@@ -11,6 +11,7 @@ episode starts.
 from dataclasses import dataclass, field
 import time
 
+from sim_node.params import WORLD_KEYS
 from sim_node.world import load_world, World
 # FrozenLearner is the learners' own (learners.wrappers); run_headless freezes with it, and the
 # sweep's probe imports it from here.
@@ -22,9 +23,8 @@ from uhlm_ros.params import (agent_config, award_config, check_values, controlle
 from uhlm_ros.records import Decision, Learned
 from uhlm_ros.runlog import RunRecorder
 
-# World keyword arguments, named like the sim node's parameters.
-SIM_KEYS = ('n_beams', 'range_max', 'range_min', 'noise_std', 'control_period', 'substeps',
-            'max_linear', 'max_angular', 'episode_timeout', 'stop_on_collision')
+# World keyword arguments, named as the sim node's parameters (sim_node.params.SimConfig).
+SIM_KEYS = WORLD_KEYS
 
 
 @dataclass

@@ -33,7 +33,7 @@ import gymnasium
 from gymnasium import spaces
 import numpy as np
 
-from sim_node.timing import CONTROL_PERIOD
+from sim_node.params import SimConfig, table
 from sim_node.world import load_world, World
 from sim_node.worldfile import WorldError
 from uhlm_ros.learners.base import Learner
@@ -63,25 +63,13 @@ ENV_OPTIONS = (
     Param('control', 'agent', 'agent: the Gymnasium agent decides every step; hybrid: rules '
           'and goal seeking act outside the model zone.', choices=CONTROLS),
 )
-# World keyword arguments (named like the sim node's parameters) with World's defaults.
-SIM_OPTIONS = (
-    Param('n_beams', 12, 'Scan beams around the body.', min=1, max=4096),
-    Param('range_max', 6.0, 'Scan range (m).', min=1e-6, max=1e4),
-    Param('range_min', 0.0, 'Minimum range (m); shorter returns read -inf.', min=0.0),
-    Param('noise_std', 0.0, 'Gaussian range noise (m), seeded.', min=0.0, max=1e3),
-    Param('control_period', CONTROL_PERIOD, 'Duration of one command (s).', min=1e-3, max=10.0),
-    Param('substeps', 10, 'Sub-periods of the swept motion.', min=1, max=10000),
-    Param('max_linear', 1.0, 'Linear speed limit of the robot (m/s).', min=1e-6, max=1e3),
-    Param('max_angular', 2.0 * math.pi, 'Angular speed limit (rad/s).', min=1e-3, max=100.0),
-    Param('episode_timeout', 120.0, 'Sim seconds before an episode is truncated.', min=1e-3,
-          max=1e9),
-    Param('stop_on_collision', False, 'A collision ends (terminates) the episode.'),
-)
+# World keyword arguments: the sim node's own rows (one default and range for both).
+SIM_OPTIONS = table(SimConfig)
 # Controller parameters that shape the Agent: all but the node's own (the learner, its file,
 # timeouts) and exploration (the Gymnasium agent's business). control_period and max_angular
 # are the sim's options too and set both, as in the headless runner.
 NODE_ONLY = ('learner', 'seed', 'model_file', 'save_period', 'award_timeout', 'input_timeout',
-             'epsilon', 'control_period', 'max_angular')
+             'startup_wait', 'startup_step_readers', 'epsilon', 'control_period', 'max_angular')
 AGENT_OPTIONS = tuple(p for p in RUNTIME_PARAMS if p.name not in NODE_ONLY)
 AGENT_KEYS = tuple(p.name for p in AGENT_OPTIONS)
 # What the Agent needs in both controls: the features and the speed of the four actions; the
