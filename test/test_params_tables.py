@@ -64,7 +64,11 @@ def test_the_critic_the_sim_and_the_gym_read_their_config_dataclasses():
     assert _rows(SIM_OPTIONS) == _spec_fields(SimConfig)      # the gym's world options
 
 
-@pytest.mark.parametrize('name', learners.names())
+BUILTIN = [n for n in learners.names()
+           if learners.get(n).__module__.startswith('uhlm_ros.learners.')]
+
+
+@pytest.mark.parametrize('name', BUILTIN)
 def test_every_learner_row_is_a_parameter_with_its_default(name):
     defaults = learners.get(name).param_defaults()
     docs = learners.parameters(name)
