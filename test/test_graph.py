@@ -168,21 +168,27 @@ def _headless_steps(tmp, world, seed, episodes=2):
     return list(csv.DictReader(open(out / 'steps.csv')))
 
 
-def _same_steps(ros, headless):
+def _same_steps(ros, headless, late_start=False):
+    """The graph's steps are the headless runner's, row by row. ``late_start``: the graph's
+    sim time may be a whole number of control periods ahead all along (a start one period late,
+    the start-up loss documented in docs/architecture.md), everything else identical."""
     assert len(ros) == len(headless) > 20
+    offset = float(ros[0]['time']) - float(headless[0]['time']) if late_start else 0.0
+    assert offset >= 0.0 and offset / 0.5 == pytest.approx(round(offset / 0.5), abs=1e-9)
     for r, h in zip(ros, headless):
         for k in ('episode', 'step', 'mode', 'action', 'award', 'clusters', 'created'):
             assert r[k] == h[k], (k, r, h)
-        for k in ('time', 'x', 'y', 'yaw', 'linear', 'angular'):
+        assert float(r['time']) - offset == pytest.approx(float(h['time']), abs=1e-9), (r, h)
+        for k in ('x', 'y', 'yaw', 'linear', 'angular'):
             assert float(r[k]) == pytest.approx(float(h[k]), abs=1e-9, nan_ok=True), (k, r, h)
 
 
 # Two graphs on 2 loaded cores: now and then a best-effort scan sent before the controller's
 # reader had matched is lost at start-up, the sim holds still for lockstep_timeout, and the run
 # starts one period late (docs/architecture.md, the start-up gates: the known gap a handshake
-# would close). Such a run is not the headless one step for step; the test runs again (at most
-# twice), so only a repeatable failure, cross-talk or another, fails it.
-@pytest.mark.flaky(reruns=2)
+# would close). Such a run is the headless one step for step, one period late: the comparison
+# allows that shift and nothing else (and the test runs once more before it fails).
+@pytest.mark.flaky(reruns=1)
 def test_two_namespaced_graphs_share_a_domain_without_cross_talk(tmp_path):
     """/robot1 and /robot2 in one domain: each run is step for step its own headless run, so
     neither controller ever heard the other sim (a single foreign scan would break pairing)."""
@@ -196,14 +202,22 @@ def test_two_namespaced_graphs_share_a_domain_without_cross_talk(tmp_path):
             [GRAPH, '--world', str(world), '--episodes', '2', '--seed', str(seed), '--out',
              str(out), '--namespace', ns, '--set', 'sim_node.episode_timeout=30.0'],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env), out, seed)
+    outputs = {}
+    try:
+        for ns, (proc, out, seed) in procs.items():
+            outputs[ns] = proc.communicate(timeout=240)
+    finally:
+        for proc, _, _ in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
     for ns, (proc, out, seed) in procs.items():
-        stdout, stderr = proc.communicate(timeout=240)
-        assert proc.returncode == 0, stdout + stderr
+        assert proc.returncode == 0, ''.join(outputs[ns])
         summary = json.loads((out / 'summary.json').read_text())
         assert summary['namespace'] == ns and summary['episodes'] == 2
         assert yaml_key(out, ns)
         _same_steps(list(csv.DictReader(open(out / 'steps.csv'))),
-                    _headless_steps(tmp_path, world, seed))
+                    _headless_steps(tmp_path, world, seed), late_start=True)
         assert 'goal' in summary['outcomes'], summary['outcomes']      # reaches its goal
 
 
