@@ -48,6 +48,12 @@ bench: $(PKG)
 
 install: $(PKG)
 
+# The optional [sb3] extra (Stable-Baselines3 and CPU torch) for the sample-efficiency study's
+# deep-RL baselines; `make test` then also runs the marked test of a tiny SB3 cell.
+.PHONY: sb3
+sb3: $(PKG)
+	$(PIP) install -q -r requirements-sb3.txt
+
 # Fuzz suite, long profile: FUZZ_EXAMPLES examples per entry point from FUZZ_SEED
 # (printed; `make fuzz FUZZ_SEED=N` replays a run). The normal `make test` runs the quick,
 # derandomized profile of the same suite.

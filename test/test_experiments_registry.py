@@ -2,9 +2,9 @@
 import pytest
 
 from uhlm_ros import learners
-from uhlm_ros.experiments import cli
+from uhlm_ros.experiments import cli, deep_rl
 from uhlm_ros.experiments.registry import (check_condition, Condition, CONDITIONS,
-                                           DEFAULT_STUDY, describe, STUDIES)
+                                           DEFAULT_STUDY, describe, GYM_LEARNERS, STUDIES)
 from uhlm_ros.navigation.agent import RULE_BASES
 from uhlm_ros.params import check_values, controller_params, CRITIC_PARAMS
 
@@ -13,12 +13,15 @@ def test_every_condition_validates_and_pins_its_rule_base():
     for name, cond in CONDITIONS.items():
         assert cond.name == name
         assert cond.study in STUDIES, name
-        assert cond.learner in learners.names(), name
         assert cond.rules in RULE_BASES, name
         assert cond.controller()['rules'] == cond.rules
         assert cond.label, name
-        check_values(controller_params(cond.learner), cond.controller())
         check_values(CRITIC_PARAMS, cond.critic)
+        if cond.learner in GYM_LEARNERS:      # deep RL: its own table, through UHLMNav-v0
+            deep_rl.split_params(cond.learner, cond.params)
+            continue
+        assert cond.learner in learners.names(), name
+        check_values(controller_params(cond.learner), cond.controller())
 
 
 def test_every_study_names_known_conditions_and_its_own_ones():
@@ -28,7 +31,9 @@ def test_every_study_names_known_conditions_and_its_own_ones():
         assert len(set(study.conditions)) == len(study.conditions)
         for a, b, metric, _ in study.pairs:
             assert a in study.conditions and b in study.conditions, (study.name, a, b)
-            assert metric in ('success', 'steps', 'path_ratio')
+            # a step-budget study compares its efficiency metrics (experiments.efficiency)
+            assert metric in (('steps_to_90', 'success_final') if study.budget else
+                              ('success', 'steps', 'path_ratio'))
     homes = {c.study for c in CONDITIONS.values()}
     assert homes == set(STUDIES)
     for cond in CONDITIONS.values():           # a condition runs in its own study

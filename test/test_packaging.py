@@ -101,7 +101,7 @@ ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
                'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis'}
 NO_KEY = {'pymunk'}
-OPTIONAL = {'dask', 'distributed', 'gymnasium'}
+OPTIONAL = {'dask', 'distributed', 'gymnasium', 'stable_baselines3', 'torch'}
 OWN = {'uhlm_ros', 'sim_node', 'fuzz'} | {f[:-3] for f in os.listdir(os.path.dirname(__file__))
                                           if f.endswith('.py')}        # conftest, test_*
 # What the tests run without importing: pytest.ini's `timeout` (pytest-timeout), test_lint.py.
@@ -157,12 +157,13 @@ def test_license_matches_package_xml_and_setup_py():
 def test_extras_are_pinned_as_in_requirements():
     """setup.py's extras (and colcon's 'test' extra) pin what requirements.txt pins."""
     pins = {}
-    with open(os.path.join(ROOT, 'requirements.txt')) as f:
-        for line in f:
-            line = line.split('#')[0].strip()
-            if line:
-                name, version = line.split('==')
-                pins[re.sub(r'\[.*\]', '', name).lower()] = version
+    for path in ('requirements.txt', 'requirements-sb3.txt'):     # [sb3]: its own file
+        with open(os.path.join(ROOT, path)) as f:
+            for line in f:
+                line = line.split('#')[0].strip()
+                if line:
+                    name, version = line.split('==')
+                    pins[re.sub(r'\[.*\]', '', name).lower()] = version
     extras = setup_py_table('EXTRAS')
     assert 'pytest' in ' '.join(extras['test'])             # what makes colcon test run pytest
     for requirement in sum(extras.values(), []):

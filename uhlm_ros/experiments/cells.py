@@ -3,12 +3,17 @@
 A cell runs three phases with the same code as the nodes (:mod:`.headless`):
 
 1. ``learn``: ``episodes`` episodes with learning carried across them (world seed = seed);
+   with a step ``budget`` instead, episodes until they have taken that many environment steps
+   (control periods, counted the same way for every learner; the last episode runs to its
+   end);
 2. ``frozen``: ``repeat`` episodes from new start positions (world seed = seed +
    ``REPEAT_SEED_OFFSET``, a different draw of the world's start jitter) with the learned state
    frozen (greedy, no learning); for a learner with ART-2 clusters each judged step whose output
    no cluster recognises (distance > r) with a non-zero award is counted as a cluster the frozen
    model *would* have needed (``clusters_needed``);
-3. ``unfrozen``: the same new start positions again, learning on, counting new clusters.
+3. ``unfrozen``: the same new start positions again, learning on, counting new clusters;
+4. ``held_out`` (a sweep with ``held_out`` worlds): ``repeat`` episodes frozen in each of
+   them, from the frozen phase's seed; each row names its world (``eval_world``).
 
 A stored cell is reused only while its signature (the sweep's settings, the condition's
 parameters and the code fingerprint) matches.
@@ -21,7 +26,7 @@ import time
 from sim_node.world import list_worlds, load_world
 from uhlm_ros.experiments.headless import (build_learner, FrozenLearner, run_headless,
                                            RunConfig)
-from uhlm_ros.experiments.registry import CONDITIONS, DEFAULT_STUDY, STUDIES
+from uhlm_ros.experiments.registry import CONDITIONS, DEFAULT_STUDY, GYM_LEARNERS, STUDIES
 from uhlm_ros.runlog import jsonable
 
 SCHEMA = 2
@@ -31,6 +36,7 @@ SCHEMA = 2
 CODE_MODULES = ('sim_node.world', 'sim_node.worldfile', 'sim_node.geometry', 'sim_node.params',
                 'sim_node.timing', 'uhlm_ros.experiments.headless',
                 'uhlm_ros.experiments.cells', 'uhlm_ros.experiments.registry',
+                'uhlm_ros.experiments.deep_rl',
                 'uhlm_ros.navigation', 'uhlm_ros.params',
                 'uhlm_ros.models', 'uhlm_ros.learners', 'uhlm_ros.records', 'uhlm_ros.runlog',
                 'sim_node.records')
@@ -46,6 +52,8 @@ class SweepConfig:
     seeds: int = 10
     episodes: int = 20
     repeat: int = 5
+    budget: int = 0            # > 0: the learning phase is this many environment steps
+    held_out: tuple = ()       # worlds each learned cell is measured on, frozen
     code: str = ''             # fingerprint of the code (filled in by the main process)
 
     def __post_init__(self):
@@ -69,8 +77,8 @@ class SweepConfig:
         if len(set(labels)) != len(labels):
             raise ValueError('two worlds share the name %s' % ', '.join(
                 sorted({x for x in labels if labels.count(x) > 1})))
-        if self.seeds < 1 or self.episodes < 1 or self.repeat < 0:
-            raise ValueError('need seeds >= 1, episodes >= 1, repeat >= 0')
+        if self.seeds < 1 or self.episodes < 1 or self.repeat < 0 or self.budget < 0:
+            raise ValueError('need seeds >= 1, episodes >= 1, repeat >= 0, budget >= 0')
 
     def controller(self, condition):
         """The controller overrides of ``condition`` (its rule base included)."""
@@ -84,6 +92,10 @@ class SweepConfig:
         cond = CONDITIONS[condition]
         sig = dict(schema=SCHEMA, episodes=self.episodes, repeat=self.repeat,
                    learner=cond.learner, controller=self.controller(condition), code=self.code)
+        if self.budget:
+            sig['budget'] = self.budget
+        if self.held_out:
+            sig['held_out'] = list(self.held_out)
         if cond.critic:
             sig['critic'] = cond.critic
         if world is not None and world not in list_worlds():
@@ -177,13 +189,18 @@ def _rows(recorder, phase, trajectories):
 def run_cell(config, condition, world, seed, trajectories=None):
     """Run one cell; return its JSON-ready record (episode rows of every phase)."""
     cond = CONDITIONS[condition]
+    if cond.learner in GYM_LEARNERS:       # a deep-RL baseline through UHLMNav-v0
+        from uhlm_ros.experiments.deep_rl import run_gym_cell
+        return run_gym_cell(config, condition, world, seed, trajectories)
     keep = (seed == 0) if trajectories is None else trajectories
     t0 = time.perf_counter()
-    run = RunConfig(world=world, episodes=config.episodes, seed=seed, learner=cond.learner,
-                    controller=config.controller(condition), critic=dict(cond.critic))
+    # with a step budget, the episode count only bounds the loop (an episode takes >= 1 step)
+    run = RunConfig(world=world, episodes=config.budget or config.episodes, seed=seed,
+                    learner=cond.learner, controller=config.controller(condition),
+                    critic=dict(cond.critic))
     learner = build_learner(run)
     # run_headless ends every episode for the learner itself (once, as the node does)
-    learn_rec, learner = run_headless(run, learner=learner)
+    learn_rec, learner = run_headless(run, learner=learner, max_steps=config.budget or None)
     record = dict(condition=condition, world=world_label(world), seed=seed,
                   signature=config.signature(condition, world), phases={},
                   critic=run.critic_values())
@@ -201,6 +218,16 @@ def run_cell(config, condition, world, seed, trajectories=None):
         frozen = _rows(frozen_rec, 'frozen', keep)
         frozen['clusters_needed'] = probe.needed
         record['phases']['frozen'] = frozen
+        held = []
+        for other in config.held_out:
+            run = RunConfig(world=other, episodes=config.repeat,
+                            seed=seed + REPEAT_SEED_OFFSET, learner=cond.learner,
+                            controller=config.controller(condition), critic=dict(cond.critic))
+            rec, _ = run_headless(run, learner=learner, freeze=True)
+            held += [dict(row, eval_world=world_label(other))
+                     for row in _rows(rec, 'held_out', False)['episodes']]
+        if config.held_out:
+            record['phases']['held_out'] = dict(episodes=held)
         unfrozen_rec, _ = run_headless(new, learner=learner, memory=learn_rec.memory)
         record['phases']['unfrozen'] = _rows(unfrozen_rec, 'unfrozen', keep)
     record['clusters_after_learning'] = int(learner.n_clusters)

@@ -8,6 +8,7 @@ Examples::
     uhlm-experiments --study paper --out results/paper   # the paper's literal model
     uhlm-experiments --study learning --worlds maze --seeds 3
     uhlm-experiments --scheduler local:2 --quick         # the same cells on a Dask LocalCluster
+    uhlm-experiments --study sample_efficiency --budget 20000   # learners on a step budget
 
 Before it starts, the sweep times one episode of each condition in each world and prints how
 long the cells still to compute will take. A rerun with the same ``--out`` reuses every
@@ -23,12 +24,14 @@ import time
 
 from uhlm_ros.experiments.cells import cell_name, SweepConfig, SweepError, SweepFailed
 from uhlm_ros.experiments.registry import (CONDITIONS, DEFAULT_STUDY, describe,
-                                           HELD_OUT_WORLDS, STUDIES)
+                                           GYM_LEARNERS, HELD_OUT_WORLDS, STUDIES)
 from uhlm_ros.experiments.report import write_report
 from uhlm_ros.experiments.sweep import estimate, run_sweep
 
 QUICK = dict(seeds=2, episodes=5, repeat=2)
 DEFAULT = dict(seeds=10, episodes=20, repeat=5)
+# A study with a step budget (sample_efficiency): its budget, or this one with --quick.
+QUICK_BUDGET = 1000
 
 
 def _csv(value):
@@ -69,6 +72,10 @@ def build_parser():
     p.add_argument('--repeat', type=int, default=None, help='episodes from new start '
                    'positions, frozen and then unfrozen (default %d, quick %d; 0: skip)'
                    % (DEFAULT['repeat'], QUICK['repeat']))
+    p.add_argument('--budget', type=int, default=None, metavar='STEPS',
+                   help='learn for this many environment steps per cell instead of a number '
+                        'of episodes (default: the study\'s; sample_efficiency %d, quick %d)'
+                        % (STUDIES['sample_efficiency'].budget, QUICK_BUDGET))
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     return p
 
@@ -96,13 +103,21 @@ def main(argv=None):
     unknown = [c for c in args.conditions or () if c not in CONDITIONS]
     if unknown:
         return _fail('unknown condition(s) %s; --list shows the registry' % ', '.join(unknown))
+    budget = args.budget
+    if budget is None:
+        budget = min(study.budget, QUICK_BUDGET) if args.quick else study.budget
+    conditions, skipped = _runnable(tuple(args.conditions or study.conditions))
+    for line in skipped:
+        print('uhlm-experiments: %s' % line, flush=True)
+    if not conditions:
+        return _fail('no condition left to run')
     try:
         config = SweepConfig(
-            conditions=tuple(args.conditions or study.conditions),
-            worlds=tuple(args.worlds or study.worlds),
+            conditions=conditions, worlds=tuple(args.worlds or study.worlds),
             seeds=base['seeds'] if args.seeds is None else args.seeds,
             episodes=base['episodes'] if args.episodes is None else args.episodes,
-            repeat=base['repeat'] if args.repeat is None else args.repeat)
+            repeat=base['repeat'] if args.repeat is None else args.repeat,
+            budget=budget, held_out=study.held_out if budget else ())
     except ValueError as exc:
         return _fail(exc)
     out = args.out or os.path.join('results', study.name + ('-quick' if args.quick else ''))
@@ -129,11 +144,28 @@ def main(argv=None):
                   file=sys.stderr)
         print('uhlm-experiments: %s; no report written' % exc, file=sys.stderr)
         return 1
-    path = write_report(out, config, records, command=command.strip(),
-                        elapsed=time.time() - t0, computed=computed)
+    if config.budget:
+        from uhlm_ros.experiments.efficiency import write_report as write_efficiency
+        path = write_efficiency(out, config, records, study, command=command.strip(),
+                                elapsed=time.time() - t0, computed=computed, skipped=skipped)
+    else:
+        path = write_report(out, config, records, command=command.strip(),
+                            elapsed=time.time() - t0, computed=computed)
     print('report: %s (%d cells, %d computed now, %.0f s)'
           % (path, len(records), computed, time.time() - t0))
     return 0
+
+
+def _runnable(conditions):
+    """(the conditions that can run here, one line per kind skipped): the deep-RL baselines
+    need the [sb3] extra."""
+    from uhlm_ros.experiments import deep_rl
+    gym = [c for c in conditions if CONDITIONS[c].learner in GYM_LEARNERS]
+    if not gym or deep_rl.available():
+        return conditions, []
+    return (tuple(c for c in conditions if c not in gym),
+            ['skipping %s: Stable-Baselines3 is not installed (%s)'
+             % (', '.join(gym), deep_rl.INSTALL_HINT)])
 
 
 def _duration(seconds):

@@ -66,8 +66,11 @@ def build_learner(config):
 
 
 def run_headless(config, learner=None, memory=None, recorder=None, progress=None,
-                 freeze=False):
+                 freeze=False, max_steps=None):
     """Run ``config.episodes`` episodes; return (recorder, learner).
+
+    ``max_steps``: a budget of environment steps (control periods, summed over episodes): no
+    episode starts once the episodes so far took that many; the last one runs to its end.
 
     ``learner`` carries learning over from an earlier run (default: a fresh one); ``memory``
     the map memory an earlier run ended with (its ``recorder.memory``; default: an empty one).
@@ -84,7 +87,10 @@ def run_headless(config, learner=None, memory=None, recorder=None, progress=None
     recorder = recorder if recorder is not None else RunRecorder()
     recorder.award_parameters = dict(config.critic_values())
     recorder.memory = agent.memory
+    steps = 0
     for _ in range(config.episodes):
+        if max_steps is not None and steps >= max_steps:
+            break
         wall0 = time.perf_counter()
         loop.begin_episode()
         while True:
@@ -109,6 +115,7 @@ def run_headless(config, learner=None, memory=None, recorder=None, progress=None
                              world.path_length, world.collisions, obs.goal,
                              wall_time=time.perf_counter() - wall0,
                              clusters_total=learner.n_clusters)
+        steps += world.steps
         if progress is not None:
             progress(recorder.episodes[-1])
     return recorder, learner

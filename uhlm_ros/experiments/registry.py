@@ -12,6 +12,10 @@ study          what it answers
 ``navigation`` the rule bases alone and Bug2: which gets the robot to the goal
 ``learning``   the headline: the current learners and their anchors on the current rule base
                (``rules: map``), and the map memory against its ablation
+``sample_      what a learner learns on its own: every learner, the project's and deep RL's
+efficiency``   (Stable-Baselines3 DQN and PPO through ``UHLMNav-v0``), on one budget of
+               environment steps, (a) in charge (``rules: none``) and (b) in the paper's hybrid
+               (``rules: simple``); frozen afterwards on held-out worlds
 =============  ==================================================================================
 
 ``uhlm-experiments --list`` prints this registry; ``--study NAME`` runs one study. A variant
@@ -20,6 +24,7 @@ that loses is deleted from here, with a line in ``docs/history.md``.
 from dataclasses import dataclass, field
 
 from uhlm_ros import learners
+from uhlm_ros.experiments import deep_rl
 from uhlm_ros.navigation.agent import RULE_BASES
 from uhlm_ros.params import check_values, controller_params, CRITIC_PARAMS
 
@@ -46,6 +51,12 @@ UHLM_PLACE = dict(decisions='hit', rule_prior=0.3, try_alternatives=1, value_ini
 # TD-FALCON: the published parameters with the reward scale of the maze critic's returns
 # (about +-240; its bounded Q rule needs [-1, 1]) and the tuned discount.
 TD_FALCON_PLACE = {'reward_scale': 240.0, 'discount': 0.99}
+# Learners that learn outside the Agent, through UHLMNav-v0 (experiments.deep_rl): their
+# params are the rows of deep_rl.TABLES (and options of the environment).
+GYM_LEARNERS = tuple(deep_rl.ALGORITHMS)
+# DQN with a high replay ratio: 1 gradient step per environment step instead of 1 per 4
+# (Kielak 2020: more updates per sample close much of the gap to sample-efficient methods).
+DQN_REPLAY = {'train_freq': 1, 'gradient_steps': 1}
 
 
 @dataclass(frozen=True)
@@ -79,6 +90,8 @@ class Study:
     conditions: tuple
     worlds: tuple
     pairs: tuple = ()
+    budget: int = 0          # > 0: each cell learns for this many environment steps
+    held_out: tuple = ()     # worlds each learned cell is measured on once, frozen
 
 
 def check_condition(cond):
@@ -89,6 +102,13 @@ def check_condition(cond):
                          % (cond.name, ', '.join(RULE_BASES), cond.rules))
     if 'rules' in cond.params:
         raise ValueError('condition %s: the rule base goes in rules, not params' % cond.name)
+    if cond.learner in GYM_LEARNERS:
+        try:
+            deep_rl.check_condition_params(cond)
+        except ValueError as exc:
+            raise ValueError('condition %s (learner %s): %s' % (cond.name, cond.learner, exc)) \
+                from None
+        return
     if cond.learner not in learners.names():
         raise ValueError('condition %s: unknown learner %r' % (cond.name, cond.learner))
     try:
@@ -100,6 +120,17 @@ def check_condition(cond):
 
 
 _SIMPLE = 'simple'
+# Setting (b) of the sample-efficiency study reuses the paper study's rows of these learners.
+_PAPER_ROWS = {('mlp_art_rl', 'simple'): 'mlp_art_rl_1', ('qlearning', 'simple'):
+               'qlearning_simple', ('random', 'simple'): 'random_simple'}
+
+
+def efficiency_condition(learner, setting):
+    """The sample-efficiency study's condition of a row (``EFFICIENCY_LEARNERS``) in a
+    setting (``agent``: in charge; ``simple``: the paper's hybrid)."""
+    return _PAPER_ROWS.get((learner, setting), '%s_%s' % (learner, setting))
+
+
 _CONDITIONS = (
     # -- paper: the literal model on the paper's hybrid (rules near obstacles, goal seeking far
     # from everything, the model in between), the paper's award
@@ -144,8 +175,34 @@ _CONDITIONS = (
     Condition('rnn_rl_map', 'learning', 'rnn_rl', 'map',
               'RNN-RL, the default learner, as make run runs it (its defaults, the paper\'s '
               'award)'),
+) + tuple(
+    # -- sample_efficiency: every learner with its defaults and the paper's award, (a) in
+    # charge (rules: none) and (b) in the paper's hybrid (rules: simple; the paper study's
+    # mlp_art_rl_1, qlearning_simple and random_simple are its literal, tabular and floor rows)
+    Condition('%s_%s' % (name, setting), 'sample_efficiency', learner, rules,
+              '%s, %s' % (label, where), dict(params))
+    for setting, rules, where in (('agent', 'none', 'in charge of every step'),
+                                  ('simple', 'simple', 'in the paper\'s hybrid'))
+    for name, learner, label, params in (
+        ('mlp_art_rl', 'mlp_art_rl', 'MLP-ART-RL as the paper gives it', {'iterations': 1}),
+        ('uhlm', 'uhlm', 'uhlm, the UHLM-family learner (its defaults)', {}),
+        ('rnn_rl', 'rnn_rl', 'RNN-RL', {}),
+        ('td_falcon', 'td_falcon', 'TD-FALCON', {}),
+        ('qlearning', 'qlearning', 'tabular Q-learning, one-step credit',
+         {'semi_mdp': False}),
+        ('random', 'random', 'a seeded random action', {}),
+        ('sb3_dqn', 'sb3_dqn', 'Stable-Baselines3 DQN', {}),
+        ('sb3_dqn_replay', 'sb3_dqn', 'Stable-Baselines3 DQN, replay ratio 1', DQN_REPLAY),
+        ('sb3_ppo', 'sb3_ppo', 'Stable-Baselines3 PPO', {}))
+    if (name, setting) not in _PAPER_ROWS
 )
 CONDITIONS = {c.name: c for c in _CONDITIONS}
+if len(CONDITIONS) != len(_CONDITIONS):
+    raise ValueError('two conditions share a name')
+# The sample-efficiency study's rows, in its tables' order (its setting-(b) literal row is the
+# paper study's mlp_art_rl_1).
+EFFICIENCY_LEARNERS = ('mlp_art_rl', 'uhlm', 'rnn_rl', 'td_falcon', 'qlearning', 'random',
+                       'sb3_dqn', 'sb3_dqn_replay', 'sb3_ppo')
 
 STUDIES = {s.name: s for s in (
     Study('paper', 'the paper\'s literal model and its comparisons (rules: simple)',
@@ -174,6 +231,19 @@ STUDIES = {s.name: s for s in (
            ('qlearning_map', 'rules_map', 'steps', False),
            ('td_falcon_map', 'rules_map', 'steps', False),
            ('rnn_rl_map', 'rules_map', 'steps', False))),
+    Study('sample_efficiency', 'every learner and deep RL on one budget of environment steps, '
+          'in charge (rules: none) and in the paper\'s hybrid (rules: simple)',
+          tuple(efficiency_condition(n, s) for s in ('agent', 'simple')
+                for n in EFFICIENCY_LEARNERS),
+          ('one_obstacle', 'multi_obstacle', 'cluttered'),
+          tuple((efficiency_condition(a, s), efficiency_condition(b, s), m, hi)
+                for s in ('agent', 'simple')
+                for a, b in (('uhlm', 'sb3_dqn'), ('uhlm', 'sb3_dqn_replay'),
+                             ('rnn_rl', 'sb3_dqn_replay'), ('uhlm', 'random'),
+                             ('mlp_art_rl', 'random'), ('sb3_dqn_replay', 'sb3_dqn'),
+                             ('sb3_dqn_replay', 'sb3_ppo'))
+                for m, hi in (('steps_to_90', False), ('success_final', True))),
+          budget=200000, held_out=('u_trap', 'double_u', 'maze')),
 )}
 DEFAULT_STUDY = 'learning'
 

@@ -3,6 +3,7 @@ cluster (``scheduler``, :mod:`.distributed`), with one retry per cell and a prog
 Every path yields results to the submitting process, which alone writes the cell files: workers
 need no shared file system.
 """
+from dataclasses import replace
 import multiprocessing
 import os
 import time
@@ -10,7 +11,7 @@ import time
 from uhlm_ros.experiments.cells import (cell_name, compute_cell, load_cell, store_cell,
                                         SweepFailed)
 from uhlm_ros.experiments.headless import run_headless, RunConfig
-from uhlm_ros.experiments.registry import CONDITIONS
+from uhlm_ros.experiments.registry import CONDITIONS, GYM_LEARNERS
 
 # Seconds a worker process takes to start and import the models (spawn), measured on 2 cores.
 WORKER_START = 1.5
@@ -22,17 +23,38 @@ def estimate(config, out_dir, workers=2):
     scaled to the cells' episodes (learning, frozen and unfrozen), over ``workers``."""
     todo = [(c, w, s) for c, w, s in config.cells()
             if load_cell(out_dir, config, c, w, s) is None]
-    per_episode = {}
+    per_cell = {}
     for c, w in sorted({(c, w) for c, w, _ in todo}):
-        cond = CONDITIONS[c]
-        t0 = time.perf_counter()
-        run_headless(RunConfig(world=w, episodes=1, seed=0, learner=cond.learner,
-                               controller=config.controller(c), critic=dict(cond.critic)))
-        per_episode[(c, w)] = time.perf_counter() - t0
-    episodes = config.episodes + 2 * config.repeat
-    total = sum(per_episode[(c, w)] * episodes for c, w, _ in todo)
+        per_cell[(c, w)] = _time_cell(config, c, w)
+    total = sum(per_cell[(c, w)] for c, w, _ in todo)
     workers = max(1, min(workers, len(todo)))
     return (total / workers + (WORKER_START * workers if todo else 0.0)), len(todo)
+
+
+def _time_cell(config, condition, world):
+    """Seconds one cell of ``condition`` in ``world`` takes, from one timed learning episode
+    (seed 0) scaled to the cell's episodes, or to its steps under a step budget; a deep-RL
+    condition is timed over a short training run of its own (its updates dominate)."""
+    cond = CONDITIONS[condition]
+    frozen = config.repeat * (2 + len(config.held_out))        # frozen, unfrozen, held out
+    t0 = time.perf_counter()
+    if cond.learner in GYM_LEARNERS:
+        from uhlm_ros.experiments.deep_rl import run_gym_cell
+        probe = replace(config, budget=min(config.budget or 1000, 1000), repeat=0,
+                        held_out=())
+        rec = run_gym_cell(probe, condition, world, 0)
+        steps = sum(r['steps'] for r in rec['phases']['learn']['episodes'])
+        per_step = (time.perf_counter() - t0) / max(1, steps)
+        per_episode = per_step * steps / max(1, len(rec['phases']['learn']['episodes']))
+    else:
+        rec, _ = run_headless(RunConfig(world=world, episodes=1, seed=0, learner=cond.learner,
+                                        controller=config.controller(condition),
+                                        critic=dict(cond.critic)))
+        per_episode = time.perf_counter() - t0
+        per_step = per_episode / max(1, rec.episodes[-1].steps)
+    if config.budget:
+        return per_step * config.budget + per_episode * frozen
+    return per_episode * (config.episodes + frozen)
 
 
 def _guarded(args):

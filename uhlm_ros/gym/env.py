@@ -26,7 +26,6 @@ project's learners learn from). See ``docs/gym.md`` for the spaces, the options 
 import copy
 import dataclasses
 import math
-import sys
 import time
 
 import gymnasium
@@ -43,7 +42,6 @@ from uhlm_ros.navigation.award import COMPONENTS
 from uhlm_ros.navigation.features import make_features, N_FEATURES, reduce_scan
 from uhlm_ros.navigation.features import target_geometry
 from uhlm_ros.navigation.loop import ControlLoop
-from uhlm_ros.navigation.policy import PolicyConfig
 from uhlm_ros.params import (agent_config, award_config, check_values, CRITIC_PARAMS, Param,
                              RUNTIME_PARAMS)
 
@@ -208,11 +206,9 @@ class UHLMNavEnv(gymnasium.Env):
         # model zone is widened below: what a learner that acts everywhere (bug2) is given.
         self.controller_config = dataclasses.replace(cfg, epsilon=0.0)
         if v['control'] == 'agent':
-            # The model zone everywhere: no obstacle is nearer than 0, no target farther than
-            # the largest float, so choose_mode never picks the rule or goal-seeking zone.
-            # With the simple rule base (the boundary follower has zones of its own).
-            cfg = dataclasses.replace(cfg, rules='simple',
-                                      policy=PolicyConfig(0.0, 0.0, sys.float_info.max))
+            # The model zone everywhere: the Agent's rule base ``none`` (the headless runner's
+            # ``rules: none``, the same code).
+            cfg = dataclasses.replace(cfg, rules='none')
         self.agent_config = dataclasses.replace(cfg, epsilon=0.0)
         try:
             self.award_config = award_config(check_values(

@@ -41,6 +41,11 @@ Rule bases (``AgentConfig.rules``):
   memory beside the episode map (:mod:`uhlm_ros.navigation.map_memory`): at the end of each
   episode of a run that is not frozen it is handed the episode map's own beam end points, and
   each new episode's map starts from the points it remembers.
+* ``none``: no rule base: the model zone covers everything (no rule zone, no goal seeking),
+  so the learner decides every step: the learner in charge, as a deep-RL baseline is (the
+  Gymnasium environment's ``control='agent'``). A departure from section IV, whose hybrid always
+  keeps the rules near obstacles; it is how the sample-efficiency study asks what a learner
+  learns on its own. A learner without a model (``rules``) seeks the goal everywhere.
 * ``bug2``: the textbook Bug2 (:mod:`uhlm_ros.navigation.bug2`) decides every step from the
   sectors, pose and goal; there is no model zone and the learner is never asked.
 
@@ -71,7 +76,7 @@ from uhlm_ros.navigation.policy import (choose_mode, GOAL_SEEK, goal_seek_action
                                         MODEL, PolicyConfig, RULE, rule_action)
 
 STOP = 'stop'
-RULE_BASES = ('simple', 'boundary', 'map', 'bug2')
+RULE_BASES = ('simple', 'boundary', 'map', 'bug2', 'none')
 # The side a learner's action picks at a hit point (KEEP and BACK: the rule base's choice).
 _SIDE_OF_ACTION = {Action.LEFT: RIGHT_SIDE, Action.RIGHT: LEFT_SIDE}
 _ACTION_OF_SIDE = {RIGHT_SIDE: Action.LEFT, LEFT_SIDE: Action.RIGHT}
@@ -90,8 +95,9 @@ class AgentConfig:
     rules: str = spec('map', 'Rule base: simple (the paper-literal rules: turn away from a '
                       'blocked front), boundary (boundary following with a leave rule), map (the '
                       'boundary rules steering along the shortest path on a map of the episode, '
-                      'unknown cells free; the default) or bug2 (the textbook Bug2, no model '
-                      'zone).', choices=RULE_BASES)
+                      'unknown cells free; the default), bug2 (the textbook Bug2, no model '
+                      'zone) or none (no rules: the learner decides every step).',
+                      choices=RULE_BASES)
     boundary: BoundaryConfig = field(default_factory=BoundaryConfig)
     model_max_bearing: float = spec(math.radians(75.0), 'Boundary rules: a model step in the '
                                     'band must keep the goal within this bearing (rad).',
@@ -191,13 +197,15 @@ class Agent:
         # a place situation (note_place) is taken relative to the true goal, also where the
         # rules see the map's plan instead
         self._true_goal = (float(goal[0]), float(goal[1]))
-        if self.config.rules != 'simple':
+        if self.config.rules not in ('simple', 'none'):
             # rules: map: the goal the rules and the learner see is the episode map's plan
             goal = self.follower.sense_goal(sectors.distances, range_max, pose, goal)
             distance, bearing = target_geometry(pose, goal)
             return self._decide_boundary(key, sectors.distances, range_max, pose, goal,
                                          distance, bearing)
-        mode = choose_mode(sectors.distances, distance, self.config.policy)
+        # rules: none: the model zone everywhere (the learner in charge)
+        mode = MODEL if self.config.rules == 'none' else choose_mode(
+            sectors.distances, distance, self.config.policy)
         outputs = None
         if mode == RULE:
             action = rule_action(sectors.distances, bearing, self.config.policy)

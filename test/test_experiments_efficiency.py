@@ -1,0 +1,184 @@
+"""The sample-efficiency study: its cells give the headless runner's episodes through
+UHLMNav-v0, steps to 90 % and success at t on constructed curves, paired differences with
+censoring, the report, and the deep-RL cells (skipped in one line without the [sb3] extra)."""
+import math
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import pytest
+
+from uhlm_ros.experiments import deep_rl
+from uhlm_ros.experiments.cells import run_cell, SweepConfig
+from uhlm_ros.experiments.efficiency import (curve_points, episode_ends, paired, run_metrics,
+                                             steps_to_level, success_at, write_report)
+from uhlm_ros.experiments.registry import (Condition, CONDITIONS, GYM_LEARNERS,
+                                           STUDIES)
+import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
+from uhlm_ros.gym.adapter import build_learner, run_learner
+
+STUDY = STUDIES['sample_efficiency']
+KEYS = ('outcome', 'steps', 'path_length', 'collisions', 'turns', 'awards_pos', 'awards_neg',
+        'clusters_total')
+PROJECT = [c for c in STUDY.conditions if CONDITIONS[c].learner not in GYM_LEARNERS]
+
+
+def _rows(outcomes, steps=10):
+    return [dict(success=o, steps=steps) for o in outcomes]
+
+
+@pytest.mark.parametrize('condition', PROJECT)
+def test_cells_give_the_headless_episodes_through_the_gym(condition):
+    """A study cell (headless, step budget) and the same learner through UHLMNav-v0 with the
+    setting's control (rules none: control='agent'; rules simple: the hybrid) agree episode by
+    episode."""
+    cond = CONDITIONS[condition]
+    config = SweepConfig(conditions=(condition,), worlds=('one_obstacle',), seeds=1, repeat=0,
+                         budget=300)
+    record = run_cell(config, condition, 'one_obstacle', 3, trajectories=False)
+    learn = record['phases']['learn']['episodes']
+    assert sum(r['steps'] for r in learn) >= 300
+    options = dict(control='agent') if cond.rules == 'none' else dict(control='hybrid',
+                                                                      rules=cond.rules)
+    env = gym.make('UHLMNav-v0', world='one_obstacle', **options)
+    rows, _ = run_learner(env, build_learner(cond.learner, seed=3, **cond.params),
+                          len(learn), seed=3)
+    assert [[r[k] for k in KEYS] for r in rows] == [[r[k] for k in KEYS] for r in learn]
+
+
+def test_rules_none_puts_the_learner_in_charge_of_every_step():
+    config = SweepConfig(conditions=('mlp_art_rl_agent',), worlds=('one_obstacle',), seeds=1,
+                         repeat=0, budget=100)
+    from uhlm_ros.experiments.headless import run_headless, RunConfig
+    rec, _ = run_headless(RunConfig(world='one_obstacle', episodes=1, seed=0,
+                                    learner='mlp_art_rl',
+                                    controller=config.controller('mlp_art_rl_agent')))
+    modes = {row['mode'] for row in rec.steps.values()}
+    assert modes <= {'model', 'maneuver', 'terminal'} and 'model' in modes
+    rec, _ = run_headless(RunConfig(world='one_obstacle', episodes=1, seed=0,
+                                    learner='mlp_art_rl', controller={'rules': 'simple'}))
+    assert {row['mode'] for row in rec.steps.values()} - {'model', 'maneuver', 'terminal'}
+
+
+def test_a_budget_ends_the_learning_phase_at_the_first_episode_end_past_it():
+    config = SweepConfig(conditions=('random_agent',), worlds=('one_obstacle',), seeds=1,
+                         repeat=0, budget=500)
+    learn = run_cell(config, 'random_agent', 'one_obstacle', 0)['phases']['learn']['episodes']
+    ends, _ = episode_ends(learn)
+    assert ends[-1] >= 500 and (len(ends) == 1 or ends[-2] < 500)
+
+
+def test_steps_to_90_reached_never_and_noisy():
+    # 19 failures, then successes: the 20-episode window reaches 18/20 at episode 37
+    ends, wins = episode_ends(_rows([False] * 19 + [True] * 30, steps=10))
+    assert steps_to_level(ends, wins) == 370
+    # never: 17 of every 20
+    ends, wins = episode_ends(_rows(([True] * 17 + [False] * 3) * 5))
+    assert steps_to_level(ends, wins) is None
+    # noisy: exactly 18 of 20 counts (90 %), at the end of the first full window
+    ends, wins = episode_ends(_rows(([True] * 9 + [False]) * 4))
+    assert steps_to_level(ends, wins) == 200
+    # fewer episodes than the window: never
+    ends, wins = episode_ends(_rows([True] * 19))
+    assert steps_to_level(ends, wins) is None
+    # uneven episode lengths: the cumulative steps, not the episode count
+    rows = [dict(success=True, steps=s) for s in range(1, 21)]
+    assert steps_to_level(*episode_ends(rows)) == sum(range(1, 21))
+
+
+def test_success_at_uses_the_episodes_ended_by_then():
+    ends, wins = episode_ends(_rows([False] * 10 + [True] * 30, steps=100))
+    assert math.isnan(success_at(ends, wins, 50))            # no episode ended yet
+    assert success_at(ends, wins, 100) == 0.0
+    assert success_at(ends, wins, 1500) == pytest.approx(5 / 15)   # 15 ended, 5 won
+    assert success_at(ends, wins, 3000) == pytest.approx(1.0)       # last 20: all won
+    assert success_at(ends, wins, 2999) == pytest.approx(19 / 20)
+    assert math.isnan(success_at(ends, wins, 10 ** 6, budget=4000))  # beyond the budget
+    assert curve_points(1000, n=5, start=10) == [10, 32, 100, 316, 1000]
+
+
+def test_paired_differences_put_the_budget_in_for_censored_runs():
+    metrics = {('a', 'w', 0): dict(steps_to_90=1000, success_final=1.0),
+               ('a', 'w', 1): dict(steps_to_90=2000, success_final=0.9),
+               ('b', 'w', 0): dict(steps_to_90=None, success_final=0.0),
+               ('b', 'w', 1): dict(steps_to_90=4000, success_final=0.5)}
+    cmp = paired(metrics, 'a', 'b', 'steps_to_90', ['w'], budget=5000)
+    assert cmp['n'] == 2 and cmp['mean'] == pytest.approx(-3000.0)
+    assert cmp['censored'] == (0, 1)
+    cmp = paired(metrics, 'a', 'b', 'success_final', ['w'], budget=5000)
+    assert cmp['mean'] == pytest.approx(0.7) and cmp['censored'] == (0, 0)
+
+
+def _record(condition, seed, outcomes, held=()):
+    learn = [dict(success=o, steps=50, outcome='goal' if o else 'timeout') for o in outcomes]
+    phases = dict(learn=dict(episodes=learn),
+                  frozen=dict(episodes=[dict(success=True, steps=50)]))
+    if held:
+        phases['held_out'] = dict(episodes=[dict(success=o, steps=50, eval_world=w)
+                                            for w, o in held])
+    return dict(condition=condition, world='one_obstacle', seed=seed, phases=phases)
+
+
+def test_run_metrics_and_report(tmp_path):
+    rec = _record('uhlm_agent', 0, [False] * 5 + [True] * 40,
+                  held=[('u_trap', True), ('u_trap', False), ('maze', False)])
+    m = run_metrics(rec, budget=2250)
+    assert m['steps_to_90'] == 50 * 23 and m['success_final'] == 1.0
+    assert m['held_out'] == pytest.approx(0.25)             # (0.5 + 0.0) / 2 worlds
+    assert m['frozen'] == 1.0 and math.isnan(m['success_at_50000'])
+    assert math.isnan(m['success_at_10000'])       # beyond the budget
+    config = SweepConfig(conditions=('uhlm_agent', 'random_agent'), worlds=('one_obstacle',),
+                         seeds=2, budget=2250, repeat=1)
+    records = [rec, _record('uhlm_agent', 1, [True] * 45)] + [
+        _record('random_agent', s, [False] * 45) for s in (0, 1)]
+    path = write_report(str(tmp_path), config, records, STUDY, command='test')
+    text = open(path).read()
+    assert '| uhlm_agent | 1.1k (2/2 reached)' in text
+    assert '| random_agent | not reached (0/2)' in text
+    assert 'uhlm_agent better' in text
+    for name in ('efficiency.csv', 'curves.csv', 'efficiency_curves.png'):
+        assert os.path.getsize(os.path.join(str(tmp_path), name)) > 0
+
+
+def test_deep_rl_conditions_are_checked_in_one_line():
+    with pytest.raises(ValueError, match=r'condition x \(learner sb3_dqn\).*learning_rate'):
+        Condition('x', 'sample_efficiency', 'sb3_dqn', 'none', 'x', {'learning_rate': -1.0})
+    with pytest.raises(ValueError, match='bug2 never asks'):
+        Condition('x', 'sample_efficiency', 'sb3_ppo', 'bug2', 'x')
+    hyper, options = deep_rl.split_params('sb3_dqn', {'train_freq': 1, 'visibility': 'off'})
+    assert hyper['train_freq'] == 1 and hyper['gradient_steps'] == 1
+    assert options == {'visibility': 'off'}
+    assert deep_rl.env_options(CONDITIONS['sb3_dqn_simple']) == dict(control='hybrid',
+                                                                     rules='simple')
+
+
+def test_without_sb3_the_study_skips_its_cells_in_one_line(tmp_path):
+    code = ('import sys; sys.modules["stable_baselines3"] = None; '
+            'from uhlm_ros.experiments.cli import main; sys.exit(main(sys.argv[1:]))')
+    proc = subprocess.run(
+        [sys.executable, '-c', code, '--study', 'sample_efficiency', '--conditions',
+         'random_agent,sb3_dqn_agent,sb3_ppo_simple', '--worlds', 'one_obstacle',
+         '--seeds', '1', '--budget', '100', '--repeat', '0', '--no-progress', '--out',
+         str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    skips = [line for line in proc.stdout.splitlines() if 'skipping' in line]
+    assert len(skips) == 1 and 'sb3_dqn_agent, sb3_ppo_simple' in skips[0]
+    assert 'Stable-Baselines3 is not installed' in skips[0]
+    text = open(os.path.join(str(tmp_path), 'report.md')).read()
+    assert '| random_agent |' in text and '| sb3_dqn_agent |' not in text
+
+
+@pytest.mark.sb3
+def test_a_tiny_sb3_cell_runs_where_the_extra_is_installed():
+    pytest.importorskip('stable_baselines3')
+    config = SweepConfig(conditions=('sb3_dqn_agent', 'sb3_ppo_simple'),
+                         worlds=('one_obstacle',), seeds=1, repeat=1, budget=300,
+                         held_out=('u_trap',))
+    for condition in config.conditions:
+        record = run_cell(config, condition, 'one_obstacle', 0)
+        learn = record['phases']['learn']['episodes']
+        assert sum(r['steps'] for r in learn) >= 300
+        assert len(record['phases']['frozen']['episodes']) == 1
+        assert [r['eval_world'] for r in record['phases']['held_out']['episodes']] == \
+            ['u_trap']
