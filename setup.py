@@ -45,6 +45,7 @@ ALIASES = {name.replace('_', '-'): name
 EXTRAS = {
     'dask': ['dask[distributed]==2026.11.0', 'distributed==2026.11.0'],
     'gym': ['gymnasium==1.4.0'],
+    'images': ['scikit-learn==1.9.1'],
     'test': ['pytest==9.2.0', 'pytest-timeout==2.4.0', 'flake8==7.5.0',
              'flake8-import-order==0.19.2'],
 }
