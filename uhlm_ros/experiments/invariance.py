@@ -1,10 +1,13 @@
 """MLP-ART2 on real images: does the MLP make ART-2's recognition invariant (paper III.A)?
 
 The paper says MLP-ART2 "provides the invariant recognition of images" in sequences of visual
-images. This study tests that on scikit-learn's bundled digits (8x8, 1797 images, no download):
-a stream in which every image appears several times under small random transformations (an
-integer shift of up to 1 pixel in each direction, a rotation of up to 15 degrees, additive
-Gaussian noise), learned online, one presentation at a time, by three clusterers:
+images. Its image sequences (its references 7-9) are not available: this study (a departure:
+other images) tests the claim on scikit-learn's bundled digits (8x8, 1797 images, no download),
+pixels 0..16 divided by 16 to [0, 1] for every method (inputs of the size the MLP's sigmoid
+units are built for, and one scale for every method). In the stream every image appears
+several times under small random transformations (a rotation of up to 15 degrees, an integer
+shift of -1..1 pixel along each axis, additive Gaussian noise), learned online, one
+presentation at a time, by three clusterers:
 
 * ``mlp_art2``: :class:`~uhlm_ros.models.mlp_art2.MLPART2` on the pixels scaled to [0, 1];
 * ``art2``: :class:`~uhlm_ros.models.art2.ART2` alone on the same scaled pixels;
@@ -16,6 +19,12 @@ on the held-out split over seeds 0..9, the same stream for every method at a see
 design). After its stream a clusterer is frozen and assigns two fresh transformed copies of
 every image of the run: ARI and purity against the digit labels are over both copies, stability
 is the fraction of images whose two copies land in the same cluster.
+
+Departures from III.A, each also named where the code makes it: the MLP's initial weights are
+(1 + U(-jitter, jitter)) / n, not exactly 1/n (step 1; the literal init is degenerate); its
+units have biases and EBP uses the presynaptic output (the models' defaults, docs/learners.md);
+R is one fixed value chosen on the tuning split, where the paper adapts it by heuristics it does
+not give. Not in the paper at all: how recognition is measured (the frozen assignment above).
 
 The transforms, purity and stability are numpy only; scikit-learn (the data, ARI, k-means) is
 imported when needed (``pip install .[images]``).
@@ -42,13 +51,17 @@ HELD_OUT_SEEDS = tuple(range(10))
 TUNING_SEEDS = tuple(range(100, 103))       # disjoint from the held-out seeds, as in tune.py
 SPLIT_SEED = 12345                          # fixed permutation of the 1797 images into splits
 TUNING_FRACTION = 1.0 / 3.0
-# The candidates of each method's one parameter (scanned on the tuning split only).
+# The candidates of each method's one parameter (scanned on the tuning split only). The paper
+# "used different heuristics for calculation of this parameter and adaptation of it" (III.A),
+# without giving them: here R is one fixed value per method (a departure), the best on tuning.
 GRIDS = {
     'mlp_art2': tuple(float(v) for v in np.round(np.geomspace(0.0005, 0.5, 31), 6)),
     'art2': tuple(float(v) for v in np.round(np.arange(1.0, 3.51, 0.1), 2)),
     'kmeans': (5, 10, 15, 20, 30, 40, 50, 60, 75, 100, 150, 200, 300),
 }
-# MLP-ART2's fixed architecture and learning parameters (not tuned: only R is).
+# MLP-ART2's fixed architecture and learning parameters (not tuned: only R is): 64-16-8, one
+# EBP iteration per captured pattern (III.A step 5: "there may be only one iteration"), the
+# jitter of test/test_models_mlp_art2.py. --mlp NAME=VALUE changes them.
 MLP_PARAMS = dict(n_outputs=8, hidden=(16,), rate=0.5, iterations=1, init='jitter', jitter=4.0)
 KMEANS_BATCH = 10
 
@@ -187,7 +200,11 @@ def make_run(images, labels, pool, seed, n_images=300, copies=3, **kwargs):
 
 # -- the three online clusterers ---------------------------------------------------------------
 class OnlineART2:
-    """ART-2 alone on the pixels: ``present`` each pattern; frozen nearest-centre assignment."""
+    """ART-2 alone on the pixels: ``present`` each pattern; frozen nearest-centre assignment.
+
+    ``present`` returns a TeacherOutcome (the cluster captured or created, and the EBP target
+    that only MLP-ART2 uses); the evaluation assigns with ``assign`` and changes nothing.
+    """
 
     def __init__(self, n_features, vigilance, seed=None):
         self.model = ART2(n_features, vigilance=vigilance)
@@ -210,7 +227,9 @@ class OnlineMLPART2(OnlineART2):
 
     def __init__(self, n_features, vigilance, seed=None):
         # III.A step 1 says the weights are 1/n: that init is degenerate (every unit of a layer
-        # stays identical), so init='jitter' (1 + U(-4, 4)) / n as in the repository's test
+        # stays identical), so init='jitter', (1 + U(-jitter, jitter)) / n (a departure). The
+        # units' biases and EBP's presynaptic output (not the paper's x'_i) are the MLP's
+        # defaults (departures, docs/learners.md). Step 6: one pass over the stream.
         self.model = MLPART2(n_features, vigilance=vigilance, seed=seed, **MLP_PARAMS)
 
     def learn(self, stream):
