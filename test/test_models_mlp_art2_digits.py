@@ -124,6 +124,19 @@ def test_summary_pairs_the_seeds():
     assert table.count('\n') == 6 and 'k = 40' in table
 
 
+def test_matched_picks_the_nearest_number_of_clusters():
+    rows = [dict(method='mlp_art2', param=0.01, clusters=13.0),
+            dict(method='mlp_art2', param=0.02, clusters=3.0),
+            dict(method='art2', param=2.0, clusters=90.0),
+            dict(method='art2', param=2.4, clusters=16.0),
+            dict(method='art2', param=2.6, clusters=8.0),
+            dict(method='kmeans', param=10, clusters=10.0),
+            dict(method='kmeans', param=15, clusters=15.0)]
+    chosen = {'mlp_art2': 0.01, 'art2': 2.0, 'kmeans': 10}
+    assert inv.matched(chosen, rows) == {'mlp_art2': 0.01, 'art2': 2.4, 'kmeans': 15}
+    assert chosen['art2'] == 2.0                                # a new dict
+
+
 def test_the_module_imports_without_sklearn_and_names_the_extra(monkeypatch, capsys):
     code = 'import sys, uhlm_ros.experiments.invariance; print("sklearn" in sys.modules)'
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,

@@ -322,6 +322,19 @@ def tune(runs, grids=None, methods=METHODS, progress=None):
     return chosen, rows
 
 
+def matched(chosen, rows, target='mlp_art2'):
+    """`chosen` with every other method's parameter replaced by its tuning candidate whose mean
+    number of clusters is nearest `target`'s (the first of equals): a comparison at an equal
+    number of clusters, where stability is not bought by merging clusters."""
+    goal = [r['clusters'] for r in rows if r['method'] == target and r['param'] == chosen[target]]
+    out = dict(chosen)
+    for method in chosen:
+        if method != target:
+            cands = [r for r in rows if r['method'] == method]
+            out[method] = min(cands, key=lambda r: abs(r['clusters'] - goal[0]))['param']
+    return out
+
+
 def study(runs, chosen, methods=METHODS, progress=None):
     """{(method, seed): metrics} on the held-out runs with each method's chosen parameter."""
     out = {}
@@ -363,13 +376,14 @@ def verdict(comparison):
 PHRASES = {'higher': 'higher than', 'lower': 'lower than', 'no difference': 'not resolved from'}
 
 
-def markdown_table(means, diffs, chosen, methods=METHODS, baseline='mlp_art2'):
+def markdown_table(means, diffs, chosen, methods=METHODS, baseline='mlp_art2',
+                   basis='tuned'):
     """The study's table: mean [95% CI] per method, paired differences baseline - other."""
     others = [m for m in methods if m != baseline]
     head = ['metric'] + [LABELS[m] for m in methods] + \
         ['%s - %s' % (LABELS[baseline], LABELS[m]) for m in others]
     lines = ['| ' + ' | '.join(head) + ' |', '|' + '---|' * len(head)]
-    lines.append('| parameter (tuned) | ' + ' | '.join(
+    lines.append('| parameter (%s) | ' % basis + ' | '.join(
         ('R = %g' if m != 'kmeans' else 'k = %g') % chosen[m] for m in methods) +
         ' |' + ' |' * len(others))
     for metric in METRICS:
@@ -497,6 +511,9 @@ def build_parser():
                    metavar='NAME=VALUE',
                    help="an MLP-ART2 parameter other than R (%s), e.g. --mlp jitter=10; "
                         "repeatable" % ', '.join('%s=%s' % kv for kv in MLP_PARAMS.items()))
+    p.add_argument('--match-clusters', action='store_true',
+                   help="give ART-2 and k-means the tuning candidate whose number of clusters "
+                        "is nearest MLP-ART2's (instead of their best ARI)")
     p.add_argument('--tune-only', action='store_true',
                    help='print the tuning grid and the chosen parameters, then stop')
     p.add_argument('--no-plot', action='store_true', help='no tuning.png')
@@ -538,6 +555,12 @@ def _main(args, t0):
         best = [r for r in tuning_rows if r['method'] == method and r['param'] == chosen[method]]
         print('  %s: chose %g%s, tuning ARI %.3f with %.1f clusters'
               % (LABELS[method], chosen[method], edge, best[0]['ari'], best[0]['clusters']))
+    basis = 'tuned'
+    if args.match_clusters:
+        chosen = matched(chosen, tuning_rows)
+        basis = "tuned; ART-2 and k-means at MLP-ART2's clusters"
+        print('  matched to MLP-ART2\'s clusters: ART-2 %g, k-means %g'
+              % (chosen['art2'], chosen['kmeans']))
     if args.tune_only:
         return 0
     held_runs = runs_of(images, labels, split['held-out'], tuple(range(args.seeds)),
@@ -548,7 +571,7 @@ def _main(args, t0):
     print('held-out split: %d images, seeds 0..%d, %d images x %d copies per stream'
           % (len(split['held-out']), args.seeds - 1, args.images, args.copies))
     print()
-    print(markdown_table(means, diffs, chosen))
+    print(markdown_table(means, diffs, chosen, basis=basis))
     print()
     print(claim_verdict(diffs))
     paths = write_outputs(args.out, results, chosen, tuning_rows, means, diffs,
