@@ -101,7 +101,7 @@ ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
                'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis'}
 NO_KEY = {'pymunk'}
-OPTIONAL = {'dask', 'distributed', 'gymnasium', 'stable_baselines3', 'torch'}
+OPTIONAL = {'dask', 'distributed', 'gymnasium', 'sklearn', 'stable_baselines3', 'torch'}
 OWN = {'uhlm_ros', 'sim_node', 'fuzz'} | {f[:-3] for f in os.listdir(os.path.dirname(__file__))
                                           if f.endswith('.py')}        # conftest, test_*
 # What the tests run without importing: pytest.ini's `timeout` (pytest-timeout), test_lint.py.

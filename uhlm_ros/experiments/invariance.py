@@ -72,11 +72,14 @@ class SklearnMissing(ImportError):
 
 def _sklearn(module):
     """Import a scikit-learn module, or raise SklearnMissing with the one-line hint."""
-    import importlib
     try:
-        return importlib.import_module(module)
+        import sklearn.cluster
+        import sklearn.datasets
+        import sklearn.metrics
     except ImportError as exc:
         raise SklearnMissing(SKLEARN_MISSING) from exc
+    return {'sklearn.cluster': sklearn.cluster, 'sklearn.datasets': sklearn.datasets,
+            'sklearn.metrics': sklearn.metrics}[module]
 
 
 # -- the transformations (numpy only) ------------------------------------------------------
