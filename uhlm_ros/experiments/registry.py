@@ -186,6 +186,10 @@ _CONDITIONS = (
     for name, learner, label, params in (
         ('mlp_art_rl', 'mlp_art_rl', 'MLP-ART-RL as the paper gives it', {'iterations': 1}),
         ('uhlm', 'uhlm', 'uhlm, the UHLM-family learner (its defaults)', {}),
+        # the candidate for a learner in charge: section IV's goal seeking kept inside the
+        # learner as a prior its actor can override (a departure: in the paper it is a zone)
+        ('uhlm_prior', 'uhlm', 'uhlm with the goal-seeking rule as a prior '
+         '(rule_prior 0.3)', {'rule_prior': 0.3}),
         ('rnn_rl', 'rnn_rl', 'RNN-RL', {}),
         ('td_falcon', 'td_falcon', 'TD-FALCON', {}),
         ('qlearning', 'qlearning', 'tabular Q-learning, one-step credit',
@@ -201,8 +205,8 @@ if len(CONDITIONS) != len(_CONDITIONS):
     raise ValueError('two conditions share a name')
 # The sample-efficiency study's rows, in its tables' order (its setting-(b) literal row is the
 # paper study's mlp_art_rl_1).
-EFFICIENCY_LEARNERS = ('mlp_art_rl', 'uhlm', 'rnn_rl', 'td_falcon', 'qlearning', 'random',
-                       'sb3_dqn', 'sb3_dqn_replay', 'sb3_ppo')
+EFFICIENCY_LEARNERS = ('mlp_art_rl', 'uhlm', 'uhlm_prior', 'rnn_rl', 'td_falcon', 'qlearning',
+                       'random', 'sb3_dqn', 'sb3_dqn_replay', 'sb3_ppo')
 
 STUDIES = {s.name: s for s in (
     Study('paper', 'the paper\'s literal model and its comparisons (rules: simple)',
@@ -238,7 +242,10 @@ STUDIES = {s.name: s for s in (
           ('one_obstacle', 'multi_obstacle', 'cluttered'),
           tuple((efficiency_condition(a, s), efficiency_condition(b, s), m, hi)
                 for s in ('agent', 'simple')
-                for a, b in (('uhlm', 'sb3_dqn'), ('uhlm', 'sb3_dqn_replay'),
+                for a, b in (('uhlm_prior', 'sb3_dqn'), ('uhlm_prior', 'sb3_dqn_replay'),
+                             ('uhlm_prior', 'sb3_ppo'), ('uhlm_prior', 'uhlm'),
+                             ('uhlm_prior', 'qlearning'), ('qlearning', 'sb3_dqn_replay'),
+                             ('uhlm', 'sb3_dqn'), ('uhlm', 'sb3_dqn_replay'),
                              ('rnn_rl', 'sb3_dqn_replay'), ('uhlm', 'random'),
                              ('mlp_art_rl', 'random'), ('sb3_dqn_replay', 'sb3_dqn'),
                              ('sb3_dqn_replay', 'sb3_ppo'))
