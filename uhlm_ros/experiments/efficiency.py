@@ -277,7 +277,9 @@ def write_report(out_dir, config, records, study, command='', elapsed=None, comp
             if not cmp['n']:
                 continue
             verdict = cmp['verdict']
-            if verdict != 'no difference':
+            if cmp['censored'] == (cmp['n'], cmp['n']):
+                verdict = 'neither reached it: not compared'
+            elif verdict != 'no difference':
                 better = (verdict == 'a>b') == higher
                 verdict = '%s better' % (a if better else b)
             L.append('| %s | %s | %s | %s | %d | %d, %d | %s |' % (
