@@ -27,6 +27,7 @@ from sim_node.world import list_worlds, load_world
 from uhlm_ros.experiments.headless import (build_learner, FrozenLearner, run_headless,
                                            RunConfig)
 from uhlm_ros.experiments.registry import CONDITIONS, DEFAULT_STUDY, GYM_LEARNERS, STUDIES
+from uhlm_ros.params import check_values, CRITIC_PARAMS
 from uhlm_ros.runlog import jsonable
 
 SCHEMA = 2
@@ -190,8 +191,7 @@ def run_cell(config, condition, world, seed, trajectories=None):
     """Run one cell; return its JSON-ready record (episode rows of every phase)."""
     cond = CONDITIONS[condition]
     if cond.learner in GYM_LEARNERS:       # a deep-RL baseline through UHLMNav-v0
-        from uhlm_ros.experiments.deep_rl import run_gym_cell
-        return run_gym_cell(config, condition, world, seed, trajectories)
+        return _run_gym_cell(config, cond, world, seed)
     keep = (seed == 0) if trajectories is None else trajectories
     t0 = time.perf_counter()
     # with a step budget, the episode count only bounds the loop (an episode takes >= 1 step)
@@ -233,6 +233,20 @@ def run_cell(config, condition, world, seed, trajectories=None):
     record['clusters_after_learning'] = int(learner.n_clusters)
     record['wall_time'] = time.perf_counter() - t0
     return record
+
+
+def _run_gym_cell(config, cond, world, seed):
+    """A deep-RL condition's cell (:mod:`.deep_rl`), in the headless cell's form: no
+    unfrozen phase, no clusters."""
+    from uhlm_ros.experiments import deep_rl
+    t0 = time.perf_counter()
+    phases = deep_rl.run_phases(cond, world, seed, config.budget or config.episodes * 240,
+                                config.repeat, config.held_out, seed + REPEAT_SEED_OFFSET,
+                                world_label)
+    return dict(condition=cond.name, world=world_label(world), seed=seed,
+                signature=config.signature(cond.name, world), phases=phases,
+                critic=check_values(CRITIC_PARAMS, cond.critic), clusters_after_learning=0,
+                wall_time=time.perf_counter() - t0)
 
 
 def load_cell(out_dir, config, condition, world, seed):

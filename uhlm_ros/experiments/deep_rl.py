@@ -19,10 +19,9 @@ optional extra ``[sb3]``; :func:`available` says whether they import, and the st
 cells with one line when they do not. torch runs on one thread per cell (the sweep runs cells
 in parallel processes).
 """
-import time
 
 from sim_node.params import defaults, Param
-from uhlm_ros.params import check_values, CRITIC_PARAMS
+from uhlm_ros.params import check_values
 
 ALGORITHMS = {'sb3_dqn': 'DQN', 'sb3_ppo': 'PPO'}
 INSTALL_HINT = 'pip install .[sb3] (stable-baselines3 and CPU torch)'
@@ -166,44 +165,33 @@ def _greedy(model, world, options, seed, episodes):
     return env.rows
 
 
-def run_gym_cell(config, condition, world, seed, trajectories=None):
-    """One cell of a deep-RL condition (see the module docstring); the headless cell's record.
-    ``trajectories`` is accepted for the same signature; the environment keeps no paths."""
+def run_phases(cond, world, seed, budget, repeat, held_out, repeat_seed, label=str):
+    """Train ``cond`` (a deep-RL :class:`~uhlm_ros.experiments.registry.Condition`) in
+    ``world`` for ``budget`` environment steps, then measure it greedy: the phases of its cell
+    (see the module docstring). ``label(world)`` names a held-out world in its rows."""
     import gymnasium
     import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
-    from uhlm_ros.experiments.cells import REPEAT_SEED_OFFSET, world_label
-    from uhlm_ros.experiments.registry import CONDITIONS
-    cond = CONDITIONS[condition]
     if not available():
-        raise RuntimeError('%s needs Stable-Baselines3: %s' % (condition, INSTALL_HINT))
-    t0 = time.perf_counter()
+        raise RuntimeError('%s needs Stable-Baselines3: %s' % (cond.name, INSTALL_HINT))
     hyper, _ = split_params(cond.learner, cond.params)
     options = env_options(cond)
-    budget = config.budget or config.episodes * 240
     log = _episode_log()(gymnasium.make('UHLMNav-v0', world=world, **options))
     model = _model(cond.learner, log, hyper, seed)
     # SB3 resets its environment with the model's seed first (the headless runner's first
     # episode of this seed), the later ones unseeded (its next episodes). No step limit of its
     # own: the callback ends training.
     model.learn(total_timesteps=10 * budget + 10 ** 4, callback=_Budget.make(log, budget))
-    record = dict(condition=condition, world=world_label(world), seed=seed,
-                  signature=config.signature(condition, world), phases={},
-                  critic=check_values(CRITIC_PARAMS, cond.critic))
-    record['phases']['learn'] = _phase(log.rows, 'learn')
-    if config.repeat:
-        frozen = _phase(_greedy(model, world, options, seed + REPEAT_SEED_OFFSET,
-                                config.repeat), 'frozen')
-        frozen['clusters_needed'] = 0
-        record['phases']['frozen'] = frozen
+    phases = dict(learn=_phase(log.rows, 'learn'))
+    if repeat:
+        phases['frozen'] = dict(_phase(_greedy(model, world, options, repeat_seed, repeat),
+                                       'frozen'), clusters_needed=0)
         held = []
-        for other in config.held_out:
-            held += [dict(row, eval_world=world_label(other)) for row in _greedy(
-                model, other, options, seed + REPEAT_SEED_OFFSET, config.repeat)]
-        if config.held_out:
-            record['phases']['held_out'] = _phase(held, 'held_out')
-    record['clusters_after_learning'] = 0
-    record['wall_time'] = time.perf_counter() - t0
-    return record
+        for other in held_out:
+            held += [dict(row, eval_world=label(other))
+                     for row in _greedy(model, other, options, repeat_seed, repeat)]
+        if held_out:
+            phases['held_out'] = _phase(held, 'held_out')
+    return phases
 
 
 def describe(learner):

@@ -8,8 +8,8 @@ import multiprocessing
 import os
 import time
 
-from uhlm_ros.experiments.cells import (cell_name, compute_cell, load_cell, store_cell,
-                                        SweepFailed)
+from uhlm_ros.experiments.cells import (cell_name, compute_cell, load_cell, run_cell,
+                                        store_cell, SweepFailed)
 from uhlm_ros.experiments.headless import run_headless, RunConfig
 from uhlm_ros.experiments.registry import CONDITIONS, GYM_LEARNERS
 
@@ -39,10 +39,9 @@ def _time_cell(config, condition, world):
     frozen = config.repeat * (2 + len(config.held_out))        # frozen, unfrozen, held out
     t0 = time.perf_counter()
     if cond.learner in GYM_LEARNERS:
-        from uhlm_ros.experiments.deep_rl import run_gym_cell
         probe = replace(config, budget=min(config.budget or 1000, 1000), repeat=0,
                         held_out=())
-        rec = run_gym_cell(probe, condition, world, 0)
+        rec = run_cell(probe, condition, world, 0)
         steps = sum(r['steps'] for r in rec['phases']['learn']['episodes'])
         per_step = (time.perf_counter() - t0) / max(1, steps)
         per_episode = per_step * steps / max(1, len(rec['phases']['learn']['episodes']))
