@@ -51,6 +51,8 @@ UHLM_PLACE = dict(decisions='hit', rule_prior=0.3, try_alternatives=1, value_ini
 # TD-FALCON: the published parameters with the reward scale of the maze critic's returns
 # (about +-240; its bounded Q rule needs [-1, 1]) and the tuned discount.
 TD_FALCON_PLACE = {'reward_scale': 240.0, 'discount': 0.99}
+# The sample-efficiency study's candidate learner in charge (uhlm_prior).
+UHLM_PRIOR = {'rule_prior': 0.3, 'exploration_decay': 0.97, 'exploration_min': 0.1}
 # Learners that learn outside the Agent, through UHLMNav-v0 (experiments.deep_rl): their
 # params are the rows of deep_rl.TABLES (and options of the environment).
 GYM_LEARNERS = tuple(deep_rl.ALGORITHMS)
@@ -187,9 +189,11 @@ _CONDITIONS = (
         ('mlp_art_rl', 'mlp_art_rl', 'MLP-ART-RL as the paper gives it', {'iterations': 1}),
         ('uhlm', 'uhlm', 'uhlm, the UHLM-family learner (its defaults)', {}),
         # the candidate for a learner in charge: section IV's goal seeking kept inside the
-        # learner as a prior its actor can override (a departure: in the paper it is a zone)
-        ('uhlm_prior', 'uhlm', 'uhlm with the goal-seeking rule as a prior '
-         '(rule_prior 0.3)', {'rule_prior': 0.3}),
+        # learner as a prior its actor can override (a departure: in the paper it is a zone),
+        # and exploration that decays slowly to a floor of 0.1; chosen on one_obstacle's tuning
+        # seeds 100-101 (docs/results.md)
+        ('uhlm_prior', 'uhlm', 'uhlm with the goal-seeking rule as a prior (rule_prior 0.3) '
+         'and exploration decaying to 0.1', UHLM_PRIOR),
         ('rnn_rl', 'rnn_rl', 'RNN-RL', {}),
         ('td_falcon', 'td_falcon', 'TD-FALCON', {}),
         ('qlearning', 'qlearning', 'tabular Q-learning, one-step credit',
