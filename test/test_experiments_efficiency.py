@@ -182,3 +182,10 @@ def test_a_tiny_sb3_cell_runs_where_the_extra_is_installed():
         assert len(record['phases']['frozen']['episodes']) == 1
         assert [r['eval_world'] for r in record['phases']['held_out']['episodes']] == \
             ['u_trap']
+
+
+def test_freeze_modes_agree_for_a_learner_that_neither_learns_nor_explores():
+    from uhlm_ros.experiments.diagnose import FREEZE_MODES, freeze_modes
+    modes = freeze_modes('rules_simple', seed=0, budget=200, episodes=3)
+    assert tuple(modes) == FREEZE_MODES and len(set(modes.values())) == 1
+    assert 0 < modes['frozen, greedy'] <= 3            # the simple rules reach this goal

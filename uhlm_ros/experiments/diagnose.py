@@ -10,6 +10,11 @@ Replays a learner on the tuning worlds (seeds 0..4, 20 episodes each) and prints
   default critic, ``uhlm`` turns BACK in place facing a visible target, +1 per step).
 
 ``--learner`` takes any registered learner, ``--visibility`` the critic's visibility rule.
+
+``--freeze-modes CONDITION`` asks instead what a condition's success from new starts is made of:
+after ``--budget`` steps of learning (tuning seeds 100-102) it runs 20 episodes from new starts
+in four modes: frozen and greedy (the sweep's frozen phase), frozen but exploring, learning but
+greedy, learning and exploring (the sweep's unfrozen phase).
 """
 import argparse
 import collections
@@ -43,11 +48,53 @@ def diagnose(learner='mlp_art_rl', seeds=range(5), episodes=20, worlds=None, cri
     return modal, total, pairs
 
 
+FREEZE_MODES = ('frozen, greedy', 'frozen, exploring', 'learning, greedy',
+                'learning, exploring')
+
+
+def freeze_modes(condition, world='one_obstacle', seed=100, budget=20000, episodes=20):
+    """{mode: goals in ``episodes`` episodes from new starts} of ``condition`` after ``budget``
+    steps of learning in ``world`` (see the module docstring); each mode starts from a copy of
+    the same learned state."""
+    import copy
+    from uhlm_ros.experiments.cells import REPEAT_SEED_OFFSET
+    from uhlm_ros.experiments.registry import CONDITIONS
+    from uhlm_ros.learners.wrappers import FrozenLearner
+    cond = CONDITIONS[condition]
+
+    def config(n, s):
+        return RunConfig(world=world, episodes=n, seed=s, learner=cond.learner,
+                         controller=cond.controller(), critic=dict(cond.critic))
+    _, learned = run_headless(config(budget, seed), max_steps=budget)
+    out = {}
+    for mode in FREEZE_MODES:
+        learner = copy.deepcopy(learned)
+        learner.explore = mode.endswith('exploring') and learner.explore
+        acting = FrozenLearner(learner) if mode.startswith('frozen') else learner
+        rec, _ = run_headless(config(episodes, seed + REPEAT_SEED_OFFSET), learner=acting)
+        out[mode] = sum(e.outcome == 'goal' for e in rec.episodes)
+    return out
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--learner', default='mlp_art_rl')
     p.add_argument('--visibility', default='tiebreak', choices=('tiebreak', 'or', 'off'))
+    p.add_argument('--freeze-modes', metavar='CONDITION', default=None,
+                   help='success from new starts frozen or learning, greedy or exploring')
+    p.add_argument('--world', default='one_obstacle')
+    p.add_argument('--budget', type=int, default=20000)
     args = p.parse_args(argv)
+    if args.freeze_modes:
+        total = dict.fromkeys(FREEZE_MODES, 0)
+        for seed in (100, 101, 102):
+            modes = freeze_modes(args.freeze_modes, args.world, seed, args.budget)
+            print('%s on %s, seed %d, after %d steps: %s' % (
+                args.freeze_modes, args.world, seed, args.budget,
+                ', '.join('%s %d/20' % kv for kv in modes.items())), flush=True)
+            total = {k: total[k] + modes[k] for k in FREEZE_MODES}
+        print('all three seeds: %s' % ', '.join('%s %d/60' % kv for kv in total.items()))
+        return 0
     actions = collections.Counter()
     modal, total, pairs = diagnose(args.learner, critic={'visibility': args.visibility},
                                    actions=actions)
