@@ -20,6 +20,8 @@ cells with one line when they do not. torch runs on one thread per cell (the swe
 in parallel processes).
 """
 
+import math
+
 from sim_node.params import defaults, Param
 from uhlm_ros.params import check_values
 
@@ -178,9 +180,13 @@ def run_phases(cond, world, seed, budget, repeat, held_out, repeat_seed, label=s
     log = _episode_log()(gymnasium.make('UHLMNav-v0', world=world, **options))
     model = _model(cond.learner, log, hyper, seed)
     # SB3 resets its environment with the model's seed first (the headless runner's first
-    # episode of this seed), the later ones unseeded (its next episodes). No step limit of its
-    # own: the callback ends training.
-    model.learn(total_timesteps=10 * budget + 10 ** 4, callback=_Budget.make(log, budget))
+    # episode of this seed), the later ones unseeded (its next episodes). Its schedules
+    # (epsilon over exploration_fraction) run over total_timesteps: the budget plus one longest
+    # episode, so the callback, which stops at the first episode end past the budget, always
+    # ends training, and a schedule ends where the budget does.
+    world_options = log.unwrapped.options
+    longest = int(math.ceil(world_options['episode_timeout'] / world_options['control_period']))
+    model.learn(total_timesteps=budget + longest + 1, callback=_Budget.make(log, budget))
     phases = dict(learn=_phase(log.rows, 'learn'))
     if repeat:
         phases['frozen'] = dict(_phase(_greedy(model, world, options, repeat_seed, repeat),
