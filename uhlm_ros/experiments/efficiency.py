@@ -16,7 +16,6 @@ every learner). Definitions, over the run's learning episodes in order:
   each held-out world).
 """
 import csv
-import datetime
 import math
 import os
 
@@ -53,8 +52,7 @@ def steps_to_level(ends, wins, level=LEVEL, window=WINDOW):
 def success_at(ends, wins, t, budget=None, window=WINDOW):
     """Success rate of the last ``window`` episodes ended by step ``t``; NaN when none ended by
     then or ``t`` lies beyond the run's ``budget`` (default: its last episode's end)."""
-    limit = ends[-1] if budget is None and ends else budget
-    if not ends or limit is None or t > max(limit, ends[-1]):
+    if not ends or t > max(budget or 0, ends[-1]):
         return math.nan
     k = 0
     while k < len(ends) and ends[k] <= t:
@@ -225,14 +223,8 @@ def write_report(out_dir, config, records, study, command='', elapsed=None, comp
     settings = [s for s in settings if s[1]]
     plot = plot_curves(data, conditions, worlds, settings,
                        os.path.join(out_dir, 'efficiency_curves.png'))
-    L = ['# Sample efficiency report', '']
-    L.append('Generated %s by `%s`%s.' % (
-        datetime.datetime.now().strftime('%Y-%m-%d %H:%M'), command or 'uhlm-experiments',
-        '' if elapsed is None else ' in %.0f s' % elapsed))
-    if computed is not None:
-        L.append('%d of %d cells computed in this invocation (the rest were stored).'
-                 % (computed, len(records)))
-    L.append('')
+    from uhlm_ros.experiments.report import report_header
+    L = report_header('Sample efficiency report', command, elapsed, computed, len(records))
     L.append('- code fingerprint: `%s`; worlds: %s; held out (frozen, %d episodes each): %s'
              % (config.code, ', '.join(worlds), config.repeat,
                 ', '.join(world_label(w) for w in config.held_out) or 'none'))

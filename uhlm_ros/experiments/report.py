@@ -61,6 +61,20 @@ def compare(summary, a, b, metric, group, higher_is_better=True):
     return ('holds' if better else 'does not hold' if worse else 'inconclusive'), text
 
 
+def report_header(title, command, elapsed, computed, n_cells):
+    """The first lines of a report.md: its title, what generated it and when, how many
+    cells were computed now; ends with a blank line."""
+    L = ['# %s' % title, '']
+    L.append('Generated %s by `%s`%s.' % (
+        datetime.datetime.now().strftime('%Y-%m-%d %H:%M'), command or 'uhlm-experiments',
+        '' if elapsed is None else ' in %.0f s' % elapsed))
+    if computed is not None:
+        L.append('%d of %d cells computed in this invocation (the rest were stored).'
+                 % (computed, n_cells))
+    L.append('')
+    return L
+
+
 def write_report(out_dir, config, records, command='', elapsed=None, computed=None):
     """Write tables, plots and report.md into ``out_dir``; return the report path."""
     conditions, worlds = list(config.conditions), [world_label(w) for w in config.worlds]
@@ -106,16 +120,7 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
     grid = [c for c in GRID_CONDITIONS if c in conditions] or conditions[:4]
     files = write_plots(out_dir, records, per_group, curves, conditions, worlds, groups, grid)
 
-    L = []
-    L.append('# UHLM experiments report')
-    L.append('')
-    L.append('Generated %s by `%s`%s.' % (
-        datetime.datetime.now().strftime('%Y-%m-%d %H:%M'), command or 'uhlm-experiments',
-        '' if elapsed is None else ' in %.0f s' % elapsed))
-    if computed is not None:
-        L.append('%d of %d cells computed in this invocation (the rest were stored).'
-                 % (computed, len(records)))
-    L.append('')
+    L = report_header('UHLM experiments report', command, elapsed, computed, len(records))
     L.append('- code fingerprint (sweep.CODE_MODULES): `%s`' % config.code)
     L.append('- conditions: %s' % ', '.join(conditions))
     L.append('- worlds: %s; held out of all tuning: %s' % (
