@@ -67,6 +67,7 @@ def test_graph_runs_two_episodes_and_writes_a_complete_run(graph_run):
         assert (out / name).is_file(), name
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['episodes'] == 2 and summary['orphans'] == []
+    assert summary['warnings'] == {}, summary['warnings']
     assert summary['dev_shm_left'] == []
     assert set(summary['exit_codes'].values()) == {0}
     assert summary['model_saved'] is True
@@ -228,8 +229,17 @@ def yaml_key(out, ns):
     return set(params) == {'%s/%s' % (ns, n) for n in names}
 
 
+# The remapped run is compared with the headless one step for step. On a loaded CI host it
+# once ran 80 steps against 75 without a clue in the test's output; the nodes' warnings now go
+# into summary.json and the failure message, and the wall-clock waits of the loop (the
+# controller's award_timeout, the sim's lockstep_timeout) are raised here, since what this test
+# checks is the remapping, not the loop's timing (the documented gap: a lost best-effort scan or
+# award, or a stall longer than a timeout, costs the parity; the test runs once more before it
+# fails).
+@pytest.mark.flaky(reruns=1)
 def test_every_topic_of_every_node_can_be_remapped(tmp_path):
-    remaps = []
+    remaps = ['--set', 'controller_node.award_timeout=5.0', '--set',
+              'sim_node.lockstep_timeout=10.0']
     for topic in ('scan', 'odom', 'current_goal', 'award', 'award_components', 'episode',
                   'collision', 'goal_pose', 'uhlm/steps', 'uhlm/cluster_markers'):
         remaps += ['--remap', '%s:=moved/%s' % (topic, topic)]
@@ -238,12 +248,16 @@ def test_every_topic_of_every_node_can_be_remapped(tmp_path):
                'controller_node:cmd_vel:=moved/cmd']
     proc, out, world = _run_graph(tmp_path, *remaps)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    _same_steps(list(csv.DictReader(open(out / 'steps.csv'))),
-                _headless_steps(tmp_path, world, 3))
+    summary = json.loads((out / 'summary.json').read_text())
+    try:
+        _same_steps(list(csv.DictReader(open(out / 'steps.csv'))),
+                    _headless_steps(tmp_path, world, 3))
+    except AssertionError as exc:
+        raise AssertionError('%s\nthe nodes warned: %s' % (exc, summary['warnings'])) from exc
+    assert summary['warnings'] == {}
     log = (out / 'logs' / 'sim_node.log').read_text()
     assert 'Traceback' not in log
     # the monitor heard the critic's components on their moved name
-    summary = json.loads((out / 'summary.json').read_text())
     assert summary['award_components']['progress'] > 0, summary['award_components']
 
 

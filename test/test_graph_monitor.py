@@ -88,3 +88,29 @@ def test_settle_gives_up_at_its_timeout(clock):
     fake = _SettleMonitor(clock, 1e9)
     fake.settle(timeout=2.0)
     assert 102.0 <= clock[0] <= 102.3
+
+
+def test_node_warnings_are_collected_from_the_logs(tmp_path):
+    """NodeProcesses.warnings: each node's WARN/ERROR lines (the first ``limit``, then a count),
+    nothing for a node that logged none, and it reads closed logs too (after stop())."""
+    from uhlm_ros.graph.supervision import NodeProcesses
+    procs = NodeProcesses.__new__(NodeProcesses)       # the log table alone, no processes
+    procs.logs = {}
+    for name, text in (('sim_node', '[INFO] [1.0] [sim_node]: running\n'
+                                    + ''.join('[WARN] [%d.0] [sim_node]: no cmd_vel within '
+                                              'lockstep_timeout 2 s: holding still\n' % i
+                                              for i in range(12))),
+                       ('critic_node', '[INFO] [1.0] [critic_node]: running\n'),
+                       ('controller_node', '[ERROR] [2.0] [controller_node]: boom\n')):
+        path = tmp_path / ('%s.log' % name)
+        log = open(path, 'w')
+        log.write(text)
+        procs.logs[name] = (log, str(path))
+    found = procs.warnings(limit=10)
+    assert set(found) == {'sim_node', 'controller_node'}
+    assert len(found['sim_node']) == 11 and found['sim_node'][-1] == '... 2 more'
+    assert 'holding still' in found['sim_node'][0]
+    assert found['controller_node'] == ['[ERROR] [2.0] [controller_node]: boom']
+    for log, _ in procs.logs.values():
+        log.close()
+    assert procs.warnings(limit=10) == found

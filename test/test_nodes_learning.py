@@ -183,6 +183,22 @@ def test_controller_waits_for_the_previous_award_before_deciding(ros_context, sp
     assert ctrl.learned_steps == 1
 
 
+def test_a_missing_award_costs_its_step_and_is_counted(ros_context, spin):
+    """No award for step 1 within award_timeout: step 2 is answered without it, the decision is
+    counted (diagnostics' award_timeouts; a warning in the log) and nothing is learned."""
+    executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.3)
+    connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/current_goal', '/award'))
+    assert spin(executor, lambda: ctrl.count_publishers('/award') >= 1)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 1)
+    assert ctrl.award_timeouts == 0
+    sim.observe(2, (5.2, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 2, timeout=5.0)
+    assert ctrl.award_timeouts == 1 and ctrl.learned_steps == 0
+
+
 def _first_observation_without_a_critic(ros_context, spin, startup_wait, hold):
     """A controller with startup_wait and no award writer, sent one observation: after
     ``hold`` seconds it has not answered."""

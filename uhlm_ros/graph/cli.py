@@ -250,6 +250,7 @@ def run(args, stop=None):
         wall_time=time.monotonic() - wall0, exit_codes=codes, orphans=orphans,
         dev_shm_left=leftover, model_file=model_file if os.path.exists(model_file) else None,
         model_saved=bool(saved and saved[0]), interrupted=stop.requested,
+        warnings=procs.warnings(),
         failure=failure or None, command=' '.join(sys.argv))
     rec.write(out_dir, spec=spec, summary=summary, plots=bool(rec.episodes))
     print_summary(rec, summary, out_dir)

@@ -242,6 +242,24 @@ class NodeProcesses:
                 return name, proc.returncode
         return None
 
+    def warnings(self, limit=10):
+        """{node: [its first ``limit`` WARN and ERROR log lines]} for each node that logged
+        any (a lockstep run that logged none kept step for step with the headless runner)."""
+        found = {}
+        for name, (log, path) in self.logs.items():
+            if not log.closed:
+                log.flush()
+            try:
+                with open(path, errors='replace') as f:
+                    lines = [ln.rstrip('\n') for ln in f
+                             if ln.startswith(('[WARN]', '[ERROR]', '[FATAL]'))]
+            except OSError:
+                continue
+            if lines:
+                found[name] = lines[:limit] + (['... %d more' % (len(lines) - limit)]
+                                               if len(lines) > limit else [])
+        return found
+
     def tail(self, name, lines=25):
         log, path = self.logs[name]
         log.flush()

@@ -94,6 +94,7 @@ class ControllerNode(Node):
         self.last_mode = ''
         self.last_award = 0
         self.steps = self.learned_steps = 0
+        self.award_timeouts = 0     # decisions taken without the previous step's award
         self.markers = MarkerArray()
 
         pub = self.create_publisher         # quiet(): see sim_node.qos
@@ -321,6 +322,12 @@ class ControllerNode(Node):
         """award_timeout passed while an observation waited: decide without the award."""
         self._award_timer.cancel()
         if self.waiting is not None:
+            self.award_timeouts += 1
+            self.get_logger().warn(
+                'no award of the previous step within award_timeout %.3g s: deciding without '
+                'it (that step is not learned; %d so far)' % (self.values['award_timeout'],
+                                                             self.award_timeouts),
+                throttle_duration_sec=5.0)
             self._decide(*self.waiting[:3])
 
     # -- deciding ----------------------------------------------------------------------------
@@ -441,7 +448,7 @@ class ControllerNode(Node):
             values=_kv(learner=self.learner.name, clusters=self.learner.n_clusters,
                        vigilance='%.6g' % self.learner.vigilance_, mode=self.last_mode,
                        last_award=self.last_award, steps=self.steps,
-                       learned_steps=self.learned_steps))
+                       learned_steps=self.learned_steps, award_timeouts=self.award_timeouts))
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [status]
