@@ -325,8 +325,8 @@ class ControllerNode(Node):
             self.award_timeouts += 1
             self.get_logger().warn(
                 'no award of the previous step within award_timeout %.3g s: deciding without '
-                'it (that step is not learned; %d so far)' % (self.values['award_timeout'],
-                                                             self.award_timeouts),
+                'it (that step is not learned; %d so far)'
+                % (self.values['award_timeout'], self.award_timeouts),
                 throttle_duration_sec=5.0)
             self._decide(*self.waiting[:3])
 
