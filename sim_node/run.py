@@ -6,10 +6,12 @@
 * a refused start-up parameter (wrong type, out of range, a ValueError from the node) prints one
   line naming it and exits 2, with no traceback;
 * SIGUSR1 prints every thread's stack (faulthandler) and the node runs on;
-* SIGINT and SIGTERM only set a flag and wake the executor through a guard condition (rclpy's
-  own handlers are not installed, so no KeyboardInterrupt can land in the middle of a callback or
-  of the clean-up); the node then runs ``before_destroy`` (the controller saves its model), is
-  destroyed, and the process exits 0.
+* SIGINT and SIGTERM only set a flag and wake the executor (rclpy's own handlers are not
+  installed, so no KeyboardInterrupt can land in the middle of a callback or of the clean-up);
+  the node then runs ``before_destroy`` (the controller saves its model), is destroyed, and the
+  process exits 0;
+* ``--executor events|single`` picks rclpy's executor (:func:`create_executor`: the C++
+  ``EventsExecutor`` by default, or the pure-Python ``SingleThreadedExecutor``).
 
 The executor spins in a worker thread while the main thread waits for it: Python runs signal
 handlers in the main thread only, and a main thread blocked in rcl_wait would not run them until
@@ -28,11 +30,12 @@ import traceback
 import rclpy
 from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
                               ParameterException)
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from sim_node.dds_env import udp_localhost
+from sim_node.executors import create_executor, DEFAULT_EXECUTOR, EXECUTORS
 
 _TYPE_NAMES = {
     Parameter.Type.BOOL: 'a bool', Parameter.Type.INTEGER: 'an integer',
@@ -105,9 +108,12 @@ def guarded(node, callback, what, safe=None, default=None):
 
 def help_text(name, parameters, doc=''):
     """The --help page: usage, the node's one-line summary and its parameter table."""
-    lines = ['usage: ros2 run uhlm_ros %s [--help] [--ros-args -p NAME:=VALUE ...]' % name, '']
+    lines = ['usage: ros2 run uhlm_ros %s [--help] [--executor events|single] '
+             '[--ros-args -p NAME:=VALUE ...]' % name, '']
     if doc:
         lines += [doc.strip().split('\n\n')[0], '']
+    lines += ['--executor: rclpy\'s C++ EventsExecutor (events, the default) or the pure-Python '
+              'SingleThreadedExecutor (single).', '']
     lines.append('parameters (NAME  TYPE  DEFAULT  description):')
     for pname, default, description in parameters:
         kind = Parameter.Type.from_parameter_value(default).name.lower()
@@ -121,6 +127,23 @@ def _user_args(args):
     return argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
 
 
+def _executor_arg(args):
+    """The value of ``--executor KIND`` (or ``--executor=KIND``) among the node's own
+    arguments (those before ``--ros-args``), DEFAULT_EXECUTOR if none; ValueError if bad."""
+    argv = _user_args(args)
+    kind = DEFAULT_EXECUTOR
+    for i, a in enumerate(argv):
+        if a == '--executor':
+            if i + 1 >= len(argv):
+                raise ValueError('--executor needs a value: one of %s' % '|'.join(EXECUTORS))
+            kind = argv[i + 1]
+        elif a.startswith('--executor='):
+            kind = a.split('=', 1)[1]
+    if kind not in EXECUTORS:
+        raise ValueError('--executor must be one of %s, got %r' % ('|'.join(EXECUTORS), kind))
+    return kind
+
+
 def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc=''):
     """Build the node with ``make_node()``, spin it until SIGINT/SIGTERM, clean up, exit.
 
@@ -132,6 +155,11 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
         except BrokenPipeError:     # `... --help | head`
             pass
         sys.exit(0)
+    try:
+        kind = _executor_arg(args)
+    except ValueError as exc:
+        print('[%s] cannot start: %s' % (name, exc), file=sys.stderr, flush=True)
+        sys.exit(2)
     stop = threading.Event()
     node = executor = wake = None
 
@@ -167,9 +195,9 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
             print('[%s] cannot start: %s' % (name, exc), file=sys.stderr, flush=True)
             code = 2
             return
-        executor = SingleThreadedExecutor()
+        executor = create_executor(kind)
         executor.add_node(node)
-        wake = node.create_guard_condition(lambda: None).trigger
+        wake = executor.wake
         failure = []
         worker = threading.Thread(target=_spin, args=(executor, stop, failure, node.get_logger()),
                                   name='%s-executor' % name, daemon=True)

@@ -57,13 +57,14 @@ def executable(name):
 
 @pytest.fixture
 def ros_context():
-    """An isolated, initialised rclpy Context and a SingleThreadedExecutor bound to it."""
+    """An isolated, initialised rclpy Context and the nodes' executor bound to it (the default,
+    sim_node.executors.DEFAULT_EXECUTOR; UHLM_TEST_EXECUTOR=single|events picks one)."""
     rclpy = pytest.importorskip('rclpy')
-    from rclpy.executors import SingleThreadedExecutor
+    from sim_node.executors import create_executor, DEFAULT_EXECUTOR
 
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(os.environ['ROS_DOMAIN_ID']))
-    executor = SingleThreadedExecutor(context=ctx)
+    executor = create_executor(os.environ.get('UHLM_TEST_EXECUTOR', DEFAULT_EXECUTOR), ctx)
     try:
         yield ctx, executor
     finally:

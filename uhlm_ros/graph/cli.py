@@ -17,6 +17,7 @@ import time
 
 import yaml
 
+from sim_node.executors import DEFAULT_EXECUTOR, EXECUTORS
 from uhlm_ros import learners
 from uhlm_ros.graph.supervision import (choose_domain_id, GraphLayout, node_environment,
                                         NodeProcesses, NODES, shm_entries, shm_open_by)
@@ -61,6 +62,10 @@ def parse_args(argv=None):
                         'NODE:, for every node; repeatable')
     p.add_argument('--domain-id', type=int,
                    help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID if set, else an isolated one)')
+    p.add_argument('--executor', default=DEFAULT_EXECUTOR, choices=EXECUTORS,
+                   help="rclpy executor of every node and of the monitor: the C++ "
+                        "EventsExecutor (events) or the SingleThreadedExecutor (single); "
+                        "default %(default)s")
     p.add_argument('--timeout', type=float, default=900.0,
                    help='wall seconds for the whole run before giving up')
     p.add_argument('--startup-timeout', type=float, default=60.0,
@@ -192,7 +197,7 @@ def run(args, stop=None):
         else:
             os.environ.pop(name, None)
     shm_before = shm_entries()
-    procs = NodeProcesses(out_dir, params_file, env, layout)
+    procs = NodeProcesses(out_dir, params_file, env, layout, executor=args.executor)
     print('uhlm-graph: %s, %d episodes, learner %s, %s, ROS_DOMAIN_ID=%d%s\n  run folder: %s'
           % (spec.name, args.episodes, args.learner, args.mode, domain_id,
              ', namespace ' + layout.namespace if layout.namespace else '', out_dir),
@@ -204,7 +209,7 @@ def run(args, stop=None):
     try:
         # The monitor first: it looks for a graph already on this domain and namespace, before
         # our nodes exist to be confused with it (afterwards _drive's check watches for twins).
-        monitor = GraphMonitor(domain_id=domain_id, layout=layout)
+        monitor = GraphMonitor(domain_id=domain_id, layout=layout, executor=args.executor)
         stop.monitor = monitor
         if stop.requested:
             monitor.cancel()

@@ -26,6 +26,7 @@ import bisect
 import math
 import time
 
+from sim_node.executors import create_executor, DEFAULT_EXECUTOR
 from uhlm_ros.graph.supervision import GraphLayout
 from uhlm_ros.records import Award, Decision, decode_status, EPISODE_STATUS, Learned
 from uhlm_ros.runlog import RunRecorder
@@ -50,9 +51,8 @@ class GraphMonitor:
     """Readiness, control and the run record of one graph (sim, critic, controller)."""
 
     def __init__(self, namespace='', domain_id=None, remaps=(), layout=None,
-                 node_name='uhlm_graph'):
+                 node_name='uhlm_graph', executor=DEFAULT_EXECUTOR):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped, Vector3Stamped
@@ -72,7 +72,7 @@ class GraphMonitor:
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node(node_name, namespace=lay.namespace or None,
                                       context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = create_executor(executor, context=self.context)
         self.executor.add_node(self.node)
         self.events = []           # (EpisodeEvent, wall time it arrived)
         self._decisions, self._learned, self._awards = [], [], []

@@ -188,16 +188,19 @@ def shm_open_by(pids):
 class NodeProcesses:
     """The node processes of one run: start, watch, stop (no orphans)."""
 
-    def __init__(self, out_dir, params_file, env, layout=None):
+    def __init__(self, out_dir, params_file, env, layout=None, executor=None):
         self.out_dir = out_dir
         self.logs = {}
         self.procs = {}
         self.params_file = params_file
         self.env = env
         self.layout = layout if layout is not None else GraphLayout()
+        self.executor = executor        # each node's --executor (None: the node's default)
 
     def command(self, name):
-        return ([executable(name, self.env), '--ros-args', '--params-file', self.params_file]
+        return ([executable(name, self.env)]
+                + (['--executor', self.executor] if self.executor else [])
+                + ['--ros-args', '--params-file', self.params_file]
                 + self.layout.ros_args(name))
 
     def start(self):

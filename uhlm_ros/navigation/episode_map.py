@@ -45,11 +45,10 @@ Planner
 -------
 The cost-to-goal field ``D`` over the grid (8-connected, octile step lengths, a step into a cell
 costs its length times that cell's weight: ``D[a] = min_n (D[n] + |a - n| w[a])``) is computed
-from the goal cell by a vectorised label-correcting wavefront (Bellman-Ford that relaxes only
-the neighbours of the cells that improved in the last round; exact when nothing improves; no
-scipy). The *path* from the robot's cell descends ``D``; the planned bearing is the bearing of
-the path point ``lookahead`` metres ahead, the planned distance is the straight distance to that
-point plus its ``D`` (octile lengths: at most 8 % above the Euclidean length in open space).
+from the goal cell by Dijkstra's algorithm (scipy's compiled ``csgraph.dijkstra``). The *path*
+from the robot's cell descends ``D``; the planned bearing is the bearing of the path point
+``lookahead`` metres ahead, the planned distance is the straight distance to that point plus its
+``D`` (octile lengths: at most 8 % above the Euclidean length in open space).
 
 *Replanning trigger*: the field is recomputed only when a cell that became lethal lies on the
 current path (or on the next ``lookahead`` metres of the robot's own descent, which differs
@@ -214,6 +213,8 @@ class EpisodeMap:
         self._flat = flat
         self._offsets = np.array([di * nx + dj for di, dj, _ in _NEIGHBOURS])
         self._lengths = np.array([ln for _, _, ln in _NEIGHBOURS])
+        self._graph = None              # _edges(), built at the first plan on this grid
+        self._downhill = None           # _next_cells() of the current plan
 
     def _build(self, pose, goal):
         """A grid around the box of ``pose`` and ``goal`` (and every mark so far)."""
@@ -279,9 +280,16 @@ class EpisodeMap:
     def _mark(self, points, hard):
         """Mark the cells of ``points``; True when a newly lethal cell is on the path."""
         i, j = self._cells(points)
-        if i.size == 0:
+        flat = i * self.shape[1] + j
+        # Only cells this mark changes: not hard yet (a hard mark on a soft cell makes it hard),
+        # not marked at all for a soft one. Most beams end where an earlier one did.
+        done = self.hard.ravel()[flat]
+        if not hard:
+            done |= self.soft.ravel()[flat]
+        flat = flat[~done]
+        if flat.size == 0:
             return False
-        flat = np.unique(i * self.shape[1] + j)
+        flat = np.unique(flat)
         i, j = flat // self.shape[1], flat % self.shape[1]
         layer = self.hard if hard else self.soft
         new = ~(self.hard[i, j] | self.soft[i, j])
@@ -373,56 +381,84 @@ class EpisodeMap:
         w[self.lethal] = np.inf
         return w
 
+    def _edges(self):
+        """The grid's 8-connected graph as a fixed CSR structure (built once per grid): for
+        every cell n, an edge to each neighbour a on the grid, of length ``|a - n|`` cells;
+        :meth:`compute_field` only fills in the costs."""
+        ny, nx = self.shape
+        flat = self._flat
+        src, dst, length = [], [], []
+        for di, dj, ln in _NEIGHBOURS:
+            # a = (i, j) entered from n = (i - di, j - dj), both on the grid
+            dst.append(flat[max(di, 0):ny + min(di, 0), max(dj, 0):nx + min(dj, 0)].ravel())
+            src.append(flat[max(-di, 0):ny + min(-di, 0), max(-dj, 0):nx + min(-dj, 0)].ravel())
+            length.append(np.full(dst[-1].size, ln))
+        src, dst, length = np.concatenate(src), np.concatenate(dst), np.concatenate(length)
+        order = np.lexsort((dst, src))
+        indptr = np.searchsorted(src[order], np.arange(ny * nx + 1))
+        return indptr, dst[order].astype(np.int32), length[order]
+
     def compute_field(self):
-        """The cost-to-goal field (cells; ``_FAR`` where unreachable): Bellman-Ford from the
-        goal cell, relaxing only the neighbours of the cells that improved in the last round
-        (a vectorised label-correcting wavefront; exact when nothing improves any more)."""
+        """The cost-to-goal field (cells; ``_FAR`` where unreachable): Dijkstra from the goal
+        cell (scipy's compiled ``csgraph.dijkstra``) over the grid's 8-connected graph, the edge
+        from n to a costing ``|a - n| w[a]`` (infinite into a lethal cell), so that
+        ``D[a] = min_n (D[n] + |a - n| w[a])``, the field of the module docstring, exactly."""
+        from scipy.sparse import csr_array
+        from scipy.sparse.csgraph import dijkstra
+        if self._graph is None:
+            self._graph = self._edges()
+        indptr, dst, length = self._graph
         gi, gj = self.goal_cell
-        w = self.weights().ravel()
-        goal = gi * self.shape[1] + gj
-        w[goal] = 1.0                   # the goal cell itself is always a target
-        dist = np.full(w.size, _FAR)
-        dist[goal] = 0.0
-        front = np.array([goal])
-        offsets, lengths = self._offsets, self._lengths
-        while front.size:
-            nb = (front[:, None] + offsets[None, :]).ravel()
-            cand = (dist[front][:, None] + lengths[None, :] * w[nb].reshape(-1, 8)).ravel()
-            better = cand < dist[nb]
-            if not better.any():
-                break
-            nb, cand = nb[better], cand[better]
-            np.minimum.at(dist, nb, cand)
-            front = np.unique(nb)
+        w = self.weights()
+        w[gi, gj] = 1.0                 # the goal cell itself is always a target
+        n = self.shape[0] * self.shape[1]
+        graph = csr_array((length * w.ravel()[dst], dst, indptr), shape=(n, n))
+        dist = dijkstra(graph, directed=True, indices=gi * self.shape[1] + gj)
+        dist[~np.isfinite(dist)] = _FAR
         self.field = dist.reshape(self.shape)
+        self._downhill = None
         self.replans += 1
         self.stale = False
 
     def descend(self, i, j, limit):
-        """Up to ``limit`` cells of the path from cell (i, j) down the field (flat indices)."""
-        nx = self.shape[1]
-        field = self.field.ravel()
-        w = self._w.ravel()
-        cur = i * nx + j
+        """Up to ``limit`` cells of the path from cell (i, j) down the field (flat indices):
+        from each cell to the neighbour of least ``D[n] + |a - n| w[a]`` (the first of the
+        8 neighbours on a tie), while that lowers ``D``."""
+        if self._downhill is None:
+            self._downhill = self._next_cells()
+        down = self._downhill
+        cur = i * self.shape[1] + j
         out = [cur]
-        n_cells = field.size
         for _ in range(limit):
-            if field[cur] <= 0.0:
+            cur = down[cur]
+            if cur < 0:
                 break
-            nb = cur + self._offsets
-            ok = (nb >= 0) & (nb < n_cells)
-            nb = nb[ok]
-            # columns must not wrap around a row
-            dcol = np.abs((nb % nx) - (cur % nx))
-            nb = nb[dcol <= 1]
-            lens = self._lengths[ok][dcol <= 1]
-            score = field[nb] + lens * np.where(np.isfinite(w[cur]), w[cur], 1.0)
-            k = int(np.argmin(score))
-            if field[nb[k]] >= field[cur]:
-                break
-            cur = int(nb[k])
             out.append(cur)
         return out
+
+    def _next_cells(self):
+        """For every cell, the next cell of its descent (flat index; -1 at the goal, where no
+        neighbour lowers the field, or off the field): :meth:`descend`'s step for the whole
+        grid at once, computed once per plan."""
+        ny, nx = self.shape
+        field = self.field
+        w = np.where(np.isfinite(self._w), self._w, 1.0)
+        score = np.full((8, ny, nx), np.inf)
+        for k, (di, dj, ln) in enumerate(_NEIGHBOURS):
+            # the neighbour (i + di, j + dj) of each cell (i, j) that has one on the grid
+            rows = slice(max(-di, 0), ny + min(-di, 0))
+            cols = slice(max(-dj, 0), nx + min(-dj, 0))
+            nb = field[max(di, 0):ny + min(di, 0), max(dj, 0):nx + min(dj, 0)]
+            score[k, rows, cols] = nb + ln * w[rows, cols]
+        best = np.argmin(score, axis=0)            # the first least score, as a loop would
+        ii, jj = np.mgrid[0:ny, 0:nx]
+        di = np.array([d[0] for d in _NEIGHBOURS])[best]
+        dj = np.array([d[1] for d in _NEIGHBOURS])[best]
+        ni, nj = np.clip(ii + di, 0, ny - 1), np.clip(jj + dj, 0, nx - 1)
+        nxt = (ni * nx + nj).ravel()
+        ok = (np.isfinite(np.take_along_axis(score, best[None], 0)[0]).ravel()
+              & (field.ravel() > 0.0) & (field.ravel()[nxt] < field.ravel()))
+        return np.where(ok, nxt, -1).tolist()
 
     def _start_cell(self, i, j):
         """The robot's cell, or the best reachable cell within 2 cells of it when the robot's
@@ -520,6 +556,7 @@ class EpisodeMap:
         self._w = self.weights()
         gi, gj = self.goal_cell
         self._w[gi, gj] = 1.0
+        self._downhill = None
         self.path, self._path_mask = None, None
 
     def _grow(self, pose, goal):
