@@ -97,7 +97,7 @@ def test_pip_puts_only_the_tool_aliases_on_path():
 
 # package.xml names of the third-party modules imported (rosdep keys); ROS packages keep
 # their own names. pymunk has no rosdep key; the extras' modules are optional (pip only).
-ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
+ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'scipy': 'python3-scipy',
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
                'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis'}
 NO_KEY = {'pymunk'}
