@@ -10,7 +10,7 @@ from sim_node.world import parse_world
 from uhlm_ros.learners.rules import RulesLearner
 from uhlm_ros.navigation.agent import Agent, AgentConfig, STOP
 from uhlm_ros.navigation.boundary import BoundaryFollower, LEFT_SIDE, RIGHT_SIDE
-from uhlm_ros.navigation.episode_map import EpisodeMap, MapConfig
+from uhlm_ros.navigation.episode_map import _NEIGHBOURS as NEIGHBOURS, EpisodeMap, MapConfig
 from uhlm_ros.navigation.features import target_geometry
 
 RANGE_MAX = 6.0
@@ -290,3 +290,67 @@ def test_the_start_cell_beside_a_wall_is_never_taken_across_it():
     assert start[1] > col                            # on the robot's side of the wall
     angle = math.atan2(virtual[1] - y, virtual[0] - x)
     assert abs(abs(angle) - math.pi) > math.radians(45.0)    # not west, through the wall
+
+
+def _reference_field(m):
+    """D[a] = min_n (D[n] + |a - n| w[a]) by plain Bellman-Ford sweeps over the whole grid
+    until nothing improves (slow, obviously right): the oracle for the compiled Dijkstra."""
+    gi, gj = m.goal_cell
+    w = m.weights()
+    w[gi, gj] = 1.0
+    ny, nx = m.shape
+    d = np.full(m.shape, 1e12)
+    d[gi, gj] = 0.0
+    while True:
+        before = d.copy()
+        for di, dj, ln in NEIGHBOURS:
+            # a = (i, j) entered from n = (i - di, j - dj)
+            a = (slice(max(di, 0), ny + min(di, 0)), slice(max(dj, 0), nx + min(dj, 0)))
+            n = (slice(max(-di, 0), ny + min(-di, 0)), slice(max(-dj, 0), nx + min(-dj, 0)))
+            d[a] = np.minimum(d[a], d[n] + ln * w[a])
+        if np.array_equal(d, before):
+            return np.where(np.isfinite(d), d, 1e12)
+
+
+def _reference_descent(m, i, j, limit):
+    """descend() cell by cell: the least D[n] + |a - n| w[a] over the 8 neighbours on the grid
+    (the first of them on a tie), while that lowers D."""
+    ny, nx = m.shape
+    out = [(i, j)]
+    for _ in range(limit):
+        if m.field[i, j] <= 0.0:
+            break
+        wc = m._w[i, j] if np.isfinite(m._w[i, j]) else 1.0
+        best = None
+        for di, dj, ln in NEIGHBOURS:
+            a, b = i + di, j + dj
+            if 0 <= a < ny and 0 <= b < nx:
+                score = m.field[a, b] + ln * wc
+                if best is None or score < best[0]:
+                    best = (score, a, b)
+        if m.field[best[1], best[2]] >= m.field[i, j]:
+            break
+        i, j = best[1], best[2]
+        out.append((i, j))
+    return [a * nx + b for a, b in out]
+
+
+def test_the_field_and_descent_match_a_plain_recompute_as_marks_are_added_one_by_one():
+    """Constructed scenes: random marks added one at a time; after each, the planner's field
+    is the plain Bellman-Ford field (within rounding) and every descent the cell-by-cell one."""
+    rng = np.random.default_rng(7)
+    for scene in range(6):
+        size = float(rng.uniform(3.0, 9.0))
+        goal = (size, 0.6 * size)
+        m = EpisodeMap(MapConfig())
+        m.mark(np.empty((0, 2)), (0.5, 0.5, 0.0), goal)
+        for k in range(12):
+            m.mark(rng.uniform(0.0, size, size=(1, 2)), (0.5, 0.5, 0.0), goal)
+            m._plan()
+            ref = _reference_field(m)
+            reach = ref < 1e12
+            assert ((m.field < 1e12) == reach).all(), (scene, k)
+            assert np.allclose(m.field[reach], ref[reach], rtol=0, atol=1e-9), (scene, k)
+            for _ in range(10):
+                i, j = int(rng.integers(0, m.shape[0])), int(rng.integers(0, m.shape[1]))
+                assert m.descend(i, j, 100) == _reference_descent(m, i, j, 100), (scene, k)
