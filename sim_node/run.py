@@ -199,7 +199,8 @@ def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc
         executor.add_node(node)
         wake = executor.wake
         failure = []
-        worker = threading.Thread(target=_spin, args=(executor, stop, failure, node.get_logger()),
+        worker = threading.Thread(target=_profiled(_spin, name),
+                                  args=(executor, stop, failure, node.get_logger()),
                                   name='%s-executor' % name, daemon=True)
         worker.start()
         if stop.is_set():          # a signal came while the node was being built
@@ -323,6 +324,30 @@ def _harden_time_source():
 _harden_time_source()
 
 MAX_SPIN_ERRORS = 1000     # consecutive failing wake-ups before the process gives up
+
+
+PROFILE_ENV = 'UHLM_PROFILE_DIR'
+
+
+def _profiled(spin, name):
+    """``spin`` under cProfile when UHLM_PROFILE_DIR is set: the executor thread (every callback
+    of the node) is profiled and its stats written to DIR/NAME.prof when it stops (before the
+    node's teardown; read them with ``python -m pstats``). A developer's tool, off by default."""
+    folder = os.environ.get(PROFILE_ENV)
+    if not folder:
+        return spin
+
+    def run(*args):
+        import cProfile
+        profiler = cProfile.Profile()
+        profiler.enable()
+        try:
+            spin(*args)
+        finally:
+            profiler.disable()
+            os.makedirs(folder, exist_ok=True)
+            profiler.dump_stats(os.path.join(folder, '%s.prof' % name))
+    return run
 
 
 def _spin(executor, stop, failure, logger=None):

@@ -103,3 +103,62 @@ def test_invalid_award_value_raises():
             agent.apply_award('x', bad)
     assert agent.expects_award('x')          # a refused award loses nothing
     assert agent.apply_award('x', 0.25).award == 0.25   # any finite award is accepted
+
+
+def _drive_cluttered(prepare, rules, steps=400, max_angular=None):
+    """Decisions of an Agent driving the cluttered world, with or without prepare() before each
+    decide() (as the lockstep controller calls it while the critic judges). ``max_angular``
+    below a 30-degree turn per period makes turns multi-step maneuvers."""
+    from sim_node.world import World
+    from uhlm_ros.learners import make
+    from uhlm_ros.navigation.actions import TwistLimits
+    world = World('cluttered', seed=3)
+    world.reset()
+    limits = TwistLimits() if max_angular is None else TwistLimits(max_angular=max_angular)
+    agent = Agent(make('random', seed=1), AgentConfig(rules=rules, limits=limits), seed=2)
+    meta = (world.angle_min, world.angle_increment, world.range_min, world.range_max)
+    out = []
+    for k in range(steps):
+        scan, pose = world.scan(), world.pose
+        if prepare:
+            agent.prepare(k, scan, *meta, pose, world.goal)
+        d = agent.decide(k, scan, *meta, pose, world.goal)
+        out.append((d.mode, d.action, d.linear, d.angular))
+        world.step(d.linear, d.angular)
+        if world.done:
+            world.reset()
+            agent.end_episode()
+    goal_map = agent.follower.goal_map
+    return out, (goal_map.replans if goal_map is not None else None)
+
+
+@pytest.mark.parametrize('rules,max_angular', [('map', None), ('map', 0.6),
+                                               ('boundary', None), ('simple', None)])
+def test_prepare_before_decide_changes_no_decision(rules, max_angular):
+    """prepare() does decide()'s learning-free part early: the same decisions and the same
+    number of plans as decide() alone (no observation marked twice, none marked that decide
+    would not have marked: during a multi-step turn it leaves the map alone)."""
+    alone = _drive_cluttered(False, rules, max_angular=max_angular)
+    early = _drive_cluttered(True, rules, max_angular=max_angular)
+    assert early == alone
+    assert len({a for _, a, _, _ in alone[0]}) > 1             # it did drive
+    if max_angular is not None:
+        assert any(m == 'maneuver' for m, _, _, _ in alone[0])
+
+
+def test_a_prepared_result_is_used_only_for_its_own_observation():
+    """prepare() for one observation, decide() for another: decide computes afresh."""
+    from sim_node.world import World
+    from uhlm_ros.learners import make
+    world = World('one_obstacle', seed=0)
+    world.reset()
+    agent = Agent(make('rules'), AgentConfig(rules='map'))
+    meta = (world.angle_min, world.angle_increment, world.range_min, world.range_max)
+    scan, pose = world.scan(), world.pose
+    agent.prepare(1, scan, *meta, pose, world.goal)
+    assert agent._take_prepared(2, scan, pose, world.goal) is None       # another key
+    agent.prepare(1, scan, *meta, pose, world.goal)
+    assert agent._take_prepared(1, scan, pose, (0.0, 0.0)) is None       # another goal
+    agent.prepare(1, scan, *meta, pose, world.goal)
+    assert agent._take_prepared(1, scan, pose, world.goal) is not None
+    assert agent._take_prepared(1, scan, pose, world.goal) is None       # taken once

@@ -157,6 +157,7 @@ class Agent:
         self.follower = BoundaryFollower(config.policy, config.boundary)
         self.bug2 = Bug2(config.bug2, config.policy, config.boundary)
         self._true_goal = None
+        self._prepared = None      # prepare()'s result for the next decide()
         self.config = config              # hands the thresholds to the follower and the learner
 
     @property
@@ -168,17 +169,49 @@ class Agent:
     @config.setter
     def config(self, config):
         self._config = config
+        self._prepared = None
         follower = self.follower
         follower.policy, follower.config = config.policy, config.boundary
         follower.use_map(config.map if config.rules == 'map' else None)
         self._prime_map()
         self.bug2.configure(config.bug2, config.policy, config.boundary)
 
+    def prepare(self, key, ranges, angle_min, angle_increment, range_min, range_max, pose,
+                goal):
+        """Do now the part of ``decide(key, ...)`` that no learning changes: the scan's sectors
+        and, on ``rules: boundary|map``, the goal the rules steer for (the episode map marks the
+        scan and replans). The lockstep controller calls it as observation ``key`` arrives,
+        while the critic judges the previous step; ``decide`` with the same arguments then takes
+        the result instead of computing it (the same answer, in the same order of the map's
+        updates: nothing is done where ``decide`` would not reach the map). Optional: ``decide``
+        alone does everything."""
+        self._prepared = None
+        try:
+            sectors = reduce_scan(ranges, angle_min, angle_increment, range_min, range_max)
+        except ValueError:
+            return
+        if sectors.n_valid == 0 or self.turn.busy or self.config.rules in (
+                'simple', 'none', 'bug2') or not all(
+                math.isfinite(v) for v in (*pose, goal[0], goal[1])):
+            return
+        virtual = self.follower.sense_goal(sectors.distances, range_max, pose, goal)
+        self._prepared = (key, ranges, tuple(pose), (goal[0], goal[1]), sectors, virtual)
+
+    def _take_prepared(self, key, ranges, pose, goal):
+        """prepare()'s (sectors, virtual goal) for exactly these arguments, else None."""
+        prepared, self._prepared = self._prepared, None
+        if prepared is None or prepared[0] != key or prepared[1] is not ranges or \
+                prepared[2] != tuple(pose) or prepared[3] != (goal[0], goal[1]):
+            return None
+        return prepared[4], prepared[5]
+
     def decide(self, key, ranges, angle_min, angle_increment, range_min, range_max, pose, goal):
         """Command for the observation ``key``. Never raises for bad sensor data: it stops."""
         self._last_key = key
+        prepared = self._take_prepared(key, ranges, pose, goal)
         try:
-            sectors = reduce_scan(ranges, angle_min, angle_increment, range_min, range_max)
+            sectors = prepared[0] if prepared is not None else reduce_scan(
+                ranges, angle_min, angle_increment, range_min, range_max)
         except ValueError as exc:
             return self._stop(key, 'bad scan: %s' % exc)
         if sectors.n_valid == 0:
@@ -199,7 +232,8 @@ class Agent:
         self._true_goal = (float(goal[0]), float(goal[1]))
         if self.config.rules not in ('simple', 'none'):
             # rules: map: the goal the rules and the learner see is the episode map's plan
-            goal = self.follower.sense_goal(sectors.distances, range_max, pose, goal)
+            goal = prepared[1] if prepared is not None else self.follower.sense_goal(
+                sectors.distances, range_max, pose, goal)
             distance, bearing = target_geometry(pose, goal)
             return self._decide_boundary(key, sectors.distances, range_max, pose, goal,
                                          distance, bearing)
@@ -318,6 +352,7 @@ class Agent:
         (a learner with episode state, such as Q-learning, completes it)."""
         self._pending.clear()
         self._last_key = None
+        self._prepared = None
         self.turn.cancel()
         goal_map = self.follower.goal_map
         if goal_map is not None and self.config.map.memory and not self.learner.frozen:

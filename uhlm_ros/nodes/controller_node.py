@@ -300,6 +300,13 @@ class ControllerNode(Node):
         self.last_obs_key = key
         self.stale = False
         self.waiting = (*ready, time.monotonic())
+        if self.goal is not None:
+            # What no learning changes (the scan's sectors, the episode map's marks and plan)
+            # is done now, while the critic judges the previous step: off the critical path.
+            odom = ready[2]
+            self.agent.prepare(key, scan.ranges, scan.angle_min, scan.angle_increment,
+                               scan.range_min, scan.range_max, pose_from_odometry(odom),
+                               self.goal)
         self._try_decide()
         if episode_ended and self.values['model_file']:
             self.save_model()         # at every episode end (after the first decision of the next)
