@@ -126,6 +126,9 @@ class SimNode(Node):
                                        clock=Clock(clock_type=ClockType.STEADY_TIME),
                                        autostart=False)
         self._hold_timer = None     # lockstep_timeout: armed at each publication
+        self._resend_timer = None   # lockstep_resend: armed at each publication
+        self._last_msgs = None      # the last observation's (scan, odom, clock) messages
+        self.resends = 0            # observations published again (lockstep_resend)
         self._rt_timer = None
         self._configure_timers()
         self._publish_goal()        # latched: the goal is known before the first episode
@@ -150,10 +153,15 @@ class SimNode(Node):
         return self._world
 
     def _configure_timers(self):
-        for timer in (self._rt_timer, self._hold_timer):
+        for timer in (self._rt_timer, self._hold_timer, self._resend_timer):
             if timer is not None:
                 self.destroy_timer(timer)
-        self._rt_timer = None
+        self._rt_timer = self._resend_timer = None
+        if self._p('lockstep_resend') > 0.0:
+            self._resend_timer = self.create_timer(
+                self._p('lockstep_resend'),
+                guarded(self, self._on_resend, 'observation resend'), clock=self._steady,
+                autostart=False)
         self._hold_timer = self.create_timer(
             self._p('lockstep_timeout'),
             guarded(self, self._on_hold_timeout, 'lockstep timeout', self._safe_hold),
@@ -204,12 +212,35 @@ class SimNode(Node):
         odom.twist.twist.angular.z = w
         self._odom_pub.publish(odom)
         # /clock last: the controller and the critic act on scan + odom, the clock can wait.
-        self._clock_pub.publish(ClockMsg(clock=stamp))
+        clock = ClockMsg(clock=stamp)
+        self._clock_pub.publish(clock)
+        self._last_msgs = (scan, odom, clock)
         self._last_obs_ns = ns
         self._cmd = None
         self._awaiting = self._p('mode') == 'lockstep'
         if self._awaiting and not self._p('paused'):
             self._hold_timer.reset()
+            if self._resend_timer is not None:
+                self._resend_timer.reset()
+
+    def _on_resend(self):
+        """lockstep_resend passed and the observation still has no command: publish it again,
+        unchanged (a reader that matched after it was sent, or lost it, gets it now; the
+        controller and the critic drop an observation they have had). Repeats every
+        lockstep_resend until the command comes or lockstep_timeout holds the robot still."""
+        if (self._p('mode') != 'lockstep' or not self._awaiting or self._cmd is not None
+                or self._p('paused') or self._startup or self._last_msgs is None):
+            self._resend_timer.cancel()
+            return
+        scan, odom, clock = self._last_msgs
+        self._scan_pub.publish(scan)
+        self._odom_pub.publish(odom)
+        self._clock_pub.publish(clock)
+        self.resends += 1
+        self.get_logger().info('no cmd_vel within lockstep_resend %.3g s: observation '
+                               'published again (%d so far)'
+                               % (self._p('lockstep_resend'), self.resends),
+                               throttle_duration_sec=WARN_THROTTLE)
 
     def _publish_goal(self):
         msg = PoseStamped()
@@ -508,7 +539,8 @@ class SimNode(Node):
         names = {p.name for p in params}
         if names & set(WORLD_PARAMS):
             self._world_dirty = True
-        if names & {'mode', 'control_period', 'real_time_factor', 'lockstep_timeout'}:
+        if names & {'mode', 'control_period', 'real_time_factor', 'lockstep_timeout',
+                    'lockstep_resend'}:
             self._configure_timers()
             if 'mode' in names:
                 self._awaiting = self._p('mode') == 'lockstep' and not self._terminal \

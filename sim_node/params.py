@@ -211,6 +211,10 @@ SIM_PARAMS = (
           'robot.', min=0.0, max=1e6),
     Param('lockstep_timeout', 2.0, 'Lockstep mode: wall s to wait for a command before '
           'holding still.', min=1e-3, max=3600.0),
+    Param('lockstep_resend', 0.25, 'Lockstep mode: wall s after which an observation still '
+          'without its command is published again (the same stamp: a reader that matched too '
+          'late for it, or lost it, gets it; the controller and the critic drop repeats), '
+          'until lockstep_timeout. 0: off.', min=0.0, max=3600.0),
     Param('startup_readers', 1, 'Lockstep start-up: matched readers each of scan and odom '
           'must have before the first observation (at most lockstep_timeout).', min=1,
           max=1000),

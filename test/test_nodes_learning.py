@@ -183,6 +183,23 @@ def test_controller_waits_for_the_previous_award_before_deciding(ros_context, sp
     assert ctrl.learned_steps == 1
 
 
+def test_an_observation_published_again_is_answered_once(ros_context, spin):
+    """The sim's lockstep_resend repeats an observation still waiting for its command: the
+    controller, which has answered it, does not answer it again (a second command would be taken
+    for the next step's): its ObservationPairer returns each observation once."""
+    executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.0)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 1)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    spin(executor, lambda: False, timeout=0.3)
+    assert len(sim.cmds) == 1 and ctrl.steps == 1
+    sim.observe(2, (5.2, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 2)
+
+
 def test_a_missing_award_costs_its_step_and_is_counted(ros_context, spin):
     """No award for step 1 within award_timeout: step 2 is answered without it, the decision is
     counted (diagnostics' award_timeouts; a warning in the log) and nothing is learned."""
@@ -262,6 +279,26 @@ def test_invalid_parameter_is_refused_and_node_keeps_running(ros_context, spin):
     assert not result.successful                  # above obstacle_far
     result = ctrl.set_parameters([Parameter('obstacle_near', value=0.5)])[0]
     assert result.successful and ctrl.agent.config.policy.obstacle_near == 0.5
+
+
+def test_the_critic_judges_an_observation_published_again_once(ros_context, spin):
+    """A repeated observation (the sim's lockstep_resend) is not judged again: no second award
+    for the step before it (a rule step's award would count twice in a semi-MDP transition): the
+    pairer returns each observation once."""
+    executor, sim, critic = make(ros_context, CriticNode)
+    connected(executor, sim, critic, spin)
+    sim.goal(10.0, 0.0)
+    assert spin(executor, lambda: critic.goal is not None)
+    blocked = np.full(12, 1.0)
+    sim.observe(1, (0.0, 0.0, 0.0), blocked)
+    sim.observe(2, (0.25, 0.0, 0.0), blocked)
+    assert spin(executor, lambda: len(sim.awards) == 1)
+    sim.observe(2, (0.25, 0.0, 0.0), blocked)      # the same observation again
+    spin(executor, lambda: False, timeout=0.3)
+    assert len(sim.awards) == 1
+    sim.observe(3, (0.5, 0.0, 0.0), blocked)
+    assert spin(executor, lambda: len(sim.awards) == 2)
+    assert [stamp_key(a.header.stamp) for a in sim.awards] == [1 * DT_NS, 2 * DT_NS]
 
 
 def test_critic_award_signs(ros_context, spin):

@@ -66,6 +66,7 @@ def make_graph(ros_context, spin):
     nodes = []
 
     def make(**params):
+        params.setdefault('lockstep_resend', 0.0)     # every publication counted: no repeats
         overrides = [Parameter(k, value=v) for k, v in params.items()]
         sim = SimNode(context=ctx, parameter_overrides=overrides)
         probe = Probe(ctx)
@@ -196,6 +197,24 @@ def test_nan_and_absurd_commands(make_graph):
         vals = ([msg.pose.pose.position.x, msg.pose.pose.position.y, yaw_of(msg)]
                 if isinstance(msg, Odometry) else list(msg.ranges))
         assert not any(math.isnan(v) for v in vals)
+
+
+def test_an_observation_without_its_command_is_published_again_unchanged(make_graph):
+    """lockstep_resend: no command for 0.2 s, so the same observation (stamp, pose, ranges)
+    is published again, every 0.2 s, until the command comes; then one step."""
+    make, run = make_graph
+    sim, probe = make(lockstep_timeout=30.0, lockstep_resend=0.2, world='one_obstacle')
+    assert run(lambda: len(probe.scans) >= 3 and len(probe.odoms) >= 3, 5.0)
+    first = probe.scans[0]
+    for scan, odom in zip(probe.scans, probe.odoms):
+        assert ns(scan.header.stamp) == ns(first.header.stamp) == ns(odom.header.stamp)
+        assert list(scan.ranges) == list(first.ranges)
+        assert odom.pose.pose.position.x == probe.odoms[0].pose.pose.position.x
+    assert sim.resends >= 2
+    probe.send(1.0, 0.0)
+    assert run(lambda: len({ns(s.header.stamp) for s in probe.scans}) == 2)
+    stamps = sorted({ns(s.header.stamp) for s in probe.scans})
+    assert stamps[1] - stamps[0] == 500_000_000                # one step, not one per copy
 
 
 def test_lockstep_timeout_holds_still(make_graph):

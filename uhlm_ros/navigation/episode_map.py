@@ -65,6 +65,10 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+# At import, not at the first plan: loading scipy.sparse takes about 0.3 s, which would
+# otherwise fall into the first episode of a run.
+from scipy.sparse import csr_array
+from scipy.sparse.csgraph import dijkstra
 
 from sim_node.params import spec
 from uhlm_ros.navigation.map_memory import check_memory
@@ -403,8 +407,6 @@ class EpisodeMap:
         cell (scipy's compiled ``csgraph.dijkstra``) over the grid's 8-connected graph, the edge
         from n to a costing ``|a - n| w[a]`` (infinite into a lethal cell), so that
         ``D[a] = min_n (D[n] + |a - n| w[a])``, the field of the module docstring, exactly."""
-        from scipy.sparse import csr_array
-        from scipy.sparse.csgraph import dijkstra
         if self._graph is None:
             self._graph = self._edges()
         indptr, dst, length = self._graph

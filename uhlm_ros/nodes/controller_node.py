@@ -98,7 +98,8 @@ class ControllerNode(Node):
         self.markers = MarkerArray()
 
         pub = self.create_publisher         # quiet(): see sim_node.qos
-        self.cmd_pub = pub(Twist, 'cmd_vel', CMD_VEL, event_callbacks=quiet())
+        self.cmd_pub = pub(Twist, 'cmd_vel', CMD_VEL,
+                           event_callbacks=quiet(matched=lambda info: self._gate_matched()))
         self.step_pub = pub(DiagnosticArray, 'uhlm/steps', RECORDS,
                             event_callbacks=quiet(matched=lambda info: self._gate_matched()))
         self.marker_pub = pub(MarkerArray, 'uhlm/cluster_markers', LATCHED_1,
@@ -264,14 +265,17 @@ class ControllerNode(Node):
         self._stale_timer.reset()               # a complete observation: inputs are fresh
 
     def _gate_ready(self):
+        # cmd_vel's reader too: a command published before the sim's reader matched is lost
         return (self.award_sub.get_publisher_count() >= 1 and
+                self.cmd_pub.get_subscription_count() >= 1 and
                 self.step_pub.get_subscription_count() >= self.values['startup_step_readers'])
 
     def _gate_missing(self):
-        return ('award has %d writer(s), uhlm/steps %d reader(s) (want 1 and %d): deciding '
-                'anyway' % (self.award_sub.get_publisher_count(),
-                            self.step_pub.get_subscription_count(),
-                            self.values['startup_step_readers']))
+        return ('award has %d writer(s), cmd_vel %d reader(s), uhlm/steps %d reader(s) (want 1, '
+                '1 and %d): deciding anyway' % (self.award_sub.get_publisher_count(),
+                                                self.cmd_pub.get_subscription_count(),
+                                                self.step_pub.get_subscription_count(),
+                                                self.values['startup_step_readers']))
 
     def _gate_matched(self):
         gate = getattr(self, 'gate', None)      # events may come before the gate exists
