@@ -1,6 +1,8 @@
 """Idle CPU of the nodes: a paused sim, a waiting controller and critic (no observations come),
-each as `ros2 run` starts it, measured from /proc over the same window; prints % of one core
-per node against the 2% target (issue 10: event-driven nodes, no polling timers).
+each as `ros2 run` starts it, with each executor (``--executor single|events``, one graph each
+on its own domain), measured from /proc over the same window; prints % of one core per node
+against the 2% target (event-driven nodes, no polling timers; the EventsExecutor's bounded
+spin_once wakes 10 times a second).
 
     .venv/bin/python benchmarks/bench_idle.py [--seconds 10] [--domain-id 140]
 """
@@ -29,14 +31,18 @@ def main():
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain_id),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
     lib = os.path.join(sys.prefix, 'lib', 'uhlm_ros')
-    cmds = {
-        'sim_node (paused)': [os.path.join(lib, 'sim_node'), '--ros-args', '-p', 'paused:=true'],
-        'controller_node (waiting)': [os.path.join(lib, 'controller_node'), '--ros-args', '-p',
-                                      'use_sim_time:=true'],
-        'critic_node (waiting)': [os.path.join(lib, 'critic_node'), '--ros-args', '-p',
-                                  'use_sim_time:=true'],
-    }
-    procs = {name: subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
+    cmds, envs = {}, {}
+    for i, kind in enumerate(('single', 'events')):
+        for name, args_ in (('sim_node (paused)', ['sim_node', '-p', 'paused:=true']),
+                            ('controller_node (waiting)', ['controller_node', '-p',
+                                                           'use_sim_time:=true']),
+                            ('critic_node (waiting)', ['critic_node', '-p',
+                                                       'use_sim_time:=true'])):
+            label = '%s, %s' % (name, kind)
+            cmds[label] = [os.path.join(lib, args_[0]), '--executor', kind, '--ros-args'] + \
+                args_[1:]
+            envs[label] = dict(env, ROS_DOMAIN_ID=str(args.domain_id + i))
+    procs = {name: subprocess.Popen(cmd, env=envs[name], stdout=subprocess.DEVNULL,
                                     stderr=subprocess.DEVNULL, start_new_session=True)
              for name, cmd in cmds.items()}
     try:
@@ -54,7 +60,7 @@ def main():
     print('idle CPU over %.1f s (%% of one core; target <= %.0f%%)' % (wall, TARGET))
     for name in cmds:
         pct = 100.0 * (after[name] - before[name]) / wall
-        print('  %-26s %6.2f %%  %s' % (name, pct, 'ok' if pct <= TARGET else 'OVER'))
+        print('  %-34s %6.2f %%  %s' % (name, pct, 'ok' if pct <= TARGET else 'OVER'))
 
 
 if __name__ == '__main__':

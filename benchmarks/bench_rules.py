@@ -10,8 +10,8 @@ alike). Steps/s counts observations handled by the whole headless loop (sim step
 agent) per second of this process's CPU time (``time.process_time``: on a machine shared with
 other jobs, wall time mostly measures the wait for a core). The second table times
 ``Agent.decide`` alone on the same 200 recorded observations, which isolates the rule base.
-Target: boundary within 10% of simple (ratio >= 0.90). The map rule base has no speed target;
-its columns show what the episode map and its planner cost per step.
+Targets: boundary within 10% of simple (ratio >= 0.90); the map rule base at 0.7 of the boundary
+rules (map/bnd >= 0.70; its columns show what the episode map and its planner cost per step).
 """
 import argparse
 import math
@@ -76,8 +76,8 @@ def main(argv=None):
             print('  %-14s %-8s %10.0f %10.0f %10.0f %8.2f %8.2f %8.2f' % (
                 world, learner, best['simple'], best['boundary'], best['map'], ratio,
                 best['map'] / best['simple'], best['map'] / best['boundary']))
-    print('worst ratio boundary/simple: %.2f (target >= 0.90); map: no target (issue 8e: '
-          'printed beside them)' % worst)
+    print('worst ratio boundary/simple: %.2f (target >= 0.90); map/boundary: target >= 0.70'
+          % worst)
     print('Agent.decide alone (same observations), best of %d:' % args.repeats)
     for world in args.worlds.split(','):
         best = {'simple': 0.0, 'boundary': 0.0, 'map': 0.0}

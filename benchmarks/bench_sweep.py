@@ -4,7 +4,7 @@ processes and a Dask ``LocalCluster`` of 2 workers (``--scheduler local:2``).
     .venv/bin/python benchmarks/bench_sweep.py [--rounds 3]    # 40 cells, about 2 min a round
     .venv/bin/python benchmarks/bench_sweep.py --quick         # 16 cells, one round (make bench)
 
-What is measured (issue 11; docs/distributed.md says the same). An engine with W workers runs
+What is measured (docs/distributed.md says the same). An engine with W workers runs
 N cells in a sweep of wall time T (the call of ``run_sweep``: pool or cluster start-up and
 shut-down included). Each cell i runs from s_i to e_i (wall clock, taken on the worker around
 ``run_cell``); its compute time is c_i = e_i - s_i. The worker time W x T splits exactly into
@@ -28,7 +28,7 @@ shut-down included). Each cell i runs from s_i to e_i (wall clock, taken on the 
   with psutil, - the cells' own thread CPU) / N: the engine's own work (start-up imports,
   scheduling, transfer, monitors), the figure least sensitive to other processes' load.
 
-Targets (issue 11): the speed-up of ``local:2`` over ``--workers 1`` >= 1.7 on 2 cores; the
+Targets: the speed-up of ``local:2`` over ``--workers 1`` >= 1.7 on 2 cores; the
 Dask overhead per cell within 10 % of the local pool's. ``summary.csv`` (wall-time rows aside:
 a wall time is not reproducible) and every cell record (wall times and the timing of this
 benchmark aside) must be identical on all engines. The load average is printed with the
@@ -52,7 +52,7 @@ from uhlm_ros.experiments.sweep import run_sweep
 ENGINES = (('local pool, --workers 1', 1, None), ('local pool, --workers 2', 2, None),
            ('Dask, --scheduler local:2', 2, 'local:2'))
 # --dask-defaults: local:2 with Dask's own worker settings (distributed.QUIET_WORKERS off), as
-# in the first round of issue 11, to show what the quiet settings change.
+# in the first measurements, to show what the quiet settings change.
 DEFAULTS = ('Dask local:2, Dask defaults', 2, 'local:2')
 TIMING = '_bench_timing'          # the key timed_cell adds to a record (stripped for checks)
 

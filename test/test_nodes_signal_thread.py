@@ -1,5 +1,5 @@
 """A signal that the kernel delivers to one of a node's DDS threads, not to its main thread,
-still stops the node cleanly (issue-10 audit: a sim hung after SIGINT in 1 of 20 tries; with a
+still stops the node cleanly (an audit: a sim hung after SIGINT in 1 of 20 tries; with a
 blocking join() in run_node the handler never ran when a DDS thread took the signal).
 
 tgkill(2) aims the signal at one thread, so this is deterministic, unlike the repeated tries of

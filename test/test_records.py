@@ -36,7 +36,7 @@ def test_episode_event_round_trip_and_defaults():
 def test_award_vector_and_refusal():
     a = Award(11, -1, -0.25, True)
     assert Award.from_vector(11, *a.vector()) == a
-    # A finite total of the critic's components is an award (issue 8); integral ones stay ints.
+    # A finite total of the critic's components is an award; integral ones stay ints.
     shaped = Award.from_vector(3, -1.05, 0.1, 0.0)
     assert shaped.value == -1.05 and not shaped.visible
     assert type(Award.from_vector(3, 1.0, 0.0, 1.0).value) is int

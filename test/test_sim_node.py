@@ -361,7 +361,7 @@ def test_param_load_of_many_world_parameters_rebuilds_the_world_once(make_graph)
 
 def test_a_world_file_changed_after_its_check_is_not_read_again(make_graph, tmp_path):
     """set_parameters checks the world by building it; the rebuild on the next wake uses that
-    very World, so a file rewritten in between cannot swap in an unchecked one (issue 12)."""
+    very World, so a file rewritten in between cannot swap in an unchecked one."""
     import os
     import sim_node
     make, run = make_graph

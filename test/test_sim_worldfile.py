@@ -1,5 +1,5 @@
 """World files: one test per kind of error, the shipped worlds load and are solvable, plotting,
-and hostile files (issue 12): each refused with one short line, fast and in little memory."""
+and hostile files each refused with one short line, fast and in little memory."""
 import copy
 import datetime
 import math

@@ -1,4 +1,4 @@
-"""Node-level fuzzing (issue 12 item 1): controller_node and critic_node in-process, one
+"""Node-level fuzzing: controller_node and critic_node in-process, one
 Context per test, hostile messages on every subscribed topic and hostile set_parameters.
 
 A seeded numpy generator builds the cases (reproducible: UHLM_FUZZ_SEED, default 12). The
