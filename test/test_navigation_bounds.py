@@ -1,4 +1,4 @@
-"""Bounded arithmetic no NaN or inf from overflow in the critic, the features and the
+"""Bounded arithmetic: no NaN or inf from overflow in the critic, the features and the
 wire helpers, and no 'nan'/'inf' strings in records. Each test names the input that broke."""
 import csv
 import math

@@ -1,1 +1,1 @@
-"""The fuzz suite a package, so its conftest does not shadow test/conftest.py."""
+"""The fuzz suite: a package, so its conftest does not shadow test/conftest.py."""

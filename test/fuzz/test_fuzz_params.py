@@ -1,4 +1,4 @@
-"""Fuzz the pure parameter checks ``params.check_values`` with bad types and values.
+"""Fuzz the pure parameter checks: ``params.check_values`` with bad types and values.
 
 Property: check_values raises ValueError (one line naming the parameter) or returns values each
 of the default's type and passing its own check; the config builders then raise nothing but

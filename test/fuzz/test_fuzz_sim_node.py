@@ -1,4 +1,4 @@
-"""Fuzz sim_node in-process on an isolated Context /cmd_vel and /goal_pose with
+"""Fuzz sim_node in-process on an isolated Context: /cmd_vel and /goal_pose with
 hostile values, set_parameters with hostile world files and values.
 
 Property: the node never raises out of a callback, publishes no NaN (LaserScan ranges may be

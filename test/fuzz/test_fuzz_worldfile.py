@@ -1,4 +1,4 @@
-"""Fuzz the world loader random YAML documents, mutated shipped worlds, mutated
+"""Fuzz the world loader: random YAML documents, mutated shipped worlds, mutated
 text and random bytes.
 
 Property: load_world returns a WorldSpec whose numbers are all finite, or raises WorldError
