@@ -49,7 +49,15 @@ TWO_PI = 2.0 * math.pi
 
 
 def wrap_angle(angle):
-    """Wrap an angle (radians, scalar or array) to [-pi, pi); a non-finite angle gives NaN."""
+    """Wrap an angle (radians, scalar or array) to [-pi, pi); a non-finite angle gives NaN.
+    A scalar (a Python or numpy float or int) gives a float, computed with Python's float
+    arithmetic (its ``%`` is numpy's remainder for floats: the same value, at a tenth of the
+    cost of a numpy call; the per-step geometry calls it a dozen times)."""
+    if isinstance(angle, (float, int)) and not isinstance(angle, bool):
+        a = float(angle)
+        if not math.isfinite(a):
+            return math.nan
+        return (a + math.pi) % TWO_PI - math.pi
     with np.errstate(invalid='ignore'):
         return (np.asarray(angle, dtype=float) + math.pi) % TWO_PI - math.pi
 
