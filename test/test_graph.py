@@ -184,11 +184,12 @@ def _same_steps(ros, headless, late_start=False):
             assert float(r[k]) == pytest.approx(float(h[k]), abs=1e-9, nan_ok=True), (k, r, h)
 
 
-# Two graphs on 2 loaded cores: now and then a best-effort scan sent before the controller's
-# reader had matched is lost at start-up, the sim holds still for lockstep_timeout, and the run
-# starts one period late (docs/architecture.md, the start-up gates: the known gap a handshake
-# would close). Such a run is the headless one step for step, one period late: the comparison
-# allows that shift and nothing else (and the test runs once more before it fails).
+# Two graphs on 2 loaded cores: an observation sent before the controller's reader had matched
+# is sent again after lockstep_resend (no loss); a first command sent before the sim's reader
+# had matched the controller's writer is still lost now and then (docs/architecture.md, the
+# start-up gates: the gap left open): the sim holds still for lockstep_timeout and the run
+# starts one period late. Such a run is the headless one step for step, one period late: the
+# comparison allows that shift and nothing else (and the test runs once more before it fails).
 @pytest.mark.flaky(reruns=1)
 def test_two_namespaced_graphs_share_a_domain_without_cross_talk(tmp_path):
     """/robot1 and /robot2 in one domain: each run is step for step its own headless run, so
