@@ -203,7 +203,6 @@ class EpisodeMap:
         nx = int(math.ceil((hi[0] - lo[0]) / c)) + 2
         self.origin = (lo[0] - c, lo[1] - c)
         self.shape = (ny, nx)
-        self._shape_xy = np.array([nx, ny])        # (columns, rows): bounds of (x, y) cells
         self.hard = np.zeros(self.shape, dtype=bool)
         self.soft = np.zeros(self.shape, dtype=bool)
         self.lethal_count = np.zeros(self.shape, dtype=np.int32)
@@ -254,10 +253,11 @@ class EpisodeMap:
 
     def _cells(self, points):
         """Row and column arrays of ``points`` (N x 2) inside the grid."""
-        ji = np.floor((points - self.origin) / self.config.cell).astype(np.int64)
-        inside = ((ji >= 0) & (ji < self._shape_xy)).all(axis=1)
-        ji = ji[inside]
-        return ji[:, 1], ji[:, 0]
+        c = self.config.cell
+        j = np.floor((points[:, 0] - self.origin[0]) / c).astype(np.int64)
+        i = np.floor((points[:, 1] - self.origin[1]) / c).astype(np.int64)
+        inside = (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
+        return i[inside], j[inside]
 
     def _lethal_at(self, flat):
         """True if any of the cells ``flat`` (flat indices) is lethal now (only those cells
