@@ -271,6 +271,30 @@ def test_stale_input_stops_the_robot(ros_context, spin):
     assert ctrl.stale
 
 
+def test_no_stale_stop_with_input_timeout_0(ros_context, spin):
+    """input_timeout 0 (uhlm-graph's lockstep): no stop command when inputs pause (in lockstep
+    it would be taken for the next step's command)."""
+    executor, sim, ctrl = make(ros_context, ControllerNode, input_timeout=0.0)
+    connected(executor, sim, ctrl, spin)
+    sim.goal(6.0, 5.0)
+    assert spin(executor, lambda: ctrl.goal is not None)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 1)
+    spin(executor, lambda: False, timeout=1.0)
+    assert len(sim.cmds) == 1 and not ctrl.stale
+
+
+def test_uhlm_graph_turns_the_stale_stop_off_in_lockstep_only():
+    import argparse
+    from uhlm_ros.graph.cli import build_params
+    base = dict(world='one_obstacle', seed=0, rtf=10.0, episodes=1, learner='rnn_rl',
+                overrides=[])
+    lock = build_params(argparse.Namespace(mode='lockstep', **base), '/tmp/m.npz')
+    real = build_params(argparse.Namespace(mode='realtime', **base), '/tmp/m.npz')
+    assert lock['controller_node']['ros__parameters']['input_timeout'] == 0.0
+    assert 'input_timeout' not in real['controller_node']['ros__parameters']
+
+
 def test_invalid_parameter_is_refused_and_node_keeps_running(ros_context, spin):
     executor, sim, ctrl = make(ros_context, ControllerNode)
     result = ctrl.set_parameters([Parameter('obstacle_near', value=-1.0)])[0]

@@ -60,8 +60,10 @@ RUNTIME_PARAMS = (
     Param('startup_step_readers', 1, 'Matched readers of uhlm/steps the start-up waits for '
           '(uhlm-graph\'s monitor).', min=0, max=1000),
     Param('input_timeout', 0.4, 'Wall seconds after the next observation was due (at once '
-          'in lockstep) after which inputs count as stale and the robot is stopped.',
-          min=0.01, max=600.0),
+          'in lockstep) after which inputs count as stale and the robot is stopped. 0: off '
+          '(uhlm-graph sets 0 in lockstep: the sim moves only on a command, and a stop sent '
+          'while a slow sim steps would be taken for its next step\'s command).',
+          min=0.0, max=600.0),
 ) + _agent_rows('epsilon') + table(FeatureConfig) + table(PolicyConfig) + _agent_rows('rules') \
     + table(BoundaryConfig, BOUNDARY) + table(MapConfig, MAP) + table(Bug2Config, BUG2) \
     + _agent_rows('model_max_bearing') + table(TwistLimits) + (

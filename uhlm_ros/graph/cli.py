@@ -120,6 +120,11 @@ def build_params(args, model_file, layout=None):
     params['sim_node'].setdefault('startup_readers', 2)
     params['controller_node'].setdefault('startup_wait', 2.0)
     params['critic_node'].setdefault('startup_wait', 2.0)
+    if args.mode == 'lockstep':
+        # The sim moves only on a command, so the stale-input stop is not needed; and a stop
+        # sent while a slow (descheduled) sim steps would be taken for its next step's command:
+        # a run once went 93 steps against the headless 75 that way on a loaded CI host.
+        params['controller_node'].setdefault('input_timeout', 0.0)
     # The controller's turn timing follows the sim's control period and angular limit.
     for shared in ('control_period', 'max_angular'):
         if shared in params['sim_node']:

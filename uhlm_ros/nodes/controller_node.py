@@ -210,8 +210,8 @@ class ControllerNode(Node):
             guarded(self, self._on_award_timeout, 'award wait', self._safe_stop),
             clock=self._wall_clock, autostart=False)
         self._stale_timer = self.create_timer(
-            self.values['input_timeout'], guarded(self, self._on_stale, 'stale watchdog',
-                                                  self._safe_stop),
+            max(self.values['input_timeout'], 1e-3), guarded(self, self._on_stale,
+                                                             'stale watchdog', self._safe_stop),
             clock=self._wall_clock, autostart=False)
         self._stale_period_ns = int(self.values['input_timeout'] * 1e9)
         self._gaps = collections.deque(maxlen=STALE_GAPS)
@@ -253,6 +253,8 @@ class ControllerNode(Node):
         mode at real_time_factor 1), so the stop comes input_timeout after the last input in
         lockstep and one pause does not stretch it.
         """
+        if self.values['input_timeout'] <= 0.0:
+            return                  # off
         now = time.monotonic()
         if self._last_obs_wall is not None:
             self._gaps.append(min(now - self._last_obs_wall, MAX_EXPECTED_GAP_S))
