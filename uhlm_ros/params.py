@@ -55,8 +55,9 @@ RUNTIME_PARAMS = (
     Param('award_timeout', 1.0, 'Wall seconds to wait for the award of the previous step '
           'before deciding without it (0: never wait).', min=0.0, max=60.0),
     Param('startup_wait', 0.0, 'Wall seconds the first observation may wait, before it is '
-          'answered, for a matched award writer (the critic) and startup_step_readers matched '
-          'readers of uhlm/steps (0: do not wait; uhlm-graph sets 2).', min=0.0, max=60.0),
+          'answered, for a matched award writer (the critic), a matched cmd_vel reader (the '
+          'sim), startup_step_readers matched readers of uhlm/steps and a goal (0: do not '
+          'wait; uhlm-graph sets 2).', min=0.0, max=60.0),
     Param('startup_step_readers', 1, 'Matched readers of uhlm/steps the start-up waits for '
           '(uhlm-graph\'s monitor).', min=0, max=1000),
     Param('input_timeout', 0.4, 'Wall seconds after the next observation was due (at once '

@@ -222,6 +222,7 @@ class ControllerNode(Node):
         goal = finite_goal(self, msg)
         if goal is not None:
             self.goal = goal
+            self._gate_matched()        # the start gate waits for the goal too
 
     def _on_time_jump(self, last_key, key):
         """The stamps jumped (sim restarted, clock reset): start over from this observation."""
@@ -267,17 +268,20 @@ class ControllerNode(Node):
         self._stale_timer.reset()               # a complete observation: inputs are fresh
 
     def _gate_ready(self):
-        # cmd_vel's reader too: a command published before the sim's reader matched is lost
+        # cmd_vel's reader too (a command published before the sim's reader matched is lost),
+        # and the goal (without one the answer is a stop, which the lockstep sim would take for
+        # the first step's command)
         return (self.award_sub.get_publisher_count() >= 1 and
                 self.cmd_pub.get_subscription_count() >= 1 and
-                self.step_pub.get_subscription_count() >= self.values['startup_step_readers'])
+                self.step_pub.get_subscription_count() >= self.values['startup_step_readers']
+                and self.goal is not None)
 
     def _gate_missing(self):
         return ('award has %d writer(s), cmd_vel %d reader(s), uhlm/steps %d reader(s) (want 1, '
-                '1 and %d): deciding anyway' % (self.award_sub.get_publisher_count(),
-                                                self.cmd_pub.get_subscription_count(),
-                                                self.step_pub.get_subscription_count(),
-                                                self.values['startup_step_readers']))
+                '1 and %d), goal %s: deciding anyway'
+                % (self.award_sub.get_publisher_count(), self.cmd_pub.get_subscription_count(),
+                   self.step_pub.get_subscription_count(), self.values['startup_step_readers'],
+                   'known' if self.goal is not None else 'not received'))
 
     def _gate_matched(self):
         gate = getattr(self, 'gate', None)      # events may come before the gate exists
