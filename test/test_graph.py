@@ -231,16 +231,13 @@ def yaml_key(out, ns):
 
 
 # The remapped run is compared with the headless one step for step. On a loaded CI host it
-# once ran 80 steps against 75 without a clue in the test's output; the nodes' warnings now go
-# into summary.json and the failure message, and the wall-clock waits of the loop (the
-# controller's award_timeout, the sim's lockstep_timeout) are raised here, since what this test
-# checks is the remapping, not the loop's timing (the documented gap: a lost best-effort scan or
-# award, or a stall longer than a timeout, costs the parity; the test runs once more before it
-# fails).
+# once ran 80 steps against 75 without a clue in the test's output (a stale-input stop taken
+# for a command, since turned off in lockstep); the nodes' warnings now go into summary.json and
+# the failure message. A stall longer than the loop's wall-clock waits still costs the parity
+# (docs/architecture.md), so the test runs once more before it fails.
 @pytest.mark.flaky(reruns=1)
 def test_every_topic_of_every_node_can_be_remapped(tmp_path):
-    remaps = ['--set', 'controller_node.award_timeout=5.0', '--set',
-              'sim_node.lockstep_timeout=10.0']
+    remaps = []
     for topic in ('scan', 'odom', 'current_goal', 'award', 'award_components', 'episode',
                   'collision', 'goal_pose', 'uhlm/steps', 'uhlm/cluster_markers'):
         remaps += ['--remap', '%s:=moved/%s' % (topic, topic)]

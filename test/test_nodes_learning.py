@@ -284,7 +284,7 @@ def test_no_stale_stop_with_input_timeout_0(ros_context, spin):
     assert len(sim.cmds) == 1 and not ctrl.stale
 
 
-def test_uhlm_graph_turns_the_stale_stop_off_in_lockstep_only():
+def test_uhlm_graph_sets_the_lockstep_waits_in_lockstep_only():
     import argparse
     from uhlm_ros.graph.cli import build_params
     base = dict(world='one_obstacle', seed=0, rtf=10.0, episodes=1, learner='rnn_rl',
@@ -293,6 +293,10 @@ def test_uhlm_graph_turns_the_stale_stop_off_in_lockstep_only():
     real = build_params(argparse.Namespace(mode='realtime', **base), '/tmp/m.npz')
     assert lock['controller_node']['ros__parameters']['input_timeout'] == 0.0
     assert 'input_timeout' not in real['controller_node']['ros__parameters']
+    # and the loop's wall-clock waits get room: the command wait beyond the award wait
+    assert lock['controller_node']['ros__parameters']['award_timeout'] == 5.0
+    assert lock['sim_node']['ros__parameters']['lockstep_timeout'] == 10.0
+    assert 'award_timeout' not in real['controller_node']['ros__parameters']
 
 
 def test_invalid_parameter_is_refused_and_node_keeps_running(ros_context, spin):

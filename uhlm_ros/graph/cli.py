@@ -125,6 +125,13 @@ def build_params(args, model_file, layout=None):
         # sent while a slow (descheduled) sim steps would be taken for its next step's command:
         # a run once went 93 steps against the headless 75 that way on a loaded CI host.
         params['controller_node'].setdefault('input_timeout', 0.0)
+        # Room for a loaded host in the loop's wall-clock waits (a wait that runs out costs
+        # the parity with the headless runner; none is waited for when nothing stalls): the
+        # award of the previous step up to 5 s (beyond the critic's startup_wait, which may
+        # hold the first awards 2 s), a command up to 10 s (beyond that award wait). The nodes'
+        # own defaults, 1 s and 2 s, are for nodes started by hand.
+        params['controller_node'].setdefault('award_timeout', 5.0)
+        params['sim_node'].setdefault('lockstep_timeout', 10.0)
     # The controller's turn timing follows the sim's control period and angular limit.
     for shared in ('control_period', 'max_angular'):
         if shared in params['sim_node']:
