@@ -15,6 +15,7 @@ topics (scan, award, cmd_vel, uhlm/steps): the wall time each arrives at the lis
 """
 import argparse
 import csv
+import json
 import math
 import os
 import subprocess
@@ -98,7 +99,8 @@ def ping_pong_rate(env, kind, seconds=5.0):
 
 
 def graph_rate(args, env, *extra):
-    """(steps, wall s of the episodes, start-to-stop s) of one uhlm-graph run."""
+    """(steps, wall s of the episodes, start-to-stop s, {node: CPU ms per step over the whole
+    run, start-up included}) of one uhlm-graph run."""
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, 'run')
         exe = os.path.join(sys.prefix, 'bin', 'uhlm-graph')
@@ -113,7 +115,9 @@ def graph_rate(args, env, *extra):
         with open(os.path.join(out, 'episodes.csv')) as f:
             # wall time from each episode's start event to its end (start-up excluded)
             wall = sum(float(e['wall_time']) for e in csv.DictReader(f))
-    return steps, wall, total
+        with open(os.path.join(out, 'summary.json')) as f:
+            cpu = json.load(f).get('cpu_seconds', {})
+    return steps, wall, total, {n: 1e3 * v / max(steps, 1) for n, v in cpu.items()}
 
 
 def hop_latencies(args, env, kind):
@@ -225,6 +229,12 @@ def main():
         l_rate['events'] / l_rate['single']))
     print('  (award_timeout 0: the award off the critical path, learned one step late; not the '
           'headless order)')
+    for node in ('sim_node', 'controller_node', 'critic_node'):
+        single, events = graph['single'][3].get(node), graph['events'][3].get(node)
+        if single is not None and events is not None:
+            print(row.replace('%12.0f %12.0f %7.2f', '%12.2f %12.2f %7.2f')
+                  % ('%s CPU ms/step *' % node, single, events, events / single))
+    print('  (* CPU of the whole run over its steps, start-up and imports included)')
     print('  per-hop latency, median ms (steps measured):')
     for hop, what in (('critic', 'scan k -> critic -> award k-1'),
                       ('controller', 'award k-1 -> controller -> cmd_vel k'),

@@ -68,6 +68,8 @@ def test_graph_runs_two_episodes_and_writes_a_complete_run(graph_run):
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['episodes'] == 2 and summary['orphans'] == []
     assert summary['warnings'] == {}, summary['warnings']
+    assert set(summary['cpu_seconds']) == {'sim_node', 'critic_node', 'controller_node'}
+    assert all(0.0 < v < summary['wall_time'] * 2 for v in summary['cpu_seconds'].values())
     assert summary['dev_shm_left'] == []
     assert set(summary['exit_codes'].values()) == {0}
     assert summary['model_saved'] is True

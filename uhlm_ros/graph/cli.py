@@ -235,6 +235,7 @@ def run(args, stop=None):
         # What our processes hold in /dev/shm: after a clean stop none of it may remain
         # (other users' files on a shared machine do not count).
         ours = shm_open_by(procs.pids() + [os.getpid()])
+        cpu = procs.cpu_seconds()           # the run's, before the stop's own work
         if monitor is not None and procs.procs and procs.dead() is None:
             monitor.cancelled = False       # the clean-up calls below must be able to wait
             monitor.set_paused(True)
@@ -268,6 +269,7 @@ def run(args, stop=None):
         dev_shm_left=leftover, model_file=model_file if os.path.exists(model_file) else None,
         model_saved=bool(saved and saved[0]), interrupted=stop.requested,
         warnings=procs.warnings(),
+        cpu_seconds=cpu,
         failure=failure or None, command=' '.join(sys.argv))
     rec.write(out_dir, spec=spec, summary=summary, plots=bool(rec.episodes))
     print_summary(rec, summary, out_dir)

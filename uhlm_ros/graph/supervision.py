@@ -235,6 +235,20 @@ class NodeProcesses:
         """'NODE: ...' for each node whose process started but whose node does not run yet."""
         return ['%s: process started, node not running yet' % name for name in self._starting()]
 
+    def cpu_seconds(self):
+        """{node: CPU seconds (user + system) its process has used so far}, read from /proc
+        (nodes whose process is gone or unreadable are left out)."""
+        out = {}
+        tick = os.sysconf('SC_CLK_TCK')
+        for name, proc in self.procs.items():
+            try:
+                with open('/proc/%d/stat' % proc.pid) as f:
+                    fields = f.read().rsplit(')', 1)[1].split()
+            except (OSError, IndexError):
+                continue
+            out[name] = (int(fields[11]) + int(fields[12])) / tick
+        return out
+
     def pids(self):
         return [proc.pid for proc in self.procs.values() if proc.poll() is None]
 
