@@ -13,13 +13,9 @@ import subprocess
 import sys
 import time
 
+from uhlm_ros.graph.supervision import process_cpu_seconds
+
 TARGET = 2.0     # % of one core
-
-
-def cpu_seconds(pid):
-    with open('/proc/%d/stat' % pid) as f:
-        fields = f.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def main():
@@ -47,11 +43,11 @@ def main():
              for name, cmd in cmds.items()}
     try:
         time.sleep(args.settle)
-        before = {name: cpu_seconds(proc.pid) for name, proc in procs.items()}
+        before = {name: process_cpu_seconds(proc.pid) for name, proc in procs.items()}
         t0 = time.monotonic()
         time.sleep(args.seconds)
         wall = time.monotonic() - t0
-        after = {name: cpu_seconds(proc.pid) for name, proc in procs.items()}
+        after = {name: process_cpu_seconds(proc.pid) for name, proc in procs.items()}
     finally:
         for proc in procs.values():
             proc.send_signal(signal.SIGINT)

@@ -13,6 +13,13 @@ DEFAULT_EXECUTOR = 'events'
 EVENTS_SPIN_S = 0.1
 
 
+def check_executor(kind):
+    """``kind`` if it names an executor, else ValueError with the one-line reason."""
+    if kind not in EXECUTORS:
+        raise ValueError('--executor must be one of %s, got %r' % ('|'.join(EXECUTORS), kind))
+    return kind
+
+
 class Spinner:
     """An executor and the one way this project spins it: ``spin_once()`` from a worker thread,
     ``wake()`` from any thread (a signal handler's stop request), ``shutdown()``.
@@ -32,10 +39,7 @@ class Spinner:
     """
 
     def __init__(self, kind=DEFAULT_EXECUTOR, context=None):
-        if kind not in EXECUTORS:
-            raise ValueError('--executor must be one of %s, got %r'
-                             % ('|'.join(EXECUTORS), kind))
-        self.kind = kind
+        self.kind = check_executor(kind)
         self.node = None
         self._guard = None
         if kind == 'events':

@@ -35,7 +35,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from sim_node.dds_env import udp_localhost
-from sim_node.executors import create_executor, DEFAULT_EXECUTOR, EXECUTORS
+from sim_node.executors import check_executor, create_executor, DEFAULT_EXECUTOR, EXECUTORS
 
 _TYPE_NAMES = {
     Parameter.Type.BOOL: 'a bool', Parameter.Type.INTEGER: 'an integer',
@@ -139,9 +139,7 @@ def _executor_arg(args):
             kind = argv[i + 1]
         elif a.startswith('--executor='):
             kind = a.split('=', 1)[1]
-    if kind not in EXECUTORS:
-        raise ValueError('--executor must be one of %s, got %r' % ('|'.join(EXECUTORS), kind))
-    return kind
+    return check_executor(kind)
 
 
 def run_node(make_node, name, args=None, before_destroy=None, parameters=(), doc=''):

@@ -167,14 +167,20 @@ def test_awards_pair_with_their_step_when_reordered(ros_context, spin):
     assert ctrl.learned_steps == 2
 
 
-def test_controller_waits_for_the_previous_award_before_deciding(ros_context, spin):
-    executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=5.0)
+def _first_step_answered(ros_context, spin, **params):
+    """A controller with a critic's award link, a goal and its first observation answered."""
+    executor, sim, ctrl = make(ros_context, ControllerNode, **params)
     connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/current_goal', '/award'))
     assert spin(executor, lambda: ctrl.count_publishers('/award') >= 1)
     sim.goal(6.0, 5.0)
     assert spin(executor, lambda: ctrl.goal is not None)
     sim.observe(1, (5.0, 5.0, 0.0))
     assert spin(executor, lambda: len(sim.cmds) == 1)
+    return executor, sim, ctrl
+
+
+def test_controller_waits_for_the_previous_award_before_deciding(ros_context, spin):
+    executor, sim, ctrl = _first_step_answered(ros_context, spin, award_timeout=5.0)
     sim.observe(2, (5.2, 5.0, 0.0))
     spin(executor, lambda: False, timeout=0.3)
     assert len(sim.cmds) == 1             # held: the award of step 1 is expected
@@ -203,13 +209,7 @@ def test_an_observation_published_again_is_answered_once(ros_context, spin):
 def test_a_missing_award_costs_its_step_and_is_counted(ros_context, spin):
     """No award for step 1 within award_timeout: step 2 is answered without it, the decision is
     counted (diagnostics' award_timeouts; a warning in the log) and nothing is learned."""
-    executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.3)
-    connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/current_goal', '/award'))
-    assert spin(executor, lambda: ctrl.count_publishers('/award') >= 1)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
-    sim.observe(1, (5.0, 5.0, 0.0))
-    assert spin(executor, lambda: len(sim.cmds) == 1)
+    executor, sim, ctrl = _first_step_answered(ros_context, spin, award_timeout=0.3)
     assert ctrl.award_timeouts == 0
     sim.observe(2, (5.2, 5.0, 0.0))
     assert spin(executor, lambda: len(sim.cmds) == 2, timeout=5.0)

@@ -185,6 +185,13 @@ def shm_open_by(pids):
     return found
 
 
+def process_cpu_seconds(pid):
+    """CPU seconds (user + system) process ``pid`` has used, from /proc/PID/stat."""
+    with open('/proc/%d/stat' % pid) as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 class NodeProcesses:
     """The node processes of one run: start, watch, stop (no orphans)."""
 
@@ -239,14 +246,11 @@ class NodeProcesses:
         """{node: CPU seconds (user + system) its process has used so far}, read from /proc
         (nodes whose process is gone or unreadable are left out)."""
         out = {}
-        tick = os.sysconf('SC_CLK_TCK')
         for name, proc in self.procs.items():
             try:
-                with open('/proc/%d/stat' % proc.pid) as f:
-                    fields = f.read().rsplit(')', 1)[1].split()
-            except (OSError, IndexError):
+                out[name] = process_cpu_seconds(proc.pid)
+            except (OSError, IndexError, ValueError):
                 continue
-            out[name] = (int(fields[11]) + int(fields[12])) / tick
         return out
 
     def pids(self):

@@ -76,6 +76,8 @@ SQRT2 = math.sqrt(2.0)
 # The 8 neighbours (row, column offsets) and their step lengths in cells.
 _NEIGHBOURS = ((0, 1, 1.0), (0, -1, 1.0), (1, 0, 1.0), (-1, 0, 1.0),
                (1, 1, SQRT2), (1, -1, SQRT2), (-1, 1, SQRT2), (-1, -1, SQRT2))
+_NEIGHBOUR_DI = np.array([di for di, _, _ in _NEIGHBOURS])
+_NEIGHBOUR_DJ = np.array([dj for _, dj, _ in _NEIGHBOURS])
 _NEXT_SECTOR = (np.arange(12) + 1) % 12
 _SECTOR_ANGLES = -math.pi + np.arange(12) * (math.pi / 6.0)
 # A grid side never exceeds this many cells (a typo cannot allocate gigabytes).
@@ -215,8 +217,6 @@ class EpisodeMap:
         self.path, self._path_mask = None, None
         flat = np.arange(ny * nx).reshape(self.shape)
         self._flat = flat
-        self._offsets = np.array([di * nx + dj for di, dj, _ in _NEIGHBOURS])
-        self._lengths = np.array([ln for _, _, ln in _NEIGHBOURS])
         self._graph = None              # _edges(), built at the first plan on this grid
         self._downhill = None           # _next_cells() of the current plan
 
@@ -455,9 +455,8 @@ class EpisodeMap:
             score[k, rows, cols] = nb + ln * w[rows, cols]
         best = np.argmin(score, axis=0)            # the first least score, as a loop would
         ii, jj = np.mgrid[0:ny, 0:nx]
-        di = np.array([d[0] for d in _NEIGHBOURS])[best]
-        dj = np.array([d[1] for d in _NEIGHBOURS])[best]
-        ni, nj = np.clip(ii + di, 0, ny - 1), np.clip(jj + dj, 0, nx - 1)
+        ni = np.clip(ii + _NEIGHBOUR_DI[best], 0, ny - 1)
+        nj = np.clip(jj + _NEIGHBOUR_DJ[best], 0, nx - 1)
         nxt = (ni * nx + nj).ravel()
         ok = (np.isfinite(np.take_along_axis(score, best[None], 0)[0]).ravel()
               & (field.ravel() > 0.0) & (field.ravel()[nxt] < field.ravel()))
