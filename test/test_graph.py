@@ -220,8 +220,12 @@ def test_two_namespaced_graphs_share_a_domain_without_cross_talk(tmp_path):
         summary = json.loads((out / 'summary.json').read_text())
         assert summary['namespace'] == ns and summary['episodes'] == 2
         assert yaml_key(out, ns)
-        _same_steps(list(csv.DictReader(open(out / 'steps.csv'))),
-                    _headless_steps(tmp_path, world, seed), late_start=True)
+        try:
+            _same_steps(list(csv.DictReader(open(out / 'steps.csv'))),
+                        _headless_steps(tmp_path, world, seed), late_start=True)
+        except AssertionError as exc:
+            raise AssertionError('%s: %s\nthe nodes warned: %s'
+                                 % (ns, exc, summary['warnings'])) from exc
         assert 'goal' in summary['outcomes'], summary['outcomes']      # reaches its goal
 
 

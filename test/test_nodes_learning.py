@@ -376,6 +376,27 @@ def test_critic_start_gate_holds_its_first_awards_until_its_readers_match(ros_co
         monitor.destroy_node()
 
 
+def test_the_critic_offers_award_once_it_hears_scan_and_odom(ros_context, spin):
+    """award and award_components appear only when scan and odom have each matched a writer
+    on the critic's own side: whoever waits for an award writer (uhlm-graph, before it
+    un-pauses the sim) then knows the critic will hear the first observation."""
+    ctx, executor = ros_context
+    critic = CriticNode(context=ctx)
+    probe = Node('probe', context=ctx)
+    executor.add_node(critic)
+    executor.add_node(probe)
+    spin(executor, lambda: False, timeout=1.0)
+    assert probe.count_publishers('/award') == 0 and critic.pub is None
+    probe.create_publisher(LaserScan, '/scan', 10)
+    assert spin(executor, lambda: critic.scan_sub.get_publisher_count() == 1, timeout=10.0)
+    spin(executor, lambda: False, timeout=0.5)
+    assert critic.pub is None and probe.count_publishers('/award') == 0     # no odom yet
+    probe.create_publisher(Odometry, '/odom', RELIABLE_10)
+    assert spin(executor, lambda: probe.count_publishers('/award') == 1 and
+                probe.count_publishers('/award_components') == 1, timeout=10.0)
+    assert critic.odom_sub.get_publisher_count() == 1
+
+
 def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
     path = str(tmp_path / 'model.npz')
     # the paper's model, named: its clusters are what this test follows; the simple rules:

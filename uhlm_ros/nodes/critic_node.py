@@ -12,6 +12,7 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 
@@ -43,32 +44,53 @@ class CriticNode(Node):
         # The start-up gate (startup_wait): the first awards are held (in order) until award
         # has startup_award_readers matched readers, so none is lost to a reader that matched
         # a moment after the others; opened by the matched event or by the one-shot timer.
-        self.pub = self.create_publisher(Vector3Stamped, 'award', RECORDS,   # see sim_node.qos
-                                         event_callbacks=quiet(matched=self._gate_matched))
-        # The components of every published award, same stamp (msg_docs/critic_node.md).
-        self.components_pub = self.create_publisher(DiagnosticArray, 'award_components',
-                                                    RECORDS, event_callbacks=quiet())
         self.gate = StartGate(self, self._values['startup_wait'], self._gate_ready, self._send,
                               self._gate_missing, keep=PAIR_BUFFER)
+        # award and award_components are created once scan and odom have each matched a
+        # writer on this side (_open_outputs): a writer of award then says the critic hears the
+        # sensors, so whoever waits for it (uhlm-graph's monitor, before it un-pauses the sim;
+        # the controller's start gate) knows the first observation will not be lost to the
+        # critic. A writer-side match alone (the sim's startup_readers) leaves a window in which
+        # the sim's first observation reaches a reader that does not yet know the sim.
+        self.pub = self.components_pub = None
         # Guarded callbacks (sim_node.run.guarded): an exception is logged, throttled, and
         # answered by forgetting the step being judged (no award is better than a wrong one).
         reset = self.critic.reset
-        self.create_subscription(LaserScan, 'scan', guarded(     # raw: sized before decoding
+        inputs = SubscriptionEventCallbacks(matched=self._on_input_matched)
+        self.scan_sub = self.create_subscription(LaserScan, 'scan', guarded(   # raw: sized first
             self, bounded_scan_callback(self, self._on_scan), 'scan', reset),
-            SENSOR_DEEP, raw=True)
+            SENSOR_DEEP, raw=True, event_callbacks=inputs)
         # Terminal / contact award components: the rule is in EventPairer.
         self.events = EventPairer(self.critic.config)
         # Raw as well: a message longer than MAX_MESSAGE_BYTES is dropped before it is
         # deserialised (common.bounded_callback). Odometry is as deep as the scans (50): the
         # reader's history keeps what it queues at the largest size seen, and a pair needs both.
+        subs = {}
         for msg_type, topic, callback, qos in (
                 (Odometry, 'odom', self._on_odom, RELIABLE_50),
                 (PoseStamped, 'current_goal', self._on_goal, LATCHED_1),
                 (DiagnosticArray, 'episode', self._on_episode, RELIABLE_200),
                 (PointStamped, 'collision', self._on_collision, RELIABLE_10)):
-            self.create_subscription(msg_type, topic, guarded(
+            subs[topic] = self.create_subscription(msg_type, topic, guarded(
                 self, bounded_callback(self, callback, msg_type, topic), topic, reset), qos,
-                raw=True)
+                raw=True, event_callbacks=inputs if topic == 'odom' else None)
+        self.odom_sub = subs['odom']
+        self._on_input_matched()
+
+    def _on_input_matched(self, info=None):
+        if self.pub is None and self.scan_sub.get_publisher_count() >= 1 and \
+                self.odom_sub.get_publisher_count() >= 1:
+            self._open_outputs()
+
+    def _open_outputs(self):
+        """Create award and award_components (once): see __init__."""
+        if self.pub is not None:
+            return
+        self.pub = self.create_publisher(Vector3Stamped, 'award', RECORDS,   # see sim_node.qos
+                                         event_callbacks=quiet(matched=self._gate_matched))
+        # The components of every published award, same stamp (msg_docs/critic_node.md).
+        self.components_pub = self.create_publisher(DiagnosticArray, 'award_components',
+                                                    RECORDS, event_callbacks=quiet())
 
     def _rebuild(self, changes):
         values = dict(self._values, **changes)
@@ -120,11 +142,13 @@ class CriticNode(Node):
             self._publish(self.events.judged(key, award))
 
     def _gate_ready(self):
-        return self.pub.get_subscription_count() >= self._values['startup_award_readers']
+        return (self.pub is not None and
+                self.pub.get_subscription_count() >= self._values['startup_award_readers'])
 
     def _gate_missing(self):
         return 'award has %d reader(s) (want %d): publishing anyway' % (
-            self.pub.get_subscription_count(), self._values['startup_award_readers'])
+            self.pub.get_subscription_count() if self.pub is not None else 0,
+            self._values['startup_award_readers'])
 
     def _gate_matched(self, info):
         gate = getattr(self, 'gate', None)      # events may come before the gate exists
@@ -132,6 +156,7 @@ class CriticNode(Node):
             gate.matched()
 
     def _publish(self, award):
+        self._open_outputs()      # an observation's callback may run before the matched events
         if award is None or self.gate.hold(award):     # held in order until award's readers
             return
         self._send(award)
