@@ -323,3 +323,87 @@ def test_a_frozen_bug2_is_bug2():
         return [(e.outcome, e.steps, round(e.path_length, 9)) for e in rec.episodes]
     assert key(frozen) == key(learning)
     assert key(frozen) != key(rules)
+
+
+# ------------------------------------------------------------------ forgetting
+def _primed_map(forget=3):
+    """A map primed with a remembered wall at x = 4 (y from -1 to 1) across the way to GOAL."""
+    m = EpisodeMap(MapConfig(memory_forget=forget))
+    wall = np.array([(4.0, y) for y in np.arange(-1.0, 1.01, 0.1)])
+    m.set_prior(wall)
+    return m, wall
+
+
+def _look(m, k, ahead=10.0):
+    """Observation ``k`` from near the origin facing +x: beam 6 runs along y = 0, through the
+    remembered wall (``ahead`` = 10: no return; 4 - x: a return at the wall)."""
+    d = np.full(12, 10.0)
+    x = 0.05 * k
+    d[6] = ahead if ahead >= 10.0 else ahead - x
+    return m.sense(d, 10.0, (x, 0.0, 0.0), GOAL)
+
+
+def test_a_remembered_wall_the_beams_pass_through_is_forgotten_after_memory_forget():
+    m, wall = _primed_map(forget=3)
+    cell = m.cell_of(4.0, 0.0) if m.shape else None
+    for k in range(3):
+        _look(m, k)
+        cell = m.cell_of(4.0, 0.0)
+        if k < 2:                               # two observations through it: still there
+            assert m.hard[cell] and m.forgotten_prior().size == 0
+    assert not m.hard[cell]                     # the third: cleared, in this episode already
+    gone = m.forgotten_prior()
+    assert gone.size >= 1
+    assert all(m.cell_of(*wall[i]) == cell for i in gone)   # only the points of that cell
+    assert m.hard[m.cell_of(4.0, 1.0)]          # the part no beam crossed is kept
+    # a rebuilt grid (when the plan needs a bigger one) does not bring them back
+    m._build((0.1, 0.0, 0.0), GOAL)
+    assert not m.hard[m.cell_of(4.0, 0.0)] and m.hard[m.cell_of(4.0, 1.0)]
+
+
+def test_a_remembered_wall_the_beams_return_from_is_kept():
+    m, _ = _primed_map(forget=3)
+    for k in range(8):
+        _look(m, k, ahead=4.0)                  # every beam 6 ends at the wall
+    assert m.hard[m.cell_of(4.0, 0.0)] and m.forgotten_prior().size == 0
+    # a return resets the count: 2 passes, a return, 2 passes keep the point
+    m, _ = _primed_map(forget=3)
+    for k, ahead in enumerate((10.0, 10.0, 4.0, 10.0, 10.0)):
+        _look(m, k, ahead)
+    assert m.forgotten_prior().size == 0 and m.hard[m.cell_of(4.0, 0.0)]
+
+
+def test_memory_forget_0_never_forgets():
+    m, _ = _primed_map(forget=0)
+    for k in range(10):
+        _look(m, k)
+    assert m.hard[m.cell_of(4.0, 0.0)] and m.forgotten_prior().size == 0
+
+
+def test_the_memory_drops_the_points_an_episode_forgot():
+    memory = MapMemory()
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
+    memory.learn(pts)
+    assert memory.forget([1, 3, 3, 7, -1]) == 2              # repeats and strays ignored
+    assert memory.points() == pytest.approx(pts[[0, 2]])
+    assert memory.forget([]) == 0 and memory.n_points_ == 2
+
+
+def test_the_agent_forgets_a_remembered_wall_that_is_gone_and_keeps_the_real_one():
+    """A memory holding a wall at x = 3.5 that is not in the world (a door that opened) and
+    the world's real wall at x = 5: one episode forgets most of the first; the real wall,
+    which the beams return from, stays remembered."""
+    ghost = np.array([(3.5, y) for y in np.arange(4.0, 8.01, 0.2)])
+    memory = _memory(ghost)
+    before = memory.n_points_
+    _, agent = _run(_Recorder(), 'map', 60, memory)
+    agent.end_episode()
+    pts = memory.points()
+    left = int(np.sum(np.abs(pts[:, 0] - 3.5) < 0.05))
+    assert left < before // 2, (left, before)
+    assert np.sum(np.abs(pts[:, 0] - 4.8) < 0.3) > 0          # the real wall's face (x = 4.8)
+    # a frozen run forgets nothing (nor adds anything) in the memory
+    memory = _memory(ghost)
+    _, agent = _run(FrozenLearner(_Recorder()), 'map', 60, memory)
+    agent.end_episode()
+    assert memory.n_points_ == before

@@ -356,7 +356,9 @@ class Agent:
         self.turn.cancel()
         goal_map = self.follower.goal_map
         if goal_map is not None and self.config.map.memory and not self.learner.frozen:
-            self.memory.learn(goal_map.episode_marks())     # a frozen run adds nothing
+            # a frozen run neither adds nor forgets; forget first: the indices are the prior's
+            self.memory.forget(goal_map.forgotten_prior())
+            self.memory.learn(goal_map.episode_marks())
         self.follower.reset()
         self.bug2.reset()
         self.learner.end_episode()

@@ -10,11 +10,14 @@ blocked cell, and there are finitely many. Nothing here is learned across episod
 :meth:`EpisodeMap.reset` forgets everything. A *prior* (:meth:`EpisodeMap.set_prior`) is the one
 way in for knowledge from earlier episodes: the obstacle points the map memory remembers
 (:mod:`uhlm_ros.navigation.map_memory`, ``map.memory``), marked as beam end points when the grid is
-built; :meth:`EpisodeMap.episode_marks` hands back what this episode itself has seen. The world
-being static, a prior point is an obstacle and the completeness argument above is unchanged (fewer
-cells are left to learn); the prior is in the odom frame, so it is right only while that frame
-stays fixed across episodes (the sim node's odom is the world frame; a real robot's drifting odom
-would need a localised frame).
+built; :meth:`EpisodeMap.episode_marks` hands back what this episode itself has seen. In a static
+world a prior point is an obstacle and the completeness argument above is unchanged (fewer cells
+are left to learn). In a world that changes it may not be: a cell marked only by prior points is
+cleared once the beams of ``memory_forget`` observations have passed through it with none ending
+there (:meth:`EpisodeMap.forgotten_prior` names its points, which the memory then drops), so a
+door that opened is found open again. The prior is in the odom frame, so it is right only while
+that frame stays fixed across episodes (the sim node's odom is the world frame; a real robot's
+drifting odom would need a localised frame).
 
 Pure (numpy only, no rclpy). Conventions: metres, the odom frame of the pose; the 12 sector
 distances of :mod:`uhlm_ros.navigation.features` (sector j centred on body angle
@@ -33,7 +36,8 @@ path the margin is doubled and the grid rebuilt from the stored marks, up to ``m
   neighbouring beams whose end points are nearer than ``join`` are therefore joined by a
   *soft* wall segment (a wall between two returns is the likely reading). Soft marks are
   cleared again by any later beam that passes through them (an opening where the join guessed
-  a wall); beam end points are never cleared (the world is static).
+  a wall); this episode's own beam end points are never cleared in it (a prior point may be:
+  above).
 * *Inflation*: a cell within ``inflation`` of a mark is *lethal* (the robot's centre cannot be
   there: robot radius plus a margin); a cell within ``clearance`` costs ``1 +
   clearance_cost`` per metre instead of 1, so the planned path keeps off walls where there is
@@ -118,6 +122,11 @@ class MapConfig:
                                 min=0.01, max=1.0, read_only=True)
     memory_max: int = spec(20000, 'Cap on remembered obstacle points (the nearest captures '
                            'when full).', min=1, max=1000000, read_only=True)
+    memory_forget: int = spec(3, 'A remembered obstacle point is forgotten, in the episode and '
+                              'in the memory, once the beams of this many observations have '
+                              'passed through its cell with no return there in the episode '
+                              '(a door that opened, an obstacle that moved; 0: never forget).',
+                              min=0, max=1000, read_only=True)
 
     def __post_init__(self):
         for name in ('cell', 'inflation', 'clearance', 'clearance_cost', 'join', 'lookahead',
@@ -137,6 +146,10 @@ class MapConfig:
             raise ValueError('map.max_extent / map.cell must be <= %d (cells on a side), '
                              'got %.0f' % (MAX_SIDE_CELLS, self.max_extent / self.cell))
         check_memory(self.memory_radius, self.memory_max)
+        if isinstance(self.memory_forget, bool) or \
+                not isinstance(self.memory_forget, (int, np.integer)) or self.memory_forget < 0:
+            raise ValueError('map.memory_forget must be an integer >= 0, got %r'
+                             % (self.memory_forget,))
 
 
 def _disc(radius_cells):
@@ -164,6 +177,9 @@ class EpisodeMap:
         self._margin = self.config.margin
         self._hard_points = []      # beam end points (x, y) of the episode, for rebuilds
         self._n_prior = 0           # ... of which the first _n_prior are the prior's
+        self._forgotten = np.zeros(0, dtype=bool)   # prior points forgotten this episode
+        self._prior_flat = np.zeros(0, dtype=np.int64)  # their cells (-1: outside, forgotten)
+        self._any_prior_only = False    # a prior cell no beam of this episode ended in
         self._any_soft = False      # a soft mark exists (rebuilt grids drop them)
         self.field = None
         self.path = None            # flat cell indices from the planning cell to the goal
@@ -191,12 +207,19 @@ class EpisodeMap:
         pts = pts[np.isfinite(pts).all(axis=1)]
         self._hard_points = list(map(tuple, pts.tolist()))
         self._n_prior = len(self._hard_points)
+        self._forgotten = np.zeros(self._n_prior, dtype=bool)
         return self._n_prior
 
     def episode_marks(self):
         """The beam end points (N x 2) this episode has marked itself (not the prior's)."""
         pts = self._hard_points[self._n_prior:]
         return np.array(pts, dtype=float).reshape(-1, 2)
+
+    def forgotten_prior(self):
+        """Indices (into the points given to :meth:`set_prior`) of the prior points this
+        episode has forgotten (``memory_forget``: beams passed through their cell and none
+        ended there); the map memory drops them at the episode's end."""
+        return np.flatnonzero(self._forgotten)
 
     # ------------------------------------------------------------------ geometry
     def _make_grid(self, lo, hi):
@@ -210,6 +233,8 @@ class EpisodeMap:
         self.lethal_count = np.zeros(self.shape, dtype=np.int32)
         self.near_count = np.zeros(self.shape, dtype=np.int32)
         self.border = np.zeros(self.shape, dtype=bool)
+        self.prior_only = np.zeros(self.shape, dtype=bool)  # prior cells no beam ended in
+        self.passes = np.zeros(self.shape, dtype=np.int32)  # observations passing through
         self.border[0, :] = self.border[-1, :] = self.border[:, 0] = self.border[:, -1] = True
         self._lethal_disc = _disc(self.config.inflation / c)
         self._near_disc = _disc(self.config.clearance / c)
@@ -233,7 +258,69 @@ class EpisodeMap:
             lo, hi = (cx - h, cy - h), (cx + h, cy + h)
         self._make_grid(lo, hi)
         if self._hard_points:
-            self._mark(np.array(self._hard_points), hard=True)
+            pts = np.array(self._hard_points)
+            keep = np.ones(len(pts), dtype=bool)
+            keep[:self._n_prior] = ~self._forgotten
+            self._mark(pts[keep], hard=True)
+            self._note_prior()
+
+    def _flat_of(self, points):
+        """Flat cell index of each of ``points`` (N x 2), -1 outside the grid."""
+        c = self.config.cell
+        j = np.floor((points[:, 0] - self.origin[0]) / c).astype(np.int64)
+        i = np.floor((points[:, 1] - self.origin[1]) / c).astype(np.int64)
+        inside = (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
+        return np.where(inside, i * self.shape[1] + j, -1)
+
+    def _note_prior(self):
+        """(Re)build the prior's cells on this grid: a cell marked by a prior point that no
+        beam of this episode ended in is *prior only*, the cells forgetting may clear."""
+        if not self._n_prior or self.config.memory_forget <= 0:
+            return
+        pts = np.array(self._hard_points)
+        prior = self._flat_of(pts[:self._n_prior])
+        prior[self._forgotten] = -1
+        self._prior_flat = prior
+        po = self.prior_only.ravel()
+        po[prior[prior >= 0]] = True
+        own = self._flat_of(pts[self._n_prior:]) if len(pts) > self._n_prior else prior[:0]
+        po[own[own >= 0]] = False
+        self._any_prior_only = bool(po.any())
+
+    def _returned(self, points):
+        """Beams ended at ``points``: their cells are this episode's own marks now."""
+        if self._any_prior_only:
+            flat = self._flat_of(points)
+            flat = flat[flat >= 0]
+            self.prior_only.ravel()[flat] = False
+            self.passes.ravel()[flat] = 0
+
+    def _passed(self, i, j):
+        """The beams of one observation passed through cells (i, j): count it for each prior-
+        only cell among them, and forget those that reach ``memory_forget`` (in the grid now,
+        in the memory at the episode's end). True if a cell was cleared."""
+        flat = np.unique(i * self.shape[1] + j)
+        flat = flat[self.prior_only.ravel()[flat]]
+        if flat.size == 0:
+            return False
+        passes = self.passes.ravel()
+        passes[flat] += 1
+        gone = flat[passes[flat] >= self.config.memory_forget]
+        if gone.size == 0:
+            return False
+        passes[gone] = 0
+        i, j = gone // self.shape[1], gone % self.shape[1]
+        self.prior_only[i, j] = False
+        self.hard[i, j] = False
+        bare = ~self.soft[i, j]          # a soft mark there keeps covering the cell
+        i, j = i[bare], j[bare]
+        self._cover(i, j, self._lethal_disc, self.lethal_count, -1)
+        self._cover(i, j, self._near_disc, self.near_count, -1)
+        forgotten = np.isin(self._prior_flat, gone)
+        self._forgotten |= forgotten
+        self._prior_flat[forgotten] = -1
+        self._any_prior_only = bool(self.prior_only.any())
+        return True
 
     def cell_of(self, x, y):
         """(row, column) of the point (x, y), or None outside the grid."""
@@ -316,6 +403,7 @@ class EpisodeMap:
             self._build(pose, goal)
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         self._hard_points.extend(map(tuple, pts.tolist()))
+        self._returned(pts)
         if self._mark(pts, hard=True):
             self.stale = True
 
@@ -346,22 +434,26 @@ class EpisodeMap:
         finite = np.isfinite(d) & (d >= 0.0)
         hit = finite & (d < range_max - 1e-6)
         r = np.where(finite, np.minimum(d, range_max), 0.0)
-        # Clear soft marks along each beam, short of its end point by a cell.
+        reach = r + 0.25 * c
+        ex, ey = x + ux * reach, y + uy * reach
+        ends = np.column_stack((ex[hit], ey[hit]))
+        self._returned(ends)            # first: a return outweighs a beam passing by
+        # Clear soft marks along each beam, short of its end point by a cell, and count the
+        # observation for the remembered cells its beams pass through (memory_forget).
         steps = np.arange(0.5 * c, float(r.max(initial=0.0)), 0.5 * c)
-        if steps.size and self._any_soft:
+        if steps.size and (self._any_soft or self._any_prior_only):
             length = np.where(hit, r - c, r)
             along = steps[None, :] < length[:, None]
             px = (x + ux[:, None] * steps[None, :])[along]
             py = (y + uy[:, None] * steps[None, :])[along]
             ci, cj = self._cells(np.column_stack((px, py)))
-            if ci.size and self._clear_soft(ci, cj):
+            if ci.size and self._any_soft and self._clear_soft(ci, cj):
                 self._any_soft = bool(self.soft.any())
+                self.stale = True
+            if ci.size and self._any_prior_only and self._passed(ci, cj):
                 self.stale = True
         if not hit.any():
             return
-        reach = r + 0.25 * c
-        ex, ey = x + ux * reach, y + uy * reach
-        ends = np.column_stack((ex[hit], ey[hit]))
         self._hard_points.extend(map(tuple, ends.tolist()))
         if self._mark(ends, hard=True):
             self.stale = True

@@ -10,9 +10,19 @@ centres, at most ``max_points`` clusters) clusters them by position, so each cen
 of the readings of one spot of wall: sensor noise averages out and the count is bounded. Before
 the next episode the agent starts the map from the centres (:meth:`MapMemory.points`,
 :meth:`~uhlm_ros.navigation.episode_map.EpisodeMap.set_prior`): a learned model of the world
-that the map's planner (value iteration on the grid) plans on, as in Dyna (Sutton 1990). The
-world being static, the centres are obstacles and the map stays complete. The memory is in the
-odom frame, right while that frame is fixed across episodes (the sim's is). A frozen run
+that the map's planner (Dijkstra on the grid) plans on, as in Dyna (Sutton 1990). In a static
+world the centres are obstacles and the map stays complete. The memory is in the
+odom frame, right while that frame is fixed across episodes (the sim's is).
+
+A world that changes (a door that opens, an obstacle that moved) makes a remembered point
+wrong, and a memory that never forgets would keep the old wall for ever. So the episode map
+counts, for each cell marked only by remembered points, the observations whose beams pass
+through it; after ``map.memory_forget`` of them (3) with no beam ending there in the episode,
+the cell is cleared at once (the planner replans through it) and its points are dropped from
+the memory at the episode's end (:meth:`MapMemory.forget`,
+:meth:`~uhlm_ros.navigation.episode_map.EpisodeMap.forgotten_prior`). A beam that ends in such
+a cell (a return) makes it the episode's own mark, never forgotten in that episode.
+``map.memory_forget: 0`` is the memory that never forgets. A frozen run
 (:class:`~uhlm_ros.learners.wrappers.FrozenLearner`) uses the memory and adds nothing to it.
 
 The memory is saved with the run's state, in the learner's file: :func:`memory_arrays` gives
@@ -76,6 +86,21 @@ class MapMemory:
         for p in pts:
             self.art_.present(p)
         return len(pts)
+
+    def forget(self, indices):
+        """Drop the remembered points at ``indices`` (into :meth:`points`: the prior an
+        episode started from, whose map found them gone, ``map.memory_forget``). Returns the
+        number dropped; indices out of range are ignored."""
+        idx = np.asarray(indices, dtype=np.int64).ravel()
+        n = self.art_.n_clusters_
+        idx = np.unique(idx[(idx >= 0) & (idx < n)])
+        if idx.size == 0:
+            return 0
+        state = self.art_._get_state()
+        keep = np.ones(n, dtype=bool)
+        keep[idx] = False
+        self.art_._set_state({k: np.asarray(v)[keep] for k, v in state.items()})
+        return int(idx.size)
 
     def points(self):
         """The remembered obstacle points (N x 2, a copy), or None when nothing is remembered."""
