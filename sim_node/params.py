@@ -189,8 +189,9 @@ class SimConfig:
     max_angular: float = spec(2.0 * math.pi, 'Angular velocity limit (rad/s); commands are '
                               'clamped, slower turns span several control periods.',
                               min=1e-3, max=1000.0)
-    episode_timeout: float = spec(120.0, 'Sim seconds before an episode ends with timeout.',
-                                  min=1e-3, max=1e9)
+    episode_timeout: float = spec(0.0, 'Sim seconds before an episode ends with timeout; 0: '
+                                  "the world file's episode_timeout, else 120 s.",
+                                  min=0.0, max=1e9, constraint='0 or >= control_period')
     stop_on_collision: bool = spec(False, 'End the episode (outcome collision) at the first '
                                    'contact.')
 

@@ -22,9 +22,10 @@ Episodes. `World(...)` is built once; `reset()` starts the next episode (the fir
 episode 0): the start pose is `start +- start_jitter` (uniform, from the world's seeded
 Generator; a draw that touches an obstacle or lies in the goal is redrawn). An episode ends with
 outcome 'goal' (robot centre within `goal_radius` of the goal, checked continuously along the
-path), 'timeout' (`episode_timeout` sim seconds of steps) or, if `stop_on_collision`,
-'collision'. Sim time (`time`) never goes backwards: it advances by `control_period` per step and
-by one control period per `reset()` after the first, so every observation has a distinct time.
+path), 'timeout' (`episode_timeout` sim seconds of steps: by default the world file's
+`episode_timeout`, else 120 s) or, if `stop_on_collision`, 'collision'. Sim time (`time`)
+never goes backwards: it advances by `control_period` per step and by one control period per
+`reset()` after the first, so every observation has a distinct time.
 
 Invalid commands. A NaN or infinite linear or angular velocity makes the whole command (0, 0)
 for that step and sets `StepResult.invalid_command`; out-of-limit values are clamped (and set
@@ -42,6 +43,7 @@ Determinism: the same spec, seed, parameters and sequence of calls give bit-iden
 from dataclasses import dataclass
 import math
 import operator
+import os
 from typing import Optional, Tuple
 
 import numpy as np
@@ -52,9 +54,13 @@ from sim_node.worldfile import (  # noqa: F401  (re-exported: the public API liv
     Box, Circle, list_worlds, load_world, parse_world, Polygon, WorldError, WorldSpec)
 
 __all__ = ['World', 'StepResult', 'WorldSpec', 'WorldError', 'Circle', 'Box', 'Polygon',
-           'load_world', 'parse_world', 'list_worlds', 'OUTCOMES']
+           'load_world', 'parse_world', 'list_worlds', 'OUTCOMES', 'DEFAULT_EPISODE_TIMEOUT',
+           'effective_episode_timeout']
 
 OUTCOMES = ('goal', 'timeout', 'collision')
+# Sim seconds of an episode when neither the caller nor the world file sets episode_timeout
+# (the paper's runs; one figure for every world).
+DEFAULT_EPISODE_TIMEOUT = 120.0
 
 _CAT_ROBOT = 0b01
 _CAT_STATIC = 0b10
@@ -113,6 +119,17 @@ def _check_int(name, value, low, high):
     return value
 
 
+def effective_episode_timeout(spec, value=None):
+    """The episode timeout (sim s) a World of ``spec`` runs with: ``value`` when it is a
+    number other than 0, else the world file's ``episode_timeout``, else
+    DEFAULT_EPISODE_TIMEOUT (0 is the sim parameter's "unset"). Not validated here."""
+    if value is None or (not isinstance(value, bool) and isinstance(value, (int, float))
+                         and value == 0):
+        return spec.episode_timeout if spec.episode_timeout is not None \
+            else DEFAULT_EPISODE_TIMEOUT
+    return value
+
+
 def _wrap(angle):
     """Angle wrapped to [-pi, pi]."""
     return math.remainder(angle, 2.0 * math.pi)
@@ -128,7 +145,7 @@ class World:
 
     def __init__(self, spec, seed=0, n_beams=12, range_max=6.0, range_min=0.0, noise_std=0.0,
                  control_period=None, substeps=10, max_linear=1.0, max_angular=2.0 * math.pi,
-                 episode_timeout=120.0, stop_on_collision=False):
+                 episode_timeout=None, stop_on_collision=False):
         if isinstance(spec, str):
             spec = load_world(spec)
         if not isinstance(spec, WorldSpec):
@@ -148,10 +165,14 @@ class World:
         self.substeps = _check_int('substeps', substeps, 1, 10000)
         self.max_linear = _check_number('max_linear', max_linear, 0.0, _MAX_SPEED)
         self.max_angular = _check_number('max_angular', max_angular, 0.0, _MAX_SPEED)
-        self.episode_timeout = _check_number('episode_timeout', episode_timeout, 0.0, 1e9)
+        # None or 0: the world file's episode_timeout, else 120 s; the effective value is kept.
+        timeout = effective_episode_timeout(spec, episode_timeout)
+        origin = '' if timeout is episode_timeout or spec.episode_timeout is None else \
+            ', from %s' % (os.path.basename(spec.source) if spec.source else 'the world')
+        self.episode_timeout = _check_number('episode_timeout', timeout, 0.0, 1e9)
         if self.episode_timeout < self.control_period:
-            raise ValueError('episode_timeout (%g) must be >= control_period (%g)'
-                             % (self.episode_timeout, self.control_period))
+            raise ValueError('episode_timeout (%g%s) must be >= control_period (%g)'
+                             % (self.episode_timeout, origin, self.control_period))
         if not isinstance(stop_on_collision, (bool, np.bool_)):
             raise ValueError('stop_on_collision must be a bool, got %r' % (stop_on_collision,))
         self.stop_on_collision = bool(stop_on_collision)

@@ -23,6 +23,7 @@ Schema (metres, radians; walls around [0, w] x [0, h])::
       - {type: circle, center: [10.0, 10.0], radius: 2.5}
       - {type: box, center: [5.0, 14.0], size: [1.0, 3.0], angle: 0.3}   # angle optional
       - {type: polygon, points: [[12, 3], [15, 3], [13.5, 6]]}           # convex
+    episode_timeout: 120.0             # optional, sim s (0 < t <= 1e6); World's default
 """
 from dataclasses import dataclass
 import datetime
@@ -49,6 +50,8 @@ MAX_POLYGON_POINTS = 64
 COORD_MARGIN = 100.0
 # The robot disc at the nominal start must be at least this far (m) from every obstacle and wall.
 START_CLEARANCE = 1e-3
+# A world's own episode_timeout (sim s): above this it is a typo (a million seconds is 11 days).
+MAX_EPISODE_TIMEOUT = 1e6
 
 # Limits of the reader and the YAML layer (hostile files). Each refusal is a one-line
 # WorldError within a fraction of a second and a few MB (benchmarks/bench_worldfile.py).
@@ -134,6 +137,7 @@ class WorldSpec:
     goal_radius: float
     obstacles: Tuple[Obstacle, ...] = ()
     source: Optional[str] = None
+    episode_timeout: Optional[float] = None     # sim s; None: the World's default (120 s)
 
 
 class _Checker:
@@ -451,7 +455,8 @@ def parse_world(data, source=None):
     c = _Checker(label)
     if data is None:
         c.fail('', 'empty world file')
-    c.mapping(data, '', required=('size', 'robot', 'goal'), optional=('name', 'obstacles'))
+    c.mapping(data, '', required=('size', 'robot', 'goal'),
+              optional=('name', 'obstacles', 'episode_timeout'))
 
     default_name = os.path.splitext(label)[0] if source else 'world'
     name = data.get('name', default_name)
@@ -459,6 +464,10 @@ def parse_world(data, source=None):
         c.fail('name', 'must be a non-empty string, got %s' % _brief(name))
 
     w, h = c.vector(data['size'], 'size', 2, low=MIN_SIZE, high=MAX_SIZE)
+    episode_timeout = None
+    if data.get('episode_timeout') is not None:
+        episode_timeout = c.number(data['episode_timeout'], 'episode_timeout', low=0.0,
+                                   low_open=True, high=MAX_EPISODE_TIMEOUT)
 
     robot = c.mapping(data['robot'], 'robot', required=('radius', 'start'),
                       optional=('start_jitter',))
@@ -519,7 +528,7 @@ def parse_world(data, source=None):
     return WorldSpec(name=name.strip(), size=(w, h), robot_radius=radius,
                      start=(float(x), float(y), float(start[2])), start_jitter=jitter,
                      goal=(gx, gy), goal_radius=goal_radius, obstacles=obstacles,
-                     source=source)
+                     source=source, episode_timeout=episode_timeout)
 
 
 def _parse_obstacle(c, obs, field, lo, hi, max_extent):

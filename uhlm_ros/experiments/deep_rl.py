@@ -172,6 +172,7 @@ def run_phases(cond, world, seed, budget, repeat, held_out, repeat_seed, label=s
     ``world`` for ``budget`` environment steps, then measure it greedy: the phases of its cell
     (see the module docstring). ``label(world)`` names a held-out world in its rows."""
     import gymnasium
+    from sim_node.world import effective_episode_timeout
     import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
     if not available():
         raise RuntimeError('%s needs Stable-Baselines3: %s' % (cond.name, INSTALL_HINT))
@@ -185,7 +186,10 @@ def run_phases(cond, world, seed, budget, repeat, held_out, repeat_seed, label=s
     # episode, so the callback, which stops at the first episode end past the budget, always
     # ends training, and a schedule ends where the budget does.
     world_options = log.unwrapped.options
-    longest = int(math.ceil(world_options['episode_timeout'] / world_options['control_period']))
+    # The timeout the World runs with (the option's 0 means the world file's, else 120 s).
+    timeout = effective_episode_timeout(log.unwrapped.spec_world,
+                                        world_options['episode_timeout'])
+    longest = int(math.ceil(timeout / world_options['control_period']))
     model.learn(total_timesteps=budget + longest + 1, callback=_Budget.make(log, budget))
     phases = dict(learn=_phase(log.rows, 'learn'))
     if repeat:
