@@ -10,11 +10,13 @@ import numpy as np
 from sim_node.worldfile import Circle, load_world, WorldSpec
 
 OBSTACLE_STYLE = dict(facecolor='0.45', edgecolor='0.15', linewidth=1.0, zorder=2)
+# Doors open or close between episodes: drawn hatched, whatever their state.
+DOOR_STYLE = dict(facecolor='none', edgecolor='tab:brown', hatch='///', linewidth=1.0, zorder=2)
 AWARD_COLOURS = {1: 'gold', -1: 'orangered'}  # paper: cluster-creation points in yellow
 
 
 def draw_world(ax, spec):
-    """Draw the walls, obstacles, start region and goal of `spec` on a matplotlib Axes."""
+    """Draw the walls, obstacles, doors, start region and goal of `spec` on a matplotlib Axes."""
     if not isinstance(spec, WorldSpec):
         spec = load_world(spec)
     w, h = spec.size
@@ -25,6 +27,8 @@ def draw_world(ax, spec):
             ax.add_patch(patches.Circle(obs.center, obs.radius, **OBSTACLE_STYLE))
         else:
             ax.add_patch(patches.Polygon(obs.vertices(), closed=True, **OBSTACLE_STYLE))
+    for door in spec.doors:
+        ax.add_patch(patches.Polygon(door.vertices(), closed=True, **DOOR_STYLE))
     sx, sy, syaw = spec.start
     jx, jy, _ = spec.start_jitter
     if jx > 0 or jy > 0:

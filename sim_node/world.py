@@ -38,6 +38,14 @@ no return within range_max, -inf for a true range below range_min (never with th
 range_min = 0), never NaN. Optional Gaussian noise (seeded, its own stream) is added to finite
 returns and clipped to [range_min, range_max].
 
+Doors (an extension: the paper's worlds are static). A door of the world file is a static box
+like an obstacle while closed (the beams see it, it blocks motion, a contact counts as a
+collision) and no shape at all while open. `reset()` applies the schedule of the new episode
+(closed before `closed_until_episode`, open from it on) before the start pose is drawn, so a
+jittered start never lies in a closed door. `set_door(name, open)` overrides the schedule at
+once and until `restart()`, which returns to the schedule of episode 0. A world without doors
+builds exactly the space it always did.
+
 Determinism: the same spec, seed, parameters and sequence of calls give bit-identical results.
 """
 from dataclasses import dataclass
@@ -51,9 +59,9 @@ import pymunk
 
 from sim_node.timing import CONTROL_PERIOD  # noqa: F401  (one source of truth, re-exported)
 from sim_node.worldfile import (  # noqa: F401  (re-exported: the public API lives here)
-    Box, Circle, list_worlds, load_world, parse_world, Polygon, WorldError, WorldSpec)
+    Box, Circle, Door, list_worlds, load_world, parse_world, Polygon, WorldError, WorldSpec)
 
-__all__ = ['World', 'StepResult', 'WorldSpec', 'WorldError', 'Circle', 'Box', 'Polygon',
+__all__ = ['World', 'StepResult', 'WorldSpec', 'WorldError', 'Circle', 'Box', 'Polygon', 'Door',
            'load_world', 'parse_world', 'list_worlds', 'OUTCOMES', 'DEFAULT_EPISODE_TIMEOUT',
            'effective_episode_timeout']
 
@@ -186,6 +194,9 @@ class World:
         self._beam_dirs = tuple((math.cos(a), math.sin(a)) for a in offsets)
 
         self._build_space()
+        self._door_open = {door.name: False for door in spec.doors}   # every door shape added
+        self._door_override = {}        # name -> open, from set_door until restart()
+        self._apply_door_schedule(0)
         self._goal = (float(spec.goal[0]), float(spec.goal[1]))
         self._goal_radius = float(spec.goal_radius)
         self._tick = 0
@@ -209,6 +220,15 @@ class World:
         for shape in shapes:
             shape.filter = pymunk.ShapeFilter(categories=_CAT_STATIC)
         self.space.add(*shapes)
+        # Door shapes exist for the World's life; closing adds one to the space, opening
+        # removes it (static shapes: the space indexes them as they come and go).
+        self._door_shapes = {}
+        for door in spec.doors:
+            shape = pymunk.Poly(static, list(door.vertices()), radius=0.0)
+            shape.filter = pymunk.ShapeFilter(categories=_CAT_STATIC)
+            self._door_shapes[door.name] = shape
+        if self._door_shapes:
+            self.space.add(*self._door_shapes.values())
         self._robot_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self._robot_shape = pymunk.Circle(self._robot_body, spec.robot_radius)
         self._robot_shape.filter = pymunk.ShapeFilter(categories=_CAT_ROBOT)
@@ -272,6 +292,11 @@ class World:
     goal = _reading('_goal')
     goal_radius = _reading('_goal_radius')
 
+    @property
+    def doors(self):
+        """{name: open} of the world file's doors, in file order (a copy)."""
+        return dict(self._door_open)
+
     # ---------------------------------------------------------------- episodes
     def reset(self):
         """Start the next episode (episode 0 on the first call); return its start pose."""
@@ -280,6 +305,7 @@ class World:
         self._episode += 1
         self._init_episode_state(seed_rngs=False)
         self._done = False
+        self._apply_door_schedule(self._episode)   # before the draw: starts avoid closed doors
         x, y, yaw = self._draw_start()
         self._set_pose(x, y, yaw)
         return self.pose
@@ -290,8 +316,49 @@ class World:
         if self._tick > 0 or self._episode >= 0:
             self._tick += 1
         self._init_episode_state(seed_rngs=True)
+        self._door_override = {}
+        self._apply_door_schedule(0)
         x, y, yaw = self.spec.start
         self._set_pose(float(x), float(y), _wrap(float(yaw)))
+
+    # ---------------------------------------------------------------- doors
+    def _apply_door_schedule(self, episode):
+        """Each door as the schedule of `episode` has it, unless set_door overrode it."""
+        for door in self.spec.doors:
+            is_open = self._door_override.get(door.name, not door.closed_in(episode))
+            self._put_door(door.name, is_open)
+
+    def _put_door(self, name, is_open):
+        if self._door_open[name] == is_open:
+            return
+        shape = self._door_shapes[name]
+        if is_open:
+            self.space.remove(shape)
+        else:
+            self.space.add(shape)
+        self._door_open[name] = is_open
+
+    def set_door(self, name, is_open):
+        """Open (True) or close (False) door `name` now; it stays so until restart().
+
+        ValueError for an unknown name, and for closing a door the robot disc overlaps (the
+        robot stands in the doorway); then nothing changes.
+        """
+        if name not in self._door_shapes:
+            raise ValueError('unknown door %r (doors: %s)'
+                             % (name, ', '.join(self._door_shapes) or 'none'))
+        if not isinstance(is_open, (bool, np.bool_)):
+            raise ValueError('open must be a bool, got %r' % (is_open,))
+        is_open = bool(is_open)
+        if not is_open and not self._door_open[name]:
+            pass                        # already closed: nothing to check
+        elif not is_open:
+            hit = self._door_shapes[name].point_query((self._x, self._y))
+            if hit.distance < self._sweep_radius:
+                raise ValueError('door %s not closed: the robot at (%.3f, %.3f) is in the '
+                                 'doorway' % (name, self._x, self._y))
+        self._door_override[name] = is_open
+        self._put_door(name, is_open)
 
     def _draw_start(self):
         sx, sy, syaw = self.spec.start
@@ -318,6 +385,9 @@ class World:
                              % (x, y, w, h))
         if not self._is_free(x, y, 0.0):
             raise ValueError('goal (%g, %g) is inside an obstacle' % (x, y))
+        for name, shape in self._door_shapes.items():     # open ones too: they may close
+            if shape.point_query((x, y)).distance <= 0.0:
+                raise ValueError('goal (%g, %g) is inside door %s' % (x, y, name))
         if radius is not None:
             self._goal_radius = _check_number('goal radius', radius, 0.0, max(w, h))
         self._goal = (x, y)

@@ -23,7 +23,14 @@ Schema (metres, radians; walls around [0, w] x [0, h])::
       - {type: circle, center: [10.0, 10.0], radius: 2.5}
       - {type: box, center: [5.0, 14.0], size: [1.0, 3.0], angle: 0.3}   # angle optional
       - {type: polygon, points: [[12, 3], [15, 3], [13.5, 6]]}           # convex
+    doors:                             # optional: boxes closed, then open (an extension)
+      - {name: door1, center: [6.0, 4.0], size: [0.3, 1.2], angle: 0.0, closed_until_episode: 5}
     episode_timeout: 120.0             # optional, sim s (0 < t <= 1e6); World's default
+
+A door is a box inside the walls, closed (an obstacle) in episodes 0 .. closed_until_episode - 1
+and open (no shape) from then on; without closed_until_episode it is closed unless toggled
+(World.set_door). name defaults to door<i>, angle to 0. The start disc and the goal must be
+clear of every door.
 """
 from dataclasses import dataclass
 import datetime
@@ -52,6 +59,12 @@ COORD_MARGIN = 100.0
 START_CLEARANCE = 1e-3
 # A world's own episode_timeout (sim s): above this it is a typo (a million seconds is 11 days).
 MAX_EPISODE_TIMEOUT = 1e6
+# Doors: each gets a ROS service in the sim node, so a few hundred at most, named as a ROS name
+# token (letters, digits, _; a letter first) of at most MAX_DOOR_NAME characters.
+MAX_DOORS = 256
+MAX_DOOR_NAME = 64
+_DOOR_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]*\Z')
+MAX_EPISODE = 2 ** 31 - 1
 
 # Limits of the reader and the YAML layer (hostile files). Each refusal is a one-line
 # WorldError within a fraction of a second and a few MB (benchmarks/bench_worldfile.py).
@@ -125,6 +138,26 @@ Obstacle = Union[Circle, Box, Polygon]
 
 
 @dataclass(frozen=True)
+class Door:
+    """A box that is closed (an obstacle) before episode `closed_until_episode` and open from
+    it on; None: closed unless toggled at run time."""
+
+    name: str
+    center: Tuple[float, float]
+    size: Tuple[float, float]
+    angle: float = 0.0
+    closed_until_episode: Optional[int] = None
+
+    def vertices(self) -> Tuple[Tuple[float, float], ...]:
+        """Corners in world coordinates, counter-clockwise."""
+        return geometry.box_vertices(self.center, self.size, self.angle)
+
+    def closed_in(self, episode):
+        """True when the schedule keeps the door closed in `episode`."""
+        return self.closed_until_episode is None or episode < self.closed_until_episode
+
+
+@dataclass(frozen=True)
 class WorldSpec:
     """A validated world: arena, robot, start distribution, goal and static obstacles."""
 
@@ -138,6 +171,7 @@ class WorldSpec:
     obstacles: Tuple[Obstacle, ...] = ()
     source: Optional[str] = None
     episode_timeout: Optional[float] = None     # sim s; None: the World's default (120 s)
+    doors: Tuple[Door, ...] = ()
 
 
 class _Checker:
@@ -456,7 +490,7 @@ def parse_world(data, source=None):
     if data is None:
         c.fail('', 'empty world file')
     c.mapping(data, '', required=('size', 'robot', 'goal'),
-              optional=('name', 'obstacles', 'episode_timeout'))
+              optional=('name', 'obstacles', 'doors', 'episode_timeout'))
 
     default_name = os.path.splitext(label)[0] if source else 'world'
     name = data.get('name', default_name)
@@ -497,6 +531,7 @@ def parse_world(data, source=None):
     hi = (w + COORD_MARGIN, h + COORD_MARGIN)
     obstacles = tuple(_parse_obstacle(c, o, 'obstacles[%d]' % i, lo, hi, max(w, h))
                       for i, o in enumerate(raw_obstacles))
+    doors = _parse_doors(c, data.get('doors'), w, h)
 
     # Placement: the robot disc at the start and the goal point lie inside the walls and free.
     x, y, _ = start
@@ -522,13 +557,21 @@ def parse_world(data, source=None):
                    % (x, y, i, d, radius, START_CLEARANCE))
         if geometry.distance_to_obstacle((gx, gy), obs) <= 0.0:
             c.fail('goal.position', '(%g, %g) is inside obstacles[%d]' % (gx, gy, i))
+    for i, door in enumerate(doors):
+        d = geometry.distance_to_polygon((x, y), door.vertices())
+        if d < rc:
+            c.fail('robot.start', 'robot disc at (%g, %g) overlaps or touches doors[%d] (%s) '
+                   '(centre clearance %.3g < radius %g + %g)'
+                   % (x, y, i, door.name, d, radius, START_CLEARANCE))
+        if geometry.distance_to_polygon((gx, gy), door.vertices()) <= 0.0:
+            c.fail('goal.position', '(%g, %g) is inside doors[%d] (%s)' % (gx, gy, i, door.name))
     if math.hypot(x - gx, y - gy) <= goal_radius:
         c.fail('robot.start', 'start (%g, %g) is already inside the goal radius' % (x, y))
 
     return WorldSpec(name=name.strip(), size=(w, h), robot_radius=radius,
                      start=(float(x), float(y), float(start[2])), start_jitter=jitter,
                      goal=(gx, gy), goal_radius=goal_radius, obstacles=obstacles,
-                     source=source, episode_timeout=episode_timeout)
+                     source=source, episode_timeout=episode_timeout, doors=doors)
 
 
 def _parse_obstacle(c, obs, field, lo, hi, max_extent):
@@ -569,6 +612,50 @@ def _parse_obstacle(c, obs, field, lo, hi, max_extent):
                    'several convex polygons or boxes)')
         return Polygon(points=points)
     c.fail(field + '.type', 'must be circle, box or polygon, got %s' % _brief(kind))
+
+
+def _parse_doors(c, raw, w, h):
+    """The `doors` list: boxes inside the walls with unique names and optional schedules."""
+    if raw is None:
+        return ()
+    if not isinstance(raw, list):
+        c.fail('doors', 'must be a list, got %s' % _type_name(raw))
+    if len(raw) > MAX_DOORS:
+        c.fail('doors', 'at most %d doors, got %d' % (MAX_DOORS, len(raw)))
+    doors, names = [], {}
+    for i, entry in enumerate(raw):
+        field = 'doors[%d]' % i
+        c.mapping(entry, field, required=('center', 'size'),
+                  optional=('name', 'angle', 'closed_until_episode'))
+        name = entry.get('name', 'door%d' % i)
+        if not isinstance(name, str) or not name:
+            c.fail(field + '.name', 'must be a non-empty string, got %s' % _brief(name))
+        if len(name) > MAX_DOOR_NAME or not _DOOR_NAME.match(name):
+            # It names the sim node's service ~/doors/<name>/set_open.
+            c.fail(field + '.name', 'must be letters, digits and _ starting with a letter, at '
+                   'most %d characters (it names a ROS service), got %s'
+                   % (MAX_DOOR_NAME, _brief(name)))
+        if name in names:
+            c.fail(field + '.name', 'duplicate door name %r (also doors[%d])'
+                   % (name, names[name]))
+        names[name] = i
+        center = c.vector(entry['center'], field + '.center', 2)
+        size = c.vector(entry['size'], field + '.size', 2, low=0.0, low_open=True,
+                        high=2.0 * max(w, h))
+        angle = c.number(entry.get('angle', 0.0), field + '.angle', low=-100.0, high=100.0)
+        until = entry.get('closed_until_episode')
+        if until is not None and (isinstance(until, bool) or not isinstance(until, int)
+                                  or not 0 <= until <= MAX_EPISODE):
+            c.fail(field + '.closed_until_episode', 'must be an integer in [0, %d], got %s'
+                   % (MAX_EPISODE, _brief(until)))
+        door = Door(name=name, center=center, size=size, angle=angle,
+                    closed_until_episode=until)
+        for vx, vy in door.vertices():
+            if not (-1e-9 <= vx <= w + 1e-9 and -1e-9 <= vy <= h + 1e-9):   # rounding
+                c.fail(field, 'a door outside the arena: corner (%.3g, %.3g) is outside the '
+                       'walls [0, %g] x [0, %g]' % (vx, vy, w, h))
+        doors.append(door)
+    return tuple(doors)
 
 
 def _point(c, value, field, lo, hi):

@@ -25,8 +25,8 @@ import sys
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
-from uhlm_ros.experiments.registry import (HELD_OUT_WORLDS, MAZE_CRITIC, TD_FALCON_PLACE,
-                                           UHLM_PLACE)
+from uhlm_ros.experiments.registry import (ALL_SHIPPED, HELD_OUT_WORLDS, MAZE_CRITIC,
+                                           TD_FALCON_PLACE, UHLM_PLACE)
 from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
@@ -44,7 +44,9 @@ def _held_out_file(world):
 
 
 def tuning_worlds():
-    return tuple(w for w in list_worlds() if w not in HELD_OUT_WORLDS)
+    # The studies' worlds, not every shipped one: a world shipped for another purpose (doorway,
+    # whose door opens at episode 5) joins the tuning only by being added to ALL_SHIPPED.
+    return tuple(w for w in ALL_SHIPPED if w not in HELD_OUT_WORLDS)
 
 
 BUDGET = 8
