@@ -100,6 +100,8 @@ class SimNode(Node):
                                          (SetBool, 'set_paused', self._on_set_paused)):
             self.create_service(srv_type, '~/' + name, guarded(self, callback, name, hold,
                                                                default=_failed_response))
+        self._door_services = {}    # door name -> its ~/doors/<name>/set_open service
+        self._sync_door_services()
         self._validated = None      # (values, World) of the last world change validated
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(guarded(self, self._apply_parameters,
@@ -250,6 +252,21 @@ class SimNode(Node):
         msg.pose.orientation.w = 1.0
         self._goal_pub.publish(msg)
 
+    def _sync_door_services(self):
+        """One ~/doors/<name>/set_open service per door of the current world: a rebuilt world
+        may bring other doors."""
+        doors = self._world.doors
+        for name in [n for n in self._door_services if n not in doors]:
+            self.destroy_service(self._door_services.pop(name))
+        for name in doors:
+            if name not in self._door_services:
+                what = 'doors/%s/set_open' % name
+                self._door_services[name] = self.create_service(
+                    SetBool, '~/' + what,
+                    guarded(self, lambda request, response, name=name:
+                            self._on_set_door(name, request, response),
+                            what, self._safe_hold, default=_failed_response))
+
     def _publish_event(self, event, ns):
         world = self._world
         x, y, yaw = world.pose
@@ -264,6 +281,9 @@ class SimNode(Node):
         status.level = (DiagnosticStatus.OK if event in ('start', 'goal', 'finished')
                         else DiagnosticStatus.WARN)
         status.values = [KeyValue(key=k, value=v) for k, v in record.values()]
+        if event == 'start':    # the doors of the episode (EpisodeEvent ignores extra keys)
+            status.values += [KeyValue(key='door.' + name, value='open' if is_open else 'closed')
+                              for name, is_open in world.doors.items()]
         msg = DiagnosticArray()
         msg.header.stamp = stamp_from_ns(ns)
         msg.status = [status]
@@ -484,6 +504,7 @@ class SimNode(Node):
             last = self._last_obs_ns if self._last_obs_ns is not None else -1
             self._time_offset_ns = max(0, last + int(round(world.control_period * 1e9)))
             self._world = world
+            self._sync_door_services()
         self._episodes_ended = 0
         self._finished_at = None
         self._resume_pending = False
@@ -510,6 +531,26 @@ class SimNode(Node):
                                                 bool(request.data))])[0]
         response.success = result.successful
         response.message = 'paused' if request.data else 'running'
+        return response
+
+    def _on_set_door(self, name, request, response):
+        """Open (data true) or close a door now; it stays so until ~/reset or a world change."""
+        world = self._world
+        state = 'open' if request.data else 'closed'
+        if name not in world.doors:         # the world changed under the call
+            response.success = False
+            response.message = 'no door %s in world %s' % (name, world.spec.name)
+            return response
+        try:
+            world.set_door(name, bool(request.data))
+        except ValueError as exc:
+            response.success = False
+            response.message = str(exc)
+            self.get_logger().warn(str(exc), throttle_duration_sec=1.0)
+            return response
+        self.get_logger().info('door %s %s (episode %d)' % (name, state, world.episode))
+        response.success = True
+        response.message = 'door %s %s' % (name, state)
         return response
 
     def _validate_parameters(self, params):

@@ -29,5 +29,5 @@ def test_topics_and_services_documented():
     text = _text()
     for name in ('scan', 'odom', '/clock', 'goal_pose', 'current_goal', 'episode', 'collision',
                  'cmd_vel',
-                 '~/reset', '~/next_episode', '~/set_paused'):
+                 '~/reset', '~/next_episode', '~/set_paused', '~/doors/<name>/set_open'):
         assert '`%s`' % name in text, name

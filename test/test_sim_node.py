@@ -401,3 +401,48 @@ def test_an_exception_in_a_callback_is_caught_and_the_loop_goes_on(make_graph):
     assert not res.success and res.message
     sim._restart = restart
     assert call(run, probe, Trigger, '/sim_node/reset', Trigger.Request()).success
+
+
+DOOR_ROOM = """name: door_room
+size: [12.0, 8.0]
+robot: {radius: 0.2, start: [2.0, 4.0, 0.0]}
+goal: {position: [10.0, 4.0], radius: 0.5}
+obstacles:
+  - {type: box, center: [6.0, 1.7], size: [0.3, 3.4]}
+  - {type: box, center: [6.0, 5.5], size: [0.3, 1.8]}
+doors:
+  - {name: door1, center: [6.0, 4.0], size: [0.3, 1.2], closed_until_episode: 1}
+"""
+
+
+def test_door_service_opens_refuses_in_the_doorway_and_reset_restores_the_schedule(
+        make_graph, tmp_path):
+    make, run = make_graph
+    path = tmp_path / 'door_room.yaml'
+    path.write_text(DOOR_ROOM)
+    sim, probe = make(world=str(path), lockstep_timeout=30.0)
+    assert probe.event_values(0)['door.door1'] == 'closed'      # episode 0: closed
+    assert sim.world.scan()[6] == pytest.approx(3.85)           # beam ahead: the door's face
+    name = '/sim_node/doors/door1/set_open'
+    res = call(run, probe, SetBool, name, SetBool.Request(data=True))
+    assert res.success and res.message == 'door door1 open', res.message
+    assert sim.world.doors == {'door1': True} and sim.world.scan()[6] == math.inf
+    for k in range(8):                                          # 4 m on: centre in the door
+        probe.send(1.0)
+        assert run(lambda: len(probe.odoms) == k + 2)
+    assert probe.odoms[-1].pose.pose.position.x == pytest.approx(6.0)
+    res = call(run, probe, SetBool, name, SetBool.Request(data=False))
+    assert not res.success and 'in the doorway' in res.message, res.message
+    assert sim.world.doors == {'door1': True}
+    assert call(run, probe, Trigger, '/sim_node/reset', Trigger.Request()).success
+    assert run(lambda: probe.event_names()[-1:] == ['start'])
+    assert sim.world.doors == {'door1': False}                  # the schedule of episode 0
+    assert probe.event_values(len(probe.events) - 1)['door.door1'] == 'closed'
+    # A world without doors has no door service; the start event no door key.
+    n = len(probe.events)
+    assert sim.set_parameters([Parameter('world', value='one_obstacle')])[0].successful
+    assert run(lambda: probe.event_names()[n:] == ['aborted', 'start']), probe
+    assert probe.event_values(n + 1)['world'] == 'one_obstacle'
+    assert not any(k.startswith('door.') for k in probe.event_values(len(probe.events) - 1))
+    names = [n for n, _ in sim.get_service_names_and_types_by_node('sim_node', '/')]
+    assert '/sim_node/set_paused' in names and not any('/doors/' in n for n in names)
