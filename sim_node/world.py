@@ -350,9 +350,7 @@ class World:
         if not isinstance(is_open, (bool, np.bool_)):
             raise ValueError('open must be a bool, got %r' % (is_open,))
         is_open = bool(is_open)
-        if not is_open and not self._door_open[name]:
-            pass                        # already closed: nothing to check
-        elif not is_open:
+        if not is_open and self._door_open[name]:     # closing: the doorway must be clear
             hit = self._door_shapes[name].point_query((self._x, self._y))
             if hit.distance < self._sweep_radius:
                 raise ValueError('door %s not closed: the robot at (%.3f, %.3f) is in the '
