@@ -22,9 +22,10 @@ Episodes. `World(...)` is built once; `reset()` starts the next episode (the fir
 episode 0): the start pose is `start +- start_jitter` (uniform, from the world's seeded
 Generator; a draw that touches an obstacle or lies in the goal is redrawn). An episode ends with
 outcome 'goal' (robot centre within `goal_radius` of the goal, checked continuously along the
-path), 'timeout' (`episode_timeout` sim seconds of steps) or, if `stop_on_collision`,
-'collision'. Sim time (`time`) never goes backwards: it advances by `control_period` per step and
-by one control period per `reset()` after the first, so every observation has a distinct time.
+path), 'timeout' (`episode_timeout` sim seconds of steps: by default the world file's
+`episode_timeout`, else 120 s) or, if `stop_on_collision`, 'collision'. Sim time (`time`)
+never goes backwards: it advances by `control_period` per step and by one control period per
+`reset()` after the first, so every observation has a distinct time.
 
 Invalid commands. A NaN or infinite linear or angular velocity makes the whole command (0, 0)
 for that step and sets `StepResult.invalid_command`; out-of-limit values are clamped (and set
@@ -37,11 +38,20 @@ no return within range_max, -inf for a true range below range_min (never with th
 range_min = 0), never NaN. Optional Gaussian noise (seeded, its own stream) is added to finite
 returns and clipped to [range_min, range_max].
 
+Doors (an extension: the paper's worlds are static). A door of the world file is a static box
+like an obstacle while closed (the beams see it, it blocks motion, a contact counts as a
+collision) and no shape at all while open. `reset()` applies the schedule of the new episode
+(closed before `closed_until_episode`, open from it on) before the start pose is drawn, so a
+jittered start never lies in a closed door. `set_door(name, open)` overrides the schedule at
+once and until `restart()`, which returns to the schedule of episode 0. A world without doors
+builds exactly the space it always did.
+
 Determinism: the same spec, seed, parameters and sequence of calls give bit-identical results.
 """
 from dataclasses import dataclass
 import math
 import operator
+import os
 from typing import Optional, Tuple
 
 import numpy as np
@@ -49,12 +59,16 @@ import pymunk
 
 from sim_node.timing import CONTROL_PERIOD  # noqa: F401  (one source of truth, re-exported)
 from sim_node.worldfile import (  # noqa: F401  (re-exported: the public API lives here)
-    Box, Circle, list_worlds, load_world, parse_world, Polygon, WorldError, WorldSpec)
+    Box, Circle, Door, list_worlds, load_world, parse_world, Polygon, WorldError, WorldSpec)
 
-__all__ = ['World', 'StepResult', 'WorldSpec', 'WorldError', 'Circle', 'Box', 'Polygon',
-           'load_world', 'parse_world', 'list_worlds', 'OUTCOMES']
+__all__ = ['World', 'StepResult', 'WorldSpec', 'WorldError', 'Circle', 'Box', 'Polygon', 'Door',
+           'load_world', 'parse_world', 'list_worlds', 'OUTCOMES', 'DEFAULT_EPISODE_TIMEOUT',
+           'effective_episode_timeout']
 
 OUTCOMES = ('goal', 'timeout', 'collision')
+# Sim seconds of an episode when neither the caller nor the world file sets episode_timeout
+# (the paper's runs; one figure for every world).
+DEFAULT_EPISODE_TIMEOUT = 120.0
 
 _CAT_ROBOT = 0b01
 _CAT_STATIC = 0b10
@@ -113,6 +127,17 @@ def _check_int(name, value, low, high):
     return value
 
 
+def effective_episode_timeout(spec, value=None):
+    """The episode timeout (sim s) a World of ``spec`` runs with: ``value`` when it is a
+    number other than 0, else the world file's ``episode_timeout``, else
+    DEFAULT_EPISODE_TIMEOUT (0 is the sim parameter's "unset"). Not validated here."""
+    if value is None or (not isinstance(value, bool) and isinstance(value, (int, float))
+                         and value == 0):
+        return spec.episode_timeout if spec.episode_timeout is not None \
+            else DEFAULT_EPISODE_TIMEOUT
+    return value
+
+
 def _wrap(angle):
     """Angle wrapped to [-pi, pi]."""
     return math.remainder(angle, 2.0 * math.pi)
@@ -128,7 +153,7 @@ class World:
 
     def __init__(self, spec, seed=0, n_beams=12, range_max=6.0, range_min=0.0, noise_std=0.0,
                  control_period=None, substeps=10, max_linear=1.0, max_angular=2.0 * math.pi,
-                 episode_timeout=120.0, stop_on_collision=False):
+                 episode_timeout=None, stop_on_collision=False):
         if isinstance(spec, str):
             spec = load_world(spec)
         if not isinstance(spec, WorldSpec):
@@ -148,10 +173,14 @@ class World:
         self.substeps = _check_int('substeps', substeps, 1, 10000)
         self.max_linear = _check_number('max_linear', max_linear, 0.0, _MAX_SPEED)
         self.max_angular = _check_number('max_angular', max_angular, 0.0, _MAX_SPEED)
-        self.episode_timeout = _check_number('episode_timeout', episode_timeout, 0.0, 1e9)
+        # None or 0: the world file's episode_timeout, else 120 s; the effective value is kept.
+        timeout = effective_episode_timeout(spec, episode_timeout)
+        origin = '' if timeout is episode_timeout or spec.episode_timeout is None else \
+            ', from %s' % (os.path.basename(spec.source) if spec.source else 'the world')
+        self.episode_timeout = _check_number('episode_timeout', timeout, 0.0, 1e9)
         if self.episode_timeout < self.control_period:
-            raise ValueError('episode_timeout (%g) must be >= control_period (%g)'
-                             % (self.episode_timeout, self.control_period))
+            raise ValueError('episode_timeout (%g%s) must be >= control_period (%g)'
+                             % (self.episode_timeout, origin, self.control_period))
         if not isinstance(stop_on_collision, (bool, np.bool_)):
             raise ValueError('stop_on_collision must be a bool, got %r' % (stop_on_collision,))
         self.stop_on_collision = bool(stop_on_collision)
@@ -165,6 +194,9 @@ class World:
         self._beam_dirs = tuple((math.cos(a), math.sin(a)) for a in offsets)
 
         self._build_space()
+        self._door_open = {door.name: False for door in spec.doors}   # every door shape added
+        self._door_override = {}        # name -> open, from set_door until restart()
+        self._apply_door_schedule(0)
         self._goal = (float(spec.goal[0]), float(spec.goal[1]))
         self._goal_radius = float(spec.goal_radius)
         self._tick = 0
@@ -188,6 +220,15 @@ class World:
         for shape in shapes:
             shape.filter = pymunk.ShapeFilter(categories=_CAT_STATIC)
         self.space.add(*shapes)
+        # Door shapes exist for the World's life; closing adds one to the space, opening
+        # removes it (static shapes: the space indexes them as they come and go).
+        self._door_shapes = {}
+        for door in spec.doors:
+            shape = pymunk.Poly(static, list(door.vertices()), radius=0.0)
+            shape.filter = pymunk.ShapeFilter(categories=_CAT_STATIC)
+            self._door_shapes[door.name] = shape
+        if self._door_shapes:
+            self.space.add(*self._door_shapes.values())
         self._robot_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self._robot_shape = pymunk.Circle(self._robot_body, spec.robot_radius)
         self._robot_shape.filter = pymunk.ShapeFilter(categories=_CAT_ROBOT)
@@ -251,6 +292,11 @@ class World:
     goal = _reading('_goal')
     goal_radius = _reading('_goal_radius')
 
+    @property
+    def doors(self):
+        """{name: open} of the world file's doors, in file order (a copy)."""
+        return dict(self._door_open)
+
     # ---------------------------------------------------------------- episodes
     def reset(self):
         """Start the next episode (episode 0 on the first call); return its start pose."""
@@ -259,6 +305,7 @@ class World:
         self._episode += 1
         self._init_episode_state(seed_rngs=False)
         self._done = False
+        self._apply_door_schedule(self._episode)   # before the draw: starts avoid closed doors
         x, y, yaw = self._draw_start()
         self._set_pose(x, y, yaw)
         return self.pose
@@ -269,8 +316,47 @@ class World:
         if self._tick > 0 or self._episode >= 0:
             self._tick += 1
         self._init_episode_state(seed_rngs=True)
+        self._door_override = {}
+        self._apply_door_schedule(0)
         x, y, yaw = self.spec.start
         self._set_pose(float(x), float(y), _wrap(float(yaw)))
+
+    # ---------------------------------------------------------------- doors
+    def _apply_door_schedule(self, episode):
+        """Each door as the schedule of `episode` has it, unless set_door overrode it."""
+        for door in self.spec.doors:
+            is_open = self._door_override.get(door.name, not door.closed_in(episode))
+            self._put_door(door.name, is_open)
+
+    def _put_door(self, name, is_open):
+        if self._door_open[name] == is_open:
+            return
+        shape = self._door_shapes[name]
+        if is_open:
+            self.space.remove(shape)
+        else:
+            self.space.add(shape)
+        self._door_open[name] = is_open
+
+    def set_door(self, name, is_open):
+        """Open (True) or close (False) door `name` now; it stays so until restart().
+
+        ValueError for an unknown name, and for closing a door the robot disc overlaps (the
+        robot stands in the doorway); then nothing changes.
+        """
+        if name not in self._door_shapes:
+            raise ValueError('unknown door %r (doors: %s)'
+                             % (name, ', '.join(self._door_shapes) or 'none'))
+        if not isinstance(is_open, (bool, np.bool_)):
+            raise ValueError('open must be a bool, got %r' % (is_open,))
+        is_open = bool(is_open)
+        if not is_open and self._door_open[name]:     # closing: the doorway must be clear
+            hit = self._door_shapes[name].point_query((self._x, self._y))
+            if hit.distance < self._sweep_radius:
+                raise ValueError('door %s not closed: the robot at (%.3f, %.3f) is in the '
+                                 'doorway' % (name, self._x, self._y))
+        self._door_override[name] = is_open
+        self._put_door(name, is_open)
 
     def _draw_start(self):
         sx, sy, syaw = self.spec.start
@@ -297,6 +383,9 @@ class World:
                              % (x, y, w, h))
         if not self._is_free(x, y, 0.0):
             raise ValueError('goal (%g, %g) is inside an obstacle' % (x, y))
+        for name, shape in self._door_shapes.items():     # open ones too: they may close
+            if shape.point_query((x, y)).distance <= 0.0:
+                raise ValueError('goal (%g, %g) is inside door %s' % (x, y, name))
         if radius is not None:
             self._goal_radius = _check_number('goal radius', radius, 0.0, max(w, h))
         self._goal = (x, y)
