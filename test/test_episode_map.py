@@ -197,8 +197,10 @@ def test_map_rules_get_out_of_a_dead_end_that_fools_the_boundary_side_choice():
 
 
 def test_the_map_is_reset_at_a_new_episode():
+    """The map alone (no map memory, which would start the next map from these marks)."""
     spec = scene(LONG_WALL, (6.0, 3.0, math.pi / 2), (7.0, 9.0))
-    world, _, agent = drive(spec, AgentConfig(rules='map'), steps=20)
+    world, _, agent = drive(spec, AgentConfig(rules='map', map=MapConfig(memory=False)),
+                            steps=20)
     m = agent.follower.goal_map
     assert m.hard.sum() > 0 and m.replans > 0
     agent.end_episode()

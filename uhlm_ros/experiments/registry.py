@@ -51,6 +51,9 @@ UHLM_PLACE = dict(decisions='hit', rule_prior=0.3, try_alternatives=1, value_ini
 # TD-FALCON: the published parameters with the reward scale of the maze critic's returns
 # (about +-240; its bounded Q rule needs [-1, 1]) and the tuned discount.
 TD_FALCON_PLACE = {'reward_scale': 240.0, 'discount': 0.99}
+# The map memory is the default (map.memory); the rule base alone and the anchors the memory
+# was measured against keep the map without it, as they were measured.
+NO_MEMORY = {'map.memory': False}
 # The sample-efficiency study's candidate learner in charge (uhlm_prior).
 UHLM_PRIOR = {'rule_prior': 0.3, 'exploration_decay': 0.97, 'exploration_min': 0.1}
 # Learners that learn outside the Agent, through UHLMNav-v0 (experiments.deep_rl): their
@@ -158,7 +161,8 @@ _CONDITIONS = (
     Condition('rules_boundary', 'navigation', 'rules', 'boundary',
               'boundary following with a leave rule, no learning'),
     Condition('rules_map', 'navigation', 'rules', 'map',
-              'boundary rules steering along the shortest path on a map of the episode'),
+              'boundary rules steering along the shortest path on a map of the episode',
+              NO_MEMORY),
     Condition('bug2', 'navigation', 'rules', 'bug2', 'Bug2 (m-line), no learning'),
     # -- learning: the learners on the map rule base, on the maze critic; nothing re-tuned for
     # the map, so every learner had the same tuning budget
@@ -167,13 +171,13 @@ _CONDITIONS = (
               'of earlier episodes (a departure from the paper)',
               dict(UHLM_PLACE, **{'map.memory': True}), MAZE_CRITIC),
     Condition('uhlm_map', 'learning', 'uhlm', 'map',
-              'the same uhlm without the map memory (the ablation)', dict(UHLM_PLACE),
-              MAZE_CRITIC),
+              'the same uhlm without the map memory (the ablation)',
+              dict(UHLM_PLACE, **NO_MEMORY), MAZE_CRITIC),
     Condition('qlearning_map', 'learning', 'qlearning', 'map',
-              'tabular Q-learning anchor (semi-MDP credit)', {}, MAZE_CRITIC),
+              'tabular Q-learning anchor (semi-MDP credit)', NO_MEMORY, MAZE_CRITIC),
     Condition('td_falcon_map', 'learning', 'td_falcon', 'map',
-              'TD-FALCON anchor (fusion ART with TD values)', dict(TD_FALCON_PLACE),
-              MAZE_CRITIC),
+              'TD-FALCON anchor (fusion ART with TD values)',
+              dict(TD_FALCON_PLACE, **NO_MEMORY), MAZE_CRITIC),
     Condition('rnn_rl_map', 'learning', 'rnn_rl', 'map',
               'RNN-RL, the default learner, as make run runs it (its defaults, the paper\'s '
               'award)'),

@@ -54,6 +54,7 @@ class Cell:
 def _cells():
     maze = MAZE_CRITIC
     simple, boundary, mapped = {'rules': 'simple'}, {'rules': 'boundary'}, {'rules': 'map'}
+    bare = dict(mapped, **{'map.memory': False})     # the map without its (default) memory
     return (
         # the paper-literal model and its comparisons (simple rules)
         Cell('paper_mlp_art_rl_1', 'one_obstacle', 'mlp_art_rl', 0, dict(simple, iterations=1)),
@@ -68,9 +69,9 @@ def _cells():
         # rule bases and Bug2
         Cell('rules_boundary_u_trap', 'u_trap', 'rules', 1, dict(boundary)),
         Cell('rules_boundary_maze', 'maze', 'rules', 0, dict(boundary)),
-        Cell('rules_map_maze', 'maze', 'rules', 0, dict(mapped)),
-        Cell('rules_map_double_u', 'double_u', 'rules', 2, dict(mapped)),
-        Cell('rules_map_corridor', 'corridor', 'rules', 1, dict(mapped)),
+        Cell('rules_map_maze', 'maze', 'rules', 0, dict(bare)),
+        Cell('rules_map_double_u', 'double_u', 'rules', 2, dict(bare)),
+        Cell('rules_map_corridor', 'corridor', 'rules', 1, dict(bare)),
         Cell('bug2_u_trap', 'u_trap', 'rules', 0, {'rules': 'bug2'}),
         Cell('bug2_cluttered', 'cluttered', 'rules', 1, {'rules': 'bug2'}),
         # the learners on the current rule base, the anchors, the map memory
@@ -78,18 +79,18 @@ def _cells():
              maze),
         Cell('uhlm_memory_u_trap', 'u_trap', 'uhlm', 1, dict(PLACE, **MEMORY, **mapped),
              maze),
-        Cell('uhlm_map_maze', 'maze', 'uhlm', 0, dict(PLACE, **mapped), maze),
+        Cell('uhlm_map_maze', 'maze', 'uhlm', 0, dict(PLACE, **bare), maze),
         Cell('uhlm_place_boundary', 'double_u', 'uhlm', 3, dict(PLACE, **boundary), maze),
         Cell('uhlm_default', 'one_obstacle', 'uhlm', 0, dict(mapped)),
         Cell('uhlm_default_boundary', 'multi_obstacle', 'uhlm', 1, dict(boundary)),
         Cell('rnn_rl_default', 'one_obstacle', 'rnn_rl', 0, {}),
         Cell('rnn_rl_boundary', 'cluttered', 'rnn_rl', 2, dict(boundary)),
         Cell('rnn_rl_memory', 'maze', 'rnn_rl', 1, dict(mapped, **MEMORY), maze),
-        Cell('qlearning_map', 'maze', 'qlearning', 0, dict(mapped), maze),
+        Cell('qlearning_map', 'maze', 'qlearning', 0, dict(bare), maze),
         Cell('td_falcon_map', 'maze', 'td_falcon', 0,
-             dict(mapped, reward_scale=240.0, discount=0.99), maze),
+             dict(bare, reward_scale=240.0, discount=0.99), maze),
         Cell('td_falcon_boundary', 'u_trap', 'td_falcon', 1, dict(boundary)),
-        Cell('random_map', 'double_u', 'random', 0, dict(mapped)),
+        Cell('random_map', 'double_u', 'random', 0, dict(bare)),
         # the Gymnasium environment: the hybrid with a learner, and the agent in charge
         Cell('gym_hybrid_qlearning', 'one_obstacle', 'qlearning', 0, dict(mapped), episodes=2,
              frozen=0, kind='gym'),

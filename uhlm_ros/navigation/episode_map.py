@@ -111,12 +111,12 @@ class MapConfig:
     max_extent: float = spec(100.0, 'The grid never grows beyond this side (m; no path then: '
                              'the boundary rules).', min=0.2, max=10000.0)
     # The map memory (navigation.map_memory): a model of the world the map keeps.
-    memory: bool = spec(False, 'Remember, across episodes, the obstacle points the episode map '
-                        'marked (ART-2 over their positions, radius memory_radius) and start '
-                        'every episode\'s map from them (a learned model of the world, '
-                        'Dyna-style; a departure from the paper); saved with the learned state. '
-                        'False: every episode\'s map starts empty (the rule base).',
-                        read_only=True)
+    memory: bool = spec(True, 'Remember, across episodes, the obstacle points the episode map '
+                        'marked (ART-2 over their positions, radius memory_radius), forgetting '
+                        'those found gone (memory_forget), and start every episode\'s map from '
+                        'them (a learned model of the world, Dyna-style; a departure from the '
+                        'paper); saved with the learned state. False: every episode\'s map '
+                        'starts empty (the rule base alone).', read_only=True)
     memory_radius: float = spec(0.1, 'ART-2 radius (m) of one remembered obstacle point (points '
                                 'nearer than this to a centre are averaged into it).',
                                 min=0.01, max=1.0, read_only=True)
