@@ -397,6 +397,22 @@ def test_the_critic_offers_award_once_it_hears_scan_and_odom(ros_context, spin):
     assert critic.odom_sub.get_publisher_count() == 1
 
 
+def test_diagnostics_name_the_robot_by_the_nodes_fully_qualified_name(ros_context, spin):
+    """Two namespaced controllers on one domain publish /diagnostics statuses that can be told
+    apart: each name starts with the node's fully qualified name."""
+    ctx, executor = ros_context
+    heard = []
+    probe = Node('diag_probe', context=ctx)
+    probe.create_subscription(DiagnosticArray, '/diagnostics', heard.append, RELIABLE_50)
+    nodes = [ControllerNode(context=ctx, namespace=ns) for ns in ('robot1', 'robot2')]
+    for n in [probe] + nodes:
+        executor.add_node(n)
+    names = lambda: {st.name for msg in heard for st in msg.status}     # noqa: E731
+    assert spin(executor, lambda: {'/robot1/controller_node: rnn_rl',
+                                   '/robot2/controller_node: rnn_rl'} <= names(), timeout=10.0), \
+        names()
+
+
 def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
     path = str(tmp_path / 'model.npz')
     # the paper's model, named: its clusters are what this test follows; the simple rules:

@@ -460,7 +460,10 @@ class ControllerNode(Node):
     def _publish_diagnostics(self):
         status = DiagnosticStatus(
             level=DiagnosticStatus.WARN if self.stale else DiagnosticStatus.OK,
-            name='controller_node: %s' % self.learner.name, hardware_id='uhlm_ros',
+            # the fully qualified node name, so the robots of namespaced graphs on one domain
+            # are told apart (/robot1/controller_node: rnn_rl), as diagnostic aggregators expect
+            name='%s: %s' % (self.get_fully_qualified_name(), self.learner.name),
+            hardware_id='uhlm_ros',
             message='inputs stale: robot stopped' if self.stale else 'running',
             values=_kv(learner=self.learner.name, clusters=self.learner.n_clusters,
                        vigilance='%.6g' % self.learner.vigilance_, mode=self.last_mode,
