@@ -117,8 +117,10 @@ def test_maze_conditions_and_critic():
     assert c.learner == 'uhlm' and c.critic == MAZE_CRITIC and c.rules == 'map'
     assert c.params['decisions'] == 'hit' and c.params['trial_when'] == 'bad'
     assert MAZE_CRITIC['goal_award'] > 0 and MAZE_CRITIC['step_cost'] == 1.0
-    learners.make('uhlm', **c.params)     # a valid parameter set of the learner itself
-    learners.make('qlearning', **CONDITIONS['qlearning_map'].params)
+    assert c.params['map.memory'] is False        # the map alone: the memory's ablation
+    own = lambda cond: {k: v for k, v in cond.params.items() if k != 'map.memory'}  # noqa: E731
+    learners.make('uhlm', **own(c))     # a valid parameter set of the learner itself
+    learners.make('qlearning', **own(CONDITIONS['qlearning_map']))
 
 
 def test_save_load_round_trip_keeps_the_maze_state(tmp_path):

@@ -201,7 +201,9 @@ def test_the_learning_study_parameters_are_a_candidate_of_the_place_grid():
     grid = [(n, {k: v for k, v in c.items() if k != 'rules'}) for n, c, _ in tune.PLACE_GRID]
     for name in ('uhlm_map', 'qlearning_map', 'td_falcon_map'):
         cond = CONDITIONS[name]
-        assert (cond.learner, cond.params) in grid, name
+        # the map memory is the map's, not the learner's: the grid was the learners' alone
+        own = {k: v for k, v in cond.params.items() if k != 'map.memory'}
+        assert (cond.learner, own) in grid, name
 
 
 @pytest.mark.parametrize('name', ['uhlm', 'rnn_rl'])

@@ -92,7 +92,8 @@ def test_memory_parameters_are_checked_and_are_the_controllers():
     for learner in ('uhlm', 'rnn_rl', 'rules', 'qlearning'):
         table = {p.name: p for p in controller_params(learner)}
         assert (table['map.memory'].default, table['map.memory_radius'].default,
-                table['map.memory_max'].default) == (False, 0.1, 20000)
+                table['map.memory_max'].default) == (True, 0.1, 20000)
+        assert table['map.memory_forget'].default == 3 and table['map.memory_forget'].read_only
         assert table['map.memory'].read_only
         values = check_values(controller_params(learner), {'map.memory': True})
         cfg = agent_config(values)
@@ -248,7 +249,7 @@ def test_every_learner_on_the_map_rule_base_can_use_the_memory():
     n = memory.n_points_
     assert n > 0
     plain, _ = run_headless(RunConfig(world='maze', episodes=2, seed=0, learner='rules',
-                                      controller={'rules': 'map'}))
+                                      controller={'rules': 'map', 'map.memory': False}))
     assert rec.episodes[0].steps == plain.episodes[0].steps     # the first: nothing remembered
     assert rec.episodes[1].steps != plain.episodes[1].steps
     frozen, _ = run_headless(cfg, learner=lr, memory=memory, freeze=True)
@@ -276,8 +277,9 @@ def test_memory_conditions_pin_the_map_rule_base():
         c = CONDITIONS[name]
         assert c.rules == 'map' and c.critic == MAZE_CRITIC, name
     mem, abl = CONDITIONS['uhlm_memory'].controller(), CONDITIONS['uhlm_map'].controller()
-    assert mem['map.memory'] is True and 'map.memory' not in abl
-    assert {k: v for k, v in mem.items() if k != 'map.memory'} == abl
+    assert mem['map.memory'] is True and abl['map.memory'] is False
+    assert {k: v for k, v in mem.items() if k != 'map.memory'} == \
+        {k: v for k, v in abl.items() if k != 'map.memory'}
 
 
 def test_memory_shortens_later_episodes_on_a_tuning_maze_and_frozen_keeps_it():
