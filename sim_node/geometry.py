@@ -1,7 +1,9 @@
 """Plain 2D geometry of world obstacles (pure Python + numpy; no pymunk, no rclpy).
 
 Used to validate world files (is the start free?), and as ground truth for planning-style checks
-(is the goal reachable on a grid of free space inflated by the robot radius?).
+(is the goal reachable on a grid of free space inflated by the robot radius?). The grid leaves
+out moving obstacles (motion speed > 0), as it leaves out doors: the ways it finds are those of
+the world without them, the shortest there can be.
 """
 from collections import deque
 import math
@@ -23,6 +25,19 @@ def signed_area(points):
     n = len(points)
     return 0.5 * sum(points[i][0] * points[(i + 1) % n][1] - points[(i + 1) % n][0] * points[i][1]
                      for i in range(n))
+
+
+def polygon_centroid(points):
+    """Area centroid (x, y) of a simple polygon (either vertex order)."""
+    n = len(points)
+    a = cx = cy = 0.0
+    for i in range(n):
+        (x0, y0), (x1, y1) = points[i], points[(i + 1) % n]
+        cross = x0 * y1 - x1 * y0
+        a += cross
+        cx += (x0 + x1) * cross
+        cy += (y0 + y1) * cross
+    return (cx / (3.0 * a), cy / (3.0 * a))
 
 
 def is_convex(points):
@@ -62,7 +77,7 @@ def distance_to_obstacle(p, obstacle):
 
 def occupancy_grid(spec, resolution=0.05, inflate=None):
     """Boolean grid (ny, nx), True where a disc of radius `inflate` (default: the robot radius)
-    centred at the cell centre would touch an obstacle or a wall. Cell (j, i) has centre
+    centred at the cell centre would touch a static obstacle or a wall. Cell (j, i) has centre
     ((i + 0.5) * resolution, (j + 0.5) * resolution)."""
     if not resolution > 0:
         raise ValueError('resolution must be > 0, got %r' % (resolution,))
@@ -74,6 +89,9 @@ def occupancy_grid(spec, resolution=0.05, inflate=None):
     X, Y = np.meshgrid(xs, ys)
     occ = (X < r) | (X > w - r) | (Y < r) | (Y > h - r)
     for obs in spec.obstacles:
+        motion = getattr(obs, 'motion', None)
+        if motion is not None and motion.speed > 0.0:
+            continue            # a moving obstacle is absent from the grid (module docstring)
         occ |= _distance_field(X, Y, obs) < r
     return occ
 

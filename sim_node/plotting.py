@@ -7,26 +7,37 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 import numpy as np
 
-from sim_node.worldfile import Circle, load_world, WorldSpec
+from sim_node.worldfile import Circle, is_moving, load_world, reference_point, WorldSpec
 
 OBSTACLE_STYLE = dict(facecolor='0.45', edgecolor='0.15', linewidth=1.0, zorder=2)
 # Doors open or close between episodes: drawn hatched, whatever their state.
 DOOR_STYLE = dict(facecolor='none', edgecolor='tab:brown', hatch='///', linewidth=1.0, zorder=2)
+# Moving obstacles: drawn at their start pose (where every episode starts them), lighter, with
+# the path of their reference point dashed.
+MOVING_STYLE = dict(facecolor='0.75', edgecolor='tab:purple', linewidth=1.0, zorder=2)
+PATH_STYLE = dict(color='tab:purple', linestyle='--', linewidth=1.0, zorder=3)
 AWARD_COLOURS = {1: 'gold', -1: 'orangered'}  # paper: cluster-creation points in yellow
 
 
 def draw_world(ax, spec):
-    """Draw the walls, obstacles, doors, start region and goal of `spec` on a matplotlib Axes."""
+    """Draw the walls, obstacles (moving ones at their start pose, their path dashed), doors,
+    start region and goal of `spec` on a matplotlib Axes."""
     if not isinstance(spec, WorldSpec):
         spec = load_world(spec)
     w, h = spec.size
     ax.add_patch(patches.Rectangle((0, 0), w, h, fill=False, edgecolor='black', linewidth=2.0,
                                    zorder=3))
     for obs in spec.obstacles:
+        style = MOVING_STYLE if is_moving(obs) else OBSTACLE_STYLE
         if isinstance(obs, Circle):
-            ax.add_patch(patches.Circle(obs.center, obs.radius, **OBSTACLE_STYLE))
+            ax.add_patch(patches.Circle(obs.center, obs.radius, **style))
         else:
-            ax.add_patch(patches.Polygon(obs.vertices(), closed=True, **OBSTACLE_STYLE))
+            ax.add_patch(patches.Polygon(obs.vertices(), closed=True, **style))
+        if is_moving(obs):
+            path = [reference_point(obs)] + list(obs.motion.waypoints)
+            if obs.motion.loop:
+                path.append(path[0])
+            ax.plot([p[0] for p in path], [p[1] for p in path], **PATH_STYLE)
     for door in spec.doors:
         ax.add_patch(patches.Polygon(door.vertices(), closed=True, **DOOR_STYLE))
     sx, sy, syaw = spec.start

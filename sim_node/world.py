@@ -46,8 +46,23 @@ jittered start never lies in a closed door. `set_door(name, open)` overrides the
 once and until `restart()`, which returns to the schedule of episode 0. A world without doors
 builds exactly the space it always did.
 
+Moving obstacles (an extension too). An obstacle with a `motion` of speed > 0 is a KINEMATIC
+body the beams, the sweeps and the point queries see like any obstacle. Its shape as given is
+its pose at the start of every episode (`reset()` and `restart()` put it back before the start
+pose is drawn, so a jittered start never overlaps it); it then moves its reference point along
+its path at its speed (worldfile docstring) in the same substeps as the robot: a World with
+moving obstacles always takes `substeps` substeps per step (also for straight or zero
+commands), and in each first moves every obstacle, then sweeps the robot against them where
+they now are. Blocking rule: an obstacle whose move in a substep would touch the robot disc
+(its translation swept against the disc) holds where it is for that substep, so the robot never
+overlaps one and is never pushed; that contact counts as a collision of the step exactly as the
+robot's own (StepResult.collided, `collisions`, `last_contact`, `stop_on_collision`). A step in
+which the episode ends stops there for the obstacles too. A world without moving obstacles
+steps exactly as it always did.
+
 Determinism: the same spec, seed, parameters and sequence of calls give bit-identical results.
 """
+import bisect
 from dataclasses import dataclass
 import math
 import operator
@@ -59,11 +74,12 @@ import pymunk
 
 from sim_node.timing import CONTROL_PERIOD  # noqa: F401  (one source of truth, re-exported)
 from sim_node.worldfile import (  # noqa: F401  (re-exported: the public API lives here)
-    Box, Circle, Door, list_worlds, load_world, parse_world, Polygon, WorldError, WorldSpec)
+    Box, Circle, Door, is_moving, list_worlds, load_world, Motion, parse_world, Polygon,
+    reference_point, WorldError, WorldSpec)
 
 __all__ = ['World', 'StepResult', 'WorldSpec', 'WorldError', 'Circle', 'Box', 'Polygon', 'Door',
-           'load_world', 'parse_world', 'list_worlds', 'OUTCOMES', 'DEFAULT_EPISODE_TIMEOUT',
-           'effective_episode_timeout']
+           'Motion', 'load_world', 'parse_world', 'list_worlds', 'OUTCOMES',
+           'DEFAULT_EPISODE_TIMEOUT', 'effective_episode_timeout']
 
 OUTCOMES = ('goal', 'timeout', 'collision')
 # Sim seconds of an episode when neither the caller nor the world file sets episode_timeout
@@ -72,7 +88,9 @@ DEFAULT_EPISODE_TIMEOUT = 120.0
 
 _CAT_ROBOT = 0b01
 _CAT_STATIC = 0b10
+_CAT_MOVING = 0b100  # seen by every query of _QUERY_FILTER; set_goal alone looks past them
 _QUERY_FILTER = pymunk.ShapeFilter(mask=pymunk.ShapeFilter.ALL_MASKS() ^ _CAT_ROBOT)
+_FIXED_FILTER = pymunk.ShapeFilter(mask=pymunk.ShapeFilter.ALL_MASKS() ^ _CAT_ROBOT ^ _CAT_MOVING)
 _SKIN = 1e-4         # m: back-off from a contact, so the next sweep starts clear
 _QUERY_EPS = 1e-6    # m: sweeps use radius + this; accepted positions keep this much clearance
 _START_TRIES = 1000  # jittered-start redraws before falling back to the nominal start
@@ -148,6 +166,54 @@ def _reading(attr, doc=None):
     return property(operator.attrgetter(attr), doc=doc)
 
 
+class _Mover:
+    """One moving obstacle: its kinematic body and shape, and where it is along its path.
+
+    The path is the polyline start -> waypoints (-> start with loop); `s` is the distance
+    travelled along it modulo one period (the closed path's length with loop, else twice the
+    path's: out and back), advanced by `ds` per unblocked substep.
+    """
+
+    __slots__ = ('body', 'shape', 'points', 'cumulative', 'length', 'period', 'speed', 'ds',
+                 's', 'x', 'y')
+
+    def __init__(self, obstacle, filter_):
+        motion = obstacle.motion
+        x0, y0 = reference_point(obstacle)
+        self.body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self.body.position = (x0, y0)
+        if isinstance(obstacle, Circle):
+            self.shape = pymunk.Circle(self.body, obstacle.radius)
+        else:       # vertices relative to the reference point: the body only translates
+            self.shape = pymunk.Poly(self.body, [(vx - x0, vy - y0)
+                                                 for vx, vy in obstacle.vertices()], radius=0.0)
+        self.shape.filter = filter_
+        points = [(x0, y0)] + [tuple(p) for p in motion.waypoints]
+        if motion.loop:
+            points.append((x0, y0))
+        # Consecutive repeats would be segments of zero length: dropped.
+        self.points = [p for i, p in enumerate(points) if i == 0 or p != points[i - 1]]
+        self.cumulative = [0.0]
+        for (ax, ay), (bx, by) in zip(self.points, self.points[1:]):
+            self.cumulative.append(self.cumulative[-1] + math.hypot(bx - ax, by - ay))
+        self.length = self.cumulative[-1]
+        self.period = self.length if motion.loop else 2.0 * self.length
+        self.speed = motion.speed
+        self.ds = 0.0
+        self.s, self.x, self.y = 0.0, x0, y0
+
+    def at(self, s):
+        """(x, y) of the reference point after travelling s (0 <= s < period) along the path."""
+        if s > self.length:          # back and forth: on the way back
+            s = self.period - s
+        k = bisect.bisect_right(self.cumulative, s) - 1
+        if k >= len(self.points) - 1:
+            return self.points[-1]
+        (ax, ay), (bx, by) = self.points[k], self.points[k + 1]
+        t = (s - self.cumulative[k]) / (self.cumulative[k + 1] - self.cumulative[k])
+        return ax + t * (bx - ax), ay + t * (by - ay)
+
+
 class World:
     """A deterministic 2D world for one disc robot; see the module docstring for semantics."""
 
@@ -212,8 +278,12 @@ class World:
         w, h = spec.size
         corners = ((0.0, 0.0), (w, 0.0), (w, h), (0.0, h))
         shapes = [pymunk.Segment(static, corners[i], corners[(i + 1) % 4], 0.0) for i in range(4)]
+        moving_filter = pymunk.ShapeFilter(categories=_CAT_MOVING)
+        self._movers = []
         for obs in spec.obstacles:
-            if isinstance(obs, Circle):
+            if is_moving(obs):
+                self._movers.append(_Mover(obs, moving_filter))
+            elif isinstance(obs, Circle):
                 shapes.append(pymunk.Circle(static, obs.radius, tuple(obs.center)))
             else:
                 shapes.append(pymunk.Poly(static, list(obs.vertices()), radius=0.0))
@@ -229,6 +299,10 @@ class World:
             self._door_shapes[door.name] = shape
         if self._door_shapes:
             self.space.add(*self._door_shapes.values())
+        for mover in self._movers:
+            mover.ds = mover.speed * self.control_period / self.substeps
+            self.space.add(mover.body, mover.shape)
+        self._movers = tuple(self._movers)      # empty: step() takes the static path
         self._robot_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self._robot_shape = pymunk.Circle(self._robot_body, spec.robot_radius)
         self._robot_shape.filter = pymunk.ShapeFilter(categories=_CAT_ROBOT)
@@ -292,6 +366,10 @@ class World:
     goal = _reading('_goal')
     goal_radius = _reading('_goal_radius')
 
+    def moving_positions(self):
+        """(x, y) of each moving obstacle's reference point now, in file order."""
+        return tuple((m.x, m.y) for m in self._movers)
+
     @property
     def doors(self):
         """{name: open} of the world file's doors, in file order (a copy)."""
@@ -306,6 +384,7 @@ class World:
         self._init_episode_state(seed_rngs=False)
         self._done = False
         self._apply_door_schedule(self._episode)   # before the draw: starts avoid closed doors
+        self._home_movers()                        # likewise: starts avoid moving obstacles
         x, y, yaw = self._draw_start()
         self._set_pose(x, y, yaw)
         return self.pose
@@ -318,6 +397,7 @@ class World:
         self._init_episode_state(seed_rngs=True)
         self._door_override = {}
         self._apply_door_schedule(0)
+        self._home_movers()
         x, y, yaw = self.spec.start
         self._set_pose(float(x), float(y), _wrap(float(yaw)))
 
@@ -358,6 +438,36 @@ class World:
         self._door_override[name] = is_open
         self._put_door(name, is_open)
 
+    # ---------------------------------------------------------------- moving obstacles
+    def _home_movers(self):
+        """Every moving obstacle back at its start pose (as the world file gives it)."""
+        for mover in self._movers:
+            mover.s = 0.0
+            mover.x, mover.y = mover.points[0]
+            mover.body.position = mover.points[0]
+            self.space.reindex_shapes_for_body(mover.body)
+
+    def _move_obstacles(self, x, y):
+        """Advance every moving obstacle by one substep unless it would touch the robot disc at
+        (x, y); return the first such contact point, or None."""
+        contact = None
+        for mover in self._movers:
+            s = (mover.s + mover.ds) % mover.period
+            nx, ny = mover.at(s)
+            dx, dy = nx - mover.x, ny - mover.y
+            # The obstacle translating by (dx, dy) touches the disc exactly when the disc
+            # translating by (-dx, -dy) touches the obstacle where it is.
+            hit = mover.shape.segment_query((x, y), (x - dx, y - dy), self._sweep_radius)
+            if hit is not None:
+                if contact is None:
+                    contact = (float(hit.point.x) + hit.alpha * dx,
+                               float(hit.point.y) + hit.alpha * dy)
+                continue                      # blocked by the robot: holds for this substep
+            mover.s, mover.x, mover.y = s, nx, ny
+            mover.body.position = (nx, ny)
+            self.space.reindex_shapes_for_body(mover.body)
+        return contact
+
     def _draw_start(self):
         sx, sy, syaw = self.spec.start
         jx, jy, jyaw = self.spec.start_jitter
@@ -381,7 +491,8 @@ class World:
         if not (0.0 < x < w and 0.0 < y < h):
             raise ValueError('goal (%g, %g) is outside the walls [0, %g] x [0, %g]'
                              % (x, y, w, h))
-        if not self._is_free(x, y, 0.0):
+        # Moving obstacles may pass over the goal, as in the world file.
+        if self.space.point_query_nearest((x, y), 0.0, _FIXED_FILTER) is not None:
             raise ValueError('goal (%g, %g) is inside an obstacle' % (x, y))
         for name, shape in self._door_shapes.items():     # open ones too: they may close
             if shape.point_query((x, y)).distance <= 0.0:
@@ -404,7 +515,9 @@ class World:
         contact = None
         outcome = None
         travelled = 0.0
-        if v == 0.0:
+        if self._movers:
+            x, y, yaw, collided, contact, outcome, travelled = self._advance_moving(v, w)
+        elif v == 0.0:
             yaw += w * period
             if self._in_goal(x, y):
                 outcome = 'goal'
@@ -453,6 +566,44 @@ class World:
                           done=outcome is not None, outcome=outcome, steps=self._steps,
                           episode=self._episode, contact=contact, invalid_command=invalid,
                           clamped=clamped)
+
+    def _advance_moving(self, v, w):
+        """The motion of one step among moving obstacles: always `substeps` substeps, each
+        moving the obstacles first, then sweeping the robot (module docstring)."""
+        x, y, yaw = self._x, self._y, self._yaw
+        if v == 0.0 and self._in_goal(x, y):
+            return x, y, yaw + w * self.control_period, False, None, 'goal', 0.0
+        collided, contact, outcome, travelled = False, None, None, 0.0
+        h = self.control_period / self.substeps
+        half = 0.5 * w * h
+        chord = v * h * (math.sin(half) / half if half != 0.0 else 1.0)
+        for _ in range(self.substeps):
+            hit_point = self._move_obstacles(x, y)
+            if hit_point is not None:
+                collided = True
+                if contact is None:
+                    contact = hit_point
+            if v != 0.0:
+                heading = yaw + half
+                dx, dy = chord * math.cos(heading), chord * math.sin(heading)
+                frac, hit_point = self._sweep(x, y, dx, dy)
+                if hit_point is not None:
+                    collided = True
+                    if contact is None:
+                        contact = hit_point
+                t_goal = self._goal_entry(x, y, dx * frac, dy * frac)
+                if t_goal is not None:
+                    frac *= t_goal
+                    outcome = 'goal'
+                x, y = x + dx * frac, y + dy * frac
+                travelled += abs(chord) * frac
+            yaw += 2.0 * half
+            if outcome is not None:
+                break
+            if collided and self.stop_on_collision:
+                outcome = 'collision'
+                break
+        return x, y, yaw, collided, contact, outcome, travelled
 
     def _sanitise(self, linear, angular):
         try:

@@ -23,6 +23,8 @@ Schema (metres, radians; walls around [0, w] x [0, h])::
       - {type: circle, center: [10.0, 10.0], radius: 2.5}
       - {type: box, center: [5.0, 14.0], size: [1.0, 3.0], angle: 0.3}   # angle optional
       - {type: polygon, points: [[12, 3], [15, 3], [13.5, 6]]}           # convex
+      - {type: circle, center: [4.0, 1.0], radius: 0.4,                  # moving (an extension)
+         motion: {waypoints: [[4.0, 7.0]], speed: 0.4, loop: false}}     # loop optional
     doors:                             # optional: boxes closed, then open (an extension)
       - {name: door1, center: [6.0, 4.0], size: [0.3, 1.2], angle: 0.0, closed_until_episode: 5}
     episode_timeout: 120.0             # optional, sim s (0 < t <= 1e6); World's default
@@ -31,7 +33,17 @@ A door is a box inside the walls, closed (an obstacle) in episodes 0 .. closed_u
 and open (no shape) from then on; without closed_until_episode it is closed unless toggled
 (World.set_door). name defaults to door<i>, angle to 0. The start disc and the goal must be
 clear of every door.
+
+An obstacle with a `motion` moves (an extension): the shape as given is its pose at the start of
+every episode; its reference point (circle or box centre, polygon centroid) goes from there
+through `waypoints` in order at `speed` m/s (>= 0; 0 = still, a static obstacle), back to the
+start and round again with `loop: true`, or back and forth along the path (start -> last
+waypoint -> start ...) with `loop: false` (the default). It only translates. The start point and
+every waypoint lie inside the walls (so does the whole path), at most MAX_WAYPOINTS of them, and
+the path is not of zero length. The robot's start must be clear of its start pose; the goal may
+lie on its way (a still one must not hold the goal).
 """
+import dataclasses
 from dataclasses import dataclass
 import datetime
 import math
@@ -65,6 +77,10 @@ MAX_DOORS = 256
 MAX_DOOR_NAME = 64
 _DOOR_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]*\Z')
 MAX_EPISODE = 2 ** 31 - 1
+# Moving obstacles: waypoints of one path, and a speed (m/s) above which it is a typo (the robot
+# does at most 1 m/s by default).
+MAX_WAYPOINTS = 64
+MAX_OBSTACLE_SPEED = 1000.0
 
 # Limits of the reader and the YAML layer (hostile files). Each refusal is a one-line
 # WorldError within a fraction of a second and a few MB (benchmarks/bench_worldfile.py).
@@ -104,20 +120,32 @@ class WorldError(ValueError):
 
 
 @dataclass(frozen=True)
+class Motion:
+    """The path of a moving obstacle's reference point: from where the file puts it through
+    `waypoints` at `speed` m/s, closed back to the start (`loop`) or back and forth."""
+
+    waypoints: Tuple[Tuple[float, float], ...]
+    speed: float
+    loop: bool = False
+
+
+@dataclass(frozen=True)
 class Circle:
-    """A static disc obstacle."""
+    """A disc obstacle (moving along `motion` if it has one)."""
 
     center: Tuple[float, float]
     radius: float
+    motion: Optional[Motion] = None
 
 
 @dataclass(frozen=True)
 class Box:
-    """A static rectangle of full side lengths `size` centred at `center`, rotated by `angle`."""
+    """A rectangle of full side lengths `size` centred at `center`, rotated by `angle`."""
 
     center: Tuple[float, float]
     size: Tuple[float, float]
     angle: float = 0.0
+    motion: Optional[Motion] = None
 
     def vertices(self) -> Tuple[Tuple[float, float], ...]:
         """Corners in world coordinates, counter-clockwise."""
@@ -126,15 +154,29 @@ class Box:
 
 @dataclass(frozen=True)
 class Polygon:
-    """A static convex polygon (vertices in world coordinates, counter-clockwise)."""
+    """A convex polygon (vertices in world coordinates, counter-clockwise)."""
 
     points: Tuple[Tuple[float, float], ...]
+    motion: Optional[Motion] = None
 
     def vertices(self) -> Tuple[Tuple[float, float], ...]:
         return self.points
 
 
 Obstacle = Union[Circle, Box, Polygon]
+
+
+def reference_point(obstacle):
+    """The point a moving obstacle's path moves: a circle's or box's centre, a polygon's
+    centroid."""
+    if isinstance(obstacle, Polygon):
+        return geometry.polygon_centroid(obstacle.points)
+    return (float(obstacle.center[0]), float(obstacle.center[1]))
+
+
+def is_moving(obstacle):
+    """True for an obstacle with a motion of speed > 0 (speed 0 makes it a static one)."""
+    return obstacle.motion is not None and obstacle.motion.speed > 0.0
 
 
 @dataclass(frozen=True)
@@ -529,7 +571,7 @@ def parse_world(data, source=None):
         c.fail('obstacles', 'at most %d obstacles, got %d' % (MAX_OBSTACLES, len(raw_obstacles)))
     lo = (-COORD_MARGIN, -COORD_MARGIN)
     hi = (w + COORD_MARGIN, h + COORD_MARGIN)
-    obstacles = tuple(_parse_obstacle(c, o, 'obstacles[%d]' % i, lo, hi, max(w, h))
+    obstacles = tuple(_parse_obstacle(c, o, 'obstacles[%d]' % i, lo, hi, (w, h))
                       for i, o in enumerate(raw_obstacles))
     doors = _parse_doors(c, data.get('doors'), w, h)
 
@@ -555,7 +597,8 @@ def parse_world(data, source=None):
             c.fail('robot.start', 'robot disc at (%g, %g) overlaps or touches obstacles[%d] '
                    '(centre clearance %.3g < radius %g + %g)'
                    % (x, y, i, d, radius, START_CLEARANCE))
-        if geometry.distance_to_obstacle((gx, gy), obs) <= 0.0:
+        # A moving obstacle may hold the goal at its start pose: it moves on.
+        if not is_moving(obs) and geometry.distance_to_obstacle((gx, gy), obs) <= 0.0:
             c.fail('goal.position', '(%g, %g) is inside obstacles[%d]' % (gx, gy, i))
     for i, door in enumerate(doors):
         d = geometry.distance_to_polygon((x, y), door.vertices())
@@ -574,26 +617,35 @@ def parse_world(data, source=None):
                      source=source, episode_timeout=episode_timeout, doors=doors)
 
 
-def _parse_obstacle(c, obs, field, lo, hi, max_extent):
+def _parse_obstacle(c, obs, field, lo, hi, size):
+    obstacle = _parse_shape(c, obs, field, lo, hi, max(size))
+    if 'motion' not in obs:
+        return obstacle
+    what = 'centroid' if isinstance(obstacle, Polygon) else 'centre'
+    motion = _parse_motion(c, obs['motion'], field, reference_point(obstacle), what, size)
+    return dataclasses.replace(obstacle, motion=motion)
+
+
+def _parse_shape(c, obs, field, lo, hi, max_extent):
     if not isinstance(obs, dict):
         c.fail(field, 'must be a mapping, got %s' % _type_name(obs))
     kind = obs.get('type')
     if 'type' not in obs:
         c.fail(field + '.type', 'missing required key (circle, box or polygon)')
     if kind == 'circle':
-        c.mapping(obs, field, required=('type', 'center', 'radius'))
+        c.mapping(obs, field, required=('type', 'center', 'radius'), optional=('motion',))
         center = _point(c, obs['center'], field + '.center', lo, hi)
         r = c.number(obs['radius'], field + '.radius', low=0.0, low_open=True, high=max_extent)
         return Circle(center=center, radius=r)
     if kind == 'box':
-        c.mapping(obs, field, required=('type', 'center', 'size'), optional=('angle',))
+        c.mapping(obs, field, required=('type', 'center', 'size'), optional=('angle', 'motion'))
         center = _point(c, obs['center'], field + '.center', lo, hi)
         size = c.vector(obs['size'], field + '.size', 2, low=0.0, low_open=True,
                         high=2.0 * max_extent)
         angle = c.number(obs.get('angle', 0.0), field + '.angle', low=-100.0, high=100.0)
         return Box(center=center, size=size, angle=angle)
     if kind == 'polygon':
-        c.mapping(obs, field, required=('type', 'points'))
+        c.mapping(obs, field, required=('type', 'points'), optional=('motion',))
         pts = obs['points']
         if not isinstance(pts, list):
             c.fail(field + '.points', 'must be a list of [x, y], got %s' % _type_name(pts))
@@ -612,6 +664,41 @@ def _parse_obstacle(c, obs, field, lo, hi, max_extent):
                    'several convex polygons or boxes)')
         return Polygon(points=points)
     c.fail(field + '.type', 'must be circle, box or polygon, got %s' % _brief(kind))
+
+
+def _parse_motion(c, raw, field, start, what, size):
+    """An obstacle's `motion`: waypoints inside the walls, a speed >= 0, loop a bool."""
+    field += '.motion'
+    c.mapping(raw, field, required=('waypoints', 'speed'), optional=('loop',))
+    w, h = size
+    if not (0.0 <= start[0] <= w and 0.0 <= start[1] <= h):
+        # The path starts at the obstacle's reference point, which must be inside too.
+        c.fail(field, 'the path starts at (%g, %g) (the obstacle\'s %s), outside the walls '
+               '[0, %g] x [0, %g]' % (start[0], start[1], what, w, h))
+    raw_points = raw['waypoints']
+    if not isinstance(raw_points, list) or not raw_points:
+        c.fail(field + '.waypoints', 'must be a non-empty list of [x, y], got %s'
+               % _brief(raw_points))
+    if len(raw_points) > MAX_WAYPOINTS:
+        c.fail(field + '.waypoints', 'at most %d waypoints, got %d'
+               % (MAX_WAYPOINTS, len(raw_points)))
+    waypoints = []
+    for i, value in enumerate(raw_points):
+        x, y = c.vector(value, '%s.waypoints[%d]' % (field, i), 2)
+        if not (0.0 <= x <= w and 0.0 <= y <= h):
+            c.fail('%s.waypoints[%d]' % (field, i), '(%g, %g) is outside the walls [0, %g] x '
+                   '[0, %g]' % (x, y, w, h))
+        waypoints.append((x, y))
+    if all(p == start for p in waypoints):
+        c.fail(field + '.waypoints', 'the path has zero length (every waypoint is the start '
+               'point; speed 0 keeps an obstacle still)')
+    speed = c.number(raw['speed'], field + '.speed', high=MAX_OBSTACLE_SPEED)
+    if speed < 0.0:
+        c.fail(field + '.speed', 'a negative speed (%g m/s): must be >= 0' % speed)
+    loop = raw.get('loop', False)
+    if not isinstance(loop, bool):
+        c.fail(field + '.loop', 'must be true or false, got %s' % _brief(loop))
+    return Motion(waypoints=tuple(waypoints), speed=speed, loop=loop)
 
 
 def _parse_doors(c, raw, w, h):
