@@ -90,7 +90,8 @@ MAX_FILE_BYTES = 1 << 20
 # Wall seconds the reader waits for a pipe or a device to deliver the file (a FIFO with a slow
 # or silent writer, a terminal).
 READ_TIMEOUT = 1.0
-# Nesting of YAML collections (the schema needs 4: world > obstacles > polygon > points > point).
+# Nesting of YAML collections (the schema needs 5: world > obstacles > obstacle > motion >
+# waypoints > point).
 MAX_DEPTH = 16
 # YAML nodes (scalars and collections) in the document: 10,000 circles need 70,000.
 MAX_NODES = 200_000

@@ -30,6 +30,9 @@ from uhlm_ros.params import check_values, controller_params, CRITIC_PARAMS
 
 # Worlds no tuning has seen: a learner is judged on these.
 HELD_OUT_WORLDS = ('u_trap', 'cluttered', 'double_u', 'maze')
+# World files outside sim_node/worlds kept for held-out evaluation (test/worlds), by their
+# name: tuning refuses them under any path.
+HELD_OUT_FILES = ('traffic_held_out',)
 ALL_SHIPPED = ('cluttered', 'corridor', 'double_u', 'maze', 'multi_obstacle', 'one_obstacle',
                'u_trap')
 
@@ -290,5 +293,5 @@ def describe():
     return '\n'.join(lines)
 
 
-__all__ = ['CONDITIONS', 'Condition', 'DEFAULT_STUDY', 'HELD_OUT_WORLDS', 'MAZE_CRITIC',
-           'STUDIES', 'Study', 'check_condition', 'describe', 'study_of']
+__all__ = ['CONDITIONS', 'Condition', 'DEFAULT_STUDY', 'HELD_OUT_FILES', 'HELD_OUT_WORLDS',
+           'MAZE_CRITIC', 'STUDIES', 'Study', 'check_condition', 'describe', 'study_of']

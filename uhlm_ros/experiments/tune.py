@@ -14,8 +14,9 @@ gets the same number of candidates (``BUDGET``): its base plus one-parameter cha
   parameters of the learning study (:data:`~.registry.UHLM_PLACE`,
   :data:`~.registry.TD_FALCON_PLACE`; qlearning its defaults; docs/tuning_place.json).
 
-Held-out worlds (:data:`~.registry.HELD_OUT_WORLDS`) are refused, so nothing tuned here has
-seen them; the sweeps evaluate on seeds 0..9, disjoint from the tuning seeds.
+Held-out worlds (:data:`~.registry.HELD_OUT_WORLDS`, and the held-out files of test/worlds,
+:data:`~.registry.HELD_OUT_FILES`) are refused, so nothing tuned here has seen them; the
+sweeps evaluate on seeds 0..9, disjoint from the tuning seeds.
 """
 import argparse
 import json
@@ -25,27 +26,29 @@ import sys
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
-from uhlm_ros.experiments.registry import (ALL_SHIPPED, HELD_OUT_WORLDS, MAZE_CRITIC,
-                                           TD_FALCON_PLACE, UHLM_PLACE)
+from uhlm_ros.experiments.registry import (ALL_SHIPPED, HELD_OUT_FILES, HELD_OUT_WORLDS,
+                                           MAZE_CRITIC, TD_FALCON_PLACE, UHLM_PLACE)
 from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
 
 
 def _held_out_file(world):
-    """True for a world file that is a held-out world under another path or name."""
+    """True for a world file that is a held-out world under another path or name, or a held-out
+    file of test/worlds (HELD_OUT_FILES)."""
     if world in list_worlds():
         return False
     try:
         from sim_node.world import load_world
-        return load_world(world).name in HELD_OUT_WORLDS
+        return load_world(world).name in HELD_OUT_WORLDS + HELD_OUT_FILES
     except ValueError:
         return False
 
 
 def tuning_worlds():
     # The studies' worlds, not every shipped one: a world shipped for another purpose (doorway,
-    # whose door opens at episode 5) joins the tuning only by being added to ALL_SHIPPED.
+    # whose door opens at episode 5; traffic, whose obstacles move) joins the tuning only by
+    # being added to ALL_SHIPPED.
     return tuple(w for w in ALL_SHIPPED if w not in HELD_OUT_WORLDS)
 
 
