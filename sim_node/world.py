@@ -174,8 +174,8 @@ class _Mover:
     path's: out and back), advanced by `ds` per unblocked substep.
     """
 
-    __slots__ = ('body', 'shape', 'points', 'cumulative', 'length', 'period', 'speed', 'ds',
-                 's', 'x', 'y')
+    __slots__ = ('body', 'shape', 'extent', 'points', 'cumulative', 'length', 'period', 'speed',
+                 'ds', 's', 'x', 'y')
 
     def __init__(self, obstacle, filter_):
         motion = obstacle.motion
@@ -184,9 +184,11 @@ class _Mover:
         self.body.position = (x0, y0)
         if isinstance(obstacle, Circle):
             self.shape = pymunk.Circle(self.body, obstacle.radius)
+            self.extent = obstacle.radius
         else:       # vertices relative to the reference point: the body only translates
-            self.shape = pymunk.Poly(self.body, [(vx - x0, vy - y0)
-                                                 for vx, vy in obstacle.vertices()], radius=0.0)
+            local = [(vx - x0, vy - y0) for vx, vy in obstacle.vertices()]
+            self.shape = pymunk.Poly(self.body, local, radius=0.0)
+            self.extent = max(math.hypot(vx, vy) for vx, vy in local)
         self.shape.filter = filter_
         points = [(x0, y0)] + [tuple(p) for p in motion.waypoints]
         if motion.loop:
@@ -456,8 +458,12 @@ class World:
             nx, ny = mover.at(s)
             dx, dy = nx - mover.x, ny - mover.y
             # The obstacle translating by (dx, dy) touches the disc exactly when the disc
-            # translating by (-dx, -dy) touches the obstacle where it is.
-            hit = mover.shape.segment_query((x, y), (x - dx, y - dy), self._sweep_radius)
+            # translating by (-dx, -dy) touches the obstacle where it is; a disc farther than
+            # the obstacle's extent plus the move cannot (the cheap test first).
+            hit = None
+            if math.hypot(x - mover.x, y - mover.y) <= \
+                    mover.extent + self._sweep_radius + mover.ds + _SKIN:
+                hit = mover.shape.segment_query((x, y), (x - dx, y - dy), self._sweep_radius)
             if hit is not None:
                 if contact is None:
                     contact = (float(hit.point.x) + hit.alpha * dx,
