@@ -67,8 +67,8 @@ def _dump(data):
 schema_like = st.fixed_dictionaries({}, optional={
     'name': any_values(), 'size': any_values(), 'robot': any_values(), 'goal': any_values(),
     'obstacles': st.lists(st.dictionaries(st.sampled_from(
-        ('type', 'center', 'radius', 'size', 'angle', 'points')), any_values(), max_size=4),
-        max_size=5)})
+        ('type', 'center', 'radius', 'size', 'angle', 'points', 'motion')), any_values(),
+        max_size=4), max_size=5)})
 
 
 @fuzz
