@@ -20,6 +20,9 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <!-- uhlm_ros/graph/bag.py: the .msg definitions for run.mcap's schemas, and the file -->
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -31,7 +34,6 @@
   <!-- What the tests import or run (pytest.ini's timeout needs pytest-timeout, test/test_lint.py
        runs flake8 with the import-order plugin). test/test_packaging.py checks both lists
        against the imports. -->
-  <test_depend>ament_index_python</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <test_depend>python3-hypothesis</test_depend>

@@ -99,7 +99,8 @@ def test_pip_puts_only_the_tool_aliases_on_path():
 # their own names. pymunk has no rosdep key; the extras' modules are optional (pip only).
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'scipy': 'python3-scipy',
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
-               'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis'}
+               'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
+               'mcap': 'python3-mcap'}
 NO_KEY = {'pymunk'}
 OPTIONAL = {'dask', 'distributed', 'gymnasium', 'sklearn', 'stable_baselines3', 'torch'}
 OWN = {'uhlm_ros', 'sim_node', 'fuzz'} | {f[:-3] for f in os.listdir(os.path.dirname(__file__))

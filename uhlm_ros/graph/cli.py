@@ -66,6 +66,9 @@ def parse_args(argv=None):
                    help="rclpy executor of every node and of the monitor: the C++ "
                         "EventsExecutor (events) or the SingleThreadedExecutor (single); "
                         "default %(default)s")
+    p.add_argument('--no-bag', dest='bag', action='store_false',
+                   help='do not record the run folder\'s run.mcap (every message of the '
+                        'graph\'s topics and /tf, for Foxglove or ros2 bag)')
     p.add_argument('--timeout', type=float, default=900.0,
                    help='wall seconds for the whole run before giving up')
     p.add_argument('--startup-timeout', type=float, default=60.0,
@@ -144,6 +147,8 @@ def build_params(args, model_file, layout=None):
 # (measured on one busy host: 0.02-2.7 s; it returns at the first sighting, so a free domain
 # costs this once). What it misses, the twin check during the run catches (_drive).
 STRANGER_DISCOVERY = 1.0
+# The run folder's recording of the graph's topics (--no-bag: none).
+BAG_FILE = 'run.mcap'
 
 
 def busy_message(domain_id, names):
@@ -208,6 +213,8 @@ def run(args, stop=None):
             os.environ[name] = env[name]    # the monitor node in this process too
         else:
             os.environ.pop(name, None)
+    # The bag's schemas come from the installed .msg files, found as the nodes find theirs.
+    os.environ['AMENT_PREFIX_PATH'] = env['AMENT_PREFIX_PATH']
     shm_before = shm_entries()
     procs = NodeProcesses(out_dir, params_file, env, layout, executor=args.executor)
     print('uhlm-graph: %s, %d episodes, learner %s, %s, ROS_DOMAIN_ID=%d%s\n  run folder: %s'
@@ -215,7 +222,7 @@ def run(args, stop=None):
              ', namespace ' + layout.namespace if layout.namespace else '', out_dir),
           flush=True)
     wall0 = time.monotonic()
-    monitor = None
+    monitor = bag = None
     code, failure = 0, ''
     saved = None
     try:
@@ -229,6 +236,8 @@ def run(args, stop=None):
         if busy:
             code, failure = 1, busy_message(domain_id, busy)
         elif not stop.requested:
+            if getattr(args, 'bag', True):
+                monitor.start_bag(os.path.join(out_dir, BAG_FILE))
             procs.start()
             code, failure = _drive(args, monitor, procs, stop)
     finally:
@@ -245,6 +254,7 @@ def run(args, stop=None):
             # Refused for a busy domain: what the monitor heard is the other graph's.
             rec = monitor.record() if procs.procs else RunRecorder()
             monitor.close()
+            bag = monitor.bag_info()
         else:
             rec = RunRecorder()
     critic_values = params[layout.params_key('critic_node')]['ros__parameters']
@@ -269,7 +279,7 @@ def run(args, stop=None):
         dev_shm_left=leftover, model_file=model_file if os.path.exists(model_file) else None,
         model_saved=bool(saved and saved[0]), interrupted=stop.requested,
         warnings=procs.warnings(),
-        cpu_seconds=cpu,
+        cpu_seconds=cpu, bag=bag,
         failure=failure or None, command=' '.join(sys.argv))
     rec.write(out_dir, spec=spec, summary=summary, plots=bool(rec.episodes))
     print_summary(rec, summary, out_dir)
@@ -348,7 +358,7 @@ def print_summary(rec, summary, out_dir):
         summary['wall_time']))
     print('run folder: %s' % out_dir)
     for name in ('trajectories.png', 'learning_curve.png', 'steps.csv', 'episodes.csv',
-                 'summary.json', 'model.npz'):
+                 'summary.json', 'model.npz', BAG_FILE):
         path = os.path.join(out_dir, name)
         if os.path.exists(path):
             print('  %s' % path)

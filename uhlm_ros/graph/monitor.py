@@ -21,6 +21,10 @@ Every record is decoded with :mod:`uhlm_ros.records`. The monitor subscribes ``e
 ``uhlm/steps`` and ``award`` with deep reliable readers; it must be matched before the sim is
 un-paused to hear every record (they are volatile), which :meth:`wait_until_ready` ensures.
 All rclpy use is inside this class; nothing here parses command lines.
+
+With a bag (``GraphMonitor(bag='run.mcap')`` or :meth:`GraphMonitor.start_bag`), the monitor
+also records every message of the graph's topics (:data:`BAG_TOPICS`, under their resolved
+names) into an MCAP file (:mod:`.bag`), with ``/tf`` (odom -> base_link) made from the odometry.
 """
 import bisect
 import math
@@ -37,6 +41,23 @@ from uhlm_ros.runlog import RunRecorder
 # it spins this long more, in full (a single spin_once returns at the first callback, e.g. a
 # latched goal, so the settle it was meant to be could shrink to nothing).
 SETTLE = 0.5
+# What the bag records: (publishing node, topic as it names it, message type as
+# 'pkg/msg/Type', latched). The names are resolved with the graph's layout.
+BAG_TOPICS = (
+    ('sim_node', 'scan', 'sensor_msgs/msg/LaserScan', False),
+    ('sim_node', 'odom', 'nav_msgs/msg/Odometry', False),
+    ('controller_node', 'cmd_vel', 'geometry_msgs/msg/Twist', False),
+    ('critic_node', 'award', 'geometry_msgs/msg/Vector3Stamped', False),
+    ('critic_node', 'award_components', 'diagnostic_msgs/msg/DiagnosticArray', False),
+    ('controller_node', 'uhlm/steps', 'diagnostic_msgs/msg/DiagnosticArray', False),
+    ('sim_node', 'episode', 'diagnostic_msgs/msg/DiagnosticArray', True),
+    ('sim_node', 'collision', 'geometry_msgs/msg/PointStamped', False),
+    ('sim_node', 'current_goal', 'geometry_msgs/msg/PoseStamped', True),
+    ('controller_node', 'uhlm/cluster_markers', 'visualization_msgs/msg/MarkerArray', True),
+)
+# tf is one global tree by convention (rosbag2, RViz and Foxglove look for /tf), so the bag's
+# transforms go there under any namespace.
+TF_TOPIC = '/tf'
 
 
 def _heard(attr, doc):
@@ -51,7 +72,7 @@ class GraphMonitor:
     """Readiness, control and the run record of one graph (sim, critic, controller)."""
 
     def __init__(self, namespace='', domain_id=None, remaps=(), layout=None,
-                 node_name='uhlm_graph', executor=DEFAULT_EXECUTOR):
+                 node_name='uhlm_graph', executor=DEFAULT_EXECUTOR, bag=None):
         import rclpy
         from rclpy.signals import SignalHandlerOptions
         from diagnostic_msgs.msg import DiagnosticArray
@@ -103,6 +124,55 @@ class GraphMonitor:
         self._next = n.create_client(Trigger, lay.resolve('sim_node', '~/next_episode'))
         self._save = n.create_client(Trigger, lay.resolve('controller_node', '~/save_model'))
         self._SetBool, self._Trigger, self._PoseStamped = SetBool, Trigger, PoseStamped
+        self.bag = None            # the BagWriter, once start_bag is called
+        self._bag_subs = {}
+        self._bag_heard = 0
+        if bag is not None:
+            self.start_bag(bag)
+
+    # -- the bag -----------------------------------------------------------------------------
+    def start_bag(self, path):
+        """Record the graph's topics into the MCAP file ``path`` from now on.
+
+        Raw readers (no deserialisation), reliable like the monitor's others, transient local
+        on the latched topics so the goal and the markers in force are in the bag too.
+        """
+        import importlib
+
+        from sim_node.qos import MONITOR_EVENTS, MONITOR_RECORDS, quiet_reader
+        from uhlm_ros.graph.bag import BagWriter
+        if self.bag is not None:
+            raise RuntimeError('the bag is already started: %s' % self.bag.path)
+        self.bag = BagWriter(path)
+        for node, name, type_name, latched in BAG_TOPICS:
+            topic = self.layout.resolve(node, name)
+            package, _, cls = type_name.split('/')
+            msg_type = getattr(importlib.import_module(package + '.msg'), cls)
+            callback = self._bag_odom if name == 'odom' else (
+                lambda data, topic=topic, type_name=type_name:
+                self._bag_write(topic, type_name, data))
+            self._bag_subs[topic] = self.node.create_subscription(
+                msg_type, topic, callback, MONITOR_EVENTS if latched else MONITOR_RECORDS,
+                event_callbacks=quiet_reader(), raw=True)
+        self._odom_topic = self.layout.resolve('sim_node', 'odom')
+
+    def _bag_write(self, topic, type_name, data, now=None):
+        self._bag_heard += 1
+        self.bag.write(topic, type_name, data, time.time_ns() if now is None else now)
+
+    def _bag_odom(self, data):
+        from uhlm_ros.graph.bag import tf_from_odometry, TF_TYPE
+        now = time.time_ns()
+        self._bag_write(self._odom_topic, 'nav_msgs/msg/Odometry', data, now)
+        try:
+            tf = tf_from_odometry(data)
+        except ValueError:
+            return                  # not our odometry's encoding: the message alone is kept
+        self.bag.write(TF_TOPIC, TF_TYPE, tf, now)
+
+    def bag_info(self):
+        """{path, bytes, messages} of the bag (after :meth:`close`, its final size), or None."""
+        return None if self.bag is None else self.bag.info()
 
     # -- callbacks ---------------------------------------------------------------------------
     def _on_status(self, msg):
@@ -172,13 +242,13 @@ class GraphMonitor:
     def _arrived(self):
         """How many messages the callbacks have kept (a spin that adds none found no work)."""
         return len(self._raw_steps) + len(self._raw_awards) + len(self.events) + \
-            len(self._raw_components)
+            len(self._raw_components) + self._bag_heard
 
     def missing(self):
         """What the loop still lacks: a list of 'topic: have/need' strings ([] when ready)."""
         out = []
         need = self.layout.expected()
-        for topic in self._subs:                 # our own readers count too
+        for topic in list(self._subs) + list(self._bag_subs):    # our own readers count too
             need.setdefault(topic, [0, 0])[1] += 1
         for topic, (pubs, subs) in sorted(need.items()):
             have_p = self.node.count_publishers(topic)
@@ -186,8 +256,8 @@ class GraphMonitor:
             if have_p < pubs or have_s < subs:
                 out.append('%s: %d/%d publishers, %d/%d subscribers'
                            % (topic, have_p, pubs, have_s, subs))
-        for topic, sub in self._subs.items():    # matched, not only discovered
-            if sub.get_publisher_count() < 1:
+        for topic, sub in list(self._subs.items()) + list(self._bag_subs.items()):
+            if sub.get_publisher_count() < 1:    # matched, not only discovered
                 out.append('%s: not matched yet' % topic)
         if not self._pause.service_is_ready():
             out.append('%s: service not ready' % self._pause.srv_name)
@@ -334,6 +404,8 @@ class GraphMonitor:
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.context)
+        if self.bag is not None:
+            self.bag.close()
 
     def __enter__(self):
         return self
