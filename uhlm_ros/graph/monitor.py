@@ -143,9 +143,14 @@ class GraphMonitor:
         from uhlm_ros.graph.bag import BagWriter
         if self.bag is not None:
             raise RuntimeError('the bag is already started: %s' % self.bag.path)
+        from uhlm_ros.graph.bag import TF_TYPE
         self.bag = BagWriter(path)
+        # Every channel (and so every schema, from the .msg files) registered now: a missing
+        # definition fails here, before the nodes start, not in a callback mid-run.
+        self.bag.channel(TF_TOPIC, TF_TYPE)
         for node, name, type_name, latched in BAG_TOPICS:
             topic = self.layout.resolve(node, name)
+            self.bag.channel(topic, type_name)
             package, _, cls = type_name.split('/')
             msg_type = getattr(importlib.import_module(package + '.msg'), cls)
             callback = self._bag_odom if name == 'odom' else (
