@@ -20,15 +20,15 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
-  <!-- uhlm_ros/graph/bag.py: the .msg definitions for run.mcap's schemas, and the file -->
+  <!-- uhlm_ros/graph/bag.py: the .msg definitions for run.mcap's schemas (mcap itself, which
+       writes the file, has no rosdep key: pip, like pymunk below) -->
   <exec_depend>ament_index_python</exec_depend>
-  <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- pymunk has no rosdep key; install it with pip (see requirements.txt). The optional
+  <!-- pymunk and mcap have no rosdep key; install them with pip (see requirements.txt). The optional
        extras [dask] and [gym] (setup.py) are pip-only too. -->
 
   <!-- What the tests import or run (pytest.ini's timeout needs pytest-timeout, test/test_lint.py

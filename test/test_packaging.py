@@ -96,12 +96,12 @@ def test_pip_puts_only_the_tool_aliases_on_path():
 
 
 # package.xml names of the third-party modules imported (rosdep keys); ROS packages keep
-# their own names. pymunk has no rosdep key; the extras' modules are optional (pip only).
+# their own names. pymunk and mcap have no rosdep key (pip installs them); the extras' modules
+# are optional (pip only).
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'scipy': 'python3-scipy',
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
-               'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
-               'mcap': 'python3-mcap'}
-NO_KEY = {'pymunk'}
+               'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis'}
+NO_KEY = {'pymunk', 'mcap'}
 OPTIONAL = {'dask', 'distributed', 'gymnasium', 'sklearn', 'stable_baselines3', 'torch'}
 OWN = {'uhlm_ros', 'sim_node', 'fuzz'} | {f[:-3] for f in os.listdir(os.path.dirname(__file__))
                                           if f.endswith('.py')}        # conftest, test_*
