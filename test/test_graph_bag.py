@@ -204,6 +204,28 @@ def test_no_bag_option():
     assert parse_args(['--no-bag']).bag is False
 
 
+def test_a_missing_message_definition_refuses_the_bag_and_leaves_no_file(tmp_path,
+                                                                         monkeypatch):
+    """start_bag registers every channel first: a definition it cannot find raises there,
+    before any node starts, and the half-made file is removed (uhlm-graph then stops with
+    'cannot record run.mcap: ...')."""
+    import os
+
+    from uhlm_ros.graph.monitor import GraphMonitor
+
+    def missing(type_name):
+        raise LookupError('no definition of %s' % type_name)
+    monkeypatch.setattr(bag, 'message_definition', missing)
+    monitor = GraphMonitor(domain_id=int(os.environ['ROS_DOMAIN_ID']), node_name='bag_probe')
+    path = tmp_path / 'run.mcap'
+    try:
+        with pytest.raises(LookupError, match='no definition'):
+            monitor.start_bag(str(path))
+        assert monitor.bag is None and monitor.bag_info() is None and not path.exists()
+    finally:
+        monitor.close()
+
+
 @pytest.mark.multiprocess
 @pytest.mark.slow
 def test_a_graph_run_records_every_step_in_its_bag(tmp_path):

@@ -237,9 +237,14 @@ def run(args, stop=None):
             code, failure = 1, busy_message(domain_id, busy)
         elif not stop.requested:
             if getattr(args, 'bag', True):
-                monitor.start_bag(os.path.join(out_dir, BAG_FILE))
-            procs.start()
-            code, failure = _drive(args, monitor, procs, stop)
+                try:
+                    monitor.start_bag(os.path.join(out_dir, BAG_FILE))
+                except (LookupError, OSError, ValueError) as exc:   # a missing .msg, a disk
+                    code, failure = 1, 'cannot record %s: %s (--no-bag runs without it)' % (
+                        BAG_FILE, exc)
+            if not failure:
+                procs.start()
+                code, failure = _drive(args, monitor, procs, stop)
     finally:
         # What our processes hold in /dev/shm: after a clean stop none of it may remain
         # (other users' files on a shared machine do not count).

@@ -28,6 +28,7 @@ names) into an MCAP file (:mod:`.bag`), with ``/tf`` (odom -> base_link) made fr
 """
 import bisect
 import math
+import os
 import time
 
 from sim_node.executors import create_executor, DEFAULT_EXECUTOR
@@ -144,13 +145,21 @@ class GraphMonitor:
         if self.bag is not None:
             raise RuntimeError('the bag is already started: %s' % self.bag.path)
         from uhlm_ros.graph.bag import TF_TYPE
-        self.bag = BagWriter(path)
+        bag = BagWriter(path)
         # Every channel (and so every schema, from the .msg files) registered now: a missing
-        # definition fails here, before the nodes start, not in a callback mid-run.
-        self.bag.channel(TF_TOPIC, TF_TYPE)
+        # definition fails here, before the nodes start, not in a callback mid-run; and it
+        # leaves no half-written file behind.
+        try:
+            bag.channel(TF_TOPIC, TF_TYPE)
+            for node, name, type_name, _ in BAG_TOPICS:
+                bag.channel(self.layout.resolve(node, name), type_name)
+        except Exception:
+            bag.close()
+            os.remove(path)
+            raise
+        self.bag = bag
         for node, name, type_name, latched in BAG_TOPICS:
             topic = self.layout.resolve(node, name)
-            self.bag.channel(topic, type_name)
             package, _, cls = type_name.split('/')
             msg_type = getattr(importlib.import_module(package + '.msg'), cls)
             callback = self._bag_odom if name == 'odom' else (
