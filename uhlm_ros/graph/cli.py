@@ -19,8 +19,9 @@ import yaml
 
 from sim_node.executors import DEFAULT_EXECUTOR, EXECUTORS
 from uhlm_ros import learners
-from uhlm_ros.graph.supervision import (choose_domain_id, GraphLayout, node_environment,
-                                        NodeProcesses, NODES, shm_entries, shm_open_by)
+from uhlm_ros.graph.supervision import (choose_domain_id, GraphLayout, LOOP,
+                                        node_environment, NodeProcesses, NODES,
+                                        respawn_decision, shm_entries, shm_open_by)
 from uhlm_ros.params import CRITIC_PARAMS, DEFAULT_LEARNER
 from uhlm_ros.progress import progress
 from uhlm_ros.runlog import RunRecorder
@@ -69,6 +70,11 @@ def parse_args(argv=None):
     p.add_argument('--no-bag', dest='bag', action='store_false',
                    help='do not record the run folder\'s run.mcap (every message of the '
                         'graph\'s topics and /tf, for Foxglove or ros2 bag)')
+    p.add_argument('--respawn', type=int, default=3, metavar='N',
+                   help='restart a critic or controller process that dies mid-run, at most N '
+                        'times per node, as ROS 2 launch\'s respawn=True (the controller '
+                        'resumes from the run\'s model.npz; the episode under way ends as '
+                        'aborted); 0: a dead node ends the run. A dead sim always does')
     p.add_argument('--timeout', type=float, default=900.0,
                    help='wall seconds for the whole run before giving up')
     p.add_argument('--startup-timeout', type=float, default=60.0,
@@ -76,6 +82,8 @@ def parse_args(argv=None):
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error('--episodes must be >= 1')
+    if args.respawn < 0:
+        p.error('--respawn must be >= 0')
     if args.rtf <= 0 or not math.isfinite(args.rtf):
         p.error('--rtf must be > 0')
     if args.load_model and not os.path.isfile(args.load_model):
@@ -284,6 +292,7 @@ def run(args, stop=None):
         dev_shm_left=leftover, model_file=model_file if os.path.exists(model_file) else None,
         model_saved=bool(saved and saved[0]), interrupted=stop.requested,
         warnings=procs.warnings(),
+        respawns={n: k for n, k in procs.restarts.items() if k},
         cpu_seconds=cpu, bag=bag,
         failure=failure or None, command=' '.join(sys.argv))
     rec.write(out_dir, spec=spec, summary=summary, plots=bool(rec.episodes))
@@ -298,14 +307,22 @@ def run(args, stop=None):
     return code
 
 
+# How long after a restart the twin check leaves that node's name alone: a killed process's
+# DDS participant stays in the graph until its lease runs out (Fast DDS: 20 s by default).
+RESPAWN_TWIN_GRACE = 30.0
+# Once a restarted node's endpoints are all discovered, how long more before the sim goes on.
+RESPAWN_SETTLE = 1.0
+
+
 def _drive(args, monitor, procs, stop):
-    """Wait for the loop to connect, un-pause the sim and follow the episodes."""
+    """Wait for the loop to connect, un-pause the sim and follow the episodes (restarting a
+    node that dies on the way, --respawn)."""
     def died():
         dead = procs.dead()
         if dead is not None:
             return '%s exited with code %s; its last lines:\n%s' % (
                 dead[0], dead[1], procs.tail(dead[0]))
-        twins = monitor.duplicate_nodes()
+        twins = monitor.duplicate_nodes(ignore=procs.restarted_within(RESPAWN_TWIN_GRACE))
         return busy_message(monitor.domain_id, twins) if twins else ''
 
     missing = monitor.wait_until_ready(args.startup_timeout, check=died,
@@ -325,13 +342,32 @@ def _drive(args, monitor, procs, stop):
     if monitor.set_paused(False) is None:
         return 1, 'the sim did not answer %s' % monitor.layout.resolve(
             'sim_node', '~/set_paused')
+    limit = getattr(args, 'respawn', 0)
     with progress(args.episodes, desc='episodes', unit='ep', stream=sys.stdout) as bar:
+        reported = set()
+
         def on_end(e):
+            if e.key in reported:       # wait_for_episodes reports them all again each call
+                return
+            reported.add(e.key)
             bar.update(1)
             bar.set_postfix_str('episode %d: %s in %d steps' % (e.episode, e.event, e.steps))
         deadline = time.monotonic() + args.timeout
-        ends = monitor.wait_for_episodes(args.episodes, args.timeout, on_end=on_end,
-                                         check=died)
+        while True:
+            ends = monitor.wait_for_episodes(args.episodes, deadline - time.monotonic(),
+                                             on_end=on_end, check=died)
+            if stop.requested or len(ends) >= args.episodes:
+                break
+            dead = procs.dead()
+            if dead is None:
+                break
+            name, code = dead
+            reason = respawn_decision(name, code, procs.restarts[name], limit)
+            if reason:
+                return 1, '%s; its last lines:\n%s' % (reason, procs.tail(name))
+            failure = _respawn(args, monitor, procs, name, limit, died, deadline)
+            if failure:
+                return 1, failure
     if stop.requested:
         monitor.cancelled = False
         monitor.settle()
@@ -346,6 +382,46 @@ def _drive(args, monitor, procs, stop):
         return 1, 'timed out after %.0f s with %d/%d episodes' % (
             args.timeout, len(ends), args.episodes)
     return 1, 'stopped with %d/%d episodes' % (len(ends), args.episodes)
+
+
+def _respawn(args, monitor, procs, name, limit, died, deadline):
+    """Restart node ``name`` while the sim is paused; once the loop is whole again, end the
+    episode under way (aborted) and go on from a fresh one. '' on success (or when another
+    node died meanwhile: the caller decides about it), else why the run stops."""
+    if monitor.set_paused(True) is None:
+        return '%s died and the sim did not answer %s' % (
+            name, monitor.layout.resolve('sim_node', '~/set_paused'))
+    print('\nuhlm-graph: %s exited with code %s: restarting it (%d of %d)'
+          % (name, procs.procs[name].returncode, procs.restarts[name] + 1, limit), flush=True)
+    old = monitor.endpoints_of(name)
+    need = sum(1 for node, _, _ in LOOP if node == name)
+    procs.restart(name, limit)
+
+    def pending():
+        # The dead process's endpoints still count in the graph until their lease runs out:
+        # wait for the new process's own (all of them) to be discovered.
+        new = len(monitor.endpoints_of(name) - old)
+        return procs.not_running() + ([] if new >= need else [
+            '%s: %d/%d endpoints of the restarted process discovered' % (name, new, need)])
+    missing = monitor.wait_until_ready(min(args.startup_timeout, deadline - time.monotonic()),
+                                       check=died, pending=pending)
+    if not missing:
+        # The other nodes discover the new process about when the monitor does; room for their
+        # endpoints to match it (a first command lost costs lockstep_timeout).
+        monitor.spin_for(RESPAWN_SETTLE)
+    if monitor.cancelled:
+        return ''
+    if missing:
+        if procs.dead() is not None:
+            return ''
+        return '%s did not come back within %.0f s of its restart: %s' % (
+            name, args.startup_timeout, '; '.join(missing))
+    if monitor.next_episode() is None:
+        return 'the sim did not answer %s' % monitor.layout.resolve('sim_node',
+                                                                    '~/next_episode')
+    if monitor.set_paused(False) is None:
+        return 'the sim did not answer %s' % monitor.layout.resolve('sim_node', '~/set_paused')
+    return ''
 
 
 def print_summary(rec, summary, out_dir):

@@ -253,6 +253,12 @@ class GraphMonitor:
             if self._arrived() == before:
                 break
 
+    def spin_for(self, seconds):
+        """Spin for ``seconds`` in full (or until :meth:`cancel`)."""
+        until = time.monotonic() + seconds
+        while not self.cancelled and time.monotonic() < until:
+            self.spin(min(0.1, max(0.0, until - time.monotonic())))
+
     def _arrived(self):
         """How many messages the callbacks have kept (a spin that adds none found no work)."""
         return len(self._raw_steps) + len(self._raw_awards) + len(self.events) + \
@@ -298,13 +304,34 @@ class GraphMonitor:
                 return found
             self.executor.spin_once(timeout_sec=0.05)
 
-    def duplicate_nodes(self):
+    def duplicate_nodes(self, ignore=()):
         """This graph's node names that more than one node in the domain carries.
 
         Two graphs on one ROS_DOMAIN_ID and namespace cross-talk: each one's monitor would count
         the other's episodes. ROS 2 itself only warns about duplicate names; uhlm-graph refuses.
+        ``ignore``: nodes (e.g. 'controller_node') not to check, such as one just restarted (a
+        killed process's participant stays in the graph until its DDS lease runs out).
         """
-        return sorted(n for n, k in self._our_names_seen().items() if k > 1)
+        skip = {self.layout.node_name(n) for n in ignore}
+        return sorted(n for n, k in self._our_names_seen().items() if k > 1 and n not in skip)
+
+    def endpoints_of(self, node):
+        """The gids of the endpoints ``node`` (e.g. 'controller_node') has on the loop's topics
+        as this monitor has discovered them (a killed process's stay until their lease runs
+        out: a restarted node's are told apart by being new)."""
+        from uhlm_ros.graph.supervision import LOOP
+        lay = self.layout
+        found = set()
+        for name, topic, role in LOOP:
+            if name != node:
+                continue
+            get = self.node.get_publishers_info_by_topic if role == 'pub' else \
+                self.node.get_subscriptions_info_by_topic
+            for info in get(lay.resolve(node, topic)):
+                if info.node_name == node and \
+                        info.node_namespace.rstrip('/') == lay.namespace:
+                    found.add((role, bytes(info.endpoint_gid)))
+        return found
 
     def wait_until_ready(self, timeout=60.0, check=None, pending=None):
         """Spin until :meth:`missing` is empty; return what is still missing ([] = ready).
@@ -353,7 +380,9 @@ class GraphMonitor:
         """Wait until the decision record of every episode end has arrived, and the award of
         the step before it (the critic judges that step from the terminal observation, so on a
         loaded machine its award can come well after the end event)."""
-        ends = {e.key for e in self.ended()}
+        # An aborted episode's last observation may have gone undecided (the controller that
+        # died with it, --respawn): nothing to wait for there.
+        ends = {e.key for e in self.ended() if e.event != 'aborted'}
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             keys = sorted(d.key for d in self.decisions)

@@ -29,6 +29,27 @@ LOOP = (
     ('sim_node', 'episode', 'pub'), ('controller_node', 'uhlm/steps', 'pub'),
 )
 _NAMESPACE = re.compile(r'^(/[A-Za-z_][A-Za-z0-9_]*)+$')
+# The nodes --respawn restarts. Not the sim: a new sim process starts at episode 0 of its world
+# at sim time 0, so its stamps would go back under every record kept so far (the monitor files
+# steps under episodes by stamp): a dead sim ends the run.
+RESPAWNABLE = ('critic_node', 'controller_node')
+# The line a restarted node's log gets before the new process's output.
+RESTART_LINE = '[uhlm-graph] restarting %s (its process exited with code %s): restart %d of %d'
+
+
+def respawn_decision(name, code, restarts, limit):
+    """'' when node ``name``, whose process exited with ``code`` after ``restarts`` restarts,
+    is to be restarted under ``--respawn limit``; else the reason the run stops."""
+    reason = '%s exited with code %s' % (name, code)
+    if limit <= 0:
+        return reason
+    if name not in RESPAWNABLE:
+        return '%s (the sim is not restarted: a new sim starts at episode 0 at sim time 0, ' \
+            'under the records kept so far)' % reason
+    if restarts >= limit:
+        return '%s after %d restart%s (--respawn %d)' % (
+            reason, restarts, '' if restarts == 1 else 's', limit)
+    return ''
 
 
 def _expand(name, namespace, node):
@@ -203,6 +224,9 @@ class NodeProcesses:
         self.env = env
         self.layout = layout if layout is not None else GraphLayout()
         self.executor = executor        # each node's --executor (None: the node's default)
+        self.restarts = {name: 0 for name in NODES}
+        self.restarted_at = {}          # node: time.monotonic() of its last restart
+        self._log_from = {}             # node: where its current process's output begins
 
     def command(self, name):
         return ([executable(name, self.env)]
@@ -213,14 +237,38 @@ class NodeProcesses:
     def start(self):
         os.makedirs(os.path.join(self.out_dir, 'logs'), exist_ok=True)
         for name in NODES:
-            cmd = self.command(name)
             log_path = os.path.join(self.out_dir, 'logs', name + '.log')
-            log = open(log_path, 'w')
-            self.logs[name] = (log, log_path)
-            # Own session: a Ctrl-C in the terminal reaches uhlm-graph only; it stops these.
-            self.procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                                stdin=subprocess.DEVNULL, env=self.env,
-                                                start_new_session=True)
+            self.logs[name] = (open(log_path, 'w'), log_path)
+            self._spawn(name)
+
+    def _spawn(self, name):
+        log, _ = self.logs[name]
+        log.flush()
+        self._log_from[name] = os.path.getsize(self.logs[name][1])
+        # Own session: a Ctrl-C in the terminal reaches uhlm-graph only; it stops these.
+        self.procs[name] = subprocess.Popen(self.command(name), stdout=log,
+                                            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                            env=self.env, start_new_session=True)
+
+    def restart(self, name, limit):
+        """Start node ``name`` again, exactly as before (command, parameters file,
+        environment, namespace and remappings); its log goes on, after a line saying so."""
+        old = self.procs[name]
+        old.wait()
+        self.restarts[name] += 1
+        log, path = self.logs[name]
+        log.close()
+        log = open(path, 'a')
+        log.write('\n' + RESTART_LINE % (name, old.returncode, self.restarts[name], limit)
+                  + '\n')
+        self.logs[name] = (log, path)
+        self.restarted_at[name] = time.monotonic()
+        self._spawn(name)
+
+    def restarted_within(self, seconds):
+        """The nodes restarted less than ``seconds`` ago."""
+        now = time.monotonic()
+        return [n for n, t in self.restarted_at.items() if now - t < seconds]
 
     def _starting(self):
         """The nodes whose log does not yet say they run (sim_node.run.RUNNING_LINE)."""
@@ -230,8 +278,9 @@ class NodeProcesses:
             log, path = self.logs[name]
             log.flush()
             try:
-                with open(path, errors='replace') as f:
-                    said = RUNNING_LINE in f.read()
+                with open(path, 'rb') as f:
+                    f.seek(self._log_from.get(name, 0))     # this process's output only
+                    said = RUNNING_LINE.encode() in f.read()
             except OSError:
                 said = False
             if not said:
