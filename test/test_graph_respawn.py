@@ -79,9 +79,9 @@ def test_restart_appends_to_the_log_after_a_line_and_reuses_the_command(tmp_path
     assert procs.restarts == {'sim_node': 0, 'critic_node': 1, 'controller_node': 0}
 
 
-def _controller_pid(params):
+def _node_pid(params, node='controller_node'):
     found = [int(pid) for pid, cmd in _processes_mentioning(str(params))
-             if '/controller_node ' in cmd]
+             if '/%s ' % node in cmd]
     return found[0] if len(found) == 1 else None
 
 
@@ -103,7 +103,7 @@ def test_a_killed_controller_is_restarted_from_its_saved_model_and_the_run_compl
             # The controller saves at the first decision of each new episode: kill it then.
             while not model.exists() and proc.poll() is None and time.monotonic() < deadline:
                 time.sleep(0.01)
-            pid = _controller_pid(out / 'params.yaml')
+            pid = _node_pid(out / 'params.yaml')
             assert pid is not None and proc.poll() is None
             os.kill(pid, signal.SIGKILL)
             saved = learners.load(str(model), DEFAULT_LEARNER).n_clusters
@@ -131,4 +131,50 @@ def test_a_killed_controller_is_restarted_from_its_saved_model_and_the_run_compl
     steps = list(csv.DictReader(open(out / 'steps.csv')))
     first = next(r for r in steps if r['episode'] == str(aborted + 1) and r['step'] == '0')
     assert int(first['clusters']) >= saved
+    assert _processes_mentioning(str(out / 'params.yaml')) == []
+
+
+@pytest.mark.multiprocess
+@pytest.mark.slow
+def test_a_critic_killed_past_the_cap_ends_the_run_with_the_reason(tmp_path):
+    """--respawn 1: the first SIGKILL of the critic is answered by a restart, the second (as
+    the restarted critic comes up) ends the run, naming the node, its code and the restarts."""
+    from sim_node.run import RUNNING_LINE
+    world = tmp_path / 'tiny.yaml'
+    world.write_text(TINY)
+    out = tmp_path / 'run'
+    cmd = [GRAPH, '--world', str(world), '--episodes', '4', '--seed', '3', '--out', str(out),
+           '--set', 'sim_node.episode_timeout=30.0', '--respawn', '1']
+    log = out / 'logs' / 'critic_node.log'
+    line = RESTART_LINE % ('critic_node', -9, 1, 1)
+    with open(tmp_path / 'stdout', 'w') as so, open(tmp_path / 'stderr', 'w') as se:
+        proc = subprocess.Popen(cmd, stdout=so, stderr=se, env=dict(os.environ))
+        try:
+            deadline = time.monotonic() + 120
+            while not (out / 'model.npz').exists() and proc.poll() is None \
+                    and time.monotonic() < deadline:
+                time.sleep(0.01)
+            first = _node_pid(out / 'params.yaml', 'critic_node')
+            assert first is not None and proc.poll() is None
+            os.kill(first, signal.SIGKILL)
+            while proc.poll() is None and time.monotonic() < deadline:
+                text = log.read_text()
+                if line in text and RUNNING_LINE in text[text.index(line):]:
+                    break
+                time.sleep(0.01)
+            second = _node_pid(out / 'params.yaml', 'critic_node')
+            assert second not in (None, first) and proc.poll() is None
+            os.kill(second, signal.SIGKILL)
+            proc.wait(timeout=120)
+        finally:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                proc.wait(timeout=60)
+    report = (tmp_path / 'stdout').read_text() + (tmp_path / 'stderr').read_text()
+    assert proc.returncode == 1, report
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['respawns'] == {'critic_node': 1}, summary
+    assert summary['failure'].startswith(
+        'critic_node exited with code -9 after 1 restart (--respawn 1); its last lines:'), summary
+    assert 'critic_node exited with code -9 after 1 restart' in report
     assert _processes_mentioning(str(out / 'params.yaml')) == []
