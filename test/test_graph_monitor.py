@@ -52,8 +52,8 @@ def test_never_ready_gives_what_is_missing_at_the_timeout(clock):
 
 
 class _Key:
-    def __init__(self, key):
-        self.key = key
+    def __init__(self, key, event='goal'):
+        self.key, self.event = key, event
 
 
 class _SettleMonitor(GraphMonitor):
@@ -88,6 +88,15 @@ def test_settle_gives_up_at_its_timeout(clock):
     fake = _SettleMonitor(clock, 1e9)
     fake.settle(timeout=2.0)
     assert 102.0 <= clock[0] <= 102.3
+
+
+def test_settle_does_not_wait_for_an_aborted_episodes_last_decision(clock):
+    """An episode aborted because its controller died (uhlm-graph --respawn) may end at an
+    observation nobody decided: settle() waits for the other ends only."""
+    fake = _SettleMonitor(clock, 100.0)
+    fake.ended = lambda: [_Key(3), _Key(6), _Key(9, 'aborted')]     # no decision of 9
+    fake.settle(timeout=5.0)
+    assert clock[0] <= 100.3                                        # not the whole timeout
 
 
 def test_node_warnings_are_collected_from_the_logs(tmp_path):
