@@ -537,16 +537,13 @@ class World:
             for _ in range(n):
                 heading = yaw + half
                 dx, dy = chord * math.cos(heading), chord * math.sin(heading)
-                frac, hit_point = self._sweep(x, y, dx, dy)
+                x, y, frac, hit_point, reached = self._chord(x, y, dx, dy)
                 if hit_point is not None:
                     collided = True
                     if contact is None:
                         contact = hit_point
-                t_goal = self._goal_entry(x, y, dx * frac, dy * frac)
-                if t_goal is not None:
-                    frac *= t_goal
+                if reached:
                     outcome = 'goal'
-                x, y = x + dx * frac, y + dy * frac
                 travelled += abs(chord) * frac
                 yaw += 2.0 * half
                 if outcome is not None:
@@ -592,16 +589,13 @@ class World:
             if v != 0.0:
                 heading = yaw + half
                 dx, dy = chord * math.cos(heading), chord * math.sin(heading)
-                frac, hit_point = self._sweep(x, y, dx, dy)
+                x, y, frac, hit_point, reached = self._chord(x, y, dx, dy)
                 if hit_point is not None:
                     collided = True
                     if contact is None:
                         contact = hit_point
-                t_goal = self._goal_entry(x, y, dx * frac, dy * frac)
-                if t_goal is not None:
-                    frac *= t_goal
+                if reached:
                     outcome = 'goal'
-                x, y = x + dx * frac, y + dy * frac
                 travelled += abs(chord) * frac
             yaw += 2.0 * half
             if outcome is not None:
@@ -625,6 +619,15 @@ class World:
         if w > wmax or w < -wmax:
             w, clamped = math.copysign(wmax, w), True
         return v + 0.0, w + 0.0, False, clamped  # + 0.0 turns -0.0 into 0.0
+
+    def _chord(self, x, y, dx, dy):
+        """One chord of the robot's motion from (x, y): swept against everything and cut at
+        the goal's edge. (new x, new y, fraction moved, contact point or None, goal reached)."""
+        frac, hit_point = self._sweep(x, y, dx, dy)
+        t_goal = self._goal_entry(x, y, dx * frac, dy * frac)
+        if t_goal is not None:
+            frac *= t_goal
+        return x + dx * frac, y + dy * frac, frac, hit_point, t_goal is not None
 
     def _sweep(self, x, y, dx, dy):
         """Fraction of (dx, dy) the disc at (x, y) can move, and the contact point if it hits."""

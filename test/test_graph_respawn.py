@@ -85,6 +85,16 @@ def _node_pid(params, node='controller_node'):
     return found[0] if len(found) == 1 else None
 
 
+def _wait_for_model(out, proc, seconds=120):
+    """Wait until the run's model.npz exists (the first episode has ended) or the graph
+    exits; return the deadline, for the waits that follow."""
+    deadline = time.monotonic() + seconds
+    while not (out / 'model.npz').exists() and proc.poll() is None and \
+            time.monotonic() < deadline:
+        time.sleep(0.01)
+    return deadline
+
+
 @pytest.mark.multiprocess
 @pytest.mark.slow
 def test_a_killed_controller_is_restarted_from_its_saved_model_and_the_run_completes(tmp_path):
@@ -99,10 +109,8 @@ def test_a_killed_controller_is_restarted_from_its_saved_model_and_the_run_compl
         proc = subprocess.Popen(cmd, stdout=so, stderr=se, env=dict(os.environ))
         try:
             model = out / 'model.npz'
-            deadline = time.monotonic() + 120
             # The controller saves at the first decision of each new episode: kill it then.
-            while not model.exists() and proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.01)
+            _wait_for_model(out, proc)
             pid = _node_pid(out / 'params.yaml')
             assert pid is not None and proc.poll() is None
             os.kill(pid, signal.SIGKILL)
@@ -150,10 +158,7 @@ def test_a_critic_killed_past_the_cap_ends_the_run_with_the_reason(tmp_path):
     with open(tmp_path / 'stdout', 'w') as so, open(tmp_path / 'stderr', 'w') as se:
         proc = subprocess.Popen(cmd, stdout=so, stderr=se, env=dict(os.environ))
         try:
-            deadline = time.monotonic() + 120
-            while not (out / 'model.npz').exists() and proc.poll() is None \
-                    and time.monotonic() < deadline:
-                time.sleep(0.01)
+            deadline = _wait_for_model(out, proc)
             first = _node_pid(out / 'params.yaml', 'critic_node')
             assert first is not None and proc.poll() is None
             os.kill(first, signal.SIGKILL)

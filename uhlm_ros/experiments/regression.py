@@ -34,6 +34,7 @@ PLACE = dict(decisions='hit', rule_prior=0.3, try_alternatives=1, value_init='fi
              trials_per_episode=0)
 MAZE_CRITIC = {'visibility': 'off', 'step_cost': 1.0, 'goal_award': 240.0}
 MEMORY = {'map.memory': True}
+NO_MEMORY = {'map.memory': False}
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,7 @@ class Cell:
 def _cells():
     maze = MAZE_CRITIC
     simple, boundary, mapped = {'rules': 'simple'}, {'rules': 'boundary'}, {'rules': 'map'}
-    bare = dict(mapped, **{'map.memory': False})     # the map without its (default) memory
+    bare = dict(mapped, **NO_MEMORY)     # the map without its (default) memory
     return (
         # the paper-literal model and its comparisons (simple rules)
         Cell('paper_mlp_art_rl_1', 'one_obstacle', 'mlp_art_rl', 0, dict(simple, iterations=1)),

@@ -262,22 +262,19 @@ class EpisodeMap:
             keep = np.ones(len(pts), dtype=bool)
             keep[:self._n_prior] = ~self._forgotten
             self._mark(pts[keep], hard=True)
-            self._note_prior()
+            self._note_prior(pts)
 
     def _flat_of(self, points):
         """Flat cell index of each of ``points`` (N x 2), -1 outside the grid."""
-        c = self.config.cell
-        j = np.floor((points[:, 0] - self.origin[0]) / c).astype(np.int64)
-        i = np.floor((points[:, 1] - self.origin[1]) / c).astype(np.int64)
-        inside = (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
+        i, j, inside = self._rows_columns(points)
         return np.where(inside, i * self.shape[1] + j, -1)
 
-    def _note_prior(self):
-        """(Re)build the prior's cells on this grid: a cell marked by a prior point that no
-        beam of this episode ended in is *prior only*, the cells forgetting may clear."""
+    def _note_prior(self, pts):
+        """(Re)build the prior's cells on this grid from every mark ``pts`` (N x 2, the prior's
+        first): a cell marked by a prior point that no beam of this episode ended in is *prior
+        only*, the cells forgetting may clear."""
         if not self._n_prior or self.config.memory_forget <= 0:
             return
-        pts = np.array(self._hard_points)
         prior = self._flat_of(pts[:self._n_prior])
         prior[self._forgotten] = -1
         self._prior_flat = prior
@@ -338,12 +335,16 @@ class EpisodeMap:
         c = self.config.cell
         return self.origin[0] + (j + 0.5) * c, self.origin[1] + (i + 0.5) * c
 
-    def _cells(self, points):
-        """Row and column arrays of ``points`` (N x 2) inside the grid."""
+    def _rows_columns(self, points):
+        """Row and column of each of ``points`` (N x 2), and whether it is inside the grid."""
         c = self.config.cell
         j = np.floor((points[:, 0] - self.origin[0]) / c).astype(np.int64)
         i = np.floor((points[:, 1] - self.origin[1]) / c).astype(np.int64)
-        inside = (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
+        return i, j, (i >= 0) & (i < self.shape[0]) & (j >= 0) & (j < self.shape[1])
+
+    def _cells(self, points):
+        """Row and column arrays of ``points`` (N x 2) inside the grid."""
+        i, j, inside = self._rows_columns(points)
         return i[inside], j[inside]
 
     def _lethal_at(self, flat):
