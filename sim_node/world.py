@@ -60,6 +60,17 @@ robot's own (StepResult.collided, `collisions`, `last_contact`, `stop_on_collisi
 which the episode ends stops there for the obstacles too. A world without moving obstacles
 steps exactly as it always did.
 
+Several robots (an extension: the paper has one). A world file's `robots:` list puts several
+discs in one space, each a `Robot` (`world.robots`) with its own start distribution (its own
+seeded stream), goal, episode state and scan; each robot's queries see everything but its own
+disc, so robots see each other on the lidar and collide. Episodes are shared: `reset()` starts
+every robot, `step_all(commands)` steps the robots still running together (see its docstring
+for the order inside a step), a robot that ends the episode (goal, collision with
+stop_on_collision) stays where it stopped, seen and solid, and the episode ends when every
+robot has ended it (they all time out together). The doors' schedule and the moving obstacles
+are the world's, as with one robot. A World of one robot is the same World as before: the
+one-robot properties and `step()` act on `robots[0]`.
+
 Determinism: the same spec, seed, parameters and sequence of calls give bit-identical results.
 """
 import bisect
@@ -75,9 +86,10 @@ import pymunk
 from sim_node.timing import CONTROL_PERIOD  # noqa: F401  (one source of truth, re-exported)
 from sim_node.worldfile import (  # noqa: F401  (re-exported: the public API lives here)
     Box, Circle, Door, is_moving, list_worlds, load_world, Motion, parse_world, Polygon,
-    reference_point, WorldError, WorldSpec)
+    reference_point, RobotSpec, WorldError, WorldSpec)
 
-__all__ = ['World', 'StepResult', 'WorldSpec', 'WorldError', 'Circle', 'Box', 'Polygon', 'Door',
+__all__ = ['World', 'Robot', 'RobotSpec', 'StepResult', 'WorldSpec', 'WorldError', 'Circle',
+           'Box', 'Polygon', 'Door',
            'Motion', 'load_world', 'parse_world', 'list_worlds', 'OUTCOMES',
            'DEFAULT_EPISODE_TIMEOUT', 'effective_episode_timeout']
 
@@ -216,8 +228,242 @@ class _Mover:
         return ax + t * (bx - ax), ay + t * (by - ay)
 
 
+class Robot:
+    """One robot of a World: its disc, its start distribution and goal, and its state in the
+    current episode. A World of one robot (a ``robot:`` file) offers all of this on itself as
+    well; with several, each is ``world.robots[i]`` and they step together (World.step_all).
+
+    The read-only properties mirror the World's one-robot ones; ``scan()`` and ``set_goal()``
+    act for this robot, and the scan's metadata and the control period are the World's, so a
+    Robot can stand for the World in code that serves one robot (the ControlLoop) except for
+    reset() and stepping, which are the World's.
+    """
+
+    __slots__ = ('world', 'spec', 'index', 'name', 'radius', '_sweep_radius', '_filter', 'body',
+                 'shape', '_start_rng', '_noise_rng', '_x', '_y', '_yaw', '_steps',
+                 '_collisions', '_path_length', '_done', '_outcome', '_velocity', '_command',
+                 '_last_contact', '_goal', '_goal_radius')
+
+    def __init__(self, world, spec, index):
+        self.world = world
+        self.spec = spec                    # a RobotSpec
+        self.index = index
+        self.name = spec.name
+        self.radius = float(spec.radius)
+        self._sweep_radius = self.radius + _QUERY_EPS
+        # The robot's queries see everything but its own disc (other robots included).
+        self._filter = pymunk.ShapeFilter(group=index + 1)
+        self.body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self.shape = pymunk.Circle(self.body, self.radius)
+        self.shape.filter = pymunk.ShapeFilter(group=index + 1, categories=_CAT_ROBOT)
+        self._goal = (float(spec.goal[0]), float(spec.goal[1]))
+        self._goal_radius = float(spec.goal_radius)
+        self._x = self._y = self._yaw = 0.0
+
+    def _seed(self, start_seq, noise_seq):
+        self._start_rng = np.random.Generator(np.random.PCG64(start_seq))
+        self._noise_rng = np.random.Generator(np.random.PCG64(noise_seq))
+
+    def _new_episode(self, running):
+        self._steps = 0
+        self._collisions = 0
+        self._path_length = 0.0
+        self._done = not running
+        self._outcome = None
+        self._velocity = (0.0, 0.0)
+        self._command = (0.0, 0.0)
+        self._last_contact = None
+
+    def _set_pose(self, x, y, yaw):
+        self._x, self._y, self._yaw = x, y, yaw
+        self.body.position = (x, y)
+        self.body.angle = yaw
+        self.world.space.reindex_shapes_for_body(self.body)
+
+    def _home(self):
+        x, y, yaw = self.spec.start
+        self._set_pose(float(x), float(y), _wrap(float(yaw)))
+
+    def _finish_step(self, x, y, yaw, v, travelled, collided, contact, outcome):
+        """Book one step that ended at (x, y, yaw); the outcome with the timeout applied."""
+        self._set_pose(x, y, yaw)
+        self._steps += 1
+        self._path_length += travelled
+        period = self.world.control_period
+        self._velocity = (math.copysign(travelled / period, v) if travelled else 0.0,
+                          self._command[1])
+        self._last_contact = contact
+        if collided:
+            self._collisions += 1
+        if outcome is None and self._steps >= self.world.max_steps:
+            outcome = 'timeout'
+        if outcome is not None:
+            self._done = True
+            self._outcome = outcome
+        return outcome
+
+    # ---------------------------------------------------------------- properties
+    @property
+    def pose(self):
+        """(x, y, yaw) of the robot centre."""
+        return (self._x, self._y, self._yaw)
+
+    velocity = _reading('_velocity', '(linear, angular) actually achieved in the last step '
+                        '(linear = signed path / period; 0 when blocked by an obstacle).')
+    command = _reading('_command',
+                       '(linear, angular) applied in the last step after sanitising and clamping.')
+    steps = _reading('_steps', 'Steps taken in the current episode.')
+    collisions = _reading('_collisions', 'Steps with a collision in the current episode.')
+    path_length = _reading('_path_length',
+                           'Distance (m) travelled by the robot centre in the current episode.')
+    done = _reading('_done', 'True when this robot has ended the current episode (or none has '
+                    'started).')
+    outcome = _reading('_outcome', "None while running, else 'goal', 'timeout' or 'collision'.")
+    last_contact = _reading('_last_contact',
+                            '(x, y) of the first contact point of the last step, or None.')
+    goal = _reading('_goal')
+    goal_radius = _reading('_goal_radius')
+
+    @property
+    def episode_time(self):
+        """Sim time (s) this robot has stepped in the current episode."""
+        return self._steps * self.world.control_period
+
+    # The World's, so a Robot can stand for a one-robot World (the class docstring).
+    episode = property(lambda self: self.world.episode, doc='The World\'s episode number.')
+    time = property(lambda self: self.world.time, doc='The World\'s sim time (s).')
+    control_period = property(lambda self: self.world.control_period)
+    angle_min = property(lambda self: self.world.angle_min)
+    angle_max = property(lambda self: self.world.angle_max)
+    angle_increment = property(lambda self: self.world.angle_increment)
+    range_min = property(lambda self: self.world.range_min)
+    range_max = property(lambda self: self.world.range_max)
+    n_beams = property(lambda self: self.world.n_beams)
+    max_linear = property(lambda self: self.world.max_linear)
+    max_angular = property(lambda self: self.world.max_angular)
+
+    # ---------------------------------------------------------------- goal, start
+    def set_goal(self, x, y, radius=None):
+        """Move this robot's goal (e.g. a new goal_pose); it must lie inside the walls and be
+        free of static obstacles and doors (moving ones and robots may pass over it)."""
+        world = self.world
+        x = _check_number('goal x', x)
+        y = _check_number('goal y', y)
+        w, h = world.spec.size
+        if not (0.0 < x < w and 0.0 < y < h):
+            raise ValueError('goal (%g, %g) is outside the walls [0, %g] x [0, %g]'
+                             % (x, y, w, h))
+        if world.space.point_query_nearest((x, y), 0.0, _FIXED_FILTER) is not None:
+            raise ValueError('goal (%g, %g) is inside an obstacle' % (x, y))
+        for name, shape in world._door_shapes.items():     # open ones too: they may close
+            if shape.point_query((x, y)).distance <= 0.0:
+                raise ValueError('goal (%g, %g) is inside door %s' % (x, y, name))
+        if radius is not None:
+            self._goal_radius = _check_number('goal radius', radius, 0.0, max(w, h))
+        self._goal = (x, y)
+
+    def _draw_start(self):
+        """A start pose from this robot's start distribution, clear of obstacles and doors,
+        out of its goal (other robots are not looked at: the world file keeps their start
+        areas apart)."""
+        sx, sy, syaw = self.spec.start
+        jx, jy, jyaw = self.spec.start_jitter
+        is_free = self.world._is_free
+        for _ in range(_START_TRIES):
+            u = self._start_rng.uniform(-1.0, 1.0, size=3)
+            x, y = sx + jx * float(u[0]), sy + jy * float(u[1])
+            yaw = _wrap(syaw + jyaw * float(u[2]))
+            if is_free(x, y, self._sweep_radius + _SKIN) and \
+                    math.hypot(x - self._goal[0], y - self._goal[1]) > self._goal_radius:
+                return x, y, yaw
+        return float(sx), float(sy), _wrap(float(syaw))
+
+    # ---------------------------------------------------------------- motion
+    def _chord(self, x, y, dx, dy):
+        """One chord of the robot's motion from (x, y): swept against everything and cut at
+        the goal's edge. (new x, new y, fraction moved, contact point or None, goal reached,
+        the robot hit or None)."""
+        frac, hit_point, other = self._sweep(x, y, dx, dy)
+        t_goal = self._goal_entry(x, y, dx * frac, dy * frac)
+        if t_goal is not None:
+            frac *= t_goal
+        return x + dx * frac, y + dy * frac, frac, hit_point, t_goal is not None, other
+
+    def _sweep(self, x, y, dx, dy):
+        """Fraction of (dx, dy) the disc at (x, y) can move, the contact point if it hits, and
+        the other Robot it hit (or None)."""
+        space = self.world.space
+        hit = space.segment_query_first((x, y), (x + dx, y + dy), self._sweep_radius,
+                                        self._filter)
+        other = None
+        if hit is None:
+            frac, point = 1.0, None
+        else:
+            length = math.hypot(dx, dy)
+            frac = max(0.0, hit.alpha - _SKIN / length)
+            point = (float(hit.point.x), float(hit.point.y))
+            other = self.world._robot_of_shape.get(hit.shape)
+        if frac > 0.0 and space.point_query_nearest((x + dx * frac, y + dy * frac),
+                                                    self._sweep_radius, self._filter):
+            # Numerically grazing: refuse the move rather than risk an overlap.
+            frac = 0.0
+            if point is None:
+                near = space.point_query_nearest((x + dx, y + dy), self._sweep_radius,
+                                                 self._filter)
+                point = (float(near.point.x), float(near.point.y)) if near else (x, y)
+        return frac, point, other
+
+    def _in_goal(self, x, y):
+        return math.hypot(x - self._goal[0], y - self._goal[1]) <= self._goal_radius
+
+    def _goal_entry(self, x, y, dx, dy):
+        """Smallest t in [0, 1] with (x, y) + t (dx, dy) within the goal radius, or None."""
+        fx, fy = x - self._goal[0], y - self._goal[1]
+        c = fx * fx + fy * fy - self._goal_radius * self._goal_radius
+        if c <= 0.0:
+            return 0.0
+        a = dx * dx + dy * dy
+        b = fx * dx + fy * dy
+        if a == 0.0 or b >= 0.0:
+            return None
+        disc = b * b - a * c
+        if disc < 0.0:
+            return None
+        t = (-b - math.sqrt(disc)) / a
+        return t if t <= 1.0 else None
+
+    # ---------------------------------------------------------------- sensing
+    def scan(self):
+        """Ranges (m) of the n_beams rays from this robot's centre (the other robots are seen);
+        see the module docstring."""
+        world = self.world
+        x, y, yaw = self._x, self._y, self._yaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        rmax = world.range_max
+        query = world.space.segment_query_first
+        flt = self._filter
+        out = np.empty(world.n_beams)
+        for i, (ux, uy) in enumerate(world._beam_dirs):
+            ex, ey = c * ux - s * uy, s * ux + c * uy
+            hit = query((x, y), (x + rmax * ex, y + rmax * ey), 0.0, flt)
+            out[i] = hit.alpha * rmax if hit is not None else _INF
+        if world.range_min > 0.0:
+            out[out < world.range_min] = -_INF
+        if world.noise_std > 0.0:
+            finite = np.isfinite(out)
+            noisy = out[finite] + self._noise_rng.normal(0.0, world.noise_std,
+                                                         size=finite.sum())
+            out[finite] = np.clip(noisy, world.range_min, rmax)
+        return out
+
+
+def _robot_reading(attr, doc=None):
+    """A read-only property of the World: the first robot's ``attr``."""
+    return property(lambda self: getattr(self._robot, attr), doc=doc)
+
+
 class World:
-    """A deterministic 2D world for one disc robot; see the module docstring for semantics."""
+    """A deterministic 2D world for one or several disc robots; see the module docstring."""
 
     def __init__(self, spec, seed=0, n_beams=12, range_max=6.0, range_min=0.0, noise_std=0.0,
                  control_period=None, substeps=10, max_linear=1.0, max_angular=2.0 * math.pi,
@@ -261,16 +507,17 @@ class World:
         offsets = [self.angle_min + i * self.angle_increment for i in range(self.n_beams)]
         self._beam_dirs = tuple((math.cos(a), math.sin(a)) for a in offsets)
 
+        self.robots = tuple(Robot(self, r, i) for i, r in enumerate(spec.robots))
+        self._robot = self.robots[0]
+        self._robot_of_shape = {r.shape: r for r in self.robots}
         self._build_space()
         self._door_open = {door.name: False for door in spec.doors}   # every door shape added
         self._door_override = {}        # name -> open, from set_door until restart()
         self._apply_door_schedule(0)
-        self._goal = (float(spec.goal[0]), float(spec.goal[1]))
-        self._goal_radius = float(spec.goal_radius)
         self._tick = 0
         self._init_episode_state(seed_rngs=True)
-        x, y, yaw = spec.start
-        self._set_pose(float(x), float(y), _wrap(float(yaw)))
+        for robot in self.robots:
+            robot._home()
 
     # ---------------------------------------------------------------- construction
     def _build_space(self):
@@ -305,43 +552,50 @@ class World:
             mover.ds = mover.speed * self.control_period / self.substeps
             self.space.add(mover.body, mover.shape)
         self._movers = tuple(self._movers)      # empty: step() takes the static path
-        self._robot_body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-        self._robot_shape = pymunk.Circle(self._robot_body, spec.robot_radius)
-        self._robot_shape.filter = pymunk.ShapeFilter(categories=_CAT_ROBOT)
-        self.space.add(self._robot_body, self._robot_shape)
-        self._sweep_radius = spec.robot_radius + _QUERY_EPS
+        for robot in self.robots:
+            self.space.add(robot.body, robot.shape)
 
     def _init_episode_state(self, seed_rngs):
         if seed_rngs:
-            start_seq, noise_seq = np.random.SeedSequence(self.seed).spawn(2)
-            self._start_rng = np.random.Generator(np.random.PCG64(start_seq))
-            self._noise_rng = np.random.Generator(np.random.PCG64(noise_seq))
+            # Robot i draws from children 2i and 2i + 1 of the seed (the one robot's are the
+            # first two, whatever the count).
+            children = np.random.SeedSequence(self.seed).spawn(2 * len(self.robots))
+            for i, robot in enumerate(self.robots):
+                robot._seed(children[2 * i], children[2 * i + 1])
             self._episode = -1
-        self._steps = 0
-        self._collisions = 0
-        self._path_length = 0.0
-        self._done = self._episode < 0
-        self._outcome = None
-        self._velocity = (0.0, 0.0)
-        self._command = (0.0, 0.0)
-        self._last_contact = None
+        self._episode_steps = 0
+        for robot in self.robots:
+            robot._new_episode(running=False)
 
     def _set_pose(self, x, y, yaw):
-        self._x, self._y, self._yaw = x, y, yaw
-        self._robot_body.position = (x, y)
-        self._robot_body.angle = yaw
-        self.space.reindex_shapes_for_body(self._robot_body)
+        """Place the (first) robot; for tests and benchmarks that set up a scene."""
+        self._robot._set_pose(x, y, yaw)
 
     # ---------------------------------------------------------------- properties
     @property
     def pose(self):
-        """(x, y, yaw) of the robot centre."""
-        return (self._x, self._y, self._yaw)
+        """(x, y, yaw) of the (first) robot's centre."""
+        return self._robot.pose
 
-    velocity = _reading('_velocity', '(linear, angular) actually achieved in the last step '
-                        '(linear = signed path / period; 0 when blocked by an obstacle).')
-    command = _reading('_command',
-                       '(linear, angular) applied in the last step after sanitising and clamping.')
+    velocity = _robot_reading('velocity', 'The (first) robot\'s achieved (linear, angular).')
+    command = _robot_reading('command', 'The (first) robot\'s applied (linear, angular).')
+    steps = _robot_reading('steps', 'Steps the (first) robot took in the current episode.')
+    collisions = _robot_reading('collisions', 'Steps with a collision of the (first) robot in '
+                                'the current episode.')
+    path_length = _robot_reading('path_length', 'Distance (m) travelled by the (first) robot '
+                                 'in the current episode.')
+    outcome = _robot_reading('outcome', "The (first) robot's outcome: None while running, else "
+                             "'goal', 'timeout' or 'collision'.")
+    last_contact = _robot_reading('last_contact', '(x, y) of the (first) robot\'s first contact '
+                                  'point of the last step, or None.')
+    goal = _robot_reading('goal')
+    goal_radius = _robot_reading('goal_radius')
+
+    @property
+    def done(self):
+        """True when the current episode has ended for every robot (or none has started):
+        call reset()."""
+        return all(robot._done for robot in self.robots)
 
     @property
     def time(self):
@@ -351,22 +605,10 @@ class World:
     @property
     def episode_time(self):
         """Sim time (s) since the current episode started."""
-        return self._steps * self.control_period
+        return self._episode_steps * self.control_period
 
     episode = _reading('_episode', 'Current episode number (0 for the first; -1 before the first '
                        'reset()).')
-    steps = _reading('_steps', 'Steps taken in the current episode.')
-    collisions = _reading('_collisions', 'Steps with a collision in the current episode.')
-    path_length = _reading('_path_length',
-                           'Distance (m) travelled by the robot centre in the current episode.')
-    done = _reading('_done', 'True when the current episode has ended (or none has started): '
-                    'call reset().')
-    outcome = _reading('_outcome', "None while running, else 'goal', 'timeout' or 'collision' "
-                       'for the ended episode.')
-    last_contact = _reading('_last_contact',
-                            '(x, y) of the first contact point of the last step, or None.')
-    goal = _reading('_goal')
-    goal_radius = _reading('_goal_radius')
 
     def moving_positions(self):
         """(x, y) of each moving obstacle's reference point now, in file order."""
@@ -377,18 +619,27 @@ class World:
         """{name: open} of the world file's doors, in file order (a copy)."""
         return dict(self._door_open)
 
+    def robot(self, name):
+        """The Robot called ``name`` (ValueError names the robots there are)."""
+        for robot in self.robots:
+            if robot.name == name:
+                return robot
+        raise ValueError('no robot %r in world %s (robots: %s)'
+                         % (name, self.spec.name, ', '.join(repr(r.name) for r in self.robots)))
+
     # ---------------------------------------------------------------- episodes
     def reset(self):
-        """Start the next episode (episode 0 on the first call); return its start pose."""
+        """Start the next episode (episode 0 on the first call) for every robot; return the
+        (first) robot's start pose."""
         if self._episode >= 0:
             self._tick += 1  # the reset takes one control period: observations stay distinct
         self._episode += 1
         self._init_episode_state(seed_rngs=False)
-        self._done = False
         self._apply_door_schedule(self._episode)   # before the draw: starts avoid closed doors
         self._home_movers()                        # likewise: starts avoid moving obstacles
-        x, y, yaw = self._draw_start()
-        self._set_pose(x, y, yaw)
+        for robot in self.robots:
+            robot._new_episode(running=True)
+            robot._set_pose(*robot._draw_start())
         return self.pose
 
     def restart(self):
@@ -400,8 +651,8 @@ class World:
         self._door_override = {}
         self._apply_door_schedule(0)
         self._home_movers()
-        x, y, yaw = self.spec.start
-        self._set_pose(float(x), float(y), _wrap(float(yaw)))
+        for robot in self.robots:
+            robot._home()
 
     # ---------------------------------------------------------------- doors
     def _apply_door_schedule(self, episode):
@@ -423,8 +674,8 @@ class World:
     def set_door(self, name, is_open):
         """Open (True) or close (False) door `name` now; it stays so until restart().
 
-        ValueError for an unknown name, and for closing a door the robot disc overlaps (the
-        robot stands in the doorway); then nothing changes.
+        ValueError for an unknown name, and for closing a door a robot disc overlaps (a robot
+        stands in the doorway); then nothing changes.
         """
         if name not in self._door_shapes:
             raise ValueError('unknown door %r (doors: %s)'
@@ -433,10 +684,12 @@ class World:
             raise ValueError('open must be a bool, got %r' % (is_open,))
         is_open = bool(is_open)
         if not is_open and self._door_open[name]:     # closing: the doorway must be clear
-            hit = self._door_shapes[name].point_query((self._x, self._y))
-            if hit.distance < self._sweep_radius:
-                raise ValueError('door %s not closed: the robot at (%.3f, %.3f) is in the '
-                                 'doorway' % (name, self._x, self._y))
+            for robot in self.robots:
+                hit = self._door_shapes[name].point_query((robot._x, robot._y))
+                if hit.distance < robot._sweep_radius:
+                    who = 'the robot' if len(self.robots) == 1 else 'robot %s' % robot.name
+                    raise ValueError('door %s not closed: %s at (%.3f, %.3f) is in the '
+                                     'doorway' % (name, who, robot._x, robot._y))
         self._door_override[name] = is_open
         self._put_door(name, is_open)
 
@@ -449,74 +702,59 @@ class World:
             mover.body.position = mover.points[0]
             self.space.reindex_shapes_for_body(mover.body)
 
-    def _move_obstacles(self, x, y):
-        """Advance every moving obstacle by one substep unless it would touch the robot disc at
-        (x, y); return the first such contact point, or None."""
-        contact = None
+    def _move_obstacles(self, discs):
+        """Advance every moving obstacle by one substep unless it would touch one of the robot
+        discs ``discs`` ((x, y, sweep radius) each); return the first contact point with each
+        disc (None where none)."""
+        contacts = [None] * len(discs)
         for mover in self._movers:
             s = (mover.s + mover.ds) % mover.period
             nx, ny = mover.at(s)
             dx, dy = nx - mover.x, ny - mover.y
-            # The obstacle translating by (dx, dy) touches the disc exactly when the disc
-            # translating by (-dx, -dy) touches the obstacle where it is; a disc farther than
-            # the obstacle's extent plus the move cannot (the cheap test first).
-            hit = None
-            if math.hypot(x - mover.x, y - mover.y) <= \
-                    mover.extent + self._sweep_radius + mover.ds + _SKIN:
-                hit = mover.shape.segment_query((x, y), (x - dx, y - dy), self._sweep_radius)
-            if hit is not None:
-                if contact is None:
-                    contact = (float(hit.point.x) + hit.alpha * dx,
-                               float(hit.point.y) + hit.alpha * dy)
-                continue                      # blocked by the robot: holds for this substep
+            blocked = False
+            for k, (x, y, radius) in enumerate(discs):
+                # The obstacle translating by (dx, dy) touches the disc exactly when the disc
+                # translating by (-dx, -dy) touches the obstacle where it is; a disc farther
+                # than the obstacle's extent plus the move cannot (the cheap test first).
+                if math.hypot(x - mover.x, y - mover.y) > \
+                        mover.extent + radius + mover.ds + _SKIN:
+                    continue
+                hit = mover.shape.segment_query((x, y), (x - dx, y - dy), radius)
+                if hit is not None:
+                    blocked = True
+                    if contacts[k] is None:
+                        contacts[k] = (float(hit.point.x) + hit.alpha * dx,
+                                       float(hit.point.y) + hit.alpha * dy)
+            if blocked:
+                continue                      # blocked by a robot: holds for this substep
             mover.s, mover.x, mover.y = s, nx, ny
             mover.body.position = (nx, ny)
             self.space.reindex_shapes_for_body(mover.body)
-        return contact
-
-    def _draw_start(self):
-        sx, sy, syaw = self.spec.start
-        jx, jy, jyaw = self.spec.start_jitter
-        for _ in range(_START_TRIES):
-            u = self._start_rng.uniform(-1.0, 1.0, size=3)
-            x, y = sx + jx * float(u[0]), sy + jy * float(u[1])
-            yaw = _wrap(syaw + jyaw * float(u[2]))
-            if self._is_free(x, y, self._sweep_radius + _SKIN) and \
-                    math.hypot(x - self._goal[0], y - self._goal[1]) > self._goal_radius:
-                return x, y, yaw
-        return float(sx), float(sy), _wrap(float(syaw))
+        return contacts
 
     def _is_free(self, x, y, clearance):
+        """No obstacle, wall or door within ``clearance`` of (x, y) (robots not looked at)."""
         return self.space.point_query_nearest((x, y), clearance, _QUERY_FILTER) is None
 
     def set_goal(self, x, y, radius=None):
-        """Move the goal (e.g. a new /goal_pose); it must lie inside the walls and be free."""
-        x = _check_number('goal x', x)
-        y = _check_number('goal y', y)
-        w, h = self.spec.size
-        if not (0.0 < x < w and 0.0 < y < h):
-            raise ValueError('goal (%g, %g) is outside the walls [0, %g] x [0, %g]'
-                             % (x, y, w, h))
-        # Moving obstacles may pass over the goal, as in the world file.
-        if self.space.point_query_nearest((x, y), 0.0, _FIXED_FILTER) is not None:
-            raise ValueError('goal (%g, %g) is inside an obstacle' % (x, y))
-        for name, shape in self._door_shapes.items():     # open ones too: they may close
-            if shape.point_query((x, y)).distance <= 0.0:
-                raise ValueError('goal (%g, %g) is inside door %s' % (x, y, name))
-        if radius is not None:
-            self._goal_radius = _check_number('goal radius', radius, 0.0, max(w, h))
-        self._goal = (x, y)
+        """Move the (first) robot's goal (e.g. a new /goal_pose); see Robot.set_goal."""
+        self._robot.set_goal(x, y, radius)
 
     # ---------------------------------------------------------------- stepping
     def step(self, linear, angular):
-        """Apply (linear m/s, angular rad/s) for one control period; return a StepResult."""
-        if self._done:
+        """Apply (linear m/s, angular rad/s) to the one robot for one control period; return a
+        StepResult. A World of several robots steps them together with step_all."""
+        if len(self.robots) > 1:
+            raise RuntimeError('world %s has %d robots: step them together with step_all()'
+                               % (self.spec.name, len(self.robots)))
+        if self._robot._done:
             raise RuntimeError('no episode running (episode %d, outcome %r): call reset()'
-                               % (self._episode, self._outcome))
+                               % (self._episode, self._robot._outcome))
+        robot = self._robot
         v, w, invalid, clamped = self._sanitise(linear, angular)
-        self._command = (v, w)
+        robot._command = (v, w)
         period = self.control_period
-        x, y, yaw = self._x, self._y, self._yaw
+        x, y, yaw = robot._x, robot._y, robot._yaw
         collided = False
         contact = None
         outcome = None
@@ -525,7 +763,7 @@ class World:
             x, y, yaw, collided, contact, outcome, travelled = self._advance_moving(v, w)
         elif v == 0.0:
             yaw += w * period
-            if self._in_goal(x, y):
+            if robot._in_goal(x, y):
                 outcome = 'goal'
         else:
             n = 1 if w == 0.0 else self.substeps
@@ -537,7 +775,7 @@ class World:
             for _ in range(n):
                 heading = yaw + half
                 dx, dy = chord * math.cos(heading), chord * math.sin(heading)
-                x, y, frac, hit_point, reached = self._chord(x, y, dx, dy)
+                x, y, frac, hit_point, reached, _ = robot._chord(x, y, dx, dy)
                 if hit_point is not None:
                     collided = True
                     if contact is None:
@@ -552,36 +790,28 @@ class World:
                     outcome = 'collision'
                     break
         yaw = _wrap(yaw)
-        self._set_pose(x, y, yaw)
         self._tick += 1
-        self._steps += 1
-        self._path_length += travelled
-        self._velocity = (math.copysign(travelled / period, v) if travelled else 0.0, w)
-        self._last_contact = contact
-        if collided:
-            self._collisions += 1
-        if outcome is None and self._steps >= self.max_steps:
-            outcome = 'timeout'
-        if outcome is not None:
-            self._done = True
-            self._outcome = outcome
+        self._episode_steps += 1
+        outcome = robot._finish_step(x, y, yaw, v, travelled, collided, contact, outcome)
         return StepResult(pose=(x, y, yaw), time=self._tick * period, collided=collided,
-                          done=outcome is not None, outcome=outcome, steps=self._steps,
+                          done=outcome is not None, outcome=outcome, steps=robot._steps,
                           episode=self._episode, contact=contact, invalid_command=invalid,
                           clamped=clamped)
 
     def _advance_moving(self, v, w):
         """The motion of one step among moving obstacles: always `substeps` substeps, each
         moving the obstacles first, then sweeping the robot (module docstring)."""
-        x, y, yaw = self._x, self._y, self._yaw
-        if v == 0.0 and self._in_goal(x, y):
+        robot = self._robot
+        x, y, yaw = robot._x, robot._y, robot._yaw
+        if v == 0.0 and robot._in_goal(x, y):
             return x, y, yaw + w * self.control_period, False, None, 'goal', 0.0
         collided, contact, outcome, travelled = False, None, None, 0.0
         h = self.control_period / self.substeps
         half = 0.5 * w * h
         chord = v * h * (math.sin(half) / half if half != 0.0 else 1.0)
+        radius = robot._sweep_radius
         for _ in range(self.substeps):
-            hit_point = self._move_obstacles(x, y)
+            hit_point = self._move_obstacles(((x, y, radius),))[0]
             if hit_point is not None:
                 collided = True
                 if contact is None:
@@ -589,7 +819,7 @@ class World:
             if v != 0.0:
                 heading = yaw + half
                 dx, dy = chord * math.cos(heading), chord * math.sin(heading)
-                x, y, frac, hit_point, reached = self._chord(x, y, dx, dy)
+                x, y, frac, hit_point, reached, _ = robot._chord(x, y, dx, dy)
                 if hit_point is not None:
                     collided = True
                     if contact is None:
@@ -604,6 +834,96 @@ class World:
                 outcome = 'collision'
                 break
         return x, y, yaw, collided, contact, outcome, travelled
+
+    def step_all(self, commands):
+        """Step every robot still in the episode together for one control period.
+
+        ``commands``: one (linear, angular) per robot, in ``robots`` order (a robot that has
+        ended the episode ignores its own). Returns one StepResult per robot, None for a robot
+        that had already ended the episode. A World of one robot steps as step() does.
+
+        Several robots: every step takes `substeps` substeps; in each, the moving obstacles
+        move first (held where they would touch any robot), then each running robot in order
+        sweeps its chord against everything, the other robots where they are now included. A
+        robot that ends the episode stays where it stopped, seen and solid, until the
+        episode's end. A contact between two robots is a collision of both.
+        """
+        if len(commands) != len(self.robots):
+            raise ValueError('step_all needs %d commands (one per robot), got %d'
+                             % (len(self.robots), len(commands)))
+        if len(self.robots) == 1:
+            return (self.step(*commands[0]),)
+        if self.done:
+            raise RuntimeError('no episode running (episode %d): call reset()' % self._episode)
+        running = [r for r in self.robots if not r._done]
+        state = {}      # robot -> [x, y, yaw, v, chord, half, collided, contact, outcome, path]
+        flags = {}
+        h = self.control_period / self.substeps
+        for robot in running:
+            v, w, invalid, clamped = self._sanitise(*commands[robot.index])
+            robot._command = (v, w)
+            flags[robot] = (invalid, clamped)
+            half = 0.5 * w * h
+            chord = v * h * (math.sin(half) / half if half != 0.0 else 1.0)
+            yaw = robot._yaw
+            outcome = None
+            if v == 0.0 and robot._in_goal(robot._x, robot._y):   # as step(): turns, ends
+                outcome, yaw = 'goal', yaw + w * self.control_period
+            state[robot] = [robot._x, robot._y, yaw, v, chord, half, False, None, outcome, 0.0]
+        moving = [r for r in running if state[r][8] is None]
+        for _ in range(self.substeps):
+            if not moving:
+                break
+            if self._movers:
+                discs = [(r._x, r._y, r._sweep_radius) for r in self.robots]
+                for robot, hit_point in zip(self.robots, self._move_obstacles(discs)):
+                    if hit_point is not None and robot in moving:
+                        self._touch(state[robot], hit_point)
+            for robot in list(moving):
+                st = state[robot]
+                x, y, yaw, v, chord, half = st[:6]
+                if v != 0.0:
+                    heading = yaw + half
+                    dx, dy = chord * math.cos(heading), chord * math.sin(heading)
+                    x, y, frac, hit_point, reached, other = robot._chord(x, y, dx, dy)
+                    if hit_point is not None:
+                        self._touch(st, hit_point)
+                        if other is not None and other in moving:
+                            self._touch(state[other], hit_point)
+                    if reached:
+                        st[8] = 'goal'
+                    st[9] += abs(chord) * frac
+                st[0], st[1], st[2] = x, y, yaw + 2.0 * half
+                robot._set_pose(x, y, yaw)     # the others sweep against it where it is now
+                if st[8] is None and st[6] and self.stop_on_collision:
+                    st[8] = 'collision'
+                if st[8] is not None:
+                    moving.remove(robot)
+            for robot in list(moving):          # touched by a later robot this substep
+                if state[robot][6] and self.stop_on_collision:
+                    state[robot][8] = 'collision'
+                    moving.remove(robot)
+        self._tick += 1
+        self._episode_steps += 1
+        results = [None] * len(self.robots)
+        for robot in running:
+            x, y, yaw, v, _, _, collided, contact, outcome, travelled = state[robot]
+            yaw = _wrap(yaw)
+            outcome = robot._finish_step(x, y, yaw, v, travelled, collided, contact, outcome)
+            invalid, clamped = flags[robot]
+            results[robot.index] = StepResult(
+                pose=(x, y, yaw), time=self._tick * self.control_period, collided=collided,
+                done=outcome is not None, outcome=outcome, steps=robot._steps,
+                episode=self._episode, contact=contact, invalid_command=invalid,
+                clamped=clamped)
+        return tuple(results)
+
+    @staticmethod
+    def _touch(st, point):
+        """A contact of one robot this step: collided, and the first contact point kept."""
+        st[6] = True
+        if st[7] is None:
+            st[7] = point
 
     def _sanitise(self, linear, angular):
         try:
@@ -620,75 +940,14 @@ class World:
             w, clamped = math.copysign(wmax, w), True
         return v + 0.0, w + 0.0, False, clamped  # + 0.0 turns -0.0 into 0.0
 
-    def _chord(self, x, y, dx, dy):
-        """One chord of the robot's motion from (x, y): swept against everything and cut at
-        the goal's edge. (new x, new y, fraction moved, contact point or None, goal reached)."""
-        frac, hit_point = self._sweep(x, y, dx, dy)
-        t_goal = self._goal_entry(x, y, dx * frac, dy * frac)
-        if t_goal is not None:
-            frac *= t_goal
-        return x + dx * frac, y + dy * frac, frac, hit_point, t_goal is not None
-
-    def _sweep(self, x, y, dx, dy):
-        """Fraction of (dx, dy) the disc at (x, y) can move, and the contact point if it hits."""
-        hit = self.space.segment_query_first((x, y), (x + dx, y + dy), self._sweep_radius,
-                                             _QUERY_FILTER)
-        if hit is None:
-            frac, point = 1.0, None
-        else:
-            length = math.hypot(dx, dy)
-            frac = max(0.0, hit.alpha - _SKIN / length)
-            point = (float(hit.point.x), float(hit.point.y))
-        if frac > 0.0 and not self._is_free(x + dx * frac, y + dy * frac, self._sweep_radius):
-            # Numerically grazing: refuse the move rather than risk an overlap.
-            frac = 0.0
-            if point is None:
-                near = self.space.point_query_nearest((x + dx, y + dy), self._sweep_radius,
-                                                      _QUERY_FILTER)
-                point = (float(near.point.x), float(near.point.y)) if near else (x, y)
-        return frac, point
-
-    def _in_goal(self, x, y):
-        return math.hypot(x - self._goal[0], y - self._goal[1]) <= self._goal_radius
-
-    def _goal_entry(self, x, y, dx, dy):
-        """Smallest t in [0, 1] with (x, y) + t (dx, dy) within the goal radius, or None."""
-        fx, fy = x - self._goal[0], y - self._goal[1]
-        c = fx * fx + fy * fy - self._goal_radius * self._goal_radius
-        if c <= 0.0:
-            return 0.0
-        a = dx * dx + dy * dy
-        b = fx * dx + fy * dy
-        if a == 0.0 or b >= 0.0:
-            return None
-        disc = b * b - a * c
-        if disc < 0.0:
-            return None
-        t = (-b - math.sqrt(disc)) / a
-        return t if t <= 1.0 else None
-
     # ---------------------------------------------------------------- sensing
     def scan(self):
-        """Ranges (m) of the n_beams rays from the robot centre; see the module docstring."""
-        x, y, yaw = self._x, self._y, self._yaw
-        c, s = math.cos(yaw), math.sin(yaw)
-        rmax = self.range_max
-        query = self.space.segment_query_first
-        out = np.empty(self.n_beams)
-        for i, (ux, uy) in enumerate(self._beam_dirs):
-            ex, ey = c * ux - s * uy, s * ux + c * uy
-            hit = query((x, y), (x + rmax * ex, y + rmax * ey), 0.0, _QUERY_FILTER)
-            out[i] = hit.alpha * rmax if hit is not None else _INF
-        if self.range_min > 0.0:
-            out[out < self.range_min] = -_INF
-        if self.noise_std > 0.0:
-            finite = np.isfinite(out)
-            noisy = out[finite] + self._noise_rng.normal(0.0, self.noise_std, size=finite.sum())
-            out[finite] = np.clip(noisy, self.range_min, rmax)
-        return out
+        """Ranges (m) of the (first) robot's beams; see the module docstring."""
+        return self._robot.scan()
 
     def line_of_sight(self, p, q):
-        """True when the segment p-q crosses no obstacle or wall and neither end is inside one."""
+        """True when the segment p-q crosses no obstacle or wall and neither end is inside one
+        (robots are not obstacles here)."""
         px, py = float(p[0]), float(p[1])
         qx, qy = float(q[0]), float(q[1])
         if not all(math.isfinite(v) for v in (px, py, qx, qy)):
@@ -701,7 +960,8 @@ class World:
 
     def clearance(self, p, max_distance=None):
         """Distance (m) from point p to the nearest obstacle or wall surface (negative inside);
-        +inf if nothing is within max_distance (default: the arena diagonal)."""
+        +inf if nothing is within max_distance (default: the arena diagonal). Robots are not
+        obstacles here."""
         if max_distance is None:
             max_distance = math.hypot(*self.spec.size)
         hit = self.space.point_query_nearest((float(p[0]), float(p[1])), float(max_distance),

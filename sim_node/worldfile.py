@@ -29,6 +29,21 @@ Schema (metres, radians; walls around [0, w] x [0, h])::
       - {name: door1, center: [6.0, 4.0], size: [0.3, 1.2], angle: 0.0, closed_until_episode: 5}
     episode_timeout: 120.0             # optional, sim s (0 < t <= 1e6); World's default
 
+Several robots (an extension: the paper has one) replace ``robot:`` and ``goal:`` with a list,
+each entry the one-robot form plus a name and its own goal::
+
+    robots:
+      - {name: robot1, radius: 0.2, start: [2.0, 5.0, 0.0], start_jitter: [0.2, 0.2, 0.3],
+         goal: {position: [18.0, 5.0], radius: 0.5}}
+      - {name: robot2, radius: 0.2, start: [10.0, 1.5, 1.5708],
+         goal: {position: [10.0, 9.0], radius: 0.5}}
+
+Names are ROS name tokens (they prefix the robot's topics and frames: ``robot1/scan``,
+``robot1/base_link``), unique, at most MAX_ROBOTS robots. Each robot's start and goal are
+checked as the one robot's are, and the start areas (start +- jitter, widened by the radius)
+of two robots must not overlap, so every robot's draw is independent of the others'. A
+``robot:`` world is one robot named '' (no prefix: the topics of a one-robot sim).
+
 A door is a box inside the walls, closed (an obstacle) in episodes 0 .. closed_until_episode - 1
 and open (no shape) from then on; without closed_until_episode it is closed unless toggled
 (World.set_door). name defaults to door<i>, angle to 0. The start disc and the goal must be
@@ -77,6 +92,8 @@ MAX_DOORS = 256
 MAX_DOOR_NAME = 64
 _DOOR_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]*\Z')
 MAX_EPISODE = 2 ** 31 - 1
+# Robots of one world: each is a set of topics of the sim node and a controller and a critic.
+MAX_ROBOTS = 256
 # Moving obstacles: waypoints of one path, and a speed (m/s) above which it is a typo (the robot
 # does at most 1 m/s by default).
 MAX_WAYPOINTS = 64
@@ -201,8 +218,25 @@ class Door:
 
 
 @dataclass(frozen=True)
+class RobotSpec:
+    """One robot of a world: its name ('' for the one robot of a ``robot:`` file), disc radius,
+    start distribution and goal."""
+
+    name: str
+    radius: float
+    start: Tuple[float, float, float]
+    start_jitter: Tuple[float, float, float]
+    goal: Tuple[float, float]
+    goal_radius: float
+
+
+@dataclass(frozen=True)
 class WorldSpec:
-    """A validated world: arena, robot, start distribution, goal and static obstacles."""
+    """A validated world: arena, robots, start distributions, goals and obstacles.
+
+    ``robot_radius``, ``start``, ``start_jitter``, ``goal`` and ``goal_radius`` are those of
+    the first robot (the one robot of a ``robot:`` file); ``robots`` lists every robot.
+    """
 
     name: str
     size: Tuple[float, float]
@@ -215,6 +249,26 @@ class WorldSpec:
     source: Optional[str] = None
     episode_timeout: Optional[float] = None     # sim s; None: the World's default (120 s)
     doors: Tuple[Door, ...] = ()
+    robots: Tuple[RobotSpec, ...] = ()
+
+    def __post_init__(self):
+        if not self.robots:     # built by hand with the one-robot fields: that one robot
+            object.__setattr__(self, 'robots', (RobotSpec(
+                '', self.robot_radius, tuple(self.start), tuple(self.start_jitter),
+                tuple(self.goal), self.goal_radius),))
+
+    @property
+    def robot_names(self):
+        """The robots' names in file order ('' for a one-robot file)."""
+        return tuple(r.name for r in self.robots)
+
+    def for_robot(self, index):
+        """This world as robot ``index`` alone sees its task: its start and goal in the
+        one-robot fields (the obstacles and doors unchanged, the other robots left out)."""
+        r = self.robots[index]
+        return dataclasses.replace(self, robot_radius=r.radius, start=r.start,
+                                   start_jitter=r.start_jitter, goal=r.goal,
+                                   goal_radius=r.goal_radius, robots=(r,))
 
 
 class _Checker:
@@ -532,8 +586,18 @@ def parse_world(data, source=None):
     c = _Checker(label)
     if data is None:
         c.fail('', 'empty world file')
-    c.mapping(data, '', required=('size', 'robot', 'goal'),
-              optional=('name', 'obstacles', 'doors', 'episode_timeout'))
+    c.mapping(data, '', required=('size',),
+              optional=('name', 'obstacles', 'doors', 'episode_timeout', 'robot', 'goal',
+                        'robots'))
+    if 'robots' in data:
+        for key in ('robot', 'goal'):
+            if key in data:
+                c.fail(key, 'give either robots (a list, each robot with its goal) or robot '
+                       'and goal, not both')
+    else:
+        for key in ('robot', 'goal'):
+            if key not in data:
+                c.fail(key, 'missing required key (or a robots list)')
 
     default_name = os.path.splitext(label)[0] if source else 'world'
     name = data.get('name', default_name)
@@ -546,23 +610,6 @@ def parse_world(data, source=None):
         episode_timeout = c.number(data['episode_timeout'], 'episode_timeout', low=0.0,
                                    low_open=True, high=MAX_EPISODE_TIMEOUT)
 
-    robot = c.mapping(data['robot'], 'robot', required=('radius', 'start'),
-                      optional=('start_jitter',))
-    radius = c.number(robot['radius'], 'robot.radius', low=0.0, low_open=True,
-                      high=min(w, h) / 4.0)
-    start = c.vector(robot['start'], 'robot.start', 3)
-    jitter = (0.0, 0.0, 0.0)
-    if 'start_jitter' in robot:
-        jx, jy, jyaw = c.vector(robot['start_jitter'], 'robot.start_jitter', 3, low=0.0)
-        if jyaw > 2.0 * math.pi + 1e-6:
-            c.fail('robot.start_jitter[2]', 'yaw jitter must be <= 2*pi, got %g' % jyaw)
-        jitter = (jx, jy, jyaw)
-
-    goal = c.mapping(data['goal'], 'goal', required=('position', 'radius'))
-    goal_pos = c.vector(goal['position'], 'goal.position', 2)
-    goal_radius = c.number(goal['radius'], 'goal.radius', low=0.0, low_open=True,
-                           high=min(w, h) / 2.0)
-
     raw_obstacles = data.get('obstacles', [])
     if raw_obstacles is None:
         raw_obstacles = []
@@ -572,50 +619,125 @@ def parse_world(data, source=None):
         c.fail('obstacles', 'at most %d obstacles, got %d' % (MAX_OBSTACLES, len(raw_obstacles)))
     lo = (-COORD_MARGIN, -COORD_MARGIN)
     hi = (w + COORD_MARGIN, h + COORD_MARGIN)
+    # The robots are checked after the obstacles and doors they must stay clear of.
     obstacles = tuple(_parse_obstacle(c, o, 'obstacles[%d]' % i, lo, hi, (w, h))
                       for i, o in enumerate(raw_obstacles))
     doors = _parse_doors(c, data.get('doors'), w, h)
+    if 'robots' in data:
+        robots = _parse_robots(c, data['robots'], w, h, obstacles, doors)
+    else:
+        robots = (_parse_robot(c, data['robot'], data['goal'], '', '', w, h, obstacles, doors),)
+    first = robots[0]
+    return WorldSpec(name=name.strip(), size=(w, h), robot_radius=first.radius,
+                     start=first.start, start_jitter=first.start_jitter, goal=first.goal,
+                     goal_radius=first.goal_radius, obstacles=obstacles, source=source,
+                     episode_timeout=episode_timeout, doors=doors, robots=robots)
+
+
+def _parse_robots(c, raw, w, h, obstacles, doors):
+    """The `robots` list: one-robot entries with unique names and start areas apart."""
+    if not isinstance(raw, list) or not raw:
+        c.fail('robots', 'must be a non-empty list of robots, got %s' % _brief(raw))
+    if len(raw) > MAX_ROBOTS:
+        c.fail('robots', 'at most %d robots, got %d' % (MAX_ROBOTS, len(raw)))
+    robots, names = [], {}
+    for i, entry in enumerate(raw):
+        field = 'robots[%d]' % i
+        c.mapping(entry, field, required=('name', 'radius', 'start', 'goal'),
+                  optional=('start_jitter',))
+        name = entry['name']
+        if not isinstance(name, str) or len(name) > MAX_DOOR_NAME \
+                or not _DOOR_NAME.match(name):
+            # It prefixes the robot's topics and frames (robot1/scan, robot1/base_link).
+            c.fail(field + '.name', 'must be letters, digits and _ starting with a letter, at '
+                   'most %d characters (it prefixes ROS topics and frames), got %s'
+                   % (MAX_DOOR_NAME, _brief(name)))
+        if name in names:
+            c.fail(field + '.name', 'duplicate robot name %r (also robots[%d])'
+                   % (name, names[name]))
+        names[name] = i
+        robot = {k: entry[k] for k in ('radius', 'start', 'start_jitter') if k in entry}
+        spec = _parse_robot(c, robot, entry['goal'], field + '.', field + '.', w, h, obstacles,
+                            doors, name)
+        for j, other in enumerate(robots):
+            if _start_areas_overlap(spec, other):
+                c.fail(field + '.start', 'the start area of %s (start +- jitter, widened by '
+                       'its radius) overlaps that of robots[%d] (%s): robots must start apart'
+                       % (name, j, other.name))
+        robots.append(spec)
+    return tuple(robots)
+
+
+def _start_areas_overlap(a, b):
+    """True when two robots' start boxes (start +- jitter in x and y, widened by the radius
+    and START_CLEARANCE) intersect: then a draw of one could touch a draw of the other."""
+    for k in range(2):
+        reach = a.start_jitter[k] + b.start_jitter[k] + a.radius + b.radius + START_CLEARANCE
+        if abs(a.start[k] - b.start[k]) >= reach:
+            return False
+    return True
+
+
+def _parse_robot(c, robot, goal, robot_field, goal_field, w, h, obstacles, doors, name=''):
+    """One robot and its goal, placed: the start disc and the goal point inside the walls
+    and clear of obstacles and doors. Fields are named ``robot.start``, ``goal.position`` in a
+    one-robot file and ``robots[i].start``, ``robots[i].goal.position`` in a list."""
+    rf = robot_field or 'robot.'
+    gf = goal_field + 'goal'
+    robot = c.mapping(robot, rf[:-1], required=('radius', 'start'), optional=('start_jitter',))
+    radius = c.number(robot['radius'], rf + 'radius', low=0.0, low_open=True,
+                      high=min(w, h) / 4.0)
+    start = c.vector(robot['start'], rf + 'start', 3)
+    jitter = (0.0, 0.0, 0.0)
+    if 'start_jitter' in robot:
+        jx, jy, jyaw = c.vector(robot['start_jitter'], rf + 'start_jitter', 3, low=0.0)
+        if jyaw > 2.0 * math.pi + 1e-6:
+            c.fail(rf + 'start_jitter[2]', 'yaw jitter must be <= 2*pi, got %g' % jyaw)
+        jitter = (jx, jy, jyaw)
+
+    goal = c.mapping(goal, gf, required=('position', 'radius'))
+    goal_pos = c.vector(goal['position'], gf + '.position', 2)
+    goal_radius = c.number(goal['radius'], gf + '.radius', low=0.0, low_open=True,
+                           high=min(w, h) / 2.0)
 
     # Placement: the robot disc at the start and the goal point lie inside the walls and free.
     x, y, _ = start
     rc = radius + START_CLEARANCE
     if not (rc <= x <= w - rc and rc <= y <= h - rc):
-        c.fail('robot.start', 'robot disc at (%g, %g) with radius %g is outside the walls '
+        c.fail(rf + 'start', 'robot disc at (%g, %g) with radius %g is outside the walls '
                '[0, %g] x [0, %g]' % (x, y, radius, w, h))
     jx, jy, _ = jitter
     if not (x - jx >= radius and x + jx <= w - radius
             and y - jy >= radius and y + jy <= h - radius):
-        c.fail('robot.start_jitter', 'start +- jitter reaches outside the walls '
+        c.fail(rf + 'start_jitter', 'start +- jitter reaches outside the walls '
                '(x in [%g, %g], y in [%g, %g] with robot radius %g)'
                % (x - jx, x + jx, y - jy, y + jy, radius))
     gx, gy = goal_pos
     if not (0.0 < gx < w and 0.0 < gy < h):
-        c.fail('goal.position', '(%g, %g) is outside the walls [0, %g] x [0, %g]'
+        c.fail(gf + '.position', '(%g, %g) is outside the walls [0, %g] x [0, %g]'
                % (gx, gy, w, h))
     for i, obs in enumerate(obstacles):
         d = geometry.distance_to_obstacle((x, y), obs)
         if d < rc:
-            c.fail('robot.start', 'robot disc at (%g, %g) overlaps or touches obstacles[%d] '
+            c.fail(rf + 'start', 'robot disc at (%g, %g) overlaps or touches obstacles[%d] '
                    '(centre clearance %.3g < radius %g + %g)'
                    % (x, y, i, d, radius, START_CLEARANCE))
         # A moving obstacle may hold the goal at its start pose: it moves on.
         if not is_moving(obs) and geometry.distance_to_obstacle((gx, gy), obs) <= 0.0:
-            c.fail('goal.position', '(%g, %g) is inside obstacles[%d]' % (gx, gy, i))
+            c.fail(gf + '.position', '(%g, %g) is inside obstacles[%d]' % (gx, gy, i))
     for i, door in enumerate(doors):
         d = geometry.distance_to_polygon((x, y), door.vertices())
         if d < rc:
-            c.fail('robot.start', 'robot disc at (%g, %g) overlaps or touches doors[%d] (%s) '
+            c.fail(rf + 'start', 'robot disc at (%g, %g) overlaps or touches doors[%d] (%s) '
                    '(centre clearance %.3g < radius %g + %g)'
                    % (x, y, i, door.name, d, radius, START_CLEARANCE))
         if geometry.distance_to_polygon((gx, gy), door.vertices()) <= 0.0:
-            c.fail('goal.position', '(%g, %g) is inside doors[%d] (%s)' % (gx, gy, i, door.name))
+            c.fail(gf + '.position', '(%g, %g) is inside doors[%d] (%s)'
+                   % (gx, gy, i, door.name))
     if math.hypot(x - gx, y - gy) <= goal_radius:
-        c.fail('robot.start', 'start (%g, %g) is already inside the goal radius' % (x, y))
-
-    return WorldSpec(name=name.strip(), size=(w, h), robot_radius=radius,
-                     start=(float(x), float(y), float(start[2])), start_jitter=jitter,
-                     goal=(gx, gy), goal_radius=goal_radius, obstacles=obstacles,
-                     source=source, episode_timeout=episode_timeout, doors=doors)
+        c.fail(rf + 'start', 'start (%g, %g) is already inside the goal radius' % (x, y))
+    return RobotSpec(name=name, radius=radius, start=(float(x), float(y), float(start[2])),
+                     start_jitter=jitter, goal=(gx, gy), goal_radius=goal_radius)
 
 
 def _parse_obstacle(c, obs, field, lo, hi, size):
