@@ -7,6 +7,13 @@ period, publishes step k + 1, and so on; without a command within lockstep_timeo
 it holds the robot still for one period and warns. Realtime mode: a steady wall timer steps every
 control_period / real_time_factor seconds with the latest command, or zero once that command is
 older than cmd_timeout sim seconds.
+
+Several robots: a world with a `robots:` list gets one set of topics per robot, prefixed with
+its name (`robot1/scan`, `robot1/odom`, `robot1/cmd_vel`, ...; frames `robot1/odom` and
+`robot1/base_link`, REP 105 with the name as the frame prefix); a one-robot world keeps the
+unprefixed names. Lockstep waits for a command from every robot that was sent an observation,
+then steps them all together. A robot that ends the episode gets its terminal observation, and
+no more until every robot has ended it; then the next episode starts for all.
 """
 import math
 
@@ -35,10 +42,15 @@ BASE_FRAME = 'base_link'
 WARN_THROTTLE = 5.0  # wall s between repeated warnings of one kind
 
 
+def robot_prefix(name):
+    """The topic and frame prefix of robot ``name``: '' for the one robot of a one-robot world."""
+    return name + '/' if name else ''
+
+
 # The table (default, description, range) lives in sim_node.params, shared with the Gymnasium
 # environment and the headless runner.
 PARAMETERS = {p.name: p for p in SIM_PARAMS}
-WORLD_PARAMS = ('world', 'seed') + WORLD_KEYS
+WORLD_PARAMS = ('world', 'seed', 'robots') + WORLD_KEYS
 
 
 def yaw_to_quaternion(yaw):
@@ -55,11 +67,36 @@ def build_world(values):
     if values['mode'] not in MODES:
         raise ValueError('mode must be lockstep or realtime, got %r' % values['mode'])
     spec = load_world(values['world'])
+    if values['robots']:
+        spec = spec.first_robots(values['robots'])
     return World(spec, seed=values['seed'], **{k: values[k] for k in WORLD_KEYS})
 
 
+class _Port:
+    """One robot's side of the node: its Robot, topics, frames and lockstep state."""
+
+    def __init__(self, robot):
+        self.robot = robot
+        self.name = robot.name
+        self.prefix = robot_prefix(robot.name)
+        self.odom_frame = self.prefix + ODOM_FRAME
+        self.base_frame = self.prefix + BASE_FRAME
+        self.cmd = None             # lockstep: first command since the last publication
+        self.cmd_ns = None          # realtime: sim time the latest command arrived
+        self.awaiting = False       # lockstep: its observation waits for its command
+        self.terminal = False       # its last observation ended its episode
+        self.parked = False         # it answered its terminal observation: waits for the rest
+        self.running = False        # its episode is in progress (started, not ended)
+        self.last_msgs = None       # its last observation's (scan, odom) messages
+        self.entities = []          # publishers and subscriptions, destroyed with the port
+
+    def label(self):
+        return ' of %s' % self.name if self.name else ''
+
+
 class SimNode(Node):
-    """Publishes scan odom /clock current_goal episode collision; takes cmd_vel, goal_pose.
+    """Publishes scan odom /clock current_goal episode collision; takes cmd_vel, goal_pose (per
+    robot, prefixed with its name in a world of several).
 
     Event-driven: no timer polls. The lockstep loop advances on each cmd_vel; one steady-clock
     timer, re-armed at each publication, holds the robot still after lockstep_timeout; the
@@ -74,47 +111,27 @@ class SimNode(Node):
         values = self._values()
         self._world = build_world(values)  # an invalid start-up value raises here
 
-        pub = self.create_publisher
-        self._scan_pub = pub(LaserScan, 'scan', RELIABLE_10,
-                             event_callbacks=quiet(matched=lambda info: self._wake()))
-        self._odom_pub = pub(Odometry, 'odom', RELIABLE_10,
-                             event_callbacks=quiet(matched=lambda info: self._wake()))
-        self._clock_pub = pub(ClockMsg, '/clock', RELIABLE_10, event_callbacks=quiet())
-        self._goal_pub = pub(PoseStamped, 'current_goal', LATCHED_1, event_callbacks=quiet())
-        self._episode_pub = pub(DiagnosticArray, 'episode', EPISODE_EVENTS,
-                                event_callbacks=quiet())
-        self._collision_pub = pub(PointStamped, 'collision', RELIABLE_10,
-                                  event_callbacks=quiet())
-        # Every callback is guarded (sim_node.run.guarded): an unexpected exception is logged
-        # (throttled) and answered by _safe_hold, services answer success false; the node goes
-        # on.
-        hold = self._safe_hold
-        self._cmd_sub = self.create_subscription(
-            Twist, 'cmd_vel', guarded(self, self._on_cmd_vel, 'cmd_vel', hold), CMD_VEL,
-            event_callbacks=SubscriptionEventCallbacks(
-                matched=lambda info: self._wake()))
-        self.create_subscription(PoseStamped, 'goal_pose',
-                                 guarded(self, self._on_goal_pose, 'goal_pose'), GOAL_INPUT)
+        self._clock_pub = self.create_publisher(ClockMsg, '/clock', RELIABLE_10,
+                                                event_callbacks=quiet())
+        self._ports = []
+        self._sync_ports()
         for srv_type, name, callback in ((Trigger, 'reset', self._on_reset),
                                          (Trigger, 'next_episode', self._on_next_episode),
                                          (SetBool, 'set_paused', self._on_set_paused)):
-            self.create_service(srv_type, '~/' + name, guarded(self, callback, name, hold,
+            self.create_service(srv_type, '~/' + name, guarded(self, callback, name,
+                                                               self._safe_hold,
                                                                default=_failed_response))
         self._door_services = {}    # door name -> its ~/doors/<name>/set_open service
         self._sync_door_services()
         self._validated = None      # (values, World) of the last world change validated
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(guarded(self, self._apply_parameters,
-                                                      'applying parameters', hold))
+                                                      'applying parameters', self._safe_hold))
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._time_offset_ns = 0
         self._last_obs_ns = None
-        self._cmd = None            # lockstep: first command since the last publication
-        self._cmd_ns = None         # realtime: sim time the latest command arrived
-        self._awaiting = False      # lockstep: an observation waits for its command
-        self._terminal = False      # the last observation ended an episode
-        self._running = False       # an episode is in progress (started, not ended)
+        self._last_clock = None     # the last observation's /clock message
         self._episodes_ended = 0
         self._finished_at = None
         self._resume_pending = False
@@ -122,6 +139,7 @@ class SimNode(Node):
         self._startup = True
         self._startup_wall = self._wall()
         self._stale_warned = False
+        hold = self._safe_hold
         # Everything that is not a command arriving wakes this (matches, un-pause, parameters):
         # a one-shot timer, re-armed by _wake() (any executor supports timers).
         self._kick = self.create_timer(1e-3, guarded(self, self._on_kick_timer, 'wake-up', hold),
@@ -129,11 +147,11 @@ class SimNode(Node):
                                        autostart=False)
         self._hold_timer = None     # lockstep_timeout: armed at each publication
         self._resend_timer = None   # lockstep_resend: armed at each publication
-        self._last_msgs = None      # the last observation's (scan, odom, clock) messages
         self.resends = 0            # observations published again (lockstep_resend)
         self._rt_timer = None
         self._configure_timers()
-        self._publish_goal()        # latched: the goal is known before the first episode
+        for port in self._ports:
+            self._publish_goal(port)    # latched: the goal is known before the first episode
         self._wake()        # realtime mode, or the loop already connected: begin
 
     # ------------------------------------------------------------------ helpers
@@ -153,6 +171,64 @@ class SimNode(Node):
     def world(self):
         """The World being simulated (read-only use, e.g. by tests)."""
         return self._world
+
+    @property
+    def ports(self):
+        """Each robot's topics and state, in the world's order (read-only use, by tests)."""
+        return tuple(self._ports)
+
+    def _sync_ports(self):
+        """One _Port per robot of the current world: a robot of the same name keeps its topics
+        (and its readers' matches); the others' are created or destroyed."""
+        robots = {robot.name: robot for robot in self._world.robots}
+        kept = []
+        for port in self._ports:
+            if port.name in robots:
+                kept.append(port)
+            else:
+                for entity in port.entities:
+                    if hasattr(entity, 'publish'):
+                        self.destroy_publisher(entity)
+                    else:
+                        self.destroy_subscription(entity)
+        by_name = {port.name: port for port in kept}
+        self._ports = []
+        for robot in self._world.robots:
+            port = by_name.get(robot.name)
+            if port is None:
+                port = self._open_port(robot)
+            port.robot = robot
+            self._ports.append(port)
+
+    def _open_port(self, robot):
+        port = _Port(robot)
+        pre = port.prefix
+        pub = self.create_publisher
+        port.scan_pub = pub(LaserScan, pre + 'scan', RELIABLE_10,
+                            event_callbacks=quiet(matched=lambda info: self._wake()))
+        port.odom_pub = pub(Odometry, pre + 'odom', RELIABLE_10,
+                            event_callbacks=quiet(matched=lambda info: self._wake()))
+        port.goal_pub = pub(PoseStamped, pre + 'current_goal', LATCHED_1,
+                            event_callbacks=quiet())
+        port.episode_pub = pub(DiagnosticArray, pre + 'episode', EPISODE_EVENTS,
+                               event_callbacks=quiet())
+        port.collision_pub = pub(PointStamped, pre + 'collision', RELIABLE_10,
+                                 event_callbacks=quiet())
+        # Every callback is guarded (sim_node.run.guarded): an unexpected exception is logged
+        # (throttled) and answered by _safe_hold; the node goes on.
+        port.cmd_sub = self.create_subscription(
+            Twist, pre + 'cmd_vel',
+            guarded(self, lambda msg: self._on_cmd_vel(port, msg), pre + 'cmd_vel',
+                    self._safe_hold),
+            CMD_VEL, event_callbacks=SubscriptionEventCallbacks(
+                matched=lambda info: self._wake()))
+        goal_sub = self.create_subscription(
+            PoseStamped, pre + 'goal_pose',
+            guarded(self, lambda msg: self._on_goal_pose(port, msg), pre + 'goal_pose'),
+            GOAL_INPUT)
+        port.entities = [port.scan_pub, port.odom_pub, port.goal_pub, port.episode_pub,
+                         port.collision_pub, port.cmd_sub, goal_sub]
+        return port
 
     def _configure_timers(self):
         for timer in (self._rt_timer, self._hold_timer, self._resend_timer):
@@ -176,81 +252,101 @@ class SimNode(Node):
                 period, guarded(self, self._on_realtime_tick, 'realtime step'),
                 clock=self._steady)
 
+    def _waiting(self):
+        """Lockstep: the ports whose observation still waits for its command."""
+        return [port for port in self._ports if port.awaiting and port.cmd is None]
+
+    def _answered(self):
+        """Lockstep: an observation is out and every robot sent it has answered."""
+        return any(port.awaiting for port in self._ports) and not self._waiting()
+
     # ------------------------------------------------------------------ publishing
     def _publish_obs(self):
-        """Scan, odom and clock of the current state, all with the same sim-time stamp."""
+        """Scan and odom of every robot still in the episode, then one clock, all with the same
+        sim-time stamp."""
         world = self._world
         ns = self._now_ns()
         stamp = stamp_from_ns(ns)
-        x, y, yaw = world.pose
-        ranges = world.scan()
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)) \
-                or np.isnan(ranges).any():
-            self.get_logger().error('non-finite state %r; observation not published'
-                                    % ((x, y, yaw),))
-            return
-        scan = LaserScan()
-        scan.header.stamp = stamp
-        scan.header.frame_id = BASE_FRAME
-        scan.angle_min = world.angle_min
-        scan.angle_max = world.angle_max
-        scan.angle_increment = world.angle_increment
-        scan.time_increment = 0.0
-        scan.scan_time = world.control_period
-        scan.range_min = world.range_min
-        scan.range_max = world.range_max
-        scan.ranges = ranges.astype(np.float32).tolist()
-        self._scan_pub.publish(scan)
-        odom = Odometry()
-        odom.header.stamp = stamp
-        odom.header.frame_id = ODOM_FRAME
-        odom.child_frame_id = BASE_FRAME
-        odom.pose.pose.position.x = x
-        odom.pose.pose.position.y = y
-        q = odom.pose.pose.orientation
-        q.x, q.y, q.z, q.w = yaw_to_quaternion(yaw)
-        v, w = world.velocity
-        odom.twist.twist.linear.x = v
-        odom.twist.twist.angular.z = w
-        self._odom_pub.publish(odom)
+        lockstep = self._p('mode') == 'lockstep'
+        for port in self._ports:
+            port.cmd = None
+            port.awaiting = False
+            if port.parked:
+                continue
+            robot = port.robot
+            x, y, yaw = robot.pose
+            ranges = robot.scan()
+            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)) \
+                    or np.isnan(ranges).any():
+                self.get_logger().error('non-finite state %r%s; observation not published'
+                                        % ((x, y, yaw), port.label()))
+                continue
+            scan = LaserScan()
+            scan.header.stamp = stamp
+            scan.header.frame_id = port.base_frame
+            scan.angle_min = world.angle_min
+            scan.angle_max = world.angle_max
+            scan.angle_increment = world.angle_increment
+            scan.time_increment = 0.0
+            scan.scan_time = world.control_period
+            scan.range_min = world.range_min
+            scan.range_max = world.range_max
+            scan.ranges = ranges.astype(np.float32).tolist()
+            port.scan_pub.publish(scan)
+            odom = Odometry()
+            odom.header.stamp = stamp
+            odom.header.frame_id = port.odom_frame
+            odom.child_frame_id = port.base_frame
+            odom.pose.pose.position.x = x
+            odom.pose.pose.position.y = y
+            q = odom.pose.pose.orientation
+            q.x, q.y, q.z, q.w = yaw_to_quaternion(yaw)
+            v, w = robot.velocity
+            odom.twist.twist.linear.x = v
+            odom.twist.twist.angular.z = w
+            port.odom_pub.publish(odom)
+            port.last_msgs = (scan, odom)
+            port.awaiting = lockstep
         # /clock last: the controller and the critic act on scan + odom, the clock can wait.
         clock = ClockMsg(clock=stamp)
         self._clock_pub.publish(clock)
-        self._last_msgs = (scan, odom, clock)
+        self._last_clock = clock
         self._last_obs_ns = ns
-        self._cmd = None
-        self._awaiting = self._p('mode') == 'lockstep'
-        if self._awaiting and not self._p('paused'):
+        if lockstep and not self._p('paused') and self._waiting():
             self._hold_timer.reset()
             if self._resend_timer is not None:
                 self._resend_timer.reset()
 
     def _on_resend(self):
-        """lockstep_resend passed and the observation still has no command: publish it again,
+        """lockstep_resend passed and an observation still has no command: publish it again,
         unchanged (a reader that matched after it was sent, or lost it, gets it now; the
         controller and the critic drop an observation they have had). Repeats every
         lockstep_resend until the command comes or lockstep_timeout holds the robot still."""
-        if (self._p('mode') != 'lockstep' or not self._awaiting or self._cmd is not None
-                or self._p('paused') or self._startup or self._last_msgs is None):
+        waiting = self._waiting()
+        if (self._p('mode') != 'lockstep' or not waiting or self._p('paused')
+                or self._startup):
             self._resend_timer.cancel()
             return
-        scan, odom, clock = self._last_msgs
-        self._scan_pub.publish(scan)
-        self._odom_pub.publish(odom)
-        self._clock_pub.publish(clock)
+        for port in waiting:
+            if port.last_msgs is not None:
+                scan, odom = port.last_msgs
+                port.scan_pub.publish(scan)
+                port.odom_pub.publish(odom)
+        if self._last_clock is not None:
+            self._clock_pub.publish(self._last_clock)
         self.resends += 1
-        self.get_logger().info('no cmd_vel within lockstep_resend %.3g s: observation '
+        self.get_logger().info('no cmd_vel within lockstep_resend %.3g s%s: observation '
                                'published again (%d so far)'
-                               % (self._p('lockstep_resend'), self.resends),
+                               % (self._p('lockstep_resend'), _of(waiting), self.resends),
                                throttle_duration_sec=WARN_THROTTLE)
 
-    def _publish_goal(self):
+    def _publish_goal(self, port):
         msg = PoseStamped()
         msg.header.stamp = stamp_from_ns(self._now_ns())
-        msg.header.frame_id = ODOM_FRAME
-        msg.pose.position.x, msg.pose.position.y = self._world.goal
+        msg.header.frame_id = port.odom_frame
+        msg.pose.position.x, msg.pose.position.y = port.robot.goal
         msg.pose.orientation.w = 1.0
-        self._goal_pub.publish(msg)
+        port.goal_pub.publish(msg)
 
     def _sync_door_services(self):
         """One ~/doors/<name>/set_open service per door of the current world: a rebuilt world
@@ -267,12 +363,12 @@ class SimNode(Node):
                             self._on_set_door(name, request, response),
                             what, self._safe_hold, default=_failed_response))
 
-    def _publish_event(self, event, ns):
-        world = self._world
-        x, y, yaw = world.pose
+    def _publish_event(self, port, event, ns):
+        world, robot = self._world, port.robot
+        x, y, yaw = robot.pose
         record = EpisodeEvent(
-            key=ns, event=event, episode=world.episode, steps=world.steps, sim_time=ns * 1e-9,
-            collisions=world.collisions, path_length=float(world.path_length), x=x, y=y,
+            key=ns, event=event, episode=world.episode, steps=robot.steps, sim_time=ns * 1e-9,
+            collisions=robot.collisions, path_length=float(robot.path_length), x=x, y=y,
             yaw=yaw, world=world.spec.name, episodes_ended=self._episodes_ended)
         status = DiagnosticStatus()
         status.name = STATUS_NAME
@@ -281,17 +377,19 @@ class SimNode(Node):
         status.level = (DiagnosticStatus.OK if event in ('start', 'goal', 'finished')
                         else DiagnosticStatus.WARN)
         status.values = [KeyValue(key=k, value=v) for k, v in record.values()]
-        if event == 'start':    # the doors of the episode (EpisodeEvent ignores extra keys)
+        if port.name:           # EpisodeEvent ignores extra keys
+            status.values.append(KeyValue(key='robot', value=port.name))
+        if event == 'start':    # the doors of the episode
             status.values += [KeyValue(key='door.' + name, value='open' if is_open else 'closed')
                               for name, is_open in world.doors.items()]
         msg = DiagnosticArray()
         msg.header.stamp = stamp_from_ns(ns)
         msg.status = [status]
-        self._episode_pub.publish(msg)
+        port.episode_pub.publish(msg)
 
     # ------------------------------------------------------------------ episode flow
     def _start_episode(self):
-        """Reset the world to the next episode; publish goal, 'start' and the first obs."""
+        """Reset the world to the next episode; publish goals, 'start' and the first obs."""
         self._world.reset()
         if self._last_obs_ns is not None:
             # Leave a gap of (at least) one extra control period between the last observation
@@ -302,57 +400,79 @@ class SimNode(Node):
             behind = self._last_obs_ns + 2 * period_ns - self._now_ns()
             if behind > 0:
                 self._time_offset_ns += behind
-        self._terminal = False
-        self._running = True
-        self._publish_goal()
-        self._publish_event('start', self._now_ns())
+        ns = self._now_ns()
+        for port in self._ports:
+            port.terminal = port.parked = False
+            port.running = True
+            self._publish_goal(port)
+            self._publish_event(port, 'start', ns)
         self._publish_obs()
 
     def _end_running(self, event):
-        """End the running episode early (aborted); no-op if none is running."""
-        if self._running:
-            self._running = False
-            self._episodes_ended += 1
-            self._publish_event(event, self._last_obs_ns if self._last_obs_ns is not None
-                                else self._now_ns())
+        """End the running episode early (aborted) for every robot still in it; no-op if no
+        episode is running."""
+        running = [port for port in self._ports if port.running]
+        if not running:
+            return
+        self._episodes_ended += 1
+        ns = self._last_obs_ns if self._last_obs_ns is not None else self._now_ns()
+        for port in running:
+            port.running = False
+            self._publish_event(port, event, ns)
 
     def _next_or_finish(self):
         limit = self._p('max_episodes')
         if limit > 0 and self._episodes_ended >= limit \
                 and self._finished_at != self._episodes_ended:
             self._finished_at = self._episodes_ended
-            self._publish_event('finished', self._last_obs_ns)
+            for port in self._ports:
+                self._publish_event(port, 'finished', self._last_obs_ns)
+                port.awaiting = False
             self._resume_pending = True
-            self._awaiting = False
             self.set_parameters([Parameter('paused', Parameter.Type.BOOL, True)])
             self.get_logger().info('%d episodes done: finished, paused' % self._episodes_ended)
             return
         self._start_episode()
 
-    def _step(self, linear, angular):
-        """Apply one command for one control period and publish what happened."""
-        if self._terminal:          # the command answered a terminal observation: discard it
-            self._terminal = False
+    def _step(self, commands):
+        """Apply one command per robot ({port: (linear, angular)}, missing: still) for one
+        control period and publish what happened. The answer to a terminal observation is
+        discarded: that robot waits for the others (or, the last one, starts the next
+        episode)."""
+        for port in self._ports:
+            if port.terminal:
+                port.terminal = False
+                port.parked = True
+        if all(port.parked for port in self._ports):
             self._next_or_finish()
             return
-        result = self._world.step(linear, angular)
-        if result.clamped:
-            self.get_logger().warn('cmd_vel (%g, %g) beyond limits (%g m/s, %g rad/s): clamped'
-                                   % (linear, angular, self._world.max_linear,
-                                      self._world.max_angular),
-                                   throttle_duration_sec=WARN_THROTTLE)
+        world = self._world
+        results = world.step_all([commands.get(port, (0.0, 0.0)) for port in self._ports])
         ns = self._now_ns()
-        if result.collided and result.contact is not None:
-            msg = PointStamped()
-            msg.header.stamp = stamp_from_ns(ns)
-            msg.header.frame_id = ODOM_FRAME
-            msg.point.x, msg.point.y = result.contact
-            self._collision_pub.publish(msg)
-        if result.done:
-            self._running = False
-            self._terminal = True
+        ended = []
+        for port, result in zip(self._ports, results):
+            if result is None:
+                continue
+            if result.clamped:
+                linear, angular = commands.get(port, (0.0, 0.0))
+                self.get_logger().warn('cmd_vel%s (%g, %g) beyond limits (%g m/s, %g rad/s): '
+                                       'clamped' % (port.label(), linear, angular,
+                                                    world.max_linear, world.max_angular),
+                                       throttle_duration_sec=WARN_THROTTLE)
+            if result.collided and result.contact is not None:
+                msg = PointStamped()
+                msg.header.stamp = stamp_from_ns(ns)
+                msg.header.frame_id = port.odom_frame
+                msg.point.x, msg.point.y = result.contact
+                port.collision_pub.publish(msg)
+            if result.done:
+                port.running = False
+                port.terminal = True
+                ended.append((port, result.outcome))
+        if ended and world.done:
             self._episodes_ended += 1
-            self._publish_event(result.outcome, ns)
+        for port, outcome in ended:
+            self._publish_event(port, outcome, ns)
         self._publish_obs()
 
     def _begin(self):
@@ -360,48 +480,56 @@ class SimNode(Node):
         self._start_episode()
 
     # ------------------------------------------------------------------ callbacks
-    def _on_goal_pose(self, msg):
+    def _on_goal_pose(self, port, msg):
         """A new goal from a user mid-run: episodes end there from now on (our own echo of the
         current goal is ignored). It is republished, so the latched sample is the new goal."""
+        robot = port.robot
         x, y = float(msg.pose.position.x), float(msg.pose.position.y)
-        gx, gy = self._world.goal
+        gx, gy = robot.goal
         if abs(x - gx) < 1e-9 and abs(y - gy) < 1e-9:
             return
         try:
-            self._world.set_goal(x, y)
+            robot.set_goal(x, y)
         except ValueError as exc:
-            self.get_logger().warn('ignoring /goal_pose: %s' % exc, throttle_duration_sec=5.0)
-            self._publish_goal()      # keep the latched sample on the goal in force
+            self.get_logger().warn('ignoring %sgoal_pose: %s' % (port.prefix, exc),
+                                   throttle_duration_sec=5.0)
+            self._publish_goal(port)      # keep the latched sample on the goal in force
             return
-        self.get_logger().info('new goal (%.3f, %.3f)' % (x, y))
-        self._publish_goal()
+        self.get_logger().info('new goal%s (%.3f, %.3f)' % (port.label(), x, y))
+        self._publish_goal(port)
 
-    def _on_cmd_vel(self, msg):
+    def _on_cmd_vel(self, port, msg):
         v, w = float(msg.linear.x), float(msg.angular.z)
         if not (math.isfinite(v) and math.isfinite(w)):
-            self.get_logger().warn('cmd_vel with NaN/inf (%r, %r): treated as zero' % (v, w),
-                                   throttle_duration_sec=WARN_THROTTLE)
+            self.get_logger().warn('cmd_vel%s with NaN/inf (%r, %r): treated as zero'
+                                   % (port.label(), v, w), throttle_duration_sec=WARN_THROTTLE)
             v = w = 0.0
         if self._p('mode') == 'lockstep':
-            if self._awaiting and self._cmd is None:
-                self._cmd = (v, w)
-                if not self._p('paused'):
-                    self._awaiting = False
+            if port.awaiting and port.cmd is None:
+                port.cmd = (v, w)
+                if not self._p('paused') and self._answered():
                     self._hold_timer.cancel()
-                    self._step(v, w)
+                    self._step_answered()
         else:
-            self._cmd = (v, w)
-            self._cmd_ns = self._now_ns()
+            port.cmd = (v, w)
+            port.cmd_ns = self._now_ns()
             self._stale_warned = False
 
+    def _step_answered(self):
+        """Lockstep: every robot has answered: step them with their commands."""
+        commands = {port: port.cmd for port in self._ports if port.awaiting}
+        for port in self._ports:
+            port.awaiting = False
+        self._step(commands)
+
     def _connected(self):
-        """The start-up gate: scan and odom each have startup_readers matched readers (a graph
-        sets 2: a reader that matches late would miss the first observations and break the
-        pairing of its run) and cmd_vel a matched writer."""
+        """The start-up gate: every robot's scan and odom each have startup_readers matched
+        readers (a graph sets 2: a reader that matches late would miss the first observations
+        and break the pairing of its run) and its cmd_vel a matched writer."""
         n = self._p('startup_readers')
-        return (self._scan_pub.get_subscription_count() >= n
-                and self._odom_pub.get_subscription_count() >= n
-                and self._cmd_sub.get_publisher_count() > 0)
+        return all(port.scan_pub.get_subscription_count() >= n
+                   and port.odom_pub.get_subscription_count() >= n
+                   and port.cmd_sub.get_publisher_count() > 0 for port in self._ports)
 
     def _wake(self):
         self._kick.reset()
@@ -412,12 +540,14 @@ class SimNode(Node):
 
     def _safe_hold(self):
         """The safe action after an unexpected error in a callback: in lockstep, wait for the
-        next command again, so lockstep_timeout holds the robot still and the loop never stalls
-        (a step that raised half-way published nothing to answer)."""
+        next commands again, so lockstep_timeout holds the robots still and the loop never
+        stalls (a step that raised half-way published nothing to answer)."""
         if self._startup or self._p('paused') or self._p('mode') != 'lockstep':
             return
-        self._cmd = None
-        self._awaiting = True
+        for port in self._ports:
+            if not port.parked:
+                port.cmd = None
+                port.awaiting = True
         self._hold_timer.reset()
 
     def _on_kick(self):
@@ -452,11 +582,10 @@ class SimNode(Node):
             self._resume_pending = False
             self._start_episode()
             return
-        if self._p('mode') == 'lockstep' and self._awaiting:
-            if self._cmd is not None:   # arrived while paused
-                self._awaiting = False
+        if self._p('mode') == 'lockstep' and any(port.awaiting for port in self._ports):
+            if self._answered():        # the commands arrived while paused
                 self._hold_timer.cancel()
-                self._step(*self._cmd)
+                self._step_answered()
             else:
                 self._hold_timer.reset()   # the lockstep timeout restarts at the un-pause
 
@@ -468,26 +597,33 @@ class SimNode(Node):
         if self._startup:
             self._begin()
             return
-        if self._p('mode') != 'lockstep' or not self._awaiting:
+        waiting = self._waiting()
+        if self._p('mode') != 'lockstep' or not waiting:
             return
-        self.get_logger().warn('no cmd_vel within lockstep_timeout %.3g s: holding still'
-                               % self._p('lockstep_timeout'),
+        self.get_logger().warn('no cmd_vel%s within lockstep_timeout %.3g s: holding still'
+                               % (_of(waiting), self._p('lockstep_timeout')),
                                throttle_duration_sec=WARN_THROTTLE)
-        self._awaiting = False
-        self._step(0.0, 0.0)
+        for port in waiting:
+            port.cmd = (0.0, 0.0)
+        self._step_answered()
 
     def _on_realtime_tick(self):
         if self._p('paused') or self._startup or self._resume_pending:
             return
-        v, w = 0.0, 0.0
-        if self._cmd is not None:
-            age = (self._now_ns() - self._cmd_ns) * 1e-9
-            if age <= self._p('cmd_timeout'):
-                v, w = self._cmd
-            elif not self._stale_warned:
-                self._stale_warned = True
-                self.get_logger().info('cmd_vel older than cmd_timeout: stopping the robot')
-        self._step(v, w)
+        commands = {}
+        now = self._now_ns()
+        for port in self._ports:
+            v, w = 0.0, 0.0
+            if port.cmd is not None:
+                age = (now - port.cmd_ns) * 1e-9
+                if age <= self._p('cmd_timeout'):
+                    v, w = port.cmd
+                elif not self._stale_warned:
+                    self._stale_warned = True
+                    self.get_logger().info('cmd_vel%s older than cmd_timeout: stopping the '
+                                           'robot' % port.label())
+            commands[port] = (v, w)
+        self._step(commands)
 
     def _on_reset(self, request, response):
         self._restart(self._world)
@@ -504,12 +640,14 @@ class SimNode(Node):
             last = self._last_obs_ns if self._last_obs_ns is not None else -1
             self._time_offset_ns = max(0, last + int(round(world.control_period * 1e9)))
             self._world = world
+            self._sync_ports()
             self._sync_door_services()
         self._episodes_ended = 0
         self._finished_at = None
         self._resume_pending = False
-        self._terminal = False
-        self._cmd = None
+        for port in self._ports:
+            port.terminal = port.parked = False
+            port.cmd = None
         if self._startup:
             self._startup = False
         self._start_episode()
@@ -519,7 +657,8 @@ class SimNode(Node):
             self._begin()
         else:
             self._end_running('aborted')
-            self._terminal = False
+            for port in self._ports:
+                port.terminal = False
             self._resume_pending = False
             self._next_or_finish()
         response.success = True
@@ -584,12 +723,19 @@ class SimNode(Node):
                     'lockstep_resend'}:
             self._configure_timers()
             if 'mode' in names:
-                self._awaiting = self._p('mode') == 'lockstep' and not self._terminal \
-                    and self._last_obs_ns is not None
-                self._cmd = None
+                lockstep = self._p('mode') == 'lockstep' and self._last_obs_ns is not None
+                for port in self._ports:
+                    port.awaiting = lockstep and not port.terminal and not port.parked
+                    port.cmd = None
         if 'paused' in names and self._p('paused'):
             self._hold_timer.cancel()
         self._wake()
+
+
+def _of(ports):
+    """' of robot1, robot2' for named robots, '' for the one robot of a one-robot world."""
+    names = [port.name for port in ports if port.name]
+    return ' of %s' % ', '.join(names) if names else ''
 
 
 def _failed_response(request, response):

@@ -203,6 +203,8 @@ SIM_PARAMS = (
     Param('world', 'one_obstacle', 'Shipped world name (sim_node/worlds) or path to a world '
           'YAML.', constraint='a shipped name or a readable .yaml path'),
     Param('seed', 0, 'Seed of start jitter and sensor noise.', min=0, max=INT_MAX),
+    Param('robots', 0, 'Robots of the world to simulate: 0 every robot it lists, N its first '
+          'N (a one-robot world has 1).', min=0, max=256),
 ) + table(SimConfig) + (
     Param('mode', 'lockstep', 'lockstep (wait for each command) or realtime (steady timer).',
           choices=MODES),

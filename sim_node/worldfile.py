@@ -262,6 +262,16 @@ class WorldSpec:
         """The robots' names in file order ('' for a one-robot file)."""
         return tuple(r.name for r in self.robots)
 
+    def first_robots(self, n):
+        """This world with its first ``n`` robots only (ValueError when it lists fewer)."""
+        if not 1 <= n <= len(self.robots):
+            raise ValueError('world %s lists %d robot%s; %d asked for'
+                             % (self.name, len(self.robots), '' if len(self.robots) == 1
+                                else 's', n))
+        if n == len(self.robots):
+            return self
+        return dataclasses.replace(self, robots=self.robots[:n])
+
     def for_robot(self, index):
         """This world as robot ``index`` alone sees its task: its start and goal in the
         one-robot fields (the obstacles and doors unchanged, the other robots left out)."""

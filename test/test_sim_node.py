@@ -98,9 +98,10 @@ def test_start_up_waits_for_startup_readers_of_scan_and_odom(ros_context, spin):
     for node in (sim, probe):
         executor.add_node(node)
     try:
-        assert spin(executor, lambda: sim._scan_pub.get_subscription_count() >= 1
-                    and sim._odom_pub.get_subscription_count() >= 1
-                    and sim._cmd_sub.get_publisher_count() >= 1, 10.0)
+        port = sim.ports[0]
+        assert spin(executor, lambda: port.scan_pub.get_subscription_count() >= 1
+                    and port.odom_pub.get_subscription_count() >= 1
+                    and port.cmd_sub.get_publisher_count() >= 1, 10.0)
         spin(executor, lambda: False, 1.0)
         assert probe.scans == [] and probe.odoms == []      # held: one reader each
         late.create_subscription(LaserScan, '/scan', lambda m: None, qos_profile_sensor_data)
