@@ -8,6 +8,7 @@ far are written, and the exit code is 0.
 """
 import argparse
 import datetime
+import json
 import math
 import os
 import shutil
@@ -24,7 +25,7 @@ from uhlm_ros.graph.supervision import (choose_domain_id, GraphLayout, LOOP,
                                         respawn_decision, shm_entries, shm_open_by)
 from uhlm_ros.params import CRITIC_PARAMS, DEFAULT_LEARNER
 from uhlm_ros.progress import progress
-from uhlm_ros.runlog import RunRecorder
+from uhlm_ros.runlog import jsonable, RunRecorder
 
 
 def parse_args(argv=None):
@@ -34,6 +35,10 @@ def parse_args(argv=None):
     p.add_argument('--world', default='one_obstacle',
                    help='shipped world name (sim_node/worlds) or path to a world YAML file')
     p.add_argument('--episodes', type=int, default=10, help='episodes to run')
+    p.add_argument('--robots', type=int, default=0, metavar='N',
+                   help='robots of a world with a robots: list (e.g. crossing) to run, each '
+                        'with its own critic and controller in its namespace (/robot1, ...): '
+                        'its first N; 0: every robot it lists')
     p.add_argument('--seed', type=int, default=0,
                    help='seed of the world (start jitter, noise) and of the controller')
     p.add_argument('--learner', default=DEFAULT_LEARNER, choices=learners.names(),
@@ -82,6 +87,8 @@ def parse_args(argv=None):
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error('--episodes must be >= 1')
+    if args.robots < 0:
+        p.error('--robots must be >= 0')
     if args.respawn < 0:
         p.error('--respawn must be >= 0')
     if args.rtf <= 0 or not math.isfinite(args.rtf):
@@ -106,8 +113,14 @@ def parse_override(text):
     return node, param, yaml.safe_load(raw)
 
 
-def build_params(args, model_file, layout=None):
-    """The params file content (ROS params-file format) for this run."""
+def build_params(args, model_file, layout=None, robots=None):
+    """The params file content (ROS params-file format) for this run.
+
+    ``robots``: one GraphLayout per robot of a world of several (then ``model_file`` is a
+    pattern with ``{robot}``): each robot's critic and controller get their own entries, the
+    controller of robot i the seed ``seed + i`` (as the headless runner seeds it) and its own
+    model file.
+    """
     layout = layout if layout is not None else GraphLayout()
     params = {
         'sim_node': {'world': args.world, 'seed': args.seed, 'mode': args.mode,
@@ -119,6 +132,8 @@ def build_params(args, model_file, layout=None):
         'controller_node': {'use_sim_time': True, 'learner': args.learner, 'seed': args.seed,
                             'model_file': model_file},
     }
+    if robots:
+        params['sim_node']['robots'] = len(robots)
     for text in args.overrides:
         node, param, value = parse_override(text)
         params[node][param] = value
@@ -147,8 +162,34 @@ def build_params(args, model_file, layout=None):
     for shared in ('control_period', 'max_angular'):
         if shared in params['sim_node']:
             params['controller_node'].setdefault(shared, float(params['sim_node'][shared]))
-    return {layout.params_key(node): {'ros__parameters': values}
-            for node, values in params.items()}
+    if not robots:
+        return {layout.params_key(node): {'ros__parameters': values}
+                for node, values in params.items()}
+    out = {layout.params_key('sim_node'): {'ros__parameters': params['sim_node']}}
+    for i, lay in enumerate(robots):
+        controller = dict(params['controller_node'],
+                          model_file=model_file.format(robot=lay.robot))
+        if not any(text.startswith('controller_node.seed=') for text in args.overrides):
+            controller['seed'] = args.seed + i
+        out[lay.params_key('critic_node')] = {'ros__parameters': dict(params['critic_node'])}
+        out[lay.params_key('controller_node')] = {'ros__parameters': controller}
+    return out
+
+
+def robot_layouts(spec, args, layout):
+    """One GraphLayout per robot to run ([] for a one-robot world: the graph's own layout), or
+    ValueError when --robots asks for what the world does not have."""
+    named = [r.name for r in spec.robots if r.name]
+    n = args.robots or len(spec.robots)
+    if not named:
+        if n > 1:
+            raise ValueError('--robots %d: world %s has one robot (robot: in its file); a '
+                             'world with a robots: list, such as crossing, runs several'
+                             % (n, spec.name))
+        return []
+    if n > len(named):
+        raise ValueError('--robots %d: world %s lists %d robots' % (n, spec.name, len(named)))
+    return [GraphLayout(layout.namespace, args.remap, robot=name) for name in named[:n]]
 
 
 # How long the monitor listens for a graph already on the domain before starting the nodes
@@ -193,25 +234,30 @@ def run(args, stop=None):
                   'silently); pick another --out or pass --overwrite' % out_dir, file=sys.stderr)
             return 2
         shutil.rmtree(out_dir)
-    os.makedirs(out_dir, exist_ok=True)
-    model_file = os.path.join(out_dir, 'model.npz')
-    if args.load_model:
-        shutil.copyfile(args.load_model, model_file)
+    from sim_node.world import load_world, WorldError
     try:
-        params = build_params(args, model_file, layout)
+        spec = load_world(args.world)
+        robots = robot_layouts(spec, args, layout)
+    except (WorldError, ValueError) as exc:
+        print('uhlm-graph: %s' % exc, file=sys.stderr)
+        return 2
+    os.makedirs(out_dir, exist_ok=True)
+    # Several robots: each its own folder in the run (its tables, plots and model).
+    model_file = os.path.join(out_dir, '{robot}' if robots else '', 'model.npz')
+    models = {lay.robot: model_file.format(robot=lay.robot) for lay in robots} or \
+        {'': model_file}
+    for path in models.values():
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        if args.load_model:         # every robot starts from the same learned state
+            shutil.copyfile(args.load_model, path)
+    try:
+        params = build_params(args, model_file, layout, robots)
     except ValueError as exc:
         print('uhlm-graph: %s' % exc, file=sys.stderr)
         return 2
     params_file = os.path.join(out_dir, 'params.yaml')
     with open(params_file, 'w') as f:
         yaml.safe_dump(params, f, sort_keys=True)
-
-    from sim_node.world import load_world, WorldError
-    try:
-        spec = load_world(args.world)
-    except WorldError as exc:
-        print('uhlm-graph: %s' % exc, file=sys.stderr)
-        return 2
 
     domain_id = choose_domain_id(args.domain_id)
     env = node_environment(domain_id)
@@ -224,10 +270,11 @@ def run(args, stop=None):
     # The bag's schemas come from the installed .msg files, found as the nodes find theirs.
     os.environ['AMENT_PREFIX_PATH'] = env['AMENT_PREFIX_PATH']
     shm_before = shm_entries()
-    procs = NodeProcesses(out_dir, params_file, env, layout, executor=args.executor)
-    print('uhlm-graph: %s, %d episodes, learner %s, %s, ROS_DOMAIN_ID=%d%s\n  run folder: %s'
+    procs = NodeProcesses(out_dir, params_file, env, robots or layout, executor=args.executor)
+    print('uhlm-graph: %s, %d episodes, learner %s, %s, ROS_DOMAIN_ID=%d%s%s\n  run folder: %s'
           % (spec.name, args.episodes, args.learner, args.mode, domain_id,
-             ', namespace ' + layout.namespace if layout.namespace else '', out_dir),
+             ', namespace ' + layout.namespace if layout.namespace else '',
+             ', robots ' + ', '.join(lay.robot for lay in robots) if robots else '', out_dir),
           flush=True)
     wall0 = time.monotonic()
     monitor = bag = None
@@ -236,7 +283,8 @@ def run(args, stop=None):
     try:
         # The monitor first: it looks for a graph already on this domain and namespace, before
         # our nodes exist to be confused with it (afterwards _drive's check watches for twins).
-        monitor = GraphMonitor(domain_id=domain_id, layout=layout, executor=args.executor)
+        monitor = GraphMonitor(domain_id=domain_id, layouts=robots or [layout],
+                               executor=args.executor)
         stop.monitor = monitor
         if stop.requested:
             monitor.cancel()
@@ -263,15 +311,19 @@ def run(args, stop=None):
             monitor.set_paused(True)
             saved = monitor.save_model()
         codes = procs.stop()
+        names = [lay.robot for lay in robots] or ['']
         if monitor is not None:
             # Refused for a busy domain: what the monitor heard is the other graph's.
-            rec = monitor.record() if procs.procs else RunRecorder()
+            recs = monitor.records() if procs.procs else [(n, RunRecorder()) for n in names]
             monitor.close()
             bag = monitor.bag_info()
         else:
-            rec = RunRecorder()
-    critic_values = params[layout.params_key('critic_node')]['ros__parameters']
-    rec.award_parameters = {p.name: critic_values[p.name] for p in CRITIC_PARAMS}
+            recs = [(n, RunRecorder()) for n in names]
+    critic_values = params[(robots[0] if robots else layout).params_key(
+        'critic_node')]['ros__parameters']
+    for _, rec in recs:
+        rec.award_parameters = {p.name: critic_values[p.name] for p in CRITIC_PARAMS}
+    rec = recs[0][1]
     if stop.requested and not failure:
         failure = ''
         print('\nuhlm-graph: interrupted: %d/%d episodes recorded, model saved: %s'
@@ -280,23 +332,34 @@ def run(args, stop=None):
         print('\nuhlm-graph: %s' % failure, file=sys.stderr)
     leftover = sorted((shm_entries() & ours) - shm_before)
     orphans = [n for n, c in codes.items() if c is None]
-    if args.save_model and os.path.exists(model_file):
-        tmp = args.save_model + '.tmp'
-        shutil.copyfile(model_file, tmp)
-        os.replace(tmp, args.save_model)
+    if args.save_model:
+        for name, path in models.items():
+            if os.path.exists(path):
+                # Several robots: <stem>.<robot>.npz each.
+                target = args.save_model if not name else '%s.%s.npz' % (
+                    os.path.splitext(args.save_model)[0], name)
+                shutil.copyfile(path, target + '.tmp')
+                os.replace(target + '.tmp', target)
     summary = rec.summary(
         world=spec.name, learner=args.learner, seed=args.seed, mode=args.mode,
         requested_episodes=args.episodes, ros_domain_id=domain_id,
         namespace=layout.namespace or '/', remaps=list(args.remap),
         wall_time=time.monotonic() - wall0, exit_codes=codes, orphans=orphans,
-        dev_shm_left=leftover, model_file=model_file if os.path.exists(model_file) else None,
+        dev_shm_left=leftover,
+        model_file=models[''] if '' in models and os.path.exists(models['']) else None,
         model_saved=bool(saved and saved[0]), interrupted=stop.requested,
         warnings=procs.warnings(),
         respawns={n: k for n, k in procs.restarts.items() if k},
         cpu_seconds=cpu, bag=bag,
         failure=failure or None, command=' '.join(sys.argv))
-    rec.write(out_dir, spec=spec, summary=summary, plots=bool(rec.episodes))
-    print_summary(rec, summary, out_dir)
+    if robots:
+        summary = write_robots(recs, spec, summary, out_dir, models)
+        for name, robot_rec in recs:
+            print('\n%s:' % name, end='')
+            print_summary(robot_rec, summary['robots'][name], os.path.join(out_dir, name))
+    else:
+        rec.write(out_dir, spec=spec, summary=summary, plots=bool(rec.episodes))
+        print_summary(rec, summary, out_dir)
     if orphans:
         print('uhlm-graph: processes did not stop: %s' % ', '.join(orphans), file=sys.stderr)
         code = code or 1
@@ -422,6 +485,33 @@ def _respawn(args, monitor, procs, name, limit, died, deadline):
     if monitor.set_paused(False) is None:
         return 'the sim did not answer %s' % monitor.layout.resolve('sim_node', '~/set_paused')
     return ''
+
+
+def write_robots(recs, spec, summary, out_dir, models):
+    """A run of several robots: each robot's tables, plots and summary in its own folder, and
+    the run's summary.json with every robot's (``robots``) and the run's totals. Returns the
+    run's summary."""
+    per_robot = {}
+    index = {r.name: i for i, r in enumerate(spec.robots)}
+    for name, rec in recs:
+        robot_summary = dict(rec.summary(world=spec.name, robot=name,
+                                         wall_time=summary['wall_time']),
+                             model_file=models[name] if os.path.exists(models[name]) else None)
+        rec.write(os.path.join(out_dir, name), spec=spec.for_robot(index[name]),
+                  summary=robot_summary, plots=bool(rec.episodes))
+        per_robot[name] = robot_summary
+    total = dict(summary)
+    # The run's totals are over robot-episodes (one per robot per shared episode).
+    for key in ('episodes', 'successes', 'clusters_created', 'collisions'):
+        if key in total:
+            total[key] = sum(s.get(key, 0) for s in per_robot.values())
+    total['success_rate'] = (total['successes'] / total['episodes']) if total.get('episodes') \
+        else float('nan')
+    total['outcomes'] = {name: s['outcomes'] for name, s in per_robot.items()}
+    total['robots'] = per_robot
+    with open(os.path.join(out_dir, 'summary.json'), 'w') as f:
+        json.dump(jsonable(total), f, indent=2, sort_keys=True)
+    return total
 
 
 def print_summary(rec, summary, out_dir):

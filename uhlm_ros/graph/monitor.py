@@ -25,6 +25,12 @@ All rclpy use is inside this class; nothing here parses command lines.
 With a bag (``GraphMonitor(bag='run.mcap')`` or :meth:`GraphMonitor.start_bag`), the monitor
 also records every message of the graph's topics (:data:`BAG_TOPICS`, under their resolved
 names) into an MCAP file (:mod:`.bag`), with ``/tf`` (odom -> base_link) made from the odometry.
+
+Several robots in one sim (``GraphMonitor(layouts=[...])``, one
+:class:`~uhlm_ros.graph.supervision.GraphLayout` per robot): the monitor hears each robot's
+records apart (:meth:`GraphMonitor.records`); an episode has ended once every robot has ended
+it (:meth:`GraphMonitor.ended`). The one-robot properties (``events``, ``decisions``, ``goal``,
+:meth:`GraphMonitor.record` ...) are the first robot's.
 """
 import bisect
 import math
@@ -61,19 +67,78 @@ BAG_TOPICS = (
 TF_TOPIC = '/tf'
 
 
-def _heard(attr, doc):
-    """A read-only property: the list ``attr`` once every record received so far is taken."""
+class _Ear:
+    """What the monitor hears of one robot: its layout, readers and records."""
+
+    def __init__(self, layout):
+        self.layout = layout
+        self.name = layout.robot
+        self.events = []           # (EpisodeEvent, wall time it arrived)
+        self.decisions, self.learned, self.awards, self.components = [], [], [], []
+        self.raw_steps, self.raw_awards, self.raw_components = [], [], []
+        self.goal = None
+        self.subs = {}
+
+    def forget(self):
+        self.events = []
+        self.decisions, self.learned, self.awards, self.components = [], [], [], []
+        self.raw_steps, self.raw_awards, self.raw_components = [], [], []
+
+    def ended(self):
+        return [e for e, _ in self.events if e.ends_episode]
+
+    def take(self):
+        """Decode the records received since the last call."""
+        from uhlm_ros.navigation.award import components_from_values, COMPONENTS_STATUS
+        from uhlm_ros.navigation.wire import stamp_key
+        raw, self.raw_steps = self.raw_steps, []
+        for msg in raw:
+            for record in _decode(msg):
+                if isinstance(record, Decision):
+                    self.decisions.append(record)
+                elif isinstance(record, Learned):
+                    self.learned.append(record)
+        raw, self.raw_awards = self.raw_awards, []
+        for msg in raw:
+            v = msg.vector
+            try:
+                self.awards.append(Award.from_vector(stamp_key(msg.header.stamp), v.x, v.y,
+                                                     v.z))
+            except ValueError:
+                pass                # the controller refuses it too; nothing to record
+        raw, self.raw_components = self.raw_components, []
+        for msg in raw:
+            for status in msg.status:
+                if status.name == COMPONENTS_STATUS:
+                    comps = components_from_values({kv.key: kv.value for kv in status.values})
+                    if comps is not None:
+                        self.components.append((stamp_key(msg.header.stamp), comps))
+
+    def arrived(self):
+        return len(self.raw_steps) + len(self.raw_awards) + len(self.events) + \
+            len(self.raw_components)
+
+    def record(self):
+        return record_run(self.events, self.decisions, self.learned, self.awards, self.goal,
+                          self.components)
+
+
+def _ears(attr, doc):
+    """A property of the first robot's records (every record received so far taken)."""
     def get(self):
         self._take()
-        return getattr(self, attr)
+        return getattr(self._ear, attr)
     return property(get, doc=doc)
 
 
 class GraphMonitor:
-    """Readiness, control and the run record of one graph (sim, critic, controller)."""
+    """Readiness, control and the run record of one graph (sim, critic, controller; or one sim
+    and a critic and a controller per robot)."""
+
+    ears = ()       # one _Ear per robot, set by __init__
 
     def __init__(self, namespace='', domain_id=None, remaps=(), layout=None,
-                 node_name='uhlm_graph', executor=DEFAULT_EXECUTOR, bag=None):
+                 node_name='uhlm_graph', executor=DEFAULT_EXECUTOR, bag=None, layouts=None):
         import rclpy
         from rclpy.signals import SignalHandlerOptions
         from diagnostic_msgs.msg import DiagnosticArray
@@ -83,7 +148,10 @@ class GraphMonitor:
         from sim_node.qos import (GOAL_INPUT, LATCHED_1, MONITOR_EVENTS, MONITOR_RECORDS,
                                   quiet_reader)
 
-        self.layout = layout if layout is not None else GraphLayout(namespace, remaps)
+        if layouts is None:
+            layouts = [layout if layout is not None else GraphLayout(namespace, remaps)]
+        self.layouts = list(layouts)
+        self.layout = self.layouts[0]
         self.domain_id = domain_id
         lay = self.layout
         self.rclpy = rclpy
@@ -96,34 +164,40 @@ class GraphMonitor:
                                       context=self.context)
         self.executor = create_executor(executor, context=self.context)
         self.executor.add_node(self.node)
-        self.events = []           # (EpisodeEvent, wall time it arrived)
-        self._decisions, self._learned, self._awards = [], [], []
-        self._raw_steps, self._raw_awards = [], []
-        self._components, self._raw_components = [], []
-        self.goal = None
+        self.ears = [_Ear(layout) for layout in self.layouts]
+        self._ear = self.ears[0]
         self.cancelled = False
         n = self.node
-        self._subs = {
-            lay.resolve('sim_node', 'episode'): n.create_subscription(
-                DiagnosticArray, lay.resolve('sim_node', 'episode'), self._on_status,
-                MONITOR_EVENTS, event_callbacks=quiet_reader()),
-            lay.resolve('controller_node', 'uhlm/steps'): n.create_subscription(
-                DiagnosticArray, lay.resolve('controller_node', 'uhlm/steps'), self._on_status,
-                MONITOR_RECORDS, event_callbacks=quiet_reader()),
-            lay.resolve('critic_node', 'award'): n.create_subscription(
-                Vector3Stamped, lay.resolve('critic_node', 'award'), self._on_award,
-                MONITOR_RECORDS, event_callbacks=quiet_reader()),
-            lay.resolve('critic_node', 'award_components'): n.create_subscription(
-                DiagnosticArray, lay.resolve('critic_node', 'award_components'),
-                self._on_components, MONITOR_RECORDS, event_callbacks=quiet_reader()),
-            lay.resolve('sim_node', 'current_goal'): n.create_subscription(
-                PoseStamped, lay.resolve('sim_node', 'current_goal'), self._on_goal, LATCHED_1),
-        }
-        self._goal_pub = n.create_publisher(PoseStamped, lay.resolve('sim_node', 'goal_pose'),
-                                            GOAL_INPUT)
-        self._pause = n.create_client(SetBool, lay.resolve('sim_node', '~/set_paused'))
-        self._next = n.create_client(Trigger, lay.resolve('sim_node', '~/next_episode'))
-        self._save = n.create_client(Trigger, lay.resolve('controller_node', '~/save_model'))
+        self._subs = {}
+        for ear in self.ears:
+            lay = ear.layout
+            ear.subs = {
+                lay.resolve('sim_node', 'episode'): n.create_subscription(
+                    DiagnosticArray, lay.resolve('sim_node', 'episode'),
+                    lambda msg, ear=ear: self._on_status(ear, msg), MONITOR_EVENTS,
+                    event_callbacks=quiet_reader()),
+                lay.resolve('controller_node', 'uhlm/steps'): n.create_subscription(
+                    DiagnosticArray, lay.resolve('controller_node', 'uhlm/steps'),
+                    lambda msg, ear=ear: self._on_status(ear, msg), MONITOR_RECORDS,
+                    event_callbacks=quiet_reader()),
+                lay.resolve('critic_node', 'award'): n.create_subscription(
+                    Vector3Stamped, lay.resolve('critic_node', 'award'),
+                    lambda msg, ear=ear: ear.raw_awards.append(msg), MONITOR_RECORDS,
+                    event_callbacks=quiet_reader()),
+                lay.resolve('critic_node', 'award_components'): n.create_subscription(
+                    DiagnosticArray, lay.resolve('critic_node', 'award_components'),
+                    lambda msg, ear=ear: ear.raw_components.append(msg), MONITOR_RECORDS,
+                    event_callbacks=quiet_reader()),
+                lay.resolve('sim_node', 'current_goal'): n.create_subscription(
+                    PoseStamped, lay.resolve('sim_node', 'current_goal'),
+                    lambda msg, ear=ear: self._on_goal(ear, msg), LATCHED_1),
+            }
+            self._subs.update(ear.subs)
+            ear.goal_pub = n.create_publisher(PoseStamped, lay.resolve('sim_node', 'goal_pose'),
+                                              GOAL_INPUT)
+            ear.save = n.create_client(Trigger, lay.resolve('controller_node', '~/save_model'))
+        self._pause = n.create_client(SetBool, self.layout.resolve('sim_node', '~/set_paused'))
+        self._next = n.create_client(Trigger, self.layout.resolve('sim_node', '~/next_episode'))
         self._SetBool, self._Trigger, self._PoseStamped = SetBool, Trigger, PoseStamped
         self.bag = None            # the BagWriter, once start_bag is called
         self._bag_subs = {}
@@ -149,35 +223,36 @@ class GraphMonitor:
         # Every channel (and so every schema, from the .msg files) registered now: a missing
         # definition fails here, before the nodes start, not in a callback mid-run; and it
         # leaves no half-written file behind.
+        # Each robot's topics (one robot: the graph's), under their resolved names.
+        topics = [(layout.resolve(node, name), name, type_name, latched)
+                  for layout in self.layouts for node, name, type_name, latched in BAG_TOPICS]
         try:
             bag.channel(TF_TOPIC, TF_TYPE)
-            for node, name, type_name, _ in BAG_TOPICS:
-                bag.channel(self.layout.resolve(node, name), type_name)
+            for topic, _, type_name, _ in topics:
+                bag.channel(topic, type_name)
         except Exception:
             bag.close()
             os.remove(path)
             raise
         self.bag = bag
-        for node, name, type_name, latched in BAG_TOPICS:
-            topic = self.layout.resolve(node, name)
+        for topic, name, type_name, latched in topics:
             package, _, cls = type_name.split('/')
             msg_type = getattr(importlib.import_module(package + '.msg'), cls)
-            callback = self._bag_odom if name == 'odom' else (
-                lambda data, topic=topic, type_name=type_name:
-                self._bag_write(topic, type_name, data))
+            callback = (lambda data, topic=topic: self._bag_odom(topic, data)) \
+                if name == 'odom' else (lambda data, topic=topic, type_name=type_name:
+                                        self._bag_write(topic, type_name, data))
             self._bag_subs[topic] = self.node.create_subscription(
                 msg_type, topic, callback, MONITOR_EVENTS if latched else MONITOR_RECORDS,
                 event_callbacks=quiet_reader(), raw=True)
-        self._odom_topic = self.layout.resolve('sim_node', 'odom')
 
     def _bag_write(self, topic, type_name, data, now=None):
         self._bag_heard += 1
         self.bag.write(topic, type_name, data, time.time_ns() if now is None else now)
 
-    def _bag_odom(self, data):
+    def _bag_odom(self, topic, data):
         from uhlm_ros.graph.bag import tf_from_odometry, TF_TYPE
         now = time.time_ns()
-        self._bag_write(self._odom_topic, 'nav_msgs/msg/Odometry', data, now)
+        self._bag_write(topic, 'nav_msgs/msg/Odometry', data, now)
         try:
             tf = tf_from_odometry(data)
         except ValueError:
@@ -189,55 +264,37 @@ class GraphMonitor:
         return None if self.bag is None else self.bag.info()
 
     # -- callbacks ---------------------------------------------------------------------------
-    def _on_status(self, msg):
+    def _on_status(self, ear, msg):
         # Keep the message; decode when asked (off the loop's critical path: the monitor shares
         # the CPU with the nodes). Episode events are few and decoded at once.
         if msg.status and msg.status[0].name == EPISODE_STATUS:
-            self.events.extend((record, time.monotonic()) for record in _decode(msg))
+            ear.events.extend((record, time.monotonic()) for record in _decode(msg))
         else:
-            self._raw_steps.append(msg)
-
-    def _on_award(self, msg):
-        self._raw_awards.append(msg)
-
-    def _on_components(self, msg):
-        self._raw_components.append(msg)
+            ear.raw_steps.append(msg)
 
     def _take(self):
         """Decode the records received since the last call."""
-        from uhlm_ros.navigation.wire import stamp_key
-        raw, self._raw_steps = self._raw_steps, []
-        for msg in raw:
-            for record in _decode(msg):
-                if isinstance(record, Decision):
-                    self._decisions.append(record)
-                elif isinstance(record, Learned):
-                    self._learned.append(record)
-        raw, self._raw_awards = self._raw_awards, []
-        for msg in raw:
-            v = msg.vector
-            try:
-                self._awards.append(Award.from_vector(stamp_key(msg.header.stamp), v.x, v.y,
-                                                      v.z))
-            except ValueError:
-                pass                # the controller refuses it too; nothing to record
-        from uhlm_ros.navigation.award import components_from_values, COMPONENTS_STATUS
-        raw, self._raw_components = self._raw_components, []
-        for msg in raw:
-            for status in msg.status:
-                if status.name == COMPONENTS_STATUS:
-                    comps = components_from_values({kv.key: kv.value for kv in status.values})
-                    if comps is not None:
-                        self._components.append((stamp_key(msg.header.stamp), comps))
+        for ear in self.ears:
+            ear.take()
 
-    decisions = _heard('_decisions', 'Every :class:`~uhlm_ros.records.Decision` heard so far.')
-    learned = _heard('_learned', 'Every :class:`~uhlm_ros.records.Learned` heard so far.')
-    components = _heard('_components', "Every (stamp key, {component: value}) of the critic's "
-                        'award_components heard.')
-    awards = _heard('_awards', 'Every :class:`~uhlm_ros.records.Award` heard so far.')
+    decisions = _ears('decisions', 'Every :class:`~uhlm_ros.records.Decision` heard so far.')
+    learned = _ears('learned', 'Every :class:`~uhlm_ros.records.Learned` heard so far.')
+    components = _ears('components', "Every (stamp key, {component: value}) of the critic's "
+                       'award_components heard.')
+    awards = _ears('awards', 'Every :class:`~uhlm_ros.records.Award` heard so far.')
 
-    def _on_goal(self, msg):
-        self.goal = (msg.pose.position.x, msg.pose.position.y)
+    @property
+    def events(self):
+        """(EpisodeEvent, wall time it arrived) of every episode event heard so far."""
+        return self._ear.events
+
+    @property
+    def goal(self):
+        """The (x, y) of the goal in force, from current_goal (None before it is heard)."""
+        return self._ear.goal
+
+    def _on_goal(self, ear, msg):
+        ear.goal = (msg.pose.position.x, msg.pose.position.y)
 
     # -- waiting -----------------------------------------------------------------------------
     def cancel(self):
@@ -261,13 +318,12 @@ class GraphMonitor:
 
     def _arrived(self):
         """How many messages the callbacks have kept (a spin that adds none found no work)."""
-        return len(self._raw_steps) + len(self._raw_awards) + len(self.events) + \
-            len(self._raw_components) + self._bag_heard
+        return sum(ear.arrived() for ear in self.ears) + self._bag_heard
 
     def missing(self):
         """What the loop still lacks: a list of 'topic: have/need' strings ([] when ready)."""
         out = []
-        need = self.layout.expected()
+        need = self._expected()
         for topic in list(self._subs) + list(self._bag_subs):    # our own readers count too
             need.setdefault(topic, [0, 0])[1] += 1
         for topic, (pubs, subs) in sorted(need.items()):
@@ -281,16 +337,33 @@ class GraphMonitor:
                 out.append('%s: not matched yet' % topic)
         if not self._pause.service_is_ready():
             out.append('%s: service not ready' % self._pause.srv_name)
-        if self.goal is None:
-            out.append('%s: no goal received yet' % self.layout.resolve('sim_node',
-                                                                        'current_goal'))
+        for ear in self.ears:
+            if ear.goal is None:
+                out.append('%s: no goal received yet' % ear.layout.resolve('sim_node',
+                                                                           'current_goal'))
         return out
 
-    def _our_names_seen(self):
+    def _expected(self):
+        """{resolved topic: [publishers, subscribers]} the loop needs: each robot's layout's,
+        with the one sim's endpoints shared by the robots (its /clock) counted once."""
+        from uhlm_ros.graph.supervision import LOOP
+        endpoints = {(layout.node_name(node), layout.resolve(node, topic), role)
+                     for layout in self.layouts for node, topic, role in LOOP}
+        need = {}
+        for _, topic, role in endpoints:
+            counts = need.setdefault(topic, [0, 0])
+            counts[0 if role == 'pub' else 1] += 1
+        return need
+
+    def _node_names(self):
+        """{run key (GraphLayout.key): fully qualified name} of every node of the graph."""
         from uhlm_ros.graph.supervision import NODES
+        return {layout.key(n): layout.node_name(n) for layout in self.layouts for n in NODES}
+
+    def _our_names_seen(self):
         names = ['%s/%s' % (ns.rstrip('/'), n) for n, ns in
                  self.node.get_node_names_and_namespaces()]
-        return {self.layout.node_name(n): names.count(self.layout.node_name(n)) for n in NODES}
+        return {fqn: names.count(fqn) for fqn in self._node_names().values()}
 
     def nodes_present(self, seconds=0.5):
         """This graph's node names already in the domain, listening up to ``seconds``.
@@ -312,15 +385,20 @@ class GraphMonitor:
         ``ignore``: nodes (e.g. 'controller_node') not to check, such as one just restarted (a
         killed process's participant stays in the graph until its DDS lease runs out).
         """
-        skip = {self.layout.node_name(n) for n in ignore}
+        fqn = self._node_names()
+        skip = {fqn.get(n, n) for n in ignore}
         return sorted(n for n, k in self._our_names_seen().items() if k > 1 and n not in skip)
 
     def endpoints_of(self, node):
-        """The gids of the endpoints ``node`` (e.g. 'controller_node') has on the loop's topics
-        as this monitor has discovered them (a killed process's stay until their lease runs
-        out: a restarted node's are told apart by being new)."""
+        """The gids of the endpoints ``node`` (e.g. 'controller_node', or its run key such as
+        'robot1/controller_node') has on the loop's topics as this monitor has discovered them
+        (a killed process's stay until their lease runs out: a restarted node's are told apart
+        by being new)."""
         from uhlm_ros.graph.supervision import LOOP
         lay = self.layout
+        for layout in self.layouts:
+            if node.startswith(layout.robot + '/') and layout.robot:
+                lay, node = layout, node[len(layout.robot) + 1:]
         found = set()
         for name, topic, role in LOOP:
             if name != node:
@@ -329,7 +407,7 @@ class GraphMonitor:
                 self.node.get_subscriptions_info_by_topic
             for info in get(lay.resolve(node, topic)):
                 if info.node_name == node and \
-                        info.node_namespace.rstrip('/') == lay.namespace:
+                        info.node_namespace.rstrip('/') == lay.node_namespace(node):
                     found.add((role, bytes(info.endpoint_gid)))
         return found
 
@@ -355,8 +433,14 @@ class GraphMonitor:
         return ['cancelled']
 
     def ended(self):
-        """Episode events that end an episode, in arrival order."""
-        return [e for e, _ in self.events if e.ends_episode]
+        """Episode events that end an episode, in arrival order. With several robots an
+        episode has ended once every robot has ended it: one event per such episode (the
+        robot's that ended it last), in episode order."""
+        if len(self.ears) == 1:
+            return self._ear.ended()
+        by_robot = [{e.episode: e for e in ear.ended()} for ear in self.ears]
+        common = set(by_robot[0]).intersection(*by_robot[1:])
+        return [max((ends[k] for ends in by_robot), key=lambda e: e.key) for k in sorted(common)]
 
     def wait_for_episodes(self, n, timeout=900.0, on_end=None, check=None):
         """Spin until ``n`` episodes have ended (or timeout, ``check()`` or :meth:`cancel`).
@@ -382,16 +466,29 @@ class GraphMonitor:
         loaded machine its award can come well after the end event)."""
         # An aborted episode's last observation may have gone undecided (the controller that
         # died with it, --respawn): nothing to wait for there.
-        ends = {e.key for e in self.ended() if e.event != 'aborted'}
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            keys = sorted(d.key for d in self.decisions)
-            if ends <= set(keys):
-                last = {keys[i - 1] for i, k in enumerate(keys) if k in ends and i > 0}
-                if last <= {a.key for a in self.awards}:
-                    break
+            if all(self._settled(ends, decisions, awards)
+                   for ends, decisions, awards in self._robot_records()):
+                break
             self.spin(0.05)
         self.spin(0.1)
+
+    def _robot_records(self):
+        """(end events, decisions, awards) of each robot (one robot: the properties')."""
+        if len(self.ears) <= 1:
+            return [(self.ended(), self.decisions, self.awards)]
+        self._take()
+        return [(ear.ended(), ear.decisions, ear.awards) for ear in self.ears]
+
+    @staticmethod
+    def _settled(ended, decisions, awards):
+        ends = {e.key for e in ended if e.event != 'aborted'}
+        keys = sorted(d.key for d in decisions)
+        if not ends <= set(keys):
+            return False
+        last = {keys[i - 1] for i, k in enumerate(keys) if k in ends and i > 0}
+        return last <= {a.key for a in awards}
 
     # -- control -----------------------------------------------------------------------------
     def _call(self, client, request, timeout=10.0):
@@ -416,32 +513,52 @@ class GraphMonitor:
         return None if res is None else bool(res.success)
 
     def save_model(self, timeout=20.0):
-        """Ask the controller to save; (ok, message), or None when it did not answer."""
-        res = self._call(self._save, self._Trigger.Request(), timeout)
-        return None if res is None else (bool(res.success), res.message)
+        """Ask the controller (each robot's) to save; (ok, message), or None when one did not
+        answer (with several robots: ok if every one saved, their messages joined by '; ')."""
+        answers = []
+        for ear in self.ears:
+            res = self._call(ear.save, self._Trigger.Request(), timeout)
+            if res is None:
+                return None
+            answers.append((bool(res.success), ('%s: %s' % (ear.name, res.message))
+                            if ear.name else res.message))
+        return all(ok for ok, _ in answers), '; '.join(text for _, text in answers)
 
-    def set_goal(self, x, y):
-        """Publish a new goal on goal_pose (volatile, like RViz's 2D Goal Pose tool)."""
+    def set_goal(self, x, y, robot=None):
+        """Publish a new goal on goal_pose (volatile, like RViz's 2D Goal Pose tool); ``robot``:
+        whose (by name; default the first)."""
+        ear = self._ear if robot is None else self._robot_ear(robot)
         msg = self._PoseStamped()
-        msg.header.frame_id = 'odom'
+        msg.header.frame_id = ear.layout.robot + '/odom' if ear.layout.robot else 'odom'
         msg.pose.position.x, msg.pose.position.y = float(x), float(y)
         msg.pose.orientation.w = 1.0
-        self._goal_pub.publish(msg)
+        ear.goal_pub.publish(msg)
+
+    def _robot_ear(self, name):
+        for ear in self.ears:
+            if ear.name == name:
+                return ear
+        raise ValueError('no robot %r in this graph (robots: %s)'
+                         % (name, ', '.join(ear.name for ear in self.ears)))
 
     # -- the record --------------------------------------------------------------------------
     def forget(self):
         """Drop every record heard so far (uhlm-graph: before it un-pauses its own sim, what
         arrived can only be another graph's)."""
         self.spin(0.0)
-        self.events = []
-        self._decisions, self._learned, self._awards = [], [], []
-        self._raw_steps, self._raw_awards = [], []
-        self._components, self._raw_components = [], []
+        for ear in self.ears:
+            ear.forget()
 
     def record(self):
-        """A RunRecorder filled from what the monitor heard (episodes assigned by start stamps)."""
-        return record_run(self.events, self.decisions, self.learned, self.awards, self.goal,
-                          self.components)
+        """A RunRecorder filled from what the monitor heard (episodes assigned by start stamps;
+        the first robot's with several)."""
+        self._take()
+        return self._ear.record()
+
+    def records(self):
+        """[(robot name, RunRecorder)] of every robot ('' for the one robot of a graph)."""
+        self._take()
+        return [(ear.name, ear.record()) for ear in self.ears]
 
     def close(self):
         self.executor.shutdown()

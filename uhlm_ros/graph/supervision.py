@@ -29,6 +29,9 @@ LOOP = (
     ('sim_node', 'episode', 'pub'), ('controller_node', 'uhlm/steps', 'pub'),
 )
 _NAMESPACE = re.compile(r'^(/[A-Za-z_][A-Za-z0-9_]*)+$')
+# The sim's topics of one robot: in a world of several, prefixed with the robot's name
+# (sim_node.node), so a robot's critic and controller find them in its namespace unchanged.
+ROBOT_TOPICS = ('scan', 'odom', 'cmd_vel', 'current_goal', 'goal_pose', 'episode', 'collision')
 # The nodes --respawn restarts. Not the sim: a new sim process starts at episode 0 of its world
 # at sim time 0, so its stamps would go back under every record kept so far (the monitor files
 # steps under episodes by stamp): a dead sim ends the run.
@@ -43,7 +46,7 @@ def respawn_decision(name, code, restarts, limit):
     reason = '%s exited with code %s' % (name, code)
     if limit <= 0:
         return reason
-    if name not in RESPAWNABLE:
+    if name.rsplit('/', 1)[-1] not in RESPAWNABLE:
         return '%s (the sim is not restarted: a new sim starts at episode 0 at sim time 0, ' \
             'under the records kept so far)' % reason
     if restarts >= limit:
@@ -64,9 +67,15 @@ def _expand(name, namespace, node):
 
 class GraphLayout:
     """Where the graph lives: a namespace and per-node remapping rules, and what they make of
-    every name. ``remaps``: 'NODE:FROM:=TO' (one node) or 'FROM:=TO' (every node)."""
+    every name. ``remaps``: 'NODE:FROM:=TO' (one node) or 'FROM:=TO' (every node).
 
-    def __init__(self, namespace='', remaps=()):
+    ``robot``: the layout of one robot of a world of several: the sim stays in ``namespace``
+    and publishes that robot's topics under its name (``robot1/scan``); the robot's critic and
+    controller run in ``namespace/robot1``, where those topics are their own ``scan``. One sim
+    serves every robot's layout.
+    """
+
+    def __init__(self, namespace='', remaps=(), robot=''):
         namespace = namespace.strip()
         if namespace and not namespace.startswith('/'):
             namespace = '/' + namespace
@@ -75,6 +84,8 @@ class GraphLayout:
             raise ValueError('--namespace %r is not a valid ROS namespace (e.g. /robot1)'
                              % namespace)
         self.namespace = namespace
+        self.robot = robot
+        self.robot_namespace = '%s/%s' % (namespace, robot) if robot else namespace
         self.rules = {name: [] for name in NODES}
         if namespace:
             # One domain has one /clock; two namespaced sims each keep their own time.
@@ -90,27 +101,40 @@ class GraphLayout:
                 # Command-line rules come first in ROS; ours (the clock) after them.
                 self.rules[name].insert(0, (src, dst))
 
+    def node_namespace(self, node):
+        """The namespace ``node`` runs in: the sim in the graph's, a robot's nodes in the
+        robot's."""
+        return self.namespace if node == 'sim_node' else self.robot_namespace
+
     def resolve(self, node, name):
         """The fully qualified name ``node`` ends up using for ``name``."""
-        full = _expand(name, self.namespace, node)
+        if self.robot and node == 'sim_node' and name in ROBOT_TOPICS:
+            name = '%s/%s' % (self.robot, name)
+        ns = self.node_namespace(node)
+        full = _expand(name, ns, node)
         for src, dst in self.rules[node]:
-            if _expand(src, self.namespace, node) == full:
-                return _expand(dst, self.namespace, node)
+            if _expand(src, ns, node) == full:
+                return _expand(dst, ns, node)
         return full
 
     def node_name(self, node):
         """Fully qualified node name, e.g. /robot1/sim_node."""
-        return '%s/%s' % (self.namespace, node)
+        return '%s/%s' % (self.node_namespace(node), node)
+
+    def key(self, node):
+        """The node's name in the run (its process and log): ``robot1/controller_node`` for a
+        robot's node in a world of several, else the node's name."""
+        return node if node == 'sim_node' or not self.robot else '%s/%s' % (self.robot, node)
 
     def params_key(self, node):
         """The node's key in the params file (fully qualified under a namespace)."""
-        return self.node_name(node) if self.namespace else node
+        return self.node_name(node) if self.node_namespace(node) else node
 
     def ros_args(self, node):
         """The --ros-args rules that put ``node`` where this layout says."""
         args = []
-        if self.namespace:
-            args += ['-r', '__ns:=' + self.namespace]
+        if self.node_namespace(node):
+            args += ['-r', '__ns:=' + self.node_namespace(node)]
         for src, dst in self.rules[node]:
             args += ['-r', '%s:=%s' % (src, dst)]
         return args
@@ -222,22 +246,32 @@ class NodeProcesses:
         self.procs = {}
         self.params_file = params_file
         self.env = env
-        self.layout = layout if layout is not None else GraphLayout()
+        # One layout, or one per robot of a world of several (one sim serves them all).
+        layouts = layout if isinstance(layout, (list, tuple)) else [layout]
+        layouts = [lay if lay is not None else GraphLayout() for lay in layouts]
+        self.layout = layouts[0]
         self.executor = executor        # each node's --executor (None: the node's default)
-        self.restarts = {name: 0 for name in NODES}
+        # Each process by its key (GraphLayout.key): the sim, then each robot's critic and
+        # controller.
+        self.nodes = {'sim_node': ('sim_node', layouts[0])}
+        for lay in layouts:
+            for node in NODES[1:]:
+                self.nodes[lay.key(node)] = (node, lay)
+        self.restarts = {name: 0 for name in self.nodes}
         self.restarted_at = {}          # node: time.monotonic() of its last restart
         self._log_from = {}             # node: where its current process's output begins
 
     def command(self, name):
-        return ([executable(name, self.env)]
+        node, layout = self.nodes[name]
+        return ([executable(node, self.env)]
                 + (['--executor', self.executor] if self.executor else [])
                 + ['--ros-args', '--params-file', self.params_file]
-                + self.layout.ros_args(name))
+                + layout.ros_args(node))
 
     def start(self):
-        os.makedirs(os.path.join(self.out_dir, 'logs'), exist_ok=True)
-        for name in NODES:
+        for name in self.nodes:
             log_path = os.path.join(self.out_dir, 'logs', name + '.log')
+            os.makedirs(os.path.dirname(log_path), exist_ok=True)
             self.logs[name] = (open(log_path, 'w'), log_path)
             self._spawn(name)
 
