@@ -357,6 +357,11 @@ def run(args, stop=None):
         for name, robot_rec in recs:
             print('\n%s:' % name, end='')
             print_summary(robot_rec, summary['robots'][name], os.path.join(out_dir, name))
+        print('\nall robots: %d/%d robot-episodes reached the goal\nrun folder: %s'
+              % (summary['successes'], summary['episodes'], out_dir))
+        for name in ('summary.json', 'params.yaml', BAG_FILE):
+            if os.path.exists(os.path.join(out_dir, name)):
+                print('  %s' % os.path.join(out_dir, name))
     else:
         rec.write(out_dir, spec=spec, summary=summary, plots=bool(rec.episodes))
         print_summary(rec, summary, out_dir)
@@ -457,7 +462,7 @@ def _respawn(args, monitor, procs, name, limit, died, deadline):
     print('\nuhlm-graph: %s exited with code %s: restarting it (%d of %d)'
           % (name, procs.procs[name].returncode, procs.restarts[name] + 1, limit), flush=True)
     old = monitor.endpoints_of(name)
-    need = sum(1 for node, _, _ in LOOP if node == name)
+    need = sum(1 for node, _, _ in LOOP if node == name.rsplit('/', 1)[-1])
     procs.restart(name, limit)
 
     def pending():
