@@ -108,3 +108,37 @@ def test_ctrl_c_stops_every_process_of_a_multi_robot_graph(tmp_path):
     assert len(summary['exit_codes']) == 5 and set(summary['exit_codes'].values()) == {0}
     for name in ('robot1', 'robot2'):
         assert (out / name / 'model.npz').is_file()
+
+
+def test_a_robots_killed_controller_is_restarted_and_every_robot_goes_on(tmp_path):
+    """--respawn under several robots: robot2's controller SIGKILLed after its first save comes
+    back from robot2/model.npz; the shared episode under way ends as aborted for both robots."""
+    from test_graph import _processes_mentioning
+    out = tmp_path / 'run'
+    proc = subprocess.Popen(
+        [GRAPH, '--world', str(_lanes(tmp_path)), '--episodes', '3', '--out', str(out),
+         '--no-bag', '--set', 'sim_node.episode_timeout=30.0'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
+    try:
+        deadline = time.monotonic() + 120
+        model = out / 'robot2' / 'model.npz'
+        while not model.exists() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        found = [int(pid) for pid, cmd in _processes_mentioning(str(out / 'params.yaml'))
+                 if '/controller_node ' in cmd and '__ns:=/robot2' in cmd]
+        assert len(found) == 1 and proc.poll() is None
+        os.kill(found[0], signal.SIGKILL)
+        stdout, stderr = proc.communicate(timeout=240)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.communicate(timeout=60)
+    assert proc.returncode == 0, stdout + stderr
+    assert 'robot2/controller_node exited with code -9: restarting it (1 of 3)' in stdout
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['respawns'] == {'robot2/controller_node': 1}, summary
+    for name in ('robot1', 'robot2'):
+        outcomes = summary['robots'][name]['outcomes']
+        assert len(outcomes) == 3 and outcomes.count('aborted') == 1, (name, outcomes)
+    log = (out / 'logs' / 'robot2' / 'controller_node.log').read_text()
+    assert 'restarting robot2/controller_node' in log and 'resumed' in log
