@@ -74,11 +74,14 @@ class ElmanActor(EBPActor):
     def hidden_width(self):
         return int(self.config.n_hidden)
 
-    def _step(self, x, context):
+    def _hidden(self, x, context):
         z = np.dot(x, self.w_in_)
         z += np.dot(context, self.w_ctx_)
         z += self.b_h_
-        h = _sigmoid_(z)
+        return _sigmoid_(z)
+
+    def _step(self, x, context):
+        h = self._hidden(x, context)
         return h, _sigmoid_(np.dot(h, self.w_out_) + self.b_out_)
 
     def act(self, x, commit=True):
@@ -98,29 +101,36 @@ class ElmanActor(EBPActor):
         if isinstance(memo, np.ndarray):     # from act: the hidden state just computed
             return memo
         context = memo[-1][1] if memo else self._context
-        return self._step(x, context)[0]
+        return self._hidden(x, context)
 
     def _train(self, x, a, phi_of, scale, window):
         """One EBP/EBPP step through the window (truncated BPTT), phi only on unit a."""
+        # The hidden states through the window with the weights as they are (the outputs of
+        # the last one only: the error enters there).
         hs = [window[0][1]]
         for x, _ in window:
-            hs.append(self._step(x, hs[-1])[0])
+            hs.append(self._hidden(x, hs[-1]))
         h_last = hs[-1]
-        y = _sigmoid_(np.dot(h_last, self.w_out_) + self.b_out_)
+        y_a = _sigmoid_(np.dot(h_last, self.w_out_) + self.b_out_)[a]
         phi = np.zeros(N_OUTPUTS)
-        phi[a] = phi_of(y[a])
+        phi[a] = phi_of(y_a)
         g_out = np.multiply.outer(h_last, phi)
-        delta = h_last * (1.0 - h_last) * np.dot(self.w_out_, phi)
-        g_in = np.zeros_like(self.w_in_)
-        g_ctx = np.zeros_like(self.w_ctx_)
-        g_b = np.zeros_like(self.b_h_)
+        delta = h_last * (1.0 - h_last) * (self.w_out_[:, a] * phi[a])   # w_out phi: one unit
+        # Gradients summed from the last decision back, as the recursion produces them.
+        g_in = g_ctx = g_b = None
         for i in range(len(window), 0, -1):
             x = window[i - 1][0]
             prev = hs[i - 1]
-            g_in += np.multiply.outer(x, delta)
-            g_ctx += np.multiply.outer(prev, delta)
-            g_b += delta
-            delta = prev * (1.0 - prev) * np.dot(self.w_ctx_, delta)
+            if g_in is None:
+                g_in = np.multiply.outer(x, delta)
+                g_ctx = np.multiply.outer(prev, delta)
+                g_b = delta.copy()
+            else:
+                g_in += np.multiply.outer(x, delta)
+                g_ctx += np.multiply.outer(prev, delta)
+                g_b += delta
+            if i > 1:
+                delta = prev * (1.0 - prev) * np.dot(self.w_ctx_, delta)
         # III.B: delta_w = a r phi x (a = +1 EBP, -1 EBPP), through time
         step = scale * float(self.config.rate)
         self.w_out_ += step * g_out
