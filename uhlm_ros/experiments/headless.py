@@ -7,8 +7,19 @@ stamps live in :mod:`uhlm_ros.navigation.loop`, which the Gymnasium environment 
 runner writes what each step did to its :class:`~uhlm_ros.runlog.RunRecorder`. At the terminal
 observation the episode's last award is still learned, no command is applied and the next
 episode starts.
+
+Several robots (a world file's ``robots:`` list): :func:`run_fleet` runs one learner, one
+:class:`~uhlm_ros.navigation.agent.Agent` (with its own map memory) and one ControlLoop per
+robot, each loop fed by its :class:`sim_node.world.Robot`, with the same code as one robot. Per
+control period, as the lockstep graph does it: every robot still running observes (its award
+of step k-1 judged), learns and decides, in the world file's order; then ``World.step_all``
+steps all of them at once. A robot whose observation is terminal answers it (recorded as
+terminal, as with one robot) and then waits, observing nothing, until every robot has ended
+the episode. Robot i's learner and agent are seeded ``seed + i`` (the world keeps ``seed``), so
+two robots do not make the same random choices; robot 0's are those of a one-robot run.
+:func:`run_headless` is the one-robot case of :func:`run_fleet`.
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import time
 
 from sim_node.params import WORLD_KEYS
@@ -67,7 +78,7 @@ def build_learner(config):
 
 def run_headless(config, learner=None, memory=None, recorder=None, progress=None,
                  freeze=False, max_steps=None):
-    """Run ``config.episodes`` episodes; return (recorder, learner).
+    """Run ``config.episodes`` episodes of a one-robot world; return (recorder, learner).
 
     ``max_steps``: a budget of environment steps (control periods, summed over episodes): no
     episode starts once the episodes so far took that many; the last one runs to its end.
@@ -76,46 +87,116 @@ def run_headless(config, learner=None, memory=None, recorder=None, progress=None
     the map memory an earlier run ended with (its ``recorder.memory``; default: an empty one).
     The memory is used and grown in place, and ``recorder.memory`` is the one this run ended
     with. ``freeze`` keeps both from learning; ``progress(episode_row)`` is called per episode.
+    A world of several robots is refused: :func:`run_fleet` runs it.
+    """
+    ((_, recorder, learner),) = run_fleet(
+        config, learners=[learner], memories=[memory], recorders=[recorder],
+        progress=None if progress is None else (lambda _name, row: progress(row)),
+        freeze=freeze, max_steps=max_steps, robots=1)
+    return recorder, learner
+
+
+def run_fleet(config, learners=None, memories=None, recorders=None, progress=None,
+              freeze=False, max_steps=None, robots=None):
+    """Run ``config.episodes`` shared episodes of every robot of ``config.world``; return one
+    (name, recorder, learner) per robot in the world file's order (name '' for a one-robot
+    world). See the module docstring for the order of a step and the seeds.
+
+    ``learners``, ``memories``, ``recorders``: one per robot (None, or None in a place: a
+    fresh one), as :func:`run_headless`'s ``learner``, ``memory`` and ``recorder``; each
+    recorder's ``memory`` is its robot's map memory at the end. ``max_steps``: as in
+    run_headless, counting the world's control periods (an episode's are those of its
+    longest-running robot). ``progress(name, episode_row)`` is called per robot and episode.
+    ``robots``: the number of robots the caller expects (ValueError for another).
     """
     spec = load_world(config.world)
     world = World(spec, seed=config.seed, **config.sim)
-    values = config.controller_values()
-    learner = learner if learner is not None else build_learner(config)
-    acting = FrozenLearner(learner) if freeze else learner
-    agent = Agent(acting, agent_config(values), seed=config.seed, memory=memory)
-    loop = ControlLoop(world, agent, award_config(config.critic_values()))
-    recorder = recorder if recorder is not None else RunRecorder()
-    recorder.award_parameters = dict(config.critic_values())
-    recorder.memory = agent.memory
+    n = len(world.robots)
+    if robots is not None and n != robots:
+        raise ValueError('world %s has %d robots, expected %d%s'
+                         % (spec.name, n, robots,
+                            ': run it with run_fleet' if robots == 1 else ''))
+    learners = _per_robot('learners', learners, n)
+    memories = _per_robot('memories', memories, n)
+    recorders = _per_robot('recorders', recorders, n)
+    critic_values = config.critic_values()
+    award = award_config(critic_values)
+    loops = []
+    for i, robot in enumerate(world.robots):
+        own = replace(config, seed=config.seed + i) if i else config
+        if learners[i] is None:
+            learners[i] = build_learner(own)
+        acting = FrozenLearner(learners[i]) if freeze else learners[i]
+        agent = Agent(acting, agent_config(own.controller_values()), seed=own.seed,
+                      memory=memories[i])
+        # One robot: the loop drives the World itself; several: each its Robot.
+        loops.append(ControlLoop(world if n == 1 else robot, agent, award))
+        if recorders[i] is None:
+            recorders[i] = RunRecorder()
+        recorders[i].award_parameters = dict(critic_values)
+        recorders[i].memory = agent.memory
     steps = 0
     for _ in range(config.episodes):
         if max_steps is not None and steps >= max_steps:
             break
         wall0 = time.perf_counter()
-        loop.begin_episode()
+        world.reset()
+        for loop in loops:
+            loop.begin_episode(reset=False)
+        answered = [False] * n      # the robot answered its terminal observation: it waits
+        goals = [None] * n
         while True:
-            step = loop.run_step()
-            obs, award, d = step.observation, step.observation.award, step.decision
-            if award is not None:
-                recorder.award(award.key, award.value, award.components)
-                if step.learned is not None:
-                    recorder.add_learned(Learned.from_step(step.learned, step.clusters))
-            record = Decision(obs.key, d.mode, d.action, d.linear, d.angular, *obs.pose,
-                              step.clusters, step.vigilance)
-            # the terminal observation's answer is recorded as such: the sim discards it
-            recorder.add_decision(record.as_terminal() if obs.done else record, obs.episode,
-                                  obs.step)
-            if obs.done:
+            commands = [(0.0, 0.0)] * n
+            for i, loop in enumerate(loops):
+                if answered[i]:
+                    continue
+                step = loop.run_step(act=False)
+                _record(recorders[i], step)
+                goals[i] = step.observation.goal
+                if step.observation.done:
+                    answered[i] = True
+                else:
+                    commands[i] = (step.decision.linear, step.decision.angular)
+            if all(answered):
                 break
+            for loop, result in zip(loops, world.step_all(commands)):
+                if result is not None:
+                    loop.stepped(result)
+        wall = time.perf_counter() - wall0
         # Once per episode, after its terminal observation (not before the first episode, as
         # in the node): Q-learning completes its last update, the actor-critics decay their
         # exploration.
-        loop.end_episode()
-        recorder.episode_end(world.episode, world.outcome, world.steps, world.episode_time,
-                             world.path_length, world.collisions, obs.goal,
-                             wall_time=time.perf_counter() - wall0,
-                             clusters_total=learner.n_clusters)
-        steps += world.steps
-        if progress is not None:
-            progress(recorder.episodes[-1])
-    return recorder, learner
+        for loop in loops:
+            loop.end_episode()
+        for i, robot in enumerate(world.robots):
+            recorders[i].episode_end(robot.episode, robot.outcome, robot.steps,
+                                     robot.episode_time, robot.path_length, robot.collisions,
+                                     goals[i], wall_time=wall,
+                                     clusters_total=learners[i].n_clusters)
+            if progress is not None:
+                progress(robot.name, recorders[i].episodes[-1])
+        steps += max(robot.steps for robot in world.robots)
+    return [(robot.name, recorders[i], learners[i]) for i, robot in enumerate(world.robots)]
+
+
+def _per_robot(what, values, n):
+    """A list of n entries from ``values`` (None: n Nones)."""
+    if values is None:
+        return [None] * n
+    values = list(values)
+    if len(values) != n:
+        raise ValueError('%s: one per robot (%d), got %d' % (what, n, len(values)))
+    return values
+
+
+def _record(recorder, step):
+    """What one run of the loop did, into the robot's recorder."""
+    obs, award, d = step.observation, step.observation.award, step.decision
+    if award is not None:
+        recorder.award(award.key, award.value, award.components)
+        if step.learned is not None:
+            recorder.add_learned(Learned.from_step(step.learned, step.clusters))
+    record = Decision(obs.key, d.mode, d.action, d.linear, d.angular, *obs.pose,
+                      step.clusters, step.vigilance)
+    # the terminal observation's answer is recorded as such: the sim discards it
+    recorder.add_decision(record.as_terminal() if obs.done else record, obs.episode, obs.step)

@@ -27,6 +27,13 @@ Pure: no rclpy and no simulator import. The world is passed in and used through 
 ``outcome``, ``episode``, ``steps``, ``reset()``, ``step(linear, angular)`` (a result with
 ``collided``), ``control_period`` and the scan's ``angle_min``, ``angle_increment``,
 ``range_min`` and ``range_max``.
+
+Several robots in one world: one ControlLoop per robot, its ``world`` the
+:class:`sim_node.world.Robot` (which offers all of the above but ``reset()`` and ``step()``).
+The caller resets the World and starts each loop with ``begin_episode(reset=False)``, runs
+each robot's ``run_step(act=False)``, steps the World once for all of them
+(``World.step_all``) and hands each loop its own result with :meth:`ControlLoop.stepped`.
+With one robot that is exactly ``begin_episode()`` and ``run_step()``.
 """
 from dataclasses import dataclass
 
@@ -93,11 +100,13 @@ class ControlLoop:
         self._last_key = None       # the last observation's key
         self._collided = False      # the last step touched something
 
-    def begin_episode(self):
+    def begin_episode(self, reset=True):
         """Start the world's next episode: the sim node's gap in the stamps (at least two
-        periods after the last observation), a fresh critic."""
+        periods after the last observation), a fresh critic. ``reset=False``: the caller has
+        already reset the world (one World shared by several robots' loops)."""
         world = self.world
-        world.reset()
+        if reset:
+            world.reset()
         if self._last_key is not None:
             self._offset += max(0, self._last_key + 2 * self._period
                                 - (key_of(world.time) + self._offset))
@@ -145,20 +154,25 @@ class ControlLoop:
 
     def act(self, linear, angular):
         """The world steps with the command (m/s, rad/s); its step result."""
-        result = self.world.step(linear, angular)
+        return self.stepped(self.world.step(linear, angular))
+
+    def stepped(self, result):
+        """Take the step result of this loop's robot, computed elsewhere (``World.step_all``
+        for several robots); returns it."""
         self._collided = result.collided
         return result
 
-    def run_step(self):
-        """Observe (and judge k-1), learn, decide k and, unless the observation is terminal,
-        act: one :class:`Step`."""
+    def run_step(self, act=True):
+        """Observe (and judge k-1), learn, decide k and, unless the observation is terminal
+        or ``act`` is False (the caller steps the world and hands the result to
+        :meth:`stepped`), act: one :class:`Step`."""
         observation = self.observe()
         learned = self.learn(observation.award)
         learner = self.agent.learner
         clusters, vigilance = learner.n_clusters, learner.vigilance_
         decision = self.decide(observation)
         result = None
-        if not observation.done:
+        if act and not observation.done:
             result = self.act(decision.linear, decision.angular)
         return Step(observation, learned, clusters, vigilance, decision, result)
 
