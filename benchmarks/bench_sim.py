@@ -1,12 +1,18 @@
 """Throughput of the headless simulator core: World.step + World.scan per second.
 
     .venv/bin/python benchmarks/bench_sim.py [--world one_obstacle] [--steps 20000] [--ros 3]
+    .venv/bin/python benchmarks/bench_sim.py --robots 1,4,16,64 [--robot-steps 20000]
 
 Drives the robot with a seeded mix of the paper's actions (keep direction, +-30 degree turns,
 180 degree turn) plus random arcs, resetting at episode ends, and prints steps/s for each command
 mix and for scan alone. With --ros SECONDS it also measures the lockstep round trip through
 DDS: an in-process SimNode and a node answering every /scan with a /cmd_vel (use a free
 ROS_DOMAIN_ID).
+
+With --robots N1,N2,... it measures instead how the sim scales with the number of robots in
+one world (fleet_spec): for each N, one World of N robots stepped by World.step_all with a
+seeded paper-action mix per robot and one scan per running robot per step; it prints steps/s,
+robot-steps/s and robot-steps/s relative to the first N (CPU time), in one run.
 """
 import argparse
 import math
@@ -14,7 +20,11 @@ import time
 
 import numpy as np
 
-from sim_node.world import load_world, World
+from sim_node.world import load_world, parse_world, World
+
+# fleet_spec: each robot gets a CELL x CELL m square of a k x k grid (k = ceil(sqrt(N))), so
+# the density of robots and obstacles is the same for every N.
+CELL = 6.0
 
 
 def run(world, commands):
@@ -28,6 +38,76 @@ def run(world, commands):
     return len(commands) / (time.perf_counter() - t0)
 
 
+def fleet_spec(n):
+    """A world of n robots in one arena: a k x k grid of CELL m cells (k = ceil(sqrt(n))), one
+    robot per cell (the first n cells, row by row) at the cell's left third facing +x, and one
+    disc obstacle at its right third; each robot's goal is the mirror of its start through the
+    arena's centre (so the ways cross), or the cell's far end when that is its own cell."""
+    k = max(1, math.ceil(math.sqrt(n)))
+    side = CELL * k
+    robots, obstacles = [], []
+    for i in range(n):
+        row, col = divmod(i, k)
+        x0, y0 = col * CELL, row * CELL
+        start = (x0 + CELL / 3.0, y0 + CELL / 2.0)
+        goal = (side - start[0], side - start[1])
+        if math.hypot(goal[0] - start[0], goal[1] - start[1]) < CELL / 2.0:
+            goal = (x0 + CELL - 0.5, y0 + CELL / 2.0)
+        robots.append({'name': 'robot%d' % (i + 1), 'radius': 0.2,
+                       'start': [start[0], start[1], 0.0], 'start_jitter': [0.2, 0.2, 0.3],
+                       'goal': {'position': list(goal), 'radius': 0.3}})
+        obstacles.append({'type': 'circle', 'center': [x0 + 2.0 * CELL / 3.0, y0 + CELL / 3.0],
+                          'radius': 0.4})
+    return parse_world({'name': 'fleet%d' % n, 'size': [side, side], 'robots': robots,
+                        'obstacles': obstacles})
+
+
+def run_fleet(world, commands):
+    """(world steps, robot-steps, CPU seconds) of stepping ``world`` with ``commands`` (steps
+    x robots x 2), one scan per running robot per step, resetting when the episode ends. CPU
+    time of this process: the machine is shared, and the figures are compared in one run."""
+    world.reset()
+    robots = world.robots
+    robot_steps = 0
+    t0 = time.process_time()
+    for row in commands:
+        results = world.step_all(row)
+        for robot, result in zip(robots, results):
+            if result is not None:
+                robot.scan()
+                robot_steps += 1
+        if world.done:
+            world.reset()
+    return len(commands), robot_steps, time.process_time() - t0
+
+
+def fleet_scaling(counts, robot_steps, beams, substeps, repeats=3):
+    """Print the scaling table: for each robot count, about ``robot_steps`` robot-steps, the
+    best of ``repeats`` runs."""
+    turn = math.radians(30) / 0.5
+    actions = [(0.5, 0.0), (0.5, turn), (0.5, -turn), (0.0, 2 * math.pi)]
+    print('robots in one world (fleet_spec: %g m cells, one obstacle each), %d beams, '
+          'substeps %d, paper actions, step_all + one scan per robot, ~%d robot-steps each, '
+          'best of %d (CPU time):' % (CELL, beams, substeps, robot_steps, repeats))
+    print('  %6s %10s %14s %10s' % ('robots', 'steps/s', 'robot-steps/s', 'relative'))
+    base = None
+    for n in counts:
+        rng = np.random.default_rng(n)
+        steps = max(20, robot_steps // n)
+        picks = rng.integers(0, len(actions), size=(steps, n))
+        commands = [[actions[a] for a in row] for row in picks]
+        # best of `repeats` (the first run also warms up)
+        best = None
+        for _ in range(repeats):
+            world = World(fleet_spec(n), seed=0, n_beams=beams, substeps=substeps)
+            done, rsteps, seconds = run_fleet(world, commands)
+            best = (done, rsteps, seconds) if best is None or seconds < best[2] else best
+        done, rsteps, seconds = best
+        rate = rsteps / seconds
+        base = rate if base is None else base
+        print('  %6d %10.0f %14.0f %10.2f' % (n, done / seconds, rate, rate / base))
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--world', default='one_obstacle')
@@ -36,7 +116,19 @@ def main(argv=None):
     parser.add_argument('--beams', type=int, default=12)
     parser.add_argument('--ros', type=float, default=0.0, metavar='SECONDS',
                         help='also time lockstep stepping through ROS for this long')
+    parser.add_argument('--robots', default='', metavar='N1,N2,...',
+                        help='instead: robots-in-one-world scaling for these robot counts')
+    parser.add_argument('--robot-steps', type=int, default=20000,
+                        help='with --robots: robot-steps per robot count')
+    parser.add_argument('--repeats', type=int, default=3,
+                        help='with --robots: runs per robot count (the best is kept)')
     args = parser.parse_args(argv)
+    if args.robots:
+        counts = [int(v) for v in args.robots.split(',')]
+        if not counts or min(counts) < 1:
+            parser.error('--robots needs robot counts >= 1, e.g. 1,4,16,64')
+        fleet_scaling(counts, args.robot_steps, args.beams, args.substeps, max(1, args.repeats))
+        return
     spec = load_world(args.world)
     rng = np.random.default_rng(0)
     n = args.steps

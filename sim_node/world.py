@@ -893,8 +893,8 @@ class World:
                     if reached:
                         st[8] = 'goal'
                     st[9] += abs(chord) * frac
+                    robot._set_pose(x, y, yaw)  # the others sweep against it where it is now
                 st[0], st[1], st[2] = x, y, yaw + 2.0 * half
-                robot._set_pose(x, y, yaw)     # the others sweep against it where it is now
                 if st[8] is None and st[6] and self.stop_on_collision:
                     st[8] = 'collision'
                 if st[8] is not None:
