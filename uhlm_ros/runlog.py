@@ -207,6 +207,30 @@ def plot_run(recorder, spec, out_dir, title=None):
     plt.close(fig)
 
 
+def plot_fleet(recorders, spec, path, title=None):
+    """One trajectories PNG of a run of several robots at ``path``: every robot's start, goal
+    and episodes in its colour, a legend by robot name (sim_node.plotting.plot_trajectories
+    with ``robots``). ``recorders``: {robot name: RunRecorder}, or (name, recorder[, ...])
+    tuples such as headless.run_fleet returns. Returns path."""
+    from sim_node.plotting import plot_trajectories
+    from sim_node.worldfile import load_world, WorldSpec
+    if not isinstance(spec, WorldSpec):
+        spec = load_world(spec)
+    pairs = recorders.items() if isinstance(recorders, dict) else \
+        [(entry[0], entry[1]) for entry in recorders]
+    trajectories, robots, markers, episodes = [], [], [], 0
+    for name, recorder in pairs:
+        for t in recorder.trajectories():
+            if t:
+                trajectories.append(t)
+                robots.append(name)
+        markers += recorder.markers
+        episodes = max(episodes, len(recorder.episodes))
+    return plot_trajectories(spec, trajectories, path, markers=markers, robots=robots,
+                             title=title or '%s: %d robots, %d episodes'
+                             % (spec.name, len(spec.robots), episodes))
+
+
 def _write_csv(path, names, rows):
     with open(path, 'w', newline='') as f:
         writer = csv.DictWriter(f, fieldnames=names, extrasaction='ignore')

@@ -3,6 +3,12 @@
 The unit of every interval is one run (a seed of a world): its episodes are averaged first.
 ``path_ratio`` is averaged over successful episodes only (a timed-out path has no meaning as a
 detour); runs without a success drop out of that metric (its n shows how many remain).
+
+A world of several robots: its rows carry the robot's name in ``robot`` (the column is written
+only when a sweep has such a world, '' for one-robot worlds); a run is still one seed of a
+world, its robots' episodes pooled in the run's means, the learning curves and the repeat
+figures, while a robot's own sequence of episodes counts in the sample efficiency (one entry
+per seed and robot) and in the comparison of identical episodes.
 """
 import math
 
@@ -39,8 +45,19 @@ def episode_rows(records):
                 row = dict(condition=r['condition'], world=r['world'], seed=r['seed'],
                            phase=phase)
                 row.update({k: e.get(k) for k in EPISODE_COLUMNS if k in e})
+                if 'robot' in e:
+                    row['robot'] = e['robot']
                 out.append(row)
     return out
+
+
+def episode_columns(rows):
+    """EPISODE_COLUMNS, with ``robot`` after ``seed`` when a row comes from a world of several
+    robots (a sweep of one-robot worlds writes the columns it always did)."""
+    if not any(row.get('robot') for row in rows):
+        return EPISODE_COLUMNS
+    i = EPISODE_COLUMNS.index('seed') + 1
+    return EPISODE_COLUMNS[:i] + ('robot',) + EPISODE_COLUMNS[i:]
 
 
 def run_means(rows, phase='learn'):
@@ -101,12 +118,14 @@ def learning_curves(rows, conditions, worlds):
 
 
 def sample_efficiency(rows, conditions, worlds, window=10, rate=0.9):
-    """{(condition, world): dict(per_seed, median, reached, n, horizon)}."""
+    """{(condition, world): dict(per_seed, median, reached, n, horizon)}; ``per_seed`` is keyed
+    by seed, or by (seed, robot) in a world of several robots."""
     out = {}
     for cell, learning in _learning_rows(rows, conditions, worlds).items():
-        seqs = {}
+        seqs = {}           # one sequence per seed (and robot, in a world of several)
         for row in learning:
-            seqs.setdefault(row['seed'], []).append((int(row['episode']), bool(row['success'])))
+            key = (row['seed'], row['robot']) if row.get('robot') else row['seed']
+            seqs.setdefault(key, []).append((int(row['episode']), bool(row['success'])))
         per_seed = {}
         horizon = 0
         for seed, seq in sorted(seqs.items()):
@@ -142,14 +161,10 @@ def repeat_summary(records, conditions, worlds):
                 clusters_learn=_clip(
                     mean_ci([sum(e['clusters_created'] for e in r['phases']['learn']['episodes'])
                              for r in rs]), 'count'),
-                clusters_learn_first=_clip(mean_ci([sum(e['clusters_created'] for e in (
-                    r['phases']['learn']['episodes'][:len(r['phases']['unfrozen']['episodes'])]))
-                    for r in rs]), 'count'),
-                clusters_learn_last=_clip(mean_ci([sum(e['clusters_created'] for e in (
-                    r['phases']['learn']['episodes'][
-                        len(r['phases']['learn']['episodes'])
-                        - len(r['phases']['unfrozen']['episodes']):]))
-                    for r in rs]), 'count'),
+                clusters_learn_first=_clip(mean_ci([_learn_clusters(r, first=True)
+                                                    for r in rs]), 'count'),
+                clusters_learn_last=_clip(mean_ci([_learn_clusters(r, first=False)
+                                                   for r in rs]), 'count'),
                 clusters_needed_frozen=_clip(mean_ci([
                     r['phases']['frozen'].get('clusters_needed', 0) for r in rs]), 'count'),
                 clusters_new_unfrozen=_clip(mean_ci([sum(e['clusters_created'] for e in
@@ -161,11 +176,29 @@ def repeat_summary(records, conditions, worlds):
     return out
 
 
+def _learn_clusters(record, first):
+    """Clusters created in the first (or last) learning episodes of a cell, as many as its
+    unfrozen phase has; each robot's own episodes in a world of several, summed."""
+    def by_robot(phase):
+        groups = {}
+        for e in record['phases'][phase]['episodes']:
+            groups.setdefault(e.get('robot', ''), []).append(e)
+        return groups
+
+    unfrozen = by_robot('unfrozen')
+    total = 0
+    for robot, eps in by_robot('learn').items():
+        k = len(unfrozen.get(robot, ()))
+        part = eps[:k] if first else eps[len(eps) - k:]
+        total += sum(e['clusters_created'] for e in part)
+    return total
+
+
 def identical_episodes(rows, condition, reference):
     """(n identical, n compared): learning episodes of ``condition`` whose outcome, steps and
     path length equal those of ``reference`` for the same world, seed and episode."""
     def key(r):
-        return (r['world'], r['seed'], r['episode'])
+        return (r['world'], r['seed'], r.get('robot', ''), r['episode'])
 
     def value(r):
         return (r['outcome'], r['steps'], round(float(r['path_length']), 6))

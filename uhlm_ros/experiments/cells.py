@@ -17,6 +17,16 @@ A cell runs three phases with the same code as the nodes (:mod:`.headless`):
 
 A stored cell is reused only while its signature (the sweep's settings, the condition's
 parameters and the code fingerprint) matches.
+
+Several robots (a world with a ``robots:`` list): every phase runs the world's robots together
+(:func:`.headless.run_fleet`), each robot with its own learner and map memory carried from
+phase to phase, and writes one episode row per robot and episode, robot by robot in the world
+file's order, each with the robot's name in ``robot``; the phase's ``trajectories`` come with
+``trajectory_robots`` (the robot of each). A one-robot world's record is what it always was
+(no ``robot`` key). ``clusters_needed`` and ``clusters_after_learning`` are summed over the
+robots. A cell of several robots is one run (its robots' episodes are pooled in the run's
+means); the deep-RL baselines (one-robot Gymnasium environment) and held-out worlds with
+another number of robots than the swept world are refused by SweepConfig.
 """
 from dataclasses import asdict, dataclass
 import json
@@ -24,7 +34,7 @@ import os
 import time
 
 from sim_node.world import list_worlds, load_world
-from uhlm_ros.experiments.headless import (build_learner, FrozenLearner, run_headless,
+from uhlm_ros.experiments.headless import (build_learner, FrozenLearner, run_fleet,
                                            RunConfig)
 from uhlm_ros.experiments.registry import CONDITIONS, DEFAULT_STUDY, GYM_LEARNERS, STUDIES
 from uhlm_ros.params import check_values, CRITIC_PARAMS
@@ -74,12 +84,32 @@ class SweepConfig:
                 raise ValueError('unknown world %s: neither a shipped world (%s) nor a world '
                                  'file' % (w, ', '.join(shipped)))
             load_world(w)        # WorldError (a ValueError) names the file and the field
+        self._check_robots()
         labels = [world_label(w) for w in self.worlds]
         if len(set(labels)) != len(labels):
             raise ValueError('two worlds share the name %s' % ', '.join(
                 sorted({x for x in labels if labels.count(x) > 1})))
         if self.seeds < 1 or self.episodes < 1 or self.repeat < 0 or self.budget < 0:
             raise ValueError('need seeds >= 1, episodes >= 1, repeat >= 0, budget >= 0')
+
+    def _check_robots(self):
+        """Worlds of several robots: no deep-RL baseline (a one-robot Gymnasium environment),
+        and held-out worlds with the same number of robots (each robot's learner is measured
+        on the robot of its index)."""
+        counts = {w: len(load_world(w).robots) for w in tuple(self.worlds) + tuple(self.held_out)}
+        fleets = [w for w in self.worlds if counts[w] > 1]
+        if not fleets:
+            return
+        gym = [c for c in self.conditions if CONDITIONS[c].learner in GYM_LEARNERS]
+        if gym:
+            raise ValueError('world %s has several robots: the deep-RL condition(s) %s run one '
+                             'robot only' % (fleets[0], ', '.join(gym)))
+        for w in self.worlds:
+            for other in self.held_out:
+                if counts[other] != counts[w]:
+                    raise ValueError('held-out world %s has %d robot(s), world %s %d: a '
+                                     'held-out world needs as many robots as each swept world'
+                                     % (other, counts[other], w, counts[w]))
 
     def controller(self, condition):
         """The controller overrides of ``condition`` (its rule base included)."""
@@ -171,19 +201,35 @@ class _ProbeFrozen(FrozenLearner):
         return None
 
 
-def _rows(recorder, phase, trajectories):
-    rows = []
-    for e in recorder.episodes:
-        row = asdict(e)
-        row['phase'] = phase
-        rows.append(row)
+def _rows(fleet, phase, trajectories):
+    """A phase's record from run_fleet's (name, recorder, learner) triples: the episode rows
+    (with ``robot`` where the world has several), trajectories, markers and award sums."""
+    named = len(fleet) > 1
+    rows, paths, robots, markers = [], [], [], []
+    components, parameters = {}, {}
+    for name, recorder, _ in fleet:
+        for e in recorder.episodes:
+            row = asdict(e)
+            row['phase'] = phase
+            if named:
+                row['robot'] = name
+            rows.append(row)
+        if trajectories:
+            for t in recorder.trajectories():
+                paths.append([[round(float(x), 2), round(float(y), 2)] for x, y in t])
+                robots.append(name)
+            markers += [[round(x, 2), round(y, 2), a] for x, y, a in recorder.markers]
+        for k, v in recorder.award_components.items():    # the one robot's: as they are
+            components[k] = components[k] + v if k in components else v
+        parameters = dict(recorder.award_parameters)
     out = dict(episodes=rows)
     if trajectories:
-        out['trajectories'] = [[[round(float(x), 2), round(float(y), 2)] for x, y in t]
-                               for t in recorder.trajectories()]
-        out['markers'] = [[round(x, 2), round(y, 2), a] for x, y, a in recorder.markers]
-    out['award_components'] = dict(recorder.award_components)
-    out['award_parameters'] = dict(recorder.award_parameters)
+        out['trajectories'] = paths
+        if named:
+            out['trajectory_robots'] = robots
+        out['markers'] = markers
+    out['award_components'] = components
+    out['award_parameters'] = parameters
     return out
 
 
@@ -198,39 +244,45 @@ def run_cell(config, condition, world, seed, trajectories=None):
     run = RunConfig(world=world, episodes=config.budget or config.episodes, seed=seed,
                     learner=cond.learner, controller=config.controller(condition),
                     critic=dict(cond.critic))
-    learner = build_learner(run)
-    # run_headless ends every episode for the learner itself (once, as the node does)
-    learn_rec, learner = run_headless(run, learner=learner, max_steps=config.budget or None)
+    n = len(load_world(world).robots)
+    learners = [build_learner(run)] + [None] * (n - 1)    # robot i > 0: seeded seed + i
+    # run_fleet ends every episode for the learners itself (once, as the node does)
+    learned = run_fleet(run, learners=learners, max_steps=config.budget or None)
+    learners = [lr for _, _, lr in learned]
+    memories = [rec.memory for _, rec, _ in learned]
     record = dict(condition=condition, world=world_label(world), seed=seed,
                   signature=config.signature(condition, world), phases={},
                   critic=run.critic_values())
-    record['phases']['learn'] = _rows(learn_rec, 'learn', keep)
+    record['phases']['learn'] = _rows(learned, 'learn', keep)
     if config.repeat:
         new = RunConfig(world=world, episodes=config.repeat, seed=seed + REPEAT_SEED_OFFSET,
                         learner=cond.learner, controller=config.controller(condition),
                         critic=dict(cond.critic))
         # both phases start from the map memory the learning phase ended with (frozen, a run
         # adds nothing to it)
-        probe = _ProbeFrozen(learner)
-        explore, learner.explore = learner.explore, False      # frozen: greedy
-        frozen_rec, _ = run_headless(new, learner=probe, memory=learn_rec.memory)
-        learner.explore = explore
-        frozen = _rows(frozen_rec, 'frozen', keep)
-        frozen['clusters_needed'] = probe.needed
+        probes = [_ProbeFrozen(lr) for lr in learners]
+        explores = [lr.explore for lr in learners]
+        for lr in learners:
+            lr.explore = False                                  # frozen: greedy
+        frozen_fleet = run_fleet(new, learners=probes, memories=memories)
+        for lr, explore in zip(learners, explores):
+            lr.explore = explore
+        frozen = _rows(frozen_fleet, 'frozen', keep)
+        frozen['clusters_needed'] = sum(probe.needed for probe in probes)
         record['phases']['frozen'] = frozen
         held = []
         for other in config.held_out:
             run = RunConfig(world=other, episodes=config.repeat,
                             seed=seed + REPEAT_SEED_OFFSET, learner=cond.learner,
                             controller=config.controller(condition), critic=dict(cond.critic))
-            rec, _ = run_headless(run, learner=learner, freeze=True)
+            fleet = run_fleet(run, learners=learners, freeze=True)
             held += [dict(row, eval_world=world_label(other))
-                     for row in _rows(rec, 'held_out', False)['episodes']]
+                     for row in _rows(fleet, 'held_out', False)['episodes']]
         if config.held_out:
             record['phases']['held_out'] = dict(episodes=held)
-        unfrozen_rec, _ = run_headless(new, learner=learner, memory=learn_rec.memory)
-        record['phases']['unfrozen'] = _rows(unfrozen_rec, 'unfrozen', keep)
-    record['clusters_after_learning'] = int(learner.n_clusters)
+        unfrozen = run_fleet(new, learners=learners, memories=memories)
+        record['phases']['unfrozen'] = _rows(unfrozen, 'unfrozen', keep)
+    record['clusters_after_learning'] = int(sum(lr.n_clusters for lr in learners))
     record['wall_time'] = time.perf_counter() - t0
     return record
 

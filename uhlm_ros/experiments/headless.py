@@ -141,8 +141,11 @@ def run_fleet(config, learners=None, memories=None, recorders=None, progress=Non
             break
         wall0 = time.perf_counter()
         world.reset()
+        # the sim's gap in the stamps follows the last observation of any robot
+        last = max((loop.last_key for loop in loops if loop.last_key is not None),
+                   default=None)
         for loop in loops:
-            loop.begin_episode(reset=False)
+            loop.begin_episode(reset=False, last_key=last)
         answered = [False] * n      # the robot answered its terminal observation: it waits
         goals = [None] * n
         while True:

@@ -7,7 +7,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 import numpy as np
 
-from sim_node.plotting import AWARD_COLOURS, draw_world, plot_trajectories
+from sim_node.plotting import AWARD_COLOURS, draw_world, plot_trajectories, robot_colours
 from sim_node.worldfile import load_world
 from uhlm_ros.experiments.aggregate import METRIC_LABELS
 
@@ -132,15 +132,18 @@ def _spec(world):
     return load_world(WORLD_FILES.get(world, world))
 
 
-def _draw_paths(ax, trajectories, markers):
+def _draw_paths(ax, trajectories, markers, robots=None, spec=None):
+    """Paths coloured by their order, or by robot (``robots``: the robot of each path, in a
+    world ``spec`` of several robots)."""
     from matplotlib import colormaps
     cmap = colormaps['viridis']
     n = len(trajectories)
+    by_robot = robot_colours(spec) if robots and spec is not None else {}
     for i, t in enumerate(trajectories):
         xy = np.asarray(t, dtype=float)
         if xy.ndim != 2 or len(xy) == 0:
             continue
-        colour = cmap(0.1 + 0.75 * i / max(1, n - 1))
+        colour = by_robot[robots[i]] if by_robot else cmap(0.1 + 0.75 * i / max(1, n - 1))
         ax.plot(xy[:, 0], xy[:, 1], color=colour, linewidth=0.9, zorder=5)
         ax.plot(xy[-1, 0], xy[-1, 1], marker='x', color=colour, markersize=4, zorder=6)
     for x, y, a in markers or []:
@@ -159,7 +162,8 @@ def plot_trajectory_grid(records, conditions, worlds, path, seed=0, phase='learn
             r = by.get((c, w))
             if r is not None:
                 data = r['phases'].get(phase, {})
-                _draw_paths(ax, data.get('trajectories', []), data.get('markers', []))
+                _draw_paths(ax, data.get('trajectories', []), data.get('markers', []),
+                            data.get('trajectory_robots'), _spec(w))
                 eps = data.get('episodes', [])
                 ok = sum(1 for e in eps if e['success'])
                 ax.set_title('%s / %s: %d/%d' % (c, w, ok, len(eps)), fontsize=8)
@@ -179,9 +183,12 @@ def plot_paper_figure(record, path, phase='learn'):
     title = '%s, %s, seed %d, %s: %d/%d reached, %d clusters created' % (
         record['condition'], record['world'], record['seed'], phase, ok, len(eps),
         len(data.get('markers', [])))
-    trajectories = [t for t in data.get('trajectories', []) if t]
-    return plot_trajectories(_spec(record['world']), trajectories, path,
-                             markers=[tuple(m) for m in data.get('markers', [])], title=title)
+    paths = data.get('trajectories', [])
+    robots = data.get('trajectory_robots')     # a world of several robots: each path's robot
+    keep = [i for i, t in enumerate(paths) if t]
+    return plot_trajectories(_spec(record['world']), [paths[i] for i in keep], path,
+                             markers=[tuple(m) for m in data.get('markers', [])], title=title,
+                             robots=None if robots is None else [robots[i] for i in keep])
 
 
 def write_plots(out_dir, records, rows_summary, curves, conditions, worlds, groups,

@@ -4,7 +4,7 @@ import datetime
 import math
 import os
 
-from uhlm_ros.experiments.aggregate import (EPISODE_COLUMNS, episode_rows, identical_episodes,
+from uhlm_ros.experiments.aggregate import (episode_columns, episode_rows, identical_episodes,
                                             learning_curves,
                                             METRIC_LABELS, METRICS, paired_table,
                                             repeat_summary, run_means, sample_efficiency,
@@ -81,8 +81,9 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
     WORLD_FILES.update({world_label(w): w for w in config.worlds})
     groups = world_groups(worlds)
     rows = episode_rows(records)
-    _write_csv(os.path.join(out_dir, 'episodes.csv'), EPISODE_COLUMNS,
-               [[r.get(k) for k in EPISODE_COLUMNS] for r in rows])
+    columns = episode_columns(rows)
+    _write_csv(os.path.join(out_dir, 'episodes.csv'), columns,
+               [[r.get(k, '') if k == 'robot' else r.get(k) for k in columns] for r in rows])
     means = run_means(rows, 'learn')
     _write_csv(os.path.join(out_dir, 'runs.csv'),
                ('condition', 'world', 'seed') + METRICS,
@@ -105,7 +106,8 @@ def write_report(out_dir, config, records, command='', elapsed=None, computed=No
     eff = sample_efficiency(rows, conditions, worlds)
     _write_csv(os.path.join(out_dir, 'sample_efficiency.csv'),
                ('condition', 'world', 'seed', 'episodes_to_90pct_over_10'),
-               [[c, w, s, 'not reached' if v is None else v]
+               [[c, w, '%s/%s' % s if isinstance(s, tuple) else s,    # seed/robot
+                 'not reached' if v is None else v]
                 for (c, w), d in sorted(eff.items()) for s, v in d['per_seed'].items()])
     rep = repeat_summary(records, conditions, worlds)
     rep_keys = ('learn_success', 'frozen_success', 'unfrozen_success', 'clusters_learn',

@@ -10,7 +10,7 @@ import time
 
 from uhlm_ros.experiments.cells import (cell_name, compute_cell, load_cell, run_cell,
                                         store_cell, SweepFailed)
-from uhlm_ros.experiments.headless import run_headless, RunConfig
+from uhlm_ros.experiments.headless import run_fleet, RunConfig
 from uhlm_ros.experiments.registry import CONDITIONS, GYM_LEARNERS
 
 # Seconds a worker process takes to start and import the models (spawn), measured on 2 cores.
@@ -46,11 +46,12 @@ def _time_cell(config, condition, world):
         per_step = (time.perf_counter() - t0) / max(1, steps)
         per_episode = per_step * steps / max(1, len(rec['phases']['learn']['episodes']))
     else:
-        rec, _ = run_headless(RunConfig(world=world, episodes=1, seed=0, learner=cond.learner,
-                                        controller=config.controller(condition),
-                                        critic=dict(cond.critic)))
+        fleet = run_fleet(RunConfig(world=world, episodes=1, seed=0, learner=cond.learner,
+                                    controller=config.controller(condition),
+                                    critic=dict(cond.critic)))
         per_episode = time.perf_counter() - t0
-        per_step = per_episode / max(1, rec.episodes[-1].steps)
+        # the episode's control periods: its longest-running robot's steps
+        per_step = per_episode / max(1, max(rec.episodes[-1].steps for _, rec, _ in fleet))
     if config.budget:
         return per_step * config.budget + per_episode * frozen
     return per_episode * (config.episodes + frozen)

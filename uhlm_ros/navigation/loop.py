@@ -30,7 +30,8 @@ Pure: no rclpy and no simulator import. The world is passed in and used through 
 
 Several robots in one world: one ControlLoop per robot, its ``world`` the
 :class:`sim_node.world.Robot` (which offers all of the above but ``reset()`` and ``step()``).
-The caller resets the World and starts each loop with ``begin_episode(reset=False)``, runs
+The caller resets the World and starts each loop with ``begin_episode(reset=False,
+last_key=...)`` (the last observation of any robot, so all share the sim's stamps), runs
 each robot's ``run_step(act=False)``, steps the World once for all of them
 (``World.step_all``) and hands each loop its own result with :meth:`ControlLoop.stepped`.
 With one robot that is exactly ``begin_episode()`` and ``run_step()``.
@@ -100,15 +101,23 @@ class ControlLoop:
         self._last_key = None       # the last observation's key
         self._collided = False      # the last step touched something
 
-    def begin_episode(self, reset=True):
+    @property
+    def last_key(self):
+        """The key of this loop's last observation (None before the first)."""
+        return self._last_key
+
+    def begin_episode(self, reset=True, last_key=None):
         """Start the world's next episode: the sim node's gap in the stamps (at least two
         periods after the last observation), a fresh critic. ``reset=False``: the caller has
-        already reset the world (one World shared by several robots' loops)."""
+        already reset the world (one World shared by several robots' loops); ``last_key``: the
+        world's last observation when it was not this loop's (several robots: the robot that
+        ended last), so that every robot's stamps stay the sim's."""
         world = self.world
         if reset:
             world.reset()
-        if self._last_key is not None:
-            self._offset += max(0, self._last_key + 2 * self._period
+        last = self._last_key if last_key is None else last_key
+        if last is not None:
+            self._offset += max(0, last + 2 * self._period
                                 - (key_of(world.time) + self._offset))
         self.critic.reset()
         self._collided = False
