@@ -34,6 +34,7 @@ def _lanes(tmp_path):
     return world
 
 
+@pytest.mark.flaky(reruns=1)    # the start-up loss test_graph's parity test allows for
 def test_two_robots_in_one_sim_reach_their_goals_with_a_folder_each(tmp_path):
     out = tmp_path / 'run'
     proc = subprocess.run(
@@ -69,6 +70,18 @@ def test_two_robots_in_one_sim_reach_their_goals_with_a_folder_each(tmp_path):
              ('robot1', 'robot2')}
     assert abs(float(first['robot1']['x']) - 1.0) <= 0.2 + 1e-9
     assert abs(float(first['robot2']['y']) - 0.8) <= 0.2 + 1e-9
+    assert (out / 'trajectories.png').is_file()
+    # Each robot's run is its headless run step for step (the same seeds: robot i's controller
+    # seed + i), so no controller ever heard another robot's topics.
+    from test_graph import _same_steps
+    from uhlm_ros.experiments.headless import run_fleet, RunConfig
+    fleet = run_fleet(RunConfig(world=str(tmp_path / 'lanes.yaml'), episodes=2, seed=5,
+                                sim={'episode_timeout': 30.0}))
+    for name, rec, _ in fleet:
+        rec.write(str(tmp_path / 'headless' / name), plots=False)
+        headless = list(csv.DictReader(open(tmp_path / 'headless' / name / 'steps.csv')))
+        _same_steps(list(csv.DictReader(open(out / name / 'steps.csv'))), headless,
+                    late_start=True)
     # The bag holds each robot's topics under its namespace.
     from mcap.reader import make_reader
     with open(out / 'run.mcap', 'rb') as f:

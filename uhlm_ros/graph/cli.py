@@ -25,7 +25,7 @@ from uhlm_ros.graph.supervision import (choose_domain_id, GraphLayout, LOOP,
                                         respawn_decision, shm_entries, shm_open_by)
 from uhlm_ros.params import CRITIC_PARAMS, DEFAULT_LEARNER
 from uhlm_ros.progress import progress
-from uhlm_ros.runlog import jsonable, RunRecorder
+from uhlm_ros.runlog import jsonable, plot_fleet, RunRecorder
 
 
 def parse_args(argv=None):
@@ -359,7 +359,7 @@ def run(args, stop=None):
             print_summary(robot_rec, summary['robots'][name], os.path.join(out_dir, name))
         print('\nall robots: %d/%d robot-episodes reached the goal\nrun folder: %s'
               % (summary['successes'], summary['episodes'], out_dir))
-        for name in ('summary.json', 'params.yaml', BAG_FILE):
+        for name in ('trajectories.png', 'summary.json', 'params.yaml', BAG_FILE):
             if os.path.exists(os.path.join(out_dir, name)):
                 print('  %s' % os.path.join(out_dir, name))
     else:
@@ -494,8 +494,8 @@ def _respawn(args, monitor, procs, name, limit, died, deadline):
 
 def write_robots(recs, spec, summary, out_dir, models):
     """A run of several robots: each robot's tables, plots and summary in its own folder, and
-    the run's summary.json with every robot's (``robots``) and the run's totals. Returns the
-    run's summary."""
+    the run's summary.json with every robot's (``robots``) and the run's totals, and one
+    trajectories.png with every robot. Returns the run's summary."""
     per_robot = {}
     index = {r.name: i for i, r in enumerate(spec.robots)}
     for name, rec in recs:
@@ -505,6 +505,8 @@ def write_robots(recs, spec, summary, out_dir, models):
         rec.write(os.path.join(out_dir, name), spec=spec.for_robot(index[name]),
                   summary=robot_summary, plots=bool(rec.episodes))
         per_robot[name] = robot_summary
+    if any(rec.episodes for _, rec in recs):
+        plot_fleet(recs, spec.first_robots(len(recs)), os.path.join(out_dir, 'trajectories.png'))
     total = dict(summary)
     # The run's totals are over robot-episodes (one per robot per shared episode).
     for key in ('episodes', 'successes', 'clusters_created', 'collisions'):
