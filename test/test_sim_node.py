@@ -447,3 +447,41 @@ def test_door_service_opens_refuses_in_the_doorway_and_reset_restores_the_schedu
     assert not any(k.startswith('door.') for k in probe.event_values(len(probe.events) - 1))
     names = [n for n, _ in sim.get_service_names_and_types_by_node('sim_node', '/')]
     assert '/sim_node/set_paused' in names and not any('/doors/' in n for n in names)
+
+
+def test_the_first_observation_is_answered_by_a_controller_started_3_s_after_the_sim(
+        ros_context, spin):
+    """The start-up handshake: the sim's first observation waits for a matched cmd_vel writer
+    (at most lockstep_timeout, here 10 s as uhlm-graph sets it), so a controller that starts
+    3 s after the sim answers it, and the first step is that answer, not a hold."""
+    import time
+
+    from uhlm_ros.nodes.controller_node import ControllerNode
+    ctx, executor = ros_context
+    sim = SimNode(context=ctx, parameter_overrides=[Parameter('lockstep_timeout', value=10.0)])
+    reader = Node('late_probe', context=ctx)        # scan and odom readers, no cmd_vel writer
+    scans, odoms, cmds = [], [], []
+    reader.create_subscription(LaserScan, '/scan', scans.append, 10)
+    reader.create_subscription(Odometry, '/odom', odoms.append, 10)
+    reader.create_subscription(Twist, '/cmd_vel', cmds.append, 10)
+    nodes = [sim, reader]
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        t0 = time.monotonic()
+        spin(executor, lambda: False, 3.0)
+        assert scans == [] and sim.world.episode == -1      # no controller yet: not begun
+        controller = ControllerNode(context=ctx, parameter_overrides=[
+            Parameter('award_timeout', value=0.0)])
+        nodes.append(controller)
+        executor.add_node(controller)
+        assert spin(executor, lambda: sim.world.steps >= 1 and cmds and len(odoms) >= 2, 10.0)
+        assert time.monotonic() - t0 < 10.0                 # the handshake, not the timeout
+        # The first step is the controller's answer to the first observation, not a hold.
+        assert sim.world.command == pytest.approx((cmds[0].linear.x, cmds[0].angular.z))
+        assert cmds[0].linear.x != 0.0 or cmds[0].angular.z != 0.0
+        assert ns(odoms[1].header.stamp) == ns(odoms[0].header.stamp) + 500_000_000
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+            node.destroy_node()
