@@ -26,18 +26,8 @@ GRAPH = executable('uhlm_graph')     # `ros2 run uhlm_ros uhlm_graph`, either la
 
 
 def _processes_mentioning(text):
-    found = []
-    for pid in os.listdir('/proc'):
-        if not pid.isdigit():
-            continue
-        try:
-            with open('/proc/%s/cmdline' % pid, 'rb') as f:
-                cmd = f.read().replace(b'\0', b' ').decode(errors='replace')
-        except OSError:
-            continue
-        if text in cmd:
-            found.append((pid, cmd))
-    return found
+    from uhlm_ros.graph.supervision import processes_mentioning
+    return processes_mentioning(text)
 
 
 def _run_graph(tmp_path, *extra, timeout=180):

@@ -230,6 +230,23 @@ def shm_open_by(pids):
     return found
 
 
+def processes_mentioning(text):
+    """[(pid, command line)] of every process whose command line contains ``text`` (e.g. a run's
+    params.yaml: the nodes of that run), read from /proc."""
+    found = []
+    for pid in os.listdir('/proc'):
+        if not pid.isdigit():
+            continue
+        try:
+            with open('/proc/%s/cmdline' % pid, 'rb') as f:
+                cmd = f.read().replace(b'\0', b' ').decode(errors='replace')
+        except OSError:
+            continue
+        if text in cmd:
+            found.append((pid, cmd))
+    return found
+
+
 def process_cpu_seconds(pid):
     """CPU seconds (user + system) process ``pid`` has used, from /proc/PID/stat."""
     with open('/proc/%d/stat' % pid) as f:
