@@ -9,8 +9,9 @@ PY      := $(VENV)/bin/python
 PIP     := $(PY) -m pip --disable-pip-version-check
 DEPS    := $(VENV)/.deps-installed
 PKG     := $(VENV)/.pkg-installed
-SOURCES := $(shell find uhlm_ros sim_node msg_docs resource -type f \
-             \( -name '*.py' -o -name '*.yaml' -o -name '*.md' -o -path 'resource/*' \) \
+SOURCES := $(shell find uhlm_ros sim_node msg_docs resource viz -type f \
+             \( -name '*.py' -o -name '*.yaml' -o -name '*.md' -o -name '*.json' \
+                -o -path 'resource/*' \) \
              -not -path '*/__pycache__/*' 2>/dev/null) setup.py setup.cfg package.xml LICENSE
 RUN_ARGS ?=
 TEST_ARGS ?=

@@ -48,7 +48,8 @@ EXTRAS = {
     'images': ['scikit-learn==1.9.1'],
     'sb3': ['stable-baselines3==2.9.2', 'torch==2.13.0'],        # requirements-sb3.txt
     'test': ['pytest==9.2.0', 'pytest-timeout==2.4.0', 'flake8==7.5.0',
-             'flake8-import-order==0.19.2'],
+             'flake8-import-order==0.19.2', 'websocket-client==1.9.2'],
+    'viz': ['foxglove-sdk==0.30.3'],            # uhlm-graph --foxglove (no dependencies)
 }
 
 LAUNCHER = """\
@@ -129,6 +130,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml', 'LICENSE']),
         ('share/' + PACKAGE + '/worlds', sorted(glob.glob('sim_node/worlds/*.yaml'))),
         ('share/' + PACKAGE + '/msg_docs', sorted(glob.glob('msg_docs/*.md'))),
+        ('share/' + PACKAGE + '/foxglove', sorted(glob.glob('viz/foxglove/*.json'))),
     ],
     install_requires=['setuptools'],
     extras_require=EXTRAS,

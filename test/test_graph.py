@@ -318,19 +318,35 @@ def _interrupt_graph(tmp_path, sig, i, domain):
     import time as clock
     world = tmp_path / 'tiny.yaml'
     out = tmp_path / ('run-%s-%d' % (sig, i))
+    live = i % 2 == 1                 # every other try also serves the live view (--foxglove)
     proc = subprocess.Popen(
         [GRAPH, '--world', str(world), '--episodes', '1000', '--seed', str(i), '--out',
-         str(out), '--domain-id', str(domain)], stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True)
+         str(out), '--domain-id', str(domain)] + (['--foxglove', '0'] if live else []),
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
     for line in proc.stdout:          # the progress bar shows once the episodes run
         lines.append(line)
         if 'episodes:' in line:
             break
+    if live:                          # a client connected while the signal comes
+        import re
+        import websocket
+        port = int(re.search(r'live view: ws://localhost:(\d+)', ''.join(lines)).group(1))
+        client = websocket.create_connection('ws://127.0.0.1:%d' % port, timeout=10,
+                                             subprotocols=['foxglove.sdk.v1'])
     clock.sleep(0.1 * (3 * i % 7))    # 0 to 0.6 s: a few tries already spread over the range
     proc.send_signal(getattr(signals, sig))
     rest, _ = proc.communicate(timeout=90)
     text = ''.join(lines) + rest
+    if live:                          # the server closed the connection as it stopped
+        try:
+            while client.recv():
+                pass
+        except websocket.WebSocketConnectionClosedException:
+            pass
+        except Exception as exc:
+            text += '\n[test] the live view did not close its client: %r' % exc
+        client.close()
     for name in ('sim_node', 'critic_node', 'controller_node'):
         path = out / 'logs' / (name + '.log')
         text += path.read_text() if path.exists() else ''
@@ -343,7 +359,8 @@ def _interrupt_graph(tmp_path, sig, i, domain):
 @pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
 def test_repeated_signals_stop_the_graph_cleanly(tmp_path, sig):
     """uhlm-graph, signalled SHUTDOWN_TRIES times (4; `make stress`: 20) while episodes run:
-    exit 0, no traceback anywhere, the model saved, every node exited 0."""
+    exit 0, no traceback anywhere, the model saved, every node exited 0; every other try with
+    the live view (--foxglove) and a client connected, which the server disconnects."""
     from concurrent.futures import ThreadPoolExecutor
     (tmp_path / 'tiny.yaml').write_text(TINY)
     tries = SHUTDOWN_TRIES
@@ -369,6 +386,7 @@ def test_repeated_signals_stop_the_graph_cleanly(tmp_path, sig):
         return [what for what, wrong in (
             ('exit code %r' % rc, rc != 0),
             ('a traceback', 'Traceback' in text),
+            ('the live view', '[test] the live view' in text),
             ('model not saved', not summary.get('model_saved')),
             ('node exit codes %r' % summary.get('exit_codes'),
              set(summary.get('exit_codes', {}).values()) != {0}),

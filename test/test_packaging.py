@@ -44,7 +44,8 @@ def test_ament_index_has_package(monkeypatch):
     assert get_package_prefix('uhlm_ros') == prefix
     share = get_package_share_directory('uhlm_ros')
     for name in ('package.xml', 'LICENSE', os.path.join('worlds', 'one_obstacle.yaml'),
-                 os.path.join('msg_docs', 'sim_node.md')):
+                 os.path.join('msg_docs', 'sim_node.md'),
+                 os.path.join('foxglove', 'uhlm_graph.json')):
         assert os.path.isfile(os.path.join(share, name)), name
 
 
@@ -100,9 +101,11 @@ def test_pip_puts_only_the_tool_aliases_on_path():
 # are optional (pip only).
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'scipy': 'python3-scipy',
                'matplotlib': 'python3-matplotlib', 'tqdm': 'python3-tqdm',
-               'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis'}
+               'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
+               'websocket': 'python3-websocket'}
 NO_KEY = {'pymunk', 'mcap'}
-OPTIONAL = {'dask', 'distributed', 'gymnasium', 'sklearn', 'stable_baselines3', 'torch'}
+OPTIONAL = {'dask', 'distributed', 'gymnasium', 'sklearn', 'stable_baselines3', 'torch',
+            'foxglove'}
 OWN = {'uhlm_ros', 'sim_node', 'fuzz'} | {f[:-3] for f in os.listdir(os.path.dirname(__file__))
                                           if f.endswith('.py')}        # conftest, test_*
 # What the tests run without importing: pytest.ini's `timeout` (pytest-timeout), test_lint.py.

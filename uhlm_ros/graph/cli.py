@@ -70,6 +70,10 @@ def parse_args(argv=None):
     p.add_argument('--no-bag', dest='bag', action='store_false',
                    help='do not record the run folder\'s run.mcap (every message of the '
                         'graph\'s topics and /tf, for Foxglove or ros2 bag)')
+    p.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None, metavar='PORT',
+                   help='serve the graph\'s topics and /tf live over the Foxglove WebSocket '
+                        'protocol on localhost:PORT (default port 8765; 0: any free port); '
+                        'needs the optional extra [viz]')
     p.add_argument('--respawn', type=int, default=3, metavar='N',
                    help='restart a critic or controller process that dies mid-run, at most N '
                         'times per node, as ROS 2 launch\'s respawn=True (the controller '
@@ -84,6 +88,8 @@ def parse_args(argv=None):
         p.error('--episodes must be >= 1')
     if args.respawn < 0:
         p.error('--respawn must be >= 0')
+    if args.foxglove is not None and not 0 <= args.foxglove <= 65535:
+        p.error('--foxglove PORT must be 0..65535')
     if args.rtf <= 0 or not math.isfinite(args.rtf):
         p.error('--rtf must be > 0')
     if args.load_model and not os.path.isfile(args.load_model):
@@ -183,6 +189,13 @@ def run(args, stop=None):
     from uhlm_ros.graph.monitor import GraphMonitor
     stop = stop if stop is not None else _Stop()
     layout = getattr(args, 'layout', None) or GraphLayout(args.namespace, args.remap)
+    if getattr(args, 'foxglove', None) is not None:
+        from uhlm_ros.graph.foxglove import require, VizUnavailable
+        try:
+            require()                   # refused before anything starts: the user asked for it
+        except VizUnavailable as exc:
+            print('uhlm-graph: %s' % exc, file=sys.stderr)
+            return 2
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     world_name = os.path.splitext(os.path.basename(args.world))[0]
     out_dir = os.path.abspath(args.out or os.path.join(
@@ -250,6 +263,9 @@ def run(args, stop=None):
                 except (LookupError, OSError, ValueError) as exc:   # a missing .msg, a disk
                     code, failure = 1, 'cannot record %s: %s (--no-bag runs without it)' % (
                         BAG_FILE, exc)
+            if not failure and getattr(args, 'foxglove', None) is not None:
+                failure = _start_live(monitor, args.foxglove)
+                code = 1 if failure else code
             if not failure:
                 procs.start()
                 code, failure = _drive(args, monitor, procs, stop)
@@ -305,6 +321,19 @@ def run(args, stop=None):
         print('uhlm-graph: stopped with a non-zero exit: %s; see %s' % (
             ', '.join(unclean), os.path.join(out_dir, 'logs')), file=sys.stderr)
     return code
+
+
+def _start_live(monitor, port):
+    """Start the --foxglove live view; '' or why the run stops."""
+    from uhlm_ros.graph.foxglove import layout_path, VizError
+    try:
+        view = monitor.start_live(port)
+    except (VizError, LookupError, ValueError) as exc:
+        return str(exc)
+    layout = layout_path()
+    print('  live view: %s (Foxglove: Open connection, Foxglove WebSocket)%s'
+          % (view.url, '; layout %s' % layout if layout else ''), flush=True)
+    return ''
 
 
 # How long after a restart the twin check leaves that node's name alone: a killed process's

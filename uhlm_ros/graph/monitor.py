@@ -126,6 +126,8 @@ class GraphMonitor:
         self._save = n.create_client(Trigger, lay.resolve('controller_node', '~/save_model'))
         self._SetBool, self._Trigger, self._PoseStamped = SetBool, Trigger, PoseStamped
         self.bag = None            # the BagWriter, once start_bag is called
+        self.live = None           # the LiveView (.foxglove), once start_live is called
+        self._sinks = []           # what the raw readers feed: the bag, the live view
         self._bag_subs = {}
         self._bag_heard = 0
         if bag is not None:
@@ -138,9 +140,6 @@ class GraphMonitor:
         Raw readers (no deserialisation), reliable like the monitor's others, transient local
         on the latched topics so the goal and the markers in force are in the bag too.
         """
-        import importlib
-
-        from sim_node.qos import MONITOR_EVENTS, MONITOR_RECORDS, quiet_reader
         from uhlm_ros.graph.bag import BagWriter
         if self.bag is not None:
             raise RuntimeError('the bag is already started: %s' % self.bag.path)
@@ -158,6 +157,39 @@ class GraphMonitor:
             os.remove(path)
             raise
         self.bag = bag
+        self._add_sink(bag)
+
+    def start_live(self, port, host=None):
+        """Serve the graph's topics and /tf over the Foxglove WebSocket protocol on
+        ``host:port`` (:mod:`.foxglove`; localhost by default) from now on; returns the
+        LiveView. VizUnavailable without the [viz] extra, VizError when the port is taken."""
+        from uhlm_ros.graph.bag import TF_TYPE
+        from uhlm_ros.graph.foxglove import HOST, LiveView
+        if self.live is not None:
+            raise RuntimeError('the live view already runs on port %d' % self.live.port)
+        lay = self.layout
+        view = LiveView(port, host or HOST, path_topic=lay.resolve('sim_node', 'uhlm/path'),
+                        episodes_topic=lay.resolve('sim_node', 'uhlm/episodes'))
+        try:                        # every channel advertised now (a missing .msg fails here)
+            view.channel(TF_TOPIC, TF_TYPE)
+            for node, name, type_name, _ in BAG_TOPICS:
+                view.channel(lay.resolve(node, name), type_name)
+        except Exception:
+            view.close()
+            raise
+        self.live = view
+        self._add_sink(view)
+        return view
+
+    def _add_sink(self, sink):
+        """Feed ``sink`` (write(topic, type name, data, log time)) from the raw readers,
+        created at the first sink."""
+        self._sinks.append(sink)
+        if self._bag_subs:
+            return
+        import importlib
+
+        from sim_node.qos import MONITOR_EVENTS, MONITOR_RECORDS, quiet_reader
         for node, name, type_name, latched in BAG_TOPICS:
             topic = self.layout.resolve(node, name)
             package, _, cls = type_name.split('/')
@@ -172,7 +204,9 @@ class GraphMonitor:
 
     def _bag_write(self, topic, type_name, data, now=None):
         self._bag_heard += 1
-        self.bag.write(topic, type_name, data, time.time_ns() if now is None else now)
+        now = time.time_ns() if now is None else now
+        for sink in self._sinks:
+            sink.write(topic, type_name, data, now)
 
     def _bag_odom(self, data):
         from uhlm_ros.graph.bag import tf_from_odometry, TF_TYPE
@@ -182,7 +216,8 @@ class GraphMonitor:
             tf = tf_from_odometry(data)
         except ValueError:
             return                  # not our odometry's encoding: the message alone is kept
-        self.bag.write(TF_TOPIC, TF_TYPE, tf, now)
+        for sink in self._sinks:
+            sink.write(TF_TOPIC, TF_TYPE, tf, now)
 
     def bag_info(self):
         """{path, bytes, messages} of the bag (after :meth:`close`, its final size), or None."""
@@ -193,7 +228,10 @@ class GraphMonitor:
         # Keep the message; decode when asked (off the loop's critical path: the monitor shares
         # the CPU with the nodes). Episode events are few and decoded at once.
         if msg.status and msg.status[0].name == EPISODE_STATUS:
-            self.events.extend((record, time.monotonic()) for record in _decode(msg))
+            records = _decode(msg)
+            self.events.extend((record, time.monotonic()) for record in records)
+            for record in records if self.live is not None else ():
+                self.live.episode(record)
         else:
             self._raw_steps.append(msg)
 
@@ -449,6 +487,8 @@ class GraphMonitor:
         self.rclpy.try_shutdown(context=self.context)
         if self.bag is not None:
             self.bag.close()
+        if self.live is not None:
+            self.live.close()
 
     def __enter__(self):
         return self
