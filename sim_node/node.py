@@ -28,6 +28,7 @@ from sim_node.params import MODES, SIM_PARAMS, WORLD_KEYS
 from sim_node.qos import CMD_VEL, EPISODE_EVENTS, GOAL_INPUT, LATCHED_1, quiet, RELIABLE_10
 from sim_node.records import EpisodeEvent, STATUS_NAME
 from sim_node.run import declare, guarded, one_line, run_node
+from sim_node.tf_wire import tf_publisher
 from sim_node.world import load_world, World, WorldError
 
 ODOM_FRAME = 'odom'
@@ -85,6 +86,7 @@ class SimNode(Node):
                                 event_callbacks=quiet())
         self._collision_pub = pub(PointStamped, 'collision', RELIABLE_10,
                                   event_callbacks=quiet())
+        self._tf = tf_publisher(self, event_callbacks=quiet())    # None without tf2_msgs
         # Every callback is guarded (sim_node.run.guarded): an unexpected exception is logged
         # (throttled) and answered by _safe_hold, services answer success false; the node goes
         # on.
@@ -213,6 +215,8 @@ class SimNode(Node):
         odom.twist.twist.linear.x = v
         odom.twist.twist.angular.z = w
         self._odom_pub.publish(odom)
+        if self._tf is not None:        # once per observation (not again on a resend)
+            self._tf(odom)
         # /clock last: the controller and the critic act on scan + odom, the clock can wait.
         clock = ClockMsg(clock=stamp)
         self._clock_pub.publish(clock)
