@@ -97,8 +97,10 @@ def test_headless_runner_matches_the_ros_graph_step_for_step(graph_run):
     proc, out, world = graph_run
     assert proc.returncode == 0, proc.stderr
     rec, _ = run_headless(RunConfig(world=str(world), episodes=2, seed=3,
-                                    sim={'episode_timeout': 30.0}))
+                                    sim={'episode_timeout': 30.0}),
+                          bag=str(out.parent / 'headless.mcap'))
     rec.write(str(out.parent / 'headless'), plots=False)
+    _same_bag_content(out / 'run.mcap', out.parent / 'headless.mcap')
     ros = list(csv.DictReader(open(out / 'steps.csv')))
     headless = list(csv.DictReader(open(out.parent / 'headless' / 'steps.csv')))
     assert len(ros) == len(headless) > 20
@@ -123,6 +125,41 @@ def test_headless_runner_matches_the_ros_graph_step_for_step(graph_run):
     for name in ('visibility', 'no_progress_award', 'step_cost', 'goal_award',
                  'collision_award'):
         assert critic[name] == rec.award_parameters[name], name
+
+
+def _same_bag_content(graph_bag, headless_bag):
+    """The headless runner's bag holds what the graph's holds: the observations, tf, awards
+    and commands byte for byte (the graph's repeats a resent observation and the command
+    answering it), the records decoded (rclpy leaves stale bytes in a payload's padding), the
+    episode events but the sim's last, 'finished'."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+
+    def load(path):
+        out = {}
+        with open(path, 'rb') as f:
+            for _, channel, m in make_reader(f).iter_messages():
+                out.setdefault(channel.topic, []).append(bytes(m.data))
+        return out
+
+    def decoded(datas):
+        out = set()
+        for data in datas:
+            m = deserialize_message(data, DiagnosticArray)
+            out.add((m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, tuple(
+                (bytes(s.level), s.name, s.message, s.hardware_id,
+                 tuple((kv.key, kv.value) for kv in s.values)) for s in m.status)))
+        return out
+    graph, headless = load(graph_bag), load(headless_bag)
+    for topic in ('/scan', '/odom', '/tf', '/award', '/cmd_vel'):
+        assert set(graph[topic]) == set(headless[topic]), topic
+        assert len(headless[topic]) > 20
+    assert set(headless['/current_goal']) <= set(graph['/current_goal'])
+    for topic in ('/uhlm/steps', '/award_components'):
+        assert decoded(graph[topic]) == decoded(headless[topic]), topic
+    events = decoded(graph['/episode'])
+    assert decoded(headless['/episode']) == {e for e in events if e[3][0][2] != 'finished'}
 
 
 def test_a_node_that_dies_makes_the_graph_fail_with_its_log(tmp_path):

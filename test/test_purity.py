@@ -8,7 +8,8 @@ PURE = ('uhlm_ros.models', 'uhlm_ros.navigation.features', 'uhlm_ros.navigation.
         'uhlm_ros.navigation.policy', 'uhlm_ros.navigation.award', 'uhlm_ros.navigation.agent',
         'uhlm_ros.learners', 'uhlm_ros.learners.wrappers', 'uhlm_ros.navigation.map_memory',
         'uhlm_ros.navigation.wire', 'uhlm_ros.navigation.loop', 'uhlm_ros.params',
-        'uhlm_ros.nodes.docs', 'uhlm_ros.experiments.headless', 'uhlm_ros.runlog',
+        'uhlm_ros.nodes.docs', 'uhlm_ros.experiments.headless',
+        'uhlm_ros.experiments.headless_bag', 'uhlm_ros.runlog',
         'uhlm_ros.records',
         'sim_node.records', 'sim_node.world', 'sim_node.plotting')
 

@@ -66,7 +66,7 @@ def build_learner(config):
 
 
 def run_headless(config, learner=None, memory=None, recorder=None, progress=None,
-                 freeze=False, max_steps=None):
+                 freeze=False, max_steps=None, bag=None):
     """Run ``config.episodes`` episodes; return (recorder, learner).
 
     ``max_steps``: a budget of environment steps (control periods, summed over episodes): no
@@ -76,6 +76,8 @@ def run_headless(config, learner=None, memory=None, recorder=None, progress=None
     the map memory an earlier run ended with (its ``recorder.memory``; default: an empty one).
     The memory is used and grown in place, and ``recorder.memory`` is the one this run ended
     with. ``freeze`` keeps both from learning; ``progress(episode_row)`` is called per episode.
+    ``bag``: a path to write the run's messages to, as uhlm-graph's ``run.mcap``
+    (:mod:`.headless_bag`).
     """
     spec = load_world(config.world)
     world = World(spec, seed=config.seed, **config.sim)
@@ -87,6 +89,18 @@ def run_headless(config, learner=None, memory=None, recorder=None, progress=None
     recorder = recorder if recorder is not None else RunRecorder()
     recorder.award_parameters = dict(config.critic_values())
     recorder.memory = agent.memory
+    if bag is not None:
+        from uhlm_ros.experiments.headless_bag import HeadlessBag
+        bag = HeadlessBag(bag, world)
+    try:
+        _episodes(config, world, loop, learner, recorder, progress, max_steps, bag)
+    finally:
+        if bag is not None:
+            bag.close()
+    return recorder, learner
+
+
+def _episodes(config, world, loop, learner, recorder, progress, max_steps, bag):
     steps = 0
     for _ in range(config.episodes):
         if max_steps is not None and steps >= max_steps:
@@ -94,7 +108,11 @@ def run_headless(config, learner=None, memory=None, recorder=None, progress=None
         wall0 = time.perf_counter()
         loop.begin_episode()
         while True:
+            if bag is not None:
+                bag.before_step()
             step = loop.run_step()
+            if bag is not None:
+                bag.step(step, loop.scan_meta, world.control_period)
             obs, award, d = step.observation, step.observation.award, step.decision
             if award is not None:
                 recorder.award(award.key, award.value, award.components)
@@ -118,4 +136,3 @@ def run_headless(config, learner=None, memory=None, recorder=None, progress=None
         steps += world.steps
         if progress is not None:
             progress(recorder.episodes[-1])
-    return recorder, learner
