@@ -136,3 +136,37 @@ def test_episode_events_and_goal_match_the_episodes(run):
 def test_a_bag_that_cannot_be_written_is_an_error_before_any_step(tmp_path):
     with pytest.raises(OSError):
         run_headless(RunConfig(episodes=1), bag=str(tmp_path / 'no' / 'such' / 'run.mcap'))
+
+
+def test_uhlm_experiments_bag_replays_one_cells_learning_phase(tmp_path, capsys):
+    from uhlm_ros.experiments.cells import run_cell, SweepConfig
+    from uhlm_ros.experiments.cli import main
+    assert main(['--bag', 'rules_simple/one_obstacle/1', '--episodes', '2', '--repeat', '0',
+                 '--out', str(tmp_path)]) == 0
+    path = tmp_path / 'bags' / 'rules_simple__one_obstacle__001.mcap'
+    assert str(path) in capsys.readouterr().out
+    with open(path, 'rb') as f:
+        from diagnostic_msgs.msg import DiagnosticArray
+        ends = []
+        for _, _, m in make_reader(f).iter_messages(topics=['/episode']):
+            s = deserialize_message(m.data, DiagnosticArray).status[0]
+            values = {kv.key: kv.value for kv in s.values}
+            if s.message != 'start':
+                ends.append((s.message, int(values['steps'])))
+    config = SweepConfig(conditions=('rules_simple',), worlds=('one_obstacle',), seeds=2,
+                         episodes=2, repeat=0)
+    cell = run_cell(config, 'rules_simple', 'one_obstacle', 1)
+    assert ends == [(e['outcome'], e['steps']) for e in cell['phases']['learn']['episodes']]
+
+
+@pytest.mark.parametrize('cell,expect', [
+    ('rules_simple/one_obstacle', 'not CONDITION/WORLD/SEED'),
+    ('rules_simple/one_obstacle/x', 'not CONDITION/WORLD/SEED'),
+    ('nosuch/one_obstacle/0', 'unknown condition nosuch'),
+    ('rules_simple/nosuch_world/0', 'unknown world nosuch_world'),
+])
+def test_uhlm_experiments_bag_refuses_a_bad_cell_in_one_line(cell, expect, tmp_path, capsys):
+    from uhlm_ros.experiments.cli import main
+    assert main(['--bag', cell, '--out', str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and expect in err, err

@@ -187,6 +187,16 @@ def _rows(recorder, phase, trajectories):
     return out
 
 
+def learning_run(config, condition, world, seed):
+    """The RunConfig of a cell's learning phase (run with ``max_steps=config.budget or
+    None``; ``uhlm-experiments --bag`` replays it)."""
+    cond = CONDITIONS[condition]
+    # with a step budget, the episode count only bounds the loop (an episode takes >= 1 step)
+    return RunConfig(world=world, episodes=config.budget or config.episodes, seed=seed,
+                     learner=cond.learner, controller=config.controller(condition),
+                     critic=dict(cond.critic))
+
+
 def run_cell(config, condition, world, seed, trajectories=None):
     """Run one cell; return its JSON-ready record (episode rows of every phase)."""
     cond = CONDITIONS[condition]
@@ -194,10 +204,7 @@ def run_cell(config, condition, world, seed, trajectories=None):
         return _run_gym_cell(config, cond, world, seed)
     keep = (seed == 0) if trajectories is None else trajectories
     t0 = time.perf_counter()
-    # with a step budget, the episode count only bounds the loop (an episode takes >= 1 step)
-    run = RunConfig(world=world, episodes=config.budget or config.episodes, seed=seed,
-                    learner=cond.learner, controller=config.controller(condition),
-                    critic=dict(cond.critic))
+    run = learning_run(config, condition, world, seed)
     learner = build_learner(run)
     # run_headless ends every episode for the learner itself (once, as the node does)
     learn_rec, learner = run_headless(run, learner=learner, max_steps=config.budget or None)

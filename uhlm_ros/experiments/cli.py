@@ -77,6 +77,10 @@ def build_parser():
                         'of episodes (default: the study\'s; sample_efficiency %d, quick %d)'
                         % (STUDIES['sample_efficiency'].budget, QUICK_BUDGET))
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
+    p.add_argument('--bag', metavar='CONDITION/WORLD/SEED',
+                   help='instead of the study: run this one cell\'s learning phase (with the '
+                        'study options above) and write it as OUT/bags/CELL.mcap, the run.mcap '
+                        'of uhlm-graph, to replay in Foxglove or ros2 bag play')
     return p
 
 
@@ -121,6 +125,8 @@ def main(argv=None):
     except ValueError as exc:
         return _fail(exc)
     out = args.out or os.path.join('results', study.name + ('-quick' if args.quick else ''))
+    if args.bag is not None:
+        return _bag_cell(args.bag, config, out)
     command = 'uhlm-experiments ' + ' '.join(shlex.quote(a) for a in (
         argv if argv is not None else sys.argv[1:]))
     t0 = time.time()
@@ -153,6 +159,38 @@ def main(argv=None):
                             elapsed=time.time() - t0, computed=computed)
     print('report: %s (%d cells, %d computed now, %.0f s)'
           % (path, len(records), computed, time.time() - t0))
+    return 0
+
+
+def _bag_cell(cell, config, out):
+    """--bag CONDITION/WORLD/SEED: the cell's learning phase, headless, into an MCAP bag."""
+    import dataclasses
+
+    from uhlm_ros.experiments.cells import cell_path, learning_run
+    from uhlm_ros.experiments.headless import run_headless
+    parts = cell.split('/')
+    condition, world, seed = parts[0], '/'.join(parts[1:-1]), parts[-1]
+    if len(parts) < 3 or not world or not seed.isdigit():
+        return _fail('--bag %s: not CONDITION/WORLD/SEED (e.g. uhlm_map/maze/0)' % cell)
+    if condition not in CONDITIONS:
+        return _fail('--bag %s: unknown condition %s; --list shows the registry'
+                     % (cell, condition))
+    if CONDITIONS[condition].learner in GYM_LEARNERS:
+        return _fail('--bag %s: a deep-RL cell runs through Gymnasium, not the headless runner'
+                     % cell)
+    try:
+        config = dataclasses.replace(config, conditions=(condition,), worlds=(world,),
+                                     seeds=int(seed) + 1)
+    except ValueError as exc:
+        return _fail(exc)
+    path = os.path.splitext(cell_path(out, condition, world, int(seed)))[0] + '.mcap'
+    path = os.path.join(out, 'bags', os.path.basename(path))
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    rec, _ = run_headless(learning_run(config, condition, world, int(seed)),
+                          max_steps=config.budget or None, bag=path)
+    print('%s: %d episodes (%s), %d steps\nbag: %s (%d bytes)' % (
+        cell, len(rec.episodes), ', '.join(e.outcome for e in rec.episodes),
+        sum(e.steps for e in rec.episodes), path, os.path.getsize(path)))
     return 0
 
 
