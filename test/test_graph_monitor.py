@@ -123,3 +123,45 @@ def test_node_warnings_are_collected_from_the_logs(tmp_path):
     for log, _ in procs.logs.values():
         log.close()
     assert procs.warnings(limit=10) == found
+
+
+@pytest.mark.ros
+def test_an_outsiders_writer_on_award_is_not_taken_for_the_critic():
+    """missing() counts an endpoint of the loop only under its own node's name: an idle
+    writer on award (a `ros2 topic pub`, a second tool) leaves the critic missing; a node
+    named critic_node publishing award is what satisfies it."""
+    import os
+    import time
+
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped
+    from sim_node.qos import RECORDS
+    monitor = GraphMonitor(domain_id=int(os.environ['ROS_DOMAIN_ID']), node_name='ready_probe',
+                           namespace='/outsider_test')
+    nodes = []
+    try:
+        def node(name):
+            n = rclpy.create_node(name, namespace='/outsider_test', context=monitor.context)
+            monitor.executor.add_node(n)
+            nodes.append(n)
+            return n
+
+        def critic_missing():
+            return [m for m in monitor.missing()
+                    if m.startswith('/outsider_test/award: no publisher of '
+                                    '/outsider_test/critic_node')]
+        node('idle_probe').create_publisher(Vector3Stamped, 'award', RECORDS)
+        deadline = time.monotonic() + 10
+        while monitor.node.count_publishers('/outsider_test/award') < 1:
+            assert time.monotonic() < deadline
+            monitor.spin(0.05)
+        assert not any(m.startswith('/outsider_test/award: 0/1') for m in monitor.missing())
+        assert critic_missing()                       # counted, but not the critic's
+        node('critic_node').create_publisher(Vector3Stamped, 'award', RECORDS)
+        while critic_missing():
+            assert time.monotonic() < deadline
+            monitor.spin(0.05)
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        monitor.close()

@@ -159,7 +159,12 @@ def test_graph_params_set_the_start_up_gates_unless_overridden():
     critic's award writer; a --set override wins."""
     from uhlm_ros.graph.cli import build_params, parse_args
     params = build_params(parse_args([]), '/tmp/m.npz')
+    # the monitor's bag readers are the third (counted, so that the critic is among them)
+    assert params['sim_node']['ros__parameters']['startup_readers'] == 3
+    params = build_params(parse_args(['--no-bag']), '/tmp/m.npz')
     assert params['sim_node']['ros__parameters']['startup_readers'] == 2
+    params = build_params(parse_args(['--no-bag', '--foxglove']), '/tmp/m.npz')
+    assert params['sim_node']['ros__parameters']['startup_readers'] == 3
     assert params['controller_node']['ros__parameters']['startup_wait'] == 2.0
     args = parse_args(['--set', 'sim_node.startup_readers=1',
                        '--set', 'controller_node.startup_wait=0.0'])

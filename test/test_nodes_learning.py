@@ -216,6 +216,34 @@ def test_a_missing_award_costs_its_step_and_is_counted(ros_context, spin):
     assert ctrl.award_timeouts == 1 and ctrl.learned_steps == 0
 
 
+def test_after_a_missing_award_no_step_waits_until_an_award_comes(ros_context, spin):
+    """A writer on award that sends nothing (an idle tool, a critic that is gone) costs one
+    award_timeout, not one per step: the next observations are answered at once; an award
+    that arrives means a critic judges again, and the next step waits for its award."""
+    import time
+    executor, sim, ctrl = _first_step_answered(ros_context, spin, award_timeout=0.5)
+    sim.observe(2, (5.2, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 2, timeout=5.0)
+    assert ctrl.award_timeouts == 1
+    for k in (3, 4):
+        t0 = time.monotonic()
+        sim.observe(k, (5.2 + 0.1 * k, 5.0, 0.0))
+        assert spin(executor, lambda: len(sim.cmds) == k, timeout=5.0)
+        assert time.monotonic() - t0 < 0.4, k           # not held for award_timeout
+    assert ctrl.award_timeouts == 1 and ctrl.awards_silent
+    sim.award(4, 1)                                     # the critic is back
+    assert spin(executor, lambda: ctrl.learned_steps == 1)
+    assert not ctrl.awards_silent
+    sim.observe(5, (5.8, 5.0, 0.0))                     # step 4 is judged: answered
+    assert spin(executor, lambda: len(sim.cmds) == 5)
+    sim.observe(6, (5.9, 5.0, 0.0))
+    spin(executor, lambda: False, timeout=0.2)
+    assert len(sim.cmds) == 5                           # held for the award of step 5
+    sim.award(5, 1)
+    assert spin(executor, lambda: len(sim.cmds) == 6)
+    assert ctrl.award_timeouts == 1 and ctrl.learned_steps == 2
+
+
 def _first_observation_without_a_critic(ros_context, spin, startup_wait, hold):
     """A controller with startup_wait and no award writer, sent one observation: after
     ``hold`` seconds it has not answered."""

@@ -134,7 +134,10 @@ def build_params(args, model_file, layout=None):
     # critic and uhlm/steps the monitor; the critic holds its first awards until award has the
     # controller and the monitor. Without them a link matching late on a loaded machine lost
     # the first observations, awards or records of the run.
-    params['sim_node'].setdefault('startup_readers', 2)
+    # The monitor's own readers of scan and odom (the bag's, the live view's) are matched
+    # readers too: counted, so that the critic and the controller are both among them.
+    monitor_reads = getattr(args, 'bag', True) or getattr(args, 'foxglove', None) is not None
+    params['sim_node'].setdefault('startup_readers', 3 if monitor_reads else 2)
     params['controller_node'].setdefault('startup_wait', 2.0)
     params['critic_node'].setdefault('startup_wait', 2.0)
     if args.mode == 'lockstep':

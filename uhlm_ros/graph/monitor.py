@@ -317,11 +317,31 @@ class GraphMonitor:
         for topic, sub in list(self._subs.items()) + list(self._bag_subs.items()):
             if sub.get_publisher_count() < 1:    # matched, not only discovered
                 out.append('%s: not matched yet' % topic)
+        out += self._absent_endpoints()
         if not self._pause.service_is_ready():
             out.append('%s: service not ready' % self._pause.srv_name)
         if self.goal is None:
             out.append('%s: no goal received yet' % self.layout.resolve('sim_node',
                                                                         'current_goal'))
+        return out
+
+    def _absent_endpoints(self):
+        """'topic: no publisher of /ns/node' for each endpoint of the loop not discovered
+        under its own node's name: the counts alone would take an outsider's endpoint (an idle
+        ``ros2 topic pub award ...``, a second tool) for the critic's."""
+        from uhlm_ros.graph.supervision import LOOP
+        lay = self.layout
+        found, out = {}, []
+        for node, topic, role in LOOP:
+            name = lay.resolve(node, topic)
+            if (name, role) not in found:
+                get = self.node.get_publishers_info_by_topic if role == 'pub' else \
+                    self.node.get_subscriptions_info_by_topic
+                found[name, role] = {(i.node_name, i.node_namespace.rstrip('/'))
+                                     for i in get(name)}
+            if (node, lay.namespace) not in found[name, role]:
+                out.append('%s: no %s of %s yet' % (
+                    name, 'publisher' if role == 'pub' else 'subscriber', lay.node_name(node)))
         return out
 
     def _our_names_seen(self):

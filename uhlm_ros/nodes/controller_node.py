@@ -95,6 +95,9 @@ class ControllerNode(Node):
         self.last_award = 0
         self.steps = self.learned_steps = 0
         self.award_timeouts = 0     # decisions taken without the previous step's award
+        # No award came within award_timeout: the writers on award (counted, not known) may be
+        # idle tools or a critic that is gone, so no step waits again until an award arrives.
+        self.awards_silent = False
         self.markers = MarkerArray()
 
         pub = self.create_publisher         # quiet(): see sim_node.qos
@@ -328,6 +331,7 @@ class ControllerNode(Node):
         except ValueError as exc:
             self.get_logger().warn('ignoring %s' % exc, throttle_duration_sec=5.0)
             return
+        self.awards_silent = False  # a critic is judging: wait for its awards again
         learned = self.agent.apply_award(award.key, award.value)
         self._try_decide()          # the command first: the learned record is off the loop
         if learned is not None:
@@ -340,9 +344,11 @@ class ControllerNode(Node):
         self._award_timer.cancel()
         if self.waiting is not None:
             self.award_timeouts += 1
+            self.awards_silent = True
             self.get_logger().warn(
                 'no award of the previous step within award_timeout %.3g s: deciding without '
-                'it (that step is not learned; %d so far)'
+                'it (that step is not learned; %d so far), and without waiting until an award '
+                'comes'
                 % (self.values['award_timeout'], self.award_timeouts),
                 throttle_duration_sec=5.0)
             self._decide(*self.waiting[:3])
@@ -353,7 +359,7 @@ class ControllerNode(Node):
             return
         key, scan, odom, since = self.waiting
         if (self.prev_key is not None and self.agent.expects_award(self.prev_key)
-                and self.award_sub.get_publisher_count() > 0
+                and self.award_sub.get_publisher_count() > 0 and not self.awards_silent
                 and time.monotonic() - since < self.values['award_timeout']):
             if self._award_timer.is_canceled():
                 self._award_timer.reset()       # the award of the previous step is on its way
