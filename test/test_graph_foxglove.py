@@ -228,3 +228,13 @@ def test_the_shipped_layout_shows_only_topics_the_live_view_serves():
     assert {'/scan', '/odom', '/uhlm/path', '/uhlm/cluster_markers', '/award',
             '/uhlm/episodes'} <= used
     assert live.layout_path() is not None
+
+
+def test_a_message_the_view_cannot_serve_is_one_line_not_a_crash(capsys):
+    with live.LiveView(0) as view:
+        view.write('/x', 'no_such_pkg/msg/Nope', b'\x00\x01\x00\x00')
+        view.write('/y', 'no_such_pkg/msg/Nope', b'')
+        view.write('/odom', live.ODOM_TYPE, b'not cdr')      # logged as it is, no path
+        assert view.errors == 2 and view._poses == []
+    err = capsys.readouterr().err
+    assert err.count('live view:') == 1 and 'no definition of no_such_pkg/Nope' in err, err

@@ -189,6 +189,15 @@ class LiveView:
         the path at its stamp; an end is one message on the episodes channel."""
         if self.closed:
             return
+        try:
+            self._episode(event)
+        except Exception as exc:        # as in write: never stop the run, say so once
+            self.errors += 1
+            if self.errors == 1:
+                print('uhlm-graph: live view: %s on %s (further errors are not shown)'
+                      % (exc, self.episodes_topic), file=sys.stderr, flush=True)
+
+    def _episode(self, event):
         if event.event == 'start':
             self._poses = [p for p in self._poses if p[0] >= event.key]
         elif event.ends_episode:
