@@ -29,7 +29,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <!-- pymunk and mcap have no rosdep key; install them with pip (see requirements.txt). The optional
-       extras [dask], [gym] and [viz] (foxglove-sdk: the live view of uhlm-graph) are pip-only too. -->
+       extras [dask], [gym] and [viz] (foxglove-sdk: the live view of uhlm-graph) are pip-only too.
+       tf2_msgs is used where installed (the sim then publishes tf) and not required. -->
 
   <!-- What the tests import or run (pytest.ini's timeout needs pytest-timeout, test/test_lint.py
        runs flake8 with the import-order plugin). test/test_packaging.py checks both lists

@@ -104,8 +104,9 @@ ROSDEP_KEYS = {'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'scipy': 'pytho
                'pytest': 'python3-pytest', 'hypothesis': 'python3-hypothesis',
                'websocket': 'python3-websocket'}
 NO_KEY = {'pymunk', 'mcap'}
+# tf2_msgs: the sim publishes tf where a ROS install has it (sim_node/tf_wire.py), never needs it
 OPTIONAL = {'dask', 'distributed', 'gymnasium', 'sklearn', 'stable_baselines3', 'torch',
-            'foxglove'}
+            'foxglove', 'tf2_msgs'}
 OWN = {'uhlm_ros', 'sim_node', 'fuzz'} | {f[:-3] for f in os.listdir(os.path.dirname(__file__))
                                           if f.endswith('.py')}        # conftest, test_*
 # What the tests run without importing: pytest.ini's `timeout` (pytest-timeout), test_lint.py.
