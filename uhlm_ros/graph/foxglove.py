@@ -39,8 +39,8 @@ PATH_PERIOD = 0.1
 EPISODES_SCHEMA = {
     'type': 'object',
     'properties': {'episode': {'type': 'integer'}, 'outcome': {'type': 'string'},
-                   'steps': {'type': 'integer'}, 'path_length': {'type': 'number'},
-                   'collisions': {'type': 'integer'}, 'sim_time': {'type': 'number'}},
+                   'steps': {'type': 'integer'}, 'path_length': {'type': ['number', 'null']},
+                   'collisions': {'type': 'integer'}, 'sim_time': {'type': ['number', 'null']}},
 }
 # The shipped layout (share/uhlm_ros/foxglove/ once installed; viz/foxglove/ in a checkout).
 LAYOUT_FILE = 'uhlm_graph.json'
