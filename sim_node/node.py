@@ -35,6 +35,7 @@ from sim_node.params import MODES, SIM_PARAMS, WORLD_KEYS
 from sim_node.qos import CMD_VEL, EPISODE_EVENTS, GOAL_INPUT, LATCHED_1, quiet, RELIABLE_10
 from sim_node.records import EpisodeEvent, STATUS_NAME
 from sim_node.run import declare, guarded, one_line, run_node
+from sim_node.tf_wire import tf_publisher
 from sim_node.world import load_world, World, WorldError
 
 ODOM_FRAME = 'odom'
@@ -113,6 +114,8 @@ class SimNode(Node):
 
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', RELIABLE_10,
                                                 event_callbacks=quiet())
+        # One tf for every robot (frames prefixed with the robot's name); None without tf2_msgs.
+        self._tf = tf_publisher(self, event_callbacks=quiet())
         self._ports = []
         self._sync_ports()
         for srv_type, name, callback in ((Trigger, 'reset', self._on_reset),
@@ -305,6 +308,8 @@ class SimNode(Node):
             odom.twist.twist.linear.x = v
             odom.twist.twist.angular.z = w
             port.odom_pub.publish(odom)
+            if self._tf is not None:        # once per observation (not again on a resend)
+                self._tf(odom)
             port.last_msgs = (scan, odom)
             port.awaiting = lockstep
         # /clock last: the controller and the critic act on scan + odom, the clock can wait.

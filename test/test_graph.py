@@ -87,8 +87,10 @@ def test_headless_runner_matches_the_ros_graph_step_for_step(graph_run):
     proc, out, world = graph_run
     assert proc.returncode == 0, proc.stderr
     rec, _ = run_headless(RunConfig(world=str(world), episodes=2, seed=3,
-                                    sim={'episode_timeout': 30.0}))
+                                    sim={'episode_timeout': 30.0}),
+                          bag=str(out.parent / 'headless.mcap'))
     rec.write(str(out.parent / 'headless'), plots=False)
+    _same_bag_content(out / 'run.mcap', out.parent / 'headless.mcap')
     ros = list(csv.DictReader(open(out / 'steps.csv')))
     headless = list(csv.DictReader(open(out.parent / 'headless' / 'steps.csv')))
     assert len(ros) == len(headless) > 20
@@ -113,6 +115,41 @@ def test_headless_runner_matches_the_ros_graph_step_for_step(graph_run):
     for name in ('visibility', 'no_progress_award', 'step_cost', 'goal_award',
                  'collision_award'):
         assert critic[name] == rec.award_parameters[name], name
+
+
+def _same_bag_content(graph_bag, headless_bag):
+    """The headless runner's bag holds what the graph's holds: the observations, tf, awards
+    and commands byte for byte (the graph's repeats a resent observation and the command
+    answering it), the records decoded (rclpy leaves stale bytes in a payload's padding), the
+    episode events but the sim's last, 'finished'."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from mcap.reader import make_reader
+    from rclpy.serialization import deserialize_message
+
+    def load(path):
+        out = {}
+        with open(path, 'rb') as f:
+            for _, channel, m in make_reader(f).iter_messages():
+                out.setdefault(channel.topic, []).append(bytes(m.data))
+        return out
+
+    def decoded(datas):
+        out = set()
+        for data in datas:
+            m = deserialize_message(data, DiagnosticArray)
+            out.add((m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id, tuple(
+                (bytes(s.level), s.name, s.message, s.hardware_id,
+                 tuple((kv.key, kv.value) for kv in s.values)) for s in m.status)))
+        return out
+    graph, headless = load(graph_bag), load(headless_bag)
+    for topic in ('/scan', '/odom', '/tf', '/award', '/cmd_vel'):
+        assert set(graph[topic]) == set(headless[topic]), topic
+        assert len(headless[topic]) > 20
+    assert set(headless['/current_goal']) <= set(graph['/current_goal'])
+    for topic in ('/uhlm/steps', '/award_components'):
+        assert decoded(graph[topic]) == decoded(headless[topic]), topic
+    events = decoded(graph['/episode'])
+    assert decoded(headless['/episode']) == {e for e in events if e[3][0][2] != 'finished'}
 
 
 def test_a_node_that_dies_makes_the_graph_fail_with_its_log(tmp_path):
@@ -308,19 +345,35 @@ def _interrupt_graph(tmp_path, sig, i, domain):
     import time as clock
     world = tmp_path / 'tiny.yaml'
     out = tmp_path / ('run-%s-%d' % (sig, i))
+    live = i % 2 == 1                 # every other try also serves the live view (--foxglove)
     proc = subprocess.Popen(
         [GRAPH, '--world', str(world), '--episodes', '1000', '--seed', str(i), '--out',
-         str(out), '--domain-id', str(domain)], stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True)
+         str(out), '--domain-id', str(domain)] + (['--foxglove', '0'] if live else []),
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
     for line in proc.stdout:          # the progress bar shows once the episodes run
         lines.append(line)
         if 'episodes:' in line:
             break
+    if live:                          # a client connected while the signal comes
+        import re
+        import websocket
+        port = int(re.search(r'live view: ws://localhost:(\d+)', ''.join(lines)).group(1))
+        client = websocket.create_connection('ws://127.0.0.1:%d' % port, timeout=10,
+                                             subprotocols=['foxglove.sdk.v1'])
     clock.sleep(0.1 * (3 * i % 7))    # 0 to 0.6 s: a few tries already spread over the range
     proc.send_signal(getattr(signals, sig))
     rest, _ = proc.communicate(timeout=90)
     text = ''.join(lines) + rest
+    if live:                          # the server closed the connection as it stopped
+        try:
+            while client.recv():
+                pass
+        except websocket.WebSocketConnectionClosedException:
+            pass
+        except Exception as exc:
+            text += '\n[test] the live view did not close its client: %r' % exc
+        client.close()
     for name in ('sim_node', 'critic_node', 'controller_node'):
         path = out / 'logs' / (name + '.log')
         text += path.read_text() if path.exists() else ''
@@ -333,7 +386,8 @@ def _interrupt_graph(tmp_path, sig, i, domain):
 @pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
 def test_repeated_signals_stop_the_graph_cleanly(tmp_path, sig):
     """uhlm-graph, signalled SHUTDOWN_TRIES times (4; `make stress`: 20) while episodes run:
-    exit 0, no traceback anywhere, the model saved, every node exited 0."""
+    exit 0, no traceback anywhere, the model saved, every node exited 0; every other try with
+    the live view (--foxglove) and a client connected, which the server disconnects."""
     from concurrent.futures import ThreadPoolExecutor
     (tmp_path / 'tiny.yaml').write_text(TINY)
     tries = SHUTDOWN_TRIES
@@ -359,6 +413,7 @@ def test_repeated_signals_stop_the_graph_cleanly(tmp_path, sig):
         return [what for what, wrong in (
             ('exit code %r' % rc, rc != 0),
             ('a traceback', 'Traceback' in text),
+            ('the live view', '[test] the live view' in text),
             ('model not saved', not summary.get('model_saved')),
             ('node exit codes %r' % summary.get('exit_codes'),
              set(summary.get('exit_codes', {}).values()) != {0}),

@@ -77,7 +77,7 @@ def build_learner(config):
 
 
 def run_headless(config, learner=None, memory=None, recorder=None, progress=None,
-                 freeze=False, max_steps=None):
+                 freeze=False, max_steps=None, bag=None):
     """Run ``config.episodes`` episodes of a one-robot world; return (recorder, learner).
 
     ``max_steps``: a budget of environment steps (control periods, summed over episodes): no
@@ -87,17 +87,18 @@ def run_headless(config, learner=None, memory=None, recorder=None, progress=None
     the map memory an earlier run ended with (its ``recorder.memory``; default: an empty one).
     The memory is used and grown in place, and ``recorder.memory`` is the one this run ended
     with. ``freeze`` keeps both from learning; ``progress(episode_row)`` is called per episode.
-    A world of several robots is refused: :func:`run_fleet` runs it.
+    ``bag``: a path to write the run's messages to, as uhlm-graph's ``run.mcap``
+    (:mod:`.headless_bag`). A world of several robots is refused: :func:`run_fleet` runs it.
     """
     ((_, recorder, learner),) = run_fleet(
         config, learners=[learner], memories=[memory], recorders=[recorder],
         progress=None if progress is None else (lambda _name, row: progress(row)),
-        freeze=freeze, max_steps=max_steps, robots=1)
+        freeze=freeze, max_steps=max_steps, robots=1, bag=bag)
     return recorder, learner
 
 
 def run_fleet(config, learners=None, memories=None, recorders=None, progress=None,
-              freeze=False, max_steps=None, robots=None):
+              freeze=False, max_steps=None, robots=None, bag=None):
     """Run ``config.episodes`` shared episodes of every robot of ``config.world``; return one
     (name, recorder, learner) per robot in the world file's order (name '' for a one-robot
     world). See the module docstring for the order of a step and the seeds.
@@ -107,7 +108,9 @@ def run_fleet(config, learners=None, memories=None, recorders=None, progress=Non
     recorder's ``memory`` is its robot's map memory at the end. ``max_steps``: as in
     run_headless, counting the world's control periods (an episode's are those of its
     longest-running robot). ``progress(name, episode_row)`` is called per robot and episode.
-    ``robots``: the number of robots the caller expects (ValueError for another).
+    ``robots``: the number of robots the caller expects (ValueError for another). ``bag``: as
+    in run_headless, a one-robot world only (simplified: the bag writer knows one robot's
+    topics).
     """
     spec = load_world(config.world)
     world = World(spec, seed=config.seed, **config.sim)
@@ -116,6 +119,9 @@ def run_fleet(config, learners=None, memories=None, recorders=None, progress=Non
         raise ValueError('world %s has %d robots, expected %d%s'
                          % (spec.name, n, robots,
                             ': run it with run_fleet' if robots == 1 else ''))
+    if bag is not None and n > 1:
+        raise ValueError('a bag of a headless run takes one robot; world %s has %d'
+                         % (spec.name, n))
     learners = _per_robot('learners', learners, n)
     memories = _per_robot('memories', memories, n)
     recorders = _per_robot('recorders', recorders, n)
@@ -135,6 +141,19 @@ def run_fleet(config, learners=None, memories=None, recorders=None, progress=Non
             recorders[i] = RunRecorder()
         recorders[i].award_parameters = dict(critic_values)
         recorders[i].memory = agent.memory
+    if bag is not None:
+        from uhlm_ros.experiments.headless_bag import HeadlessBag
+        bag = HeadlessBag(bag, world)
+    try:
+        _episodes(config, world, loops, learners, recorders, progress, max_steps, bag)
+    finally:
+        if bag is not None:
+            bag.close()
+    return [(robot.name, recorders[i], learners[i]) for i, robot in enumerate(world.robots)]
+
+
+def _episodes(config, world, loops, learners, recorders, progress, max_steps, bag):
+    n = len(loops)
     steps = 0
     for _ in range(config.episodes):
         if max_steps is not None and steps >= max_steps:
@@ -153,7 +172,11 @@ def run_fleet(config, learners=None, memories=None, recorders=None, progress=Non
             for i, loop in enumerate(loops):
                 if answered[i]:
                     continue
+                if bag is not None:
+                    bag.before_step()
                 step = loop.run_step(act=False)
+                if bag is not None:
+                    bag.step(step, loop.scan_meta, world.control_period)
                 _record(recorders[i], step)
                 goals[i] = step.observation.goal
                 if step.observation.done:
@@ -179,7 +202,6 @@ def run_fleet(config, learners=None, memories=None, recorders=None, progress=Non
             if progress is not None:
                 progress(robot.name, recorders[i].episodes[-1])
         steps += max(robot.steps for robot in world.robots)
-    return [(robot.name, recorders[i], learners[i]) for i, robot in enumerate(world.robots)]
 
 
 def _per_robot(what, values, n):

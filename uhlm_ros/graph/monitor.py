@@ -200,6 +200,8 @@ class GraphMonitor:
         self._next = n.create_client(Trigger, self.layout.resolve('sim_node', '~/next_episode'))
         self._SetBool, self._Trigger, self._PoseStamped = SetBool, Trigger, PoseStamped
         self.bag = None            # the BagWriter, once start_bag is called
+        self.live = None           # the LiveView (.foxglove), once start_live is called
+        self._sinks = []           # what the raw readers feed: the bag, the live view
         self._bag_subs = {}
         self._bag_heard = 0
         if bag is not None:
@@ -212,9 +214,6 @@ class GraphMonitor:
         Raw readers (no deserialisation), reliable like the monitor's others, transient local
         on the latched topics so the goal and the markers in force are in the bag too.
         """
-        import importlib
-
-        from sim_node.qos import MONITOR_EVENTS, MONITOR_RECORDS, quiet_reader
         from uhlm_ros.graph.bag import BagWriter
         if self.bag is not None:
             raise RuntimeError('the bag is already started: %s' % self.bag.path)
@@ -223,19 +222,55 @@ class GraphMonitor:
         # Every channel (and so every schema, from the .msg files) registered now: a missing
         # definition fails here, before the nodes start, not in a callback mid-run; and it
         # leaves no half-written file behind.
-        # Each robot's topics (one robot: the graph's), under their resolved names.
-        topics = [(layout.resolve(node, name), name, type_name, latched)
-                  for layout in self.layouts for node, name, type_name, latched in BAG_TOPICS]
         try:
             bag.channel(TF_TOPIC, TF_TYPE)
-            for topic, _, type_name, _ in topics:
+            for topic, _, type_name, _ in self._raw_topics():
                 bag.channel(topic, type_name)
         except Exception:
             bag.close()
             os.remove(path)
             raise
         self.bag = bag
-        for topic, name, type_name, latched in topics:
+        self._add_sink(bag)
+
+    def start_live(self, port, host=None):
+        """Serve the graph's topics and /tf over the Foxglove WebSocket protocol on
+        ``host:port`` (:mod:`.foxglove`; localhost by default) from now on; returns the
+        LiveView. VizUnavailable without the [viz] extra, VizError when the port is taken."""
+        from uhlm_ros.graph.bag import TF_TYPE
+        from uhlm_ros.graph.foxglove import HOST, LiveView
+        if self.live is not None:
+            raise RuntimeError('the live view already runs on port %d' % self.live.port)
+        lay = self.layout
+        view = LiveView(port, host or HOST, path_topic=lay.resolve('sim_node', 'uhlm/path'),
+                        episodes_topic=lay.resolve('sim_node', 'uhlm/episodes'))
+        try:                        # every channel advertised now (a missing .msg fails here)
+            view.channel(TF_TOPIC, TF_TYPE)
+            for topic, _, type_name, _ in self._raw_topics():
+                view.channel(topic, type_name)
+        except Exception:
+            view.close()
+            raise
+        self.live = view
+        self._add_sink(view)
+        return view
+
+    def _raw_topics(self):
+        """(resolved topic, name, type, latched) the raw readers take: each robot's (one robot:
+        the graph's) BAG_TOPICS."""
+        return [(layout.resolve(node, name), name, type_name, latched)
+                for layout in self.layouts for node, name, type_name, latched in BAG_TOPICS]
+
+    def _add_sink(self, sink):
+        """Feed ``sink`` (write(topic, type name, data, log time)) from the raw readers,
+        created at the first sink."""
+        self._sinks.append(sink)
+        if self._bag_subs:
+            return
+        import importlib
+
+        from sim_node.qos import MONITOR_EVENTS, MONITOR_RECORDS, quiet_reader
+        for topic, name, type_name, latched in self._raw_topics():
             package, _, cls = type_name.split('/')
             msg_type = getattr(importlib.import_module(package + '.msg'), cls)
             callback = (lambda data, topic=topic: self._bag_odom(topic, data)) \
@@ -247,7 +282,9 @@ class GraphMonitor:
 
     def _bag_write(self, topic, type_name, data, now=None):
         self._bag_heard += 1
-        self.bag.write(topic, type_name, data, time.time_ns() if now is None else now)
+        now = time.time_ns() if now is None else now
+        for sink in self._sinks:
+            sink.write(topic, type_name, data, now)
 
     def _bag_odom(self, topic, data):
         from uhlm_ros.graph.bag import tf_from_odometry, TF_TYPE
@@ -257,7 +294,8 @@ class GraphMonitor:
             tf = tf_from_odometry(data)
         except ValueError:
             return                  # not our odometry's encoding: the message alone is kept
-        self.bag.write(TF_TOPIC, TF_TYPE, tf, now)
+        for sink in self._sinks:
+            sink.write(TF_TOPIC, TF_TYPE, tf, now)
 
     def bag_info(self):
         """{path, bytes, messages} of the bag (after :meth:`close`, its final size), or None."""
@@ -268,7 +306,10 @@ class GraphMonitor:
         # Keep the message; decode when asked (off the loop's critical path: the monitor shares
         # the CPU with the nodes). Episode events are few and decoded at once.
         if msg.status and msg.status[0].name == EPISODE_STATUS:
-            ear.events.extend((record, time.monotonic()) for record in _decode(msg))
+            records = _decode(msg)
+            ear.events.extend((record, time.monotonic()) for record in records)
+            for record in records if self.live is not None and ear is self._ear else ():
+                self.live.episode(record)
         else:
             ear.raw_steps.append(msg)
 
@@ -335,12 +376,33 @@ class GraphMonitor:
         for topic, sub in list(self._subs.items()) + list(self._bag_subs.items()):
             if sub.get_publisher_count() < 1:    # matched, not only discovered
                 out.append('%s: not matched yet' % topic)
+        out += self._absent_endpoints()
         if not self._pause.service_is_ready():
             out.append('%s: service not ready' % self._pause.srv_name)
         for ear in self.ears:
             if ear.goal is None:
                 out.append('%s: no goal received yet' % ear.layout.resolve('sim_node',
                                                                            'current_goal'))
+        return out
+
+    def _absent_endpoints(self):
+        """'topic: no publisher of /ns/node' for each endpoint of the loop not discovered
+        under its own node's name (each robot's): the counts alone would take an outsider's
+        endpoint (an idle ``ros2 topic pub award ...``, a second tool) for the critic's."""
+        from uhlm_ros.graph.supervision import LOOP
+        found, out = {}, []
+        for lay in self.layouts:
+            for node, topic, role in LOOP:
+                name = lay.resolve(node, topic)
+                if (name, role) not in found:
+                    get = self.node.get_publishers_info_by_topic if role == 'pub' else \
+                        self.node.get_subscriptions_info_by_topic
+                    found[name, role] = {(i.node_name, i.node_namespace.rstrip('/'))
+                                         for i in get(name)}
+                if (node, lay.node_namespace(node)) not in found[name, role]:
+                    out.append('%s: no %s of %s yet' % (
+                        name, 'publisher' if role == 'pub' else 'subscriber',
+                        lay.node_name(node)))
         return out
 
     def _expected(self):
@@ -566,6 +628,8 @@ class GraphMonitor:
         self.rclpy.try_shutdown(context=self.context)
         if self.bag is not None:
             self.bag.close()
+        if self.live is not None:
+            self.live.close()
 
     def __enter__(self):
         return self
