@@ -65,8 +65,11 @@ def one_run(rng, episodes, seed, domain_id):
                 before = _clusters(model) if node == 'controller_node' else None
             except (OSError, ValueError, KeyError):       # caught mid-write: unknown
                 before = None
-            os.kill(pid, signal.SIGKILL)
-            killed = True
+            try:
+                os.kill(pid, signal.SIGKILL)
+                killed = True
+            except ProcessLookupError:      # it exited in between: the run is ending
+                pass
         output, _ = proc.communicate(timeout=300)
         summary = {}
         if os.path.exists(os.path.join(out, 'summary.json')):

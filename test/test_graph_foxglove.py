@@ -112,7 +112,7 @@ def test_the_live_view_advertises_every_channel_and_serves_the_monitors_messages
         while len(got) < 3 and time.monotonic() < deadline:
             # what the monitor's raw readers call: the odometry (and its /tf), then a scan
             # (again until the subscription has reached the server)
-            monitor._bag_odom(odom)
+            monitor._bag_odom('/robot1/odom', odom)
             monitor._bag_write('/robot1/scan', 'sensor_msgs/msg/LaserScan', scan)
             while True:
                 heard = client.message(timeout=0.3)
