@@ -100,7 +100,7 @@ class LiveView:
     """A Foxglove WebSocket server on ``host:port`` (0: any free port, see :attr:`port`)."""
 
     def __init__(self, port=DEFAULT_PORT, host=HOST, name='uhlm_ros', path_topic='/uhlm/path',
-                 episodes_topic='/uhlm/episodes'):
+                 episodes_topic='/uhlm/episodes', path_source=None):
         foxglove, capability = _sdk()
         self._foxglove = foxglove
         self._context = foxglove.Context()
@@ -117,6 +117,8 @@ class LiveView:
         self.path_topic, self.episodes_topic = path_topic, episodes_topic
         self._poses = []                # (stamp ns, sec, nanosec, position, orientation)
         self._path_frame = 'odom'
+        # The odometry topic the path follows (None: any; with several robots, the first's).
+        self.path_source = path_source
         self._path_sent = 0.0
         self.clock = 0                  # sim time (ns) of the latest odometry
         self.closed = False
@@ -156,7 +158,7 @@ class LiveView:
             return
         try:
             channel = self.channel(topic, type_name)
-            if type_name == ODOM_TYPE:
+            if type_name == ODOM_TYPE and self.path_source in (None, topic):
                 self._odometry(data)
             channel.log(bytes(data), log_time=self.clock)
         except Exception as exc:        # the view must never stop the run: say so once

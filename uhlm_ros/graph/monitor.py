@@ -242,8 +242,11 @@ class GraphMonitor:
         if self.live is not None:
             raise RuntimeError('the live view already runs on port %d' % self.live.port)
         lay = self.layout
+        # With several robots the path and the episodes channel follow the first robot.
         view = LiveView(port, host or HOST, path_topic=lay.resolve('sim_node', 'uhlm/path'),
-                        episodes_topic=lay.resolve('sim_node', 'uhlm/episodes'))
+                        episodes_topic=lay.resolve('sim_node', 'uhlm/episodes'),
+                        path_source=lay.resolve('sim_node', 'odom') if len(self.layouts) > 1
+                        else None)
         try:                        # every channel advertised now (a missing .msg fails here)
             view.channel(TF_TOPIC, TF_TYPE)
             for topic, _, type_name, _ in self._raw_topics():
