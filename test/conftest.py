@@ -85,6 +85,15 @@ def spin_until(executor, condition, timeout=5.0, step=0.02):
     return bool(condition())
 
 
+@pytest.fixture(scope='session')
+def graph_run(tmp_path_factory):
+    """(process, run folder, world) of one two-episode uhlm-graph run on test_graph's TINY
+    world, with its MCAP bag: the run folder that test_graph's and test_graph_bag's tests read,
+    started once for both."""
+    from test_graph import _run_graph
+    return _run_graph(tmp_path_factory.mktemp('graph'), bag=True)
+
+
 @pytest.fixture
 def spin():
     """The spin_until helper as a fixture."""

@@ -40,21 +40,17 @@ def _processes_mentioning(text):
     return found
 
 
-def _run_graph(tmp_path, *extra, timeout=180):
+def _run_graph(tmp_path, *extra, timeout=180, bag=False):
+    """A two-episode uhlm-graph run on TINY; without its MCAP bag (--no-bag) unless ``bag``:
+    recording every message costs the run time, and only the bag tests read it."""
     world = tmp_path / 'tiny.yaml'
     world.write_text(TINY)
     out = tmp_path / 'run'
     cmd = [GRAPH, '--world', str(world), '--episodes', '2', '--seed', '3', '--out', str(out),
-           '--set', 'sim_node.episode_timeout=30.0', *extra]
+           '--set', 'sim_node.episode_timeout=30.0', *extra] + ([] if bag else ['--no-bag'])
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
                           env=dict(os.environ))
     return proc, out, world
-
-
-@pytest.fixture(scope='module')
-def graph_run(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp('graph')
-    return _run_graph(tmp)
 
 
 def test_graph_runs_two_episodes_and_writes_a_complete_run(graph_run):
@@ -204,7 +200,8 @@ def test_two_namespaced_graphs_share_a_domain_without_cross_talk(tmp_path):
         out = tmp_path / ns.strip('/')
         procs[ns] = (subprocess.Popen(
             [GRAPH, '--world', str(world), '--episodes', '2', '--seed', str(seed), '--out',
-             str(out), '--namespace', ns, '--set', 'sim_node.episode_timeout=30.0'],
+             str(out), '--namespace', ns, '--set', 'sim_node.episode_timeout=30.0',
+             '--no-bag'],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env), out, seed)
     outputs = {}
     try:
@@ -391,7 +388,7 @@ def test_two_graphs_on_one_domain_never_run_mixed_silently(tmp_path):
 
     def graph(name):
         return [GRAPH, '--world', str(tmp_path / 'tiny.yaml'), '--episodes', '1000', '--out',
-                str(tmp_path / name), '--domain-id', domain, '--timeout', '40']
+                str(tmp_path / name), '--domain-id', domain, '--timeout', '40', '--no-bag']
 
     first = subprocess.Popen(graph('first'), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                              text=True)

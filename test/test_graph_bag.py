@@ -228,9 +228,8 @@ def test_a_missing_message_definition_refuses_the_bag_and_leaves_no_file(tmp_pat
 
 @pytest.mark.multiprocess
 @pytest.mark.slow
-def test_a_graph_run_records_every_step_in_its_bag(tmp_path):
-    from test_graph import _run_graph
-    proc, out, _ = _run_graph(tmp_path)
+def test_a_graph_run_records_every_step_in_its_bag(graph_run):
+    proc, out, _ = graph_run
     assert proc.returncode == 0, proc.stdout + proc.stderr
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['bag']['path'] == str(out / 'run.mcap')

@@ -104,7 +104,7 @@ def test_a_killed_controller_is_restarted_from_its_saved_model_and_the_run_compl
     world.write_text(TINY)
     out = tmp_path / 'run'
     cmd = [GRAPH, '--world', str(world), '--episodes', '4', '--seed', '3', '--out', str(out),
-           '--set', 'sim_node.episode_timeout=30.0']
+           '--set', 'sim_node.episode_timeout=30.0', '--no-bag']
     with open(tmp_path / 'stdout', 'w') as so, open(tmp_path / 'stderr', 'w') as se:
         proc = subprocess.Popen(cmd, stdout=so, stderr=se, env=dict(os.environ))
         try:
@@ -152,7 +152,7 @@ def test_a_critic_killed_past_the_cap_ends_the_run_with_the_reason(tmp_path):
     world.write_text(TINY)
     out = tmp_path / 'run'
     cmd = [GRAPH, '--world', str(world), '--episodes', '4', '--seed', '3', '--out', str(out),
-           '--set', 'sim_node.episode_timeout=30.0', '--respawn', '1']
+           '--set', 'sim_node.episode_timeout=30.0', '--respawn', '1', '--no-bag']
     log = out / 'logs' / 'critic_node.log'
     line = RESTART_LINE % ('critic_node', -9, 1, 1)
     with open(tmp_path / 'stdout', 'w') as so, open(tmp_path / 'stderr', 'w') as se:
