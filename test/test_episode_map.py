@@ -356,3 +356,32 @@ def test_the_field_and_descent_match_a_plain_recompute_as_marks_are_added_one_by
             for _ in range(10):
                 i, j = int(rng.integers(0, m.shape[0])), int(rng.integers(0, m.shape[1]))
                 assert m.descend(i, j, 100) == _reference_descent(m, i, j, 100), (scene, k)
+
+
+def test_the_kept_edge_costs_give_the_field_of_a_fresh_plan_bit_for_bit():
+    """The planner keeps its edge costs between plans and recomputes only the edges into cells
+    whose weight changed: after hard marks, soft marks, cleared soft marks and a moved goal,
+    its costs and its field are, bit for bit, those computed afresh from every cell's weight."""
+    rng = np.random.default_rng(11)
+    pose = (0.5, 0.5, 0.0)
+    for scene in range(4):
+        m = EpisodeMap(MapConfig())
+        m.mark(np.empty((0, 2)), pose, (8.0, 5.0))
+        for k in range(15):
+            step = k % 4
+            if step == 0:
+                m.mark(rng.uniform(0.0, 8.0, size=(3, 2)), pose, m.goal)
+            elif step == 1:
+                m._mark(rng.uniform(0.0, 8.0, size=(6, 2)), hard=False)
+            elif step == 2:
+                soft = np.flatnonzero(m.soft.ravel() & ~m.hard.ravel())
+                assert m._clear_soft(soft[:3]) == (soft.size > 0)
+            else:
+                m.goal = tuple(float(v) for v in rng.uniform(1.0, 7.0, size=2))
+            m._plan()
+            kept, field = m._costs.copy(), m.field.copy()
+            _, dst, length, _ = m._graph
+            assert np.array_equal(kept, length * m._w.ravel()[dst]), (scene, k)
+            m._costs = None                 # a plan from scratch: every cost computed again
+            m.compute_field()
+            assert np.array_equal(m.field, field), (scene, k)

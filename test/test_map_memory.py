@@ -409,3 +409,29 @@ def test_the_agent_forgets_a_remembered_wall_that_is_gone_and_keeps_the_real_one
     _, agent = _run(FrozenLearner(_Recorder()), 'map', 60, memory)
     agent.end_episode()
     assert memory.n_points_ == before
+
+
+def test_learn_gives_the_centres_and_counts_of_presenting_each_point_to_the_art2():
+    """MapMemory.learn searches the winner among nearby centres only: its centres and counts
+    are exactly those of ART2.present point by point, with points on a lattice (equal
+    distances, the first centre wins), repeated points, forgotten centres in between, and a
+    cap reached in the middle of an episode (then the nearest of all captures)."""
+    rng = np.random.default_rng(5)
+    for trial in range(12):
+        radius = (0.1, 0.05, 0.3)[trial % 3]
+        cap = (20000, 40, 300, 20000)[trial % 4]
+        fast, plain = MapMemory(radius, cap), MapMemory(radius, cap)
+        for episode in range(4):
+            pts = rng.normal(0.0, 2.0, size=(int(rng.integers(1, 400)), 2))
+            if trial % 2:
+                pts = np.round(pts / (0.5 * radius)) * (0.5 * radius)
+            pts = np.vstack((pts, pts[:30]))
+            assert fast.learn(pts) == len(pts)
+            for p in pts:
+                plain.art_.present(p)
+            if episode == 1:
+                gone = rng.integers(0, fast.n_points_, size=5)
+                assert fast.forget(gone) == plain.forget(gone)
+        assert fast.n_points_ == plain.n_points_ <= cap
+        assert np.array_equal(fast.art_.cluster_centers_, plain.art_.cluster_centers_), trial
+        assert np.array_equal(fast.art_.counts_, plain.art_.counts_), trial

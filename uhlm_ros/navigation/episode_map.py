@@ -152,6 +152,35 @@ class MapConfig:
                              % (self.memory_forget,))
 
 
+def _edges_of(shape):
+    """(indptr, dst, length, incoming) of the 8-connected graph of a grid of ``shape``: CSR
+    rows by source cell n, an edge to each neighbour a on the grid of length ``|a - n|``, and
+    ``incoming[a]`` the indices of the edges into a (-1 padded)."""
+    ny, nx = shape
+    flat = np.arange(ny * nx).reshape(shape)
+    src, dst, length = [], [], []
+    for di, dj, ln in _NEIGHBOURS:
+        # a = (i, j) entered from n = (i - di, j - dj), both on the grid
+        dst.append(flat[max(di, 0):ny + min(di, 0), max(dj, 0):nx + min(dj, 0)].ravel())
+        src.append(flat[max(-di, 0):ny + min(-di, 0), max(-dj, 0):nx + min(-dj, 0)].ravel())
+        length.append(np.full(dst[-1].size, ln))
+    src, dst, length = np.concatenate(src), np.concatenate(dst), np.concatenate(length)
+    order = np.lexsort((dst, src))
+    indptr = np.searchsorted(src[order], np.arange(ny * nx + 1))
+    dst, length = dst[order].astype(np.int32), length[order]
+    incoming = np.full((ny * nx, len(_NEIGHBOURS)), -1, dtype=np.int64)
+    by_dst = np.argsort(dst, kind='stable')
+    first = np.searchsorted(dst[by_dst], np.arange(ny * nx))
+    incoming[dst[by_dst], np.arange(dst.size) - first[dst[by_dst]]] = by_dst
+    for a in (indptr, dst, length, incoming):
+        a.setflags(write=False)         # shared by every map of this grid shape
+    return indptr, dst, length, incoming
+
+
+# The graphs of the latest grid shapes (_edges_of), shared by the maps of one process.
+_EDGES = {}
+
+
 def _disc(radius_cells):
     """Row and column offsets of the cells whose centres are within ``radius_cells``."""
     radius_cells += 1e-9                 # 0.3 / 0.1 is 2.9999999999999996
@@ -238,12 +267,15 @@ class EpisodeMap:
         self.border[0, :] = self.border[-1, :] = self.border[:, 0] = self.border[:, -1] = True
         self._lethal_disc = _disc(self.config.inflation / c)
         self._near_disc = _disc(self.config.clearance / c)
+        # the points of a soft wall between two beam end points, as fractions of the way
+        self._join_steps = np.linspace(0.0, 1.0, int(math.ceil(self.config.join / (0.5 * c))) + 1)
         self.field = None
         self.path, self._path_mask = None, None
-        flat = np.arange(ny * nx).reshape(self.shape)
-        self._flat = flat
-        self._graph = None              # _edges(), built at the first plan on this grid
-        self._downhill = None           # _next_cells() of the current plan
+        self._graph = None              # _edges(), taken at the first plan on this grid
+        self._costs = None              # the edge costs of the last plan on this grid
+        self._w = None                  # the weights of the last plan on this grid
+        self._downhill = {}             # _next_cell() of the cells descended this plan
+        self._field_list = None         # the field as a list, for _next_cell
 
     def _build(self, pose, goal):
         """A grid around the box of ``pose`` and ``goal`` (and every mark so far)."""
@@ -292,14 +324,14 @@ class EpisodeMap:
             self.prior_only.ravel()[flat] = False
             self.passes.ravel()[flat] = 0
 
-    def _passed(self, i, j):
-        """The beams of one observation passed through cells (i, j): count it for each prior-
-        only cell among them, and forget those that reach ``memory_forget`` (in the grid now,
-        in the memory at the episode's end). True if a cell was cleared."""
-        flat = np.unique(i * self.shape[1] + j)
+    def _passed(self, flat):
+        """The beams of one observation passed through cells ``flat`` (flat indices): count it
+        for each prior-only cell among them, and forget those that reach ``memory_forget`` (in
+        the grid now, in the memory at the episode's end). True if a cell was cleared."""
         flat = flat[self.prior_only.ravel()[flat]]
         if flat.size == 0:
             return False
+        flat = np.unique(flat)      # the prior-only cells alone: most beams pass none
         passes = self.passes.ravel()
         passes[flat] += 1
         gone = flat[passes[flat] >= self.config.memory_forget]
@@ -347,6 +379,16 @@ class EpisodeMap:
         i, j, inside = self._rows_columns(points)
         return i[inside], j[inside]
 
+    def _flat_inside(self, x, y):
+        """Flat cell indices of the points (x[k], y[k]) inside the grid (the cells of
+        :meth:`_rows_columns`, without stacking the coordinates first)."""
+        c = self.config.cell
+        j = np.floor((x - self.origin[0]) / c).astype(np.int64)
+        i = np.floor((y - self.origin[1]) / c).astype(np.int64)
+        ny, nx = self.shape
+        inside = (i >= 0) & (i < ny) & (j >= 0) & (j < nx)
+        return (i * nx + j)[inside]
+
     def _lethal_at(self, flat):
         """True if any of the cells ``flat`` (flat indices) is lethal now (only those cells
         are read: the whole-grid :attr:`lethal` is not built on every step)."""
@@ -372,8 +414,11 @@ class EpisodeMap:
 
     def _mark(self, points, hard):
         """Mark the cells of ``points``; True when a newly lethal cell is on the path."""
-        i, j = self._cells(points)
-        flat = i * self.shape[1] + j
+        return self._mark_flat(self._flat_inside(points[:, 0], points[:, 1]), hard)
+
+    def _mark_flat(self, flat, hard):
+        """Mark the cells ``flat`` (flat indices on the grid); True when a newly lethal cell is
+        on the path."""
         # Only cells this mark changes: not hard yet (a hard mark on a soft cell makes it hard),
         # not marked at all for a soft one. Most beams end where an earlier one did.
         done = self.hard.ravel()[flat]
@@ -408,13 +453,13 @@ class EpisodeMap:
         if self._mark(pts, hard=True):
             self.stale = True
 
-    def _clear_soft(self, i, j):
-        """Clear soft marks at cells (i, j) (a beam passed there); True if any was cleared."""
-        hit = self.soft[i, j] & ~self.hard[i, j]
-        if not hit.any():
+    def _clear_soft(self, flat):
+        """Clear soft marks at cells ``flat`` (flat indices; a beam passed there); True if any
+        was cleared."""
+        flat = flat[self.soft.ravel()[flat] & ~self.hard.ravel()[flat]]
+        if flat.size == 0:
             return False
-        i, j = i[hit], j[hit]
-        flat = np.unique(i * self.shape[1] + j)
+        flat = np.unique(flat)
         i, j = flat // self.shape[1], flat % self.shape[1]
         self.soft[i, j] = False
         self._cover(i, j, self._lethal_disc, self.lethal_count, -1)
@@ -437,38 +482,41 @@ class EpisodeMap:
         r = np.where(finite, np.minimum(d, range_max), 0.0)
         reach = r + 0.25 * c
         ex, ey = x + ux * reach, y + uy * reach
-        ends = np.column_stack((ex[hit], ey[hit]))
-        self._returned(ends)            # first: a return outweighs a beam passing by
+        hx, hy = ex[hit], ey[hit]
+        ends = self._flat_inside(hx, hy)
+        if self._any_prior_only:        # first: a return outweighs a beam passing by
+            self.prior_only.ravel()[ends] = False
+            self.passes.ravel()[ends] = 0
         # Clear soft marks along each beam, short of its end point by a cell, and count the
         # observation for the remembered cells its beams pass through (memory_forget).
-        steps = np.arange(0.5 * c, float(r.max(initial=0.0)), 0.5 * c)
-        if steps.size and (self._any_soft or self._any_prior_only):
-            length = np.where(hit, r - c, r)
-            along = steps[None, :] < length[:, None]
-            px = (x + ux[:, None] * steps[None, :])[along]
-            py = (y + uy[:, None] * steps[None, :])[along]
-            ci, cj = self._cells(np.column_stack((px, py)))
-            if ci.size and self._any_soft and self._clear_soft(ci, cj):
-                self._any_soft = bool(self.soft.any())
-                self.stale = True
-            if ci.size and self._any_prior_only and self._passed(ci, cj):
-                self.stale = True
-        if not hit.any():
+        if self._any_soft or self._any_prior_only:
+            steps = np.arange(0.5 * c, float(r.max(initial=0.0)), 0.5 * c)
+            if steps.size:
+                length = np.where(hit, r - c, r)
+                along = steps[None, :] < length[:, None]
+                px = (x + ux[:, None] * steps[None, :])[along]
+                py = (y + uy[:, None] * steps[None, :])[along]
+                passed = self._flat_inside(px, py)
+                if passed.size and self._any_soft and self._clear_soft(passed):
+                    self._any_soft = bool(self.soft.any())
+                    self.stale = True
+                if passed.size and self._any_prior_only and self._passed(passed):
+                    self.stale = True
+        if hx.size == 0:
             return
-        self._hard_points.extend(map(tuple, ends.tolist()))
-        if self._mark(ends, hard=True):
+        self._hard_points.extend(zip(hx.tolist(), hy.tolist()))
+        if self._mark_flat(ends, hard=True):
             self.stale = True
         if self.config.join > 0.0:
             nxt = _NEXT_SECTOR
             gap = np.hypot(ex - ex[nxt], ey - ey[nxt])
             pair = hit & hit[nxt] & (gap < self.config.join)
             if pair.any():
-                t = np.linspace(0.0, 1.0, int(math.ceil(self.config.join / (0.5 * c))) + 1)
+                t = self._join_steps
                 k, n = np.flatnonzero(pair), nxt[pair]
                 px = ex[k][:, None] + t[None, :] * (ex[n] - ex[k])[:, None]
                 py = ey[k][:, None] + t[None, :] * (ey[n] - ey[k])[:, None]
-                pts = np.column_stack((px.ravel(), py.ravel()))
-                if self._mark(pts, hard=False):
+                if self._mark_flat(self._flat_inside(px.ravel(), py.ravel()), hard=False):
                     self.stale = True
                 self._any_soft = bool(self.soft.any())
 
@@ -480,39 +528,50 @@ class EpisodeMap:
         return w
 
     def _edges(self):
-        """The grid's 8-connected graph as a fixed CSR structure (built once per grid): for
-        every cell n, an edge to each neighbour a on the grid, of length ``|a - n|`` cells;
-        :meth:`compute_field` only fills in the costs."""
-        ny, nx = self.shape
-        flat = self._flat
-        src, dst, length = [], [], []
-        for di, dj, ln in _NEIGHBOURS:
-            # a = (i, j) entered from n = (i - di, j - dj), both on the grid
-            dst.append(flat[max(di, 0):ny + min(di, 0), max(dj, 0):nx + min(dj, 0)].ravel())
-            src.append(flat[max(-di, 0):ny + min(-di, 0), max(-dj, 0):nx + min(-dj, 0)].ravel())
-            length.append(np.full(dst[-1].size, ln))
-        src, dst, length = np.concatenate(src), np.concatenate(dst), np.concatenate(length)
-        order = np.lexsort((dst, src))
-        indptr = np.searchsorted(src[order], np.arange(ny * nx + 1))
-        return indptr, dst[order].astype(np.int32), length[order]
+        """The grid's 8-connected graph as a fixed CSR structure: for every cell n, an edge to
+        each neighbour a on the grid, of length ``|a - n|`` cells, and for every cell a the
+        indices of its incoming edges (-1: none); :meth:`compute_field` only fills in the
+        costs. It depends on the grid's shape alone, so grids of one shape share it."""
+        graph = _EDGES.get(self.shape)
+        if graph is None:
+            graph = _edges_of(self.shape)
+            if len(_EDGES) >= 8:
+                _EDGES.pop(next(iter(_EDGES)))
+            _EDGES[self.shape] = graph
+        return graph
 
     def compute_field(self):
         """The cost-to-goal field (cells; ``_FAR`` where unreachable): Dijkstra from the goal
         cell (scipy's compiled ``csgraph.dijkstra``) over the grid's 8-connected graph, the edge
         from n to a costing ``|a - n| w[a]`` (infinite into a lethal cell), so that
-        ``D[a] = min_n (D[n] + |a - n| w[a])``, the field of the module docstring, exactly."""
+        ``D[a] = min_n (D[n] + |a - n| w[a])``, the field of the module docstring, exactly.
+
+        The edge costs are kept between plans: only the edges into cells whose weight changed
+        since the last plan on this grid are recomputed (each cost is the same product either
+        way)."""
         if self._graph is None:
             self._graph = self._edges()
-        indptr, dst, length = self._graph
+        indptr, dst, length, incoming = self._graph
         gi, gj = self.goal_cell
         w = self.weights()
         w[gi, gj] = 1.0                 # the goal cell itself is always a target
+        wf = w.ravel()
+        if self._costs is None:
+            self._costs = length * wf[dst]
+        else:
+            changed = np.flatnonzero(wf != self._w.ravel())
+            if changed.size:
+                k = incoming[changed].ravel()
+                k = k[k >= 0]
+                self._costs[k] = length[k] * wf[dst[k]]
+        self._w = w
         n = self.shape[0] * self.shape[1]
-        graph = csr_array((length * w.ravel()[dst], dst, indptr), shape=(n, n))
+        graph = csr_array((self._costs, dst, indptr), shape=(n, n))
         dist = dijkstra(graph, directed=True, indices=gi * self.shape[1] + gj)
         dist[~np.isfinite(dist)] = _FAR
         self.field = dist.reshape(self.shape)
-        self._downhill = None
+        self._field_list = None
+        self._downhill = {}
         self.replans += 1
         self.stale = False
 
@@ -520,40 +579,42 @@ class EpisodeMap:
         """Up to ``limit`` cells of the path from cell (i, j) down the field (flat indices):
         from each cell to the neighbour of least ``D[n] + |a - n| w[a]`` (the first of the
         8 neighbours on a tie), while that lowers ``D``."""
-        if self._downhill is None:
-            self._downhill = self._next_cells()
         down = self._downhill
         cur = i * self.shape[1] + j
         out = [cur]
         for _ in range(limit):
-            cur = down[cur]
+            nxt = down.get(cur)
+            if nxt is None:
+                nxt = down[cur] = self._next_cell(cur)
+            cur = nxt
             if cur < 0:
                 break
             out.append(cur)
         return out
 
-    def _next_cells(self):
-        """For every cell, the next cell of its descent (flat index; -1 at the goal, where no
-        neighbour lowers the field, or off the field): :meth:`descend`'s step for the whole
-        grid at once, computed once per plan."""
+    def _next_cell(self, cur):
+        """The next cell of the descent from cell ``cur`` (flat index; -1 at the goal, where no
+        neighbour lowers the field, or off the field): the neighbour (i + di, j + dj) on the
+        grid of least ``D[n] + |a - n| w[a]``, the first of the 8 on a tie, lethal cells
+        counting weight 1. Computed for the cells a descent reaches, once per plan."""
+        if self._field_list is None:
+            self._field_list = self.field.ravel().tolist()
+        field = self._field_list
         ny, nx = self.shape
-        field = self.field
-        w = np.where(np.isfinite(self._w), self._w, 1.0)
-        score = np.full((8, ny, nx), np.inf)
-        for k, (di, dj, ln) in enumerate(_NEIGHBOURS):
-            # the neighbour (i + di, j + dj) of each cell (i, j) that has one on the grid
-            rows = slice(max(-di, 0), ny + min(-di, 0))
-            cols = slice(max(-dj, 0), nx + min(-dj, 0))
-            nb = field[max(di, 0):ny + min(di, 0), max(dj, 0):nx + min(dj, 0)]
-            score[k, rows, cols] = nb + ln * w[rows, cols]
-        best = np.argmin(score, axis=0)            # the first least score, as a loop would
-        ii, jj = np.mgrid[0:ny, 0:nx]
-        ni = np.clip(ii + _NEIGHBOUR_DI[best], 0, ny - 1)
-        nj = np.clip(jj + _NEIGHBOUR_DJ[best], 0, nx - 1)
-        nxt = (ni * nx + nj).ravel()
-        ok = (np.isfinite(np.take_along_axis(score, best[None], 0)[0]).ravel()
-              & (field.ravel() > 0.0) & (field.ravel()[nxt] < field.ravel()))
-        return np.where(ok, nxt, -1).tolist()
+        i, j = divmod(cur, nx)
+        w = float(self._w[i, j])
+        if w == math.inf:
+            w = 1.0
+        best, best_score = -1, math.inf
+        for di, dj, ln in _NEIGHBOURS:
+            a, b = i + di, j + dj
+            if 0 <= a < ny and 0 <= b < nx:
+                score = field[a * nx + b] + ln * w
+                if score < best_score:
+                    best, best_score = a * nx + b, score
+        if best < 0 or not field[cur] > 0.0 or not field[best] < field[cur]:
+            return -1
+        return best
 
     def _start_cell(self, i, j):
         """The robot's cell, or the best reachable cell within 2 cells of it when the robot's
@@ -647,11 +708,7 @@ class EpisodeMap:
         return self.cell_of(*self.goal)
 
     def _plan(self):
-        self.compute_field()
-        self._w = self.weights()
-        gi, gj = self.goal_cell
-        self._w[gi, gj] = 1.0
-        self._downhill = None
+        self.compute_field()            # and self._w, the weights it planned with
         self.path, self._path_mask = None, None
 
     def _grow(self, pose, goal):

@@ -83,9 +83,79 @@ class MapMemory:
         if pts.ndim != 2 or pts.shape[1] != 2:
             raise ValueError('marks must be N x 2, got shape %s' % (pts.shape,))
         pts = pts[np.isfinite(pts).all(axis=1)]
-        for p in pts:
-            self.art_.present(p)
+        self._present(pts)
         return len(pts)
+
+    def _present(self, pts):
+        """``ART2.present`` of each row of ``pts`` in turn, with the winner searched among the
+        centres near the point only: a point is captured when its nearest centre lies within
+        ``radius``, and every such centre lies in the ``radius``-sided buckets that the square
+        of side ``2 radius`` around the point touches, so the nearest of those (the first index
+        on a tie, as ``argmin``) is the ART-2's winner whenever it captures. Distances and
+        updates are ART-2's own arithmetic (``(w_x - y_x)^2 + (w_y - y_y)^2``; ``w += (y - w)
+        / (1 + N)``) on the centres held as floats meanwhile, written back at the end. Once the
+        ART-2 would be full the nearest of all captures, so the rest go through ``present``
+        itself. The same centres and counts as presenting each point, faster: ART-2 compares
+        each point with every centre."""
+        art = self.art_
+        vigilance = art.vigilance
+        if not vigilance > 0.0:
+            for p in pts:
+                art.present(p)
+            return
+        size = vigilance
+        reach = vigilance * (1.0 + 1e-9)   # beyond the rounding of any distance <= vigilance
+        n0 = art.n_clusters_
+        cap = art.max_clusters
+        centres = art._centers[:n0].tolist()
+        counts = art._counts[:n0].tolist()
+        buckets, keys = {}, []
+        for m, (cx, cy) in enumerate(centres):
+            key = (math.floor(cx / size), math.floor(cy / size))
+            keys.append(key)
+            buckets.setdefault(key, []).append(m)
+        rows = pts.tolist()
+        for k, (x, y) in enumerate(rows):
+            if cap is not None and len(centres) >= cap:
+                break
+            best, best_d2 = -1, math.inf
+            for kx in range(math.floor((x - reach) / size), math.floor((x + reach) / size) + 1):
+                for ky in range(math.floor((y - reach) / size),
+                                math.floor((y + reach) / size) + 1):
+                    for m in buckets.get((kx, ky), ()):
+                        cx, cy = centres[m]
+                        dx, dy = cx - x, cy - y
+                        d2 = dx * dx + dy * dy
+                        if d2 < best_d2 or (d2 == best_d2 and m < best):
+                            best, best_d2 = m, d2
+            if best < 0 or math.sqrt(best_d2) > vigilance:
+                m = len(centres)
+                centres.append([x, y])
+                counts.append(1)
+                keys.append(None)
+            else:
+                m = best
+                cx, cy = centres[m]
+                n = 1.0 + counts[m]
+                cx, cy = cx + (x - cx) / n, cy + (y - cy) / n
+                centres[m] = [cx, cy]
+                counts[m] += 1
+            key = (math.floor(centres[m][0] / size), math.floor(centres[m][1] / size))
+            if key != keys[m]:
+                if keys[m] is not None:
+                    buckets[keys[m]].remove(m)
+                keys[m] = key
+                buckets.setdefault(key, []).append(m)
+        else:
+            k = len(rows)
+        for c in centres[n0:]:
+            art._add(np.array(c))
+        n = art.n_clusters_
+        if n:
+            art._centers[:n] = centres
+            art._counts[:n] = counts
+        for p in pts[k:]:
+            art.present(p)
 
     def forget(self, indices):
         """Drop the remembered points at ``indices`` (into :meth:`points`: the prior an
