@@ -49,7 +49,9 @@ Planner
 -------
 The cost-to-goal field ``D`` over the grid (8-connected, octile step lengths, a step into a cell
 costs its length times that cell's weight: ``D[a] = min_n (D[n] + |a - n| w[a])``) is computed
-from the goal cell by Dijkstra's algorithm (scipy's compiled ``csgraph.dijkstra``). The *path*
+from the goal cell by Dijkstra's algorithm (scipy's compiled ``csgraph.dijkstra``) over a graph
+built once per grid shape; between two plans on one grid only the costs of the edges into cells
+whose weight changed are computed again. The *path*
 from the robot's cell descends ``D``; the planned bearing is the bearing of the path point
 ``lookahead`` metres ahead, the planned distance is the straight distance to that point plus its
 ``D`` (octile lengths: at most 8 % above the Euclidean length in open space).
