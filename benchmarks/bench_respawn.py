@@ -4,15 +4,16 @@ moment of its run; how many complete their episodes, the episodes lost, the lear
     .venv/bin/python benchmarks/bench_respawn.py [--runs 20] [--episodes 6] [--seed 0]
 
 Each run is `uhlm-graph --world one_obstacle --episodes E` (the default respawn cap, 3). Once
-its first episode has ended (the controller saves model.npz at each new episode's first
-decision), the benchmark waits a random 0-3 s and SIGKILLs one of the nodes uhlm-graph
-restarts, the critic or the controller, drawn at random (a dead sim ends a run by design: a new
+every node has logged that it runs, the benchmark waits a random 1-7 s (a run of 6 episodes
+steps for about 10-15 s here) and SIGKILLs one of the nodes uhlm-graph restarts, the critic or
+the controller, drawn at random (a dead sim ends a run by design: a new
 sim would start at sim time 0 under the records kept). It reports:
 
 * runs that completed (exit 0, E episodes in summary.json, the killed node restarted once);
 * episodes lost: those recorded as ``aborted`` (the one under way at the kill);
 * the learned state kept, for a killed controller: the clusters of the model.npz on disk at
-  the kill against those the restarted controller logs it resumed with.
+  the kill (the controller saves it at each new episode's first decision; none before the first
+  episode has ended) against those the restarted controller logs it resumed with.
 """
 import argparse
 import json
@@ -35,6 +36,15 @@ def _pid_of(params, node):
     return found[0] if len(found) == 1 else None
 
 
+def _says_running(log):
+    from sim_node.run import RUNNING_LINE
+    try:
+        with open(log) as f:
+            return RUNNING_LINE in f.read()
+    except OSError:
+        return False
+
+
 def _clusters(path):
     """Clusters of the learner saved at ``path`` (the default learner)."""
     from uhlm_ros import learners
@@ -44,7 +54,7 @@ def _clusters(path):
 
 def one_run(rng, episodes, seed, domain_id):
     node = rng.choice(['critic_node', 'controller_node'])
-    wait = rng.uniform(0.0, 3.0)
+    wait = rng.uniform(1.0, 7.0)
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, 'run')
         proc = subprocess.Popen([GRAPH, '--world', 'one_obstacle', '--episodes', str(episodes),
@@ -52,17 +62,23 @@ def one_run(rng, episodes, seed, domain_id):
                                  '--domain-id', str(domain_id)],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         model = os.path.join(out, 'model.npz')
+        logs = [os.path.join(out, 'logs', n + '.log')
+                for n in ('sim_node', 'critic_node', 'controller_node')]
         deadline = time.monotonic() + 120
-        while not os.path.exists(model) and proc.poll() is None and \
-                time.monotonic() < deadline:
-            time.sleep(0.01)
+        while proc.poll() is None and time.monotonic() < deadline and not all(
+                _says_running(log) for log in logs):
+            time.sleep(0.02)
         time.sleep(wait)
         killed, before = False, None
-        pid = _pid_of(os.path.join(out, 'params.yaml'), node)
+        pid = None
+        until = time.monotonic() + 1.0
+        while pid is None and proc.poll() is None and time.monotonic() < until:
+            pid = _pid_of(os.path.join(out, 'params.yaml'), node)
         ended_first = proc.poll() is not None
         if pid is not None and proc.poll() is None:
             try:
-                before = _clusters(model) if node == 'controller_node' else None
+                before = _clusters(model) if node == 'controller_node' and \
+                    os.path.exists(model) else None
             except (OSError, ValueError, KeyError):       # caught mid-write: unknown
                 before = None
             try:

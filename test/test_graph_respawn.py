@@ -183,3 +183,37 @@ def test_a_critic_killed_past_the_cap_ends_the_run_with_the_reason(tmp_path):
         'critic_node exited with code -9 after 1 restart (--respawn 1); its last lines:'), summary
     assert 'critic_node exited with code -9 after 1 restart' in report
     assert _processes_mentioning(str(out / 'params.yaml')) == []
+
+
+@pytest.mark.multiprocess
+@pytest.mark.slow
+def test_a_controller_killed_while_the_graph_starts_is_restarted_and_no_episode_is_lost(
+        tmp_path):
+    """SIGKILL during start-up (the sim still paused): the controller is restarted as one dying
+    mid-run is, the run starts once the new process is connected, and no episode is aborted."""
+    world = tmp_path / 'tiny.yaml'
+    world.write_text(TINY)
+    out = tmp_path / 'run'
+    cmd = [GRAPH, '--world', str(world), '--episodes', '2', '--seed', '3', '--out', str(out),
+           '--no-bag', '--set', 'sim_node.episode_timeout=30.0']
+    with open(tmp_path / 'stdout', 'w') as so, open(tmp_path / 'stderr', 'w') as se:
+        proc = subprocess.Popen(cmd, stdout=so, stderr=se, env=dict(os.environ))
+        try:
+            deadline = time.monotonic() + 60
+            pid = None
+            while pid is None and proc.poll() is None and time.monotonic() < deadline:
+                pid = _node_pid(out / 'params.yaml')
+                time.sleep(0.01)
+            assert pid is not None
+            os.kill(pid, signal.SIGKILL)        # before its node can have connected
+            proc.wait(timeout=240)
+        finally:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                proc.wait(timeout=60)
+    report = (tmp_path / 'stdout').read_text() + (tmp_path / 'stderr').read_text()
+    assert proc.returncode == 0, report
+    assert 'controller_node exited with code -9: restarting it (1 of 3)' in report
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['respawns'] == {'controller_node': 1}, summary
+    assert summary['episodes'] == 2 and 'aborted' not in summary['outcomes'], summary

@@ -425,10 +425,23 @@ def _drive(args, monitor, procs, stop):
         twins = monitor.duplicate_nodes(ignore=procs.restarted_within(RESPAWN_TWIN_GRACE))
         return busy_message(monitor.domain_id, twins) if twins else ''
 
-    missing = monitor.wait_until_ready(args.startup_timeout, check=died,
-                                       pending=procs.not_running)
-    if stop.requested:
-        return 0, ''
+    limit = getattr(args, 'respawn', 0)
+    deadline = time.monotonic() + args.startup_timeout
+    pending = procs.not_running
+    while True:
+        missing = monitor.wait_until_ready(max(0.0, deadline - time.monotonic()), check=died,
+                                           pending=pending)
+        if stop.requested:
+            return 0, ''
+        dead = procs.dead()
+        # A node killed by a signal while the graph starts (SIGKILL, the OOM killer) is
+        # restarted as one dying mid-run is (the sim is still paused: no episode to end); one
+        # that exits by itself (a bad parameter) ends the run at once, with its log.
+        if missing and dead is not None and dead[1] is not None and dead[1] < 0 and \
+                not respawn_decision(dead[0], dead[1], procs.restarts[dead[0]], limit):
+            pending = _restart(monitor, procs, dead[0], limit)
+            continue
+        break
     missing = missing or [reason for reason in [died()] if reason]
     if missing:
         reason = missing[0]
@@ -442,7 +455,6 @@ def _drive(args, monitor, procs, stop):
     if monitor.set_paused(False) is None:
         return 1, 'the sim did not answer %s' % monitor.layout.resolve(
             'sim_node', '~/set_paused')
-    limit = getattr(args, 'respawn', 0)
     with progress(args.episodes, desc='episodes', unit='ep', stream=sys.stdout) as bar:
         reported = set()
 
@@ -484,13 +496,10 @@ def _drive(args, monitor, procs, stop):
     return 1, 'stopped with %d/%d episodes' % (len(ends), args.episodes)
 
 
-def _respawn(args, monitor, procs, name, limit, died, deadline):
-    """Restart node ``name`` while the sim is paused; once the loop is whole again, end the
-    episode under way (aborted) and go on from a fresh one. '' on success (or when another
-    node died meanwhile: the caller decides about it), else why the run stops."""
-    if monitor.set_paused(True) is None:
-        return '%s died and the sim did not answer %s' % (
-            name, monitor.layout.resolve('sim_node', '~/set_paused'))
+def _restart(monitor, procs, name, limit):
+    """Start node ``name`` again (--respawn); return what wait_until_ready must also wait for:
+    the new process to run and every one of its own endpoints to be discovered (the dead
+    process's stay in the graph until their DDS lease runs out)."""
     print('\nuhlm-graph: %s exited with code %s: restarting it (%d of %d)'
           % (name, procs.procs[name].returncode, procs.restarts[name] + 1, limit), flush=True)
     old = monitor.endpoints_of(name)
@@ -498,11 +507,20 @@ def _respawn(args, monitor, procs, name, limit, died, deadline):
     procs.restart(name, limit)
 
     def pending():
-        # The dead process's endpoints still count in the graph until their lease runs out:
-        # wait for the new process's own (all of them) to be discovered.
         new = len(monitor.endpoints_of(name) - old)
         return procs.not_running() + ([] if new >= need else [
             '%s: %d/%d endpoints of the restarted process discovered' % (name, new, need)])
+    return pending
+
+
+def _respawn(args, monitor, procs, name, limit, died, deadline):
+    """Restart node ``name`` while the sim is paused; once the loop is whole again, end the
+    episode under way (aborted) and go on from a fresh one. '' on success (or when another
+    node died meanwhile: the caller decides about it), else why the run stops."""
+    if monitor.set_paused(True) is None:
+        return '%s died and the sim did not answer %s' % (
+            name, monitor.layout.resolve('sim_node', '~/set_paused'))
+    pending = _restart(monitor, procs, name, limit)
     missing = monitor.wait_until_ready(min(args.startup_timeout, deadline - time.monotonic()),
                                        check=died, pending=pending)
     if not missing:
