@@ -1,13 +1,13 @@
 """uhlm-graph --respawn under random kills: N runs, each with one node SIGKILLed at a random
 moment of its run; how many complete their episodes, the episodes lost, the learned state kept.
 
-    .venv/bin/python benchmarks/bench_respawn.py [--runs 20] [--episodes 6] [--seed 0]
+    .venv/bin/python benchmarks/bench_respawn.py [--runs 20] [--episodes 12] [--seed 0]
 
 Each run is `uhlm-graph --world one_obstacle --episodes E` (the default respawn cap, 3). Once
-every node has logged that it runs, the benchmark waits a random 1-7 s (a run of 6 episodes
-steps for about 10-15 s here) and SIGKILLs one of the nodes uhlm-graph restarts, the critic or
-the controller, drawn at random (a dead sim ends a run by design: a new
-sim would start at sim time 0 under the records kept). It reports:
+every node has logged that it runs, the benchmark waits a random 1-7 s (the start-up takes a
+few seconds, 12 episodes about 15 s more here: the kill lands in either) and SIGKILLs one of
+the nodes uhlm-graph restarts, the critic or the controller, drawn at random (a dead sim ends
+a run by design: a new sim would start at sim time 0 under the records kept). It reports:
 
 * runs that completed (exit 0, E episodes in summary.json, the killed node restarted once);
 * episodes lost: those recorded as ``aborted`` (the one under way at the kill);
@@ -116,7 +116,7 @@ def one_run(rng, episodes, seed, domain_id):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--runs', type=int, default=20)
-    p.add_argument('--episodes', type=int, default=6)
+    p.add_argument('--episodes', type=int, default=12)
     p.add_argument('--seed', type=int, default=0)
     p.add_argument('--domain-id', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', 160)))
     args = p.parse_args(argv)
