@@ -433,6 +433,8 @@ def _drive(args, monitor, procs, stop):
                                            pending=pending)
         if stop.requested:
             return 0, ''
+        # (also a death just after the loop was seen whole)
+        missing = missing or [reason for reason in [died()] if reason]
         dead = procs.dead()
         # A node killed by a signal while the graph starts (SIGKILL, the OOM killer) is
         # restarted as one dying mid-run is (the sim is still paused: no episode to end); one
@@ -442,7 +444,6 @@ def _drive(args, monitor, procs, stop):
             pending = _restart(monitor, procs, dead[0], limit)
             continue
         break
-    missing = missing or [reason for reason in [died()] if reason]
     if missing:
         reason = missing[0]
         if reason.startswith('another graph runs'):
