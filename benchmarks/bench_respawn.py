@@ -137,14 +137,16 @@ def main(argv=None):
             print('  ' + row['output'].replace('\n', '\n  '))
     killed = [r for r in rows if r['killed']]
     ctrl = [r for r in killed if r['node'] == 'controller_node']
-    kept = [r for r in ctrl if r['before'] is not None and r['after'] == r['before']]
-    print('\n%d runs, %d with a kill (%d critic, %d controller): %d completed their %d '
-          'episodes; episodes lost (aborted): %d in all, %s per run; learned state kept in %d '
-          'of %d controller kills (clusters on disk at the kill = clusters resumed)'
+    saved = [r for r in ctrl if r['before'] is not None]
+    kept = [r for r in saved if r['after'] == r['before']]
+    print('\n%d runs, %d with a kill while the run went on (%d critic, %d controller): %d '
+          'completed their %d episodes; episodes lost (aborted): %d in all, %s per run; learned '
+          'state kept in %d of the %d controller kills after a model was saved (clusters on '
+          'disk at the kill = clusters resumed; the other %d came before the first save)'
           % (len(rows), len(killed), len(killed) - len(ctrl), len(ctrl),
              sum(r['completed'] for r in killed), args.episodes,
-             sum(r['aborted'] for r in killed),
-             sorted({r['aborted'] for r in killed}), len(kept), len(ctrl)))
+             sum(r['aborted'] for r in killed), sorted({r['aborted'] for r in killed}),
+             len(kept), len(saved), len(ctrl) - len(saved)))
 
 
 if __name__ == '__main__':
