@@ -62,7 +62,9 @@ def test_a_sim_restart_resumes_at_full_rate_beside_idle_writers(tmp_path):
     log = (tmp_path / 'logs' / 'controller_node.log').read_text()
     assert 'stamps jumped back' in log                      # it was a restart of the time base
     # Full rate: a loop that waits award_timeout (5 s) for an award that never comes makes
-    # less than one decision a second; the rates of a loaded host vary by 2x between windows.
+    # less than one decision a second, while the loop runs at 100-300 steps/s here; the rates
+    # of a loaded host vary by 3x between windows (a fresh-clone CI run: 259 before, 89 after).
+    # The bounds sit a decade from both.
     assert before > 10.0, (before, log[-3000:])
-    assert after > 0.4 * before, (before, after, restarted, log[-3000:])
+    assert after > max(10.0, 0.1 * before), (before, after, restarted, log[-3000:])
     assert set(codes.values()) == {0}, codes
