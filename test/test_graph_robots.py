@@ -92,17 +92,46 @@ def test_two_robots_in_one_sim_reach_their_goals_with_a_folder_each(tmp_path):
         assert counts['/%s/scan' % name] > 20 and counts['/%s/cmd_vel' % name] > 20
 
 
-def test_a_robots_killed_controller_comes_back_and_ctrl_c_then_stops_every_process(tmp_path):
-    """--respawn under several robots: robot2's controller SIGKILLed after its first save comes
-    back from robot2/model.npz and the shared episode under way ends as aborted for both; a
-    Ctrl-C afterwards stops all five processes cleanly (exit 0 each, no orphans)."""
-    from test_graph import _processes_mentioning
+def test_ctrl_c_stops_every_process_of_a_multi_robot_graph(tmp_path):
     out = tmp_path / 'run'
     proc = subprocess.Popen(
         [GRAPH, '--world', str(_lanes(tmp_path)), '--episodes', '50', '--out', str(out),
+         '--no-bag'], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env=dict(os.environ))
+    try:
+        from sim_node.run import RUNNING_LINE
+        logs = [out / 'logs' / 'sim_node.log'] + [
+            out / 'logs' / robot / node for robot in ('robot1', 'robot2')
+            for node in ('critic_node.log', 'controller_node.log')]
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and proc.poll() is None and not all(
+                log.is_file() and RUNNING_LINE in log.read_text() for log in logs):
+            time.sleep(0.2)
+        time.sleep(3.0)                                 # under way: the loop is stepping
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, stdout + stderr
+    assert 'interrupted' in stdout
+    summary = json.loads((out / 'summary.json').read_text())
+    assert summary['interrupted'] is True and summary['orphans'] == []
+    assert len(summary['exit_codes']) == 5 and set(summary['exit_codes'].values()) == {0}
+    for name in ('robot1', 'robot2'):
+        assert (out / name / 'model.npz').is_file()
+
+
+def test_a_robots_killed_controller_is_restarted_and_every_robot_goes_on(tmp_path):
+    """--respawn under several robots: robot2's controller SIGKILLed after its first save comes
+    back from robot2/model.npz; the shared episode under way ends as aborted for both robots."""
+    from test_graph import _processes_mentioning
+    out = tmp_path / 'run'
+    proc = subprocess.Popen(
+        [GRAPH, '--world', str(_lanes(tmp_path)), '--episodes', '3', '--out', str(out),
          '--no-bag', '--set', 'sim_node.episode_timeout=30.0'],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=dict(os.environ))
-    log = out / 'logs' / 'robot2' / 'controller_node.log'
     try:
         deadline = time.monotonic() + 120
         model = out / 'robot2' / 'model.npz'
@@ -112,26 +141,17 @@ def test_a_robots_killed_controller_comes_back_and_ctrl_c_then_stops_every_proce
                  if '/controller_node ' in cmd and '__ns:=/robot2' in cmd]
         assert len(found) == 1 and proc.poll() is None
         os.kill(found[0], signal.SIGKILL)
-        while proc.poll() is None and time.monotonic() < deadline and not (
-                log.is_file() and 'resumed' in log.read_text()):
-            time.sleep(0.05)
-        time.sleep(3.0)                                 # the loop steps again
-        proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=90)
+        stdout, stderr = proc.communicate(timeout=240)
     finally:
         if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+            proc.send_signal(signal.SIGINT)
+            proc.communicate(timeout=60)
     assert proc.returncode == 0, stdout + stderr
     assert 'robot2/controller_node exited with code -9: restarting it (1 of 3)' in stdout
-    assert 'interrupted' in stdout
     summary = json.loads((out / 'summary.json').read_text())
     assert summary['respawns'] == {'robot2/controller_node': 1}, summary
-    assert summary['interrupted'] is True and summary['orphans'] == []
-    assert len(summary['exit_codes']) == 5 and set(summary['exit_codes'].values()) == {0}
     for name in ('robot1', 'robot2'):
         outcomes = summary['robots'][name]['outcomes']
-        assert outcomes.count('aborted') == 1 and len(outcomes) >= 2, (name, outcomes)
-        assert (out / name / 'model.npz').is_file()
-    text = log.read_text()
-    assert 'restarting robot2/controller_node' in text and 'resumed' in text
+        assert len(outcomes) == 3 and outcomes.count('aborted') == 1, (name, outcomes)
+    log = (out / 'logs' / 'robot2' / 'controller_node.log').read_text()
+    assert 'restarting robot2/controller_node' in log and 'resumed' in log
