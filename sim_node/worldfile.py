@@ -87,7 +87,7 @@ START_CLEARANCE = 1e-3
 # A world's own episode_timeout (sim s): above this it is a typo (a million seconds is 11 days).
 MAX_EPISODE_TIMEOUT = 1e6
 # Doors: each gets a ROS service in the sim node, so a few hundred at most, named as a ROS name
-# token (letters, digits, _; a letter first) of at most MAX_DOOR_NAME characters.
+# token (letters, digits, _; a letter first) of at most MAX_DOOR_NAME characters (robots too).
 MAX_DOORS = 256
 MAX_DOOR_NAME = 64
 _DOOR_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]*\Z')
@@ -655,17 +655,9 @@ def _parse_robots(c, raw, w, h, obstacles, doors):
         field = 'robots[%d]' % i
         c.mapping(entry, field, required=('name', 'radius', 'start', 'goal'),
                   optional=('start_jitter',))
-        name = entry['name']
-        if not isinstance(name, str) or len(name) > MAX_DOOR_NAME \
-                or not _DOOR_NAME.match(name):
-            # It prefixes the robot's topics and frames (robot1/scan, robot1/base_link).
-            c.fail(field + '.name', 'must be letters, digits and _ starting with a letter, at '
-                   'most %d characters (it prefixes ROS topics and frames), got %s'
-                   % (MAX_DOOR_NAME, _brief(name)))
-        if name in names:
-            c.fail(field + '.name', 'duplicate robot name %r (also robots[%d])'
-                   % (name, names[name]))
-        names[name] = i
+        # It prefixes the robot's topics and frames (robot1/scan, robot1/base_link).
+        name = _unique_token(c, field, entry['name'], names, i, 'robot',
+                             'it prefixes ROS topics and frames')
         robot = {k: entry[k] for k in ('radius', 'start', 'start_jitter') if k in entry}
         spec = _parse_robot(c, robot, entry['goal'], field + '.', field + '.', w, h, obstacles,
                             doors, name)
@@ -676,6 +668,20 @@ def _parse_robots(c, raw, w, h, obstacles, doors):
                        % (name, j, other.name))
         robots.append(spec)
     return tuple(robots)
+
+
+def _unique_token(c, field, name, names, index, what, why):
+    """``name`` of entry ``index`` of a list of doors or robots: a ROS name token (letters,
+    digits, _; a letter first; at most MAX_DOOR_NAME characters), not yet in ``names`` ({name:
+    index}, updated)."""
+    if not isinstance(name, str) or len(name) > MAX_DOOR_NAME or not _DOOR_NAME.match(name):
+        c.fail(field + '.name', 'must be letters, digits and _ starting with a letter, at most '
+               '%d characters (%s), got %s' % (MAX_DOOR_NAME, why, _brief(name)))
+    if name in names:
+        c.fail(field + '.name', 'duplicate %s name %r (also %ss[%d])'
+               % (what, name, what, names[name]))
+    names[name] = index
+    return name
 
 
 def _start_areas_overlap(a, b):
@@ -850,15 +856,8 @@ def _parse_doors(c, raw, w, h):
         name = entry.get('name', 'door%d' % i)
         if not isinstance(name, str) or not name:
             c.fail(field + '.name', 'must be a non-empty string, got %s' % _brief(name))
-        if len(name) > MAX_DOOR_NAME or not _DOOR_NAME.match(name):
-            # It names the sim node's service ~/doors/<name>/set_open.
-            c.fail(field + '.name', 'must be letters, digits and _ starting with a letter, at '
-                   'most %d characters (it names a ROS service), got %s'
-                   % (MAX_DOOR_NAME, _brief(name)))
-        if name in names:
-            c.fail(field + '.name', 'duplicate door name %r (also doors[%d])'
-                   % (name, names[name]))
-        names[name] = i
+        # It names the sim node's service ~/doors/<name>/set_open.
+        _unique_token(c, field, name, names, i, 'door', 'it names a ROS service')
         center = c.vector(entry['center'], field + '.center', 2)
         size = c.vector(entry['size'], field + '.size', 2, low=0.0, low_open=True,
                         high=2.0 * max(w, h))
