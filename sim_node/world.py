@@ -767,28 +767,7 @@ class World:
                 outcome = 'goal'
         else:
             n = 1 if w == 0.0 else self.substeps
-            h = period / n
-            # Exact unicycle arc over h: the chord has length v*h*sinc(w*h/2) and points along
-            # the mean heading yaw + w*h/2 (reduces to the straight line when w == 0).
-            half = 0.5 * w * h
-            chord = v * h * (math.sin(half) / half if half != 0.0 else 1.0)
-            for _ in range(n):
-                heading = yaw + half
-                dx, dy = chord * math.cos(heading), chord * math.sin(heading)
-                x, y, frac, hit_point, reached, _ = robot._chord(x, y, dx, dy)
-                if hit_point is not None:
-                    collided = True
-                    if contact is None:
-                        contact = hit_point
-                if reached:
-                    outcome = 'goal'
-                travelled += abs(chord) * frac
-                yaw += 2.0 * half
-                if outcome is not None:
-                    break
-                if collided and self.stop_on_collision:
-                    outcome = 'collision'
-                    break
+            x, y, yaw, collided, contact, outcome, travelled = self._sweep_arc(v, w, n, False)
         yaw = _wrap(yaw)
         self._tick += 1
         self._episode_steps += 1
@@ -805,28 +784,37 @@ class World:
         x, y, yaw = robot._x, robot._y, robot._yaw
         if v == 0.0 and robot._in_goal(x, y):
             return x, y, yaw + w * self.control_period, False, None, 'goal', 0.0
+        return self._sweep_arc(v, w, self.substeps, True)
+
+    def _sweep_arc(self, v, w, n, moving):
+        """Sweep the one robot along the exact unicycle arc of (v, w) over one control period
+        in `n` chords, moving the obstacles before each chord when `moving`; stop at the goal
+        or, with stop_on_collision, at a contact. Returns (x, y, yaw, collided, contact,
+        outcome, travelled), yaw not wrapped."""
+        robot = self._robot
+        x, y, yaw = robot._x, robot._y, robot._yaw
         collided, contact, outcome, travelled = False, None, None, 0.0
-        h = self.control_period / self.substeps
+        h = self.control_period / n
+        # The chord has length v*h*sinc(w*h/2) and points along the mean heading yaw + w*h/2
+        # (reduces to the straight line when w == 0).
         half = 0.5 * w * h
         chord = v * h * (math.sin(half) / half if half != 0.0 else 1.0)
         radius = robot._sweep_radius
-        for _ in range(self.substeps):
-            hit_point = self._move_obstacles(((x, y, radius),))[0]
-            if hit_point is not None:
-                collided = True
-                if contact is None:
-                    contact = hit_point
+        for _ in range(n):
+            hits = [self._move_obstacles(((x, y, radius),))[0]] if moving else []
             if v != 0.0:
                 heading = yaw + half
                 dx, dy = chord * math.cos(heading), chord * math.sin(heading)
                 x, y, frac, hit_point, reached, _ = robot._chord(x, y, dx, dy)
+                hits.append(hit_point)
+                if reached:
+                    outcome = 'goal'
+                travelled += abs(chord) * frac
+            for hit_point in hits:
                 if hit_point is not None:
                     collided = True
                     if contact is None:
                         contact = hit_point
-                if reached:
-                    outcome = 'goal'
-                travelled += abs(chord) * frac
             yaw += 2.0 * half
             if outcome is not None:
                 break
