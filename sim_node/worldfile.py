@@ -156,18 +156,23 @@ class Circle:
     motion: Optional[Motion] = None
 
 
+class _Rectangle:
+    """A rectangle's corners, for a dataclass with the fields `center`, `size` (full side
+    lengths) and `angle` (a box obstacle, a door)."""
+
+    def vertices(self) -> Tuple[Tuple[float, float], ...]:
+        """Corners in world coordinates, counter-clockwise."""
+        return geometry.box_vertices(self.center, self.size, self.angle)
+
+
 @dataclass(frozen=True)
-class Box:
+class Box(_Rectangle):
     """A rectangle of full side lengths `size` centred at `center`, rotated by `angle`."""
 
     center: Tuple[float, float]
     size: Tuple[float, float]
     angle: float = 0.0
     motion: Optional[Motion] = None
-
-    def vertices(self) -> Tuple[Tuple[float, float], ...]:
-        """Corners in world coordinates, counter-clockwise."""
-        return geometry.box_vertices(self.center, self.size, self.angle)
 
 
 @dataclass(frozen=True)
@@ -198,7 +203,7 @@ def is_moving(obstacle):
 
 
 @dataclass(frozen=True)
-class Door:
+class Door(_Rectangle):
     """A box that is closed (an obstacle) before episode `closed_until_episode` and open from
     it on; None: closed unless toggled at run time."""
 
@@ -207,10 +212,6 @@ class Door:
     size: Tuple[float, float]
     angle: float = 0.0
     closed_until_episode: Optional[int] = None
-
-    def vertices(self) -> Tuple[Tuple[float, float], ...]:
-        """Corners in world coordinates, counter-clockwise."""
-        return geometry.box_vertices(self.center, self.size, self.angle)
 
     def closed_in(self, episode):
         """True when the schedule keeps the door closed in `episode`."""
@@ -326,6 +327,18 @@ class _Checker:
             self.fail(field, 'must be %s %g, got %g' % ('>' if low_open else '>=', low, value))
         if high is not None and value > high:
             self.fail(field, 'must be <= %g, got %g' % (high, value))
+        return value
+
+    def entries(self, value, field, noun, most, kind=None):
+        """`value` if it is a list of at most `most` `noun`; with `kind` (what they are) it
+        must not be empty either."""
+        if kind is None:
+            if not isinstance(value, list):
+                self.fail(field, 'must be a list, got %s' % _type_name(value))
+        elif not isinstance(value, list) or not value:
+            self.fail(field, 'must be a non-empty list of %s, got %s' % (kind, _brief(value)))
+        if len(value) > most:
+            self.fail(field, 'at most %d %s, got %d' % (most, noun, len(value)))
         return value
 
     def vector(self, value, field, length, **limits):
@@ -623,10 +636,7 @@ def parse_world(data, source=None):
     raw_obstacles = data.get('obstacles', [])
     if raw_obstacles is None:
         raw_obstacles = []
-    if not isinstance(raw_obstacles, list):
-        c.fail('obstacles', 'must be a list, got %s' % _type_name(raw_obstacles))
-    if len(raw_obstacles) > MAX_OBSTACLES:
-        c.fail('obstacles', 'at most %d obstacles, got %d' % (MAX_OBSTACLES, len(raw_obstacles)))
+    c.entries(raw_obstacles, 'obstacles', 'obstacles', MAX_OBSTACLES)
     lo = (-COORD_MARGIN, -COORD_MARGIN)
     hi = (w + COORD_MARGIN, h + COORD_MARGIN)
     # The robots are checked after the obstacles and doors they must stay clear of.
@@ -646,10 +656,7 @@ def parse_world(data, source=None):
 
 def _parse_robots(c, raw, w, h, obstacles, doors):
     """The `robots` list: one-robot entries with unique names and start areas apart."""
-    if not isinstance(raw, list) or not raw:
-        c.fail('robots', 'must be a non-empty list of robots, got %s' % _brief(raw))
-    if len(raw) > MAX_ROBOTS:
-        c.fail('robots', 'at most %d robots, got %d' % (MAX_ROBOTS, len(raw)))
+    c.entries(raw, 'robots', 'robots', MAX_ROBOTS, kind='robots')
     robots, names = [], {}
     for i, entry in enumerate(raw):
         field = 'robots[%d]' % i
@@ -815,12 +822,7 @@ def _parse_motion(c, raw, field, start, what, size):
         c.fail(field, 'the path starts at (%g, %g) (the obstacle\'s %s), outside the walls '
                '[0, %g] x [0, %g]' % (start[0], start[1], what, w, h))
     raw_points = raw['waypoints']
-    if not isinstance(raw_points, list) or not raw_points:
-        c.fail(field + '.waypoints', 'must be a non-empty list of [x, y], got %s'
-               % _brief(raw_points))
-    if len(raw_points) > MAX_WAYPOINTS:
-        c.fail(field + '.waypoints', 'at most %d waypoints, got %d'
-               % (MAX_WAYPOINTS, len(raw_points)))
+    c.entries(raw_points, field + '.waypoints', 'waypoints', MAX_WAYPOINTS, kind='[x, y]')
     waypoints = []
     for i, value in enumerate(raw_points):
         x, y = c.vector(value, '%s.waypoints[%d]' % (field, i), 2)
@@ -844,10 +846,7 @@ def _parse_doors(c, raw, w, h):
     """The `doors` list: boxes inside the walls with unique names and optional schedules."""
     if raw is None:
         return ()
-    if not isinstance(raw, list):
-        c.fail('doors', 'must be a list, got %s' % _type_name(raw))
-    if len(raw) > MAX_DOORS:
-        c.fail('doors', 'at most %d doors, got %d' % (MAX_DOORS, len(raw)))
+    c.entries(raw, 'doors', 'doors', MAX_DOORS)
     doors, names = [], {}
     for i, entry in enumerate(raw):
         field = 'doors[%d]' % i
