@@ -194,6 +194,19 @@ def tf_from_odometry(data, child_frame_id='base_link'):
     return tf_message_cdr([(sec, nanosec, frame_id, child_frame_id, position, orientation)])
 
 
+def topic_channel(channels, topic, type_name, create):
+    """The channel of ``topic`` in ``channels`` (topic -> (channel, type name)), made by
+    ``create()`` at its first use; a topic carries one type (ValueError for another)."""
+    known = channels.get(topic)
+    if known is not None:
+        if known[1] != type_name:
+            raise ValueError('%s carries %s, not %s' % (topic, known[1], type_name))
+        return known[0]
+    channel = create()
+    channels[topic] = (channel, type_name)
+    return channel
+
+
 # -- the file ------------------------------------------------------------------------------------
 class _FlushingStream:
     """What the mcap writer writes to: every write (a whole chunk, or the records around the
@@ -236,16 +249,12 @@ class BagWriter:
 
     def channel(self, topic, type_name):
         """The channel id of a topic (registered at its first use; one type per topic)."""
-        known = self._channels.get(topic)
-        if known is not None:
-            if known[1] != type_name:
-                raise ValueError('%s carries %s, not %s' % (topic, known[1], type_name))
-            return known[0]
-        channel_id = self._writer.register_channel(
-            topic=topic, message_encoding='cdr', schema_id=self.schema(type_name))
-        self._channels[topic] = (channel_id, type_name)
-        self.counts[topic] = 0
-        return channel_id
+        def register():
+            channel_id = self._writer.register_channel(
+                topic=topic, message_encoding='cdr', schema_id=self.schema(type_name))
+            self.counts[topic] = 0
+            return channel_id
+        return topic_channel(self._channels, topic, type_name, register)
 
     def write(self, topic, type_name, data, log_time, publish_time=None):
         """One serialized message; times in nanoseconds (publish time defaults to log time)."""

@@ -133,18 +133,13 @@ class LiveView:
 
     def channel(self, topic, type_name):
         """Advertise ``topic`` (a ROS 2 type, CDR); idempotent, one type per topic."""
-        known = self._channels.get(topic)
-        if known is not None:
-            if known[1] != type_name:
-                raise ValueError('%s carries %s, not %s' % (topic, known[1], type_name))
-            return known[0]
-        fg = self._foxglove
-        schema = fg.Schema(name=type_name, encoding='ros2msg',
-                           data=_bag.message_definition(type_name).encode('utf-8'))
-        channel = fg.Channel(topic, schema=schema, message_encoding='cdr',
-                             context=self._context)
-        self._channels[topic] = (channel, type_name)
-        return channel
+        def advertise():
+            fg = self._foxglove
+            schema = fg.Schema(name=type_name, encoding='ros2msg',
+                               data=_bag.message_definition(type_name).encode('utf-8'))
+            return fg.Channel(topic, schema=schema, message_encoding='cdr',
+                              context=self._context)
+        return _bag.topic_channel(self._channels, topic, type_name, advertise)
 
     @property
     def topics(self):
