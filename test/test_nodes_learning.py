@@ -88,12 +88,25 @@ def connected(executor, sim, node, spin, topics=('/scan', '/odom', '/current_goa
                 node.count_subscribers('/cmd_vel') >= 0, timeout=5.0)
 
 
+def goal_heard(executor, sim, node, spin, goal=(6.0, 5.0)):
+    """``node`` (a controller or a critic) connected to ``sim``, which sends ``goal``: the
+    node has it."""
+    connected(executor, sim, node, spin)
+    sim.goal(*goal)
+    assert spin(executor, lambda: node.goal is not None)
+
+
+def first_step_answered(executor, sim, ctrl, spin):
+    """The goal heard, then the first observation, at (5, 5), answered by one command."""
+    goal_heard(executor, sim, ctrl, spin)
+    sim.observe(1, (5.0, 5.0, 0.0))
+    assert spin(executor, lambda: len(sim.cmds) == 1)
+
+
 def observe_steps(executor, sim, ctrl, spin, steps, award=None):
     """Observations 1..steps on a line at y = 5 (the goal at (6, 5)), each answered by a
     command; with ``award`` the critic's award of each step follows its command."""
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
+    goal_heard(executor, sim, ctrl, spin)
     for k in range(1, steps + 1):
         sim.observe(k, (5.0 + 0.1 * k, 5.0, 0.0))
         assert spin(executor, lambda: len(sim.cmds) == k)
@@ -113,11 +126,7 @@ def make(ros_context, cls, critic=True, **params):
 
 def test_controller_answers_a_scan_with_a_twist(ros_context, spin):
     executor, sim, ctrl = make(ros_context, ControllerNode)
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
-    sim.observe(1, (5.0, 5.0, 0.0))
-    assert spin(executor, lambda: len(sim.cmds) == 1)
+    first_step_answered(executor, sim, ctrl, spin)
     cmd = sim.cmds[0]
     assert math.isfinite(cmd.linear.x) and math.isfinite(cmd.angular.z)
     assert cmd.linear.x > 0.0 or cmd.angular.z != 0.0
@@ -129,9 +138,7 @@ def test_controller_answers_a_scan_with_a_twist(ros_context, spin):
                                     [math.nan] * 360])
 def test_bad_scans_never_crash_nor_publish_nan(ros_context, spin, ranges):
     executor, sim, ctrl = make(ros_context, ControllerNode)
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
+    goal_heard(executor, sim, ctrl, spin)
     sim.observe(1, (5.0, 5.0, 0.0), ranges=ranges, n=max(len(ranges), 1))
     sim.observe(2, (math.nan, 5.0, 0.0))
     assert spin(executor, lambda: len(sim.cmds) == 2)
@@ -145,9 +152,7 @@ def test_bad_scans_never_crash_nor_publish_nan(ros_context, spin, ranges):
 
 def test_awards_pair_with_their_step_when_reordered(ros_context, spin):
     executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.0)
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
+    goal_heard(executor, sim, ctrl, spin)
     sim.observe(1, (5.0, 5.0, 0.0), odom_first=True)
     assert spin(executor, lambda: len(sim.cmds) == 1)
     sim.observe(2, (5.1, 5.2, 0.3))
@@ -172,10 +177,7 @@ def _first_step_answered(ros_context, spin, **params):
     executor, sim, ctrl = make(ros_context, ControllerNode, **params)
     connected(executor, sim, ctrl, spin, topics=('/scan', '/odom', '/current_goal', '/award'))
     assert spin(executor, lambda: ctrl.count_publishers('/award') >= 1)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
-    sim.observe(1, (5.0, 5.0, 0.0))
-    assert spin(executor, lambda: len(sim.cmds) == 1)
+    first_step_answered(executor, sim, ctrl, spin)
     return executor, sim, ctrl
 
 
@@ -194,11 +196,7 @@ def test_an_observation_published_again_is_answered_once(ros_context, spin):
     controller, which has answered it, does not answer it again (a second command would be taken
     for the next step's): its ObservationPairer returns each observation once."""
     executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.0)
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
-    sim.observe(1, (5.0, 5.0, 0.0))
-    assert spin(executor, lambda: len(sim.cmds) == 1)
+    first_step_answered(executor, sim, ctrl, spin)
     sim.observe(1, (5.0, 5.0, 0.0))
     spin(executor, lambda: False, timeout=0.3)
     assert len(sim.cmds) == 1 and ctrl.steps == 1
@@ -249,9 +247,7 @@ def _first_observation_without_a_critic(ros_context, spin, startup_wait, hold):
     ``hold`` seconds it has not answered."""
     executor, sim, ctrl = make(ros_context, ControllerNode, critic=False,
                                startup_wait=startup_wait)
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
+    goal_heard(executor, sim, ctrl, spin)
     sim.observe(1, (5.0, 5.0, 0.0))
     spin(executor, lambda: False, timeout=hold)
     assert sim.cmds == []                  # held: no critic yet
@@ -289,11 +285,7 @@ def test_start_gate_gives_up_after_startup_wait(ros_context, spin):
 
 def test_stale_input_stops_the_robot(ros_context, spin):
     executor, sim, ctrl = make(ros_context, ControllerNode, input_timeout=0.2)
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
-    sim.observe(1, (5.0, 5.0, 0.0))
-    assert spin(executor, lambda: len(sim.cmds) == 1)
+    first_step_answered(executor, sim, ctrl, spin)
     assert spin(executor, lambda: len(sim.cmds) == 2, timeout=3.0)
     assert sim.cmds[1].linear.x == 0.0 and sim.cmds[1].angular.z == 0.0
     assert ctrl.stale
@@ -303,11 +295,7 @@ def test_no_stale_stop_with_input_timeout_0(ros_context, spin):
     """input_timeout 0 (uhlm-graph's lockstep): no stop command when inputs pause (in lockstep
     it would be taken for the next step's command)."""
     executor, sim, ctrl = make(ros_context, ControllerNode, input_timeout=0.0)
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
-    sim.observe(1, (5.0, 5.0, 0.0))
-    assert spin(executor, lambda: len(sim.cmds) == 1)
+    first_step_answered(executor, sim, ctrl, spin)
     spin(executor, lambda: False, timeout=1.0)
     assert len(sim.cmds) == 1 and not ctrl.stale
 
@@ -342,9 +330,7 @@ def test_the_critic_judges_an_observation_published_again_once(ros_context, spin
     for the step before it (a rule step's award would count twice in a semi-MDP transition): the
     pairer returns each observation once."""
     executor, sim, critic = make(ros_context, CriticNode)
-    connected(executor, sim, critic, spin)
-    sim.goal(10.0, 0.0)
-    assert spin(executor, lambda: critic.goal is not None)
+    goal_heard(executor, sim, critic, spin, goal=(10.0, 0.0))
     blocked = np.full(12, 1.0)
     sim.observe(1, (0.0, 0.0, 0.0), blocked)
     sim.observe(2, (0.25, 0.0, 0.0), blocked)
@@ -359,9 +345,7 @@ def test_the_critic_judges_an_observation_published_again_once(ros_context, spin
 
 def test_critic_award_signs(ros_context, spin):
     executor, sim, critic = make(ros_context, CriticNode)
-    connected(executor, sim, critic, spin)
-    sim.goal(10.0, 0.0)
-    assert spin(executor, lambda: critic.goal is not None)
+    goal_heard(executor, sim, critic, spin, goal=(10.0, 0.0))
     blocked = np.full(12, 1.0)                 # the target is never visible
     sim.observe(1, (0.0, 0.0, 0.0), blocked)
     sim.observe(2, (0.25, 0.0, 0.0), blocked)  # closer: +1 for step 1
@@ -379,9 +363,7 @@ def test_critic_start_gate_holds_its_first_awards_until_its_readers_match(ros_co
     in order, and all sent once the last reader matches; later ones go out at once."""
     executor, sim, critic = make(ros_context, CriticNode, startup_wait=30.0,
                                  startup_award_readers=2)
-    connected(executor, sim, critic, spin)
-    sim.goal(10.0, 0.0)
-    assert spin(executor, lambda: critic.goal is not None)
+    goal_heard(executor, sim, critic, spin, goal=(10.0, 0.0))
     blocked = np.full(12, 1.0)
     sim.observe(1, (0.0, 0.0, 0.0), blocked)
     sim.observe(2, (0.25, 0.0, 0.0), blocked)
@@ -448,9 +430,7 @@ def test_save_kill_restart_resumes_clusters(ros_context, spin, tmp_path):
     # turn in the band, and this test is about saving, not rules)
     executor, sim, ctrl = make(ros_context, ControllerNode, model_file=path, award_timeout=0.0,
                                rules='simple', learner='mlp_art_rl')
-    connected(executor, sim, ctrl, spin)
-    sim.goal(6.0, 5.0)
-    assert spin(executor, lambda: ctrl.goal is not None)
+    goal_heard(executor, sim, ctrl, spin)
     for k in range(1, 6):
         sim.observe(k, (5.0 + 0.1 * k, 5.0, 0.2 * k))
         assert spin(executor, lambda: len(sim.cmds) == k)
