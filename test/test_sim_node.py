@@ -27,7 +27,20 @@ def yaw_of(odom):
     return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
 
-class Probe(Node):
+class CommandProbe(Node):
+    """A probe that sends Twist commands on its ``cmd`` publisher and names the episode events
+    it recorded in ``events``."""
+
+    def send(self, linear, angular=0.0):
+        msg = Twist()
+        msg.linear.x, msg.angular.z = float(linear), float(angular)
+        self.cmd.publish(msg)
+
+    def event_names(self):
+        return [e.status[0].message for e in self.events]
+
+
+class Probe(CommandProbe):
     """Test helper: records everything the sim publishes and sends commands."""
 
     def __init__(self, context):
@@ -43,14 +56,6 @@ class Probe(Node):
         self.create_subscription(PoseStamped, '/current_goal', self.goals.append, LATCHED_1)
         self.cmd = self.create_publisher(Twist, '/cmd_vel', 1)
 
-    def send(self, linear, angular=0.0):
-        msg = Twist()
-        msg.linear.x, msg.angular.z = float(linear), float(angular)
-        self.cmd.publish(msg)
-
-    def event_names(self):
-        return [e.status[0].message for e in self.events]
-
     def __repr__(self):
         return 'Probe(events=%r, odom stamps=%r)' % (
             [(e.status[0].message, ns(e.header.stamp)) for e in self.events],
@@ -60,31 +65,49 @@ class Probe(Node):
         return {kv.key: kv.value for kv in self.events[i].status[0].values}
 
 
+class SimGraph:
+    """SimNodes and their probes on the test's Context, destroyed by close() (Executor.shutdown()
+    forgets its nodes, so the conftest teardown would leave them, and their transient-local
+    /episode history, alive for the next test)."""
+
+    def __init__(self, ros_context, spin):
+        self.context, self.executor = ros_context
+        self._spin = spin
+        self.nodes = []
+
+    def start(self, probes, **params):
+        """A SimNode with ``params`` (no lockstep repeats unless given: every publication
+        counted), then the nodes ``probes(context)``; returns (sim, probes) once every probe has
+        a scan and an odometry."""
+        params.setdefault('lockstep_resend', 0.0)
+        overrides = [Parameter(k, value=v) for k, v in params.items()]
+        sim = SimNode(context=self.context, parameter_overrides=overrides)
+        made = probes(self.context)
+        for node in [sim] + made:
+            self.nodes.append(node)
+            self.executor.add_node(node)
+        assert self.run(lambda: all(p.scans and p.odoms for p in made), 10.0)
+        return sim, made
+
+    def run(self, cond, timeout=5.0):
+        return self._spin(self.executor, cond, timeout)
+
+    def close(self):
+        for node in self.nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+
+
 @pytest.fixture
 def make_graph(ros_context, spin):
-    ctx, executor = ros_context
-    nodes = []
+    graph = SimGraph(ros_context, spin)
 
     def make(**params):
-        params.setdefault('lockstep_resend', 0.0)     # every publication counted: no repeats
-        overrides = [Parameter(k, value=v) for k, v in params.items()]
-        sim = SimNode(context=ctx, parameter_overrides=overrides)
-        probe = Probe(ctx)
-        nodes.extend([sim, probe])
-        executor.add_node(sim)
-        executor.add_node(probe)
-        assert spin(executor, lambda: len(probe.scans) >= 1 and len(probe.odoms) >= 1, 10.0)
+        sim, (probe,) = graph.start(lambda ctx: [Probe(ctx)], **params)
         return sim, probe
 
-    def run(cond, timeout=5.0):
-        return spin(executor, cond, timeout)
-
-    yield make, run
-    # Destroy the nodes here: Executor.shutdown() forgets its nodes, so the conftest teardown
-    # would leave them (and their transient-local /episode history) alive for the next test.
-    for node in nodes:
-        executor.remove_node(node)
-        node.destroy_node()
+    yield make, graph.run
+    graph.close()
 
 
 def test_start_up_waits_for_startup_readers_of_scan_and_odom(ros_context, spin):

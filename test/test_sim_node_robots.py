@@ -1,39 +1,21 @@
 """SimNode with several robots in one world, in-process on an isolated Context: per-robot topics
 and frames, lockstep over every robot, robots that see each other and collide, shared episodes."""
-import math
-
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PoseStamped, Twist
 from nav_msgs.msg import Odometry
 import pytest
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import LaserScan
+from test_sim_node import CommandProbe, ns, SimGraph
+from test_world_robots import TWO
 import yaml
 
-from sim_node.node import SimNode
 from sim_node.qos import LATCHED_1, MONITOR_EVENTS
 
 pytestmark = pytest.mark.ros
 
-# Two robots on one line, facing each other 4 m apart; goals behind each other.
-TWO = {
-    'name': 'two',
-    'size': [12.0, 6.0],
-    'robots': [
-        {'name': 'robot1', 'radius': 0.2, 'start': [4.0, 3.0, 0.0],
-         'goal': {'position': [11.0, 3.0], 'radius': 0.3}},
-        {'name': 'robot2', 'radius': 0.25, 'start': [8.0, 3.0, math.pi],
-         'goal': {'position': [1.0, 3.0], 'radius': 0.3}},
-    ],
-}
 
-
-def ns(stamp):
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-class RobotProbe(Node):
+class RobotProbe(CommandProbe):
     """Records one robot's topics (in the sim's namespace, under the robot's prefix)."""
 
     def __init__(self, context, name):
@@ -50,41 +32,20 @@ class RobotProbe(Node):
         self.cmd = self.create_publisher(Twist, pre + 'cmd_vel', 1)
         self.auto = None        # (linear, angular) answered to every new scan
 
-    def send(self, linear, angular=0.0):
-        msg = Twist()
-        msg.linear.x, msg.angular.z = float(linear), float(angular)
-        self.cmd.publish(msg)
-
-    def event_names(self):
-        return [e.status[0].message for e in self.events]
-
 
 @pytest.fixture
 def two_robots(ros_context, spin, tmp_path):
-    ctx, executor = ros_context
     path = tmp_path / 'two.yaml'
     path.write_text(yaml.safe_dump(TWO))
-    nodes = []
+    graph = SimGraph(ros_context, spin)
 
     def make(**params):
-        params.setdefault('lockstep_resend', 0.0)
         params.setdefault('world', str(path))
-        sim = SimNode(context=ctx, parameter_overrides=[Parameter(k, value=v)
-                                                        for k, v in params.items()])
-        probes = [RobotProbe(ctx, 'robot1'), RobotProbe(ctx, 'robot2')]
-        nodes.extend([sim] + probes)
-        for node in nodes:
-            executor.add_node(node)
-        assert spin(executor, lambda: all(p.scans and p.odoms for p in probes), 10.0)
-        return sim, probes
+        return graph.start(lambda ctx: [RobotProbe(ctx, 'robot1'), RobotProbe(ctx, 'robot2')],
+                           **params)
 
-    def run(cond, timeout=5.0):
-        return spin(executor, cond, timeout)
-
-    yield make, run
-    for node in nodes:
-        executor.remove_node(node)
-        node.destroy_node()
+    yield make, graph.run
+    graph.close()
 
 
 def got(probes, k):
