@@ -9,12 +9,17 @@ from sim_node.world import parse_world, World
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def _bench():
+def load_benchmark(name):
+    """benchmarks/<name>.py imported as a module (benchmarks/ is not a package)."""
     spec = importlib.util.spec_from_file_location(
-        'bench_sim', os.path.join(ROOT, 'benchmarks', 'bench_sim.py'))
+        name, os.path.join(ROOT, 'benchmarks', name + '.py'))
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def _bench():
+    return load_benchmark('bench_sim')
 
 
 def test_fleet_worlds_hold_n_robots_at_one_density():

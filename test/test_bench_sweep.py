@@ -1,20 +1,12 @@
 """benchmarks/bench_sweep.py: the split of worker time it prints adds up."""
-import importlib.util
-import os
-
 import pytest
+from test_bench_sim import load_benchmark
 
 from uhlm_ros.experiments.cells import SweepConfig
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
 
 def _bench():
-    spec = importlib.util.spec_from_file_location(
-        'bench_sweep', os.path.join(ROOT, 'benchmarks', 'bench_sweep.py'))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark('bench_sweep')
 
 
 def _total(parts):
