@@ -2,40 +2,16 @@
 floor, the literal plain MLP learns nothing, the improved variants differ where documented."""
 import numpy as np
 import pytest
+from test_learners_rl import _bandit, _x
 
 from uhlm_ros.experiments.headless import run_headless, RunConfig
 from uhlm_ros.learners import make as make_learner
 from uhlm_ros.learners.qlearning import QLearner
-from uhlm_ros.navigation.actions import select_action
-
-
-def _x(bearing=0.5, obstacle=1.0, distance=0.5):
-    x = np.full(15, obstacle)
-    x[12], x[13], x[14] = distance, bearing, 0.5
-    return x
-
-
-def _bandit(learner, steps, seed):
-    """A synthetic task: the awarded action depends on the bearing (1 if left, else 2)."""
-    rng = np.random.default_rng(seed)
-    correct = []
-    for _ in range(steps):
-        bearing = float(rng.uniform(0.05, 0.95))
-        x = _x(bearing)
-        y = learner.predict(x)
-        a = int(select_action(y))
-        good = 1 if bearing > 0.5 else 2
-        correct.append(a == good)
-        if learner.learns:
-            learner.learn(x, 1 if a == good else -1, y)
-    if hasattr(learner, 'end_episode'):
-        learner.end_episode()
-    return float(np.mean(correct[-300:]))
 
 
 def test_qlearning_beats_random_on_a_synthetic_task():
-    q = _bandit(make_learner('qlearning', seed=1), 1500, seed=2)
-    r = _bandit(make_learner('random', seed=1), 1500, seed=2)
+    q = _bandit(make_learner('qlearning', seed=1), 1500, seed=2, episode_steps=1500)
+    r = _bandit(make_learner('random', seed=1), 1500, seed=2, learn=False)   # learns nothing
     assert r < 0.4
     assert q > 0.8
     assert q > r + 0.4

@@ -24,9 +24,9 @@ def _x(bearing=0.5, obstacle=1.0, distance=0.5):
     return x
 
 
-def _bandit(learner, steps, seed, learn=True):
-    """The awarded action depends on the bearing (LEFT if > 0.5, else RIGHT); 50-step
-    episodes. Returns the share of correct actions over the last 300 steps."""
+def _bandit(learner, steps, seed, learn=True, episode_steps=50):
+    """The awarded action depends on the bearing (LEFT if > 0.5, else RIGHT); episodes of
+    ``episode_steps`` steps. Returns the share of correct actions over the last 300 steps."""
     rng = np.random.default_rng(seed)
     correct = []
     for i in range(steps):
@@ -38,7 +38,7 @@ def _bandit(learner, steps, seed, learn=True):
         correct.append(a == good)
         if learn:
             learner.learn(x, 1.0 if a == good else -1.0, y)
-            if i % 50 == 49:
+            if i % episode_steps == episode_steps - 1:
                 learner.end_episode()
     return float(np.mean(correct[-300:]))
 
