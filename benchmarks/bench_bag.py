@@ -18,20 +18,44 @@ import sys
 import tempfile
 
 
+def comparison_parser(description, repeats):
+    """The command line of a back-to-back comparison of uhlm-graph runs: world, episodes, seed,
+    domain and ``repeats``, the flag of how many times the comparison runs (e.g. --pairs)."""
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument('--world', default='one_obstacle')
+    p.add_argument('--episodes', type=int, default=10)
+    p.add_argument('--seed', type=int, default=0)
+    p.add_argument(repeats, type=int, default=1)
+    p.add_argument('--domain-id', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', 117)))
+    return p
+
+
+def graph_command(args, out):
+    """The uhlm-graph command of one run of ``args`` (world, episodes, seed, domain) into
+    ``out``."""
+    return [os.path.join(sys.prefix, 'bin', 'uhlm-graph'), '--world', args.world,
+            '--episodes', str(args.episodes), '--seed', str(args.seed), '--out', out,
+            '--domain-id', str(args.domain_id)]
+
+
+def lockstep_steps(out):
+    """(steps, wall s) of the run in ``out``: steps.csv's rows over the episodes' wall time
+    (start-up excluded)."""
+    with open(os.path.join(out, 'steps.csv')) as f:
+        steps = sum(1 for _ in csv.DictReader(f))
+    with open(os.path.join(out, 'episodes.csv')) as f:
+        wall = sum(float(e['wall_time']) for e in csv.DictReader(f))
+    return steps, wall
+
+
 def one_run(args, bag):
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, 'run')
-        exe = os.path.join(sys.prefix, 'bin', 'uhlm-graph')
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        subprocess.run([exe, '--world', args.world, '--episodes', str(args.episodes),
-                        '--seed', str(args.seed), '--out', out, '--domain-id',
-                        str(args.domain_id)] + ([] if bag else ['--no-bag']),
+        subprocess.run(graph_command(args, out) + ([] if bag else ['--no-bag']),
                        check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        with open(os.path.join(out, 'steps.csv')) as f:
-            steps = sum(1 for _ in csv.DictReader(f))
-        with open(os.path.join(out, 'episodes.csv')) as f:
-            wall = sum(float(e['wall_time']) for e in csv.DictReader(f))
+        steps, wall = lockstep_steps(out)
         with open(os.path.join(out, 'summary.json')) as f:
             summary = json.load(f)
     cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
@@ -41,13 +65,7 @@ def one_run(args, bag):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    p.add_argument('--world', default='one_obstacle')
-    p.add_argument('--episodes', type=int, default=10)
-    p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--pairs', type=int, default=1)
-    p.add_argument('--domain-id', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', 117)))
-    args = p.parse_args(argv)
+    args = comparison_parser(__doc__.split('\n\n')[0], '--pairs').parse_args(argv)
     runs = []
     for i in range(args.pairs):
         for bag in ((True, False) if i % 2 == 0 else (False, True)):

@@ -9,16 +9,15 @@ run and the ratios of the mean rates. Needs the [viz] extra and websocket-client
 
     .venv/bin/python benchmarks/bench_live.py [--world one_obstacle] [--episodes 10] [--rounds 1]
 """
-import argparse
-import csv
 import json
 import os
 import re
 import struct
 import subprocess
-import sys
 import tempfile
 import threading
+
+from bench_bag import comparison_parser, graph_command, lockstep_steps  # the sibling script
 
 
 def _client(port, counts, done):
@@ -49,9 +48,7 @@ def _client(port, counts, done):
 def one_run(args, mode):
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, 'run')
-        exe = os.path.join(sys.prefix, 'bin', 'uhlm-graph')
-        cmd = [exe, '--world', args.world, '--episodes', str(args.episodes), '--seed',
-               str(args.seed), '--out', out, '--domain-id', str(args.domain_id)]
+        cmd = graph_command(args, out)
         if mode != 'plain':
             cmd += ['--foxglove', '0']
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -68,21 +65,12 @@ def one_run(args, mode):
             thread.join(timeout=10)
         if proc.returncode != 0:
             raise SystemExit('uhlm-graph exited with %d' % proc.returncode)
-        with open(os.path.join(out, 'steps.csv')) as f:
-            steps = sum(1 for _ in csv.DictReader(f))
-        with open(os.path.join(out, 'episodes.csv')) as f:
-            wall = sum(float(e['wall_time']) for e in csv.DictReader(f))
+        steps, wall = lockstep_steps(out)
     return {'mode': mode, 'steps': steps, 'wall': wall, 'rate': steps / wall, 'counts': counts}
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    p.add_argument('--world', default='one_obstacle')
-    p.add_argument('--episodes', type=int, default=10)
-    p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--rounds', type=int, default=1)
-    p.add_argument('--domain-id', type=int, default=int(os.environ.get('ROS_DOMAIN_ID', 117)))
-    args = p.parse_args(argv)
+    args = comparison_parser(__doc__.split('\n\n')[0], '--rounds').parse_args(argv)
     modes = ('plain', 'view', 'client')
     runs = []
     for i in range(args.rounds):
