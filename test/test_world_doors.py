@@ -252,19 +252,30 @@ def test_shipped_doorway_opens_at_episode_5():
     assert states == [False] * 5 + [True] * 2
 
 
-def _drive(world):
-    poses = []
-    for episode in range(7):
+def wavy_trace(world, episodes, steps, linear, swing, rate, record, begin=None):
+    """``episodes`` episodes of at most ``steps`` steps of (linear, swing * sin(rate * k +
+    episode)): ``record(result)`` of each step and each episode's last scan (``begin(episode)``
+    runs after each reset), the trace two worlds of one seed share."""
+    trace = []
+    for episode in range(episodes):
         world.reset()
-        if episode == 1:
-            world.set_door('door1', True)
-        for k in range(30):
-            result = world.step(1.0, 0.4 * math.sin(0.3 * k + episode))
-            poses.append(result.pose + (result.collided,))
+        if begin is not None:
+            begin(episode)
+        for k in range(steps):
+            result = world.step(linear, swing * math.sin(rate * k + episode))
+            trace.append(record(result))
             if result.done:
                 break
-        poses.append(tuple(world.scan()))
-    return poses
+        trace.append(tuple(world.scan()))
+    return trace
+
+
+def _drive(world):
+    def open_door1_in_episode_1(episode):
+        if episode == 1:
+            world.set_door('door1', True)
+    return wavy_trace(world, 7, 30, 1.0, 0.4, 0.3, lambda r: r.pose + (r.collided,),
+                      open_door1_in_episode_1)
 
 
 def test_same_seed_and_calls_give_identical_runs():

@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 import pytest
+from test_world_doors import wavy_trace
 import yaml
 
 from sim_node import geometry
@@ -193,17 +194,8 @@ def test_reset_and_restart_put_it_back_before_the_start_is_drawn():
 
 
 def _drive(world):
-    out = []
-    for episode in range(3):
-        world.reset()
-        for k in range(80):
-            result = world.step(0.8, 0.5 * math.sin(0.2 * k + episode))
-            out.append(result.pose + (result.collided, result.contact)
-                       + world.moving_positions())
-            if result.done:
-                break
-        out.append(tuple(world.scan()))
-    return out
+    return wavy_trace(world, 3, 80, 0.8, 0.5, 0.2, lambda r: r.pose + (r.collided, r.contact)
+                      + world.moving_positions())
 
 
 def test_same_seed_and_commands_give_identical_runs():
