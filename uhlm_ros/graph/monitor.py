@@ -123,10 +123,12 @@ class _Ear:
                           self.components)
 
 
-def _ears(attr, doc):
-    """A property of the first robot's records (every record received so far taken)."""
+def _ears(attr, doc, take=True):
+    """A property of the first robot's records (with ``take``, every record received so far
+    taken first; without, one its callbacks keep up to date)."""
     def get(self):
-        self._take()
+        if take:
+            self._take()
         return getattr(self._ear, attr)
     return property(get, doc=doc)
 
@@ -327,15 +329,10 @@ class GraphMonitor:
                        'award_components heard.')
     awards = _ears('awards', 'Every :class:`~uhlm_ros.records.Award` heard so far.')
 
-    @property
-    def events(self):
-        """(EpisodeEvent, wall time it arrived) of every episode event heard so far."""
-        return self._ear.events
-
-    @property
-    def goal(self):
-        """The (x, y) of the goal in force, from current_goal (None before it is heard)."""
-        return self._ear.goal
+    events = _ears('events', '(EpisodeEvent, wall time it arrived) of every episode event '
+                   'heard so far.', take=False)
+    goal = _ears('goal', 'The (x, y) of the goal in force, from current_goal (None before it is '
+                 'heard).', take=False)
 
     def _on_goal(self, ear, msg):
         ear.goal = (msg.pose.position.x, msg.pose.position.y)
