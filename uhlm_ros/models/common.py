@@ -2,6 +2,7 @@
 from dataclasses import dataclass
 import inspect
 import math
+import operator
 
 import numpy as np
 
@@ -140,6 +141,11 @@ def unnest(prefix, state):
     """The arrays stored under ``prefix.``, with the prefix removed."""
     head = prefix + '.'
     return {key[len(head):]: value for key, value in state.items() if key.startswith(head)}
+
+
+def part_property(part, attr, doc=None):
+    """A read-only property: ``attr`` of the model's part ``part`` (the attribute holding it)."""
+    return property(operator.attrgetter(part + '.' + attr), doc=doc)
 
 
 def store_params(model, given):

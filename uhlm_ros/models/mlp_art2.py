@@ -10,7 +10,8 @@ import copy
 import numpy as np
 
 from uhlm_ros.models.art2 import ART2
-from uhlm_ros.models.common import check_batch, check_positive_int, check_vector, store_params
+from uhlm_ros.models.common import (check_batch, check_positive_int, check_vector,
+                                    part_property, store_params)
 from uhlm_ros.models.mlp import mlp_args, mlp_of, MLPState
 from uhlm_ros.models.state import model_kind, save_model
 from uhlm_ros.models.teacher import Teacher
@@ -39,13 +40,8 @@ class MLPART2(MLPState):
                                  % (teacher.n_features, self.mlp_.n_outputs))
             self.teacher_ = copy.deepcopy(teacher)
 
-    @property
-    def n_clusters_(self):
-        return self.teacher_.n_clusters_
-
-    @property
-    def cluster_centers_(self):
-        return self.teacher_.cluster_centers_
+    n_clusters_ = part_property('teacher_', 'n_clusters_', "The teacher's clusters so far.")
+    cluster_centers_ = part_property('teacher_', 'cluster_centers_', "The teacher's centres.")
 
     def partial_fit(self, x):
         """Steps 2-5 for one pattern; returns the teacher's TeacherOutcome."""

@@ -40,8 +40,8 @@ import numpy as np
 
 from uhlm_ros.models.art2 import ART2
 from uhlm_ros.models.common import (
-    check_award, check_positive_int, check_real, check_vector, nest, StepInfo, store_params,
-    unnest)
+    check_award, check_positive_int, check_real, check_vector, nest, part_property, StepInfo,
+    store_params, unnest)
 from uhlm_ros.models.mlp import mlp_of
 from uhlm_ros.models.state import model_kind, save_model
 
@@ -70,9 +70,7 @@ class MLPARTRL:
         self.last_created_award_ = 0
 
     # -- learned state -------------------------------------------------------------------
-    @property
-    def n_clusters_(self):
-        return self.art_.n_clusters_
+    n_clusters_ = part_property('art_', 'n_clusters_', "ART-2's clusters so far.")
 
     @property
     def vigilance_(self):
@@ -84,9 +82,7 @@ class MLPARTRL:
         """Award (+1 / -1) stored with each cluster."""
         return np.array(self._awards, dtype=np.int64)
 
-    @property
-    def cluster_centers_(self):
-        return self.art_.cluster_centers_
+    cluster_centers_ = part_property('art_', 'cluster_centers_', "ART-2's centres.")
 
     # -- operation -----------------------------------------------------------------------
     def predict(self, x):
