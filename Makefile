@@ -1,8 +1,10 @@
 # One command runs the main job, one runs the tests; each builds the venv first when needed.
 #   make run     the whole ROS 2 graph on the default world (sim, critic, controller)
 #   make test    the test suite (what CI runs); each clean-shutdown case is tried 4 times
-#   make stress  the repeated clean-shutdown tests (marker `repeats`: SIGINT and SIGTERM to each
-#                node and to uhlm-graph) at the full count, STRESS_TRIES=20 tries of each case
+#                (each uhlm-graph one 2 times: a whole graph run per try)
+#   make stress  the repeated tests (marker `repeats`: SIGINT and SIGTERM to each node and to
+#                uhlm-graph, SIGKILL of the save loop) at the full count: STRESS_TRIES=20 tries
+#                of each shutdown case, 48 kills
 VENV    ?= .venv
 PYTHON  ?= python3
 PY      := $(VENV)/bin/python
@@ -29,7 +31,7 @@ test: $(PKG)
 	$(PY) -m pytest $(TEST_ARGS)
 
 stress: $(PKG)
-	UHLM_SHUTDOWN_TRIES=$(STRESS_TRIES) $(PY) -m pytest -p no:cacheprovider -m repeats $(STRESS_ARGS)
+	UHLM_SHUTDOWN_TRIES=$(STRESS_TRIES) UHLM_KILL_TRIES=48 $(PY) -m pytest -p no:cacheprovider -m repeats $(STRESS_ARGS)
 
 demo: $(PKG)
 	$(VENV)/bin/uhlm-demo

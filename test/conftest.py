@@ -29,9 +29,11 @@ udp_localhost(os.environ)     # LOCALHOST would map /dev/shm anyway: see sim_nod
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
 # Tries of each clean-shutdown case (every node and signal, and uhlm-graph per signal). The
-# default is one round of the node tests' thread pool (4) and two of the graph test's (2
-# workers); `make stress` runs the same tests (marker `repeats`) with UHLM_SHUTDOWN_TRIES=20.
+# default is one round of each test's thread pool: 4 for the node tests, 2 for the graph test
+# (2 workers; each try is a whole uhlm-graph run, one with the live view and one without);
+# `make stress` runs the same tests (marker `repeats`) with UHLM_SHUTDOWN_TRIES=20 for both.
 SHUTDOWN_TRIES = int(os.environ.get('UHLM_SHUTDOWN_TRIES', '4'))
+GRAPH_SHUTDOWN_TRIES = int(os.environ.get('UHLM_SHUTDOWN_TRIES', '2'))
 
 
 def package_prefix():

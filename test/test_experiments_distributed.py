@@ -26,8 +26,10 @@ TARGET = ('rules_map', 'one_obstacle', 1)
 
 
 def _config(**kw):
+    # One learning episode and no frozen one: what these tests check is where cells run, not
+    # what they compute (the end-to-end equality test runs the full phases).
     args = dict(conditions=('rules_map', 'random_simple'), worlds=('one_obstacle',), seeds=2,
-                episodes=2, repeat=1)
+                episodes=1, repeat=0)
     args.update(kw)
     return SweepConfig(**args)
 
@@ -181,7 +183,7 @@ def test_killed_worker_loses_only_its_cell_and_a_rerun_resumes(tmp_path):
 def test_a_local_cluster_worker_holds_only_the_cell_it_runs(tmp_path):
     """Cells wait on the scheduler, not on a worker (so a killed worker takes no waiting cell
     and no cell's reschedule with it): from the first cell on, each worker holds one."""
-    config = _config(seeds=4, episodes=1, repeat=0)          # 8 cells on 2 workers
+    config = _config(seeds=4)          # 8 cells on 2 workers
     records, computed = run_sweep(config, str(tmp_path / 'out'), progress=False,
                                   scheduler='local:2',
                                   cell_fn=functools.partial(counts_held, str(tmp_path)))
@@ -315,7 +317,7 @@ def test_sweep_on_a_cluster_started_with_the_dask_cli(tmp_path):
         args = ['--conditions', 'rules_map', '--worlds', 'one_obstacle', '--episodes', '1',
                 '--repeat', '0', '--scheduler', address, '--out', out, '--no-progress']
         assert cli.main(args + ['--seeds', '2']) == 0
-        assert all(_stored(out, _config(conditions=('rules_map',), episodes=1, repeat=0)).values())
+        assert all(_stored(out, _config(conditions=('rules_map',))).values())
         # A second machine with other code: a copy of uhlm_ros with one changed line.
         other = tmp_path / 'other'
         shutil.copytree(uhlm_ros.__path__[0], str(other / 'uhlm_ros'),
@@ -330,7 +332,7 @@ def test_sweep_on_a_cluster_started_with_the_dask_cli(tmp_path):
         with Client(address, timeout='20s') as client:
             client.wait_for_workers(2, timeout=60)
         with pytest.raises(FingerprintMismatch) as refused:
-            run_sweep(_config(conditions=('rules_map',), seeds=3, episodes=1, repeat=0), out,
+            run_sweep(_config(conditions=('rules_map',), seeds=3), out,
                       progress=False, scheduler=address)
         message = str(refused.value)
         assert message.count('tcp://') == 1 and str(other / 'uhlm_ros') in message

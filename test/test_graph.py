@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from conftest import executable, SHUTDOWN_TRIES
+from conftest import executable, GRAPH_SHUTDOWN_TRIES
 from uhlm_ros.experiments.headless import run_headless, RunConfig
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
@@ -382,12 +382,12 @@ def _interrupt_graph(tmp_path, sig, i, domain):
 @pytest.mark.repeats
 @pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
 def test_repeated_signals_stop_the_graph_cleanly(tmp_path, sig):
-    """uhlm-graph, signalled SHUTDOWN_TRIES times (4; `make stress`: 20) while episodes run:
+    """uhlm-graph, signalled GRAPH_SHUTDOWN_TRIES times (2; `make stress`: 20) while episodes run:
     exit 0, no traceback anywhere, the model saved, every node exited 0; every other try with
     the live view (--foxglove) and a client connected, which the server disconnects."""
     from concurrent.futures import ThreadPoolExecutor
     (tmp_path / 'tiny.yaml').write_text(TINY)
-    tries = SHUTDOWN_TRIES
+    tries = GRAPH_SHUTDOWN_TRIES
     # One domain per worker thread, not per try: with `i % 2`, tries 6 and 8 could overlap on
     # one domain, and try 8's monitor then followed try 6's nodes while its own still imported.
     import queue

@@ -13,7 +13,7 @@ from uhlm_ros.graph.supervision import GraphLayout, node_environment, NodeProces
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
 
-WINDOW = 3.0        # wall seconds each rate is measured over
+WINDOW = 1.5        # wall seconds each rate is measured over (the bound is 10 steps/s)
 
 
 def _rate(monitor, seconds):

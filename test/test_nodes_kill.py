@@ -1,8 +1,8 @@
 """SIGKILL at any moment loses at most the work since the last save and leaves
 a loadable model file; leftovers of a save cut short are removed at the next start.
 
-UHLM_KILL_TRIES (default 24) sets the number of kills of the save loop; a few more kills hit a
-real controller_node saving a 1,000-cluster model every 10 ms.
+UHLM_KILL_TRIES (default 12; `make stress`: 48) sets the number of kills of the save loop; a few
+more kills hit a real controller_node saving a 1,000-cluster model every 10 ms.
 """
 import os
 import random
@@ -20,7 +20,7 @@ from uhlm_ros.learners import load as load_learner
 from uhlm_ros.models.state import temporary_pattern
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
-TRIES = int(os.environ.get('UHLM_KILL_TRIES', '24'))
+TRIES = int(os.environ.get('UHLM_KILL_TRIES', '12'))
 WORKER = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'kill_worker.py')
 
 
@@ -38,6 +38,7 @@ def _reader(proc, lines):
         lines.append(line.split())
 
 
+@pytest.mark.repeats
 def test_kills_of_the_save_loop_lose_at_most_the_work_since_the_last_save(tmp_path):
     path = str(tmp_path / 'model.npz')
     rnd = random.Random(12)

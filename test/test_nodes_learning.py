@@ -137,7 +137,8 @@ def test_controller_answers_a_scan_with_a_twist(ros_context, spin):
 @pytest.mark.parametrize('ranges', [[], [math.nan] * 12, [1.0] * 5, [-math.inf] * 3 + [2.0] * 9,
                                     [math.nan] * 360])
 def test_bad_scans_never_crash_nor_publish_nan(ros_context, spin, ranges):
-    executor, sim, ctrl = make(ros_context, ControllerNode)
+    # No award comes here: a short award_timeout lets each step go on without it.
+    executor, sim, ctrl = make(ros_context, ControllerNode, award_timeout=0.1)
     goal_heard(executor, sim, ctrl, spin)
     sim.observe(1, (5.0, 5.0, 0.0), ranges=ranges, n=max(len(ranges), 1))
     sim.observe(2, (math.nan, 5.0, 0.0))
