@@ -14,7 +14,7 @@ from uhlm_ros.experiments.cells import run_cell, SweepConfig
 from uhlm_ros.experiments.efficiency import (curve_points, episode_ends, paired, run_metrics,
                                              steps_to_level, success_at, write_report)
 from uhlm_ros.experiments.registry import (Condition, CONDITIONS, GYM_LEARNERS,
-                                           STUDIES)
+                                           HELD_OUT_WORLDS, STUDIES)
 import uhlm_ros.gym  # noqa: F401  (registers UHLMNav-v0)
 from uhlm_ros.gym.adapter import build_learner, run_learner
 
@@ -189,3 +189,28 @@ def test_freeze_modes_agree_for_a_learner_that_neither_learns_nor_explores():
     modes = freeze_modes('rules_simple', seed=0, budget=200, episodes=3)
     assert tuple(modes) == FREEZE_MODES and len(set(modes.values())) == 1
     assert 0 < modes['frozen, greedy'] <= 3            # the simple rules reach this goal
+
+
+def test_the_in_charge_tuning_grid_gives_each_learner_the_same_candidates_and_budget():
+    from uhlm_ros.experiments import tune
+    from uhlm_ros.experiments.registry import DQN_TUNED, UHLM_PRIOR
+    counts = {}
+    for learner, params, critic in tune.IN_CHARGE_GRID:
+        counts[learner] = counts.get(learner, 0) + 1
+        assert critic == {}
+        Condition('candidate', 'sample_efficiency', learner, 'none', 'x', dict(params))
+    assert counts == {'uhlm': 10, 'sb3_dqn': 10}
+    # the registry's choices are candidates of the grid
+    assert ('uhlm', UHLM_PRIOR, {}) in tune.IN_CHARGE_GRID
+    assert ('sb3_dqn', DQN_TUNED, {}) in tune.IN_CHARGE_GRID
+    assert set(tune.IN_CHARGE_WORLDS).isdisjoint(HELD_OUT_WORLDS)
+    with pytest.raises(ValueError, match='held-out'):
+        tune.in_charge_detail('random', {}, worlds=('u_trap',), seeds=(100,), budget=100)
+
+
+def test_an_in_charge_candidate_is_scored_by_its_last_episodes_after_the_budget():
+    from uhlm_ros.experiments import tune
+    detail = tune.in_charge_detail('rules', {}, seeds=(100,), budget=600)
+    # goal seeking alone, in charge, does not get round one_obstacle's obstacle
+    assert detail['success'] == 0.0 and detail['steps'] == 600
+    assert detail['per_world'] == {'one_obstacle': 0.0}

@@ -65,6 +65,10 @@ GYM_LEARNERS = tuple(deep_rl.ALGORITHMS)
 # DQN with a high replay ratio: 1 gradient step per environment step instead of 1 per 4
 # (Kielak 2020: more updates per sample close much of the gap to sample-efficient methods).
 DQN_REPLAY = {'train_freq': 1, 'gradient_steps': 1}
+# DQN tuned in charge at the budget uhlm_prior was tuned on (python -m
+# uhlm_ros.experiments.tune --grid in_charge: 10 candidates each on one_obstacle's tuning seeds
+# 100-101, 20k steps; docs/tuning_in_charge.json): epsilon falls over half the budget.
+DQN_TUNED = {'exploration_fraction': 0.5}
 
 
 @dataclass(frozen=True)
@@ -208,6 +212,8 @@ _CONDITIONS = (
         ('random', 'random', 'a seeded random action', {}),
         ('sb3_dqn', 'sb3_dqn', 'Stable-Baselines3 DQN', {}),
         ('sb3_dqn_replay', 'sb3_dqn', 'Stable-Baselines3 DQN, replay ratio 1', DQN_REPLAY),
+        ('sb3_dqn_tuned', 'sb3_dqn', 'Stable-Baselines3 DQN, tuned in charge on tuning seeds',
+         DQN_TUNED),
         ('sb3_ppo', 'sb3_ppo', 'Stable-Baselines3 PPO', {}))
     if (name, setting) not in _PAPER_ROWS
 )
@@ -217,7 +223,7 @@ if len(CONDITIONS) != len(_CONDITIONS):
 # The sample-efficiency study's rows, in its tables' order (its setting-(b) literal row is the
 # paper study's mlp_art_rl_1).
 EFFICIENCY_LEARNERS = ('mlp_art_rl', 'uhlm', 'uhlm_prior', 'rnn_rl', 'td_falcon', 'qlearning',
-                       'random', 'sb3_dqn', 'sb3_dqn_replay', 'sb3_ppo')
+                       'random', 'sb3_dqn', 'sb3_dqn_replay', 'sb3_dqn_tuned', 'sb3_ppo')
 
 STUDIES = {s.name: s for s in (
     Study('paper', 'the paper\'s literal model and its comparisons (rules: simple)',
@@ -253,7 +259,8 @@ STUDIES = {s.name: s for s in (
           ('one_obstacle', 'multi_obstacle', 'cluttered'),
           tuple((efficiency_condition(a, s), efficiency_condition(b, s), m, hi)
                 for s in ('agent', 'simple')
-                for a, b in (('uhlm_prior', 'sb3_dqn'), ('uhlm_prior', 'sb3_dqn_replay'),
+                for a, b in (('uhlm_prior', 'sb3_dqn_tuned'), ('uhlm_prior', 'sb3_dqn'),
+                             ('uhlm_prior', 'sb3_dqn_replay'),
                              ('uhlm_prior', 'sb3_ppo'), ('uhlm_prior', 'uhlm'),
                              ('uhlm_prior', 'qlearning'), ('qlearning', 'sb3_dqn_replay'),
                              ('uhlm', 'sb3_dqn'), ('uhlm', 'sb3_dqn_replay'),
@@ -293,5 +300,5 @@ def describe():
     return '\n'.join(lines)
 
 
-__all__ = ['CONDITIONS', 'Condition', 'DEFAULT_STUDY', 'HELD_OUT_FILES', 'HELD_OUT_WORLDS',
-           'MAZE_CRITIC', 'STUDIES', 'Study', 'check_condition', 'describe', 'study_of']
+__all__ = ['CONDITIONS', 'Condition', 'DEFAULT_STUDY', 'DQN_TUNED', 'HELD_OUT_FILES',
+           'HELD_OUT_WORLDS', 'MAZE_CRITIC', 'STUDIES', 'Study', 'check_condition', 'describe', 'study_of']

@@ -14,6 +14,13 @@ gets the same number of candidates (``BUDGET``): its base plus one-parameter cha
   parameters of the learning study (:data:`~.registry.UHLM_PLACE`,
   :data:`~.registry.TD_FALCON_PLACE`; qlearning its defaults; docs/tuning_place.json).
 
+* ``in_charge``: the sample-efficiency study's setting (a), the learner in charge of every
+  step (``rules: none``): ``uhlm`` with the goal-seeking prior and Stable-Baselines3 DQN, the
+  same number of candidates each, scored by the success of their last 20 learning episodes
+  after an equal budget of environment steps (``IN_CHARGE_BUDGET``) on ``one_obstacle``'s
+  tuning seeds 100-101. It chose :data:`~.registry.UHLM_PRIOR` and
+  :data:`~.registry.DQN_TUNED` (docs/tuning_in_charge.json). DQN needs the ``[sb3]`` extra.
+
 Held-out worlds (:data:`~.registry.HELD_OUT_WORLDS`, and the held-out files of test/worlds,
 :data:`~.registry.HELD_OUT_FILES`) are refused, so nothing tuned here has seen them; the
 sweeps evaluate on seeds 0..9, disjoint from the tuning seeds.
@@ -26,8 +33,10 @@ import sys
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
-from uhlm_ros.experiments.registry import (ALL_SHIPPED, HELD_OUT_FILES, HELD_OUT_WORLDS,
-                                           MAZE_CRITIC, TD_FALCON_PLACE, UHLM_PLACE)
+from uhlm_ros.experiments.registry import (ALL_SHIPPED, Condition, DQN_REPLAY, DQN_TUNED,
+                                           GYM_LEARNERS, HELD_OUT_FILES, HELD_OUT_WORLDS,
+                                           MAZE_CRITIC, TD_FALCON_PLACE, UHLM_PLACE,
+                                           UHLM_PRIOR)
 from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
@@ -108,6 +117,66 @@ PLACE_TEST_WORLDS = _MAZE_NAMES
 PLACE_SEEDS = TUNING_SEEDS[:2]
 
 
+# The in-charge grid: every candidate learns for IN_CHARGE_BUDGET environment steps with no
+# rule base. uhlm's candidates are the probes its prior was chosen from (the goal-seeking rule
+# as a prior of the actor, the exploration schedule; the last one, the learning study's credit
+# machinery); DQN's vary Stable-Baselines3's defaults one axis or two at a time, the replay
+# ratio (gradient steps per environment step) first, as Kielak (2020) does for a sample-
+# efficient DQN.
+IN_CHARGE_BUDGET = 20000
+IN_CHARGE_WORLDS = ('one_obstacle',)
+IN_CHARGE_SEEDS = TUNING_SEEDS[:2]
+_RP = {'rule_prior': 0.3}
+_TF1 = {'train_freq': 1}
+_IN_CHARGE_CANDIDATES = {
+    'uhlm': ({'rule_prior': 0.1}, dict(_RP), {'rule_prior': 1.0}, dict(_RP, max_clusters=400),
+             dict(_RP, vigilance=0.6), dict(_RP, exploration_decay=0.97),
+             dict(_RP, exploration_decay=0.99),
+             dict(_RP, exploration_decay=0.97, exploration_min=0.05), dict(UHLM_PRIOR),
+             dict(UHLM_PRIOR, returns='episode', trial_when='bad', credit_margin=40.0)),
+    'sb3_dqn': ({}, dict(DQN_REPLAY), dict(_TF1, gradient_steps=2), {'learning_rate': 3e-4},
+                dict(_TF1, learning_rate=3e-4), dict(DQN_TUNED),
+                {'exploration_fraction': 0.1, 'exploration_final_eps': 0.1},
+                dict(_TF1, target_update_interval=100), dict(_TF1, gamma=0.95),
+                dict(_TF1, hidden=128)),
+}
+IN_CHARGE_GRID = [(name, dict(c), {}) for name, cands in _IN_CHARGE_CANDIDATES.items()
+                  for c in cands]
+
+
+def in_charge_detail(learner, params, worlds=IN_CHARGE_WORLDS, seeds=IN_CHARGE_SEEDS,
+                     budget=IN_CHARGE_BUDGET):
+    """{success, steps, per_world}: the mean success of the last 20 learning episodes after
+    ``budget`` environment steps in charge (``rules: none``), and the mean steps to a 20-episode
+    window at 90 % (the budget for a run that never got there), over worlds x seeds."""
+    from uhlm_ros.experiments.efficiency import run_metrics
+    bad = [w for w in worlds if w in HELD_OUT_WORLDS or _held_out_file(w)]
+    if bad:
+        raise ValueError('refusing to tune on held-out world(s): %s' % ', '.join(bad))
+    cond = Condition('candidate', 'sample_efficiency', learner, 'none', 'a tuning candidate',
+                     dict(params))
+    finals, reach, per_world = [], [], {}
+    for w in worlds:
+        here = []
+        for s in seeds:
+            if learner in GYM_LEARNERS:
+                from uhlm_ros.experiments import deep_rl
+                phases = deep_rl.run_phases(cond, w, s, budget, 0, (), 0)
+            else:
+                cfg = RunConfig(world=w, episodes=budget, seed=s, learner=learner,
+                                controller=cond.controller())
+                rec, _ = run_headless(cfg, max_steps=budget)
+                phases = {'learn': {'episodes': [dict(success=e.success, steps=e.steps)
+                                                 for e in rec.episodes]}}
+            m = run_metrics(dict(phases=phases), budget)
+            here.append(m['success_final'])
+            reach.append(budget if m['steps_to_90'] is None else m['steps_to_90'])
+        finals += here
+        per_world[os.path.splitext(os.path.basename(w))[0]] = sum(here) / len(here)
+    return dict(success=sum(finals) / len(finals), steps=sum(reach) / len(reach),
+                per_world=per_world)
+
+
 def place_worlds(maze_dir, gen_seeds=PLACE_GEN_SEEDS, test_worlds=PLACE_TEST_WORLDS):
     """The place grid's tuning worlds: shipped tuning worlds, test/worlds mazes, generated
     tuning mazes (seeds 0-19 are the tuning set; ``gen_seeds`` of them)."""
@@ -158,8 +227,11 @@ def score_detail(learner, controller, worlds, seeds=TUNING_SEEDS, episodes=20, c
 def _job(args):
     learner, controller, critic, worlds = args[:4]
     seeds = args[4] if len(args) > 4 else TUNING_SEEDS
-    return dict(learner=learner, controller=controller, critic=critic,
-                **score_detail(learner, controller, worlds, seeds, critic=critic))
+    if len(args) > 5 and args[5]:           # in charge, on a budget of environment steps
+        detail = in_charge_detail(learner, controller, worlds, seeds, args[5])
+    else:
+        detail = score_detail(learner, controller, worlds, seeds, critic=critic)
+    return dict(learner=learner, controller=controller, critic=critic, **detail)
 
 
 def rank_key(result):
@@ -172,27 +244,37 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--out', default='results/tuning.json')
     p.add_argument('--workers', type=int, default=2)
-    p.add_argument('--grid', choices=('learners', 'place'), default='learners')
+    p.add_argument('--grid', choices=('learners', 'place', 'in_charge'), default='learners')
     p.add_argument('--maze-dir', default='results/tuning-mazes',
                    help='--grid place: the folder of the generated tuning mazes seeds 0-19')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = p.parse_args(argv)
-    grid = {'learners': LEARNER_GRID, 'place': PLACE_GRID}[args.grid]
+    grid = {'learners': LEARNER_GRID, 'place': PLACE_GRID, 'in_charge': IN_CHARGE_GRID}[args.grid]
     if os.path.dirname(args.out):
         os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    worlds = place_worlds(args.maze_dir) if args.grid == 'place' else tuning_worlds()
-    seeds = PLACE_SEEDS if args.grid == 'place' else TUNING_SEEDS
+    budget = 0
+    if args.grid == 'place':
+        worlds, seeds = place_worlds(args.maze_dir), PLACE_SEEDS
+    elif args.grid == 'in_charge':
+        worlds, seeds, budget = IN_CHARGE_WORLDS, IN_CHARGE_SEEDS, IN_CHARGE_BUDGET
+        from uhlm_ros.experiments import deep_rl
+        if not deep_rl.available():
+            grid = [g for g in grid if g[0] not in GYM_LEARNERS]
+            print('DQN candidates skipped: %s' % deep_rl.INSTALL_HINT, file=sys.stderr)
+    else:
+        worlds, seeds = tuning_worlds(), TUNING_SEEDS
     results = []
     with multiprocessing.get_context('spawn').Pool(args.workers) as pool, \
             progress(len(grid), desc='candidates', unit='cand',
                      disable=args.no_progress) as bar:
-        for r in pool.imap(_job, [(lr, c, cr, worlds, seeds) for lr, c, cr in grid]):
+        for r in pool.imap(_job, [(lr, c, cr, worlds, seeds, budget) for lr, c, cr in grid]):
             results.append(r)
             bar.set_postfix_str('%s %.3f' % (r['learner'], r['success']), refresh=False)
             bar.update(1)
             # every result is kept as it comes (an interrupted run keeps what it computed)
             with open(args.out, 'w') as f:
-                json.dump(dict(worlds=worlds, seeds=seeds, results=results), f, indent=1)
+                json.dump(dict(worlds=worlds, seeds=seeds, budget=budget, results=results), f,
+                          indent=1)
     for r in sorted(results, key=rank_key):
         print('%.3f  %6.1f steps  %-12s %s %s' % (r['success'], r['steps'], r['learner'],
                                                   r['controller'], r['critic']))
