@@ -84,7 +84,7 @@ _NEIGHBOURS = ((0, 1, 1.0), (0, -1, 1.0), (1, 0, 1.0), (-1, 0, 1.0),
                (1, 1, SQRT2), (1, -1, SQRT2), (-1, 1, SQRT2), (-1, -1, SQRT2))
 _NEIGHBOUR_DI = np.array([di for di, _, _ in _NEIGHBOURS])
 _NEIGHBOUR_DJ = np.array([dj for _, dj, _ in _NEIGHBOURS])
-_NEXT_SECTOR = (np.arange(12) + 1) % 12
+_NEXT = tuple((k + 1) % 12 for k in range(12))     # the next sector
 _SECTOR_ANGLES = -math.pi + np.arange(12) * (math.pi / 6.0)
 # A grid side never exceeds this many cells (a typo cannot allocate gigabytes).
 MAX_SIDE_CELLS = 2000
@@ -434,9 +434,32 @@ class EpisodeMap:
         layer = self.hard if hard else self.soft
         new = ~(self.hard[i, j] | self.soft[i, j])
         layer[i, j] = True
+        if not hard:
+            self._any_soft = True
         i, j = i[new], j[new]
         if i.size == 0:
             return False
+        return self._cover_new(i, j)
+
+    def _mark_cells(self, flat, hard):
+        """:meth:`_mark_flat` of a few cells ``flat`` given as a list (a scan's beam end
+        points): the same marks, in a Python loop rather than a dozen numpy calls."""
+        hard_f, soft_f = self.hard.ravel(), self.soft.ravel()
+        todo = sorted({f for f in flat if not hard_f[f] and (hard or not soft_f[f])})
+        if not todo:
+            return False
+        new = [f for f in todo if not soft_f[f]]     # not hard either (todo)
+        (hard_f if hard else soft_f)[todo] = True
+        if not hard:
+            self._any_soft = True
+        if not new:
+            return False
+        new = np.array(new)
+        return self._cover_new(new // self.shape[1], new % self.shape[1])
+
+    def _cover_new(self, i, j):
+        """Cover the cells (i, j), newly marked, with their lethal and clearance discs; True
+        when a newly lethal cell is on the path."""
         ii, jj = self._cover(i, j, self._lethal_disc, self.lethal_count, 1)
         self._cover(i, j, self._near_disc, self.near_count, 1)
         if self._path_mask is not None and self._path_mask[ii, jj].any():
@@ -469,7 +492,12 @@ class EpisodeMap:
         return True
 
     def observe(self, d, range_max, pose):
-        """Mark what the 12 sector distances ``d`` show from ``pose`` (see the docstring)."""
+        """Mark what the 12 sector distances ``d`` show from ``pose`` (see the docstring).
+
+        The 12 beams are handled as Python floats (numpy's per-call cost exceeds the work on 12
+        elements); the arithmetic is the same IEEE operations in the same order, the sines and
+        cosines are numpy's, and the beam samples and soft walls (hundreds of points) stay
+        vectorised."""
         d = np.asarray(d, dtype=float)
         if d.shape != (12,) or self.shape is None or \
                 not all(math.isfinite(v) for v in pose[:3]) or \
@@ -479,22 +507,42 @@ class EpisodeMap:
         x, y, yaw = float(pose[0]), float(pose[1]), float(pose[2])
         angles = yaw + _SECTOR_ANGLES
         ux, uy = np.cos(angles), np.sin(angles)
-        finite = np.isfinite(d) & (d >= 0.0)
-        hit = finite & (d < range_max - 1e-6)
-        r = np.where(finite, np.minimum(d, range_max), 0.0)
-        reach = r + 0.25 * c
-        ex, ey = x + ux * reach, y + uy * reach
-        hx, hy = ex[hit], ey[hit]
-        ends = self._flat_inside(hx, hy)
-        if self._any_prior_only:        # first: a return outweighs a beam passing by
+        uxl, uyl = ux.tolist(), uy.tolist()
+        ox, oy = self.origin
+        ny, nx = self.shape
+        range_max = float(range_max)
+        below = range_max - 1e-6
+        beyond = 0.25 * c
+        r, hit, ex, ey = [], [], [], []
+        hx, hy, ends = [], [], []
+        for k, v in enumerate(d.tolist()):
+            if v >= 0.0 and v != math.inf:          # finite (NaN fails the first test)
+                rk = v if v <= range_max else range_max
+                h = v < below
+            else:
+                rk, h = 0.0, False
+            reach = rk + beyond
+            exk, eyk = x + uxl[k] * reach, y + uyl[k] * reach
+            r.append(rk)
+            hit.append(h)
+            ex.append(exk)
+            ey.append(eyk)
+            if h:
+                hx.append(exk)
+                hy.append(eyk)
+                j = math.floor((exk - ox) / c)
+                i = math.floor((eyk - oy) / c)
+                if 0 <= i < ny and 0 <= j < nx:
+                    ends.append(i * nx + j)
+        if self._any_prior_only and ends:    # first: a return outweighs a beam passing by
             self.prior_only.ravel()[ends] = False
             self.passes.ravel()[ends] = 0
         # Clear soft marks along each beam, short of its end point by a cell, and count the
         # observation for the remembered cells its beams pass through (memory_forget).
         if self._any_soft or self._any_prior_only:
-            steps = np.arange(0.5 * c, float(r.max(initial=0.0)), 0.5 * c)
+            steps = np.arange(0.5 * c, max(max(r), 0.0), 0.5 * c)
             if steps.size:
-                length = np.where(hit, r - c, r)
+                length = np.array([rk - c if h else rk for rk, h in zip(r, hit)])
                 along = steps[None, :] < length[:, None]
                 px = (x + ux[:, None] * steps[None, :])[along]
                 py = (y + uy[:, None] * steps[None, :])[along]
@@ -504,23 +552,30 @@ class EpisodeMap:
                     self.stale = True
                 if passed.size and self._any_prior_only and self._passed(passed):
                     self.stale = True
-        if hx.size == 0:
+        if not hx:
             return
-        self._hard_points.extend(zip(hx.tolist(), hy.tolist()))
-        if self._mark_flat(ends, hard=True):
+        self._hard_points.extend(zip(hx, hy))
+        if self._mark_cells(ends, hard=True):
             self.stale = True
         if self.config.join > 0.0:
-            nxt = _NEXT_SECTOR
-            gap = np.hypot(ex - ex[nxt], ey - ey[nxt])
-            pair = hit & hit[nxt] & (gap < self.config.join)
+            # neighbouring returns (sector k and the next) nearer than join: a soft wall
+            ks = [k for k in range(12) if hit[k] and hit[_NEXT[k]]]
+            if not ks:
+                return
+            ns = [_NEXT[k] for k in ks]
+            gap = np.hypot(np.array([ex[k] - ex[n] for k, n in zip(ks, ns)]),
+                           np.array([ey[k] - ey[n] for k, n in zip(ks, ns)]))
+            pair = gap < self.config.join
             if pair.any():
                 t = self._join_steps
-                k, n = np.flatnonzero(pair), nxt[pair]
-                px = ex[k][:, None] + t[None, :] * (ex[n] - ex[k])[:, None]
-                py = ey[k][:, None] + t[None, :] * (ey[n] - ey[k])[:, None]
+                k = [a for a, p in zip(ks, pair.tolist()) if p]
+                n = [a for a, p in zip(ns, pair.tolist()) if p]
+                exk, eyk = np.array([ex[a] for a in k]), np.array([ey[a] for a in k])
+                exn, eyn = np.array([ex[a] for a in n]), np.array([ey[a] for a in n])
+                px = exk[:, None] + t[None, :] * (exn - exk)[:, None]
+                py = eyk[:, None] + t[None, :] * (eyn - eyk)[:, None]
                 if self._mark_flat(self._flat_inside(px.ravel(), py.ravel()), hard=False):
                     self.stale = True
-                self._any_soft = bool(self.soft.any())
 
     # ------------------------------------------------------------------ planning
     def weights(self):
