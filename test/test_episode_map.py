@@ -359,9 +359,10 @@ def test_the_field_and_descent_match_a_plain_recompute_as_marks_are_added_one_by
 
 
 def test_the_kept_edge_costs_give_the_field_of_a_fresh_plan_bit_for_bit():
-    """The planner keeps its edge costs between plans and recomputes only the edges into cells
-    whose weight changed: after hard marks, soft marks, cleared soft marks and a moved goal,
-    its costs and its field are, bit for bit, those computed afresh from every cell's weight."""
+    """The planner keeps its graph and edge costs between plans and recomputes only the edges
+    into cells whose weight changed: after hard marks, soft marks, cleared soft marks and a
+    moved goal, its costs and its field are, bit for bit, those computed afresh from every
+    cell's weight."""
     rng = np.random.default_rng(11)
     pose = (0.5, 0.5, 0.0)
     for scene in range(4):
@@ -379,7 +380,7 @@ def test_the_kept_edge_costs_give_the_field_of_a_fresh_plan_bit_for_bit():
             else:
                 m.goal = tuple(float(v) for v in rng.uniform(1.0, 7.0, size=2))
             m._plan()
-            kept, field = m._costs.copy(), m.field.copy()
+            kept, field = m._costs.data.copy(), m.field.copy()
             _, dst, length, _ = m._graph
             assert np.array_equal(kept, length * m._w.ravel()[dst]), (scene, k)
             m._costs = None                 # a plan from scratch: every cost computed again

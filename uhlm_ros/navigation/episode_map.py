@@ -88,6 +88,8 @@ _NEXT = tuple((k + 1) % 12 for k in range(12))     # the next sector
 _SECTOR_ANGLES = -math.pi + np.arange(12) * (math.pi / 6.0)
 # A grid side never exceeds this many cells (a typo cannot allocate gigabytes).
 MAX_SIDE_CELLS = 2000
+# Up to this many newly marked cells are covered one at a time (_cover_few), more with numpy.
+_FEW = 8
 # A field value this large is "unreachable" (finite, so that sums stay finite).
 _FAR = 1e12
 
@@ -269,12 +271,18 @@ class EpisodeMap:
         self.border[0, :] = self.border[-1, :] = self.border[:, 0] = self.border[:, -1] = True
         self._lethal_disc = _disc(self.config.inflation / c)
         self._near_disc = _disc(self.config.clearance / c)
+        self._neighbour_offsets = [(di * nx + dj, ln) for di, dj, ln in _NEIGHBOURS]
+        # the discs as (row, column, flat) offsets and their radius in cells, for _cover_few
+        self._lethal_offsets, self._near_offsets = (
+            ([(di, dj, di * nx + dj) for di, dj in zip(ii.tolist(), jj.tolist())],
+             int(np.abs(ii).max(initial=0)))
+            for ii, jj in (self._lethal_disc, self._near_disc))
         # the points of a soft wall between two beam end points, as fractions of the way
         self._join_steps = np.linspace(0.0, 1.0, int(math.ceil(self.config.join / (0.5 * c))) + 1)
         self.field = None
         self.path, self._path_mask = None, None
         self._graph = None              # _edges(), taken at the first plan on this grid
-        self._costs = None              # the edge costs of the last plan on this grid
+        self._costs = None              # the graph with the edge costs of the last plan
         self._w = None                  # the weights of the last plan on this grid
         self._downhill = {}             # _next_cell() of the cells descended this plan
         self._field_list = None         # the field as a list, for _next_cell
@@ -414,6 +422,27 @@ class EpisodeMap:
         np.add.at(counts.ravel(), ii * self.shape[1] + jj, sign)     # counts is C-contiguous
         return ii, jj
 
+    def _cover_few(self, i, j):
+        """:meth:`_cover_new` of a few cells (lists of rows and columns), one cell at a time:
+        the same counts (integer sums, in any order) without a dozen numpy calls per disc."""
+        ny, nx = self.shape
+        lethal, near = self.lethal_count.ravel(), self.near_count.ravel()
+        path = self._path_mask.ravel() if self._path_mask is not None else None
+        on_path = False
+        for a, b in zip(i, j):
+            f = a * nx + b
+            for counts, (offsets, r) in ((lethal, self._lethal_offsets),
+                                         (near, self._near_offsets)):
+                if r <= a < ny - r and r <= b < nx - r:    # the whole disc on the grid
+                    cells = [f + o for _, _, o in offsets]
+                else:
+                    cells = [f + o for di, dj, o in offsets
+                             if 0 <= a + di < ny and 0 <= b + dj < nx]
+                counts[cells] += 1              # distinct cells: no repeated index
+                if counts is lethal and path is not None and not on_path:
+                    on_path = bool(path[cells].any())
+        return on_path
+
     def _mark(self, points, hard):
         """Mark the cells of ``points``; True when a newly lethal cell is on the path."""
         return self._mark_flat(self._flat_inside(points[:, 0], points[:, 1]), hard)
@@ -460,6 +489,8 @@ class EpisodeMap:
     def _cover_new(self, i, j):
         """Cover the cells (i, j), newly marked, with their lethal and clearance discs; True
         when a newly lethal cell is on the path."""
+        if i.size <= _FEW:
+            return self._cover_few(i.tolist(), j.tolist())
         ii, jj = self._cover(i, j, self._lethal_disc, self.lethal_count, 1)
         self._cover(i, j, self._near_disc, self.near_count, 1)
         if self._path_mask is not None and self._path_mask[ii, jj].any():
@@ -603,9 +634,9 @@ class EpisodeMap:
         from n to a costing ``|a - n| w[a]`` (infinite into a lethal cell), so that
         ``D[a] = min_n (D[n] + |a - n| w[a])``, the field of the module docstring, exactly.
 
-        The edge costs are kept between plans: only the edges into cells whose weight changed
-        since the last plan on this grid are recomputed (each cost is the same product either
-        way)."""
+        The graph and its edge costs are kept between plans on one grid: only the costs of the
+        edges into cells whose weight changed since the last plan are recomputed, in place
+        (each cost is the same product either way)."""
         if self._graph is None:
             self._graph = self._edges()
         indptr, dst, length, incoming = self._graph
@@ -614,17 +645,16 @@ class EpisodeMap:
         w[gi, gj] = 1.0                 # the goal cell itself is always a target
         wf = w.ravel()
         if self._costs is None:
-            self._costs = length * wf[dst]
+            n = self.shape[0] * self.shape[1]
+            self._costs = csr_array((length * wf[dst], dst, indptr), shape=(n, n))
         else:
             changed = np.flatnonzero(wf != self._w.ravel())
             if changed.size:
                 k = incoming[changed].ravel()
                 k = k[k >= 0]
-                self._costs[k] = length[k] * wf[dst[k]]
+                self._costs.data[k] = length[k] * wf[dst[k]]
         self._w = w
-        n = self.shape[0] * self.shape[1]
-        graph = csr_array((self._costs, dst, indptr), shape=(n, n))
-        dist = dijkstra(graph, directed=True, indices=gi * self.shape[1] + gj)
+        dist = dijkstra(self._costs, directed=True, indices=gi * self.shape[1] + gj)
         dist[~np.isfinite(dist)] = _FAR
         self.field = dist.reshape(self.shape)
         self._field_list = None
@@ -663,12 +693,18 @@ class EpisodeMap:
         if w == math.inf:
             w = 1.0
         best, best_score = -1, math.inf
-        for di, dj, ln in _NEIGHBOURS:
-            a, b = i + di, j + dj
-            if 0 <= a < ny and 0 <= b < nx:
-                score = field[a * nx + b] + ln * w
+        if 0 < i < ny - 1 and 0 < j < nx - 1:      # all 8 neighbours on the grid
+            for o, ln in self._neighbour_offsets:
+                score = field[cur + o] + ln * w
                 if score < best_score:
-                    best, best_score = a * nx + b, score
+                    best, best_score = cur + o, score
+        else:
+            for di, dj, ln in _NEIGHBOURS:
+                a, b = i + di, j + dj
+                if 0 <= a < ny and 0 <= b < nx:
+                    score = field[a * nx + b] + ln * w
+                    if score < best_score:
+                        best, best_score = a * nx + b, score
         if best < 0 or not field[cur] > 0.0 or not field[best] < field[cur]:
             return -1
         return best
