@@ -399,6 +399,27 @@ class EpisodeMap:
         inside = (i >= 0) & (i < ny) & (j >= 0) & (j < nx)
         return (i * nx + j)[inside]
 
+    def _flat_within(self, x, y):
+        """:meth:`_flat_inside` of points known to lie a cell or more inside the grid's edge
+        (:meth:`_well_inside`): every ``(x - x0) / c`` is at least 1, where truncation is the
+        floor, and no point is dropped."""
+        c = self.config.cell
+        j = ((x - self.origin[0]) / c).astype(np.int64)
+        i = ((y - self.origin[1]) / c).astype(np.int64)
+        i *= self.shape[1]
+        i += j
+        return i
+
+    def _well_inside(self, x, y, reach):
+        """True if every point within ``reach`` of (x, y), per coordinate, lies a cell or more
+        inside the grid's edge (then :meth:`_flat_within` may stand for :meth:`_flat_inside`;
+        rounding moves no point by a cell)."""
+        c = self.config.cell
+        ox, oy = self.origin
+        ny, nx = self.shape
+        return (x - reach - ox >= c and x + reach - ox <= (nx - 1) * c and
+                y - reach - oy >= c and y + reach - oy <= (ny - 1) * c)
+
     def _lethal_at(self, flat):
         """True if any of the cells ``flat`` (flat indices) is lethal now (only those cells
         are read: the whole-grid :attr:`lethal` is not built on every step)."""
@@ -570,6 +591,10 @@ class EpisodeMap:
             self.passes.ravel()[ends] = 0
         # Clear soft marks along each beam, short of its end point by a cell, and count the
         # observation for the remembered cells its beams pass through (memory_forget).
+        # every sample below (beam points, soft walls between end points) is within this of
+        # (x, y) in each coordinate: when that square is well inside, no point needs checking
+        flat_of = self._flat_within if self._well_inside(x, y, max(r) + c) \
+            else self._flat_inside
         if self._any_soft or self._any_prior_only:
             steps = np.arange(0.5 * c, max(max(r), 0.0), 0.5 * c)
             if steps.size:
@@ -577,7 +602,7 @@ class EpisodeMap:
                 along = steps[None, :] < length[:, None]
                 px = (x + ux[:, None] * steps[None, :])[along]
                 py = (y + uy[:, None] * steps[None, :])[along]
-                passed = self._flat_inside(px, py)
+                passed = flat_of(px, py)
                 if passed.size and self._any_soft and self._clear_soft(passed):
                     self._any_soft = bool(self.soft.any())
                     self.stale = True
@@ -605,7 +630,7 @@ class EpisodeMap:
                 exn, eyn = np.array([ex[a] for a in n]), np.array([ey[a] for a in n])
                 px = exk[:, None] + t[None, :] * (exn - exk)[:, None]
                 py = eyk[:, None] + t[None, :] * (eyn - eyk)[:, None]
-                if self._mark_flat(self._flat_inside(px.ravel(), py.ravel()), hard=False):
+                if self._mark_flat(flat_of(px.ravel(), py.ravel()), hard=False):
                     self.stale = True
 
     # ------------------------------------------------------------------ planning
