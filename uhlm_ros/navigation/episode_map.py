@@ -423,6 +423,9 @@ class EpisodeMap:
     def _lethal_at(self, flat):
         """True if any of the cells ``flat`` (flat indices) is lethal now (only those cells
         are read: the whole-grid :attr:`lethal` is not built on every step)."""
+        if len(flat) <= _FEW:           # a descent's few cells: no numpy call
+            counts, border = self.lethal_count.ravel(), self.border.ravel()
+            return any(counts[f] > 0 or border[f] for f in flat)
         return bool((self.lethal_count.ravel()[flat] > 0).any() or
                     self.border.ravel()[flat].any())
 
@@ -769,11 +772,13 @@ class EpisodeMap:
         *virtual goal* ``(x, y)``: the point at the planned distance along the planned bearing
         (so that the rule base's distance and bearing to it are the plan's), or None when the
         map has no path (the caller then uses the true goal: the boundary fallback)."""
-        if not all(math.isfinite(float(v)) for v in (*pose[:3], goal[0], goal[1])):
+        here = tuple(map(float, pose[:3]))
+        if not all(map(math.isfinite, here)):
             return None
         goal = (float(goal[0]), float(goal[1]))
-        key = (tuple(np.asarray(d, dtype=float).ravel().tolist()), float(range_max),
-               tuple(float(v) for v in pose[:3]), goal)
+        if not (math.isfinite(goal[0]) and math.isfinite(goal[1])):
+            return None
+        key = (tuple(np.asarray(d, dtype=float).ravel().tolist()), float(range_max), here, goal)
         if key == self._last_key:
             return self._last_answer      # the same observation again: no second marking
         self._last_key = key

@@ -119,9 +119,9 @@ class MapMemory:
             if cap is not None and len(centres) >= cap:
                 break
             best, best_d2 = -1, math.inf
+            band = range(math.floor((y - reach) / size), math.floor((y + reach) / size) + 1)
             for kx in range(math.floor((x - reach) / size), math.floor((x + reach) / size) + 1):
-                for ky in range(math.floor((y - reach) / size),
-                                math.floor((y + reach) / size) + 1):
+                for ky in band:
                     for m in buckets.get((kx, ky), ()):
                         cx, cy = centres[m]
                         dx, dy = cx - x, cy - y
