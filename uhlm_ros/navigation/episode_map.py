@@ -50,8 +50,9 @@ Planner
 The cost-to-goal field ``D`` over the grid (8-connected, octile step lengths, a step into a cell
 costs its length times that cell's weight: ``D[a] = min_n (D[n] + |a - n| w[a])``) is computed
 from the goal cell by Dijkstra's algorithm (scipy's compiled ``csgraph.dijkstra``) over a graph
-built once per grid shape; between two plans on one grid only the costs of the edges into cells
-whose weight changed are computed again. The *path*
+whose structure is built once per grid shape; the graph with its edge costs is kept between the
+plans on one grid, and only the costs of the edges into cells whose weight changed are computed
+again, in place. The *path*
 from the robot's cell descends ``D``; the planned bearing is the bearing of the path point
 ``lookahead`` metres ahead, the planned distance is the straight distance to that point plus its
 ``D`` (octile lengths: at most 8 % above the Euclidean length in open space).
@@ -590,8 +591,10 @@ class EpisodeMap:
                 if 0 <= i < ny and 0 <= j < nx:
                     ends.append(i * nx + j)
         if self._any_prior_only and ends:    # first: a return outweighs a beam passing by
-            self.prior_only.ravel()[ends] = False
-            self.passes.ravel()[ends] = 0
+            prior_only, passes = self.prior_only.ravel(), self.passes.ravel()
+            for f in ends:
+                prior_only[f] = False
+                passes[f] = 0
         # Clear soft marks along each beam, short of its end point by a cell, and count the
         # observation for the remembered cells its beams pass through (memory_forget).
         # every sample below (beam points, soft walls between end points) is within this of
