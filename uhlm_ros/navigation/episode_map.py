@@ -621,17 +621,15 @@ class EpisodeMap:
             self.stale = True
         if self.config.join > 0.0:
             # neighbouring returns (sector k and the next) nearer than join: a soft wall
-            ks = [k for k in range(12) if hit[k] and hit[_NEXT[k]]]
-            if not ks:
+            if not any(hit[k] and hit[_NEXT[k]] for k in range(12)):
                 return
-            ns = [_NEXT[k] for k in ks]
-            gap = np.hypot(np.array([ex[k] - ex[n] for k, n in zip(ks, ns)]),
-                           np.array([ey[k] - ey[n] for k, n in zip(ks, ns)]))
-            pair = gap < self.config.join
-            if pair.any():
+            # the gaps by numpy's hypot, one call on all 12 (the same call on the same values)
+            gap = np.hypot(np.array([ex[k] - ex[_NEXT[k]] for k in range(12)]),
+                           np.array([ey[k] - ey[_NEXT[k]] for k in range(12)])).tolist()
+            k = [a for a in range(12) if hit[a] and hit[_NEXT[a]] and gap[a] < self.config.join]
+            if k:
                 t = self._join_steps
-                k = [a for a, p in zip(ks, pair.tolist()) if p]
-                n = [a for a, p in zip(ns, pair.tolist()) if p]
+                n = [_NEXT[a] for a in k]
                 exk, eyk = np.array([ex[a] for a in k]), np.array([ey[a] for a in k])
                 exn, eyn = np.array([ex[a] for a in n]), np.array([ey[a] for a in n])
                 px = exk[:, None] + t[None, :] * (exn - exk)[:, None]
