@@ -50,8 +50,9 @@ Planner
 The cost-to-goal field ``D`` over the grid (8-connected, octile step lengths, a step into a cell
 costs its length times that cell's weight: ``D[a] = min_n (D[n] + |a - n| w[a])``) is computed
 from the goal cell by Dijkstra's algorithm (scipy's compiled ``csgraph.dijkstra``) over a graph
-built once per grid shape; between two plans on one grid only the costs of the edges into cells
-whose weight changed are computed again. The *path*
+whose structure is built once per grid shape; the graph with its edge costs is kept between the
+plans on one grid, and only the costs of the edges into cells whose weight changed are computed
+again, in place. The *path*
 from the robot's cell descends ``D``; the planned bearing is the bearing of the path point
 ``lookahead`` metres ahead, the planned distance is the straight distance to that point plus its
 ``D`` (octile lengths: at most 8 % above the Euclidean length in open space).
@@ -84,10 +85,12 @@ _NEIGHBOURS = ((0, 1, 1.0), (0, -1, 1.0), (1, 0, 1.0), (-1, 0, 1.0),
                (1, 1, SQRT2), (1, -1, SQRT2), (-1, 1, SQRT2), (-1, -1, SQRT2))
 _NEIGHBOUR_DI = np.array([di for di, _, _ in _NEIGHBOURS])
 _NEIGHBOUR_DJ = np.array([dj for _, dj, _ in _NEIGHBOURS])
-_NEXT_SECTOR = (np.arange(12) + 1) % 12
+_NEXT = tuple((k + 1) % 12 for k in range(12))     # the next sector
 _SECTOR_ANGLES = -math.pi + np.arange(12) * (math.pi / 6.0)
 # A grid side never exceeds this many cells (a typo cannot allocate gigabytes).
 MAX_SIDE_CELLS = 2000
+# Up to this many newly marked cells are covered one at a time (_cover_few), more with numpy.
+_FEW = 8
 # A field value this large is "unreachable" (finite, so that sums stay finite).
 _FAR = 1e12
 
@@ -269,12 +272,18 @@ class EpisodeMap:
         self.border[0, :] = self.border[-1, :] = self.border[:, 0] = self.border[:, -1] = True
         self._lethal_disc = _disc(self.config.inflation / c)
         self._near_disc = _disc(self.config.clearance / c)
+        self._neighbour_offsets = [(di * nx + dj, ln) for di, dj, ln in _NEIGHBOURS]
+        # the discs as (row, column, flat) offsets and their radius in cells, for _cover_few
+        self._lethal_offsets, self._near_offsets = (
+            ([(di, dj, di * nx + dj) for di, dj in zip(ii.tolist(), jj.tolist())],
+             int(np.abs(ii).max(initial=0)))
+            for ii, jj in (self._lethal_disc, self._near_disc))
         # the points of a soft wall between two beam end points, as fractions of the way
         self._join_steps = np.linspace(0.0, 1.0, int(math.ceil(self.config.join / (0.5 * c))) + 1)
         self.field = None
         self.path, self._path_mask = None, None
         self._graph = None              # _edges(), taken at the first plan on this grid
-        self._costs = None              # the edge costs of the last plan on this grid
+        self._costs = None              # the graph with the edge costs of the last plan
         self._w = None                  # the weights of the last plan on this grid
         self._downhill = {}             # _next_cell() of the cells descended this plan
         self._field_list = None         # the field as a list, for _next_cell
@@ -391,9 +400,33 @@ class EpisodeMap:
         inside = (i >= 0) & (i < ny) & (j >= 0) & (j < nx)
         return (i * nx + j)[inside]
 
+    def _flat_within(self, x, y):
+        """:meth:`_flat_inside` of points known to lie a cell or more inside the grid's edge
+        (:meth:`_well_inside`): every ``(x - x0) / c`` is at least 1, where truncation is the
+        floor, and no point is dropped."""
+        c = self.config.cell
+        j = ((x - self.origin[0]) / c).astype(np.int64)
+        i = ((y - self.origin[1]) / c).astype(np.int64)
+        i *= self.shape[1]
+        i += j
+        return i
+
+    def _well_inside(self, x, y, reach):
+        """True if every point within ``reach`` of (x, y), per coordinate, lies a cell or more
+        inside the grid's edge (then :meth:`_flat_within` may stand for :meth:`_flat_inside`;
+        rounding moves no point by a cell)."""
+        c = self.config.cell
+        ox, oy = self.origin
+        ny, nx = self.shape
+        return (x - reach - ox >= c and x + reach - ox <= (nx - 1) * c and
+                y - reach - oy >= c and y + reach - oy <= (ny - 1) * c)
+
     def _lethal_at(self, flat):
         """True if any of the cells ``flat`` (flat indices) is lethal now (only those cells
         are read: the whole-grid :attr:`lethal` is not built on every step)."""
+        if len(flat) <= _FEW:           # a descent's few cells: no numpy call
+            counts, border = self.lethal_count.ravel(), self.border.ravel()
+            return any(counts[f] > 0 or border[f] for f in flat)
         return bool((self.lethal_count.ravel()[flat] > 0).any() or
                     self.border.ravel()[flat].any())
 
@@ -413,6 +446,27 @@ class EpisodeMap:
         ii, jj = ii[keep], jj[keep]
         np.add.at(counts.ravel(), ii * self.shape[1] + jj, sign)     # counts is C-contiguous
         return ii, jj
+
+    def _cover_few(self, i, j):
+        """:meth:`_cover_new` of a few cells (lists of rows and columns), one cell at a time:
+        the same counts (integer sums, in any order) without a dozen numpy calls per disc."""
+        ny, nx = self.shape
+        lethal, near = self.lethal_count.ravel(), self.near_count.ravel()
+        path = self._path_mask.ravel() if self._path_mask is not None else None
+        on_path = False
+        for a, b in zip(i, j):
+            f = a * nx + b
+            for counts, (offsets, r) in ((lethal, self._lethal_offsets),
+                                         (near, self._near_offsets)):
+                if r <= a < ny - r and r <= b < nx - r:    # the whole disc on the grid
+                    cells = [f + o for _, _, o in offsets]
+                else:
+                    cells = [f + o for di, dj, o in offsets
+                             if 0 <= a + di < ny and 0 <= b + dj < nx]
+                counts[cells] += 1              # distinct cells: no repeated index
+                if counts is lethal and path is not None and not on_path:
+                    on_path = bool(path[cells].any())
+        return on_path
 
     def _mark(self, points, hard):
         """Mark the cells of ``points``; True when a newly lethal cell is on the path."""
@@ -434,9 +488,34 @@ class EpisodeMap:
         layer = self.hard if hard else self.soft
         new = ~(self.hard[i, j] | self.soft[i, j])
         layer[i, j] = True
+        if not hard:
+            self._any_soft = True
         i, j = i[new], j[new]
         if i.size == 0:
             return False
+        return self._cover_new(i, j)
+
+    def _mark_cells(self, flat, hard):
+        """:meth:`_mark_flat` of a few cells ``flat`` given as a list (a scan's beam end
+        points): the same marks, in a Python loop rather than a dozen numpy calls."""
+        hard_f, soft_f = self.hard.ravel(), self.soft.ravel()
+        todo = sorted({f for f in flat if not hard_f[f] and (hard or not soft_f[f])})
+        if not todo:
+            return False
+        new = [f for f in todo if not soft_f[f]]     # not hard either (todo)
+        (hard_f if hard else soft_f)[todo] = True
+        if not hard:
+            self._any_soft = True
+        if not new:
+            return False
+        new = np.array(new)
+        return self._cover_new(new // self.shape[1], new % self.shape[1])
+
+    def _cover_new(self, i, j):
+        """Cover the cells (i, j), newly marked, with their lethal and clearance discs; True
+        when a newly lethal cell is on the path."""
+        if i.size <= _FEW:
+            return self._cover_few(i.tolist(), j.tolist())
         ii, jj = self._cover(i, j, self._lethal_disc, self.lethal_count, 1)
         self._cover(i, j, self._near_disc, self.near_count, 1)
         if self._path_mask is not None and self._path_mask[ii, jj].any():
@@ -469,7 +548,12 @@ class EpisodeMap:
         return True
 
     def observe(self, d, range_max, pose):
-        """Mark what the 12 sector distances ``d`` show from ``pose`` (see the docstring)."""
+        """Mark what the 12 sector distances ``d`` show from ``pose`` (see the docstring).
+
+        The 12 beams are handled as Python floats (numpy's per-call cost exceeds the work on 12
+        elements); the arithmetic is the same IEEE operations in the same order, the sines and
+        cosines are numpy's, and the beam samples and soft walls (hundreds of points) stay
+        vectorised."""
         d = np.asarray(d, dtype=float)
         if d.shape != (12,) or self.shape is None or \
                 not all(math.isfinite(v) for v in pose[:3]) or \
@@ -479,48 +563,79 @@ class EpisodeMap:
         x, y, yaw = float(pose[0]), float(pose[1]), float(pose[2])
         angles = yaw + _SECTOR_ANGLES
         ux, uy = np.cos(angles), np.sin(angles)
-        finite = np.isfinite(d) & (d >= 0.0)
-        hit = finite & (d < range_max - 1e-6)
-        r = np.where(finite, np.minimum(d, range_max), 0.0)
-        reach = r + 0.25 * c
-        ex, ey = x + ux * reach, y + uy * reach
-        hx, hy = ex[hit], ey[hit]
-        ends = self._flat_inside(hx, hy)
-        if self._any_prior_only:        # first: a return outweighs a beam passing by
-            self.prior_only.ravel()[ends] = False
-            self.passes.ravel()[ends] = 0
+        uxl, uyl = ux.tolist(), uy.tolist()
+        ox, oy = self.origin
+        ny, nx = self.shape
+        range_max = float(range_max)
+        below = range_max - 1e-6
+        beyond = 0.25 * c
+        r, hit, ex, ey = [], [], [], []
+        hx, hy, ends = [], [], []
+        for k, v in enumerate(d.tolist()):
+            if v >= 0.0 and v != math.inf:          # finite (NaN fails the first test)
+                rk = v if v <= range_max else range_max
+                h = v < below
+            else:
+                rk, h = 0.0, False
+            reach = rk + beyond
+            exk, eyk = x + uxl[k] * reach, y + uyl[k] * reach
+            r.append(rk)
+            hit.append(h)
+            ex.append(exk)
+            ey.append(eyk)
+            if h:
+                hx.append(exk)
+                hy.append(eyk)
+                j = math.floor((exk - ox) / c)
+                i = math.floor((eyk - oy) / c)
+                if 0 <= i < ny and 0 <= j < nx:
+                    ends.append(i * nx + j)
+        if self._any_prior_only and ends:    # first: a return outweighs a beam passing by
+            prior_only, passes = self.prior_only.ravel(), self.passes.ravel()
+            for f in ends:
+                prior_only[f] = False
+                passes[f] = 0
         # Clear soft marks along each beam, short of its end point by a cell, and count the
         # observation for the remembered cells its beams pass through (memory_forget).
+        # every sample below (beam points, soft walls between end points) is within this of
+        # (x, y) in each coordinate: when that square is well inside, no point needs checking
+        flat_of = self._flat_within if self._well_inside(x, y, max(r) + c) \
+            else self._flat_inside
         if self._any_soft or self._any_prior_only:
-            steps = np.arange(0.5 * c, float(r.max(initial=0.0)), 0.5 * c)
+            steps = np.arange(0.5 * c, max(max(r), 0.0), 0.5 * c)
             if steps.size:
-                length = np.where(hit, r - c, r)
+                length = np.array([rk - c if h else rk for rk, h in zip(r, hit)])
                 along = steps[None, :] < length[:, None]
                 px = (x + ux[:, None] * steps[None, :])[along]
                 py = (y + uy[:, None] * steps[None, :])[along]
-                passed = self._flat_inside(px, py)
+                passed = flat_of(px, py)
                 if passed.size and self._any_soft and self._clear_soft(passed):
                     self._any_soft = bool(self.soft.any())
                     self.stale = True
                 if passed.size and self._any_prior_only and self._passed(passed):
                     self.stale = True
-        if hx.size == 0:
+        if not hx:
             return
-        self._hard_points.extend(zip(hx.tolist(), hy.tolist()))
-        if self._mark_flat(ends, hard=True):
+        self._hard_points.extend(zip(hx, hy))
+        if self._mark_cells(ends, hard=True):
             self.stale = True
         if self.config.join > 0.0:
-            nxt = _NEXT_SECTOR
-            gap = np.hypot(ex - ex[nxt], ey - ey[nxt])
-            pair = hit & hit[nxt] & (gap < self.config.join)
-            if pair.any():
+            # neighbouring returns (sector k and the next) nearer than join: a soft wall
+            if not any(hit[k] and hit[_NEXT[k]] for k in range(12)):
+                return
+            # the gaps by numpy's hypot, one call on all 12 (the same call on the same values)
+            gap = np.hypot(np.array([ex[k] - ex[_NEXT[k]] for k in range(12)]),
+                           np.array([ey[k] - ey[_NEXT[k]] for k in range(12)])).tolist()
+            k = [a for a in range(12) if hit[a] and hit[_NEXT[a]] and gap[a] < self.config.join]
+            if k:
                 t = self._join_steps
-                k, n = np.flatnonzero(pair), nxt[pair]
-                px = ex[k][:, None] + t[None, :] * (ex[n] - ex[k])[:, None]
-                py = ey[k][:, None] + t[None, :] * (ey[n] - ey[k])[:, None]
-                if self._mark_flat(self._flat_inside(px.ravel(), py.ravel()), hard=False):
+                n = [_NEXT[a] for a in k]
+                exk, eyk = np.array([ex[a] for a in k]), np.array([ey[a] for a in k])
+                exn, eyn = np.array([ex[a] for a in n]), np.array([ey[a] for a in n])
+                px = exk[:, None] + t[None, :] * (exn - exk)[:, None]
+                py = eyk[:, None] + t[None, :] * (eyn - eyk)[:, None]
+                if self._mark_flat(flat_of(px.ravel(), py.ravel()), hard=False):
                     self.stale = True
-                self._any_soft = bool(self.soft.any())
 
     # ------------------------------------------------------------------ planning
     def weights(self):
@@ -548,9 +663,9 @@ class EpisodeMap:
         from n to a costing ``|a - n| w[a]`` (infinite into a lethal cell), so that
         ``D[a] = min_n (D[n] + |a - n| w[a])``, the field of the module docstring, exactly.
 
-        The edge costs are kept between plans: only the edges into cells whose weight changed
-        since the last plan on this grid are recomputed (each cost is the same product either
-        way)."""
+        The graph and its edge costs are kept between plans on one grid: only the costs of the
+        edges into cells whose weight changed since the last plan are recomputed, in place
+        (each cost is the same product either way)."""
         if self._graph is None:
             self._graph = self._edges()
         indptr, dst, length, incoming = self._graph
@@ -559,17 +674,16 @@ class EpisodeMap:
         w[gi, gj] = 1.0                 # the goal cell itself is always a target
         wf = w.ravel()
         if self._costs is None:
-            self._costs = length * wf[dst]
+            n = self.shape[0] * self.shape[1]
+            self._costs = csr_array((length * wf[dst], dst, indptr), shape=(n, n))
         else:
             changed = np.flatnonzero(wf != self._w.ravel())
             if changed.size:
                 k = incoming[changed].ravel()
                 k = k[k >= 0]
-                self._costs[k] = length[k] * wf[dst[k]]
+                self._costs.data[k] = length[k] * wf[dst[k]]
         self._w = w
-        n = self.shape[0] * self.shape[1]
-        graph = csr_array((self._costs, dst, indptr), shape=(n, n))
-        dist = dijkstra(graph, directed=True, indices=gi * self.shape[1] + gj)
+        dist = dijkstra(self._costs, directed=True, indices=gi * self.shape[1] + gj)
         dist[~np.isfinite(dist)] = _FAR
         self.field = dist.reshape(self.shape)
         self._field_list = None
@@ -608,12 +722,18 @@ class EpisodeMap:
         if w == math.inf:
             w = 1.0
         best, best_score = -1, math.inf
-        for di, dj, ln in _NEIGHBOURS:
-            a, b = i + di, j + dj
-            if 0 <= a < ny and 0 <= b < nx:
-                score = field[a * nx + b] + ln * w
+        if 0 < i < ny - 1 and 0 < j < nx - 1:      # all 8 neighbours on the grid
+            for o, ln in self._neighbour_offsets:
+                score = field[cur + o] + ln * w
                 if score < best_score:
-                    best, best_score = a * nx + b, score
+                    best, best_score = cur + o, score
+        else:
+            for di, dj, ln in _NEIGHBOURS:
+                a, b = i + di, j + dj
+                if 0 <= a < ny and 0 <= b < nx:
+                    score = field[a * nx + b] + ln * w
+                    if score < best_score:
+                        best, best_score = a * nx + b, score
         if best < 0 or not field[cur] > 0.0 or not field[best] < field[cur]:
             return -1
         return best
@@ -653,11 +773,13 @@ class EpisodeMap:
         *virtual goal* ``(x, y)``: the point at the planned distance along the planned bearing
         (so that the rule base's distance and bearing to it are the plan's), or None when the
         map has no path (the caller then uses the true goal: the boundary fallback)."""
-        if not all(math.isfinite(float(v)) for v in (*pose[:3], goal[0], goal[1])):
+        here = tuple(map(float, pose[:3]))
+        if not all(map(math.isfinite, here)):
             return None
         goal = (float(goal[0]), float(goal[1]))
-        key = (tuple(np.asarray(d, dtype=float).ravel().tolist()), float(range_max),
-               tuple(float(v) for v in pose[:3]), goal)
+        if not (math.isfinite(goal[0]) and math.isfinite(goal[1])):
+            return None
+        key = (tuple(np.asarray(d, dtype=float).ravel().tolist()), float(range_max), here, goal)
         if key == self._last_key:
             return self._last_answer      # the same observation again: no second marking
         self._last_key = key
