@@ -301,4 +301,5 @@ def describe():
 
 
 __all__ = ['CONDITIONS', 'Condition', 'DEFAULT_STUDY', 'DQN_TUNED', 'HELD_OUT_FILES',
-           'HELD_OUT_WORLDS', 'MAZE_CRITIC', 'STUDIES', 'Study', 'check_condition', 'describe', 'study_of']
+           'HELD_OUT_WORLDS', 'MAZE_CRITIC', 'STUDIES', 'Study', 'check_condition', 'describe',
+           'study_of']
