@@ -473,42 +473,31 @@ class EpisodeMap:
         return self._mark_flat(self._flat_inside(points[:, 0], points[:, 1]), hard)
 
     def _mark_flat(self, flat, hard):
-        """Mark the cells ``flat`` (flat indices on the grid); True when a newly lethal cell is
-        on the path."""
+        """Mark the cells ``flat`` (flat indices on the grid: an array, or a list of a scan's few
+        beam end points, sifted in Python without a numpy call per test); True when a newly
+        lethal cell is on the path."""
         # Only cells this mark changes: not hard yet (a hard mark on a soft cell makes it hard),
         # not marked at all for a soft one. Most beams end where an earlier one did.
-        done = self.hard.ravel()[flat]
-        if not hard:
-            done |= self.soft.ravel()[flat]
-        flat = flat[~done]
-        if flat.size == 0:
-            return False
-        flat = np.unique(flat)
-        i, j = flat // self.shape[1], flat % self.shape[1]
-        layer = self.hard if hard else self.soft
-        new = ~(self.hard[i, j] | self.soft[i, j])
-        layer[i, j] = True
-        if not hard:
-            self._any_soft = True
-        i, j = i[new], j[new]
-        if i.size == 0:
-            return False
-        return self._cover_new(i, j)
-
-    def _mark_cells(self, flat, hard):
-        """:meth:`_mark_flat` of a few cells ``flat`` given as a list (a scan's beam end
-        points): the same marks, in a Python loop rather than a dozen numpy calls."""
         hard_f, soft_f = self.hard.ravel(), self.soft.ravel()
-        todo = sorted({f for f in flat if not hard_f[f] and (hard or not soft_f[f])})
-        if not todo:
-            return False
-        new = [f for f in todo if not soft_f[f]]     # not hard either (todo)
+        if isinstance(flat, list):
+            todo = sorted({f for f in flat if not hard_f[f] and (hard or not soft_f[f])})
+            if not todo:
+                return False
+            todo = np.array(todo, dtype=np.int64)
+        else:
+            done = hard_f[flat]
+            if not hard:
+                done |= soft_f[flat]
+            todo = flat[~done]
+            if todo.size == 0:
+                return False
+            todo = np.unique(todo)
+        new = todo[~soft_f[todo]]           # not marked before (none of todo is hard)
         (hard_f if hard else soft_f)[todo] = True
         if not hard:
             self._any_soft = True
-        if not new:
+        if new.size == 0:
             return False
-        new = np.array(new)
         return self._cover_new(new // self.shape[1], new % self.shape[1])
 
     def _cover_new(self, i, j):
@@ -617,7 +606,7 @@ class EpisodeMap:
         if not hx:
             return
         self._hard_points.extend(zip(hx, hy))
-        if self._mark_cells(ends, hard=True):
+        if self._mark_flat(ends, hard=True):
             self.stale = True
         if self.config.join > 0.0:
             # neighbouring returns (sector k and the next) nearer than join: a soft wall
