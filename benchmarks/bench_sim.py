@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_sim.py [--world one_obstacle] [--steps 20000] [--ros 3]
     .venv/bin/python benchmarks/bench_sim.py --robots 1,4,16,64 [--robot-steps 20000]
+    .venv/bin/python benchmarks/bench_sim.py --headless [--world maze] [--episodes 10]
 
 Drives the robot with a seeded mix of the paper's actions (keep direction, +-30 degree turns,
 180 degree turn) plus random arcs, resetting at episode ends, and prints steps/s for each command
@@ -13,6 +14,12 @@ With --robots N1,N2,... it measures instead how the sim scales with the number o
 one world (fleet_spec): for each N, one World of N robots stepped by World.step_all with a
 seeded paper-action mix per robot and one scan per running robot per step; it prints steps/s,
 robot-steps/s and robot-steps/s relative to the first N (CPU time), in one run.
+
+With --headless it measures instead the whole headless loop of the default configuration (the
+controller's defaults: its learner on the map rule base with the map memory, the default
+critic; ``run_headless``) beside the bare sim driven by the paper-action mix, both on CPU time,
+interleaved ``--repeats`` times (the best of each kept), and prints their ratio (target: the
+loop at 0.4 or more of the sim).
 """
 import argparse
 import math
@@ -108,6 +115,35 @@ def fleet_scaling(counts, robot_steps, beams, substeps, repeats=3):
         print('  %6d %10.0f %14.0f %10.2f' % (n, done / seconds, rate, rate / base))
 
 
+def headless_against_sim(world, episodes, repeats, seed=0):
+    """Print the default configuration's headless steps/s beside the bare sim's paper-action
+    steps/s (CPU time, best of ``repeats``, interleaved) and their ratio."""
+    from uhlm_ros.experiments.headless import run_headless, RunConfig
+    spec = load_world(world)
+    rng = np.random.default_rng(seed)
+    turn = math.radians(30) / 0.5
+    actions = np.array([(0.5, 0.0), (0.5, turn), (0.5, -turn), (0.0, 2 * math.pi)])
+    commands = [(float(v), float(w)) for v, w in actions[rng.integers(0, 4, 20000)]]
+    best_loop = best_sim = 0.0
+    for _ in range(repeats):
+        t0 = time.process_time()
+        rec, _ = run_headless(RunConfig(world=world, episodes=episodes, seed=seed))
+        steps = sum(e.steps for e in rec.episodes)
+        best_loop = max(best_loop, steps / (time.process_time() - t0))
+        sim = World(spec, seed=seed)
+        sim.reset()
+        t0 = time.process_time()
+        for v, w in commands:
+            if sim.step(v, w).done:
+                sim.reset()
+            sim.scan()
+        best_sim = max(best_sim, len(commands) / (time.process_time() - t0))
+    print('world %s, CPU time, best of %d: the default configuration headless (%d episodes) '
+          '%.0f steps/s, the bare sim (paper actions, step + scan) %.0f steps/s: ratio %.2f '
+          '(target >= 0.40)' % (spec.name, repeats, episodes, best_loop, best_sim,
+                                best_loop / best_sim))
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--world', default='one_obstacle')
@@ -121,8 +157,14 @@ def main(argv=None):
     parser.add_argument('--robot-steps', type=int, default=20000,
                         help='with --robots: robot-steps per robot count')
     parser.add_argument('--repeats', type=int, default=3,
-                        help='with --robots: runs per robot count (the best is kept)')
+                        help='with --robots or --headless: runs (the best is kept)')
+    parser.add_argument('--headless', action='store_true',
+                        help='instead: the default configuration headless against the bare sim')
+    parser.add_argument('--episodes', type=int, default=10, help='with --headless: episodes')
     args = parser.parse_args(argv)
+    if args.headless:
+        headless_against_sim(args.world, args.episodes, max(1, args.repeats))
+        return
     if args.robots:
         counts = [int(v) for v in args.robots.split(',')]
         if not counts or min(counts) < 1:

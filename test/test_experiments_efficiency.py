@@ -191,6 +191,35 @@ def test_freeze_modes_agree_for_a_learner_that_neither_learns_nor_explores():
     assert 0 < modes['frozen, greedy'] <= 3            # the simple rules reach this goal
 
 
+def test_motion_tells_an_episode_confined_on_the_spot_from_one_that_travels():
+    from uhlm_ros.experiments.diagnose import CONFINED_RADIUS, motion, motion_summary
+    from uhlm_ros.runlog import RunRecorder
+    rec = RunRecorder()
+    key = 0
+    # episode 0 circles a 0.3 m circle, turning LEFT, RIGHT, LEFT, ...; episode 1 drives a
+    # straight 10 m, turning LEFT, LEFT, RIGHT, RIGHT (1 reversal in 3 pairs), to the goal
+    for k in range(40):
+        a = 2 * math.pi * k / 10
+        rec.decision(key, 0, k, key * 0.1, (0.3 * math.cos(a), 0.3 * math.sin(a), 0.0), 'model',
+                     1 + k % 2, 0.1, 0.0, 0, 0.5)
+        key += 1
+    rec.episode_end(0, 'timeout', 40, 4.0, 7.5, 0, (5.0, 5.0))
+    for k, act in enumerate((1, 1, 2, 2, 0, 0, 0, 0, 0, 0)):
+        rec.decision(key, 1, k, key * 0.1, (k * 1.0, 0.0, 0.0), 'model', act, 0.1, 0.0, 0, 0.5)
+        key += 1
+    rec.episode_end(1, 'goal', 10, 1.0, 9.0, 0, (10.0, 0.0))
+    m = motion(rec)
+    assert [e['outcome'] for e in m] == ['timeout', 'goal']
+    assert m[0]['radius'] == pytest.approx(0.3) and m[0]['reversals'] == 1.0
+    # the second half of the straight run spans x 5..9: 2 m either side of its centroid
+    assert m[1]['radius'] == pytest.approx(2.0) and m[1]['reversals'] == pytest.approx(1 / 3)
+    s = motion_summary(m)
+    assert (s['goals'], s['timeouts'], s['collisions'], s['confined']) == (1, 1, 0, 1)
+    assert s['radius'] == pytest.approx(0.3) and s['radius'] < CONFINED_RADIUS
+    assert s['reversals'] == pytest.approx((1.0 + 1 / 3) / 2)
+    assert math.isnan(motion_summary(m[1:])['radius'])     # nothing failed
+
+
 def test_the_in_charge_tuning_grid_gives_each_learner_the_same_candidates_and_budget():
     from uhlm_ros.experiments import tune
     from uhlm_ros.experiments.registry import DQN_TUNED, UHLM_PRIOR

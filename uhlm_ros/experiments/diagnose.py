@@ -14,7 +14,9 @@ Replays a learner on the tuning worlds (seeds 0..4, 20 episodes each) and prints
 ``--freeze-modes CONDITION`` asks instead what a condition's success from new starts is made of:
 after ``--budget`` steps of learning (tuning seeds 100-102) it runs 20 episodes from new starts
 in four modes: frozen and greedy (the sweep's frozen phase), frozen but exploring, learning but
-greedy, learning and exploring (the sweep's unfrozen phase).
+greedy, learning and exploring (the sweep's unfrozen phase), and how the failures move: their
+outcomes, how many stay confined on the spot in their second half, and how often a turn undoes
+the one before (:func:`motion`).
 """
 import argparse
 import collections
@@ -52,10 +54,10 @@ FREEZE_MODES = ('frozen, greedy', 'frozen, exploring', 'learning, greedy',
                 'learning, exploring')
 
 
-def freeze_modes(condition, world='one_obstacle', seed=100, budget=20000, episodes=20):
-    """{mode: goals in ``episodes`` episodes from new starts} of ``condition`` after ``budget``
-    steps of learning in ``world`` (see the module docstring); each mode starts from a copy of
-    the same learned state."""
+def freeze_mode_records(condition, world='one_obstacle', seed=100, budget=20000, episodes=20):
+    """{mode: RunRecorder of ``episodes`` episodes from new starts} of ``condition`` after
+    ``budget`` steps of learning in ``world`` (see the module docstring); each mode starts from
+    a copy of the same learned state."""
     import copy
     from uhlm_ros.experiments.cells import REPEAT_SEED_OFFSET
     from uhlm_ros.experiments.registry import CONDITIONS
@@ -71,9 +73,63 @@ def freeze_modes(condition, world='one_obstacle', seed=100, budget=20000, episod
         learner = copy.deepcopy(learned)
         learner.explore = mode.endswith('exploring') and learner.explore
         acting = FrozenLearner(learner) if mode.startswith('frozen') else learner
-        rec, _ = run_headless(config(episodes, seed + REPEAT_SEED_OFFSET), learner=acting)
-        out[mode] = sum(e.outcome == 'goal' for e in rec.episodes)
+        out[mode], _ = run_headless(config(episodes, seed + REPEAT_SEED_OFFSET), learner=acting)
     return out
+
+
+def freeze_modes(condition, world='one_obstacle', seed=100, budget=20000, episodes=20):
+    """{mode: goals in ``episodes`` episodes from new starts} (:func:`freeze_mode_records`)."""
+    return {mode: sum(e.outcome == 'goal' for e in rec.episodes)
+            for mode, rec in freeze_mode_records(condition, world, seed, budget,
+                                                 episodes).items()}
+
+
+# A failed episode is *confined* when the positions of its second half lie within this
+# distance (m) of their centroid: the robot circles or dithers on the spot instead of searching.
+CONFINED_RADIUS = 1.0
+_OPPOSITE = {1: 2, 2: 1}        # LEFT and RIGHT (navigation.actions)
+
+
+def motion(rec):
+    """One dict per finished episode of a run: ``outcome``; ``radius``, the largest distance
+    of the positions of the episode's second half from their centroid (m); ``reversals``, the
+    fraction of consecutive model-chosen turns that undo the one before (LEFT after RIGHT or
+    RIGHT after LEFT); ``steps``."""
+    import math
+    out = []
+    for e in rec.episodes:
+        rows = rec.episode_rows(e.episode)
+        half = [(r['x'], r['y']) for r in rows[len(rows) // 2:]
+                if r['x'] != '' and math.isfinite(r['x']) and math.isfinite(r['y'])]
+        if half:
+            cx = sum(x for x, _ in half) / len(half)
+            cy = sum(y for _, y in half) / len(half)
+            radius = max(math.hypot(x - cx, y - cy) for x, y in half)
+        else:
+            radius = math.nan
+        turns = [r['action'] for r in rows if r['action'] in _OPPOSITE]
+        pairs = list(zip(turns, turns[1:]))
+        undo = sum(1 for a, b in pairs if _OPPOSITE[a] == b)
+        out.append(dict(outcome=e.outcome, radius=radius, steps=e.steps,
+                        reversals=undo / len(pairs) if pairs else 0.0))
+    return out
+
+
+def motion_summary(episodes):
+    """{goals, timeouts, collisions, confined, radius, reversals} over :func:`motion`'s
+    episodes: the counts of outcomes; ``confined``, how many failed episodes stayed within
+    :data:`CONFINED_RADIUS` in their second half; ``radius``, the median of that radius over
+    the failed episodes (NaN: none failed); ``reversals``, the mean reversal fraction."""
+    import statistics
+    failed = [m for m in episodes if m['outcome'] != 'goal']
+    radii = [m['radius'] for m in failed if m['radius'] == m['radius']]
+    return dict(goals=sum(m['outcome'] == 'goal' for m in episodes),
+                timeouts=sum(m['outcome'] == 'timeout' for m in episodes),
+                collisions=sum(m['outcome'] == 'collision' for m in episodes),
+                confined=sum(1 for r in radii if r < CONFINED_RADIUS),
+                radius=statistics.median(radii) if radii else float('nan'),
+                reversals=(sum(m['reversals'] for m in episodes) / len(episodes)
+                           if episodes else 0.0))
 
 
 def main(argv=None):
@@ -87,13 +143,28 @@ def main(argv=None):
     args = p.parse_args(argv)
     if args.freeze_modes:
         total = dict.fromkeys(FREEZE_MODES, 0)
+        moves = {m: [] for m in FREEZE_MODES}
         for seed in (100, 101, 102):
-            modes = freeze_modes(args.freeze_modes, args.world, seed, args.budget)
+            recs = freeze_mode_records(args.freeze_modes, args.world, seed, args.budget)
+            modes = {m: sum(e.outcome == 'goal' for e in rec.episodes)
+                     for m, rec in recs.items()}
             print('%s on %s, seed %d, after %d steps: %s' % (
                 args.freeze_modes, args.world, seed, args.budget,
                 ', '.join('%s %d/20' % kv for kv in modes.items())), flush=True)
             total = {k: total[k] + modes[k] for k in FREEZE_MODES}
+            for m, rec in recs.items():
+                moves[m] += motion(rec)
         print('all three seeds: %s' % ', '.join('%s %d/60' % kv for kv in total.items()))
+        print('| mode | goals | timeouts | collisions | failed and confined (second half '
+              'within %.1f m) | median radius of a failure (m) | turn reversals |'
+              % CONFINED_RADIUS)
+        print('|---|---|---|---|---|---|---|')
+        for m in FREEZE_MODES:
+            s = motion_summary(moves[m])
+            n = len(moves[m])
+            print('| %s | %d/%d | %d | %d | %d/%d | %.2f | %.2f |' % (
+                m, s['goals'], n, s['timeouts'], s['collisions'], s['confined'],
+                n - s['goals'], s['radius'], s['reversals']))
         return 0
     actions = collections.Counter()
     modal, total, pairs = diagnose(args.learner, critic={'visibility': args.visibility},
