@@ -202,8 +202,9 @@ def test_motion_tells_an_episode_confined_on_the_spot_from_one_that_travels():
         a = 2 * math.pi * k / 10
         rec.decision(key, 0, k, key * 0.1, (0.3 * math.cos(a), 0.3 * math.sin(a), 0.0), 'model',
                      1 + k % 2, 0.1, 0.0, 0, 0.5)
+        rec.award(key, -1 if k in (30, 31) else k % 2)     # 2 of the second half's 20 punished
         key += 1
-    rec.episode_end(0, 'timeout', 40, 4.0, 7.5, 0, (5.0, 5.0))
+    rec.episode_end(0, 'timeout', 40, 4.0, 7.5, 12, (5.0, 5.0))
     for k, act in enumerate((1, 1, 2, 2, 0, 0, 0, 0, 0, 0)):
         rec.decision(key, 1, k, key * 0.1, (k * 1.0, 0.0, 0.0), 'model', act, 0.1, 0.0, 0, 0.5)
         key += 1
@@ -211,30 +212,50 @@ def test_motion_tells_an_episode_confined_on_the_spot_from_one_that_travels():
     m = motion(rec)
     assert [e['outcome'] for e in m] == ['timeout', 'goal']
     assert m[0]['radius'] == pytest.approx(0.3) and m[0]['reversals'] == 1.0
+    assert m[0]['contacts'] == 12 and m[0]['punished'] == pytest.approx(0.1)
+    assert m[1]['contacts'] == 0 and m[1]['punished'] == 0.0       # no award recorded
     # the second half of the straight run spans x 5..9: 2 m either side of its centroid
     assert m[1]['radius'] == pytest.approx(2.0) and m[1]['reversals'] == pytest.approx(1 / 3)
     s = motion_summary(m)
     assert (s['goals'], s['timeouts'], s['collisions'], s['confined']) == (1, 1, 0, 1)
     assert s['radius'] == pytest.approx(0.3) and s['radius'] < CONFINED_RADIUS
     assert s['reversals'] == pytest.approx((1.0 + 1 / 3) / 2)
+    assert s['contacts'] == 12 and s['punished'] == pytest.approx(0.1)
     assert math.isnan(motion_summary(m[1:])['radius'])     # nothing failed
 
 
 def test_the_in_charge_tuning_grid_gives_each_learner_the_same_candidates_and_budget():
     from uhlm_ros.experiments import tune
-    from uhlm_ros.experiments.registry import DQN_TUNED, UHLM_PRIOR
+    from uhlm_ros.experiments.registry import DQN_TUNED, PPO_TUNED, UHLM_PRIOR
     counts = {}
     for learner, params, critic in tune.IN_CHARGE_GRID:
         counts[learner] = counts.get(learner, 0) + 1
         assert critic == {}
         Condition('candidate', 'sample_efficiency', learner, 'none', 'x', dict(params))
-    assert counts == {'uhlm': 10, 'sb3_dqn': 10}
+    assert counts == {'uhlm': 10, 'sb3_dqn': 10, 'sb3_ppo': 10}
     # the registry's choices are candidates of the grid
     assert ('uhlm', UHLM_PRIOR, {}) in tune.IN_CHARGE_GRID
     assert ('sb3_dqn', DQN_TUNED, {}) in tune.IN_CHARGE_GRID
+    assert ('sb3_ppo', PPO_TUNED, {}) in tune.IN_CHARGE_GRID
     assert set(tune.IN_CHARGE_WORLDS).isdisjoint(HELD_OUT_WORLDS)
     with pytest.raises(ValueError, match='held-out'):
         tune.in_charge_detail('random', {}, worlds=('u_trap',), seeds=(100,), budget=100)
+
+
+def test_an_in_charge_candidate_learns_from_the_award_it_is_given(monkeypatch):
+    from uhlm_ros.experiments import tune
+    from uhlm_ros.experiments.registry import ALIGNED_AWARD, AWARDS
+    assert AWARDS == {'paper': {}, 'aligned': ALIGNED_AWARD}
+    seen = []
+    real = tune.run_headless
+
+    def spy(cfg, **kw):
+        seen.append(dict(cfg.critic))
+        return real(cfg, **kw)
+    monkeypatch.setattr(tune, 'run_headless', spy)
+    tune.in_charge_detail('rules', {}, seeds=(100,), budget=50)
+    tune.in_charge_detail('rules', {}, seeds=(100,), budget=50, critic=ALIGNED_AWARD)
+    assert seen == [{}, ALIGNED_AWARD]
 
 
 def test_an_in_charge_candidate_is_scored_by_its_last_episodes_after_the_budget():

@@ -55,14 +55,15 @@ FREEZE_MODES = ('frozen, greedy', 'frozen, exploring', 'learning, greedy',
 
 
 def freeze_mode_records(condition, world='one_obstacle', seed=100, budget=20000, episodes=20):
-    """{mode: RunRecorder of ``episodes`` episodes from new starts} of ``condition`` after
-    ``budget`` steps of learning in ``world`` (see the module docstring); each mode starts from
-    a copy of the same learned state."""
+    """{mode: RunRecorder of ``episodes`` episodes from new starts} of ``condition`` (a
+    registered name or a :class:`~uhlm_ros.experiments.registry.Condition`) after ``budget``
+    steps of learning in ``world`` (see the module docstring); each mode starts from a copy of
+    the same learned state."""
     import copy
     from uhlm_ros.experiments.cells import REPEAT_SEED_OFFSET
     from uhlm_ros.experiments.registry import CONDITIONS
     from uhlm_ros.learners.wrappers import FrozenLearner
-    cond = CONDITIONS[condition]
+    cond = CONDITIONS[condition] if isinstance(condition, str) else condition
 
     def config(n, s):
         return RunConfig(world=world, episodes=n, seed=s, learner=cond.learner,
@@ -94,7 +95,9 @@ def motion(rec):
     """One dict per finished episode of a run: ``outcome``; ``radius``, the largest distance
     of the positions of the episode's second half from their centroid (m); ``reversals``, the
     fraction of consecutive model-chosen turns that undo the one before (LEFT after RIGHT or
-    RIGHT after LEFT); ``steps``."""
+    RIGHT after LEFT); ``contacts``, the episode's steps with a contact (the sim's
+    ``collisions``: a move stopped at an obstacle); ``punished``, the fraction of the second
+    half's judged steps awarded below 0; ``steps``."""
     import math
     out = []
     for e in rec.episodes:
@@ -110,16 +113,22 @@ def motion(rec):
         turns = [r['action'] for r in rows if r['action'] in _OPPOSITE]
         pairs = list(zip(turns, turns[1:]))
         undo = sum(1 for a, b in pairs if _OPPOSITE[a] == b)
+        awards = [r['award'] for r in rows[len(rows) // 2:] if r['award'] != '']
         out.append(dict(outcome=e.outcome, radius=radius, steps=e.steps,
-                        reversals=undo / len(pairs) if pairs else 0.0))
+                        reversals=undo / len(pairs) if pairs else 0.0,
+                        contacts=e.collisions,
+                        punished=sum(1 for a in awards if a < 0) / len(awards) if awards
+                        else 0.0))
     return out
 
 
 def motion_summary(episodes):
-    """{goals, timeouts, collisions, confined, radius, reversals} over :func:`motion`'s
-    episodes: the counts of outcomes; ``confined``, how many failed episodes stayed within
-    :data:`CONFINED_RADIUS` in their second half; ``radius``, the median of that radius over
-    the failed episodes (NaN: none failed); ``reversals``, the mean reversal fraction."""
+    """{goals, timeouts, collisions, confined, radius, contacts, punished, reversals} over
+    :func:`motion`'s episodes: the counts of outcomes; ``confined``, how many failed episodes
+    stayed within :data:`CONFINED_RADIUS` in their second half; ``radius`` and ``contacts``,
+    the medians of that radius and of the contact steps over the failed episodes (NaN: none
+    failed); ``punished``, the mean punished fraction of a failure's second half (NaN: none
+    failed); ``reversals``, the mean reversal fraction over all episodes."""
     import statistics
     failed = [m for m in episodes if m['outcome'] != 'goal']
     radii = [m['radius'] for m in failed if m['radius'] == m['radius']]
@@ -128,6 +137,10 @@ def motion_summary(episodes):
                 collisions=sum(m['outcome'] == 'collision' for m in episodes),
                 confined=sum(1 for r in radii if r < CONFINED_RADIUS),
                 radius=statistics.median(radii) if radii else float('nan'),
+                contacts=(statistics.median(m['contacts'] for m in failed) if failed
+                          else float('nan')),
+                punished=(sum(m['punished'] for m in failed) / len(failed) if failed
+                          else float('nan')),
                 reversals=(sum(m['reversals'] for m in episodes) / len(episodes)
                            if episodes else 0.0))
 
@@ -140,31 +153,39 @@ def main(argv=None):
                    help='success from new starts frozen or learning, greedy or exploring')
     p.add_argument('--world', default='one_obstacle')
     p.add_argument('--budget', type=int, default=20000)
+    p.add_argument('--award', choices=('paper', 'aligned'), default='paper',
+                   help='--freeze-modes: learn from this award instead of the condition\'s '
+                   '(registry.AWARDS)')
     args = p.parse_args(argv)
     if args.freeze_modes:
         total = dict.fromkeys(FREEZE_MODES, 0)
         moves = {m: [] for m in FREEZE_MODES}
+        import dataclasses
+        from uhlm_ros.experiments.registry import AWARDS, CONDITIONS
+        cond = CONDITIONS[args.freeze_modes]
+        if args.award != 'paper':
+            cond = dataclasses.replace(cond, critic=dict(cond.critic, **AWARDS[args.award]))
         for seed in (100, 101, 102):
-            recs = freeze_mode_records(args.freeze_modes, args.world, seed, args.budget)
+            recs = freeze_mode_records(cond, args.world, seed, args.budget)
             modes = {m: sum(e.outcome == 'goal' for e in rec.episodes)
                      for m, rec in recs.items()}
-            print('%s on %s, seed %d, after %d steps: %s' % (
-                args.freeze_modes, args.world, seed, args.budget,
+            print('%s (%s award) on %s, seed %d, after %d steps: %s' % (
+                args.freeze_modes, args.award, args.world, seed, args.budget,
                 ', '.join('%s %d/20' % kv for kv in modes.items())), flush=True)
             total = {k: total[k] + modes[k] for k in FREEZE_MODES}
             for m, rec in recs.items():
                 moves[m] += motion(rec)
         print('all three seeds: %s' % ', '.join('%s %d/60' % kv for kv in total.items()))
-        print('| mode | goals | timeouts | collisions | failed and confined (second half '
-              'within %.1f m) | median radius of a failure (m) | turn reversals |'
-              % CONFINED_RADIUS)
+        print('| mode | goals | failed and confined (second half within %.1f m) | median '
+              'radius of a failure (m) | median contact steps of a failure | punished steps '
+              'in a failure\'s second half | turn reversals |' % CONFINED_RADIUS)
         print('|---|---|---|---|---|---|---|')
         for m in FREEZE_MODES:
             s = motion_summary(moves[m])
             n = len(moves[m])
-            print('| %s | %d/%d | %d | %d | %d/%d | %.2f | %.2f |' % (
-                m, s['goals'], n, s['timeouts'], s['collisions'], s['confined'],
-                n - s['goals'], s['radius'], s['reversals']))
+            print('| %s | %d/%d | %d/%d | %.2f | %.0f | %.2f | %.2f |' % (
+                m, s['goals'], n, s['confined'], n - s['goals'], s['radius'], s['contacts'],
+                s['punished'], s['reversals']))
         return 0
     actions = collections.Counter()
     modal, total, pairs = diagnose(args.learner, critic={'visibility': args.visibility},

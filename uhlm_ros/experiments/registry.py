@@ -69,6 +69,19 @@ DQN_REPLAY = {'train_freq': 1, 'gradient_steps': 1}
 # uhlm_ros.experiments.tune --grid in_charge: 10 candidates each on one_obstacle's tuning seeds
 # 100-101, 20k steps; docs/tuning_in_charge.json): epsilon falls over half the budget.
 DQN_TUNED = {'exploration_fraction': 0.5}
+# PPO tuned the same way (the same grid, 10 candidates): a discount of 0.95 instead of 0.99;
+# the other nine candidates reached the goal in none of their last 20 episodes.
+PPO_TUNED = {'gamma': 0.95}
+# The awards a learner in charge learns from. *paper*: section IV's, +1 for a step closer to
+# the target or, with no measurable move, for seeing it, -1 for a step farther away, nothing for
+# reaching it. A learner that maximises its return is paid more for never arriving: a robot
+# pressed into an obstacle with the target visible past its edge, or turning in place in view of
+# it, earns +1 a step for as long as the episode lasts (docs/results.md measures the frozen
+# policy doing the first). *aligned*, a departure: the paper's award plus -1 on a step with a
+# contact (a move stopped at an obstacle), -1 on a step with no measurable move, and +10 on the
+# step that reaches the goal, so the return is highest for reaching the goal soon.
+ALIGNED_AWARD = {'collision_award': -1.0, 'no_progress_award': -1.0, 'goal_award': 10.0}
+AWARDS = {'paper': {}, 'aligned': ALIGNED_AWARD}
 
 
 @dataclass(frozen=True)
@@ -214,7 +227,9 @@ _CONDITIONS = (
         ('sb3_dqn_replay', 'sb3_dqn', 'Stable-Baselines3 DQN, replay ratio 1', DQN_REPLAY),
         ('sb3_dqn_tuned', 'sb3_dqn', 'Stable-Baselines3 DQN, tuned in charge on tuning seeds',
          DQN_TUNED),
-        ('sb3_ppo', 'sb3_ppo', 'Stable-Baselines3 PPO', {}))
+        ('sb3_ppo', 'sb3_ppo', 'Stable-Baselines3 PPO', {}),
+        ('sb3_ppo_tuned', 'sb3_ppo', 'Stable-Baselines3 PPO, tuned in charge on tuning seeds',
+         PPO_TUNED))
     if (name, setting) not in _PAPER_ROWS
 )
 CONDITIONS = {c.name: c for c in _CONDITIONS}
@@ -223,7 +238,8 @@ if len(CONDITIONS) != len(_CONDITIONS):
 # The sample-efficiency study's rows, in its tables' order (its setting-(b) literal row is the
 # paper study's mlp_art_rl_1).
 EFFICIENCY_LEARNERS = ('mlp_art_rl', 'uhlm', 'uhlm_prior', 'rnn_rl', 'td_falcon', 'qlearning',
-                       'random', 'sb3_dqn', 'sb3_dqn_replay', 'sb3_dqn_tuned', 'sb3_ppo')
+                       'random', 'sb3_dqn', 'sb3_dqn_replay', 'sb3_dqn_tuned', 'sb3_ppo',
+                       'sb3_ppo_tuned')
 
 STUDIES = {s.name: s for s in (
     Study('paper', 'the paper\'s literal model and its comparisons (rules: simple)',
@@ -259,7 +275,8 @@ STUDIES = {s.name: s for s in (
           ('one_obstacle', 'multi_obstacle', 'cluttered'),
           tuple((efficiency_condition(a, s), efficiency_condition(b, s), m, hi)
                 for s in ('agent', 'simple')
-                for a, b in (('uhlm_prior', 'sb3_dqn_tuned'), ('uhlm_prior', 'sb3_dqn'),
+                for a, b in (('uhlm_prior', 'sb3_dqn_tuned'), ('uhlm_prior', 'sb3_ppo_tuned'),
+                             ('sb3_ppo_tuned', 'sb3_dqn_tuned'), ('uhlm_prior', 'sb3_dqn'),
                              ('uhlm_prior', 'sb3_dqn_replay'),
                              ('uhlm_prior', 'sb3_ppo'), ('uhlm_prior', 'uhlm'),
                              ('uhlm_prior', 'qlearning'), ('qlearning', 'sb3_dqn_replay'),
@@ -300,6 +317,6 @@ def describe():
     return '\n'.join(lines)
 
 
-__all__ = ['CONDITIONS', 'Condition', 'DEFAULT_STUDY', 'DQN_TUNED', 'HELD_OUT_FILES',
-           'HELD_OUT_WORLDS', 'MAZE_CRITIC', 'STUDIES', 'Study', 'check_condition', 'describe',
-           'study_of']
+__all__ = ['ALIGNED_AWARD', 'AWARDS', 'CONDITIONS', 'Condition', 'DEFAULT_STUDY', 'DQN_TUNED',
+           'HELD_OUT_FILES', 'HELD_OUT_WORLDS', 'MAZE_CRITIC', 'PPO_TUNED', 'STUDIES', 'Study',
+           'check_condition', 'describe', 'study_of']

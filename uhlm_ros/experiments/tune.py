@@ -15,11 +15,12 @@ gets the same number of candidates (``BUDGET``): its base plus one-parameter cha
   :data:`~.registry.TD_FALCON_PLACE`; qlearning its defaults; docs/tuning_place.json).
 
 * ``in_charge``: the sample-efficiency study's setting (a), the learner in charge of every
-  step (``rules: none``): ``uhlm`` with the goal-seeking prior and Stable-Baselines3 DQN, the
-  same number of candidates each, scored by the success of their last 20 learning episodes
+  step (``rules: none``): ``uhlm`` with the goal-seeking prior and Stable-Baselines3 DQN and
+  PPO, the same number of candidates each, scored by the success of their last 20 learning episodes
   after an equal budget of environment steps (``IN_CHARGE_BUDGET``) on ``one_obstacle``'s
   tuning seeds 100-101. It chose :data:`~.registry.UHLM_PRIOR` and
-  :data:`~.registry.DQN_TUNED` (docs/tuning_in_charge.json). DQN needs the ``[sb3]`` extra.
+  :data:`~.registry.DQN_TUNED` and :data:`~.registry.PPO_TUNED` (docs/tuning_in_charge.json).
+  DQN and PPO need the ``[sb3]`` extra.
 
 Held-out worlds (:data:`~.registry.HELD_OUT_WORLDS`, and the held-out files of test/worlds,
 :data:`~.registry.HELD_OUT_FILES`) are refused, so nothing tuned here has seen them; the
@@ -33,10 +34,10 @@ import sys
 
 from sim_node.world import list_worlds
 from uhlm_ros.experiments.headless import build_learner, run_headless, RunConfig
-from uhlm_ros.experiments.registry import (ALL_SHIPPED, Condition, DQN_REPLAY, DQN_TUNED,
-                                           GYM_LEARNERS, HELD_OUT_FILES, HELD_OUT_WORLDS,
-                                           MAZE_CRITIC, TD_FALCON_PLACE, UHLM_PLACE,
-                                           UHLM_PRIOR)
+from uhlm_ros.experiments.registry import (ALL_SHIPPED, AWARDS, Condition, DQN_REPLAY,
+                                           DQN_TUNED, GYM_LEARNERS, HELD_OUT_FILES,
+                                           HELD_OUT_WORLDS, MAZE_CRITIC, TD_FALCON_PLACE,
+                                           UHLM_PLACE, UHLM_PRIOR)
 from uhlm_ros.progress import progress
 
 TUNING_SEEDS = tuple(range(100, 105))
@@ -122,7 +123,8 @@ PLACE_SEEDS = TUNING_SEEDS[:2]
 # as a prior of the actor, the exploration schedule; the last one, the learning study's credit
 # machinery); DQN's vary Stable-Baselines3's defaults one axis or two at a time, the replay
 # ratio (gradient steps per environment step) first, as Kielak (2020) does for a sample-
-# efficient DQN.
+# efficient DQN; PPO's vary the rollout length first (more, shorter rollouts are more updates
+# per step), then the entropy bonus, the step size, the discount and the width.
 IN_CHARGE_BUDGET = 20000
 IN_CHARGE_WORLDS = ('one_obstacle',)
 IN_CHARGE_SEEDS = TUNING_SEEDS[:2]
@@ -139,22 +141,26 @@ _IN_CHARGE_CANDIDATES = {
                 {'exploration_fraction': 0.1, 'exploration_final_eps': 0.1},
                 dict(_TF1, target_update_interval=100), dict(_TF1, gamma=0.95),
                 dict(_TF1, hidden=128)),
+    'sb3_ppo': ({}, {'n_steps': 128}, {'n_steps': 256}, {'n_steps': 2048}, {'ent_coef': 0.0},
+                {'ent_coef': 0.05}, {'learning_rate': 1e-3}, {'gamma': 0.95},
+                {'n_steps': 256, 'n_epochs': 4}, {'hidden': 128}),
 }
 IN_CHARGE_GRID = [(name, dict(c), {}) for name, cands in _IN_CHARGE_CANDIDATES.items()
                   for c in cands]
 
 
 def in_charge_detail(learner, params, worlds=IN_CHARGE_WORLDS, seeds=IN_CHARGE_SEEDS,
-                     budget=IN_CHARGE_BUDGET):
+                     budget=IN_CHARGE_BUDGET, critic=None):
     """{success, steps, per_world}: the mean success of the last 20 learning episodes after
     ``budget`` environment steps in charge (``rules: none``), and the mean steps to a 20-episode
-    window at 90 % (the budget for a run that never got there), over worlds x seeds."""
+    window at 90 % (the budget for a run that never got there), over worlds x seeds; ``critic``:
+    the critic's overrides (None: the paper's award)."""
     from uhlm_ros.experiments.efficiency import run_metrics
     bad = [w for w in worlds if w in HELD_OUT_WORLDS or _held_out_file(w)]
     if bad:
         raise ValueError('refusing to tune on held-out world(s): %s' % ', '.join(bad))
     cond = Condition('candidate', 'sample_efficiency', learner, 'none', 'a tuning candidate',
-                     dict(params))
+                     dict(params), dict(critic or {}))
     finals, reach, per_world = [], [], {}
     for w in worlds:
         here = []
@@ -164,7 +170,7 @@ def in_charge_detail(learner, params, worlds=IN_CHARGE_WORLDS, seeds=IN_CHARGE_S
                 phases = deep_rl.run_phases(cond, w, s, budget, 0, (), 0)
             else:
                 cfg = RunConfig(world=w, episodes=budget, seed=s, learner=learner,
-                                controller=cond.controller())
+                                controller=cond.controller(), critic=dict(cond.critic))
                 rec, _ = run_headless(cfg, max_steps=budget)
                 phases = {'learn': {'episodes': [dict(success=e.success, steps=e.steps)
                                                  for e in rec.episodes]}}
@@ -228,7 +234,7 @@ def _job(args):
     learner, controller, critic, worlds = args[:4]
     seeds = args[4] if len(args) > 4 else TUNING_SEEDS
     if len(args) > 5 and args[5]:           # in charge, on a budget of environment steps
-        detail = in_charge_detail(learner, controller, worlds, seeds, args[5])
+        detail = in_charge_detail(learner, controller, worlds, seeds, args[5], critic)
     else:
         detail = score_detail(learner, controller, worlds, seeds, critic=critic)
     return dict(learner=learner, controller=controller, critic=critic, **detail)
@@ -247,6 +253,10 @@ def main(argv=None):
     p.add_argument('--grid', choices=('learners', 'place', 'in_charge'), default='learners')
     p.add_argument('--maze-dir', default='results/tuning-mazes',
                    help='--grid place: the folder of the generated tuning mazes seeds 0-19')
+    p.add_argument('--award', choices=tuple(AWARDS), default='paper',
+                   help='--grid in_charge: the award every candidate learns from (the '
+                   'paper\'s, or aligned: the paper\'s with -1 for a contact or no move and '
+                   '+10 at the goal; registry.AWARDS)')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     args = p.parse_args(argv)
     grid = {'learners': LEARNER_GRID, 'place': PLACE_GRID, 'in_charge': IN_CHARGE_GRID}[args.grid]
@@ -260,7 +270,8 @@ def main(argv=None):
         from uhlm_ros.experiments import deep_rl
         if not deep_rl.available():
             grid = [g for g in grid if g[0] not in GYM_LEARNERS]
-            print('DQN candidates skipped: %s' % deep_rl.INSTALL_HINT, file=sys.stderr)
+            print('DQN and PPO candidates skipped: %s' % deep_rl.INSTALL_HINT, file=sys.stderr)
+        grid = [(lr, c, dict(cr, **AWARDS[args.award])) for lr, c, cr in grid]
     else:
         worlds, seeds = tuning_worlds(), TUNING_SEEDS
     results = []
