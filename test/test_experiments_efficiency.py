@@ -242,6 +242,31 @@ def test_the_in_charge_tuning_grid_gives_each_learner_the_same_candidates_and_bu
         tune.in_charge_detail('random', {}, worlds=('u_trap',), seeds=(100,), budget=100)
 
 
+@pytest.mark.parametrize('award', ['paper', 'aligned'])
+def test_the_registry_ships_each_learners_best_candidate_of_the_in_charge_tuning(award):
+    import json
+    from uhlm_ros.experiments import registry, tune
+    name = {'paper': 'tuning_in_charge.json', 'aligned': 'tuning_in_charge_aligned.json'}[award]
+    with open(os.path.join(os.path.dirname(__file__), '..', 'docs', name)) as f:
+        results = json.load(f)['results']
+    shipped = {'paper': {'uhlm': registry.UHLM_PRIOR, 'sb3_dqn': registry.DQN_TUNED,
+                         'sb3_ppo': registry.PPO_TUNED},
+               'aligned': shipped_aligned(registry)}[award]
+    for learner, params in shipped.items():
+        mine = [r for r in results if r['learner'] == learner]
+        assert len(mine) == 10 and all(r['critic'] == registry.AWARDS[award] for r in mine)
+        assert min(mine, key=tune.rank_key)['controller'] == params, learner
+    for cond in registry.ALIGNED_CONDITIONS:
+        c = registry.CONDITIONS[cond]
+        assert c.rules == 'none' and c.critic == registry.ALIGNED_AWARD
+        assert c.params == shipped_aligned(registry)[c.learner]
+
+
+def shipped_aligned(registry):
+    return {'uhlm': registry.UHLM_ALIGNED, 'sb3_dqn': registry.DQN_ALIGNED,
+            'sb3_ppo': registry.PPO_ALIGNED}
+
+
 def test_an_in_charge_candidate_learns_from_the_award_it_is_given(monkeypatch):
     from uhlm_ros.experiments import tune
     from uhlm_ros.experiments.registry import ALIGNED_AWARD, AWARDS

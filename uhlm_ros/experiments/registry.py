@@ -77,11 +77,20 @@ PPO_TUNED = {'gamma': 0.95}
 # reaching it. A learner that maximises its return is paid more for never arriving: a robot
 # pressed into an obstacle with the target visible past its edge, or turning in place in view of
 # it, earns +1 a step for as long as the episode lasts (docs/results.md measures the frozen
-# policy doing the first). *aligned*, a departure: the paper's award plus -1 on a step with a
-# contact (a move stopped at an obstacle), -1 on a step with no measurable move, and +10 on the
-# step that reaches the goal, so the return is highest for reaching the goal soon.
-ALIGNED_AWARD = {'collision_award': -1.0, 'no_progress_award': -1.0, 'goal_award': 10.0}
+# policy doing the first). *aligned*, a departure: the paper's progress award without its
+# visibility tie-break (visibility off: +1 closer, -1 farther, 0 no measurable move), -1 more on
+# a step with no measurable move, -1 more on a step with a contact (a move stopped at an
+# obstacle), and +10 on the step that reaches the goal, so the return is highest for reaching
+# the goal soon. (With the tie-break kept, a turn in place in view of the target nets 0, and
+# the frozen policy turns in place instead: docs/results.md.)
+ALIGNED_AWARD = {'visibility': 'off', 'no_progress_award': -1.0, 'collision_award': -1.0,
+                 'goal_award': 10.0}
 AWARDS = {'paper': {}, 'aligned': ALIGNED_AWARD}
+# The in-charge grid run again with every candidate on the aligned award (tune --grid in_charge
+# --award aligned, docs/tuning_in_charge_aligned.json): each learner's best candidate.
+UHLM_ALIGNED = {'rule_prior': 0.3, 'max_clusters': 400}
+DQN_ALIGNED = {'train_freq': 1, 'hidden': 128}
+PPO_ALIGNED = {'gamma': 0.95}
 
 
 @dataclass(frozen=True)
@@ -231,12 +240,24 @@ _CONDITIONS = (
         ('sb3_ppo_tuned', 'sb3_ppo', 'Stable-Baselines3 PPO, tuned in charge on tuning seeds',
          PPO_TUNED))
     if (name, setting) not in _PAPER_ROWS
+) + tuple(
+    # -- sample_efficiency on the aligned award (a departure: AWARDS), in charge: each learner
+    # tuned again on that award, on the same grid, seeds and budget
+    Condition('%s_aligned_agent' % name, 'sample_efficiency', learner, 'none',
+              '%s, in charge of every step' % label, dict(params),
+              dict(ALIGNED_AWARD))
+    for name, learner, label, params in (
+        ('uhlm_prior', 'uhlm', 'uhlm with the goal-seeking prior, tuned on the aligned award',
+         UHLM_ALIGNED),
+        ('sb3_dqn', 'sb3_dqn', 'Stable-Baselines3 DQN, tuned on the aligned award', DQN_ALIGNED),
+        ('sb3_ppo', 'sb3_ppo', 'Stable-Baselines3 PPO, tuned on the aligned award', PPO_ALIGNED))
 )
 CONDITIONS = {c.name: c for c in _CONDITIONS}
 if len(CONDITIONS) != len(_CONDITIONS):
     raise ValueError('two conditions share a name')
 # The sample-efficiency study's rows, in its tables' order (its setting-(b) literal row is the
 # paper study's mlp_art_rl_1).
+ALIGNED_CONDITIONS = ('uhlm_prior_aligned_agent', 'sb3_dqn_aligned_agent', 'sb3_ppo_aligned_agent')
 EFFICIENCY_LEARNERS = ('mlp_art_rl', 'uhlm', 'uhlm_prior', 'rnn_rl', 'td_falcon', 'qlearning',
                        'random', 'sb3_dqn', 'sb3_dqn_replay', 'sb3_dqn_tuned', 'sb3_ppo',
                        'sb3_ppo_tuned')
@@ -271,7 +292,7 @@ STUDIES = {s.name: s for s in (
     Study('sample_efficiency', 'every learner and deep RL on one budget of environment steps, '
           'in charge (rules: none) and in the paper\'s hybrid (rules: simple)',
           tuple(efficiency_condition(n, s) for s in ('agent', 'simple')
-                for n in EFFICIENCY_LEARNERS),
+                for n in EFFICIENCY_LEARNERS) + ALIGNED_CONDITIONS,
           ('one_obstacle', 'multi_obstacle', 'cluttered'),
           tuple((efficiency_condition(a, s), efficiency_condition(b, s), m, hi)
                 for s in ('agent', 'simple')
@@ -284,7 +305,13 @@ STUDIES = {s.name: s for s in (
                              ('rnn_rl', 'sb3_dqn_replay'), ('uhlm', 'random'),
                              ('mlp_art_rl', 'random'), ('sb3_dqn_replay', 'sb3_dqn'),
                              ('sb3_dqn_replay', 'sb3_ppo'))
-                for m, hi in (('steps_to_90', False), ('success_final', True))),
+                for m, hi in (('steps_to_90', False), ('success_final', True))) + tuple(
+              (a, b, m, hi)
+              for a, b in (('uhlm_prior_aligned_agent', 'sb3_dqn_aligned_agent'),
+                           ('uhlm_prior_aligned_agent', 'sb3_ppo_aligned_agent'),
+                           ('sb3_dqn_aligned_agent', 'sb3_ppo_aligned_agent'),
+                           ('uhlm_prior_aligned_agent', 'uhlm_prior_agent'))
+              for m, hi in (('steps_to_90', False), ('success_final', True))),
           budget=200000, held_out=('u_trap', 'double_u', 'maze')),
 )}
 DEFAULT_STUDY = 'learning'
