@@ -154,8 +154,8 @@ def main(argv=None):
     p.add_argument('--world', default='one_obstacle')
     p.add_argument('--budget', type=int, default=20000)
     p.add_argument('--award', choices=('paper', 'aligned'), default='paper',
-                   help='--freeze-modes: learn from this award instead of the condition\'s '
-                   '(registry.AWARDS)')
+                   help='--freeze-modes: aligned adds the aligned award to the condition\'s '
+                   'critic (registry.AWARDS); paper keeps the condition\'s own')
     args = p.parse_args(argv)
     if args.freeze_modes:
         total = dict.fromkeys(FREEZE_MODES, 0)
@@ -169,8 +169,9 @@ def main(argv=None):
             recs = freeze_mode_records(cond, args.world, seed, args.budget)
             modes = {m: sum(e.outcome == 'goal' for e in rec.episodes)
                      for m, rec in recs.items()}
-            print('%s (%s award) on %s, seed %d, after %d steps: %s' % (
-                args.freeze_modes, args.award, args.world, seed, args.budget,
+            print('%s (%s) on %s, seed %d, after %d steps: %s' % (
+                args.freeze_modes, 'its own award' if args.award == 'paper' else
+                'the %s award' % args.award, args.world, seed, args.budget,
                 ', '.join('%s %d/20' % kv for kv in modes.items())), flush=True)
             total = {k: total[k] + modes[k] for k in FREEZE_MODES}
             for m, rec in recs.items():
