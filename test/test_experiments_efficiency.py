@@ -41,7 +41,8 @@ def test_cells_give_the_headless_episodes_through_the_gym(condition):
     assert sum(r['steps'] for r in learn) >= 300
     options = dict(control='agent') if cond.rules == 'none' else dict(control='hybrid',
                                                                       rules=cond.rules)
-    env = gym.make('UHLMNav-v0', world='one_obstacle', **options)
+    # the condition's award too (the aligned rows), as the deep-RL cells pass it
+    env = gym.make('UHLMNav-v0', world='one_obstacle', **options, **cond.critic)
     rows, _ = run_learner(env, build_learner(cond.learner, seed=3, **cond.params),
                           len(learn), seed=3)
     assert [[r[k] for k in KEYS] for r in rows] == [[r[k] for k in KEYS] for r in learn]
