@@ -32,6 +32,9 @@ from sim_node.world import load_world, parse_world, World
 # fleet_spec: each robot gets a CELL x CELL m square of a k x k grid (k = ceil(sqrt(N))), so
 # the density of robots and obstacles is the same for every N.
 CELL = 6.0
+# The paper's actions as (linear, angular) commands: keep direction, +-30 degrees, 180 degrees.
+_TURN = math.radians(30) / 0.5
+PAPER_ACTIONS = np.array([(0.5, 0.0), (0.5, _TURN), (0.5, -_TURN), (0.0, 2 * math.pi)])
 
 
 def run(world, commands):
@@ -91,8 +94,7 @@ def run_fleet(world, commands):
 def fleet_scaling(counts, robot_steps, beams, substeps, repeats=3):
     """Print the scaling table: for each robot count, about ``robot_steps`` robot-steps, the
     best of ``repeats`` runs."""
-    turn = math.radians(30) / 0.5
-    actions = [(0.5, 0.0), (0.5, turn), (0.5, -turn), (0.0, 2 * math.pi)]
+    actions = [tuple(a) for a in PAPER_ACTIONS.tolist()]
     print('robots in one world (fleet_spec: %g m cells, one obstacle each), %d beams, '
           'substeps %d, paper actions, step_all + one scan per robot, ~%d robot-steps each, '
           'best of %d (CPU time):' % (CELL, beams, substeps, robot_steps, repeats))
@@ -121,9 +123,7 @@ def headless_against_sim(world, episodes, repeats, seed=0):
     from uhlm_ros.experiments.headless import run_headless, RunConfig
     spec = load_world(world)
     rng = np.random.default_rng(seed)
-    turn = math.radians(30) / 0.5
-    actions = np.array([(0.5, 0.0), (0.5, turn), (0.5, -turn), (0.0, 2 * math.pi)])
-    commands = [(float(v), float(w)) for v, w in actions[rng.integers(0, 4, 20000)]]
+    commands = [(float(v), float(w)) for v, w in PAPER_ACTIONS[rng.integers(0, 4, 20000)]]
     best_loop = best_sim = 0.0
     for _ in range(repeats):
         t0 = time.process_time()
@@ -174,10 +174,8 @@ def main(argv=None):
     spec = load_world(args.world)
     rng = np.random.default_rng(0)
     n = args.steps
-    turn = math.radians(30) / 0.5
-    actions = np.array([(0.5, 0.0), (0.5, turn), (0.5, -turn), (0.0, 2 * math.pi)])
     mixes = {
-        'paper actions': actions[rng.integers(0, 4, n)],
+        'paper actions': PAPER_ACTIONS[rng.integers(0, 4, n)],
         'random arcs': np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-6.3, 6.3, n)]),
         'straight, max speed': np.tile([1.0, 0.0], (n, 1)),
     }

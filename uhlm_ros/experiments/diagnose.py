@@ -23,6 +23,7 @@ import collections
 import sys
 
 from uhlm_ros.experiments.headless import run_headless, RunConfig
+from uhlm_ros.experiments.registry import AWARDS
 from uhlm_ros.experiments.tune import tuning_worlds
 
 TRAINED = ('recognized', 'r-prev-created', 'r-no-award', 'r-cap')
@@ -78,11 +79,14 @@ def freeze_mode_records(condition, world='one_obstacle', seed=100, budget=20000,
     return out
 
 
+def goals(recs):
+    """{mode: goals} of :func:`freeze_mode_records`' runs."""
+    return {mode: sum(e.outcome == 'goal' for e in rec.episodes) for mode, rec in recs.items()}
+
+
 def freeze_modes(condition, world='one_obstacle', seed=100, budget=20000, episodes=20):
     """{mode: goals in ``episodes`` episodes from new starts} (:func:`freeze_mode_records`)."""
-    return {mode: sum(e.outcome == 'goal' for e in rec.episodes)
-            for mode, rec in freeze_mode_records(condition, world, seed, budget,
-                                                 episodes).items()}
+    return goals(freeze_mode_records(condition, world, seed, budget, episodes))
 
 
 # A failed episode is *confined* when the positions of its second half lie within this
@@ -153,7 +157,7 @@ def main(argv=None):
                    help='success from new starts frozen or learning, greedy or exploring')
     p.add_argument('--world', default='one_obstacle')
     p.add_argument('--budget', type=int, default=20000)
-    p.add_argument('--award', choices=('paper', 'aligned'), default='paper',
+    p.add_argument('--award', choices=tuple(AWARDS), default='paper',
                    help='--freeze-modes: aligned adds the aligned award to the condition\'s '
                    'critic (registry.AWARDS); paper keeps the condition\'s own')
     args = p.parse_args(argv)
@@ -161,14 +165,12 @@ def main(argv=None):
         total = dict.fromkeys(FREEZE_MODES, 0)
         moves = {m: [] for m in FREEZE_MODES}
         import dataclasses
-        from uhlm_ros.experiments.registry import AWARDS, CONDITIONS
-        cond = CONDITIONS[args.freeze_modes]
-        if args.award != 'paper':
-            cond = dataclasses.replace(cond, critic=dict(cond.critic, **AWARDS[args.award]))
+        from uhlm_ros.experiments.registry import CONDITIONS
+        cond = CONDITIONS[args.freeze_modes]       # AWARDS['paper'] adds nothing
+        cond = dataclasses.replace(cond, critic=dict(cond.critic, **AWARDS[args.award]))
         for seed in (100, 101, 102):
             recs = freeze_mode_records(cond, args.world, seed, args.budget)
-            modes = {m: sum(e.outcome == 'goal' for e in rec.episodes)
-                     for m, rec in recs.items()}
+            modes = goals(recs)
             print('%s (%s) on %s, seed %d, after %d steps: %s' % (
                 args.freeze_modes, 'its own award' if args.award == 'paper' else
                 'the %s award' % args.award, args.world, seed, args.budget,

@@ -257,7 +257,7 @@ if len(CONDITIONS) != len(_CONDITIONS):
     raise ValueError('two conditions share a name')
 # The sample-efficiency study's rows, in its tables' order (its setting-(b) literal row is the
 # paper study's mlp_art_rl_1).
-ALIGNED_CONDITIONS = ('uhlm_prior_aligned_agent', 'sb3_dqn_aligned_agent', 'sb3_ppo_aligned_agent')
+ALIGNED_CONDITIONS = tuple(c.name for c in _CONDITIONS if c.critic == ALIGNED_AWARD)
 EFFICIENCY_LEARNERS = ('mlp_art_rl', 'uhlm', 'uhlm_prior', 'rnn_rl', 'td_falcon', 'qlearning',
                        'random', 'sb3_dqn', 'sb3_dqn_replay', 'sb3_dqn_tuned', 'sb3_ppo',
                        'sb3_ppo_tuned')
