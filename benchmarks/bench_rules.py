@@ -23,14 +23,21 @@ from sim_node.world import World
 from uhlm_ros.experiments.headless import run_headless, RunConfig
 from uhlm_ros.learners import make as make_learner
 from uhlm_ros.navigation.agent import Agent, AgentConfig
+from uhlm_ros.navigation.episode_map import EpisodeMap
 
 
 def rate(world, learner, rules, episodes, seed=0, **controller):
+    """Headless steps/s; ``rules`` 'map_whole' is the map rule base with every plan over the
+    whole grid (EpisodeMap.bounded False: the same plans, the cost before the bound)."""
+    EpisodeMap.bounded = rules != 'map_whole'
     cfg = RunConfig(world=world, episodes=episodes, seed=seed, learner=learner,
-                    controller=dict(controller, rules=rules))
-    t0 = time.process_time()
-    rec, _ = run_headless(cfg)
-    return sum(e.steps for e in rec.episodes) / (time.process_time() - t0)
+                    controller=dict(controller, rules='map' if rules == 'map_whole' else rules))
+    try:
+        t0 = time.process_time()
+        rec, _ = run_headless(cfg)
+        return sum(e.steps for e in rec.episodes) / (time.process_time() - t0)
+    finally:
+        EpisodeMap.bounded = True
 
 
 def decide_rate(world, rules, n=3000, seed=0):
@@ -62,20 +69,24 @@ def main(argv=None):
     p.add_argument('--repeats', type=int, default=3)
     args = p.parse_args(argv)
     print('headless steps/s, best of %d, %d episodes per run' % (args.repeats, args.episodes))
-    print('  %-14s %-8s %10s %10s %10s %8s %8s %8s' % (
-        'world', 'learner', 'simple', 'boundary', 'map', 'bnd/smp', 'map/smp', 'map/bnd'))
+    print('(map whole: the map rule base with every plan over the whole grid, as before the '
+          'bounded replan)')
+    print('  %-14s %-8s %10s %10s %10s %10s %8s %8s %8s %10s' % (
+        'world', 'learner', 'simple', 'boundary', 'map', 'map whole', 'bnd/smp', 'map/smp',
+        'map/bnd', 'map/whole'))
     worst = None
     for world in args.worlds.split(','):
         for learner in args.learners.split(','):
-            best = {'simple': 0.0, 'boundary': 0.0, 'map': 0.0}
+            best = {'simple': 0.0, 'boundary': 0.0, 'map': 0.0, 'map_whole': 0.0}
             for _ in range(args.repeats):
                 for rules in best:
                     best[rules] = max(best[rules], rate(world, learner, rules, args.episodes))
             ratio = best['boundary'] / best['simple']
             worst = ratio if worst is None else min(worst, ratio)
-            print('  %-14s %-8s %10.0f %10.0f %10.0f %8.2f %8.2f %8.2f' % (
-                world, learner, best['simple'], best['boundary'], best['map'], ratio,
-                best['map'] / best['simple'], best['map'] / best['boundary']))
+            print('  %-14s %-8s %10.0f %10.0f %10.0f %10.0f %8.2f %8.2f %8.2f %10.2f' % (
+                world, learner, best['simple'], best['boundary'], best['map'],
+                best['map_whole'], ratio, best['map'] / best['simple'],
+                best['map'] / best['boundary'], best['map'] / best['map_whole']))
     print('worst ratio boundary/simple: %.2f (target >= 0.90); map/boundary: target >= 0.70'
           % worst)
     print('Agent.decide alone (same observations), best of %d:' % args.repeats)

@@ -386,3 +386,54 @@ def test_the_kept_edge_costs_give_the_field_of_a_fresh_plan_bit_for_bit():
             m._costs = None                 # a plan from scratch: every cost computed again
             m.compute_field()
             assert np.array_equal(m.field, field), (scene, k)
+
+
+def test_a_bounded_replan_answers_as_the_whole_grid_plan_does():
+    """A walk through constructed scenes of random walls, sensed with a dozen noisy beams: a
+    map whose replans stop Dijkstra at the bound gives the same virtual goal at every step,
+    the same replans and the same planned distances as one that plans over the whole grid;
+    below the bound its field is the whole grid's bit for bit, and past it a read completes
+    it (so the comparison is of a bounded plan, not of two whole ones)."""
+    rng = np.random.default_rng(5)
+    bounded_plans = completions = 0
+    for scene in range(4):
+        walls = rng.uniform(1.0, 9.0, size=(5, 2, 2))      # 5 segments (x0, y0), (x1, y1)
+        maps = EpisodeMap(MapConfig()), EpisodeMap(MapConfig())
+        maps[1].bounded = False
+        goal = (9.5, 9.5)
+        x, y, yaw = 0.5, 0.5, 0.0
+        for step in range(150):
+            d = np.full(12, 3.5)
+            for k in range(12):             # the nearest wall along each beam, within 3.5 m
+                a = yaw - math.pi + k * math.pi / 6.0
+                ux, uy = math.cos(a), math.sin(a)
+                for (x0, y0), (x1, y1) in walls:
+                    ex, ey = x1 - x0, y1 - y0
+                    den = ux * ey - uy * ex
+                    if abs(den) < 1e-9:
+                        continue
+                    t = ((x0 - x) * ey - (y0 - y) * ex) / den
+                    s = ((x0 - x) * uy - (y0 - y) * ux) / den
+                    if 0.0 < t < d[k] and 0.0 <= s <= 1.0:
+                        d[k] = t
+            pose = (x, y, yaw)
+            answers = [m.sense(d, 3.5, pose, goal) for m in maps]
+            assert answers[0] == answers[1], (scene, step)
+            assert maps[0].replans == maps[1].replans, (scene, step)
+            a, b = maps
+            if a.field is not None and b.field is not None:
+                bounded_plans += a._bound < math.inf
+                below = a.field < 1e12
+                assert np.array_equal(a.field[below], b.field[below]), (scene, step)
+                if a._bound < math.inf and (~below & (b.field < 1e12)).any():
+                    far = np.argwhere(~below & (b.field < 1e12))[0]
+                    point = a.centre(*far)
+                    assert a.planned_distance(point) == b.planned_distance(point)
+                    completions += 1
+                    assert a._bound == math.inf and np.array_equal(a.field, b.field)
+            # a random walk that drifts to the goal and backs off from near walls
+            yaw = math.atan2(goal[1] - y, goal[0] - x) + float(rng.normal(0.0, 1.2))
+            if min(d[5:8]) > 0.4:
+                x = float(np.clip(x + 0.15 * math.cos(yaw), 0.2, 9.8))
+                y = float(np.clip(y + 0.15 * math.sin(yaw), 0.2, 9.8))
+    assert bounded_plans > 50 and completions > 5, (bounded_plans, completions)

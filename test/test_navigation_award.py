@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from uhlm_ros.navigation.award import award_value, AwardConfig, Critic, target_visible
+from uhlm_ros.navigation.features import target_geometry, wrap_angle
 
 GOAL = (10.0, 0.0)
 SCAN = dict(angle_min=-math.pi, angle_increment=math.pi / 6)
@@ -69,3 +70,22 @@ def test_critic_does_not_judge_across_a_gap_in_the_stamps():
     assert c.observe(5, (0.1, 0.0, 0.0), GOAL, False, max_gap=7).key == 0
     assert c.observe(15, (0.2, 0.0, 0.0), GOAL, False, max_gap=7) is None   # 10 > 7
     assert c.observe(20, (0.3, 0.0, 0.0), GOAL, False, max_gap=7).key == 15
+
+
+def test_target_visible_reads_the_beam_nearest_the_bearing_on_random_scans():
+    """Random scans, poses and goals: the answer is that of the beam whose angle is nearest
+    the target's bearing (the first on a tie), found beam by beam, with the cached angles."""
+    rng = np.random.default_rng(9)
+    for trial in range(300):
+        n = int(rng.integers(1, 360))
+        angle_min, inc = float(rng.uniform(-4.0, 4.0)), float(rng.uniform(0.005, 0.8))
+        r = rng.uniform(0.0, 8.0, n)
+        pose = (float(rng.uniform(-5, 5)), float(rng.uniform(-5, 5)),
+                float(rng.uniform(-4, 4)))
+        goal = (float(rng.uniform(-5, 5)), float(rng.uniform(-5, 5)))
+        distance, bearing = target_geometry(pose, goal)
+        gaps = [abs(wrap_angle(angle_min + inc * k - bearing)) for k in range(n)]
+        best = gaps.index(min(gaps))
+        for _ in range(2):              # the second call reads the cached angles
+            assert target_visible(r, angle_min, inc, pose, goal, 0.5) == \
+                bool(r[best] >= distance - 0.5), trial

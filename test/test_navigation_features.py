@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from uhlm_ros.navigation.features import (FeatureConfig, make_features, N_FEATURES, reduce_scan,
-                                          target_geometry)
+                                          target_geometry, wrap_angle)
 
 A12 = dict(angle_min=-math.pi, angle_increment=math.pi / 6, range_min=0.05, range_max=6.0)
 
@@ -93,3 +93,41 @@ def test_target_geometry():
     d, b = target_geometry((0.0, 0.0, math.pi), (-2.0, 0.0))
     assert d == pytest.approx(2.0)
     assert b == pytest.approx(0.0, abs=1e-12)
+
+
+def _reference_reduce(r, angle_min, angle_increment, range_min, range_max, n_sectors=12):
+    """Beam by beam: the nearest valid reading per sector, the sector of the nearest centre."""
+    out = [float(range_max)] * n_sectors
+    seen = set()
+    for k, v in enumerate(r):
+        a = angle_min + angle_increment * k
+        v = range_max if v == math.inf else (range_min if v == -math.inf else v)
+        if not (math.isfinite(a) and math.isfinite(v) and range_min <= v <= range_max):
+            continue
+        j = int(np.rint((wrap_angle(a) + math.pi) / (2.0 * math.pi / n_sectors))) % n_sectors
+        out[j] = min(out[j], v)
+        seen.add(j)
+    return out, len(seen)
+
+
+def test_reduce_scan_is_the_beam_by_beam_reduction_on_random_scans():
+    """Random scans of any beam count and geometry (sparse ones leave sectors without a beam;
+    wrapped ones start anywhere), with NaN, infinities and readings outside the range: the
+    cached sector layout gives the beam-by-beam minima exactly, and the count of sectors with a
+    valid reading; the same geometry again (its layout from the cache) as well."""
+    rng = np.random.default_rng(3)
+    for trial in range(200):
+        n = int(rng.integers(1, 400))
+        angle_min = float(rng.uniform(-10.0, 10.0))
+        angle_increment = float(rng.choice([-1.0, 1.0]) * rng.uniform(1e-3, 1.5))
+        range_min, range_max = float(rng.uniform(0.0, 0.2)), float(rng.uniform(1.0, 8.0))
+        for _ in range(2):
+            r = rng.uniform(-1.0, 10.0, n)
+            r[rng.random(n) < 0.1] = math.nan
+            r[rng.random(n) < 0.1] = math.inf
+            r[rng.random(n) < 0.05] = -math.inf
+            s = reduce_scan(r, angle_min, angle_increment, range_min, range_max)
+            ref, n_valid = _reference_reduce(r, angle_min, angle_increment, range_min,
+                                             range_max)
+            assert s.distances.tolist() == ref, trial
+            assert s.n_valid == n_valid, trial

@@ -49,7 +49,7 @@ import math
 import numpy as np
 
 from sim_node.params import spec
-from uhlm_ros.navigation.features import target_geometry, wrap_angle
+from uhlm_ros.navigation.features import scan_angles, target_geometry, wrap_angle
 
 VISIBILITY_RULES = ('tiebreak', 'or', 'off')
 
@@ -95,14 +95,17 @@ def target_visible(ranges, angle_min, angle_increment, pose, goal, margin=0.5):
     if r.size == 0 or not (math.isfinite(angle_min) and math.isfinite(angle_increment)):
         return False
     distance, bearing = target_geometry(pose, goal)
-    with np.errstate(over='ignore', invalid='ignore'):   # huge metadata: inf angles
-        angles = angle_min + angle_increment * np.arange(r.size)
-    finite = np.isfinite(angles)
-    if not finite.any():
-        return False
-    # beams whose angle overflowed are never the nearest (as reduce_scan discards them)
-    i = int(np.argmin(np.where(finite, np.abs(wrap_angle(np.where(finite, angles, 0.0) - bearing)),
-                               np.inf)))
+    angles, all_finite = scan_angles(angle_min, angle_increment, r.size)   # cached
+    if all_finite:
+        i = int(np.argmin(np.abs(wrap_angle(angles - bearing))))
+    else:
+        finite = np.isfinite(angles)
+        if not finite.any():
+            return False
+        # beams whose angle overflowed are never the nearest (as reduce_scan discards them)
+        i = int(np.argmin(np.where(finite,
+                                   np.abs(wrap_angle(np.where(finite, angles, 0.0) - bearing)),
+                                   np.inf)))
     reading = r[i]
     if math.isnan(reading) or reading == -np.inf:
         return False

@@ -52,7 +52,17 @@ costs its length times that cell's weight: ``D[a] = min_n (D[n] + |a - n| w[a])`
 from the goal cell by Dijkstra's algorithm (scipy's compiled ``csgraph.dijkstra``) over a graph
 whose structure is built once per grid shape; the graph with its edge costs is kept between the
 plans on one grid, and only the costs of the edges into cells whose weight changed are computed
-again, in place. The *path*
+again, in place.
+
+*A bounded plan.* A replan needs the field only where it is read: at the robot, down its
+descent (every cell there lies lower) and at the hit point of the boundary rules. A replan
+therefore stops Dijkstra at a bound (scipy's ``limit``) of ``bound_factor`` times the robot's
+value in the previous plan plus ``bound_margin`` cells; a cell past it reads as unreachable.
+Below the bound every value is the full field's, bit for bit (Dijkstra settles the cells in
+the order of their value; the same sums in the same floating-point operations), and a read of a
+cell past it (the robot moved off the bounded part, it stands in a lethal cell, or the hit
+point lies past it) completes the field over the whole grid first. The plan is the same; it
+costs the part of the grid nearer the goal than the robot. The *path*
 from the robot's cell descends ``D``; the planned bearing is the bearing of the path point
 ``lookahead`` metres ahead, the planned distance is the straight distance to that point plus its
 ``D`` (octile lengths: at most 8 % above the Euclidean length in open space).
@@ -198,6 +208,13 @@ def _disc(radius_cells):
 class EpisodeMap:
     """The occupancy grid and the cost-to-goal field of one episode (see the module docstring)."""
 
+    # A replan's Dijkstra stops at bound_factor times the robot's previous value plus
+    # bound_margin cells (False: every plan over the whole grid; the same plan, kept for the
+    # benchmark and the tests that compare them).
+    bounded = True
+    bound_factor = 1.25
+    bound_margin = 12.0
+
     def __init__(self, config=MapConfig()):
         self.config = config
         self.reset()
@@ -285,6 +302,7 @@ class EpisodeMap:
         self._graph = None              # _edges(), taken at the first plan on this grid
         self._costs = None              # the graph with the edge costs of the last plan
         self._w = None                  # the weights of the last plan on this grid
+        self._bound = math.inf          # its Dijkstra bound (cells; inf: the whole grid)
         self._downhill = {}             # _next_cell() of the cells descended this plan
         self._field_list = None         # the field as a list, for _next_cell
 
@@ -646,11 +664,13 @@ class EpisodeMap:
             _EDGES[self.shape] = graph
         return graph
 
-    def compute_field(self):
+    def compute_field(self, bound=math.inf):
         """The cost-to-goal field (cells; ``_FAR`` where unreachable): Dijkstra from the goal
         cell (scipy's compiled ``csgraph.dijkstra``) over the grid's 8-connected graph, the edge
         from n to a costing ``|a - n| w[a]`` (infinite into a lethal cell), so that
         ``D[a] = min_n (D[n] + |a - n| w[a])``, the field of the module docstring, exactly.
+        With a finite ``bound`` (cells) Dijkstra stops there: cells past it read ``_FAR``
+        (:meth:`_complete` fills them in).
 
         The graph and its edge costs are kept between plans on one grid: only the costs of the
         edges into cells whose weight changed since the last plan are recomputed, in place
@@ -672,13 +692,31 @@ class EpisodeMap:
                 k = k[k >= 0]
                 self._costs.data[k] = length[k] * wf[dst[k]]
         self._w = w
-        dist = dijkstra(self._costs, directed=True, indices=gi * self.shape[1] + gj)
-        dist[~np.isfinite(dist)] = _FAR
-        self.field = dist.reshape(self.shape)
-        self._field_list = None
-        self._downhill = {}
+        self._dijkstra(bound)
         self.replans += 1
         self.stale = False
+
+    def _dijkstra(self, bound):
+        gi, gj = self.goal_cell
+        dist = dijkstra(self._costs, directed=True, indices=gi * self.shape[1] + gj,
+                        limit=bound)
+        dist[~np.isfinite(dist)] = _FAR
+        self.field = dist.reshape(self.shape)
+        self._bound = bound
+        self._field_list = None
+        self._downhill = {}
+
+    def _complete(self):
+        """Fill in a bounded field over the whole grid (the same plan: the weights and the
+        values below the bound are unchanged, so neither the path nor the replan count is)."""
+        if self._bound < math.inf:
+            self._dijkstra(math.inf)
+
+    def _read(self, i, j):
+        """The field at cell (i, j), completed first if the cell lies past a bound."""
+        if self.field[i, j] >= _FAR and self._bound < math.inf:
+            self._complete()
+        return self.field[i, j]
 
     def descend(self, i, j, limit):
         """Up to ``limit`` cells of the path from cell (i, j) down the field (flat indices):
@@ -735,7 +773,7 @@ class EpisodeMap:
         step to it (both roundings of the step's midpoint): through a gap between two marks
         of a thin wall the best cell within 2 cells can be on the wall's far side, nearer the
         goal, and the plan then points through the wall."""
-        if self.field[i, j] < _FAR:
+        if self._read(i, j) < _FAR:
             return i, j
 
         def marked(p, q):
@@ -793,7 +831,7 @@ class EpisodeMap:
             return None
         for _ in range(8):
             if self.field is None or self.stale:
-                self._plan()
+                self._plan(here)
             start = self._start_cell(*here) if self.field is not None else None
             if start is None:
                 if self._grow(pose, goal):
@@ -820,8 +858,14 @@ class EpisodeMap:
     def goal_cell(self):
         return self.cell_of(*self.goal)
 
-    def _plan(self):
-        self.compute_field()            # and self._w, the weights it planned with
+    def _plan(self, here=None):
+        """Replan; bounded (see the module docstring) when the robot's cell ``here`` had a
+        value in the previous plan on this grid."""
+        bound = math.inf
+        if self.bounded and here is not None and self.field is not None and \
+                self._costs is not None and self.field[here] < _FAR:
+            bound = self.bound_factor * float(self.field[here]) + self.bound_margin
+        self.compute_field(bound)       # and self._w, the weights it planned with
         self.path, self._path_mask = None, None
 
     def _grow(self, pose, goal):
@@ -866,6 +910,6 @@ class EpisodeMap:
         if self.field is None:
             return None
         here = self.cell_of(point[0], point[1])
-        if here is None or self.field[here] >= _FAR:
+        if here is None or self._read(*here) >= _FAR:
             return None
         return float(self.field[here] * self.config.cell)
