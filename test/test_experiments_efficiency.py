@@ -192,6 +192,23 @@ def test_freeze_modes_agree_for_a_learner_that_neither_learns_nor_explores():
     assert 0 < modes['frozen, greedy'] <= 3            # the simple rules reach this goal
 
 
+def test_freeze_modes_run_their_episodes_in_the_evaluation_world():
+    """Learned in one world, the four modes' episodes run in another (eval_world), with the
+    learned state: the simple rules, which reach one_obstacle's goal, never leave u_trap's U."""
+    from uhlm_ros.experiments.diagnose import FREEZE_MODES, freeze_mode_records
+    recs = freeze_mode_records('rules_simple', seed=0, budget=200, episodes=2,
+                               eval_world='u_trap')
+    assert tuple(recs) == FREEZE_MODES
+    for rec in recs.values():
+        assert len(rec.episodes) == 2
+        assert not any(e.outcome == 'goal' for e in rec.episodes)
+    home = freeze_mode_records('rules_simple', seed=0, budget=200, episodes=2)
+    starts = {m: [r['x'] for r in rec.episode_rows(rec.episodes[0].episode)][:1]
+              for m, rec in recs.items()}
+    assert starts != {m: [r['x'] for r in rec.episode_rows(rec.episodes[0].episode)][:1]
+                      for m, rec in home.items()}
+
+
 def test_motion_tells_an_episode_confined_on_the_spot_from_one_that_travels():
     from uhlm_ros.experiments.diagnose import CONFINED_RADIUS, motion, motion_summary
     from uhlm_ros.runlog import RunRecorder

@@ -55,27 +55,30 @@ FREEZE_MODES = ('frozen, greedy', 'frozen, exploring', 'learning, greedy',
                 'learning, exploring')
 
 
-def freeze_mode_records(condition, world='one_obstacle', seed=100, budget=20000, episodes=20):
+def freeze_mode_records(condition, world='one_obstacle', seed=100, budget=20000, episodes=20,
+                        eval_world=None):
     """{mode: RunRecorder of ``episodes`` episodes from new starts} of ``condition`` (a
     registered name or a :class:`~uhlm_ros.experiments.registry.Condition`) after ``budget``
-    steps of learning in ``world`` (see the module docstring); each mode starts from a copy of
-    the same learned state."""
+    steps of learning in ``world`` (see the module docstring), the episodes in ``eval_world``
+    (None: ``world``; another world: what a learner in charge does where it never learned);
+    each mode starts from a copy of the same learned state."""
     import copy
     from uhlm_ros.experiments.cells import REPEAT_SEED_OFFSET
     from uhlm_ros.experiments.registry import CONDITIONS
     from uhlm_ros.learners.wrappers import FrozenLearner
     cond = CONDITIONS[condition] if isinstance(condition, str) else condition
 
-    def config(n, s):
-        return RunConfig(world=world, episodes=n, seed=s, learner=cond.learner,
+    def config(n, s, where):
+        return RunConfig(world=where, episodes=n, seed=s, learner=cond.learner,
                          controller=cond.controller(), critic=dict(cond.critic))
-    _, learned = run_headless(config(budget, seed), max_steps=budget)
+    _, learned = run_headless(config(budget, seed, world), max_steps=budget)
     out = {}
     for mode in FREEZE_MODES:
         learner = copy.deepcopy(learned)
         learner.explore = mode.endswith('exploring') and learner.explore
         acting = FrozenLearner(learner) if mode.startswith('frozen') else learner
-        out[mode], _ = run_headless(config(episodes, seed + REPEAT_SEED_OFFSET), learner=acting)
+        out[mode], _ = run_headless(config(episodes, seed + REPEAT_SEED_OFFSET,
+                                           eval_world or world), learner=acting)
     return out
 
 
@@ -84,9 +87,10 @@ def goals(recs):
     return {mode: sum(e.outcome == 'goal' for e in rec.episodes) for mode, rec in recs.items()}
 
 
-def freeze_modes(condition, world='one_obstacle', seed=100, budget=20000, episodes=20):
+def freeze_modes(condition, world='one_obstacle', seed=100, budget=20000, episodes=20,
+                 eval_world=None):
     """{mode: goals in ``episodes`` episodes from new starts} (:func:`freeze_mode_records`)."""
-    return goals(freeze_mode_records(condition, world, seed, budget, episodes))
+    return goals(freeze_mode_records(condition, world, seed, budget, episodes, eval_world))
 
 
 # A failed episode is *confined* when the positions of its second half lie within this
@@ -156,6 +160,9 @@ def main(argv=None):
     p.add_argument('--freeze-modes', metavar='CONDITION', default=None,
                    help='success from new starts frozen or learning, greedy or exploring')
     p.add_argument('--world', default='one_obstacle')
+    p.add_argument('--eval-world', default=None,
+                   help='--freeze-modes: the episodes from new starts in this world (default: '
+                   '--world, where the condition learned)')
     p.add_argument('--budget', type=int, default=20000)
     p.add_argument('--award', choices=tuple(AWARDS), default='paper',
                    help='--freeze-modes: aligned adds the aligned award to the condition\'s '
@@ -169,11 +176,13 @@ def main(argv=None):
         cond = CONDITIONS[args.freeze_modes]       # AWARDS['paper'] adds nothing
         cond = dataclasses.replace(cond, critic=dict(cond.critic, **AWARDS[args.award]))
         for seed in (100, 101, 102):
-            recs = freeze_mode_records(cond, args.world, seed, args.budget)
+            recs = freeze_mode_records(cond, args.world, seed, args.budget,
+                                       eval_world=args.eval_world)
             modes = goals(recs)
             print('%s (%s) on %s, seed %d, after %d steps: %s' % (
                 args.freeze_modes, 'its own award' if args.award == 'paper' else
-                'the %s award' % args.award, args.world, seed, args.budget,
+                'the %s award' % args.award, args.world if not args.eval_world else
+                '%s, learned on %s' % (args.eval_world, args.world), seed, args.budget,
                 ', '.join('%s %d/20' % kv for kv in modes.items())), flush=True)
             total = {k: total[k] + modes[k] for k in FREEZE_MODES}
             for m, rec in recs.items():
