@@ -15,6 +15,7 @@ unprefixed names. Lockstep waits for a command from every robot that was sent an
 then steps them all together. A robot that ends the episode gets its terminal observation, and
 no more until every robot has ended it; then the next episode starts for all.
 """
+import array
 import math
 
 from builtin_interfaces.msg import Time
@@ -294,7 +295,9 @@ class SimNode(Node):
             scan.scan_time = world.control_period
             scan.range_min = world.range_min
             scan.range_max = world.range_max
-            scan.ranges = ranges.astype(np.float32).tolist()
+            # float32 bytes straight into the message's array('f'): the same values as a list
+            # of floats, without the setter's per-element checks (about 25 against 4 us)
+            scan.ranges = array.array('f', ranges.astype(np.float32).tobytes())
             port.scan_pub.publish(scan)
             odom = Odometry()
             odom.header.stamp = stamp
