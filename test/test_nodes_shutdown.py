@@ -175,13 +175,18 @@ def test_sigusr1_prints_the_stacks_and_the_node_runs_on():
     and still stops cleanly (exit 0) on SIGINT."""
     proc = subprocess.Popen([_exe('critic_node')], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    seen = []
     try:
         for line in proc.stdout:
+            seen.append(line)
             if 'running (SIGINT or SIGTERM' in line:
                 break
         proc.send_signal(signal.SIGUSR1)
         time.sleep(1.5)
-        assert proc.poll() is None                 # it runs on
+        if proc.poll() is not None:                # it must run on: say what it printed
+            rest, _ = proc.communicate(timeout=10)
+            raise AssertionError('the node exited with %r after SIGUSR1; its output:\n%s'
+                                 % (proc.returncode, ''.join(seen) + rest))
         proc.send_signal(signal.SIGINT)
         rest, _ = proc.communicate(timeout=60)
     finally:
