@@ -203,10 +203,11 @@ def test_freeze_modes_run_their_episodes_in_the_evaluation_world():
         assert len(rec.episodes) == 2
         assert not any(e.outcome == 'goal' for e in rec.episodes)
     home = freeze_mode_records('rules_simple', seed=0, budget=200, episodes=2)
-    starts = {m: [r['x'] for r in rec.episode_rows(rec.episodes[0].episode)][:1]
-              for m, rec in recs.items()}
-    assert starts != {m: [r['x'] for r in rec.episode_rows(rec.episodes[0].episode)][:1]
-                      for m, rec in home.items()}
+
+    def starts(runs):
+        return {m: [r['x'] for r in rec.episode_rows(rec.episodes[0].episode)][:1]
+                for m, rec in runs.items()}
+    assert starts(recs) != starts(home)
 
 
 def test_motion_tells_an_episode_confined_on_the_spot_from_one_that_travels():

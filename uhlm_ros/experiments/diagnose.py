@@ -175,14 +175,15 @@ def main(argv=None):
         from uhlm_ros.experiments.registry import CONDITIONS
         cond = CONDITIONS[args.freeze_modes]       # AWARDS['paper'] adds nothing
         cond = dataclasses.replace(cond, critic=dict(cond.critic, **AWARDS[args.award]))
+        award = 'its own award' if args.award == 'paper' else 'the %s award' % args.award
+        where = ('%s, learned on %s' % (args.eval_world, args.world) if args.eval_world
+                 else args.world)
         for seed in (100, 101, 102):
             recs = freeze_mode_records(cond, args.world, seed, args.budget,
                                        eval_world=args.eval_world)
             modes = goals(recs)
             print('%s (%s) on %s, seed %d, after %d steps: %s' % (
-                args.freeze_modes, 'its own award' if args.award == 'paper' else
-                'the %s award' % args.award, args.world if not args.eval_world else
-                '%s, learned on %s' % (args.eval_world, args.world), seed, args.budget,
+                args.freeze_modes, award, where, seed, args.budget,
                 ', '.join('%s %d/20' % kv for kv in modes.items())), flush=True)
             total = {k: total[k] + modes[k] for k in FREEZE_MODES}
             for m, rec in recs.items():

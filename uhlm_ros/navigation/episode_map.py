@@ -670,7 +670,7 @@ class EpisodeMap:
         from n to a costing ``|a - n| w[a]`` (infinite into a lethal cell), so that
         ``D[a] = min_n (D[n] + |a - n| w[a])``, the field of the module docstring, exactly.
         With a finite ``bound`` (cells) Dijkstra stops there: cells past it read ``_FAR``
-        (:meth:`_complete` fills them in).
+        (:meth:`_read` fills them in).
 
         The graph and its edge costs are kept between plans on one grid: only the costs of the
         edges into cells whose weight changed since the last plan are recomputed, in place
@@ -706,16 +706,12 @@ class EpisodeMap:
         self._field_list = None
         self._downhill = {}
 
-    def _complete(self):
-        """Fill in a bounded field over the whole grid (the same plan: the weights and the
-        values below the bound are unchanged, so neither the path nor the replan count is)."""
-        if self._bound < math.inf:
-            self._dijkstra(math.inf)
-
     def _read(self, i, j):
-        """The field at cell (i, j), completed first if the cell lies past a bound."""
+        """The field at cell (i, j); past a bound the field is first completed over the whole
+        grid (the same plan: the weights and the values below the bound are unchanged, so
+        neither the path nor the replan count is)."""
         if self.field[i, j] >= _FAR and self._bound < math.inf:
-            self._complete()
+            self._dijkstra(math.inf)
         return self.field[i, j]
 
     def descend(self, i, j, limit):
@@ -863,7 +859,7 @@ class EpisodeMap:
         value in the previous plan on this grid."""
         bound = math.inf
         if self.bounded and here is not None and self.field is not None and \
-                self._costs is not None and self.field[here] < _FAR:
+                self.field[here] < _FAR:        # (a field is on this grid's kept costs)
             bound = self.bound_factor * float(self.field[here]) + self.bound_margin
         self.compute_field(bound)       # and self._w, the weights it planned with
         self.path, self._path_mask = None, None

@@ -34,6 +34,7 @@ Bounded arithmetic: no input makes a NaN or an infinity by overflow.
   accepted as written (every beam at ``angle_min``, or a clockwise scan).
 """
 from dataclasses import dataclass
+import functools
 import math
 
 import numpy as np
@@ -93,7 +94,7 @@ def reduce_scan(ranges, angle_min, angle_increment, range_min, range_max, n_sect
         valid = (value >= range_min) & (value <= range_max)   # NaN fails both
     if finite is not None:
         valid &= finite
-    if not valid.any() or present.size == 0:
+    if not valid.any():                 # (no beam with a finite angle: none valid)
         return ScanSectors(out, 0)
     # the nearest valid reading of each sector: the minimum over its beams (an exact
     # operation, in any order), an invalid beam counting +inf
@@ -102,52 +103,39 @@ def reduce_scan(ranges, angle_min, angle_increment, range_min, range_max, n_sect
     return ScanSectors(out, int(np.count_nonzero(nearest < np.inf)))
 
 
-# The beam layout of the latest scan geometries (_scan_layout), shared by the whole process.
-_LAYOUTS = {}
-_ANGLES = {}
-
-
 def scan_angles(angle_min, angle_increment, size):
     """The beam angles ``angle_min + k angle_increment`` of a scan (read-only, cached per
     geometry; huge metadata overflows to inf without a warning) and whether all are finite."""
-    key = (float(angle_min), float(angle_increment), int(size))
-    hit = _ANGLES.get(key)
-    if hit is None:
-        with np.errstate(over='ignore', invalid='ignore'):
-            angles = key[0] + key[1] * np.arange(key[2])
-        angles.setflags(write=False)
-        hit = (angles, bool(np.isfinite(angles).all()))
-        if len(_ANGLES) >= 16:
-            _ANGLES.pop(next(iter(_ANGLES)))
-        _ANGLES[key] = hit
-    return hit
+    return _scan_angles(float(angle_min), float(angle_increment), int(size))
 
 
+@functools.lru_cache(maxsize=16)
+def _scan_angles(angle_min, angle_increment, size):
+    with np.errstate(over='ignore', invalid='ignore'):
+        angles = angle_min + angle_increment * np.arange(size)
+    angles.setflags(write=False)
+    return angles, bool(np.isfinite(angles).all())
+
+
+@functools.lru_cache(maxsize=16)
 def _scan_layout(angle_min, angle_increment, size, n_sectors):
     """Which sector each beam of a scan goes to depends on its metadata alone, so it is worked
     out once per geometry: (the mask of beams whose angle is finite, or None when all are;
     those beams' indices sorted by sector, stably; where each sector's run starts in that
     order; the sectors that have a beam)."""
-    key = (angle_min, angle_increment, size, n_sectors)
-    layout = _LAYOUTS.get(key)
-    if layout is not None:
-        return layout
-    angles = scan_angles(angle_min, angle_increment, size)[0]
-    finite = np.isfinite(angles)
-    beams = np.flatnonzero(finite)
+    angles, all_finite = _scan_angles(angle_min, angle_increment, size)
+    finite = None if all_finite else np.isfinite(angles)
+    beams = np.arange(size) if all_finite else np.flatnonzero(finite)
     width = TWO_PI / n_sectors
     sector = np.rint((wrap_angle(angles[beams]) + math.pi) / width).astype(int) % n_sectors
     by_sector = np.argsort(sector, kind='stable')
     order, sorted_sector = beams[by_sector], sector[by_sector]
     starts = np.flatnonzero(np.r_[True, sorted_sector[1:] != sorted_sector[:-1]]) \
         if order.size else np.zeros(0, dtype=np.int64)
-    layout = (None if finite.all() else finite, order, starts, sorted_sector[starts])
+    layout = (finite, order, starts, sorted_sector[starts])
     for a in layout:
         if a is not None:
             a.setflags(write=False)
-    if len(_LAYOUTS) >= 16:
-        _LAYOUTS.pop(next(iter(_LAYOUTS)))
-    _LAYOUTS[key] = layout
     return layout
 
 
